@@ -1,0 +1,1 @@
+"""The harness: problem files, the independent verifier, trajectory export, the CLI."""

@@ -1,0 +1,165 @@
+"""The ``toppbench`` command line: one console script, argparse subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import traceback
+from typing import Sequence
+
+from bench.problem_file import ProblemError, load_problem
+from bench.trajectory import write_trajectory_csv
+from bench.verify import DEFAULT_TOLERANCES, Tolerances, verify
+from methods.base import MethodOptions, get_method, method_names
+from methods.solution import Solution, Status
+
+EXIT_OK, EXIT_NOT_ACCEPTED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class InputError(Exception):
+    """A user mistake on the command line: reported in one line, exit code 2."""
+
+
+def _json_number(value: float | None) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def solve_and_verify(problem, method_name: str, grid: int | None, verbose: bool, tolerances: Tolerances):
+    """Solve with the named method, turning a crash into an ``error`` solution, then verify."""
+    method = get_method(method_name)
+    try:
+        solution = method.solve(problem, MethodOptions(grid=grid, verbose=verbose))
+    except Exception as error:  # a crashing method costs its own answer, not the command
+        last = traceback.extract_tb(error.__traceback__)[-1]
+        solution = Solution(Status.ERROR, f"{type(error).__name__}: {error} ({last.filename}:{last.lineno})")
+    return solution, verify(problem, solution, tolerances)
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value) or value <= 0.0:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
+def _grid(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 2, got {text!r}") from None
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 2, got {text!r}")
+    return value
+
+
+def command_solve(args: argparse.Namespace) -> int:
+    if args.method not in method_names():
+        raise InputError(f"--method: unknown method {args.method!r} (valid methods: {', '.join(method_names())})")
+    problem = load_problem(args.file)
+    tolerances = Tolerances(torque_violation=args.tolerance, boundary_speed=DEFAULT_TOLERANCES.boundary_speed)
+    solution, verdict = solve_and_verify(problem, args.method, args.grid, args.verbose, tolerances)
+    method = get_method(args.method)
+    record = {
+        "problem": problem.name,
+        "method": args.method,
+        "grid": args.grid if method.uses_grid else None,
+        "status": solution.status.value,
+        "verified": verdict.success,
+        "duration": _json_number(verdict.duration),
+        "max_torque_violation": _json_number(verdict.max_torque_violation),
+        "boundary_error": _json_number(verdict.boundary_error),
+        "setup_s": solution.setup_s,
+        "solve_s": solution.solve_s,
+        "message": solution.message,
+        "verifier": verdict.reason,
+    }
+    if args.out and solution.profile is not None:
+        try:
+            record["trajectory_rows"] = write_trajectory_csv(problem, solution.profile, args.out, dt=args.dt)
+        except ValueError as error:
+            record["verifier"] = f"{record['verifier']}; trajectory not written: {error}".lstrip("; ")
+    print(json.dumps(record))
+    return EXIT_OK if verdict.success else EXIT_NOT_ACCEPTED
+
+
+def command_check(args: argparse.Namespace) -> int:
+    problem = load_problem(args.file)
+    static = problem.static_check()
+    record = {
+        "problem": problem.name,
+        "robot": problem.robot.name,
+        "dof": problem.dof,
+        "valid": True,
+        "statically_feasible": static.feasible,
+        "worst_gravity_ratio": static.worst_ratio,
+        "worst_s": static.worst_s,
+        "worst_joint": static.worst_joint,
+        "message": "" if static.feasible else f"statically infeasible: {static.reason()}",
+    }
+    print(json.dumps(record))
+    return EXIT_OK if static.feasible else EXIT_NOT_ACCEPTED
+
+
+def command_list(args: argparse.Namespace) -> int:
+    if args.what == "robots":
+        from robots.catalog import describe
+
+        rows = describe()
+        width = max(len(row["name"]) for row in rows)
+        print(f"{'name':<{width}}  dof  torque_limit")
+        for row in rows:
+            limits = ", ".join(f"{value:g}" for value in row["torque_limit"])
+            print(f"{row['name']:<{width}}  {row['dof']:>3}  [{limits}]  {row['description']}")
+    else:
+        for name in method_names():
+            method = get_method(name)
+            print(f"{name}  ({'grid' if method.uses_grid else 'integration'})")
+    return EXIT_OK
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit code 2
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="toppbench", description="Time-optimal path parameterization benchmark")
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    solve = commands.add_parser("solve", help="solve one problem file with one method and verify the answer")
+    solve.add_argument("file", help="problem file (TOML)")
+    solve.add_argument("--method", required=True, help="method name (see 'toppbench list methods')")
+    solve.add_argument("--grid", type=_grid, default=100, help="grid intervals for grid methods (default 100)")
+    solve.add_argument("--out", help="write the trajectory to this CSV file")
+    solve.add_argument("--dt", type=_positive_float, default=1e-3, help="CSV time step in seconds (default 0.001)")
+    solve.add_argument("--tolerance", type=_positive_float, default=DEFAULT_TOLERANCES.torque_violation,
+                       help="accepted relative torque violation (default 1e-3)")
+    solve.add_argument("--verbose", action="store_true", help="let the solver print its log")
+    solve.set_defaults(handler=command_solve)
+
+    check = commands.add_parser("check", help="validate a problem file and check static feasibility")
+    check.add_argument("file", help="problem file (TOML)")
+    check.set_defaults(handler=command_check)
+
+    listing = commands.add_parser("list", help="list catalog robots or methods")
+    listing.add_argument("what", choices=("robots", "methods"))
+    listing.set_defaults(handler=command_list)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except (ProblemError, InputError) as error:
+        print(f"toppbench: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

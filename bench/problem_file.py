@@ -1,0 +1,255 @@
+"""Problem files (TOML) and their validation.
+
+A problem is a mapping (from a file, or inline in a suite) with the tables ``robot``, ``path``
+and optionally ``boundary``; see the README for the format. Every mistake raises
+:class:`ProblemError` with one line naming the field and what was expected.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path as FilePath
+from typing import Any, Mapping
+
+import numpy as np
+
+from robots.catalog import load_model, robot_names
+from robots.path import SplinePath, random_waypoints
+from robots.problem import PathProblem
+from robots.robot import Robot, with_drives
+from robots.urdf import load_urdf_model
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+
+class ProblemError(ValueError):
+    """A problem description is invalid; the message is one line naming the field."""
+
+
+TOP_KEYS = ("boundary", "name", "path", "robot")
+ROBOT_KEYS = (
+    "armature",
+    "coulomb_friction",
+    "gear_ratio",
+    "name",
+    "rotor_inertia",
+    "torque_limit",
+    "urdf",
+    "viscous_friction",
+)
+PATH_KEYS = ("random", "waypoints")
+RANDOM_KEYS = ("range_fraction", "seed", "waypoints")
+BOUNDARY_KEYS = ("end_path_speed", "start_path_speed")
+PATH_CHECK_SAMPLES = 2001
+
+
+def _check_keys(table: Mapping[str, Any], allowed: tuple[str, ...], where: str) -> None:
+    for key in sorted(table):
+        if key not in allowed:
+            raise ProblemError(f"{where}{key}: unknown key (valid keys: {', '.join(allowed)})")
+
+
+def _table(value: Any, field: str) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ProblemError(f"{field}: expected a table")
+    return value
+
+
+def _number(value: Any, field: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ProblemError(f"{field}: expected a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ProblemError(f"{field}: expected a finite number, got {value}")
+    return float(value)
+
+
+def _integer(value: Any, field: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ProblemError(f"{field}: expected an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _vector(value: Any, field: str, length: int, minimum: float | None = None, strict: bool = False) -> np.ndarray:
+    """A per-joint vector of ``length`` finite numbers; a single number applies to every joint."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        values = [value] * length
+    elif isinstance(value, list):
+        values = value
+    else:
+        raise ProblemError(f"{field}: expected a list of {length} numbers, got {value!r}")
+    if len(values) != length:
+        raise ProblemError(f"{field}: expected {length} values (one per joint), got {len(values)}")
+    array = np.array([_number(v, f"{field}[{i}]") for i, v in enumerate(values)])
+    if minimum is not None:
+        bad = array <= minimum if strict else array < minimum
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            relation = ">" if strict else ">="
+            raise ProblemError(f"{field}[{i}]: expected a value {relation} {minimum:g}, got {array[i]:g}")
+    return array
+
+
+def _robot(table: Mapping[str, Any], base_dir: FilePath) -> Robot:
+    _check_keys(table, ROBOT_KEYS, "robot.")
+    has_name, has_urdf = "name" in table, "urdf" in table
+    if has_name == has_urdf:
+        raise ProblemError("robot: give exactly one of 'name' (a catalog robot) or 'urdf' (a file)")
+    if has_name:
+        name = table["name"]
+        if not isinstance(name, str) or name not in robot_names():
+            raise ProblemError(f"robot.name: unknown robot {name!r} (valid names: {', '.join(robot_names())})")
+        model = load_model(name)
+    else:
+        urdf = table["urdf"]
+        if not isinstance(urdf, str):
+            raise ProblemError("robot.urdf: expected a file path string")
+        urdf_path = (base_dir / urdf).resolve()
+        if not urdf_path.is_file():
+            raise ProblemError(f"robot.urdf: file not found: {urdf_path}")
+        try:
+            model = load_urdf_model(urdf_path)
+        except ValueError as error:
+            raise ProblemError(f"robot.urdf: {error}") from error
+        name = urdf_path.stem
+        if model.nq != model.nv:
+            raise ProblemError("robot.urdf: every joint must be revolute or prismatic with limits (continuous or floating joints are not supported)")
+    n = model.nv
+    if n == 0:
+        raise ProblemError("robot: the model has no moving joint")
+    joint_names = [str(model.names[i]) for i in range(1, model.njoints)]
+    if "torque_limit" in table:
+        torque_limit = _vector(table["torque_limit"], "robot.torque_limit", n, minimum=0.0, strict=True)
+    else:
+        torque_limit = np.asarray(model.effortLimit, dtype=float).copy()
+        bad = ~np.isfinite(torque_limit) | (torque_limit <= 0.0)
+        if np.any(bad):
+            joint = joint_names[int(np.argmax(bad))]
+            raise ProblemError(f"robot.torque_limit: the model gives no positive effort limit for joint {joint}; set torque_limit")
+    if "armature" in table and ("gear_ratio" in table or "rotor_inertia" in table):
+        raise ProblemError("robot.armature: give either armature or gear_ratio with rotor_inertia, not both")
+    if ("gear_ratio" in table) != ("rotor_inertia" in table):
+        raise ProblemError("robot.gear_ratio: gear_ratio and rotor_inertia go together (armature = ratio² × rotor inertia)")
+    if "gear_ratio" in table:
+        ratio = _vector(table["gear_ratio"], "robot.gear_ratio", n, minimum=0.0, strict=True)
+        rotor = _vector(table["rotor_inertia"], "robot.rotor_inertia", n, minimum=0.0)
+        armature = ratio**2 * rotor
+    else:
+        armature = _vector(table.get("armature", 0.0), "robot.armature", n, minimum=0.0)
+    viscous = _vector(table.get("viscous_friction", 0.0), "robot.viscous_friction", n, minimum=0.0)
+    coulomb = _vector(table.get("coulomb_friction", 0.0), "robot.coulomb_friction", n, minimum=0.0)
+    return with_drives(name, model, torque_limit, armature, viscous, coulomb)
+
+
+def _waypoints(table: Mapping[str, Any], robot: Robot) -> np.ndarray:
+    _check_keys(table, PATH_KEYS, "path.")
+    if ("waypoints" in table) == ("random" in table):
+        raise ProblemError("path: give exactly one of 'waypoints' (a list of joint vectors) or 'random' (a seeded random path)")
+    n = robot.dof
+    lower, upper = robot.lower_position_limit, robot.upper_position_limit
+    if "waypoints" in table:
+        rows = table["waypoints"]
+        if not isinstance(rows, list) or len(rows) < 2:
+            count = len(rows) if isinstance(rows, list) else 0
+            raise ProblemError(f"path.waypoints: expected at least 2 waypoints, got {count}")
+        waypoints = np.array([_vector(row, f"path.waypoints[{k}]", n) for k, row in enumerate(rows)])
+    else:
+        spec = _table(table["random"], "path.random")
+        _check_keys(spec, RANDOM_KEYS, "path.random.")
+        if "seed" not in spec:
+            raise ProblemError("path.random.seed: required (an integer >= 0), so the path is reproducible")
+        seed = _integer(spec["seed"], "path.random.seed", 0)
+        count = _integer(spec.get("waypoints", 5), "path.random.waypoints", 2)
+        fraction = _number(spec.get("range_fraction", 0.5), "path.random.range_fraction")
+        if not 0.0 < fraction <= 1.0:
+            raise ProblemError(f"path.random.range_fraction: expected a value in (0, 1], got {fraction:g}")
+        if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
+            raise ProblemError("path.random: the robot has no finite joint limits to draw waypoints in")
+        waypoints = random_waypoints(lower, upper, seed, count, fraction)
+    for k, row in enumerate(waypoints):
+        outside = (row < lower) | (row > upper)
+        if np.any(outside):
+            j = int(np.argmax(outside))
+            raise ProblemError(
+                f"path.waypoints[{k}][{j}]: {row[j]:g} is outside the joint limits "
+                f"[{lower[j]:g}, {upper[j]:g}] of {robot.joint_names[j]}"
+            )
+    if np.max(np.abs(waypoints - waypoints[0])) == 0.0:
+        raise ProblemError("path.waypoints: all waypoints are equal (a zero-length path)")
+    return waypoints
+
+
+def _check_path(path: SplinePath, robot: Robot) -> None:
+    s = np.linspace(0.0, 1.0, PATH_CHECK_SAMPLES)
+    q = path.q(s)
+    lower, upper = robot.lower_position_limit, robot.upper_position_limit
+    outside = (q < lower - 1e-12) | (q > upper + 1e-12)
+    if np.any(outside):
+        i, j = np.unravel_index(int(np.argmax(outside)), outside.shape)
+        raise ProblemError(
+            f"path.waypoints: the spline through them leaves the joint limits of {robot.joint_names[j]} "
+            f"at s={s[i]:.4g} (q={q[i, j]:.4g}, limits [{lower[j]:g}, {upper[j]:g}])"
+        )
+
+
+def problem_from_mapping(spec: Mapping[str, Any], base_dir: FilePath | str = ".", default_name: str = "problem") -> PathProblem:
+    """Build a :class:`PathProblem` from a parsed problem description.
+
+    Raises
+    ------
+    ProblemError
+        One line naming the first invalid field and what was expected.
+    """
+    spec = _table(spec, "problem")
+    _check_keys(spec, TOP_KEYS, "")
+    name = spec.get("name", default_name)
+    if not isinstance(name, str) or not name:
+        raise ProblemError("name: expected a non-empty string")
+    if "robot" not in spec:
+        raise ProblemError("robot: required table (with 'name' or 'urdf')")
+    if "path" not in spec:
+        raise ProblemError("path: required table (with 'waypoints' or 'random')")
+    robot = _robot(_table(spec["robot"], "robot"), FilePath(base_dir))
+    path = SplinePath(_waypoints(_table(spec["path"], "path"), robot))
+    _check_path(path, robot)
+    boundary = _table(spec.get("boundary", {}), "boundary")
+    _check_keys(boundary, BOUNDARY_KEYS, "boundary.")
+    speeds = {}
+    for key in BOUNDARY_KEYS:
+        value = _number(boundary.get(key, 0.0), f"boundary.{key}")
+        if value < 0.0:
+            raise ProblemError(f"boundary.{key}: expected a path speed >= 0, got {value:g}")
+        speeds[key] = value
+    return PathProblem(name, robot, path, **speeds)
+
+
+def read_problem_file(file: str | FilePath) -> tuple[dict[str, Any], FilePath]:
+    """Parse a TOML problem file: (mapping, directory for relative paths)."""
+    file = FilePath(file)
+    if not file.is_file():
+        raise ProblemError(f"{file}: file not found")
+    try:
+        with file.open("rb") as handle:
+            spec = tomllib.load(handle)
+    except tomllib.TOMLDecodeError as error:
+        raise ProblemError(f"{file}: not valid TOML: {error}") from error
+    return spec, file.resolve().parent
+
+
+def load_problem(file: str | FilePath) -> PathProblem:
+    """Read, validate and build the problem in a TOML file (name defaults to the file stem).
+
+    Raises
+    ------
+    ProblemError
+        ``"<file>: <field>: <what was expected>"``, one line.
+    """
+    file = FilePath(file)
+    spec, base_dir = read_problem_file(file)
+    try:
+        return problem_from_mapping(spec, base_dir, default_name=file.stem)
+    except ProblemError as error:
+        raise ProblemError(f"{file}: {error}") from error

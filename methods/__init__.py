@@ -1,0 +1,17 @@
+"""TOPP methods: one module per method, registered by name in :data:`methods.base.REGISTRY`."""
+
+from methods import switching  # noqa: F401  (registers "switching")
+from methods.base import REGISTRY, Method, MethodOptions, get_method, method_names
+from methods.solution import PhaseProfile, Solution, Status, TimeLaw
+
+__all__ = [
+    "REGISTRY",
+    "Method",
+    "MethodOptions",
+    "PhaseProfile",
+    "Solution",
+    "Status",
+    "TimeLaw",
+    "get_method",
+    "method_names",
+]

@@ -1,0 +1,73 @@
+"""The method protocol and the registry of methods."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Protocol
+
+from methods.solution import Solution
+from robots.problem import PathProblem
+
+
+@dataclass(frozen=True)
+class MethodOptions:
+    """Options common to every method, plus method-specific ``extra`` settings.
+
+    Parameters
+    ----------
+    grid
+        Number of intervals in s for grid methods; ignored by integration methods.
+    verbose
+        Let the solver print its own log.
+    extra
+        Method-specific options by name.
+    """
+
+    grid: int | None = None
+    verbose: bool = False
+    extra: Mapping[str, Any] | None = None
+
+    def get(self, name: str, default: Any) -> Any:
+        return default if self.extra is None else self.extra.get(name, default)
+
+
+class Method(Protocol):
+    """A TOPP method: ``solve(problem, options) -> Solution``."""
+
+    name: str
+    uses_grid: bool
+
+    def solve(self, problem: PathProblem, options: MethodOptions) -> Solution: ...
+
+
+REGISTRY: dict[str, Callable[[], Method]] = {}
+
+
+def register(name: str) -> Callable[[Callable[[], Method]], Callable[[], Method]]:
+    """Class decorator adding a method factory to the registry under ``name``."""
+
+    def decorate(factory: Callable[[], Method]) -> Callable[[], Method]:
+        REGISTRY[name] = factory
+        return factory
+
+    return decorate
+
+
+def method_names() -> list[str]:
+    import methods  # noqa: F401  (importing the package registers every built-in method)
+
+    return sorted(REGISTRY)
+
+
+def get_method(name: str) -> Method:
+    """The method registered as ``name``.
+
+    Raises
+    ------
+    KeyError
+        With the valid names, if there is none.
+    """
+    names = method_names()
+    if name not in REGISTRY:
+        raise KeyError(f"unknown method {name!r}; valid methods: {', '.join(names)}")
+    return REGISTRY[name]()

@@ -1,0 +1,16 @@
+"""The physical problem: robots with drives, the catalog, URDF loading, paths, path problems."""
+
+from robots.path import Path, SplinePath, random_waypoints
+from robots.problem import PathDynamics, PathProblem, StaticCheck
+from robots.robot import Robot, with_drives
+
+__all__ = [
+    "Path",
+    "PathDynamics",
+    "PathProblem",
+    "Robot",
+    "SplinePath",
+    "StaticCheck",
+    "random_waypoints",
+    "with_drives",
+]

@@ -1,0 +1,147 @@
+"""The path problem: a robot, a path, limits and boundary speeds, and its path-projected dynamics.
+
+Substituting q = q(s) into the dynamics (the paper's eq. 9, with I = s):
+
+    tau(s) = m(s) s̈ + n(s) ṡ² + p(s) ṡ + r(s) + c(s),   for ṡ > 0
+
+    m = M(q) q'                          (inertia, armature included)
+    n = M(q) q'' + C(q, q') q'           (centripetal and Coriolis)
+    p = K q'                             (viscous friction)
+    r = g(q)                             (gravity)
+    c = F_c sign(q')                     (Coulomb friction while moving forward along the path)
+
+with q' = dq/ds and q'' = d²q/ds².
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from robots.path import Path
+from robots.robot import Robot
+
+
+@dataclass(frozen=True)
+class PathDynamics:
+    """Path-projected dynamics coefficients sampled at ``s``; every array has shape (N, n)."""
+
+    s: np.ndarray
+    inertia: np.ndarray
+    """m(s) = M(q) dq/ds."""
+    quadratic: np.ndarray
+    """n(s) = M(q) d²q/ds² + C(q, dq/ds) dq/ds, the coefficient of ṡ²."""
+    viscous: np.ndarray
+    """p(s) = K dq/ds, the coefficient of ṡ."""
+    gravity: np.ndarray
+    """r(s) = g(q(s))."""
+    coulomb: np.ndarray
+    """c(s) = F_c sign(dq/ds): Coulomb friction while moving forward (ṡ > 0)."""
+
+    def torque(self, path_acceleration: np.ndarray, path_velocity: np.ndarray) -> np.ndarray:
+        """Joint torques for s̈ and ṡ given per sample (shape (N,)) or as scalars. Shape (N, n).
+
+        The Coulomb term is included where ṡ > 0 only: at rest it is zero, as in
+        :meth:`robots.robot.Robot.inverse_dynamics` without a motion direction.
+        """
+        sdd = np.asarray(path_acceleration, dtype=float)[..., None] * np.ones((self.s.size, 1))
+        sd = np.asarray(path_velocity, dtype=float)[..., None] * np.ones((self.s.size, 1))
+        moving = (sd > 0.0).astype(float)
+        return (
+            self.inertia * sdd
+            + self.quadratic * sd**2
+            + self.viscous * sd
+            + self.gravity
+            + self.coulomb * moving
+        )
+
+
+@dataclass(frozen=True)
+class StaticCheck:
+    """Whether the robot can hold still everywhere on the path (|r_j(s)| <= τmax_j)."""
+
+    feasible: bool
+    worst_ratio: float
+    """max over s and j of |r_j(s)| / τmax_j."""
+    worst_s: float
+    worst_joint: str
+
+    def reason(self) -> str:
+        return (
+            f"gravity torque of joint {self.worst_joint} at s={self.worst_s:.6g} is "
+            f"{self.worst_ratio:.4g} x its limit"
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class PathProblem:
+    """Traverse ``path`` from s=0 to s=1 in minimum time within the robot's torque limits.
+
+    Parameters
+    ----------
+    name
+        Problem identifier, used in result rows.
+    robot
+        The robot with its drives and torque limits.
+    path
+        The geometric path, with ``path.dof == robot.dof``.
+    start_path_speed, end_path_speed
+        ṡ at s=0 and at s=1 (0 for rest to rest).
+    """
+
+    name: str
+    robot: Robot
+    path: Path
+    start_path_speed: float = 0.0
+    end_path_speed: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.path.dof != self.robot.dof:
+            raise ValueError(f"path has {self.path.dof} joints, robot {self.robot.name} has {self.robot.dof}")
+        for label in ("start_path_speed", "end_path_speed"):
+            value = getattr(self, label)
+            if not np.isfinite(value) or value < 0.0:
+                raise ValueError(f"{label} must be a finite number >= 0, got {value}")
+
+    @property
+    def dof(self) -> int:
+        return self.robot.dof
+
+    @property
+    def torque_limit(self) -> np.ndarray:
+        return self.robot.torque_limit
+
+    def path_dynamics(self, s: np.ndarray) -> PathDynamics:
+        """Coefficients of eq. (9) at the samples ``s`` (shape (N,)), each of shape (N, n)."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        q = self.path.q(s)
+        tangent = self.path.dq_ds(s)
+        curvature = self.path.d2q_ds2(s)
+        n = self.dof
+        zero = np.zeros(n)
+        inertia = np.empty((s.size, n))
+        quadratic = np.empty((s.size, n))
+        gravity = np.empty((s.size, n))
+        robot = self.robot
+        for i in range(s.size):
+            gravity[i] = robot.gravity(q[i])
+            inertia[i] = robot.rnea(q[i], zero, tangent[i]) - gravity[i]
+            quadratic[i] = robot.rnea(q[i], tangent[i], curvature[i]) - gravity[i]
+        viscous = robot.viscous_friction * tangent
+        coulomb = robot.coulomb_friction * np.sign(tangent)
+        return PathDynamics(s, inertia, quadratic, viscous, gravity, coulomb)
+
+    def static_check(self, samples: int = 2001) -> StaticCheck:
+        """Gravity torque within limits at rest along the whole path, on ``samples`` points."""
+        s = np.linspace(0.0, 1.0, samples)
+        q = self.path.q(s)
+        ratio = np.abs(np.array([self.robot.gravity(qi) for qi in q])) / self.torque_limit
+        index = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        worst = float(ratio[index])
+        return StaticCheck(
+            feasible=worst <= 1.0,
+            worst_ratio=worst,
+            worst_s=float(s[index[0]]),
+            worst_joint=self.robot.joint_names[index[1]],
+        )
