@@ -77,8 +77,11 @@ class BranchStop(Exception):
 class Segment:
     """One stretch of a branch with a fixed determining joint and force sign.
 
-    ``solution`` is SciPy's dense output of (s, ṡ) over [t_start, t_end] in the branch's own
-    time (forward time, or time-to-go for the backward branch).
+    ``solution`` is SciPy's dense output over [t_start, t_end] in the branch's own time
+    (forward time, or time-to-go for a backward branch) of the state
+    (distance travelled along s from the branch's start, ṡ). Integrating the distance instead
+    of s keeps full relative precision close to the branch's start: near s = 1 the doubles are
+    1.1e-16 apart, coarse next to the 1e-13 knot spacing a braking curve needs there.
     """
 
     solution: object
@@ -87,63 +90,66 @@ class Segment:
     joint: int
     sign: float
 
+    def steps(self, t_limit: float = math.inf) -> np.ndarray:
+        """Integration-step boundaries inside [t_start, min(t_end, t_limit)]."""
+        t_stop = min(self.t_end, t_limit)
+        ts = np.asarray(self.solution.ts)
+        return np.concatenate(([self.t_start], ts[(ts > self.t_start) & (ts < t_stop)], [t_stop]))
+
 
 @dataclass
 class Branch:
-    """A forward or backward phase curve made of segments."""
+    """A forward or backward phase curve made of segments, starting at s = ``origin``."""
 
     direction: int
+    origin: float
     segments: list[Segment] = field(default_factory=list)
     switches: list[dict] = field(default_factory=list)
     end_s: float = math.nan
     end_time: float = math.nan
     stop: BranchStop | None = None
-    _step_s: list[np.ndarray] = field(default_factory=list)
+    _step_distance: list[np.ndarray] = field(default_factory=list)
 
-    def state(self, t: float) -> np.ndarray:
-        for segment in self.segments:
-            if t <= segment.t_end:
-                return segment.solution(t)
-        return self.segments[-1].solution(self.segments[-1].t_end)
+    def to_s(self, distance: np.ndarray | float) -> np.ndarray | float:
+        return self.origin + self.direction * distance
+
+    def to_distance(self, s: float) -> float:
+        return self.direction * (s - self.origin)
 
     def finalize(self) -> None:
-        """Record s at every integration step, for :meth:`speed_at`."""
-        self._step_s = [np.asarray(seg.solution(self._steps(seg)))[0] for seg in self.segments]
-
-    @staticmethod
-    def _steps(segment: Segment) -> np.ndarray:
-        ts = np.asarray(segment.solution.ts)
-        inside = ts[(ts > segment.t_start) & (ts < segment.t_end)]
-        return np.concatenate(([segment.t_start], inside, [segment.t_end]))
+        """Record the distance at every integration step, for :meth:`speed_at`."""
+        self._step_distance = [np.asarray(seg.solution(seg.steps()))[0] for seg in self.segments]
 
     @property
     def s_range(self) -> tuple[float, float]:
-        values = np.concatenate(self._step_s)
+        values = self.to_s(np.concatenate(self._step_distance))
         return float(values.min()), float(values.max())
 
-    def speed_at(self, s: float) -> float:
-        """ṡ of this branch at path position s (the branch is monotone in s), NaN outside it."""
-        for segment, step_s in zip(self.segments, self._step_s):
-            low, high = min(step_s[0], step_s[-1]), max(step_s[0], step_s[-1])
-            if not low <= s <= high:
+    def time_at(self, s: float) -> tuple[Segment, float] | None:
+        """(segment, branch time) at which the branch passes path position s, or None."""
+        distance = self.to_distance(s)
+        for segment, step_distance in zip(self.segments, self._step_distance):
+            if not step_distance[0] <= distance <= step_distance[-1]:
                 continue
-            steps = self._steps(segment)
-            ordered = step_s if step_s[-1] >= step_s[0] else step_s[::-1]
-            index = int(np.clip(np.searchsorted(ordered, s), 1, len(ordered) - 1))
-            if step_s[-1] < step_s[0]:
-                index = len(step_s) - index
-                t_a, t_b = steps[index - 1], steps[index]
-            else:
-                t_a, t_b = steps[index - 1], steps[index]
-            f = lambda t: float(segment.solution(t)[0]) - s  # noqa: E731
+            steps = segment.steps()
+            index = int(np.clip(np.searchsorted(step_distance, distance), 1, len(step_distance) - 1))
+            t_a, t_b = steps[index - 1], steps[index]
+            f = lambda t: float(segment.solution(t)[0]) - distance  # noqa: E731
             f_a, f_b = f(t_a), f(t_b)
-            if f_a == 0.0:
-                return float(segment.solution(t_a)[1])
-            if f_b == 0.0 or f_a * f_b > 0.0:
-                return float(segment.solution(t_b)[1])
-            t = brentq(f, t_a, t_b, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
-            return float(segment.solution(t)[1])
-        return math.nan
+            if f_a >= 0.0:
+                return segment, t_a
+            if f_b <= 0.0:
+                return segment, t_b
+            return segment, brentq(f, t_a, t_b, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+        return None
+
+    def speed_at(self, s: float) -> float:
+        """ṡ of this branch at path position s (a branch is monotone in s), NaN outside it."""
+        found = self.time_at(s)
+        if found is None:
+            return math.nan
+        segment, t = found
+        return float(segment.solution(t)[1])
 
 
 @dataclass(frozen=True)
@@ -200,34 +206,39 @@ class PhaseIntegrator:
     # ----------------------------------------------------------------- one segment
     def _segment(
         self,
+        branch: Branch,
         t0: float,
         y0: np.ndarray,
         joint: int,
         sign: float,
-        direction: int,
-        s_end: float,
-        extra_events: list[tuple[str, Callable[[float, np.ndarray], float], int]],
+        extra_events: list[tuple[str, Callable[[float, float], float], int]],
     ):
-        evaluate, limit = self.evaluate, self.limit
-        others = [k for k in range(self.problem.dof) if k != joint]
-        memo: dict[tuple[float, float], tuple[float, np.ndarray]] = {}
+        """Integrate with ``joint`` held at ``sign`` × its limit until the first event.
 
-        def accel_and_torque(y: np.ndarray) -> tuple[float, np.ndarray]:
+        The state is (distance from the branch's origin, ṡ); d distance/dt = ṡ and
+        dṡ/dt = direction × s̈ in the branch's own time.
+        """
+        evaluate, limit, direction = self.evaluate, self.limit, branch.direction
+        origin = branch.origin
+        others = [k for k in range(self.problem.dof) if k != joint]
+        memo: dict[tuple[float, float], tuple[float, float, np.ndarray]] = {}
+
+        def state(y: np.ndarray) -> tuple[float, float, np.ndarray]:
+            """(s, s̈, joint torques) at the integrator's state y, cached per state."""
             key = (float(y[0]), float(y[1]))
             hit = memo.get(key)
             if hit is None:
-                s, sd = key
-                point = evaluate(min(max(s, 0.0), 1.0))
-                sdd = point.acceleration_at_bound(joint, sign, limit, sd)
-                hit = (sdd, point.torque(sdd, sd))
+                s = min(max(origin + direction * key[0], 0.0), 1.0)
+                point = evaluate(s)
+                sdd = point.acceleration_at_bound(joint, sign, limit, key[1])
+                hit = (s, sdd, point.torque(sdd, key[1]))
                 if len(memo) > 32:
                     memo.clear()
                 memo[key] = hit
             return hit
 
         def rhs(t: float, y: np.ndarray) -> list[float]:
-            sdd, _ = accel_and_torque(y)
-            return [direction * y[1], direction * sdd]
+            return [y[1], direction * state(y)[1]]
 
         events: list[Callable] = []
         labels: list[tuple[str, int, float]] = []
@@ -241,22 +252,23 @@ class PhaseIntegrator:
         for k in others:
             for bound_sign in (1.0, -1.0):
                 add(
-                    (lambda k, b: lambda t, y: limit[k] - b * accel_and_torque(y)[1][k])(k, bound_sign),
+                    (lambda k, b: lambda t, y: limit[k] - b * state(y)[2][k])(k, bound_sign),
                     ("torque", k, bound_sign),
                     -1,
                 )
-        add(lambda t, y: evaluate(min(max(y[0], 0.0), 1.0)).inertia[joint], ("inertia", joint, 0.0), 0)
+        add(lambda t, y: evaluate(state(y)[0]).inertia[joint], ("inertia", joint, 0.0), 0)
         for k in self.coulomb_joints:
             add(
-                (lambda k: lambda t, y: float(self.problem.path.dq_ds(np.array([y[0]]))[0, k]))(k),
+                (lambda k: lambda t, y: float(self.problem.path.dq_ds(np.array([state(y)[0]]))[0, k]))(k),
                 ("coulomb", k, 0.0),
                 0,
             )
-        add(lambda t, y: (y[0] - s_end) * direction, ("end", -1, 0.0), 1)
+        span = 1.0 - origin if direction == FORWARD else origin
+        add(lambda t, y: y[0] - span, ("end", -1, 0.0), 1)
         if direction == FORWARD:
             add(lambda t, y: y[1], ("stall", -1, 0.0), -1)
         for name, function, crossing in extra_events:
-            add(function, (name, -1, 0.0), crossing)
+            add((lambda f: lambda t, y: f(origin + direction * y[0], y[1]))(function), (name, -1, 0.0), crossing)
 
         result = solve_ivp(
             rhs,
@@ -269,50 +281,52 @@ class PhaseIntegrator:
             dense_output=True,
         )
         if result.status == -1:
-            s, sd = result.y[:, -1]
+            s, sd = branch.to_s(result.y[0, -1]), result.y[1, -1]
             raise BranchStop("integration", float(s), float(sd), f"integration failed at s={s:.9g}: {result.message}")
         fired = [(times[0], i) for i, times in enumerate(result.t_events) if len(times)]
         if not fired:
-            s, sd = result.y[:, -1]
+            s, sd = branch.to_s(result.y[0, -1]), result.y[1, -1]
             raise BranchStop("integration", float(s), float(sd), f"branch did not end within {self.settings.max_time} s")
         t_event, index = min(fired)
-        y_event = result.y_events[index][0]
-        return result.sol, float(t_event), np.asarray(y_event, dtype=float), labels[index]
+        y_event = np.asarray(result.y_events[index][0], dtype=float)
+        if labels[index][0] == "end":
+            y_event[0] = span  # land exactly on the end of the path
+        return result.sol, float(t_event), y_event, labels[index]
 
     # ----------------------------------------------------------------- a whole branch
     def branch(
         self,
         start: tuple[float, float],
         direction: int,
-        extra_events: list[tuple[str, Callable[[float, np.ndarray], float], int]] | None = None,
+        extra_events: list[tuple[str, Callable[[float, float], float], int]] | None = None,
         on_constraint_switch: Callable[[float, float, int, float, int], tuple[int, float]] | None = None,
     ) -> Branch:
         """Integrate from ``start`` = (s, ṡ) until s reaches the far end or an extra event fires.
 
-        ``on_constraint_switch(s, ṡ, joint, bound_sign, direction)`` decides what a torque
-        event means; by default the paper's rule (:meth:`paper_switch`).
+        ``extra_events`` are (name, g(s, ṡ), crossing direction); a branch ends at the first
+        zero of any of them. ``on_constraint_switch(s, ṡ, joint, bound_sign, direction)``
+        decides what a torque event means; by default the paper's rule (:meth:`paper_switch`).
         A stop that is not an extra event or the end is stored in ``Branch.stop``.
         """
         extra_events = extra_events or []
         decide = on_constraint_switch or self.paper_switch
-        branch = Branch(direction)
         s0, sd0 = start
-        s_end = 1.0 if direction == FORWARD else 0.0
+        branch = Branch(direction, float(s0))
         t = 0.0
-        y = np.array([s0, sd0], dtype=float)
+        y = np.array([0.0, sd0], dtype=float)
         try:
             joint, sign, _ = self.determining_joint(s0, sd0, direction)
             branch.switches.append({"kind": "start", "s": s0, "path_velocity": sd0, "t": 0.0, "joint": joint, "sign": sign})
             while True:
                 if len(branch.segments) >= self.settings.max_segments:
-                    raise BranchStop("segments", float(y[0]), float(y[1]), f"more than {self.settings.max_segments} segments")
-                sol, t_event, y_event, (kind, k, bound_sign) = self._segment(
-                    t, y, joint, sign, direction, s_end, extra_events
-                )
+                    s = float(branch.to_s(y[0]))
+                    raise BranchStop("segments", s, float(y[1]), f"more than {self.settings.max_segments} segments")
+                sol, t_event, y_event, (kind, k, bound_sign) = self._segment(branch, t, y, joint, sign, extra_events)
                 branch.segments.append(Segment(sol, t, t_event, joint, sign))
-                s, sd = float(y_event[0]), float(y_event[1])
+                s, sd = float(branch.to_s(y_event[0])), float(y_event[1])
                 zero_length = t_event - t <= 1e-12 * max(1.0, abs(t))
                 t, y = t_event, y_event
+                record = {"kind": kind, "s": s, "path_velocity": sd, "t": t}
                 if kind == "torque":
                     if zero_length:
                         # Two constraints keep handing over to each other: both are at their
@@ -321,23 +335,21 @@ class PhaseIntegrator:
                             "mvc", s, sd, f"reached the maximum-velocity curve at s={s:.9g} (path speed {sd:.6g})"
                         )
                     joint, sign = decide(s, sd, k, bound_sign, direction)
-                    branch.switches.append({"kind": "constraint", "s": s, "path_velocity": sd, "t": t, "joint": joint, "sign": sign})
+                    record["kind"] = "constraint"
                 elif kind == "inertia":
                     sign = -sign
-                    branch.switches.append({"kind": "inertia_sign", "s": s, "path_velocity": sd, "t": t, "joint": joint, "sign": sign})
+                    record["kind"] = "inertia_sign"
                 elif kind == "coulomb":
                     # Friction changed sign: step past the kink, then re-pick the tightest bound.
                     s_after = min(max(s + direction * 1e-12, 0.0), 1.0)
-                    new_joint, new_sign, _ = self.determining_joint(s_after, sd, direction)
-                    if (new_joint, new_sign) != (joint, sign):
-                        branch.switches.append({"kind": "coulomb", "s": s, "path_velocity": sd, "t": t, "joint": new_joint, "sign": new_sign})
-                    joint, sign = new_joint, new_sign
+                    joint, sign, _ = self.determining_joint(s_after, sd, direction)
                 elif kind == "stall":
-                    raise BranchStop("stall", s, sd, f"forward branch came to rest at s={s:.9g} before the end")
+                    raise BranchStop("stall", s, sd, f"came to rest at s={s:.9g} before the end")
                 else:  # the end of the path, or one of the caller's events
                     branch.end_s, branch.end_time = s, t
-                    branch.switches.append({"kind": kind, "s": s, "path_velocity": sd, "t": t, "joint": joint, "sign": sign})
+                    branch.switches.append({**record, "joint": joint, "sign": sign})
                     break
+                branch.switches.append({**record, "joint": joint, "sign": sign})
         except BranchStop as stop:
             branch.stop = stop
             branch.end_s, branch.end_time = stop.s, t
@@ -361,13 +373,6 @@ class PhaseIntegrator:
 
 
 # --------------------------------------------------------------------------- the profile
-def _segment_edges(segment: Segment, t_limit: float) -> np.ndarray:
-    """Integration-step boundaries of ``segment`` inside [t_start, min(t_end, t_limit)]."""
-    t_stop = min(segment.t_end, t_limit)
-    ts = np.asarray(segment.solution.ts)
-    return np.concatenate(([segment.t_start], ts[(ts > segment.t_start) & (ts < t_stop)], [t_stop]))
-
-
 def _cut_steps(edges: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Times that cut step i of ``edges`` into ``counts[i]`` equal pieces, and each time's step."""
     step = np.repeat(np.arange(edges.size - 1), counts)
@@ -377,19 +382,49 @@ def _cut_steps(edges: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.nd
     return np.concatenate((times, edges[-1:])), np.concatenate((step, [edges.size - 2]))
 
 
-def _interval_error(problem: PathProblem, s: np.ndarray, sd: np.ndarray, edges_s: np.ndarray, step: np.ndarray) -> np.ndarray:
-    """Estimated relative torque error of a constant-s̈ interval, per sample interval.
+@dataclass(frozen=True)
+class _Samples:
+    """Samples of one segment in branch order: distance, ṡ, the step of each, and s."""
+
+    distance: np.ndarray
+    path_velocity: np.ndarray
+    step: np.ndarray
+    s: np.ndarray
+
+
+def _samples(branch: Branch, segment: Segment, times: np.ndarray, step: np.ndarray) -> _Samples:
+    """Segment samples at ``times`` as consistent (s, ṡ) pairs.
+
+    s is rounded to a double; ṡ is moved to that rounded s along the curve
+    (ṡ² changes by d(ṡ²)/d(distance) × the rounding), so that neighbouring pairs stay
+    consistent even where the knots are closer than the spacing of doubles near s = 1.
+    Samples whose rounded s repeats the previous one are dropped.
+    """
+    distance, sd = np.asarray(segment.solution(times))
+    s = branch.to_s(distance)
+    keep = np.concatenate(([True], np.diff(s) * branch.direction > 0.0))
+    distance, sd, step, s = distance[keep], sd[keep], step[keep], s[keep]
+    if s.size > 1:
+        rounding = branch.direction * (s - branch.origin) - distance
+        slope = np.gradient(sd**2, distance)
+        sd = np.sqrt(np.maximum(sd**2 + slope * rounding, 0.0))
+    return _Samples(distance, sd, step, s)
+
+
+def _interval_error(problem: PathProblem, samples: _Samples, step_weight: np.ndarray) -> np.ndarray:
+    """Estimated relative torque error of each constant-s̈ interval between samples.
 
     Between two samples the time law replaces s̈(s) by its mean, which moves joint k's torque
     by up to ``|m_k| |Δs̈| / 2``; relative to the limit that is ``w |Δs̈| / 2`` with
-    ``w = max_k |m_k| / τmax_k`` (taken at the step's ends).
+    ``w = max_k |m_k| / τmax_k`` (taken per integration step).
     """
-    weight_at_edges = np.max(np.abs(problem.path_dynamics(edges_s).inertia) / problem.torque_limit, axis=1)
-    weight = np.maximum(weight_at_edges[:-1], weight_at_edges[1:])[np.minimum(step[:-1], weight_at_edges.size - 2)]
-    accel = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * np.diff(s))
+    # The same pairs the time law will use: rounded s, corrected ṡ.
+    accel = np.diff(samples.path_velocity**2) / (2.0 * np.diff(samples.s))
     jump = np.abs(np.diff(accel))
-    change = np.concatenate(([jump[0]], np.maximum(jump[:-1], jump[1:]), [jump[-1]])) if jump.size else np.zeros(accel.size)
-    return weight[: change.size] * change / 2.0
+    if not jump.size:
+        return np.zeros(accel.size)
+    change = np.concatenate(([jump[0]], np.maximum(jump[:-1], jump[1:]), [jump[-1]]))
+    return step_weight[samples.step[:-1]] * change / 2.0
 
 
 def _branch_samples(
@@ -401,54 +436,56 @@ def _branch_samples(
     ``tolerance`` of its limit (see :func:`_interval_error`); the error of an interval falls
     like its length, so a step whose error is E with k pieces gets ``k E / tolerance`` pieces.
     When that needs more than ``max_knots`` samples the tolerance is relaxed evenly.
-    Returns per-segment s and ṡ arrays and the largest remaining error estimate.
+    Returns per-segment s and ṡ arrays (in branch order) and the largest remaining error estimate.
     """
     probe = 8
     plans = []
     for segment in branch.segments:
         if segment.t_start >= t_limit:
             break
-        edges = _segment_edges(segment, t_limit)
+        edges = segment.steps(t_limit)
+        edge_s = np.clip(branch.to_s(np.asarray(segment.solution(edges))[0]), 0.0, 1.0)
+        edge_weight = np.max(np.abs(problem.path_dynamics(edge_s).inertia) / problem.torque_limit, axis=1)
+        step_weight = np.maximum(edge_weight[:-1], edge_weight[1:])
         counts = np.full(edges.size - 1, probe)
-        times, step = _cut_steps(edges, counts)
-        s, sd = np.asarray(segment.solution(times))
-        edges_s = np.asarray(segment.solution(edges))[0]
-        error = _interval_error(problem, s, sd, edges_s, step) if s.size > 2 else np.zeros(max(s.size - 1, 0))
+        samples = _samples(branch, segment, *_cut_steps(edges, counts))
+        error = _interval_error(problem, samples, step_weight) if samples.s.size > 1 else np.zeros(0)
         per_step = np.zeros(counts.size)
-        np.maximum.at(per_step, step[:-1][: error.size], error)
-        plans.append((segment, edges, edges_s, per_step * probe))
+        np.maximum.at(per_step, samples.step[:-1], error)
+        plans.append((segment, edges, step_weight, per_step * probe))
     needed = sum(float(np.sum(np.maximum(e / tolerance, 2.0))) for *_, e in plans)
     effective = tolerance * max(1.0, needed / max_knots)
     s_parts, sd_parts, worst = [], [], 0.0
-    for segment, edges, edges_s, error_per_unit in plans:
-        counts = np.maximum(np.ceil(error_per_unit / effective), 2).astype(int)
-        times, step = _cut_steps(edges, counts)
-        s, sd = np.asarray(segment.solution(times))
-        if s.size > 2:
-            worst = max(worst, float(np.max(_interval_error(problem, s, sd, edges_s, step))))
-        s_parts.append(s)
-        sd_parts.append(sd)
+    for segment, edges, step_weight, error_per_piece in plans:
+        counts = np.maximum(np.ceil(error_per_piece / effective), 2).astype(int)
+        samples = _samples(branch, segment, *_cut_steps(edges, counts))
+        if samples.s.size > 1:
+            worst = max(worst, float(np.max(_interval_error(problem, samples, step_weight), initial=0.0)))
+        s_parts.append(samples.s)
+        sd_parts.append(samples.path_velocity)
     return s_parts, sd_parts, worst
 
 
 def _merge_profile(forward: tuple[list, list], backward: tuple[list, list]) -> tuple[np.ndarray, np.ndarray]:
+    """One increasing profile from the forward samples and the (reversed) backward ones."""
     s = np.concatenate(forward[0] + [part[::-1] for part in backward[0][::-1]])
     sd = np.concatenate(forward[1] + [part[::-1] for part in backward[1][::-1]])
     # Segment ends and the switching point appear twice; keep strictly increasing s.
-    keep = np.concatenate(([True], np.diff(s) > 1e-14))
+    keep = np.concatenate(([True], np.diff(s) > 0.0))
     s, sd = s[keep], sd[keep]
     s[0], s[-1] = max(s[0], 0.0), min(s[-1], 1.0)
     return s, np.maximum(sd, 0.0)
 
 
 def _joint_intervals(problem: PathProblem, branch: Branch, t_limit: float) -> list[dict]:
+    """The determining joint along the used part of a branch, as s intervals."""
     names = problem.robot.joint_names
     rows = []
     for segment in branch.segments:
         if segment.t_start >= t_limit:
             break
-        t_stop = min(segment.t_end, t_limit)
-        s_a, s_b = float(segment.solution(segment.t_start)[0]), float(segment.solution(t_stop)[0])
+        ends = np.asarray(segment.solution([segment.t_start, min(segment.t_end, t_limit)]))[0]
+        s_a, s_b = (float(v) for v in branch.to_s(ends))
         rows.append(
             {
                 "s_from": min(s_a, s_b),
@@ -504,11 +541,11 @@ class SwitchingMethod:
             return Solution(Status.INFEASIBLE, f"end path speed is above the maximum-velocity curve: {backward.stop}", details=details)
         s_low = backward.s_range[0]
 
-        def meet(t: float, y: np.ndarray) -> float:
-            if y[0] < s_low:
+        def meet(s: float, sd: float) -> float:
+            if s < s_low:
                 return -1.0
-            other = backward.speed_at(min(float(y[0]), 1.0))
-            return float(y[1] - other) if np.isfinite(other) else -1.0
+            other = backward.speed_at(min(s, 1.0))
+            return float(sd - other) if np.isfinite(other) else -1.0
 
         forward = integrator.branch((0.0, problem.start_path_speed), FORWARD, extra_events=[("meet", meet, 1)])
         details["forward_switches"] = forward.switches
@@ -548,14 +585,5 @@ class SwitchingMethod:
     @staticmethod
     def _time_to_go(backward: Branch, s: float) -> float:
         """Backward-branch time τ at which it passes path position s."""
-        for segment in backward.segments:
-            s_a = float(segment.solution(segment.t_start)[0])
-            s_b = float(segment.solution(segment.t_end)[0])
-            if s_b <= s <= s_a:
-                f = lambda t: float(segment.solution(t)[0]) - s  # noqa: E731
-                if f(segment.t_end) == 0.0:
-                    return segment.t_end
-                if f(segment.t_start) == 0.0:
-                    return segment.t_start
-                return brentq(f, segment.t_start, segment.t_end, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=300)
-        return backward.end_time
+        found = backward.time_at(s)
+        return backward.end_time if found is None else float(found[1])

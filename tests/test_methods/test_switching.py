@@ -1,0 +1,114 @@
+"""The faithful switching method against independent references."""
+
+import numpy as np
+import pytest
+
+from bench.verify import verify
+from methods import MethodOptions, Status, get_method
+from reference import acceleration_bounds, gantry_model, phase_plane_reference
+from robots import PathProblem, SplinePath, with_drives
+from robots.catalog import load_model
+
+SWITCHING = get_method("switching")
+# The constant-s̈ time law errs by O(knot spacing); the 1e-6 torque target needs a knot
+# budget above the default one on the steeper of these problems.
+PRECISE = MethodOptions(extra={"max_profile_knots": 4_000_000})
+
+
+def solve(problem, options=PRECISE):
+    return SWITCHING.solve(problem, options)
+
+
+def assert_accepted(problem, solution, reference, gap=1e-6):
+    assert solution.status is Status.OK, solution.message
+    verdict = verify(problem, solution)
+    assert verdict.success, verdict.reason
+    assert verdict.max_torque_violation <= 1e-6
+    assert abs(verdict.duration - reference) / reference <= gap
+    # The dense profile reproduces the integrated duration.
+    assert abs(solution.details["time_law_duration"] - solution.details["integrated_duration"]) <= 1e-7
+    return verdict
+
+
+@pytest.mark.parametrize("armature", [0.0, 0.5])
+def test_point_mass_matches_closed_form(armature):
+    robot = with_drives("point_mass", load_model("point_mass"), armature=[armature])
+    problem = PathProblem("pm", robot, SplinePath(np.array([[-0.6], [0.4]])))
+    # Bang-bang over L = 1 m with a = F / (m + armature): T = 2 sqrt(L / a).
+    expected = 2.0 * np.sqrt(1.0 / (10.0 / (2.0 + armature)))
+    solution = solve(problem)
+    assert_accepted(problem, solution, expected)
+    assert solution.details["switching_point"]["s"] == pytest.approx(0.5, abs=1e-9)
+
+
+def test_pendulum_under_gravity_matches_phase_plane_reference():
+    robot = with_drives("pendulum", load_model("pendulum"))
+    problem = PathProblem("pendulum", robot, SplinePath(np.array([[-1.2], [1.0]])))
+    assert_accepted(problem, solve(problem), phase_plane_reference(problem))
+
+
+def test_determining_joint_changes_at_the_switching_point():
+    # Accelerating upward is limited by the lift (it also carries gravity); decelerating is
+    # limited by the slide. Straight path, so s̈ is constant on each branch: closed form.
+    masses, limits, rise, run = (2.0, 1.0), (40.0, 5.0), 0.5, 0.5
+    robot = with_drives("gantry", gantry_model(*masses, limits))
+    problem = PathProblem("gantry", robot, SplinePath(np.array([[0.0, 0.0], [rise, run]])))
+    gravity = (masses[0] + masses[1]) * 9.81
+    accelerate = min((limits[0] - gravity) / ((masses[0] + masses[1]) * rise), limits[1] / (masses[1] * run))
+    decelerate = min((limits[0] + gravity) / ((masses[0] + masses[1]) * rise), limits[1] / (masses[1] * run))
+    s_switch = decelerate / (accelerate + decelerate)
+    expected = np.sqrt(2 * s_switch / accelerate) + np.sqrt(2 * (1 - s_switch) / decelerate)
+    solution = solve(problem)
+    assert_accepted(problem, solution, expected)
+    joints = [row["joint"] for row in solution.details["determining_joint"]]
+    assert joints == ["lift", "slide"]
+    assert solution.details["switching_point"]["s"] == pytest.approx(s_switch, abs=1e-9)
+    assert expected == pytest.approx(phase_plane_reference(problem), rel=1e-9)  # the reference agrees
+
+
+@pytest.mark.parametrize("robot_name, waypoints", [("pendulum", [[-1.0], [0.8]]), ("point_mass", [[-0.5], [0.5]])])
+def test_viscous_friction_matches_phase_plane_reference(robot_name, waypoints):
+    robot = with_drives(robot_name, load_model(robot_name), armature=[0.05], viscous_friction=[1.5])
+    problem = PathProblem("viscous", robot, SplinePath(np.array(waypoints)))
+    no_friction = PathProblem("dry", with_drives(robot_name, load_model(robot_name), armature=[0.05]), problem.path)
+    verdict = assert_accepted(problem, solve(problem), phase_plane_reference(problem))
+    # Friction resists acceleration more than it helps braking here: the motion is slower.
+    assert verdict.duration > solve(no_friction).duration
+
+
+def test_reaching_the_maximum_velocity_curve_fails_with_where():
+    robot = with_drives("planar_2r", load_model("planar_2r"))
+    problem = PathProblem("mvc", robot, SplinePath(np.array([[-1.0, 0.0], [0.0, 2.0], [1.0, 0.0]])))
+    solution = solve(problem)
+    assert solution.status is Status.FAILED
+    assert solution.profile is None
+    assert "maximum-velocity curve at s=" in solution.message
+    # Independently: at the reported point the admissible interval of s̈ has (just) closed.
+    s = float(solution.message.split("s=")[1].split()[0])
+    sd = float(solution.message.split("path speed ")[1].rstrip(")"))
+    lower, upper = acceleration_bounds(problem, s, sd)
+    assert abs(upper - lower) <= 1e-6 * max(1.0, abs(upper))
+    lower, upper = acceleration_bounds(problem, s, sd * 1.001)
+    assert lower > upper  # slightly faster has no admissible acceleration at all
+
+
+def test_static_infeasibility_is_a_status_with_where():
+    robot = with_drives("pendulum", load_model("pendulum"), torque_limit=[2.0])
+    problem = PathProblem("weak", robot, SplinePath(np.array([[0.0], [2.0]])))
+    solution = solve(problem)
+    assert solution.status is Status.INFEASIBLE
+    assert "s=0.785" in solution.message and "hinge" in solution.message
+
+
+def test_profile_error_estimate_is_honest_and_first_order():
+    robot = with_drives("pendulum", load_model("pendulum"), armature=[0.05], viscous_friction=[1.5])
+    problem = PathProblem("viscous", robot, SplinePath(np.array([[-1.0], [0.8]])))
+    violations = []
+    for knots in (100_000, 400_000):
+        solution = solve(problem, MethodOptions(extra={"max_profile_knots": knots}))
+        verdict = verify(problem, solution)
+        estimate = solution.details["profile_error_estimate"]
+        assert verdict.max_torque_violation <= 1.5 * estimate
+        assert verdict.max_torque_violation >= 0.5 * estimate  # and not a loose bound either
+        violations.append(verdict.max_torque_violation)
+    assert violations[1] == pytest.approx(violations[0] / 4, rel=0.2)  # four times the knots
