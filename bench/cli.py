@@ -153,7 +153,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exit_request:  # argparse: --help, or a bad argument (one line, code 2)
+        return int(exit_request.code or 0)
     try:
         return args.handler(args)
     except (ProblemError, InputError) as error:

@@ -1,0 +1,89 @@
+"""The ``toppbench`` command line."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bench.cli import main
+
+PROBLEMS = Path(__file__).resolve().parents[2] / "bench" / "problems"
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_solve_prints_one_json_record_and_writes_the_trajectory(tmp_path, capsys):
+    out = tmp_path / "traj.csv"
+    code, stdout, _ = run(capsys, "solve", str(PROBLEMS / "pendulum.toml"), "--method", "switching",
+                          "--out", str(out), "--dt", "0.002")
+    assert code == 0
+    record = json.loads(stdout)
+    assert set(record) >= {"problem", "method", "grid", "status", "duration", "max_torque_violation",
+                           "boundary_error", "setup_s", "solve_s", "message"}
+    assert record["status"] == "ok" and record["verified"] is True and record["grid"] is None
+    assert record["max_torque_violation"] <= 1e-6
+    frame = pd.read_csv(out)
+    assert list(frame.columns) == ["t", "s", "sd", "sdd", "q_hinge", "dq_hinge", "ddq_hinge", "tau_hinge"]
+    assert frame["t"].iloc[0] == 0.0 and frame["t"].iloc[-1] == pytest.approx(record["duration"], rel=1e-9)
+    assert np.diff(frame["t"]).max() <= 0.002 + 1e-12
+    assert frame["s"].iloc[-1] == pytest.approx(1.0) and frame["sd"].iloc[-1] == pytest.approx(0.0, abs=1e-9)
+    assert np.abs(frame["tau_hinge"]).max() <= 8.0 * (1 + 1e-6)
+
+
+def test_solve_a_user_urdf(tmp_path, capsys):
+    for name in ("two_link.urdf", "two_link.toml"):
+        shutil.copy(PROBLEMS / name, tmp_path / name)
+    out = tmp_path / "arm.csv"
+    code, stdout, _ = run(capsys, "solve", str(tmp_path / "two_link.toml"), "--method", "switching", "--out", str(out))
+    record = json.loads(stdout)
+    assert code == 0 and record["verified"], record
+    columns = pd.read_csv(out, nrows=1).columns
+    assert [c for c in columns if c.startswith("tau_")] == ["tau_shoulder", "tau_elbow"]
+
+
+def test_a_method_failure_exits_1_with_the_reason(capsys):
+    code, stdout, _ = run(capsys, "solve", str(PROBLEMS / "planar_2r_mvc.toml"), "--method", "switching")
+    record = json.loads(stdout)
+    assert code == 1 and record["status"] == "failed" and not record["verified"]
+    assert "maximum-velocity curve at s=0.42" in record["message"]
+    assert record["duration"] is None
+
+
+def test_unknown_method_is_one_line_with_the_choices(capsys):
+    code, stdout, stderr = run(capsys, "solve", str(PROBLEMS / "pendulum.toml"), "--method", "magic")
+    assert code == 2 and stdout == ""
+    assert stderr.strip().splitlines() == ["toppbench: error: --method: unknown method 'magic' (valid methods: switching)"]
+
+
+def test_bad_option_values_exit_2(capsys):
+    for argv in (["--grid", "1"], ["--dt", "0"], ["--dt", "abc"]):
+        code, _, stderr = run(capsys, "solve", str(PROBLEMS / "pendulum.toml"), "--method", "switching", *argv)
+        assert code == 2 and len(stderr.strip().splitlines()) == 1
+
+
+def test_check_reports_static_feasibility(tmp_path, capsys):
+    code, stdout, _ = run(capsys, "check", str(PROBLEMS / "pendulum.toml"))
+    assert code == 0 and json.loads(stdout)["statically_feasible"] is True
+    weak = tmp_path / "weak.toml"
+    weak.write_text('[robot]\nname = "pendulum"\ntorque_limit = [2.0]\n[path]\nwaypoints = [[0.0], [2.0]]\n')
+    code, stdout, _ = run(capsys, "check", str(weak))
+    record = json.loads(stdout)
+    assert code == 1 and record["statically_feasible"] is False
+    assert record["worst_joint"] == "hinge" and record["worst_s"] == pytest.approx(np.pi / 4, abs=1e-3)
+
+
+def test_list_robots_and_methods(capsys):
+    code, stdout, _ = run(capsys, "list", "robots")
+    assert code == 0
+    rows = {line.split()[0]: line.split()[1] for line in stdout.strip().splitlines()[1:]}
+    assert rows["panda"] == "7" and rows["ur5"] == "6" and rows["point_mass"] == "1"
+    assert "[150, 150, 150, 28, 28, 28]" in stdout
+    code, stdout, _ = run(capsys, "list", "methods")
+    assert code == 0 and "switching" in stdout

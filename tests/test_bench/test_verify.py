@@ -1,0 +1,88 @@
+"""The verifier against profiles whose torques are known in closed form."""
+
+import numpy as np
+import pytest
+
+from bench.verify import Tolerances, verify
+from methods import PhaseProfile, Solution, Status
+from robots import PathProblem, SplinePath, with_drives
+from robots.catalog import load_model
+
+MASS, FORCE, LENGTH = 2.0, 10.0, 1.0
+
+
+@pytest.fixture
+def point_mass_problem():
+    robot = with_drives("point_mass", load_model("point_mass"))
+    return PathProblem("pm", robot, SplinePath(np.array([[-0.5], [0.5]])))
+
+
+def bang_bang(scale: float = 1.0, knots: int = 3) -> PhaseProfile:
+    """The closed-form optimum: ṡ² = 2 a s up to s = 1/2, then 2 a (1 - s); a = F / (m L)."""
+    s = np.linspace(0.0, 1.0, knots)
+    accel = FORCE / (MASS * LENGTH)
+    return PhaseProfile(s, scale * np.sqrt(2 * accel * np.minimum(s, 1 - s)))
+
+
+def test_accepts_the_closed_form_optimum(point_mass_problem):
+    verdict = verify(point_mass_problem, Solution(Status.OK, profile=bang_bang()))
+    assert verdict.success, verdict.reason
+    assert verdict.max_torque_violation < 1e-9
+    assert verdict.duration == pytest.approx(2 * np.sqrt(MASS * LENGTH / FORCE), rel=1e-12)
+    assert verdict.boundary_error == 0.0 and verdict.samples == 4000
+
+
+def test_reports_the_real_violation_of_a_too_fast_profile(point_mass_problem):
+    # 5 % more speed everywhere means 1.05² times the acceleration, so 10.25 % over the limit.
+    verdict = verify(point_mass_problem, bang_bang(scale=1.05))
+    assert not verdict.success
+    assert verdict.max_torque_violation == pytest.approx(1.05**2 - 1, rel=1e-9)
+    assert "torque violation 0.103 > 0.001" in verdict.reason
+
+
+def test_ignores_the_methods_status(point_mass_problem):
+    """A method claiming failure with a good profile is still verified; a claimed ok with none is not."""
+    assert verify(point_mass_problem, Solution(Status.FAILED, profile=bang_bang())).success
+    verdict = verify(point_mass_problem, Solution(Status.OK))
+    assert not verdict.success and verdict.reason == "no profile"
+
+
+def test_boundary_speed_and_coverage_are_checked(point_mass_problem):
+    s = np.linspace(0.0, 1.0, 5)
+    moving_at_the_end = PhaseProfile(s, np.full(5, 0.5))
+    verdict = verify(point_mass_problem, moving_at_the_end)
+    assert not verdict.success and verdict.boundary_error == pytest.approx(0.5)
+    short = PhaseProfile(np.array([0.0, 0.5, 0.9]), np.array([0.0, 1.0, 0.0]))
+    assert "does not cover" in verify(point_mass_problem, short).reason
+    assert "leaves s in [0, 1]" in verify(point_mass_problem, PhaseProfile(np.array([0.0, 1.1]), np.array([1.0, 0.0]))).reason
+
+
+def test_tolerance_is_named_and_used(point_mass_problem):
+    profile = bang_bang(scale=1.0004)  # 0.08 % over the limit
+    assert verify(point_mass_problem, profile).success
+    assert not verify(point_mass_problem, profile, Tolerances(torque_violation=1e-4)).success
+
+
+def test_samples_every_millisecond_on_long_motions(point_mass_problem):
+    slow = PhaseProfile(np.linspace(0.0, 1.0, 3), np.array([0.05, 0.05, 0.05]))  # 20 s
+    verdict = verify(point_mass_problem, Solution(Status.OK, profile=slow), Tolerances(boundary_speed=1.0))
+    assert verdict.samples == 20001
+
+
+def test_violation_between_knots_is_caught():
+    """Torques are recomputed between the profile's knots, where a coarse profile cuts corners."""
+    robot = with_drives("pendulum", load_model("pendulum"))
+    # A straight path symmetric about the horizontal, where gravity torque peaks mid-interval.
+    q0, q1 = 0.6, np.pi - 0.6
+    problem = PathProblem("p", robot, SplinePath(np.array([[q0], [q1]])))
+    gravity_knot = robot.gravity(np.array([q0]))[0]
+    gravity_peak = robot.gravity(np.array([np.pi / 2]))[0]
+    inertia = (1.0 * 0.5**2 / 3) * (q1 - q0)  # rod about its end, times dq/ds
+    # One interval of constant s̈ whose torque is exactly at the limit at both knots.
+    accel = (np.sign(gravity_peak) * 8.0 - gravity_knot) / inertia
+    start = 3.0
+    profile = PhaseProfile(np.array([0.0, 1.0]), np.sqrt([start**2, start**2 + 2 * accel]))
+    verdict = verify(problem, profile, Tolerances(boundary_speed=np.inf))
+    expected = (abs(inertia * accel + gravity_peak) - 8.0) / 8.0
+    assert expected > 0.1
+    assert verdict.max_torque_violation == pytest.approx(expected, rel=1e-5)
