@@ -1,0 +1,221 @@
+"""Direct transcription with CasADi + Ipopt (name ``casadi``).
+
+The convex-optimization TOPP of Verscheure et al. (IEEE TAC 54(10), 2009) on N uniform
+intervals of s, written with the path speed itself as the variable:
+
+* variables ``w_i = ṡ_i = √b_i >= 0`` at the N+1 gridpoints (b = ṡ² in Verscheure's
+  notation). With √b as the variable the viscous term p √b is the smooth p w, and nothing
+  is evaluated at a square root's singular point;
+* ``a_i = (w_i+1² − w_i²) / (2 Δs)``, the constant s̈ on interval i (so b_i+1 − b_i = 2 a_i Δs);
+* objective ``Σ 2 Δs / (w_i + w_i+1)``, the exact time of constant-s̈ intervals (the same time
+  law the verifier uses); Ipopt's interior point keeps every free w_i > 0, so no term is
+  ever 1/0 (only w_0 and w_N are fixed, by the boundary speeds);
+* torque constraints ``−1 <= (m a + n b + p √b + r + c) / τmax <= 1``, scaled by the limits,
+  at the collocation points chosen by the option ``discretization``:
+
+  - ``"endpoints"`` (default): each interval's torques at BOTH of its gridpoints, with that
+    interval's a and the gridpoint's own b. These are the points where the piecewise-constant
+    time law strays furthest from the continuous optimum, so the answer is feasible there by
+    construction and the verifier sees violations only from curvature between gridpoints (as
+    toppra's interpolation scheme). Conservative by O(Δs) in time.
+  - ``"midpoint"`` (Verscheure's choice): once per interval at its midpoint, with
+    b = (b_i + b_i+1)/2. Less conservative; violates by O(Δs) at the gridpoints.
+
+Viscous friction is modelled exactly by the p w term. It makes the problem NON-CONVEX (the
+convexity of Verscheure's formulation rests on the constraints being linear in (a, b)), so
+Ipopt returns a local solution.
+
+The NLP is built symbolically once per (dof, N, discretization) with every path coefficient,
+torque limit and boundary speed as a parameter, and cached: a second problem of the same
+shape reuses it. Building is timed as setup (with the coefficient evaluation); the Ipopt call
+is the solve. Ipopt prints nothing unless ``verbose``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from methods.base import MethodOptions, register
+from methods.solution import PhaseProfile, Solution, Status
+from robots.problem import PathProblem
+
+DISCRETIZATIONS = ("endpoints", "midpoint")
+
+# Ipopt return status -> our Status; anything else is 'failed' with Ipopt's word for it.
+IPOPT_STATUS = {
+    "Solve_Succeeded": Status.OK,
+    "Solved_To_Acceptable_Level": Status.OK,
+    "Infeasible_Problem_Detected": Status.INFEASIBLE,
+    "Maximum_Iterations_Exceeded": Status.FAILED,
+    "Maximum_CpuTime_Exceeded": Status.TIMEOUT,
+    "Maximum_WallTime_Exceeded": Status.TIMEOUT,
+    "Restoration_Failed": Status.FAILED,
+    "Error_In_Step_Computation": Status.FAILED,
+    "Not_Enough_Degrees_Of_Freedom": Status.ERROR,
+    "Invalid_Number_Detected": Status.ERROR,
+}
+
+
+@dataclass
+class _Nlp:
+    solver: Any
+    n_points: int
+    build_s: float
+    builds: int = 1
+
+
+_CACHE: dict[tuple, _Nlp] = {}
+BUILD_COUNT = {"count": 0}
+
+
+def _build(dof: int, grid: int, scheme: str, verbose: bool) -> _Nlp:
+    import casadi as ca
+
+    start = time.process_time()
+    n_points = 2 * grid if scheme == "endpoints" else grid
+    w = ca.SX.sym("w", grid + 1)
+    step = ca.SX.sym("ds")
+    inertia = ca.SX.sym("m", n_points, dof)
+    quadratic = ca.SX.sym("n", n_points, dof)
+    viscous = ca.SX.sym("p", n_points, dof)
+    offset = ca.SX.sym("r", n_points, dof)  # gravity plus Coulomb
+    inverse_limit = ca.SX.sym("inv_tau", 1, dof)
+    accel = (w[1:] ** 2 - w[:-1] ** 2) / (2.0 * step)
+    if scheme == "endpoints":
+        # Rows 2i and 2i+1: interval i at its left and right gridpoint.
+        a_at = ca.vertcat(*[accel[i // 2] for i in range(n_points)])
+        w_at = ca.vertcat(*[w[i // 2 + (i % 2)] for i in range(n_points)])
+        b_at = w_at**2
+    else:
+        a_at = accel
+        b_at = (w[:-1] ** 2 + w[1:] ** 2) / 2.0
+        w_at = ca.sqrt(b_at)
+    ones = ca.DM.ones(1, dof)
+    torque = inertia * (a_at @ ones) + quadratic * (b_at @ ones) + viscous * (w_at @ ones) + offset
+    scaled = torque * (ca.DM.ones(n_points, 1) @ inverse_limit)
+    constraints = ca.reshape(scaled.T, -1, 1)
+    objective = ca.sum1(2.0 * step / (w[:-1] + w[1:]))
+    parameters = ca.vertcat(
+        step,
+        ca.reshape(inertia, -1, 1),
+        ca.reshape(quadratic, -1, 1),
+        ca.reshape(viscous, -1, 1),
+        ca.reshape(offset, -1, 1),
+        inverse_limit.T,
+    )
+    options = {
+        "print_time": False,
+        "ipopt.print_level": 5 if verbose else 0,
+        "ipopt.sb": "yes",
+        "ipopt.max_iter": 3000,
+        "ipopt.tol": 1e-10,
+        "ipopt.acceptable_tol": 1e-7,
+        "ipopt.mu_strategy": "adaptive",
+    }
+    solver = ca.nlpsol("topp", "ipopt", {"x": w, "p": parameters, "f": objective, "g": constraints}, options)
+    BUILD_COUNT["count"] += 1
+    return _Nlp(solver, n_points, time.process_time() - start)
+
+
+def nlp_for(dof: int, grid: int, scheme: str, verbose: bool = False) -> tuple[_Nlp, bool]:
+    """The cached NLP for this shape, building it on first use: (nlp, built_now)."""
+    key = (dof, grid, scheme, verbose)
+    if key in _CACHE:
+        return _CACHE[key], False
+    _CACHE[key] = _build(dof, grid, scheme, verbose)
+    return _CACHE[key], True
+
+
+def _collocation_s(grid: int, scheme: str) -> np.ndarray:
+    s = np.linspace(0.0, 1.0, grid + 1)
+    if scheme == "endpoints":
+        return np.repeat(s, 2)[1:-1]  # 0, s1, s1, s2, s2, ..., 1: each interval's two ends
+    return (s[:-1] + s[1:]) / 2.0
+
+
+def _initial_speeds(problem: PathProblem, s: np.ndarray) -> np.ndarray:
+    """A slow bang-bang guess: half the smallest rest-to-rest acceleration the limits allow."""
+    dynamics = problem.path_dynamics(s)
+    spare = problem.torque_limit - np.abs(dynamics.gravity + dynamics.coulomb)
+    with np.errstate(divide="ignore"):
+        ratio = np.where(np.abs(dynamics.inertia) > 0.0, spare / np.abs(dynamics.inertia), np.inf)
+    accel = max(float(np.min(ratio)) * 0.5, 1e-6)
+    v0, v1 = problem.start_path_speed, problem.end_path_speed
+    up = np.sqrt(v0**2 + 2 * accel * s)
+    down = np.sqrt(v1**2 + 2 * accel * (1.0 - s))
+    return np.maximum(np.minimum(up, down), 1e-3)
+
+
+@register("casadi")
+class CasadiMethod:
+    """Direct transcription on a grid of N intervals, solved by Ipopt through CasADi.
+
+    Options: ``grid`` (N, default 100); ``extra``: ``discretization`` (``"endpoints"``
+    default, or ``"midpoint"``), ``warm_start`` (a :class:`PhaseProfile` to start Ipopt
+    from, e.g. another method's answer, interpolated onto the grid).
+    """
+
+    name = "casadi"
+    uses_grid = True
+
+    def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
+        scheme = options.get("discretization", "endpoints")
+        if scheme not in DISCRETIZATIONS:
+            raise ValueError(f"discretization: unknown scheme {scheme!r} (valid: {', '.join(DISCRETIZATIONS)})")
+        grid = 100 if options.grid is None else int(options.grid)
+        start = time.process_time()
+        static = problem.static_check()
+        if not static.feasible:
+            # Presolve: no parameterization exists; Ipopt would only confirm it slowly.
+            return Solution(Status.INFEASIBLE, f"statically infeasible: {static.reason()}",
+                            setup_s=time.process_time() - start)
+        nlp, built = nlp_for(problem.dof, grid, scheme, options.verbose)
+        s_grid = np.linspace(0.0, 1.0, grid + 1)
+        d = problem.path_dynamics(_collocation_s(grid, scheme))
+        parameters = np.concatenate(
+            (
+                [1.0 / grid],
+                d.inertia.ravel(order="F"),
+                d.quadratic.ravel(order="F"),
+                d.viscous.ravel(order="F"),
+                (d.gravity + d.coulomb).ravel(order="F"),
+                1.0 / problem.torque_limit,
+            )
+        )
+        warm = options.get("warm_start", None)
+        if warm is not None:
+            guess = np.interp(s_grid, warm.s, warm.path_velocity)
+        else:
+            guess = _initial_speeds(problem, s_grid)
+        lower = np.zeros(grid + 1)
+        upper = np.full(grid + 1, np.inf)
+        lower[0] = upper[0] = problem.start_path_speed
+        lower[-1] = upper[-1] = problem.end_path_speed
+        guess = np.clip(guess, lower, np.where(np.isfinite(upper), upper, guess))
+        setup_s = time.process_time() - start
+        start = time.process_time()
+        result = nlp.solver(x0=guess, p=parameters, lbx=lower, ubx=upper, lbg=-1.0, ubg=1.0)
+        solve_s = time.process_time() - start
+        stats = nlp.solver.stats()
+        return_status = str(stats.get("return_status", "unknown"))
+        status = IPOPT_STATUS.get(return_status, Status.FAILED)
+        details = {
+            "discretization": scheme,
+            "iterations": int(stats.get("iter_count", -1)),
+            "return_status": return_status,
+            "nlp_built": built,
+            "nlp_build_s": nlp.build_s if built else 0.0,
+            "warm_start": warm is not None,
+        }
+        speeds = np.maximum(np.asarray(result["x"], dtype=float).ravel(), 0.0)
+        profile = None
+        if np.all(np.isfinite(speeds)) and np.all(speeds[:-1] + speeds[1:] > 0.0):
+            profile = PhaseProfile(s_grid, speeds)
+        message = "" if status is Status.OK else f"Ipopt: {return_status}"
+        if status is Status.OK and return_status != "Solve_Succeeded":
+            message = f"Ipopt: {return_status}"
+        return Solution(status, message, profile, setup_s, solve_s, details)
