@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install test clean
+.PHONY: install test bench clean
 
 install: $(STAMP)
 
@@ -17,6 +17,14 @@ $(STAMP): pyproject.toml
 # pytest exits 5 when it collected no test; make treats any non-zero exit as failure.
 test: $(STAMP)
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 $(PY) -m pytest -q
+
+# The default suite on two worker processes, then its report and figures under results/default/.
+bench: $(STAMP)
+	@start=$$(date +%s); \
+	$(VENV)/bin/toppbench run --suite default --jobs 2 && \
+	$(VENV)/bin/toppbench plot --suite default && \
+	$(VENV)/bin/toppbench report --suite default && \
+	echo "make bench: total $$(( $$(date +%s) - start )) s"
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

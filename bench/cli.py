@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import sys
+import time
 import traceback
 from typing import Sequence
 
@@ -122,6 +123,80 @@ def command_list(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _suite(args: argparse.Namespace):
+    from bench.suite import load_suite
+
+    return load_suite(args.suite)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value
+
+
+def command_run(args: argparse.Namespace) -> int:
+    import importlib
+
+    from bench.runner import run_suite
+
+    for module in args.plugin:  # extra methods must be registered before the suite names them
+        try:
+            importlib.import_module(module)
+        except ImportError as error:
+            raise InputError(f"--plugin: cannot import {module!r}: {error}") from None
+    suite = _suite(args)
+    if args.only_method is not None and args.only_method not in {m.name for m in suite.methods}:
+        raise InputError(f"--only-method: {args.only_method!r} is not in suite {suite.name} "
+                         f"(its methods: {', '.join(m.name for m in suite.methods)})")
+    if args.only_problem is not None and args.only_problem not in {p.name for p in suite.problems}:
+        raise InputError(f"--only-problem: {args.only_problem!r} is not in suite {suite.name}")
+    start = time.monotonic()
+    file = run_suite(suite, args.results, jobs=args.jobs, rerun=args.rerun, only_method=args.only_method,
+                     only_problem=args.only_problem, timeout=args.timeout, plugins=args.plugin,
+                     compute_references=not args.no_references)
+    print(f"results: {file} ({time.monotonic() - start:.1f} s wall)")
+    return EXIT_OK
+
+
+def command_reference(args: argparse.Namespace) -> int:
+    from bench.reference import ReferenceTable, reference_tasks
+    from bench.runner import results_dir, run_tasks
+
+    suite = _suite(args)
+    directory = results_dir(suite, args.results)
+    file = directory / "reference.csv"
+    if args.rerun and file.exists():
+        file.unlink()
+    table = ReferenceTable(file)
+    missing = [p for p in suite.problems if not table.has(p.name)]
+    start = time.monotonic()
+    run_tasks(reference_tasks(missing), lambda task, row: (table.append(row), print(
+        f"{row['problem']}: {row.get('reference_duration')} confirmed={row.get('confirmed')} {row.get('source', '')}",
+        flush=True)), jobs=args.jobs, timeout=args.timeout)
+    print(f"references: {file} ({len(missing)} computed, {time.monotonic() - start:.1f} s wall)")
+    return EXIT_OK
+
+
+def command_report(args: argparse.Namespace) -> int:
+    from bench.report import write_report
+
+    print(f"report: {write_report(_suite(args), args.results)}")
+    return EXIT_OK
+
+
+def command_plot(args: argparse.Namespace) -> int:
+    from bench.plots import write_plots
+
+    files = write_plots(_suite(args), args.results)
+    print(f"plots: {len(files)} files in {files[0].parent if files else '-'}")
+    return EXIT_OK
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit code 2
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
@@ -145,6 +220,36 @@ def build_parser() -> argparse.ArgumentParser:
     check = commands.add_parser("check", help="validate a problem file and check static feasibility")
     check.add_argument("file", help="problem file (TOML)")
     check.set_defaults(handler=command_check)
+
+    def suite_options(command, timeout_default):
+        command.add_argument("--suite", default="default", help="suite name (bench/suites/) or .toml file (default: default)")
+        command.add_argument("--results", default="results", help="results root directory (default: results)")
+        command.add_argument("--jobs", type=_positive_int, default=2, help="worker processes (default 2)")
+        command.add_argument("--timeout", type=_positive_float, default=timeout_default, help="seconds per case")
+
+    run = commands.add_parser("run", help="solve every case of a suite with every method and verify")
+    suite_options(run, None)
+    run.add_argument("--rerun", action="store_true", help="solve cases again that already have a row")
+    run.add_argument("--only-method", help="only this method")
+    run.add_argument("--only-problem", help="only this problem")
+    run.add_argument("--plugin", action="append", default=[], help="import this module in the workers (extra methods)")
+    run.add_argument("--no-references", action="store_true", help="do not compute missing reference optima first")
+    run.set_defaults(handler=command_run)
+
+    reference = commands.add_parser("reference", help="compute the reference optima of a suite's problems")
+    suite_options(reference, 900.0)
+    reference.add_argument("--rerun", action="store_true", help="recompute every reference")
+    reference.set_defaults(handler=command_reference)
+
+    report = commands.add_parser("report", help="write results/<suite>/README.md from the result rows")
+    report.add_argument("--suite", default="default")
+    report.add_argument("--results", default="results")
+    report.set_defaults(handler=command_report)
+
+    plot = commands.add_parser("plot", help="write the figures under results/<suite>/plots/")
+    plot.add_argument("--suite", default="default")
+    plot.add_argument("--results", default="results")
+    plot.set_defaults(handler=command_plot)
 
     listing = commands.add_parser("list", help="list catalog robots or methods")
     listing.add_argument("what", choices=("robots", "methods"))

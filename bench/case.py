@@ -1,0 +1,95 @@
+"""Solving one case where it runs (a worker process): problem rebuild, solve, verify, row.
+
+A task is a plain dict so it pickles to any executor; the problem travels as its validated
+mapping and is rebuilt (and cached) in the worker.
+"""
+
+from __future__ import annotations
+
+import math
+import traceback
+from typing import Any, Mapping
+
+from bench.problem_file import problem_from_mapping
+from bench.suite import Case, grid_label
+from bench.verify import DEFAULT_TOLERANCES, verify
+from methods.base import MethodOptions, get_method
+from methods.solution import Solution, Status
+
+_PROBLEMS: dict[tuple[str, str], Any] = {}
+
+
+def task_of(case: Case, reference: float | None) -> dict[str, Any]:
+    p = case.problem
+    return {
+        "kind": "case",
+        "problem": p.name,
+        "spec": dict(p.spec),
+        "base_dir": p.base_dir,
+        "robot": p.robot,
+        "path": p.path_label,
+        "variant": p.variant,
+        "method": case.method,
+        "grid": case.grid,
+        "repeat": case.repeat,
+        "options": dict(case.options),
+        "reference": reference,
+    }
+
+
+def problem_of(task: Mapping[str, Any]):
+    key = (task["problem"], repr(sorted(task["spec"].items())))
+    if key not in _PROBLEMS:
+        _PROBLEMS[key] = problem_from_mapping(task["spec"], task["base_dir"], default_name=task["problem"])
+    return _PROBLEMS[key]
+
+
+def base_row(task: Mapping[str, Any], dof: int | None = None) -> dict[str, Any]:
+    return {
+        "problem": task["problem"],
+        "robot": task["robot"],
+        "dof": dof,
+        "path": task["path"],
+        "variant": task["variant"],
+        "method": task["method"],
+        "grid": grid_label(task["grid"]),
+        "repeat": task["repeat"],
+        "reference_duration": task.get("reference"),
+    }
+
+
+def failure_row(task: Mapping[str, Any], status: Status, message: str) -> dict[str, Any]:
+    """The row of a case that produced no answer (crash, timeout)."""
+    return {**base_row(task), "status": status.value, "verified": False, "message": message}
+
+
+def solve_case(task: Mapping[str, Any]) -> dict[str, Any]:
+    """Solve and verify one case; a method exception becomes an ``error`` row."""
+    problem = problem_of(task)
+    method = get_method(task["method"])
+    options = MethodOptions(grid=task["grid"], extra=task["options"])
+    try:
+        solution = method.solve(problem, options)
+    except Exception as error:  # one row, not the run
+        frame = traceback.extract_tb(error.__traceback__)[-1]
+        solution = Solution(Status.ERROR, f"{type(error).__name__}: {error} ({frame.filename}:{frame.lineno})")
+    verdict = verify(problem, solution, DEFAULT_TOLERANCES)
+    reference = task.get("reference")
+    duration = verdict.duration if solution.profile is not None else math.nan
+    gap = (duration - reference) / reference if reference and math.isfinite(duration) else math.nan
+    details = solution.details or {}
+    return {
+        **base_row(task, problem.dof),
+        "status": solution.status.value,
+        "verified": bool(verdict.success),
+        "duration": duration,
+        "gap": gap,
+        "max_torque_violation": verdict.max_torque_violation,
+        "boundary_error": verdict.boundary_error,
+        "setup_s": solution.setup_s,
+        "solve_s": solution.solve_s,
+        "iterations": details.get("iterations"),
+        "switch_count": details.get("switch_count"),
+        "message": solution.message,
+        "verifier_message": verdict.reason,
+    }

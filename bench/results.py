@@ -1,0 +1,139 @@
+"""Result rows: one tidy row per (problem, method, grid, repeat), appended to a CSV as it lands.
+
+The file is written one flushed (and fsync'ed) line per finished case, so a run that is killed
+loses at most the case in flight; :func:`load_rows` repairs a torn last line before reading.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+from pathlib import Path as FilePath
+from typing import Any, Iterable, Mapping
+
+import pandas as pd
+
+COLUMNS = (
+    "problem",
+    "robot",
+    "dof",
+    "path",
+    "variant",
+    "method",
+    "grid",
+    "repeat",
+    "status",
+    "verified",
+    "duration",
+    "reference_duration",
+    "gap",
+    "max_torque_violation",
+    "boundary_error",
+    "setup_s",
+    "solve_s",
+    "iterations",
+    "switch_count",
+    "message",
+    "verifier_message",
+)
+KEY = ("problem", "method", "grid", "repeat")
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "True" if value else "False"
+    if isinstance(value, float):
+        return "" if not math.isfinite(value) else repr(value)
+    return str(value).replace("\n", " ")
+
+
+def repair(file: FilePath) -> int:
+    """Cut a torn last line (no trailing newline) off ``file``; returns the bytes removed."""
+    if not file.exists():
+        return 0
+    data = file.read_bytes()
+    if not data or data.endswith(b"\n"):
+        return 0
+    cut = data.rfind(b"\n") + 1
+    with file.open("r+b") as handle:
+        handle.truncate(cut)
+    return len(data) - cut
+
+
+def load_rows(file: FilePath) -> pd.DataFrame:
+    """All complete rows of a results CSV (empty frame with the schema if there is none)."""
+    file = FilePath(file)
+    repair(file)
+    if not file.exists() or file.stat().st_size == 0:
+        return pd.DataFrame(columns=list(COLUMNS))
+    frame = pd.read_csv(file, dtype={"grid": str, "message": str, "verifier_message": str}, keep_default_na=False,
+                        na_values={c: [""] for c in COLUMNS if c not in ("grid", "message", "verifier_message", "path")})
+    frame["grid"] = frame["grid"].fillna("").astype(str)
+    for column in ("message", "verifier_message", "path"):
+        frame[column] = frame[column].fillna("").astype(str)
+    frame["verified"] = frame["verified"].astype(str) == "True"
+    return frame
+
+
+def row_key(row: Mapping[str, Any]) -> tuple[str, str, str, int]:
+    grid = row.get("grid")
+    grid = "" if grid is None or (isinstance(grid, float) and math.isnan(grid)) else str(grid)
+    if grid.endswith(".0"):
+        grid = grid[:-2]
+    return (str(row["problem"]), str(row["method"]), grid, int(row["repeat"]))
+
+
+class ResultsFile:
+    """Appends rows to ``file``; knows which case keys are already there."""
+
+    def __init__(self, file: FilePath) -> None:
+        self.file = FilePath(file)
+        self.file.parent.mkdir(parents=True, exist_ok=True)
+        repair(self.file)
+        if not self.file.exists() or self.file.stat().st_size == 0:
+            with self.file.open("w", newline="") as handle:
+                csv.writer(handle).writerow(COLUMNS)
+        self.keys = {row_key(row) for _, row in load_rows(self.file).iterrows()}
+
+    def has(self, key: tuple[str, str, str, int]) -> bool:
+        return key in self.keys
+
+    def drop(self, keys: Iterable[tuple[str, str, str, int]]) -> int:
+        """Remove the rows with these keys (for --rerun); returns how many went."""
+        keys = set(keys)
+        frame = load_rows(self.file)
+        if frame.empty:
+            return 0
+        keep = [row_key(row) not in keys for _, row in frame.iterrows()]
+        removed = len(frame) - sum(keep)
+        if removed:
+            temporary = self.file.with_suffix(".tmp")
+            frame[keep].to_csv(temporary, index=False, columns=list(COLUMNS))
+            os.replace(temporary, self.file)
+            self.keys -= keys
+        return removed
+
+    def reorder(self, order: Iterable[tuple[str, str, str, int]]) -> None:
+        """Rewrite the file with its rows in ``order`` (rows not listed keep their place at the end)."""
+        frame = load_rows(self.file)
+        if frame.empty:
+            return
+        rank = {key: i for i, key in enumerate(order)}
+        keys = [row_key(row) for _, row in frame.iterrows()]
+        frame = frame.assign(_rank=[rank.get(k, len(rank) + i) for i, k in enumerate(keys)]).sort_values("_rank", kind="stable")
+        temporary = self.file.with_suffix(".tmp")
+        frame.drop(columns="_rank").to_csv(temporary, index=False, columns=list(COLUMNS))
+        os.replace(temporary, self.file)
+
+    def append(self, row: Mapping[str, Any]) -> None:
+        buffer = io.StringIO()
+        csv.writer(buffer).writerow([_cell(row.get(column)) for column in COLUMNS])
+        with self.file.open("a", newline="") as handle:
+            handle.write(buffer.getvalue())
+            handle.flush()
+            os.fsync(handle.fileno())
+        self.keys.add(row_key(row))

@@ -1,0 +1,243 @@
+"""Benchmark suites (TOML): problems and method × grid combinations.
+
+A suite file::
+
+    name = "quick"                      # optional, default: the file stem
+    repeats = 1                         # optional: solves per case (timing repeats)
+    timeout = 120                       # optional: seconds per case
+    [[problems]]                        # inline, with the problem-file fields
+    name = "pendulum_swing"
+    robot = { name = "pendulum" }
+    path = { waypoints = [[-1.0], [1.0]] }
+    [[problems]]
+    file = "../problems/two_link.toml"  # or a problem file, relative to the suite
+    [[generate]]                        # or robot × seeded random paths × drive variants
+    robots = ["ur5", "panda"]
+    paths = 2                           # seeds seed, seed+1, ...
+    seed = 0
+    waypoints = 5
+    range_fraction = 0.5
+    variants = ["rigid", "drives"]      # names from [variants]
+    [variants.drives]                   # robot-table fields added to the generated problems
+    armature = 0.1
+    viscous_friction = 0.5
+    [[methods]]
+    name = "toppra"
+    grids = [100, 1000]                 # grid methods; integration methods take none
+    options = { discretization = "interpolation" }
+
+Every problem is validated when the suite is loaded; mistakes raise
+:class:`bench.problem_file.ProblemError` naming the suite file and the field.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path as FilePath
+from typing import Any, Mapping
+
+from bench.problem_file import ProblemError, problem_from_mapping, read_problem_file
+from methods.base import get_method, method_names
+
+SUITES_DIR = FilePath(__file__).resolve().parent / "suites"
+SUITE_KEYS = ("generate", "methods", "name", "problems", "repeats", "timeout", "variants")
+GENERATE_KEYS = ("paths", "range_fraction", "robots", "seed", "variants", "waypoints")
+METHOD_KEYS = ("grids", "name", "options")
+RIGID = "rigid"
+
+
+@dataclass(frozen=True)
+class ProblemEntry:
+    """A suite problem as a validated mapping, rebuilt in each worker.
+
+    ``variant`` names the drive variant ('rigid' when the robot has no drive terms).
+    """
+
+    name: str
+    spec: Mapping[str, Any]
+    base_dir: str
+    robot: str
+    path_label: str
+    variant: str
+
+
+@dataclass(frozen=True)
+class MethodEntry:
+    name: str
+    grids: tuple[int | None, ...]
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One (problem, method, grid, repeat) to solve; ``key`` identifies its result row."""
+
+    problem: ProblemEntry
+    method: str
+    grid: int | None
+    repeat: int
+    options: Mapping[str, Any]
+
+    @property
+    def key(self) -> tuple[str, str, str, int]:
+        return (self.problem.name, self.method, grid_label(self.grid), self.repeat)
+
+
+def grid_label(grid: int | None) -> str:
+    return "" if grid is None else str(int(grid))
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    file: str
+    problems: tuple[ProblemEntry, ...]
+    methods: tuple[MethodEntry, ...]
+    repeats: int = 1
+    timeout: float = 120.0
+
+    def cases(self, only_method: str | None = None, only_problem: str | None = None) -> list[Case]:
+        """Every case in a stable order: problems as listed, then methods, grids, repeats."""
+        out = []
+        for problem in self.problems:
+            if only_problem is not None and problem.name != only_problem:
+                continue
+            for method in self.methods:
+                if only_method is not None and method.name != only_method:
+                    continue
+                for grid in method.grids:
+                    for repeat in range(self.repeats):
+                        out.append(Case(problem, method.name, grid, repeat, dict(method.options)))
+        return out
+
+
+def _fail(file: FilePath, message: str) -> ProblemError:
+    return ProblemError(f"{file}: {message}")
+
+
+def _keys(table: Mapping[str, Any], allowed: tuple[str, ...], where: str, file: FilePath) -> None:
+    for key in sorted(table):
+        if key not in allowed:
+            raise _fail(file, f"{where}{key}: unknown key (valid keys: {', '.join(allowed)})")
+
+
+def _positive_int(value: Any, where: str, file: FilePath, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise _fail(file, f"{where}: expected an integer >= {minimum}, got {value!r}")
+    return value
+
+
+def _problem(spec: Mapping[str, Any], base_dir: FilePath, file: FilePath, where: str, default_name: str,
+             path_label: str, variant: str) -> ProblemEntry:
+    try:
+        problem = problem_from_mapping(spec, base_dir, default_name=default_name)
+    except ProblemError as error:
+        raise _fail(file, f"{where}: {error}") from error
+    robot_table = spec.get("robot", {})
+    has_drives = problem.robot.has_viscous_friction or problem.robot.has_coulomb_friction or bool(
+        (problem.robot.armature != 0.0).any()
+    )
+    name = spec.get("name", default_name)
+    robot = robot_table.get("name") or FilePath(str(robot_table.get("urdf", "urdf"))).stem
+    return ProblemEntry(name, dict(spec), str(base_dir), robot, path_label,
+                        variant if variant else ("drives" if has_drives else RIGID))
+
+
+def load_suite(name_or_file: str) -> Suite:
+    """A suite by name (``bench/suites/<name>.toml``) or by file path.
+
+    Raises
+    ------
+    ProblemError
+        The file and the first invalid field, in one line.
+    """
+    file = FilePath(name_or_file)
+    if not file.suffix:
+        file = SUITES_DIR / f"{name_or_file}.toml"
+        if not file.is_file():
+            known = ", ".join(sorted(p.stem for p in SUITES_DIR.glob("*.toml")))
+            raise ProblemError(f"--suite: unknown suite {name_or_file!r} (built-in suites: {known}; or give a .toml file)")
+    spec, base_dir = read_problem_file(file)
+    _keys(spec, SUITE_KEYS, "", file)
+    name = spec.get("name", file.stem)
+    repeats = _positive_int(spec.get("repeats", 1), "repeats", file)
+    timeout = spec.get("timeout", 120.0)
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or timeout <= 0:
+        raise _fail(file, f"timeout: expected seconds > 0, got {timeout!r}")
+    variants = spec.get("variants", {})
+    if not isinstance(variants, Mapping):
+        raise _fail(file, "variants: expected a table of named robot-field tables")
+    problems: list[ProblemEntry] = []
+    for index, entry in enumerate(spec.get("problems", [])):
+        where = f"problems[{index}]"
+        if not isinstance(entry, Mapping):
+            raise _fail(file, f"{where}: expected a table")
+        if "file" in entry:
+            if set(entry) - {"file"}:
+                raise _fail(file, f"{where}: a problem given by 'file' takes no other keys")
+            problem_file = (base_dir / str(entry["file"])).resolve()
+            inner, inner_dir = read_problem_file(problem_file)
+            problems.append(_problem(inner, inner_dir, file, where, problem_file.stem, "file", ""))
+        else:
+            problems.append(_problem(entry, base_dir, file, where, f"problem{index}", "inline", ""))
+    for index, entry in enumerate(spec.get("generate", [])):
+        where = f"generate[{index}]"
+        if not isinstance(entry, Mapping):
+            raise _fail(file, f"{where}: expected a table")
+        _keys(entry, GENERATE_KEYS, f"{where}.", file)
+        robots = entry.get("robots")
+        if not isinstance(robots, list) or not robots:
+            raise _fail(file, f"{where}.robots: expected a list of catalog robot names")
+        paths = _positive_int(entry.get("paths", 1), f"{where}.paths", file)
+        seed = _positive_int(entry.get("seed", 0), f"{where}.seed", file, minimum=0)
+        count = _positive_int(entry.get("waypoints", 5), f"{where}.waypoints", file, minimum=2)
+        fraction = entry.get("range_fraction", 0.5)
+        variant_names = entry.get("variants", [RIGID])
+        for variant in variant_names:
+            if variant != RIGID and variant not in variants:
+                valid = ", ".join([RIGID, *sorted(variants)])
+                raise _fail(file, f"{where}.variants: unknown variant {variant!r} (valid: {valid})")
+        for robot in robots:
+            for k in range(paths):
+                for variant in variant_names:
+                    robot_table = {"name": robot, **(dict(variants[variant]) if variant != RIGID else {})}
+                    problem_name = f"{robot}-s{seed + k}-{variant}"
+                    problem_spec = {
+                        "name": problem_name,
+                        "robot": robot_table,
+                        "path": {"random": {"seed": seed + k, "waypoints": count, "range_fraction": fraction}},
+                    }
+                    problems.append(_problem(problem_spec, base_dir, file, f"{where} ({problem_name})",
+                                             problem_name, f"random seed {seed + k}", variant))
+    seen: set[str] = set()
+    for problem in problems:
+        if problem.name in seen:
+            raise _fail(file, f"problems: the name {problem.name!r} is used twice")
+        seen.add(problem.name)
+    methods: list[MethodEntry] = []
+    for index, entry in enumerate(spec.get("methods", [])):
+        where = f"methods[{index}]"
+        if not isinstance(entry, Mapping) or "name" not in entry:
+            raise _fail(file, f"{where}: expected a table with a 'name'")
+        _keys(entry, METHOD_KEYS, f"{where}.", file)
+        if entry["name"] not in method_names():
+            raise _fail(file, f"{where}.name: unknown method {entry['name']!r} (valid methods: {', '.join(method_names())})")
+        method = get_method(entry["name"])
+        if method.uses_grid:
+            grids = entry.get("grids", [100])
+            if not isinstance(grids, list) or not grids:
+                raise _fail(file, f"{where}.grids: expected a list of integers >= 2")
+            grids = tuple(_positive_int(g, f"{where}.grids", file, minimum=2) for g in grids)
+        else:
+            if "grids" in entry:
+                raise _fail(file, f"{where}.grids: {entry['name']} is an integration method and takes no grid")
+            grids = (None,)
+        options = entry.get("options", {})
+        if not isinstance(options, Mapping):
+            raise _fail(file, f"{where}.options: expected a table")
+        methods.append(MethodEntry(entry["name"], grids, dict(options)))
+    if not problems:
+        raise _fail(file, "problems: the suite has no problem (give [[problems]] or [[generate]])")
+    if not methods:
+        raise _fail(file, "methods: the suite has no method (give [[methods]])")
+    return Suite(name, str(file), tuple(problems), tuple(methods), repeats, float(timeout))

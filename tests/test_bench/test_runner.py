@@ -1,0 +1,125 @@
+"""The runner: crashes and hangs cost one row, killed runs resume without loss or duplicates."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import toy_methods  # noqa: F401  (registers the test-only methods here too)
+from bench.cli import main
+from bench.results import load_rows
+from bench.runner import run_suite
+from bench.suite import load_suite
+
+TESTS = Path(__file__).resolve().parents[1]
+PENDULUM = 'robot = { name = "pendulum" }\npath = { waypoints = [[-1.0], [1.0]] }\n'
+
+
+def write_suite(tmp_path, methods, name="mini", timeout=60):
+    text = f'name = "{name}"\ntimeout = {timeout}\n[[problems]]\nname = "swing"\n{PENDULUM}'
+    text += '[[problems]]\nname = "swing2"\nrobot = { name = "pendulum" }\npath = { waypoints = [[-0.5], [1.2]] }\n'
+    for method in methods:
+        text += f"[[methods]]\n{method}\n"
+    file = tmp_path / f"{name}.toml"
+    file.write_text(text)
+    return file
+
+
+def test_crashing_and_hanging_methods_cost_one_row_each(tmp_path):
+    suite = load_suite(str(write_suite(tmp_path, [
+        'name = "test-sleep"', 'name = "test-exit"', 'name = "test-segfault"', 'name = "test-raise"',
+        'name = "toppra"\ngrids = [50]'])))
+    file = run_suite(suite, tmp_path / "results", jobs=2, timeout=3.0, plugins=["toy_methods"],
+                     progress=False, compute_references=False)
+    rows = load_rows(file)
+    assert len(rows) == 10 and not rows.duplicated(["problem", "method", "grid", "repeat"]).any()
+    status = {(r.problem, r.method): r for r in rows.itertuples()}
+    for problem in ("swing", "swing2"):
+        assert status[(problem, "test-sleep")].status == "timeout"
+        assert "within 3 s" in status[(problem, "test-sleep")].message
+        assert status[(problem, "test-exit")].status == "error"
+        assert "exit code 3" in status[(problem, "test-exit")].message
+        assert status[(problem, "test-segfault")].status == "error"
+        assert "signal 11" in status[(problem, "test-segfault")].message
+        assert status[(problem, "test-raise")].status == "error"
+        assert "RuntimeError: planted failure" in status[(problem, "test-raise")].message
+        assert status[(problem, "toppra")].status == "ok" and status[(problem, "toppra")].verified
+    # Rows are in the suite's case order, whatever order they finished in.
+    assert list(rows["method"][:5]) == ["test-sleep", "test-exit", "test-segfault", "test-raise", "toppra"]
+
+
+def test_killed_run_resumes_without_lost_or_duplicated_rows(tmp_path):
+    suite_file = write_suite(tmp_path, ['name = "test-slow"\ngrids = [20, 30, 40, 50, 60, 70, 80, 90]'])
+    results = tmp_path / "results"
+    command = [sys.executable, "-m", "bench.cli", "run", "--suite", str(suite_file), "--results", str(results),
+               "--plugin", "toy_methods", "--jobs", "2", "--no-references"]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+    runner = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)
+    csv_file = results / "mini" / "results.csv"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if csv_file.exists() and len(csv_file.read_text().splitlines()) >= 4:  # header + 3 rows
+            break
+        time.sleep(0.05)
+    os.killpg(runner.pid, signal.SIGKILL)  # the runner and its workers, mid-run
+    runner.wait()
+    before = load_rows(csv_file)
+    assert 3 <= len(before) < 16
+    with csv_file.open("a") as handle:  # as if the kill had torn a line being written
+        handle.write("swing,pendulum,1,inline,rigid,test-slow,20")
+    subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=300)
+    after = load_rows(csv_file)
+    keys = list(zip(after["problem"], after["method"], after["grid"], after["repeat"]))
+    assert len(keys) == len(set(keys)) == 16
+    assert set(after["status"]) == {"ok"}
+    # Rows finished before the kill were kept as they were, not solved again.
+    kept = after.set_index(["problem", "grid"]).loc[list(zip(before["problem"], before["grid"])), "solve_s"]
+    assert list(kept) == list(before["solve_s"])
+
+
+def test_rerun_replaces_rows(tmp_path):
+    suite = load_suite(str(write_suite(tmp_path, ['name = "toppra"\ngrids = [50]'])))
+    file = run_suite(suite, tmp_path / "r", jobs=1, progress=False, compute_references=False)
+    first = load_rows(file)
+    run_suite(suite, tmp_path / "r", jobs=1, progress=False, compute_references=False)
+    assert len(load_rows(file)) == len(first) == 2  # resumed: nothing to do
+    run_suite(suite, tmp_path / "r", jobs=1, rerun=True, only_problem="swing", progress=False, compute_references=False)
+    again = load_rows(file)
+    assert len(again) == 2 and list(again["problem"]) == ["swing", "swing2"]
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ('[[problems]]\nname = "a"\n' + PENDULUM + '[[methods]]\nname = "nope"\n',
+         "methods[0].name: unknown method 'nope' (valid methods:"),
+        ('[[problems]]\nname = "a"\n' + PENDULUM + '[[methods]]\nname = "toppra"\ngrids = [1]\n',
+         "methods[0].grids: expected an integer >= 2, got 1"),
+        ('[[problems]]\nname = "a"\n' + PENDULUM + '[[methods]]\nname = "switching"\ngrids = [100]\n',
+         "methods[0].grids: switching is an integration method and takes no grid"),
+        ('[[problems]]\nname = "a"\nrobot = { name = "ur55" }\npath = { waypoints = [[0.0], [1.0]] }\n'
+         '[[methods]]\nname = "toppra"\n', "problems[0]: robot.name: unknown robot 'ur55'"),
+        ('[[generate]]\nrobots = ["ur5"]\nvariants = ["heavy"]\n[[methods]]\nname = "toppra"\n',
+         "generate[0].variants: unknown variant 'heavy' (valid: rigid)"),
+        ('[[problems]]\nname = "a"\n' + PENDULUM, "methods: the suite has no method"),
+        ('timeout = -1\n[[problems]]\nname = "a"\n' + PENDULUM + '[[methods]]\nname = "toppra"\n',
+         "timeout: expected seconds > 0, got -1"),
+        ('jobs = 3\n', "jobs: unknown key (valid keys: generate, methods"),
+    ],
+)
+def test_malformed_suite_is_one_line_with_the_file_and_field(tmp_path, capsys, text, expected):
+    file = tmp_path / "bad.toml"
+    file.write_text(text)
+    assert main(["run", "--suite", str(file), "--results", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(file) in err[0] and expected in err[0], err
+
+
+def test_unknown_suite_name_lists_the_built_in_ones(capsys):
+    assert main(["run", "--suite", "nonesuch"]) == 2
+    assert "built-in suites: default, quick" in capsys.readouterr().err
