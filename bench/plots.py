@@ -23,32 +23,12 @@ from bench.runner import results_dir  # noqa: E402
 from bench.suite import Suite  # noqa: E402
 from bench.verify import joint_trajectory  # noqa: E402
 from methods.base import MethodOptions, get_method  # noqa: E402
-from methods.phase_plane import PointEvaluator  # noqa: E402
+from methods.phase_plane import maximum_velocity_curve  # noqa: E402
 from methods.switching import BACKWARD, FORWARD, IntegrationSettings, PhaseIntegrator  # noqa: E402
 
 DPI = 90
 COLORS = {"switching": "black", "toppra": "tab:blue", "toppra-viscous": "tab:cyan", "casadi": "tab:orange",
           "switching-robust": "tab:green"}
-
-
-def maximum_velocity_curve(problem, s: np.ndarray, top: float = 1e3) -> np.ndarray:
-    """Largest ṡ with a non-empty admissible s̈ interval at each s (bisection, 60 steps)."""
-    evaluate = PointEvaluator(problem, cache_size=4)
-    limit = problem.torque_limit
-    out = np.empty(s.size)
-    for i, si in enumerate(s):
-        point = evaluate(si)
-        low, high = 0.0, top
-        lower, upper, *_ = point.acceleration_bounds(limit, high)
-        if lower <= upper:
-            out[i] = high
-            continue
-        for _ in range(60):
-            middle = 0.5 * (low + high)
-            lower, upper, *_ = point.acceleration_bounds(limit, middle)
-            low, high = (middle, high) if lower <= upper else (low, middle)
-        out[i] = low
-    return out
 
 
 def _branch_curve(problem, direction: int):
@@ -66,7 +46,7 @@ def _branch_curve(problem, direction: int):
 
 def phase_plane(problem, file: FilePath) -> None:
     s = np.linspace(0.0, 1.0, 300)
-    mvc = maximum_velocity_curve(problem, s)
+    mvc = maximum_velocity_curve(problem.path_dynamics(s), problem.torque_limit)
     figure, axes = plt.subplots(figsize=(7, 4))
     bounded = mvc < 1e3  # above that the torque limits do not bound ṡ there
     axes.plot(s[bounded], mvc[bounded], color="red", lw=1.5, label="maximum-velocity curve")

@@ -3,14 +3,15 @@
 Candidates, each computed independently:
 
 * ``closed_form``: the rest-to-rest point mass on a straight path, T = 2 sqrt(L m_eff / F);
-* ``switching``: the switching method's integrated optimum, when the verifier accepts it;
+* ``switching`` and ``switching_robust``: the integrated optima of the switching methods, when
+  the verifier accepts them;
 * ``toppra_extrapolated``: toppra (toppra-viscous with viscous friction) at N = 4000, 8000,
   16000, extrapolated to N → ∞ by Richardson's rule for T(N) = T* + c/N + d/N² (:func:`extrapolate`);
 * ``casadi_extrapolated``: the casadi transcription at N = 1000, 2000, 4000, extrapolated alike.
 
 A reference is accepted only when at least two candidates agree within ``AGREEMENT``
-(1e-5 relative); its value is then the most accurate of them (closed form, then switching,
-then the mean of the extrapolations) and ``spread`` records how far the agreeing candidates
+(1e-5 relative); its value is then the most accurate of them (closed form, then the switching
+methods, then the mean of the extrapolations) and ``spread`` records how far the agreeing candidates
 lie apart. Otherwise the problem has no reference (and no gap), and the row says why.
 """
 
@@ -28,7 +29,7 @@ import pandas as pd
 
 AGREEMENT = 1e-5
 COLUMNS = ("problem", "reference_duration", "confirmed", "source", "spread", "closed_form", "switching",
-           "toppra_extrapolated", "casadi_extrapolated", "note")
+           "switching_robust", "toppra_extrapolated", "casadi_extrapolated", "note")
 TOPPRA_GRIDS = (4000, 8000, 16000)
 CASADI_GRIDS = (1000, 2000, 4000)
 
@@ -84,6 +85,7 @@ def candidates(problem) -> dict[str, float | None]:
     """Every independent estimate of T* for ``problem``."""
     out: dict[str, float | None] = {"closed_form": closed_form(problem)}
     out["switching"] = _duration(problem, "switching", None, verified=True)
+    out["switching_robust"] = _duration(problem, "switching-robust", None, verified=True)
     grid_method = "toppra-viscous" if problem.robot.has_viscous_friction else "toppra"
     for name, method, grids in (("toppra_extrapolated", grid_method, TOPPRA_GRIDS),
                                 ("casadi_extrapolated", "casadi", CASADI_GRIDS)):
@@ -95,7 +97,7 @@ def candidates(problem) -> dict[str, float | None]:
 def decide(problem_name: str, values: Mapping[str, float | None]) -> dict[str, Any]:
     """The reference row from the candidates: confirmed only if two agree within AGREEMENT."""
     present = {k: v for k, v in values.items() if v is not None and math.isfinite(v)}
-    order = ("closed_form", "switching", "toppra_extrapolated", "casadi_extrapolated")
+    order = ("closed_form", "switching", "switching_robust", "toppra_extrapolated", "casadi_extrapolated")
     best: tuple[str, float, float] | None = None
     for anchor in order:
         if anchor not in present:
@@ -103,7 +105,7 @@ def decide(problem_name: str, values: Mapping[str, float | None]) -> dict[str, A
         agreeing = {k: v for k, v in present.items() if abs(v - present[anchor]) <= AGREEMENT * present[anchor]}
         if len(agreeing) >= 2:
             group = list(agreeing.values())
-            if anchor in ("closed_form", "switching"):
+            if anchor in ("closed_form", "switching", "switching_robust"):
                 value = present[anchor]
             else:
                 value = float(np.mean([v for k, v in agreeing.items() if k.endswith("extrapolated")]))
@@ -114,7 +116,8 @@ def decide(problem_name: str, values: Mapping[str, float | None]) -> dict[str, A
     if best is None:
         spread = (max(present.values()) - min(present.values())) / min(present.values()) if len(present) > 1 else math.nan
         # Kept for the record (and marked): the finest, most regular candidate.
-        fallback = next((present[k] for k in ("switching", "toppra_extrapolated", "casadi_extrapolated") if k in present), math.nan)
+        fallback = next((present[k] for k in ("switching", "switching_robust", "toppra_extrapolated", "casadi_extrapolated")
+                         if k in present), math.nan)
         return {**row, "reference_duration": fallback, "confirmed": False, "source": "", "spread": spread,
                 "note": f"unconfirmed: fewer than two candidates agree within {AGREEMENT:g} ({len(present)} candidates)"}
     source, value, spread = best

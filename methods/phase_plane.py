@@ -100,3 +100,85 @@ class PointEvaluator:
             self._cache.pop(next(iter(self._cache)))
         self._cache[s] = point
         return point
+
+
+def _first_negative_root(constant: np.ndarray, linear: np.ndarray, quadratic: np.ndarray) -> np.ndarray:
+    """Smallest ṡ > 0 where q(ṡ) = constant + linear ṡ + quadratic ṡ² turns negative (inf if never).
+
+    Where q(0) = constant < 0 already, the answer is 0.
+    """
+    out = np.full(constant.shape, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        discriminant = linear**2 - 4.0 * quadratic * constant
+        root_d = np.sqrt(np.maximum(discriminant, 0.0))
+        # Numerically stable roots of a quadratic.
+        sign = np.where(linear >= 0.0, 1.0, -1.0)
+        big = -0.5 * (linear + sign * root_d)
+        roots_a = np.where(quadratic != 0.0, big / quadratic, np.inf)
+        roots_b = np.where(big != 0.0, constant / big, np.inf)
+        linear_root = np.where(linear < 0.0, -constant / linear, np.inf)
+    candidates = np.stack((roots_a, roots_b))
+    candidates = np.where((candidates > 0.0) & np.isfinite(candidates), candidates, np.inf)
+    # Keep a root only where q really goes from >= 0 to < 0 there: just past the root q < 0.
+    def goes_negative(root):
+        step = root * (1.0 + 1e-9) + 1e-300
+        with np.errstate(invalid="ignore", over="ignore"):
+            return constant + linear * step + quadratic * step**2 < 0.0
+    for k in range(2):
+        candidates[k] = np.where(goes_negative(candidates[k]), candidates[k], np.inf)
+    quadratic_root = np.min(candidates, axis=0)
+    is_linear = quadratic == 0.0
+    out = np.where(is_linear, np.where(linear < 0.0, linear_root, np.inf), quadratic_root)
+    return np.where(constant < 0.0, 0.0, out)
+
+
+def maximum_velocity_curve(dynamics, torque_limit: np.ndarray) -> np.ndarray:
+    """The MVC at every sample of ``dynamics``: the largest ṡ with a non-empty s̈ interval.
+
+    For joints j and k with m ≠ 0 the interval stays open while ``upper_j(ṡ) >= lower_k(ṡ)``;
+    both bounds are ``(±τmax − r − c − p ṡ − n ṡ²)/m``, so each pair gives a quadratic in ṡ
+    (linear in ṡ² without viscous friction) whose first positive root closes the interval.
+    A zero-inertia joint bounds ṡ through ``|n ṡ² + p ṡ + r + c| <= τmax``. The MVC is the
+    smallest such root (``inf`` where the limits never bound ṡ). Assumes, as every TOPP
+    method does, that the admissible ṡ at each s form one interval [0, MVC(s)].
+
+    Parameters
+    ----------
+    dynamics
+        :class:`robots.problem.PathDynamics` at N samples.
+    torque_limit
+        Shape (n,).
+
+    Returns
+    -------
+    np.ndarray
+        Shape (N,).
+    """
+    m, n, p = dynamics.inertia, dynamics.quadratic, dynamics.viscous
+    offset = dynamics.gravity + dynamics.coulomb
+    limit = np.broadcast_to(torque_limit, m.shape)
+    scale = np.max(np.abs(m), axis=1, keepdims=True)
+    active = np.abs(m) > ZERO_INERTIA * np.maximum(scale, 1e-300)
+    safe_m = np.where(active, m, 1.0)
+    sign = np.sign(safe_m)
+    # Bounds as c0 + c1 ṡ + c2 ṡ² per joint.
+    up0 = (sign * limit - offset) / safe_m
+    low0 = (-sign * limit - offset) / safe_m
+    slope1 = -p / safe_m
+    slope2 = -n / safe_m
+    mvc = np.full(m.shape[0], np.inf)
+    dof = m.shape[1]
+    for j in range(dof):
+        for k in range(dof):
+            if j == k:
+                continue
+            pair = active[:, j] & active[:, k]
+            root = _first_negative_root(up0[:, j] - low0[:, k], slope1[:, j] - slope1[:, k], slope2[:, j] - slope2[:, k])
+            mvc = np.where(pair, np.minimum(mvc, root), mvc)
+    for k in range(dof):
+        still = ~active[:, k]
+        for side in (1.0, -1.0):
+            # side * (n ṡ² + p ṡ + offset) <= τmax  <=>  τmax - side * (...) >= 0
+            root = _first_negative_root(limit[:, k] - side * offset[:, k], -side * p[:, k], -side * n[:, k])
+            mvc = np.where(still, np.minimum(mvc, root), mvc)
+    return mvc

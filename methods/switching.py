@@ -90,11 +90,11 @@ class Segment:
     joint: int
     sign: float
 
-    def steps(self, t_limit: float = math.inf) -> np.ndarray:
-        """Integration-step boundaries inside [t_start, min(t_end, t_limit)]."""
-        t_stop = min(self.t_end, t_limit)
+    def steps(self, t_from: float = -math.inf, t_to: float = math.inf) -> np.ndarray:
+        """Integration-step boundaries inside [max(t_start, t_from), min(t_end, t_to)]."""
+        t_begin, t_stop = max(self.t_start, t_from), min(self.t_end, t_to)
         ts = np.asarray(self.solution.ts)
-        return np.concatenate(([self.t_start], ts[(ts > self.t_start) & (ts < t_stop)], [t_stop]))
+        return np.concatenate(([t_begin], ts[(ts > t_begin) & (ts < t_stop)], [t_stop]))
 
 
 @dataclass
@@ -175,11 +175,14 @@ class PhaseIntegrator:
         self.coulomb_joints = [j for j in range(problem.dof) if robot.coulomb_friction[j] != 0.0]
 
     # ----------------------------------------------------------------- determining joint
-    def determining_joint(self, s: float, path_velocity: float, direction: int) -> tuple[int, float, float]:
+    def determining_joint(
+        self, s: float, path_velocity: float, direction: int, tolerance: float = 0.0
+    ) -> tuple[int, float, float]:
         """The paper's step 3-4 at (s, ṡ): (joint, force sign, s̈) for the given direction.
 
         Forward: every joint's force at the sign of eq. (18), ``sign(m_j)``; backward: at the
         sign of eq. (19), ``−sign(m_j)``. The determining joint gives the smallest |s̈|.
+        ``tolerance`` (relative) accepts an interval closed by round-off, as on the MVC itself.
 
         Raises
         ------
@@ -188,7 +191,7 @@ class PhaseIntegrator:
         """
         point = self.evaluate(s)
         lower, upper, lower_joint, upper_joint = point.acceleration_bounds(self.limit, path_velocity)
-        if lower > upper:
+        if lower > upper + tolerance * max(1.0, abs(upper), abs(lower)):
             raise BranchStop(
                 "mvc",
                 s,
@@ -300,6 +303,7 @@ class PhaseIntegrator:
         direction: int,
         extra_events: list[tuple[str, Callable[[float, float], float], int]] | None = None,
         on_constraint_switch: Callable[[float, float, int, float, int], tuple[int, float]] | None = None,
+        start_tolerance: float = 0.0,
     ) -> Branch:
         """Integrate from ``start`` = (s, ṡ) until s reaches the far end or an extra event fires.
 
@@ -315,7 +319,7 @@ class PhaseIntegrator:
         t = 0.0
         y = np.array([0.0, sd0], dtype=float)
         try:
-            joint, sign, _ = self.determining_joint(s0, sd0, direction)
+            joint, sign, _ = self.determining_joint(s0, sd0, direction, start_tolerance)
             branch.switches.append({"kind": "start", "s": s0, "path_velocity": sd0, "t": 0.0, "joint": joint, "sign": sign})
             while True:
                 if len(branch.segments) >= self.settings.max_segments:
@@ -428,9 +432,9 @@ def _interval_error(problem: PathProblem, samples: _Samples, step_weight: np.nda
 
 
 def _branch_samples(
-    problem: PathProblem, branch: Branch, t_limit: float, tolerance: float, max_knots: int
+    problem: PathProblem, branch: Branch, t_from: float, t_to: float, tolerance: float, max_knots: int
 ) -> tuple[list[np.ndarray], list[np.ndarray], float]:
-    """Dense (s, ṡ) samples of each segment of ``branch`` up to ``t_limit``.
+    """Dense (s, ṡ) samples of each segment of ``branch`` between branch times t_from and t_to.
 
     Knots are placed so that the constant-s̈ time law moves no joint torque by more than
     ``tolerance`` of its limit (see :func:`_interval_error`); the error of an interval falls
@@ -441,9 +445,11 @@ def _branch_samples(
     probe = 8
     plans = []
     for segment in branch.segments:
-        if segment.t_start >= t_limit:
+        if segment.t_start >= t_to:
             break
-        edges = segment.steps(t_limit)
+        if segment.t_end <= t_from:
+            continue
+        edges = segment.steps(t_from, t_to)
         edge_s = np.clip(branch.to_s(np.asarray(segment.solution(edges))[0]), 0.0, 1.0)
         edge_weight = np.max(np.abs(problem.path_dynamics(edge_s).inertia) / problem.torque_limit, axis=1)
         step_weight = np.maximum(edge_weight[:-1], edge_weight[1:])
@@ -466,25 +472,42 @@ def _branch_samples(
     return s_parts, sd_parts, worst
 
 
-def _merge_profile(forward: tuple[list, list], backward: tuple[list, list]) -> tuple[np.ndarray, np.ndarray]:
-    """One increasing profile from the forward samples and the (reversed) backward ones."""
-    s = np.concatenate(forward[0] + [part[::-1] for part in backward[0][::-1]])
-    sd = np.concatenate(forward[1] + [part[::-1] for part in backward[1][::-1]])
-    # Segment ends and the switching point appear twice; keep strictly increasing s.
+def assemble_profile(
+    problem: PathProblem, pieces: list[tuple[Branch, float, float]], tolerance: float, max_knots: int
+) -> tuple[PhaseProfile, float]:
+    """One increasing profile from branch pieces listed in path order.
+
+    Each piece is (branch, t_from, t_to): the stretch of branch time it contributes; forward
+    pieces run with s, backward pieces against it and are reversed. Returns the profile and
+    the largest remaining estimate of the constant-s̈ error (see :func:`_branch_samples`).
+    """
+    s_parts, sd_parts, worst = [], [], 0.0
+    budget = max(max_knots // max(len(pieces), 1), 16)
+    for branch, t_from, t_to in pieces:
+        s_list, sd_list, error = _branch_samples(problem, branch, t_from, t_to, tolerance, budget)
+        worst = max(worst, error)
+        if branch.direction == BACKWARD:
+            s_list, sd_list = [part[::-1] for part in s_list[::-1]], [part[::-1] for part in sd_list[::-1]]
+        s_parts += s_list
+        sd_parts += sd_list
+    s, sd = np.concatenate(s_parts), np.concatenate(sd_parts)
+    # Segment ends and switching points appear twice; keep strictly increasing s.
     keep = np.concatenate(([True], np.diff(s) > 0.0))
-    s, sd = s[keep], sd[keep]
+    s, sd = s[keep], np.maximum(sd[keep], 0.0)
     s[0], s[-1] = max(s[0], 0.0), min(s[-1], 1.0)
-    return s, np.maximum(sd, 0.0)
+    return PhaseProfile(s, sd), worst
 
 
-def _joint_intervals(problem: PathProblem, branch: Branch, t_limit: float) -> list[dict]:
-    """The determining joint along the used part of a branch, as s intervals."""
+def _joint_intervals(problem: PathProblem, branch: Branch, t_from: float, t_to: float) -> list[dict]:
+    """The determining joint along the used part [t_from, t_to] of a branch, as s intervals."""
     names = problem.robot.joint_names
     rows = []
     for segment in branch.segments:
-        if segment.t_start >= t_limit:
+        if segment.t_start >= t_to:
             break
-        ends = np.asarray(segment.solution([segment.t_start, min(segment.t_end, t_limit)]))[0]
+        if segment.t_end <= t_from:
+            continue
+        ends = np.asarray(segment.solution([max(segment.t_start, t_from), min(segment.t_end, t_to)]))[0]
         s_a, s_b = (float(v) for v in branch.to_s(ends))
         rows.append(
             {
@@ -562,20 +585,19 @@ class SwitchingMethod:
         backward_time = self._time_to_go(backward, s_meet)
         profile_tolerance = float(options.get("profile_tolerance", 1e-7))
         max_knots = int(options.get("max_profile_knots", 1_000_000))
-        f_s, f_sd, f_err = _branch_samples(problem, forward, forward.end_time, profile_tolerance, max_knots // 2)
-        b_s, b_sd, b_err = _branch_samples(problem, backward, backward_time, profile_tolerance, max_knots // 2)
-        s, sd = _merge_profile((f_s, f_sd), (b_s, b_sd))
-        profile = PhaseProfile(s, sd)
+        profile, error = assemble_profile(
+            problem, [(forward, 0.0, forward.end_time), (backward, 0.0, backward_time)], profile_tolerance, max_knots
+        )
         integrated = forward.end_time + backward_time
         details.update(
             {
                 "switching_point": {"s": s_meet, "path_velocity": sd_meet},
                 "integrated_duration": integrated,
                 "time_law_duration": profile.time_law().duration,
-                "profile_knots": int(s.size),
-                "profile_error_estimate": max(f_err, b_err),
-                "determining_joint": _joint_intervals(problem, forward, forward.end_time)
-                + _joint_intervals(problem, backward, backward_time)[::-1],
+                "profile_knots": int(profile.s.size),
+                "profile_error_estimate": error,
+                "determining_joint": _joint_intervals(problem, forward, 0.0, forward.end_time)
+                + _joint_intervals(problem, backward, 0.0, backward_time)[::-1],
                 "switch_count": sum(1 for w in forward.switches + backward.switches if w["kind"] in ("constraint", "inertia_sign"))
                 + 1,
             }

@@ -1,0 +1,355 @@
+"""The switching method made complete (name ``switching-robust``).
+
+The paper's forward/backward integration of the determining equation, with the missing piece
+that the numerical-integration line of work (Bobrow 1985; Shin & McKay 1985; Pfeiffer &
+Johanni 1987; Slotine & Yang 1989; Pham 2014) adds: when a forward curve reaches the
+maximum-velocity curve (MVC), the motion must brake BEFORE it, from a switching point ON the
+MVC further along the path. The algorithm:
+
+1. Integrate backward (min acceleration) from (1, ṡ_end): the final branch.
+2. Integrate forward (max acceleration) from (0, ṡ_start); stop where it meets the final branch
+   (done) or reaches the MVC.
+3. On reaching the MVC at s_hit, take the next switching point after s_hit; integrate backward
+   from it until it meets the forward curve (the new braking arc), and forward from it; go to 2.
+
+Switching points on the MVC (found on a grid, refined by root finding):
+
+* tangent points and kinks: where ``Δ(s) = s̈_mvc(s)/ṡ_mvc(s) − dṡ_mvc/ds`` changes sign from
+  + to − (s̈_mvc is the single admissible s̈ on the MVC): just before such a point a backward
+  curve leaves the MVC downwards, and just after it a forward curve does;
+* discontinuity points: where the MVC drops (Coulomb friction changing sign), the point on
+  the lower side;
+* singular points: where the inertia term m_j(s) of the joint that bounds the MVC crosses zero.
+  There s̈ = (±τ − n ṡ² − p ṡ − r)/m_j is 0/0; along a curve that keeps joint j at its bound,
+  differentiating ``m_j s̈ + n_j ṡ² + p_j ṡ + r_j = ±τ_j`` in s at m_j = 0 gives the limiting
+  acceleration (Pham 2014) ``s̈* = −(n_j' ṡ² + p_j' ṡ + r_j' + c_j') / (m_j' + 2 n_j + p_j/ṡ)``.
+  The branches leave the singular point along that slope, a path step of ``singular_step``
+  (1e-6) on each side, since the equation itself cannot be integrated through 0/0.
+
+The MVC is computed in closed form (each pair of joint bounds gives a quadratic in ṡ, viscous
+friction included), see :func:`methods.phase_plane.maximum_velocity_curve`. Integration and
+the dense profile are the faithful method's (:class:`methods.switching.PhaseIntegrator`,
+:func:`methods.switching.assemble_profile`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from methods.base import MethodOptions, register
+from methods.phase_plane import ZERO_INERTIA, maximum_velocity_curve
+from methods.solution import Solution, Status
+from methods.switching import (
+    BACKWARD,
+    FORWARD,
+    Branch,
+    IntegrationSettings,
+    PhaseIntegrator,
+    _joint_intervals,
+    assemble_profile,
+)
+from robots.problem import PathProblem
+
+START_TOLERANCE = 1e-7  # on the MVC the s̈ interval is a point; accept its round-off closure
+
+
+@dataclass(frozen=True)
+class SwitchingPoint:
+    """A point on the MVC from which braking (backward) and accelerating (forward) arcs leave.
+
+    ``backward_start`` and ``forward_start`` are (s, ṡ); they differ only at singular points,
+    where the arcs start one small step away along the limiting slope.
+    """
+
+    s: float
+    path_velocity: float
+    kind: str
+    backward_start: tuple[float, float]
+    forward_start: tuple[float, float]
+
+
+class MvcAnalysis:
+    """The MVC on a grid and its switching points."""
+
+    def __init__(self, problem: PathProblem, grid: int, singular_step: float) -> None:
+        self.problem = problem
+        self.limit = problem.torque_limit
+        self.singular_step = singular_step
+        self.s = np.linspace(0.0, 1.0, grid + 1)
+        self.dynamics = problem.path_dynamics(self.s)
+        self.mvc = maximum_velocity_curve(self.dynamics, self.limit)
+
+    def at(self, s: float | np.ndarray) -> np.ndarray:
+        s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, 1.0)
+        return maximum_velocity_curve(self.problem.path_dynamics(s), self.limit)
+
+    def _mvc_acceleration(self, dynamics, mvc: np.ndarray) -> np.ndarray:
+        """The admissible s̈ on the MVC: the tightest upper bound there (= the lower one)."""
+        m, n, p = dynamics.inertia, dynamics.quadratic, dynamics.viscous
+        offset = dynamics.gravity + dynamics.coulomb
+        scale = np.max(np.abs(m), axis=1, keepdims=True)
+        active = np.abs(m) > ZERO_INERTIA * np.maximum(scale, 1e-300)
+        safe = np.where(active, m, 1.0)
+        sd = mvc[:, None]
+        upper = (np.sign(safe) * self.limit - offset - p * sd - n * sd**2) / safe
+        upper = np.where(active, upper, np.inf)
+        return np.min(upper, axis=1)
+
+    def switch_function(self, s: np.ndarray, step: float = 1e-7) -> np.ndarray:
+        """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds, with the derivative by central differences."""
+        s = np.atleast_1d(s)
+        left, right = np.clip(s - step, 0.0, 1.0), np.clip(s + step, 0.0, 1.0)
+        values = self.at(np.concatenate((s, left, right)))
+        mvc, mvc_left, mvc_right = values[: s.size], values[s.size: 2 * s.size], values[2 * s.size:]
+        slope = (mvc_right - mvc_left) / np.maximum(right - left, 1e-300)
+        accel = self._mvc_acceleration(self.problem.path_dynamics(s), mvc)
+        return accel / mvc - slope
+
+    def singular_joint(self, a: float, b: float) -> int | None:
+        """A joint whose m_j changes sign in [a, b] and bounds the MVC there, else None."""
+        d = self.problem.path_dynamics(np.array([a, b]))
+        for j in np.flatnonzero(np.sign(d.inertia[0]) != np.sign(d.inertia[1])):
+            s_star = brentq(lambda s: self.problem.path_dynamics(np.array([s])).inertia[0, j], a, b, xtol=1e-15)
+            point = self.problem.path_dynamics(np.array([s_star]))
+            alone = maximum_velocity_curve(point, self.limit)[0]
+            if math.isfinite(alone):
+                # Does joint j's velocity-only bound (m_j = 0) define the MVC here?
+                rest = point.quadratic[0, j] * alone**2 + point.viscous[0, j] * alone + point.gravity[0, j] + point.coulomb[0, j]
+                if abs(abs(rest) - self.limit[j]) <= 1e-6 * self.limit[j]:
+                    return int(j)
+        return None
+
+    def singular_point(self, joint: int, a: float, b: float) -> SwitchingPoint | None:
+        problem, j = self.problem, joint
+        s_star = brentq(lambda s: problem.path_dynamics(np.array([s])).inertia[0, j], a, b, xtol=1e-15)
+        sd = float(self.at(s_star)[0])
+        h = 1e-6
+        d = problem.path_dynamics(np.array([s_star - h, s_star, s_star + h]))
+        derivative = lambda values: (values[2, j] - values[0, j]) / (2 * h)  # noqa: E731
+        numerator = (derivative(d.quadratic) * sd**2 + derivative(d.viscous) * sd + derivative(d.gravity)
+                     + derivative(d.coulomb))
+        denominator = derivative(d.inertia) + 2.0 * d.quadratic[1, j] + d.viscous[1, j] / sd
+        if denominator == 0.0:
+            return None
+        accel = -numerator / denominator
+        slope = accel / sd  # dṡ/ds along the curve through the singular point
+        step = self.singular_step
+        return SwitchingPoint(
+            s_star, sd, "singular",
+            backward_start=(s_star - step, max(sd - slope * step, 0.0)),
+            forward_start=(s_star + step, max(sd + slope * step, 0.0)),
+        )
+
+    def switching_points(self) -> list[SwitchingPoint]:
+        """Every candidate switching point, in increasing s."""
+        s, mvc = self.s, self.mvc
+        finite = np.isfinite(mvc)
+        delta = np.full(s.size, np.nan)
+        if np.any(finite):
+            delta[finite] = self.switch_function(s[finite])
+        points: list[SwitchingPoint] = []
+        for k in range(s.size - 1):
+            a, b = s[k], s[k + 1]
+            if not (finite[k] and finite[k + 1]):
+                continue
+            jump = mvc[k + 1] - mvc[k]
+            if abs(jump) > 0.05 * max(mvc[k], mvc[k + 1]) and abs(jump) > 10 * abs(mvc[k] - mvc[max(k - 1, 0)]):
+                # A drop of the MVC: the lower side is where the motion must pass.
+                lower_s = b if jump < 0 else a
+                sd = float(min(mvc[k], mvc[k + 1]))
+                points.append(SwitchingPoint(lower_s, sd, "discontinuity", (lower_s, sd), (lower_s, sd)))
+                continue
+            if not (delta[k] > 0.0 and delta[k + 1] <= 0.0):
+                continue
+            joint = self.singular_joint(a, b)
+            if joint is not None:
+                point = self.singular_point(joint, a, b)
+                if point is not None:
+                    points.append(point)
+                continue
+            function = lambda x: float(self.switch_function(np.array([x]))[0])  # noqa: E731
+            try:
+                s_c = brentq(function, a, b, xtol=1e-13)
+            except ValueError:
+                s_c = a if abs(delta[k]) < abs(delta[k + 1]) else b
+            sd = float(self.at(s_c)[0])
+            points.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
+        return points
+
+
+def _s_at(branch: Branch, t: float) -> float:
+    for segment in branch.segments:
+        if t <= segment.t_end:
+            return float(branch.to_s(segment.solution(max(t, segment.t_start))[0]))
+    last = branch.segments[-1]
+    return float(branch.to_s(last.solution(last.t_end)[0]))
+
+
+class _Profile:
+    """The profile built so far: branch pieces (branch, t_from, t_to) covering [0, s_end]."""
+
+    def __init__(self) -> None:
+        self.pieces: list[tuple[Branch, float, float]] = []
+
+    def s_range(self, piece) -> tuple[float, float]:
+        branch, t_from, t_to = piece
+        a, b = _s_at(branch, t_from), _s_at(branch, t_to)
+        return min(a, b), max(a, b)
+
+    @property
+    def s_end(self) -> float:
+        return self.s_range(self.pieces[-1])[1] if self.pieces else 0.0
+
+    def add(self, branch: Branch, t_from: float, t_to: float) -> None:
+        self.pieces.append((branch, t_from, t_to))
+
+    def _piece_at(self, s: float) -> int | None:
+        for index, piece in enumerate(self.pieces):
+            low, high = self.s_range(piece)
+            if low <= s <= high:
+                return index
+        return None
+
+    def speed(self, s: float) -> float:
+        index = self._piece_at(s)
+        return math.nan if index is None else self.pieces[index][0].speed_at(s)
+
+    def meet_event(self):
+        """g(s, ṡ) = ṡ − ṡ_profile(s) on the covered part (−1 beyond it)."""
+        def meet(s: float, sd: float) -> float:
+            if s > self.s_end:
+                return -1.0
+            value = self.speed(max(s, 0.0))  # a step may overshoot s = 0
+            return float(sd - value) if np.isfinite(value) else -1.0
+        return meet
+
+    def cut(self, s: float) -> None:
+        """Keep the profile on [0, s] only."""
+        index = self._piece_at(s)
+        if index is None:
+            return
+        branch, t_from, t_to = self.pieces[index]
+        found = branch.time_at(s)
+        t = float(found[1]) if found is not None else (t_to if branch.direction == FORWARD else t_from)
+        self.pieces = self.pieces[:index] + [(branch, t_from, t) if branch.direction == FORWARD else (branch, t, t_to)]
+
+
+def _meets(other: Branch):
+    """Event g(s, ṡ) = ṡ − ṡ_other(s) inside the other branch's s-range (−1 outside)."""
+    low, high = other.s_range
+
+    def meet(s: float, sd: float) -> float:
+        if s < low:
+            return -1.0
+        # Past the far end (an integration step may overshoot s = 1) compare with the end value,
+        # so that the sign change inside the step is still seen and located.
+        value = other.speed_at(min(s, high))
+        return float(sd - value) if np.isfinite(value) else -1.0
+
+    return meet
+
+
+@register("switching-robust")
+class SwitchingRobustMethod:
+    """The switching method with switching points on the MVC (Pham 2014's completion).
+
+    Options (``MethodOptions.extra``): ``rtol`` (1e-11), ``atol`` (1e-12), ``mvc_grid``
+    (2000 intervals to locate switching points), ``singular_step`` (1e-6),
+    ``profile_tolerance`` (1e-7), ``max_profile_knots`` (1 000 000). ``grid`` is ignored.
+    """
+
+    name = "switching-robust"
+    uses_grid = False
+
+    def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
+        start = time.process_time()
+        static = problem.static_check()
+        integrator = PhaseIntegrator(problem, IntegrationSettings(rtol=options.get("rtol", 1e-11),
+                                                                  atol=options.get("atol", 1e-12)))
+        setup_s = time.process_time() - start
+        if not static.feasible:
+            return Solution(Status.INFEASIBLE, f"statically infeasible: {static.reason()}", setup_s=setup_s)
+        start = time.process_time()
+        solution = self._solve(problem, integrator, options)
+        return Solution(solution.status, solution.message, solution.profile, setup_s=setup_s,
+                        solve_s=time.process_time() - start,
+                        details={**solution.details, "dynamics_evaluations": integrator.evaluate.evaluations})
+
+    def _solve(self, problem: PathProblem, integrator: PhaseIntegrator, options: MethodOptions) -> Solution:
+        analysis = MvcAnalysis(problem, int(options.get("mvc_grid", 2000)), float(options.get("singular_step", 1e-6)))
+        for label, s_end, speed in (("start", 0.0, problem.start_path_speed), ("end", 1.0, problem.end_path_speed)):
+            limit = float(analysis.at(s_end)[0])
+            if speed > limit * (1.0 + 1e-12):
+                return Solution(Status.INFEASIBLE, f"{label} path speed {speed:g} is above the maximum-velocity curve "
+                                f"({limit:.6g}) at s={s_end:g}")
+        candidates = None  # computed only if the forward curve reaches the MVC
+        final = integrator.branch((1.0, problem.end_path_speed), BACKWARD)
+        if final.stop is not None and final.stop.kind != "mvc":
+            return Solution(Status.FAILED, f"final backward branch {final.stop}")
+        points_used: list[dict] = []
+        profile = _Profile()
+        current = (0.0, problem.start_path_speed)
+        start_kind = "start"
+        for _ in range(200):
+            forward = integrator.branch(current, FORWARD, extra_events=[("meet", _meets(final), 1)],
+                                        start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE)
+            last = forward.switches[-1] if forward.switches else {}
+            if forward.stop is None and last.get("kind") == "meet":
+                profile.add(forward, 0.0, forward.end_time)
+                found = final.time_at(last["s"])
+                profile.add(final, 0.0, final.end_time if found is None else float(found[1]))
+                return self._finish(problem, profile.pieces, points_used, options)
+            if forward.stop is None or forward.stop.kind not in ("mvc", "stall"):
+                reason = forward.stop or "reached s=1 without meeting the final backward branch"
+                return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
+            profile.add(forward, 0.0, forward.end_time)
+            s_hit = forward.stop.s
+            if candidates is None:
+                candidates = analysis.switching_points()
+            chosen = None
+            for point in candidates:
+                if point.s <= s_hit + 1e-12:
+                    continue
+                # The braking arc must meet the profile built so far; where it does, the
+                # profile beyond is replaced (it may pass under several earlier pieces).
+                braking = integrator.branch(point.backward_start, BACKWARD,
+                                            extra_events=[("meet", profile.meet_event(), 1)],
+                                            start_tolerance=START_TOLERANCE)
+                end = braking.switches[-1] if braking.switches else {}
+                if braking.stop is None and end.get("kind") == "meet":
+                    chosen = (point, braking, end)
+                    break
+            if chosen is None:
+                return Solution(Status.FAILED, f"forward branch reached the maximum-velocity curve at s={s_hit:.9g} "
+                                f"and no switching point after it yields a braking arc that meets the profile")
+            point, braking, end = chosen
+            profile.cut(end["s"])
+            profile.add(braking, 0.0, braking.end_time)
+            points_used.append({"s": point.s, "path_velocity": point.path_velocity, "kind": point.kind,
+                                "reached_mvc_at": s_hit})
+            current, start_kind = point.forward_start, point.kind
+        return Solution(Status.FAILED, "more than 200 switching points")
+
+    @staticmethod
+    def _finish(problem, pieces, points_used, options) -> Solution:
+        profile, error = assemble_profile(problem, pieces, float(options.get("profile_tolerance", 1e-7)),
+                                          int(options.get("max_profile_knots", 1_000_000)))
+        determining = []
+        for branch, t_from, t_to in pieces:
+            rows = _joint_intervals(problem, branch, t_from, t_to)
+            determining += rows if branch.direction == FORWARD else rows[::-1]
+        details = {
+            "switching_points": points_used,
+            "integrated_duration": float(sum(t_to - t_from for _, t_from, t_to in pieces)),
+            "time_law_duration": profile.time_law().duration,
+            "profile_knots": int(profile.s.size),
+            "profile_error_estimate": error,
+            "determining_joint": determining,
+            "switch_count": len(points_used) + 1,
+        }
+        return Solution(Status.OK, "", profile, details=details)

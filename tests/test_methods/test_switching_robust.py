@@ -1,0 +1,101 @@
+"""switching-robust: switching points on the MVC, against independent fine-grid references."""
+
+import numpy as np
+import pytest
+
+from bench.problem_file import problem_from_mapping
+from bench.verify import verify
+from methods import MethodOptions, Status, get_method
+from reference import gantry_model
+from robots import PathProblem, SplinePath, with_drives
+from robots.catalog import load_model
+
+ROBUST = get_method("switching-robust")
+
+
+def fine_grid_reference(problem, method="toppra"):
+    """toppra at N = 4000, 8000, 16000, Richardson-extrapolated for T(N) = T* + c/N + d/N²."""
+    t1, t2, t3 = (get_method(method).solve(problem, MethodOptions(grid=n)).duration for n in (4000, 8000, 16000))
+    first, second = 2 * t2 - t1, 2 * t3 - t2
+    return (4 * second - first) / 3
+
+
+def accepted(problem, solution):
+    assert solution.status is Status.OK, solution.message
+    verdict = verify(problem, solution)
+    assert verdict.success, verdict.reason
+    return verdict
+
+
+def inertia_terms(problem, s):
+    """m(s) = ID(q, 0, q') - ID(q, 0, 0), computed here from inverse dynamics only."""
+    path, robot = problem.path, problem.robot
+    q, tangent = path.q(s), path.dq_ds(s)
+    zero = np.zeros_like(q)
+    return robot.inverse_dynamics(q, zero, tangent) - robot.inverse_dynamics(q, zero, zero)
+
+
+def test_where_the_faithful_method_fails_at_the_mvc_the_robust_one_succeeds():
+    problem = problem_from_mapping({"robot": {"name": "planar_2r"},
+                                    "path": {"waypoints": [[-1.0, 0.0], [0.0, 2.0], [1.0, 0.0]]}})
+    faithful = get_method("switching").solve(problem, MethodOptions())
+    assert faithful.status is Status.FAILED and "maximum-velocity curve" in faithful.message
+    solution = ROBUST.solve(problem, MethodOptions())
+    verdict = accepted(problem, solution)
+    assert verdict.max_torque_violation <= 1e-4
+    assert abs(verdict.duration - fine_grid_reference(problem)) / verdict.duration <= 1e-4
+    assert solution.details["switching_points"], "the MVC contact needs a switching point"
+
+
+def test_zero_inertia_switching_point():
+    problem = problem_from_mapping({"robot": {"name": "planar_2r"}, "path": {"random": {"seed": 0}}})
+    solution = ROBUST.solve(problem, MethodOptions())
+    verdict = accepted(problem, solution)
+    singular = [p for p in solution.details["switching_points"] if p["kind"] == "singular"]
+    assert singular
+    for point in singular:
+        # Independently: some joint's inertia term m_j(s) changes sign across the point.
+        m = inertia_terms(problem, np.array([point["s"] - 1e-4, point["s"] + 1e-4]))
+        assert np.any(np.sign(m[0]) != np.sign(m[1]))
+    assert abs(verdict.duration - fine_grid_reference(problem)) / verdict.duration <= 1e-4
+
+
+def test_viscous_friction_with_mvc_contact():
+    problem = problem_from_mapping({"robot": {"name": "planar_2r", "armature": 0.05, "viscous_friction": 0.5},
+                                    "path": {"random": {"seed": 0}}})
+    solution = ROBUST.solve(problem, MethodOptions())
+    verdict = accepted(problem, solution)
+    assert solution.details["switching_points"]
+    # toppra-viscous bounds the friction conservatively: never faster, and close at a fine grid.
+    conservative = get_method("toppra-viscous").solve(problem, MethodOptions(grid=4000))
+    assert verify(problem, conservative).success
+    assert verdict.duration <= conservative.duration * (1 + 1e-9)
+    assert (conservative.duration - verdict.duration) / verdict.duration <= 2e-3
+    # The exact-friction transcription converges to it from above.
+    casadi = get_method("casadi").solve(problem, MethodOptions(grid=2000))
+    assert 0.0 <= (casadi.duration - verdict.duration) / verdict.duration <= 1e-3
+
+
+@pytest.mark.parametrize("robot, seed", [("ur5", 0), ("ur5", 1), ("ur5", 2), ("panda", 0), ("panda", 1), ("panda", 2)])
+def test_random_paths_on_six_and_seven_dof_arms_are_accepted(robot, seed):
+    problem = problem_from_mapping({"robot": {"name": robot}, "path": {"random": {"seed": seed}}})
+    accepted(problem, ROBUST.solve(problem, MethodOptions()))
+
+
+def test_agrees_with_the_faithful_method_where_that_succeeds():
+    gantry = PathProblem("gantry", with_drives("gantry", gantry_model(2.0, 1.0, (40.0, 5.0))),
+                         SplinePath(np.array([[0.0, 0.0], [0.5, 0.5]])))
+    pendulum = PathProblem("p", with_drives("pendulum", load_model("pendulum"), viscous_friction=[1.0]),
+                           SplinePath(np.array([[-1.0], [1.0]])))
+    for problem in (gantry, pendulum):
+        faithful = get_method("switching").solve(problem, MethodOptions())
+        robust = ROBUST.solve(problem, MethodOptions())
+        assert faithful.status is Status.OK and robust.status is Status.OK
+        assert robust.details["integrated_duration"] == pytest.approx(faithful.details["integrated_duration"], rel=1e-8)
+
+
+def test_a_start_speed_above_the_mvc_is_infeasible():
+    problem = problem_from_mapping({"robot": {"name": "planar_2r"}, "path": {"random": {"seed": 0}},
+                                    "boundary": {"start_path_speed": 50.0}})
+    solution = ROBUST.solve(problem, MethodOptions())
+    assert solution.status is Status.INFEASIBLE and "above the maximum-velocity curve" in solution.message
