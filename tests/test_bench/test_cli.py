@@ -59,7 +59,11 @@ def test_a_method_failure_exits_1_with_the_reason(capsys):
 def test_unknown_method_is_one_line_with_the_choices(capsys):
     code, stdout, stderr = run(capsys, "solve", str(PROBLEMS / "pendulum.toml"), "--method", "magic")
     assert code == 2 and stdout == ""
-    assert stderr.strip().splitlines() == ["toppbench: error: --method: unknown method 'magic' (valid methods: switching)"]
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith("toppbench: error: --method: unknown method 'magic' (valid methods: casadi, ")
+    for name in ("switching", "switching-robust", "toppra", "toppra-viscous"):
+        assert name in lines[0]
 
 
 def test_bad_option_values_exit_2(capsys):
