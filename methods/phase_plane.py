@@ -8,6 +8,7 @@ maximum-velocity curve (MVC) is where it closes.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,18 +76,87 @@ class PointDynamics:
         return float(lower), float(upper), lower_joint, upper_joint
 
 
+class ChebyshevDynamics:
+    """Path dynamics interpolated on each smooth piece of the path by Chebyshev polynomials.
+
+    Within one piece of a spline path q(s) is a polynomial, so m, n, p, r are analytic in s and
+    their Chebyshev interpolants converge exponentially. All Pinocchio calls happen at build time,
+    in one batch (``degree + 1`` nodes per piece); evaluating a point is then a few vector
+    operations instead of three RNEA calls and three spline evaluations. The build checks the
+    interpolant against exact evaluations between the nodes and raises the degree (up to 96)
+    until the largest relative error is below ``accuracy``; ``ValueError`` if it never is.
+    Coulomb friction keeps its exact sign(dq/ds) form, with dq/ds interpolated too (exact, as a
+    cubic is a low-degree polynomial).
+    """
+
+    def __init__(self, problem: PathProblem, breakpoints: np.ndarray, degree: int = 24, accuracy: float = 1e-12) -> None:
+        self.problem = problem
+        self.breakpoints = np.asarray(breakpoints, dtype=float)
+        self.n = problem.dof
+        self.coulomb_coefficient = problem.robot.coulomb_friction
+        pieces = self.breakpoints.size - 1
+        while True:
+            nodes = np.cos(np.pi * (np.arange(degree + 1) + 0.5) / (degree + 1))
+            mid = (self.breakpoints[:-1] + self.breakpoints[1:]) / 2.0
+            half = (self.breakpoints[1:] - self.breakpoints[:-1]) / 2.0
+            s_nodes = (mid[:, None] + half[:, None] * nodes[None, :]).ravel()
+            values = self._exact(s_nodes).reshape(pieces, degree + 1, -1)
+            # Interpolation at the nodes: coefficients by the discrete Chebyshev transform.
+            basis = np.polynomial.chebyshev.chebvander(nodes, degree)  # (deg+1, deg+1)
+            inverse = np.linalg.inv(basis)
+            self.coefficients = np.einsum("kj,pjm->pkm", inverse, values)  # (pieces, deg+1, 5n)
+            self.mid, self.half, self.degree = mid, half, degree
+            self._orders = np.arange(degree + 1, dtype=float)
+            probe = (mid[:, None] + half[:, None] * np.linspace(-0.97, 0.97, 7)[None, :]).ravel()
+            exact = self._exact(probe)
+            approx = np.array([self._values(s) for s in probe])
+            # Relative to each block's size (m, n, p, r, dq/ds over all joints): a column that is
+            # zero throughout, such as the gravity torque of a vertical axis, must not divide.
+            block = np.abs(values.reshape(-1, 5, self.n)).max(axis=(0, 2))
+            scale = np.repeat(np.maximum(block, 1e-300), self.n)
+            self.error = float(np.max(np.abs(approx - exact) / scale))
+            if self.error <= accuracy:
+                break
+            if degree >= 96:
+                raise ValueError(f"Chebyshev interpolation reached only {self.error:.1e} (degree {degree})")
+            degree = min(2 * degree, 96)
+
+    def _exact(self, s: np.ndarray) -> np.ndarray:
+        d = self.problem.path_dynamics(s)
+        tangent = self.problem.path.dq_ds(s)
+        return np.hstack((d.inertia, d.quadratic, d.viscous, d.gravity, tangent))
+
+    def _values(self, s: float) -> np.ndarray:
+        piece = int(np.clip(np.searchsorted(self.breakpoints, s, side="right") - 1, 0, self.mid.size - 1))
+        x = min(max((s - self.mid[piece]) / self.half[piece], -1.0), 1.0)
+        # T_k(x) = cos(k arccos x), then one dot product with the piece's coefficients.
+        return np.cos(self._orders * math.acos(x)) @ self.coefficients[piece]
+
+    def __call__(self, s: float) -> PointDynamics:
+        v = self._values(s)
+        n = self.n
+        return PointDynamics(s, v[:n], v[n:2 * n], v[2 * n:3 * n], v[3 * n:4 * n],
+                             self.coulomb_coefficient * np.sign(v[4 * n:]))
+
+
 class PointEvaluator:
     """Evaluates :class:`PointDynamics` at scalar s, caching the last few points.
 
     Integrators and their event functions ask for the same s many times in a row; the cache
-    turns those repeats into dictionary look-ups instead of Pinocchio calls.
+    turns those repeats into dictionary look-ups. ``source`` evaluates a point (default: the
+    exact path dynamics, three RNEA calls; or a :class:`ChebyshevDynamics`).
     """
 
-    def __init__(self, problem: PathProblem, cache_size: int = 64) -> None:
+    def __init__(self, problem: PathProblem, cache_size: int = 64, source=None) -> None:
         self.problem = problem
         self._cache: dict[float, PointDynamics] = {}
         self._cache_size = cache_size
+        self._source = source or self._exact
         self.evaluations = 0
+
+    def _exact(self, s: float) -> PointDynamics:
+        d = self.problem.path_dynamics(np.array([s]))
+        return PointDynamics(s, d.inertia[0], d.quadratic[0], d.viscous[0], d.gravity[0], d.coulomb[0])
 
     def __call__(self, s: float) -> PointDynamics:
         s = float(s)
@@ -94,8 +164,7 @@ class PointEvaluator:
         if hit is not None:
             return hit
         self.evaluations += 1
-        d = self.problem.path_dynamics(np.array([s]))
-        point = PointDynamics(s, d.inertia[0], d.quadratic[0], d.viscous[0], d.gravity[0], d.coulomb[0])
+        point = self._source(s)
         if len(self._cache) >= self._cache_size:
             self._cache.pop(next(iter(self._cache)))
         self._cache[s] = point

@@ -55,7 +55,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from methods.base import MethodOptions, register
-from methods.phase_plane import ZERO_INERTIA, PointEvaluator
+from methods.phase_plane import ZERO_INERTIA, ChebyshevDynamics, PointEvaluator
 from methods.solution import PhaseProfile, Solution, Status
 from robots.problem import PathProblem
 
@@ -154,10 +154,15 @@ class Branch:
 
 @dataclass(frozen=True)
 class IntegrationSettings:
+    """Integrator tolerances and limits; ``interpolate`` evaluates the path dynamics through a
+    per-piece Chebyshev interpolant (:class:`methods.phase_plane.ChebyshevDynamics`, checked to
+    1e-12 relative at build) instead of three RNEA calls per point."""
+
     rtol: float = 1e-11
     atol: float = 1e-12
     max_segments: int = 500
     max_time: float = 1e4
+    interpolate: bool = True
 
 
 class PhaseIntegrator:
@@ -169,7 +174,14 @@ class PhaseIntegrator:
     def __init__(self, problem: PathProblem, settings: IntegrationSettings) -> None:
         self.problem = problem
         self.settings = settings
-        self.evaluate = PointEvaluator(problem)
+        self.interpolation = None
+        waypoints = getattr(problem.path, "waypoints", None)
+        if settings.interpolate and waypoints is not None:
+            try:
+                self.interpolation = ChebyshevDynamics(problem, np.linspace(0.0, 1.0, len(waypoints)))
+            except ValueError:  # not smooth enough to interpolate: evaluate exactly
+                self.interpolation = None
+        self.evaluate = PointEvaluator(problem, source=self.interpolation)
         self.limit = problem.torque_limit
         robot = problem.robot
         self.coulomb_joints = [j for j in range(problem.dof) if robot.coulomb_friction[j] != 0.0]
