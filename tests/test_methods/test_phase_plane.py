@@ -1,0 +1,42 @@
+"""The shared phase-plane tools against point-wise evaluation."""
+
+import numpy as np
+import pytest
+
+from bench.problem_file import problem_from_mapping
+from methods.phase_plane import ChebyshevDynamics, PointEvaluator, maximum_velocity_curve
+from reference import acceleration_bounds
+
+
+@pytest.mark.parametrize("robot, drives", [("planar_2r", {}), ("ur5", {"viscous_friction": 2.0}),
+                                           ("panda", {"armature": 0.1, "coulomb_friction": 0.3})])
+def test_closed_form_mvc_is_where_the_admissible_interval_closes(robot, drives):
+    problem = problem_from_mapping({"robot": {"name": robot, **drives}, "path": {"random": {"seed": 2}}})
+    s = np.linspace(0.005, 0.995, 41)
+    mvc = maximum_velocity_curve(problem.path_dynamics(s), problem.torque_limit)
+    for si, top in zip(s, mvc):
+        assert np.isfinite(top)
+        # Independently of the closed form: just below it s̈ has room, just above it none.
+        below = acceleration_bounds(problem, si, top * (1 - 1e-6))
+        above = acceleration_bounds(problem, si, top * (1 + 1e-6))
+        assert below[0] <= below[1] and above[0] > above[1]
+
+
+def test_one_joint_without_gravity_has_no_mvc():
+    problem = problem_from_mapping({"robot": {"name": "point_mass"}, "path": {"waypoints": [[-0.5], [0.5]]}})
+    assert np.all(np.isinf(maximum_velocity_curve(problem.path_dynamics(np.linspace(0, 1, 5)), problem.torque_limit)))
+
+
+@pytest.mark.parametrize("robot", ["planar_2r", "ur5", "panda"])
+def test_chebyshev_dynamics_match_the_exact_ones(robot):
+    problem = problem_from_mapping({"robot": {"name": robot, "viscous_friction": 0.5, "coulomb_friction": 0.2},
+                                    "path": {"random": {"seed": 1}}})
+    interpolated = ChebyshevDynamics(problem, np.linspace(0.0, 1.0, 5))
+    exact = PointEvaluator(problem)
+    rng = np.random.default_rng(0)
+    for s in rng.uniform(0.0, 1.0, 50):
+        a, b = interpolated(s), exact(s)
+        for name, limit in (("inertia", 1.0), ("quadratic", 1.0), ("viscous", 1.0), ("gravity", 1.0)):
+            scale = problem.torque_limit * limit
+            assert np.max(np.abs(getattr(a, name) - getattr(b, name)) / scale) <= 1e-10
+        assert np.array_equal(a.coulomb, b.coulomb)
