@@ -9,10 +9,10 @@ Candidates, each computed independently:
   16000, extrapolated to N → ∞ by Richardson's rule for T(N) = T* + c/N + d/N² (:func:`extrapolate`);
 * ``casadi_extrapolated``: the casadi transcription at N = 1000, 2000, 4000, extrapolated alike.
 
-A reference is accepted only when at least two candidates agree within ``AGREEMENT``
-(1e-5 relative); its value is then the most accurate of them (closed form, then the switching
-methods, then the mean of the extrapolations) and ``spread`` records how far the agreeing candidates
-lie apart. Otherwise the problem has no reference (and no gap), and the row says why.
+A reference is accepted only when candidates from at least two different method families
+agree within ``AGREEMENT`` (1e-5 relative); its value is then the closed form, or else the
+mean over the agreeing families, and ``spread`` records how far they lie apart. Otherwise the
+problem has no reference (and no gap), and the row says why.
 """
 
 from __future__ import annotations
@@ -94,32 +94,47 @@ def candidates(problem) -> dict[str, float | None]:
     return out
 
 
+# Candidates that share code are one family: their agreement confirms nothing.
+FAMILIES = {
+    "closed_form": "closed_form",
+    "switching": "switching",
+    "switching_robust": "switching",
+    "toppra_extrapolated": "toppra",
+    "casadi_extrapolated": "casadi",
+}
+ORDER = ("closed_form", "switching_robust", "switching", "toppra_extrapolated", "casadi_extrapolated")
+
+
 def decide(problem_name: str, values: Mapping[str, float | None]) -> dict[str, Any]:
-    """The reference row from the candidates: confirmed only if two agree within AGREEMENT."""
-    present = {k: v for k, v in values.items() if v is not None and math.isfinite(v)}
-    order = ("closed_form", "switching", "switching_robust", "toppra_extrapolated", "casadi_extrapolated")
-    best: tuple[str, float, float] | None = None
-    for anchor in order:
+    """The reference row from the candidates.
+
+    Confirmed only if candidates of at least two different families (closed form, switching
+    methods, toppra, casadi) agree within AGREEMENT. The value is the closed form where there is
+    one, else the mean over the agreeing families (one candidate each, the first in ``ORDER``),
+    so that no evaluated method is its own reference.
+    """
+    present = {k: float(v) for k, v in values.items() if k in FAMILIES and v is not None and math.isfinite(float(v))}
+    row = {"problem": problem_name, **{k: values.get(k) for k in ORDER}}
+    best = None
+    for anchor in ORDER:
         if anchor not in present:
             continue
-        agreeing = {k: v for k, v in present.items() if abs(v - present[anchor]) <= AGREEMENT * present[anchor]}
+        agreeing: dict[str, float] = {}
+        for name in ORDER:  # one representative per family, in ORDER
+            if name in present and FAMILIES[name] not in agreeing \
+                    and abs(present[name] - present[anchor]) <= AGREEMENT * present[anchor]:
+                agreeing[FAMILIES[name]] = present[name]
         if len(agreeing) >= 2:
             group = list(agreeing.values())
-            if anchor in ("closed_form", "switching", "switching_robust"):
-                value = present[anchor]
-            else:
-                value = float(np.mean([v for k, v in agreeing.items() if k.endswith("extrapolated")]))
-            spread = (max(group) - min(group)) / value
-            best = ("+".join(k for k in order if k in agreeing), value, spread)
+            value = agreeing.get("closed_form", float(np.mean(group)))
+            best = ("+".join(agreeing), value, (max(group) - min(group)) / value)
             break
-    row = {"problem": problem_name, **{k: values.get(k) for k in order}}
     if best is None:
         spread = (max(present.values()) - min(present.values())) / min(present.values()) if len(present) > 1 else math.nan
-        # Kept for the record (and marked): the finest, most regular candidate.
-        fallback = next((present[k] for k in ("switching", "switching_robust", "toppra_extrapolated", "casadi_extrapolated")
-                         if k in present), math.nan)
+        # Kept for the record (and marked): the first candidate in ORDER.
+        fallback = next((present[k] for k in ORDER if k in present), math.nan)
         return {**row, "reference_duration": fallback, "confirmed": False, "source": "", "spread": spread,
-                "note": f"unconfirmed: fewer than two candidates agree within {AGREEMENT:g} ({len(present)} candidates)"}
+                "note": f"unconfirmed: no two method families agree within {AGREEMENT:g} ({len(present)} candidates)"}
     source, value, spread = best
     return {**row, "reference_duration": value, "confirmed": True, "source": source, "spread": spread, "note": ""}
 

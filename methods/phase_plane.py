@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robots.problem import PathProblem
+from robots.problem import PathProblem, path_torque
 
 # |m_j| below this fraction of the largest |m_k| counts as zero inertia: such a joint bounds ṡ,
 # not s̈ (dividing by it would turn round-off into huge accelerations).
@@ -33,14 +33,7 @@ class PointDynamics:
 
     def torque(self, path_acceleration: float, path_velocity: float) -> np.ndarray:
         """Joint torques at this s for the given s̈ and ṡ (Coulomb included for ṡ > 0)."""
-        moving = 1.0 if path_velocity > 0.0 else 0.0
-        return (
-            self.inertia * path_acceleration
-            + self.quadratic * path_velocity**2
-            + self.viscous * path_velocity
-            + self.gravity
-            + self.coulomb * moving
-        )
+        return path_torque(self, path_acceleration, path_velocity)
 
     def velocity_torque(self, path_velocity: float) -> np.ndarray:
         """Torque without the inertial term: n ṡ² + p ṡ + r (+ c while moving). Shape (n,)."""

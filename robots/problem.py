@@ -23,6 +23,22 @@ from robots.path import Path
 from robots.robot import Robot
 
 
+def path_torque(coefficients, path_acceleration, path_velocity):
+    """Eq. (9): ``m s̈ + n ṡ² + p ṡ + r + c [ṡ > 0]`` from an object with those coefficients.
+
+    Works on :class:`PathDynamics` (arrays (N, n), s̈ and ṡ shaped (N, 1)) and on one point
+    (arrays (n,), scalar s̈ and ṡ) alike.
+    """
+    moving = np.asarray(path_velocity) > 0.0
+    return (
+        coefficients.inertia * path_acceleration
+        + coefficients.quadratic * path_velocity**2
+        + coefficients.viscous * path_velocity
+        + coefficients.gravity
+        + coefficients.coulomb * moving
+    )
+
+
 @dataclass(frozen=True)
 class PathDynamics:
     """Path-projected dynamics coefficients sampled at ``s``; every array has shape (N, n)."""
@@ -47,14 +63,7 @@ class PathDynamics:
         """
         sdd = np.asarray(path_acceleration, dtype=float)[..., None] * np.ones((self.s.size, 1))
         sd = np.asarray(path_velocity, dtype=float)[..., None] * np.ones((self.s.size, 1))
-        moving = (sd > 0.0).astype(float)
-        return (
-            self.inertia * sdd
-            + self.quadratic * sd**2
-            + self.viscous * sd
-            + self.gravity
-            + self.coulomb * moving
-        )
+        return path_torque(self, sdd, sd)
 
 
 @dataclass(frozen=True)
