@@ -64,6 +64,14 @@ def phase_plane(problem, file: FilePath) -> None:
     if switching.profile is not None:
         point = switching.details["switching_point"]
         axes.plot(point["s"], point["path_velocity"], "s", color="black", ms=6, label="switching point")
+    robust = get_method("switching-robust").solve(problem, MethodOptions())
+    if robust.profile is not None:
+        axes.plot(robust.profile.s, robust.profile.path_velocity, "-", lw=1.2, color=COLORS["switching-robust"],
+                  label="switching-robust")
+        heights.append(robust.profile.path_velocity.max())
+        for k, point in enumerate(robust.details.get("switching_points", [])):
+            axes.plot(point["s"], point["path_velocity"], "D", ms=5, color=COLORS["switching-robust"],
+                      label="switching points on the MVC" if k == 0 else None)
     for method, grid in (("toppra", 100), ("casadi", 100)):
         if method == "toppra" and problem.robot.has_viscous_friction:
             method = "toppra-viscous"

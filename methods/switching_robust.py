@@ -329,6 +329,8 @@ class SwitchingRobustMethod:
                                 f"and no switching point after it yields a braking arc that meets the profile")
             point, braking, end = chosen
             profile.cut(end["s"])
+            # Switching points the new braking arc passed under are no longer on the profile.
+            points_used = [p for p in points_used if p["s"] < end["s"]]
             profile.add(braking, 0.0, braking.end_time)
             points_used.append({"s": point.s, "path_velocity": point.path_velocity, "kind": point.kind,
                                 "reached_mvc_at": s_hit})

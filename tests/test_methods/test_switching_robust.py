@@ -79,7 +79,13 @@ def test_viscous_friction_with_mvc_contact():
 @pytest.mark.parametrize("robot, seed", [("ur5", 0), ("ur5", 1), ("ur5", 2), ("panda", 0), ("panda", 1), ("panda", 2)])
 def test_random_paths_on_six_and_seven_dof_arms_are_accepted(robot, seed):
     problem = problem_from_mapping({"robot": {"name": robot}, "path": {"random": {"seed": seed}}})
-    accepted(problem, ROBUST.solve(problem, MethodOptions()))
+    solution = ROBUST.solve(problem, MethodOptions())
+    accepted(problem, solution)
+    # Every recorded switching point lies on the final profile (superseded ones are dropped).
+    law = solution.profile.time_law()
+    for point in solution.details["switching_points"]:
+        speed = np.interp(point["s"], law.s, law.path_velocity)
+        assert speed == pytest.approx(point["path_velocity"], rel=1e-3, abs=1e-4)
 
 
 def test_agrees_with_the_faithful_method_where_that_succeeds():
