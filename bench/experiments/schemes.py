@@ -8,13 +8,18 @@ from toppra's profile.
 
 from __future__ import annotations
 
-from pathlib import Path
+import os
 
-from bench.case import problem_of
-from bench.reference import ReferenceTable
-from bench.suite import load_suite
-from bench.verify import verify
-from methods.base import MethodOptions, get_method
+for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_variable] = "1"  # as in the runner's workers; before numpy is imported
+
+from pathlib import Path  # noqa: E402
+
+from bench.case import problem_of  # noqa: E402
+from bench.reference import ReferenceTable  # noqa: E402
+from bench.suite import load_suite  # noqa: E402
+from bench.verify import verify  # noqa: E402
+from methods.base import MethodOptions, get_method  # noqa: E402
 
 PROBLEMS = ("pendulum_swing", "planar_2r-s0-rigid", "ur5-s0-rigid", "panda-s0-rigid", "panda-s0-drives")
 SCHEMES = {"toppra": ("interpolation", "collocation"), "toppra-viscous": ("interpolation", "collocation"),
@@ -31,8 +36,9 @@ def main() -> None:
         problem = problem_of({"problem": name, "spec": entry.spec, "base_dir": entry.base_dir})
         reference = references.duration(name)
         for method, schemes in SCHEMES.items():
-            if (method == "toppra") == problem.robot.has_viscous_friction:
-                continue  # toppra cannot model viscous friction; toppra-viscous is toppra without it
+            viscous = problem.robot.has_viscous_friction
+            if (method == "toppra" and viscous) or (method == "toppra-viscous" and not viscous):
+                continue  # toppra cannot model viscous friction; without it toppra-viscous is toppra
             for scheme in schemes:
                 for grid in (100, 1000):
                     solution = get_method(method).solve(problem, MethodOptions(grid=grid, extra={"discretization": scheme}))
