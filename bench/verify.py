@@ -9,7 +9,7 @@ the joint trajectory, not the path-projected coefficients any method uses.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -50,9 +50,6 @@ class Verification:
     boundary_error: float
     inside_path: bool
     samples: int
-
-    def as_dict(self) -> dict:
-        return asdict(self)
 
 
 @dataclass(frozen=True)
