@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install test bench clean
+.PHONY: install test bench bench-cpu clean
 
 install: $(STAMP)
 
@@ -25,6 +25,13 @@ bench: $(STAMP)
 	$(VENV)/bin/toppbench plot --suite default && \
 	$(VENV)/bin/toppbench report --suite default && \
 	echo "make bench: total $$(( $$(date +%s) - start )) s"
+
+# pytest-benchmark CPU cases (tests/benchmarks, not part of make test); JSON and ratios under results/cpu/.
+bench-cpu: $(STAMP)
+	mkdir -p results/cpu
+	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 $(PY) -m pytest tests/benchmarks -q -o addopts="" \
+		--benchmark-timer=time.process_time --benchmark-json=results/cpu/benchmark.json
+	$(PY) -m bench.experiments.cpu_ratios results/cpu/benchmark.json
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -196,6 +196,26 @@ def command_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def command_guard(args: argparse.Namespace) -> int:
+    from bench import guard
+
+    rows = guard.measure(args.results, jobs=args.jobs)
+    if args.update:
+        old = guard.read_limits() if guard.THRESHOLDS.exists() else {}
+        new = guard.limits_from(rows)
+        guard.write_limits(new)
+        lines = guard.changes(old, new)
+        print("\n".join(lines) if lines else "no limit changed")
+        print(f"limits: {guard.THRESHOLDS}")
+        return EXIT_OK
+    failures = guard.check(rows, guard.read_limits())
+    if failures:
+        print(guard.failure_table(failures))
+        return EXIT_NOT_ACCEPTED
+    print(f"guard: {len(rows)} cases within their limits")
+    return EXIT_OK
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit code 2
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
@@ -249,6 +269,12 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--suite", default="default")
     plot.add_argument("--results", default="results")
     plot.set_defaults(handler=command_plot)
+
+    guard_command = commands.add_parser("guard", help="run the guard suite against tests/guard_thresholds.toml")
+    guard_command.add_argument("--update", action="store_true", help="rewrite the limits from this run and print the changes")
+    guard_command.add_argument("--results", default="results", help="results root directory (default: results)")
+    guard_command.add_argument("--jobs", type=_positive_int, default=2)
+    guard_command.set_defaults(handler=command_guard)
 
     listing = commands.add_parser("list", help="list catalog robots or methods")
     listing.add_argument("what", choices=("robots", "methods"))

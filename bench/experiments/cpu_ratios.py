@@ -1,0 +1,34 @@
+"""Ratios of each method's solve CPU to toppra N=1000 from a pytest-benchmark JSON file.
+
+Run: ``.venv/bin/python -m bench.experiments.cpu_ratios results/cpu/benchmark.json`` (``make
+bench-cpu`` does); writes ``ratios.md`` next to the JSON file and prints it.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+
+def main(path: str) -> None:
+    data = json.loads(Path(path).read_text())
+    rows = {}
+    for bench in data["benchmarks"]:
+        info = bench["extra_info"]
+        label = info["method"] + (f" N={info['grid']}" if info["grid"] else "")
+        rows[(info["problem"], label)] = bench["stats"]["median"]
+    lines = ["| problem | method | median solve CPU (s) | ratio to toppra N=1000 |", "| --- | --- | --- | --- |"]
+    for (problem, label), value in sorted(rows.items()):
+        base = rows.get((problem, "toppra N=1000"))
+        ratio = f"{value / base:.2f}" if base else "–"
+        lines.append(f"| {problem} | {label} | {value:.4f} | {ratio} |")
+    machine = data.get("machine_info", {})
+    text = (f"CPU time (`time.process_time`, median of 3 rounds) from `make bench-cpu` on {machine.get('cpu', {}).get('brand_raw', '?')},"
+            f" {data.get('datetime', '?')}.\n\n" + "\n".join(lines) + "\n")
+    (Path(path).parent / "ratios.md").write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "results/cpu/benchmark.json")

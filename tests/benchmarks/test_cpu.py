@@ -1,0 +1,33 @@
+"""CPU benchmarks of each method's solve (run by `make bench-cpu`, not by `make test`).
+
+The same 6-DOF and 7-DOF default-suite paths for every method; the comparison that matters is
+the ratio to toppra N=1000 measured in the same run (printed by bench.experiments.cpu_ratios).
+"""
+
+import pytest
+
+from bench.case import problem_of
+from bench.suite import load_suite
+from methods.base import MethodOptions, get_method
+
+PROBLEMS = ("ur5-s0-rigid", "panda-s0-rigid")
+CASES = [("toppra", 100), ("toppra", 1000), ("toppra-viscous", 1000), ("casadi", 100), ("casadi", 1000),
+         ("switching-robust", None)]
+_SUITE = {p.name: p for p in load_suite("default").problems}
+
+
+def _problem(name):
+    entry = _SUITE[name]
+    return problem_of({"problem": name, "spec": entry.spec, "base_dir": entry.base_dir})
+
+
+@pytest.mark.parametrize("problem_name", PROBLEMS)
+@pytest.mark.parametrize("method, grid", CASES, ids=[f"{m}-{g}" if g else m for m, g in CASES])
+def test_solve_cpu(benchmark, problem_name, method, grid):
+    problem = _problem(problem_name)
+    solver = get_method(method)
+    options = MethodOptions(grid=grid)
+    solver.solve(problem, options)  # warm: NLP built, libraries loaded
+    benchmark.extra_info.update({"problem": problem_name, "method": method, "grid": grid})
+    solution = benchmark.pedantic(solver.solve, args=(problem, options), rounds=3, iterations=1)
+    assert solution.profile is not None

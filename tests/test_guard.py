@@ -1,0 +1,62 @@
+"""The regression guard: the guard suite against committed limits, and proof that it can fail."""
+
+import math
+
+import pandas as pd
+import pytest
+
+from bench import guard
+from bench.case import problem_of
+from bench.reference import ReferenceTable, candidates, decide
+from bench.suite import load_suite
+
+
+@pytest.fixture(scope="module")
+def rows(tmp_path_factory):
+    return guard.measure(tmp_path_factory.mktemp("guard"))
+
+
+def test_guard_suite_within_its_limits(rows):
+    failures = guard.check(rows, guard.read_limits())
+    assert not failures, "guard cases outside their limits:\n" + guard.failure_table(failures)
+
+
+@pytest.mark.parametrize("problem", ["pendulum_swing", "planar_2r_mvc"])
+def test_committed_reference_is_reproduced_from_scratch(problem):
+    committed = ReferenceTable(guard.REFERENCES).rows[problem]
+    entry = next(p for p in load_suite("guard").problems if p.name == problem)
+    fresh = decide(problem, candidates(problem_of({"problem": problem, "spec": entry.spec, "base_dir": entry.base_dir})))
+    assert fresh["confirmed"] and str(committed["confirmed"]) == "True"
+    spread = float(committed["spread"])
+    assert abs(fresh["reference_duration"] - float(committed["reference_duration"])) <= max(spread, 1e-9) * fresh["reference_duration"]
+
+
+def test_guard_reports_exactly_a_planted_slowdown(rows):
+    planted = rows.copy()
+    target = (planted["problem"] == "panda-s1-rigid") & (planted["method"] == "toppra") & (planted["grid"] == "1000")
+    assert target.sum() == 1
+    planted.loc[target, "duration"] *= 1.01  # a wrapper that inflates the duration by 1 %
+    planted["gap"] = (planted["duration"] - planted["reference_duration"]) / planted["reference_duration"]
+    failures = guard.check(planted, guard.read_limits())
+    assert [(f["case"], f["quantity"]) for f in failures] == [("panda-s1-rigid|toppra|1000", "|gap|")]
+    table = guard.failure_table(failures)
+    assert "| case | quantity | measured | limit | reference |" in table and "panda-s1-rigid|toppra|1000" in table
+
+
+def test_guard_reports_exactly_a_tightened_limit(rows, tmp_path):
+    limits = guard.read_limits()
+    case = "ur10-s0-drives|switching-robust|"
+    measured = float(rows.loc[(rows["problem"] == "ur10-s0-drives") & (rows["method"] == "switching-robust"),
+                              "max_torque_violation"].iloc[0])
+    limits[case]["max_violation"] = measured / 2
+    copy = tmp_path / "thresholds.toml"
+    guard.write_limits(limits, copy)
+    failures = guard.check(rows, guard.read_limits(copy))
+    assert [(f["case"], f["quantity"]) for f in failures] == [(case, "violation")]
+
+
+def test_a_changed_status_is_caught(rows):
+    changed = rows.copy()
+    changed.loc[changed.index[0], "status"] = "failed"
+    failures = guard.check(changed, guard.read_limits())
+    assert len(failures) == 1 and failures[0]["quantity"] == "status"
