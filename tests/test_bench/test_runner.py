@@ -122,4 +122,4 @@ def test_malformed_suite_is_one_line_with_the_file_and_field(tmp_path, capsys, t
 
 def test_unknown_suite_name_lists_the_built_in_ones(capsys):
     assert main(["run", "--suite", "nonesuch"]) == 2
-    assert "built-in suites: default, quick" in capsys.readouterr().err
+    assert "built-in suites: default, guard, quick" in capsys.readouterr().err
