@@ -92,4 +92,6 @@ def solve_case(task: Mapping[str, Any]) -> dict[str, Any]:
         "switch_count": details.get("switch_count"),
         "message": solution.message,
         "verifier_message": verdict.reason,
+        "max_velocity_violation": verdict.max_velocity_violation,
+        "max_acceleration_violation": verdict.max_acceleration_violation,
     }

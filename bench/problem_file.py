@@ -32,6 +32,7 @@ class ProblemError(ValueError):
 
 TOP_KEYS = ("boundary", "name", "path", "robot")
 ROBOT_KEYS = (
+    "acceleration_limit",
     "armature",
     "coulomb_friction",
     "gear_ratio",
@@ -39,6 +40,7 @@ ROBOT_KEYS = (
     "rotor_inertia",
     "torque_limit",
     "urdf",
+    "velocity_limit",
     "viscous_friction",
 )
 PATH_KEYS = ("random", "waypoints")
@@ -141,7 +143,20 @@ def _robot(table: Mapping[str, Any], base_dir: FilePath) -> Robot:
         armature = _vector(table.get("armature", 0.0), "robot.armature", n, minimum=0.0)
     viscous = _vector(table.get("viscous_friction", 0.0), "robot.viscous_friction", n, minimum=0.0)
     coulomb = _vector(table.get("coulomb_friction", 0.0), "robot.coulomb_friction", n, minimum=0.0)
-    return with_drives(name, model, torque_limit, armature, viscous, coulomb)
+    velocity = None
+    if "velocity_limit" in table:
+        if table["velocity_limit"] == "urdf":
+            velocity = np.asarray(model.velocityLimit, dtype=float).copy()
+            bad = ~np.isfinite(velocity) | (velocity <= 0.0)
+            if np.any(bad):
+                joint = joint_names[int(np.argmax(bad))]
+                raise ProblemError(f"robot.velocity_limit: the model gives no positive velocity limit for joint {joint}")
+        else:
+            velocity = _vector(table["velocity_limit"], "robot.velocity_limit", n, minimum=0.0, strict=True)
+    acceleration = None
+    if "acceleration_limit" in table:
+        acceleration = _vector(table["acceleration_limit"], "robot.acceleration_limit", n, minimum=0.0, strict=True)
+    return with_drives(name, model, torque_limit, armature, viscous, coulomb, velocity, acceleration)
 
 
 def _waypoints(table: Mapping[str, Any], robot: Robot) -> np.ndarray:

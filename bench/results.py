@@ -37,6 +37,8 @@ COLUMNS = (
     "switch_count",
     "message",
     "verifier_message",
+    "max_velocity_violation",
+    "max_acceleration_violation",
 )
 KEY = ("problem", "method", "grid", "repeat")
 

@@ -24,7 +24,8 @@ class Tolerances:
     Parameters
     ----------
     torque_violation
-        Largest accepted ``max(0, max_j (|τ_j| − τmax_j) / τmax_j)``.
+        Largest accepted ``max(0, max_j (|τ_j| − τmax_j) / τmax_j)``; the same relative
+        tolerance applies to joint velocity and acceleration limits where the robot has them.
     boundary_speed
         Largest accepted |ṡ − prescribed| at s = 0 and at s = 1.
     path_coverage
@@ -50,6 +51,10 @@ class Verification:
     boundary_error: float
     inside_path: bool
     samples: int
+    max_velocity_violation: float = 0.0
+    """Like the torque violation, for |q̇_j| against the velocity limits (0 without limits)."""
+    max_acceleration_violation: float = 0.0
+    """Like the torque violation, for |q̈_j| against the acceleration limits (0 without limits)."""
 
 
 @dataclass(frozen=True)
@@ -130,8 +135,14 @@ def verify(
     )
     count = sample_count(duration, min_samples, max_step)
     trajectory = joint_trajectory(problem, law, law.uniform_times(count=count))
-    limit = problem.torque_limit
-    violation = float(max(0.0, np.max((np.abs(trajectory.tau) - limit) / limit)))
+    def relative_violation(values: np.ndarray, limit: np.ndarray | None) -> float:
+        if limit is None:
+            return 0.0
+        return float(max(0.0, np.max((np.abs(values) - limit) / limit)))
+
+    violation = relative_violation(trajectory.tau, problem.torque_limit)
+    velocity_violation = relative_violation(trajectory.dq, problem.robot.velocity_limit)
+    acceleration_violation = relative_violation(trajectory.ddq, problem.robot.acceleration_limit)
     reasons = []
     if not inside:
         reasons.append(f"profile leaves s in [0, 1] (s from {s[0]:.3g} to {s[-1]:.3g})")
@@ -139,8 +150,9 @@ def verify(
         reasons.append(f"profile does not cover s in [0, 1] (s from {s[0]:.6g} to {s[-1]:.6g})")
     if boundary_error > tolerances.boundary_speed:
         reasons.append(f"boundary speed error {boundary_error:.3g} > {tolerances.boundary_speed:g}")
-    if violation > tolerances.torque_violation:
-        reasons.append(f"torque violation {violation:.3g} > {tolerances.torque_violation:g}")
+    for label, value in (("torque", violation), ("velocity", velocity_violation), ("acceleration", acceleration_violation)):
+        if value > tolerances.torque_violation:
+            reasons.append(f"{label} violation {value:.3g} > {tolerances.torque_violation:g}")
     return Verification(
         success=not reasons,
         reason="; ".join(reasons),
@@ -149,4 +161,6 @@ def verify(
         boundary_error=boundary_error,
         inside_path=inside,
         samples=count,
+        max_velocity_violation=velocity_violation,
+        max_acceleration_violation=acceleration_violation,
     )

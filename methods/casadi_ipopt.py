@@ -11,6 +11,8 @@ intervals of s, written with the path speed itself as the variable:
   law the verifier uses); Ipopt's interior point keeps every free w_i > 0, so no term is
   ever 1/0 (only w_0 and w_N are fixed, by the boundary speeds);
 * torque constraints ``−1 <= (m a + n b + p √b + r + c) / τmax <= 1``, scaled by the limits,
+  and joint acceleration and velocity limits as rows of the same form
+  (:meth:`robots.problem.PathProblem.path_constraints`: q̈ = q' a + q'' b, q̇ = q' √b),
   at the collocation points chosen by the option ``discretization``:
 
   - ``"endpoints"`` (default): each interval's torques at BOTH of its gridpoints, with that
@@ -173,9 +175,11 @@ class CasadiMethod:
             # Presolve: no parameterization exists; Ipopt would only confirm it slowly.
             return Solution(Status.INFEASIBLE, f"statically infeasible: {static.reason()}",
                             setup_s=time.process_time() - start)
-        nlp, built = nlp_for(problem.dof, grid, scheme, options.verbose)
+        # Torque rows, then joint acceleration and velocity rows (same form, see path_constraints).
+        limit = problem.constraint_limit
+        nlp, built = nlp_for(limit.size, grid, scheme, options.verbose)
         s_grid = np.linspace(0.0, 1.0, grid + 1)
-        d = problem.path_dynamics(_collocation_s(grid, scheme))
+        d = problem.path_constraints(_collocation_s(grid, scheme))
         parameters = np.concatenate(
             (
                 [1.0 / grid],
@@ -183,7 +187,7 @@ class CasadiMethod:
                 d.quadratic.ravel(order="F"),
                 d.viscous.ravel(order="F"),
                 (d.gravity + d.coulomb).ravel(order="F"),
-                1.0 / problem.torque_limit,
+                1.0 / limit,
             )
         )
         warm = options.get("warm_start", None)

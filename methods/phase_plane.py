@@ -85,7 +85,8 @@ class ChebyshevDynamics:
     def __init__(self, problem: PathProblem, breakpoints: np.ndarray, degree: int = 24, accuracy: float = 1e-12) -> None:
         self.problem = problem
         self.breakpoints = np.asarray(breakpoints, dtype=float)
-        self.n = problem.dof
+        self.n = problem.constraint_limit.size  # rows: torques, then kinematic limits
+        self.dof = problem.dof
         self.coulomb_coefficient = problem.robot.coulomb_friction
         pieces = self.breakpoints.size - 1
         while True:
@@ -105,8 +106,11 @@ class ChebyshevDynamics:
             approx = np.array([self._values(s) for s in probe])
             # Relative to each block's size (m, n, p, r, dq/ds over all joints): a column that is
             # zero throughout, such as the gravity torque of a vertical axis, must not divide.
-            block = np.abs(values.reshape(-1, 5, self.n)).max(axis=(0, 2))
-            scale = np.repeat(np.maximum(block, 1e-300), self.n)
+            flat = values.reshape(-1, values.shape[-1])
+            block = [np.abs(flat[:, k * self.n:(k + 1) * self.n]).max() for k in range(4)]
+            block.append(np.abs(flat[:, 4 * self.n:]).max())
+            scale = np.concatenate([np.full(self.n, b) for b in block[:4]] + [np.full(self.dof, block[4])])
+            scale = np.maximum(scale, 1e-300)
             self.error = float(np.max(np.abs(approx - exact) / scale))
             if self.error <= accuracy:
                 break
@@ -115,7 +119,7 @@ class ChebyshevDynamics:
             degree = min(2 * degree, 96)
 
     def _exact(self, s: np.ndarray) -> np.ndarray:
-        d = self.problem.path_dynamics(s)
+        d = self.problem.path_constraints(s)
         tangent = self.problem.path.dq_ds(s)
         return np.hstack((d.inertia, d.quadratic, d.viscous, d.gravity, tangent))
 
@@ -128,8 +132,9 @@ class ChebyshevDynamics:
     def __call__(self, s: float) -> PointDynamics:
         v = self._values(s)
         n = self.n
-        return PointDynamics(s, v[:n], v[n:2 * n], v[2 * n:3 * n], v[3 * n:4 * n],
-                             self.coulomb_coefficient * np.sign(v[4 * n:]))
+        coulomb = np.zeros(n)
+        coulomb[: self.dof] = self.coulomb_coefficient * np.sign(v[4 * n:])
+        return PointDynamics(s, v[:n], v[n:2 * n], v[2 * n:3 * n], v[3 * n:4 * n], coulomb)
 
 
 class PointEvaluator:
@@ -148,7 +153,7 @@ class PointEvaluator:
         self.evaluations = 0
 
     def _exact(self, s: float) -> PointDynamics:
-        d = self.problem.path_dynamics(np.array([s]))
+        d = self.problem.path_constraints(np.array([s]))
         return PointDynamics(s, d.inertia[0], d.quadratic[0], d.viscous[0], d.gravity[0], d.coulomb[0])
 
     def __call__(self, s: float) -> PointDynamics:

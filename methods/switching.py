@@ -182,9 +182,10 @@ class PhaseIntegrator:
             except ValueError:  # not smooth enough to interpolate: evaluate exactly
                 self.interpolation = None
         self.evaluate = PointEvaluator(problem, source=self.interpolation)
-        self.limit = problem.torque_limit
+        self.limit = problem.constraint_limit  # torque rows, then acceleration and velocity rows
         robot = problem.robot
         self.coulomb_joints = [j for j in range(problem.dof) if robot.coulomb_friction[j] != 0.0]
+        self.rows = self.limit.size
 
     # ----------------------------------------------------------------- determining joint
     def determining_joint(
@@ -235,7 +236,7 @@ class PhaseIntegrator:
         """
         evaluate, limit, direction = self.evaluate, self.limit, branch.direction
         origin = branch.origin
-        others = [k for k in range(self.problem.dof) if k != joint]
+        others = [k for k in range(self.rows) if k != joint]
         memo: dict[tuple[float, float], tuple[float, float, np.ndarray]] = {}
 
         def state(y: np.ndarray) -> tuple[float, float, np.ndarray]:
@@ -463,7 +464,7 @@ def _branch_samples(
             continue
         edges = segment.steps(t_from, t_to)
         edge_s = np.clip(branch.to_s(np.asarray(segment.solution(edges))[0]), 0.0, 1.0)
-        edge_weight = np.max(np.abs(problem.path_dynamics(edge_s).inertia) / problem.torque_limit, axis=1)
+        edge_weight = np.max(np.abs(problem.path_constraints(edge_s).inertia) / problem.constraint_limit, axis=1)
         step_weight = np.maximum(edge_weight[:-1], edge_weight[1:])
         counts = np.full(edges.size - 1, probe)
         samples = _samples(branch, segment, *_cut_steps(edges, counts))
@@ -512,7 +513,7 @@ def assemble_profile(
 
 def _joint_intervals(problem: PathProblem, branch: Branch, t_from: float, t_to: float) -> list[dict]:
     """The determining joint along the used part [t_from, t_to] of a branch, as s intervals."""
-    names = problem.robot.joint_names
+    names = problem.constraint_names
     rows = []
     for segment in branch.segments:
         if segment.t_start >= t_to:
@@ -555,6 +556,9 @@ class SwitchingMethod:
         setup_s = time.process_time() - setup_start
         if not static.feasible:
             return Solution(Status.INFEASIBLE, f"statically infeasible: {static.reason()}", setup_s=setup_s)
+        if problem.robot.has_kinematic_limits:
+            return Solution(Status.UNSUPPORTED, "the paper's method bounds joint torques only; use switching-robust "
+                            "for joint velocity or acceleration limits", setup_s=setup_s)
         start = time.process_time()
         solution = self._solve(problem, integrator, options)
         solve_s = time.process_time() - start

@@ -78,15 +78,15 @@ class MvcAnalysis:
 
     def __init__(self, problem: PathProblem, grid: int, singular_step: float) -> None:
         self.problem = problem
-        self.limit = problem.torque_limit
+        self.limit = problem.constraint_limit
         self.singular_step = singular_step
         self.s = np.linspace(0.0, 1.0, grid + 1)
-        self.dynamics = problem.path_dynamics(self.s)
+        self.dynamics = problem.path_constraints(self.s)
         self.mvc = maximum_velocity_curve(self.dynamics, self.limit)
 
     def at(self, s: float | np.ndarray) -> np.ndarray:
         s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, 1.0)
-        return maximum_velocity_curve(self.problem.path_dynamics(s), self.limit)
+        return maximum_velocity_curve(self.problem.path_constraints(s), self.limit)
 
     def _mvc_acceleration(self, dynamics, mvc: np.ndarray) -> np.ndarray:
         """The admissible s̈ on the MVC: the tightest upper bound there (= the lower one)."""
@@ -107,15 +107,15 @@ class MvcAnalysis:
         values = self.at(np.concatenate((s, left, right)))
         mvc, mvc_left, mvc_right = values[: s.size], values[s.size: 2 * s.size], values[2 * s.size:]
         slope = (mvc_right - mvc_left) / np.maximum(right - left, 1e-300)
-        accel = self._mvc_acceleration(self.problem.path_dynamics(s), mvc)
+        accel = self._mvc_acceleration(self.problem.path_constraints(s), mvc)
         return accel / mvc - slope
 
     def singular_joint(self, a: float, b: float) -> int | None:
         """A joint whose m_j changes sign in [a, b] and bounds the MVC there, else None."""
-        d = self.problem.path_dynamics(np.array([a, b]))
+        d = self.problem.path_constraints(np.array([a, b]))
         for j in np.flatnonzero(np.sign(d.inertia[0]) != np.sign(d.inertia[1])):
-            s_star = brentq(lambda s: self.problem.path_dynamics(np.array([s])).inertia[0, j], a, b, xtol=1e-15)
-            point = self.problem.path_dynamics(np.array([s_star]))
+            s_star = brentq(lambda s: self.problem.path_constraints(np.array([s])).inertia[0, j], a, b, xtol=1e-15)
+            point = self.problem.path_constraints(np.array([s_star]))
             alone = maximum_velocity_curve(point, self.limit)[0]
             if math.isfinite(alone):
                 # Does joint j's velocity-only bound (m_j = 0) define the MVC here?
@@ -126,10 +126,10 @@ class MvcAnalysis:
 
     def singular_point(self, joint: int, a: float, b: float) -> SwitchingPoint | None:
         problem, j = self.problem, joint
-        s_star = brentq(lambda s: problem.path_dynamics(np.array([s])).inertia[0, j], a, b, xtol=1e-15)
+        s_star = brentq(lambda s: problem.path_constraints(np.array([s])).inertia[0, j], a, b, xtol=1e-15)
         sd = float(self.at(s_star)[0])
         h = 1e-6
-        d = problem.path_dynamics(np.array([s_star - h, s_star, s_star + h]))
+        d = problem.path_constraints(np.array([s_star - h, s_star, s_star + h]))
         derivative = lambda values: (values[2, j] - values[0, j]) / (2 * h)  # noqa: E731
         numerator = (derivative(d.quadratic) * sd**2 + derivative(d.viscous) * sd + derivative(d.gravity)
                      + derivative(d.coulomb))

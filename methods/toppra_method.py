@@ -21,6 +21,9 @@ Two methods:
     feasible for the true model at the gridpoints, so an accepted answer never relies on
     friction that is not there.
 
+Joint velocity and acceleration limits go in through toppra's ``JointVelocityConstraint`` and
+``JointAccelerationConstraint`` (the latter with the same discretization scheme).
+
 The returned profile is toppra's own gridpoint profile (ṡ at the gridpoints), not a spline
 fitted through it, so the verifier judges the method itself. toppra caps ṡ at
 ``toppra.constants.MAXSD`` (100); a solution on the cap is reported as ``failed`` with that
@@ -102,11 +105,24 @@ def _status_of(code) -> Status:
     }.get(code, Status.ERROR)
 
 
-def _run(problem: PathProblem, constraint, gridpoints: np.ndarray) -> tuple[Any, float, float]:
+def _kinematic_constraints(problem: PathProblem, scheme) -> list:
+    """toppra's own joint velocity and acceleration constraints for the robot's limits."""
+    ta = _toppra()
+    robot, out = problem.robot, []
+    if robot.velocity_limit is not None:
+        out.append(ta.constraint.JointVelocityConstraint(np.column_stack((-robot.velocity_limit, robot.velocity_limit))))
+    if robot.acceleration_limit is not None:
+        out.append(ta.constraint.JointAccelerationConstraint(
+            np.column_stack((-robot.acceleration_limit, robot.acceleration_limit)), discretization_scheme=scheme))
+    return out
+
+
+def _run(problem: PathProblem, constraint, gridpoints: np.ndarray, scheme=None) -> tuple[Any, float, float]:
     """Build TOPPRA (this evaluates the constraint parameters) and solve; time each part."""
     ta = _toppra()
     start = time.process_time()
-    instance = ta.algorithm.TOPPRA([constraint], _path_wrapper(problem), gridpoints=gridpoints, solver_wrapper="seidel")
+    constraints = [constraint] + (_kinematic_constraints(problem, scheme) if scheme is not None else [])
+    instance = ta.algorithm.TOPPRA(constraints, _path_wrapper(problem), gridpoints=gridpoints, solver_wrapper="seidel")
     setup_s = time.process_time() - start
     start = time.process_time()
     _, sd, _, _ = instance.compute_parameterization(problem.start_path_speed, problem.end_path_speed, return_data=True)
@@ -169,7 +185,7 @@ class ToppraMethod:
             discretization_scheme=scheme,
         )
         gridpoints = np.linspace(0.0, 1.0, _grid(options) + 1)
-        (instance, sd), setup_s, solve_s = _run(problem, constraint, gridpoints)
+        (instance, sd), setup_s, solve_s = _run(problem, constraint, gridpoints, scheme)
         return _solution_from(instance, sd, gridpoints, setup_s, solve_s, {"discretization": scheme_name})
 
 
@@ -285,7 +301,7 @@ class ToppraViscousMethod:
 
         def attempt(x_low, x_high, x_touch):
             constraint = ViscousTorqueConstraint(dynamics, limit, x_low, x_high, x_touch, scheme)
-            return _run(problem, constraint.toppra_constraint, gridpoints)
+            return _run(problem, constraint.toppra_constraint, gridpoints, scheme)
 
         # The first reference profile: toppra with the viscous term dropped.
         start = time.process_time()
@@ -356,7 +372,7 @@ class ToppraViscousMethod:
             def get_dof(inner):
                 return dynamics.inertia.shape[1]
 
-        (instance, sd), _, _ = _run(problem, _Dry(), gridpoints)
+        (instance, sd), _, _ = _run(problem, _Dry(), gridpoints, scheme)
         if sd is None or np.any(~np.isfinite(sd)):
             return np.ones(gridpoints.size)
         return np.maximum(np.asarray(sd, dtype=float) ** 2, 1e-8)

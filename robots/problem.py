@@ -141,6 +141,44 @@ class PathProblem:
         coulomb = robot.coulomb_friction * np.sign(tangent)
         return PathDynamics(s, inertia, quadratic, viscous, gravity, coulomb)
 
+    @property
+    def constraint_limit(self) -> np.ndarray:
+        """Bounds of the rows of :meth:`path_constraints`: torques, then accelerations, then velocities."""
+        robot = self.robot
+        parts = [robot.torque_limit]
+        parts += [robot.acceleration_limit] if robot.acceleration_limit is not None else []
+        parts += [robot.velocity_limit] if robot.velocity_limit is not None else []
+        return np.concatenate(parts)
+
+    @property
+    def constraint_names(self) -> list[str]:
+        names = self.robot.joint_names
+        out = list(names)
+        if self.robot.acceleration_limit is not None:
+            out += [f"{name} (acceleration)" for name in names]
+        if self.robot.velocity_limit is not None:
+            out += [f"{name} (velocity)" for name in names]
+        return out
+
+    def path_constraints(self, s: np.ndarray) -> PathDynamics:
+        """Every limited quantity as a row of the same form as eq. (9), shape (N, rows) each.
+
+        Torque rows are :meth:`path_dynamics`; a joint acceleration q̈_j = q'_j s̈ + q''_j ṡ² is a
+        row with m = q'_j, n = q''_j; a joint velocity q̇_j = q'_j ṡ a row with m = 0 and
+        p = q'_j (a "zero-inertia" row that bounds ṡ alone). Bounds: :attr:`constraint_limit`.
+        """
+        d = self.path_dynamics(s)
+        if not self.robot.has_kinematic_limits:
+            return d
+        tangent, curvature = self.path.dq_ds(d.s), self.path.d2q_ds2(d.s)
+        zero = np.zeros_like(tangent)
+        rows = [(d.inertia, d.quadratic, d.viscous, d.gravity, d.coulomb)]
+        if self.robot.acceleration_limit is not None:
+            rows.append((tangent, curvature, zero, zero, zero))
+        if self.robot.velocity_limit is not None:
+            rows.append((zero, zero, tangent, zero, zero))
+        return PathDynamics(d.s, *(np.hstack(parts) for parts in zip(*rows)))
+
     def static_check(self, samples: int = 2001) -> StaticCheck:
         """Gravity torque within limits at rest along the whole path, on ``samples`` points."""
         s = np.linspace(0.0, 1.0, samples)

@@ -38,6 +38,8 @@ class Robot:
     torque_limit, viscous_friction, coulomb_friction
         Shape (n,). Joint torque (force) bound, viscous coefficient (N·m·s/rad or N·s/m) and
         Coulomb friction magnitude.
+    velocity_limit, acceleration_limit
+        Shape (n,) or None (no such limit): bounds on |q̇_j| and |q̈_j|.
     """
 
     name: str
@@ -45,6 +47,8 @@ class Robot:
     torque_limit: np.ndarray
     viscous_friction: np.ndarray
     coulomb_friction: np.ndarray
+    velocity_limit: np.ndarray | None = None
+    acceleration_limit: np.ndarray | None = None
     _data: pin.Data = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -59,6 +63,12 @@ class Robot:
             if value.shape != (n,):
                 raise ValueError(f"robot {self.name!r}: {label} must have length {n}")
             object.__setattr__(self, label, value)
+        for label in ("velocity_limit", "acceleration_limit"):
+            if getattr(self, label) is not None:
+                value = _frozen(getattr(self, label))
+                if value.shape != (n,) or np.any(value <= 0.0):
+                    raise ValueError(f"robot {self.name!r}: {label} must have {n} values > 0")
+                object.__setattr__(self, label, value)
         object.__setattr__(self, "_data", self.model.createData())
 
     # ------------------------------------------------------------------ description
@@ -86,6 +96,10 @@ class Robot:
     @property
     def has_viscous_friction(self) -> bool:
         return bool(np.any(self.viscous_friction != 0.0))
+
+    @property
+    def has_kinematic_limits(self) -> bool:
+        return self.velocity_limit is not None or self.acceleration_limit is not None
 
     @property
     def has_coulomb_friction(self) -> bool:
@@ -149,6 +163,8 @@ def with_drives(
     armature: np.ndarray | None = None,
     viscous_friction: np.ndarray | None = None,
     coulomb_friction: np.ndarray | None = None,
+    velocity_limit: np.ndarray | None = None,
+    acceleration_limit: np.ndarray | None = None,
 ) -> Robot:
     """Make a :class:`Robot` from a model, copying the model so the caller's is untouched.
 
@@ -165,4 +181,6 @@ def with_drives(
         torque_limit=limit,
         viscous_friction=zeros if viscous_friction is None else viscous_friction,
         coulomb_friction=zeros if coulomb_friction is None else coulomb_friction,
+        velocity_limit=velocity_limit,
+        acceleration_limit=acceleration_limit,
     )

@@ -82,7 +82,7 @@ PATH = "[path]\nwaypoints = [[0.0, 0.0], [1.0, 1.0]]\n"
         (ROBOT + "[path]\nwaypoints = [[0.0, 0.0], [4.0, 0.0]]\n", "path.waypoints[1][0]: 4 is outside the joint limits [-3.14159, 3.14159] of joint1"),
         (ROBOT + "[path]\nwaypoints = [[0.0, 0.0], [1.0]]\n", "path.waypoints[1]: expected 2 values (one per joint), got 1"),
         ('[robot]\nurdf = "missing.urdf"\n' + PATH, "robot.urdf: file not found:"),
-        (ROBOT + "torque_limt = [1.0, 2.0]\n" + PATH, "robot.torque_limt: unknown key (valid keys: armature, coulomb_friction"),
+        (ROBOT + "torque_limt = [1.0, 2.0]\n" + PATH, "robot.torque_limt: unknown key (valid keys: acceleration_limit, armature, coulomb_friction"),
         ("nmae = 'x'\n" + ROBOT + PATH, "nmae: unknown key (valid keys: boundary, name, path, robot)"),
         (ROBOT + PATH + "[boundary]\nstart_speed = 1.0\n", "boundary.start_speed: unknown key"),
         (ROBOT + PATH + "[boundary]\nend_path_speed = -1.0\n", "boundary.end_path_speed: expected a path speed >= 0, got -1"),
