@@ -56,7 +56,9 @@ class PointDynamics:
         lower, upper, lower_joint, upper_joint = -np.inf, np.inf, -1, -1
         for j in range(self.inertia.size):
             if not active[j]:
-                if abs(rest[j]) > torque_limit[j]:
+                # A zero-inertia row bounds ṡ only; round-off on its bound (as on a velocity cap
+                # the profile rides) is not a violation.
+                if abs(rest[j]) > torque_limit[j] * (1.0 + 1e-12):
                     return np.inf, -np.inf, j, j
                 continue
             a = (torque_limit[j] - rest[j]) / self.inertia[j]

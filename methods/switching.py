@@ -204,7 +204,8 @@ class PhaseIntegrator:
         """
         point = self.evaluate(s)
         lower, upper, lower_joint, upper_joint = point.acceleration_bounds(self.limit, path_velocity)
-        if lower > upper + tolerance * max(1.0, abs(upper), abs(lower)):
+        closed = not (np.isfinite(lower) or np.isfinite(upper)) or lower == np.inf or upper == -np.inf
+        if closed or lower > upper + tolerance * max(1.0, abs(upper), abs(lower)):
             raise BranchStop(
                 "mvc",
                 s,
@@ -485,18 +486,38 @@ def _branch_samples(
     return s_parts, sd_parts, worst
 
 
-def assemble_profile(
-    problem: PathProblem, pieces: list[tuple[Branch, float, float]], tolerance: float, max_knots: int
-) -> tuple[PhaseProfile, float]:
-    """One increasing profile from branch pieces listed in path order.
+@dataclass(frozen=True)
+class CurvePiece:
+    """A stretch of profile given by samples rather than by an integrated branch (e.g. a slide
+    along a joint-velocity cap). ``s`` increasing, shape (K,); ``path_velocity`` shape (K,)."""
 
-    Each piece is (branch, t_from, t_to): the stretch of branch time it contributes; forward
-    pieces run with s, backward pieces against it and are reversed. Returns the profile and
-    the largest remaining estimate of the constant-s̈ error (see :func:`_branch_samples`).
+    s: np.ndarray
+    path_velocity: np.ndarray
+    label: str
+
+    @property
+    def duration(self) -> float:
+        return PhaseProfile(self.s, self.path_velocity).time_law().duration
+
+
+def assemble_profile(
+    problem: PathProblem, pieces: list, tolerance: float, max_knots: int
+) -> tuple[PhaseProfile, float]:
+    """One increasing profile from pieces listed in path order.
+
+    A piece is (branch, t_from, t_to), the stretch of branch time it contributes (forward pieces
+    run with s, backward pieces against it and are reversed), or a :class:`CurvePiece`. Returns
+    the profile and the largest remaining estimate of the constant-s̈ error (see
+    :func:`_branch_samples`).
     """
     s_parts, sd_parts, worst = [], [], 0.0
     budget = max(max_knots // max(len(pieces), 1), 16)
-    for branch, t_from, t_to in pieces:
+    for piece in pieces:
+        if isinstance(piece, CurvePiece):
+            s_parts.append(piece.s)
+            sd_parts.append(piece.path_velocity)
+            continue
+        branch, t_from, t_to = piece
         s_list, sd_list, error = _branch_samples(problem, branch, t_from, t_to, tolerance, budget)
         worst = max(worst, error)
         if branch.direction == BACKWARD:

@@ -48,6 +48,7 @@ from methods.switching import (
     BACKWARD,
     FORWARD,
     Branch,
+    CurvePiece,
     IntegrationSettings,
     PhaseIntegrator,
     _joint_intervals,
@@ -153,6 +154,8 @@ class MvcAnalysis:
         if np.any(finite):
             delta[finite] = self.switch_function(s[finite])
         points: list[SwitchingPoint] = []
+        if self.problem.robot.velocity_limit is not None:
+            points += self._velocity_cap_points()
         for k in range(s.size - 1):
             a, b = s[k], s[k + 1]
             if not (finite[k] and finite[k + 1]):
@@ -179,7 +182,23 @@ class MvcAnalysis:
                 s_c = a if abs(delta[k]) < abs(delta[k + 1]) else b
             sd = float(self.at(s_c)[0])
             points.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
-        return points
+        return sorted(points, key=lambda point: point.s)
+
+    def _velocity_cap_points(self) -> list[SwitchingPoint]:
+        """Where the velocity cap bounds the MVC and becomes rideable again: the s̈ = c c' it
+        needs rises through the lower bound L. A braking arc can end there on the cap (just
+        before, the cap falls faster than the arm can brake)."""
+        s = self.s
+        cap, required, lower, _ = cap_accelerations(self.problem, s)
+        on_cap = np.isfinite(cap) & (cap <= self.mvc * (1.0 + 1e-9))
+        margin = required - lower
+        out = []
+        for k in range(s.size - 1):
+            if on_cap[k] and on_cap[k + 1] and margin[k] < 0.0 <= margin[k + 1]:
+                s_v = s[k] + (s[k + 1] - s[k]) * (-margin[k]) / (margin[k + 1] - margin[k])
+                sd = float(velocity_cap(self.problem, np.array([s_v]))[0])
+                out.append(SwitchingPoint(float(s_v), sd, "velocity cap", (float(s_v), sd), (float(s_v), sd)))
+        return out
 
 
 def _s_at(branch: Branch, t: float) -> float:
@@ -193,10 +212,15 @@ def _s_at(branch: Branch, t: float) -> float:
 class _Profile:
     """The profile built so far: branch pieces (branch, t_from, t_to) covering [0, s_end]."""
 
-    def __init__(self) -> None:
-        self.pieces: list[tuple[Branch, float, float]] = []
+    def __init__(self, curve_speed=None) -> None:
+        self.pieces: list = []
+        # Exact ṡ on a CurvePiece (the velocity cap), so contacts are judged without the
+        # interpolation error of its samples.
+        self.curve_speed = curve_speed
 
     def s_range(self, piece) -> tuple[float, float]:
+        if isinstance(piece, CurvePiece):
+            return float(piece.s[0]), float(piece.s[-1])
         branch, t_from, t_to = piece
         a, b = _s_at(branch, t_from), _s_at(branch, t_to)
         return min(a, b), max(a, b)
@@ -208,6 +232,9 @@ class _Profile:
     def add(self, branch: Branch, t_from: float, t_to: float) -> None:
         self.pieces.append((branch, t_from, t_to))
 
+    def add_curve(self, piece: CurvePiece) -> None:
+        self.pieces.append(piece)
+
     def _piece_at(self, s: float) -> int | None:
         for index, piece in enumerate(self.pieces):
             low, high = self.s_range(piece)
@@ -217,7 +244,14 @@ class _Profile:
 
     def speed(self, s: float) -> float:
         index = self._piece_at(s)
-        return math.nan if index is None else self.pieces[index][0].speed_at(s)
+        if index is None:
+            return math.nan
+        piece = self.pieces[index]
+        if isinstance(piece, CurvePiece):
+            if self.curve_speed is not None:
+                return float(self.curve_speed(s))
+            return float(np.interp(s, piece.s, piece.path_velocity))
+        return piece[0].speed_at(s)
 
     def meet_event(self):
         """g(s, ṡ) = ṡ − ṡ_profile(s) on the covered part (−1 beyond it)."""
@@ -233,10 +267,105 @@ class _Profile:
         index = self._piece_at(s)
         if index is None:
             return
+        if isinstance(self.pieces[index], CurvePiece):
+            piece = self.pieces[index]
+            keep = piece.s < s
+            end = self.curve_speed(s) if self.curve_speed is not None else np.interp(s, piece.s, piece.path_velocity)
+            cut = CurvePiece(np.append(piece.s[keep], s), np.append(piece.path_velocity[keep], end), piece.label)
+            self.pieces = self.pieces[:index] + ([cut] if cut.s.size > 1 else [])
+            return
         branch, t_from, t_to = self.pieces[index]
         found = branch.time_at(s)
         t = float(found[1]) if found is not None else (t_to if branch.direction == FORWARD else t_from)
         self.pieces = self.pieces[:index] + [(branch, t_from, t) if branch.direction == FORWARD else (branch, t, t_to)]
+
+
+SLIDE_STEP = 5e-5
+
+
+def velocity_cap(problem: PathProblem, s: np.ndarray) -> np.ndarray:
+    """min_j vmax_j / |dq_j/ds|: the path speed at which some joint reaches its velocity limit."""
+    tangent = np.abs(problem.path.dq_ds(np.atleast_1d(s)))
+    with np.errstate(divide="ignore"):
+        return np.min(np.where(tangent > 0.0, problem.robot.velocity_limit / tangent, np.inf), axis=1)
+
+
+def cap_accelerations(problem: PathProblem, s: np.ndarray):
+    """On the velocity cap c(s): (c, the s̈ = c c' that riding it needs, and the lower and upper
+    s̈ bounds of the torque and acceleration rows at ṡ = c), each of shape (N,)."""
+    cap = velocity_cap(problem, s)
+    d = problem.path_constraints(s)
+    limit = problem.constraint_limit
+    rows = problem.dof + (problem.dof if problem.robot.acceleration_limit is not None else 0)
+    m, n, p = d.inertia[:, :rows], d.quadratic[:, :rows], d.viscous[:, :rows]
+    offset = (d.gravity + d.coulomb)[:, :rows]
+    scale = np.max(np.abs(m), axis=1, keepdims=True)
+    active = np.abs(m) > ZERO_INERTIA * np.maximum(scale, 1e-300)
+    safe = np.where(active, m, 1.0)
+    sd = np.where(np.isfinite(cap), cap, 0.0)[:, None]
+    rest = n * sd**2 + p * sd + offset
+    a = (limit[:rows] - rest) / safe
+    b = (-limit[:rows] - rest) / safe
+    upper = np.min(np.where(active, np.maximum(a, b), np.inf), axis=1)
+    lower = np.max(np.where(active, np.minimum(a, b), -np.inf), axis=1)
+    with np.errstate(invalid="ignore"):
+        required = cap * np.gradient(cap, s)
+    return cap, required, lower, upper
+
+
+def _slide(problem: PathProblem, final: Branch, s_start: float):
+    """Follow the joint-velocity cap ṡ = c(s) from s_start while the other limits allow it.
+
+    Riding the cap needs s̈ = c c'(s); it is admissible while that lies in the s̈ interval of the
+    torque and acceleration rows at ṡ = c. Returns (piece, kind, s_exit) with kind 'meet' (the
+    final braking branch is reached), 'leave' (the cap rises faster than the arm can accelerate)
+    or 'brake' (it falls faster than the arm can brake, or the torque MVC drops below it), or
+    None when the curve that stopped at s_start is not on a rideable velocity cap.
+    """
+    s = np.unique(np.append(np.arange(s_start, 1.0, SLIDE_STEP), 1.0))
+    cap, required, lower, upper = cap_accelerations(problem, s)
+    if not np.all(np.isfinite(cap[:2])):
+        return None
+    slack = 1e-9 * np.maximum(np.abs(upper) + np.abs(lower), 1.0)
+    low_s, high_s = final.s_range
+    final_speed = np.array([final.speed_at(x) if low_s <= x <= high_s else np.inf for x in s])
+    meet = final_speed <= cap * (1.0 + 1e-9)
+    rise = required > upper + slack
+    fall = (required < lower - slack) | (lower > upper + slack)
+    if rise[0] or fall[0]:
+        return None
+    events = [(int(np.argmax(flag)), kind) for flag, kind in ((meet, "meet"), (rise, "leave"), (fall, "brake")) if flag.any()]
+    if not events:
+        return None
+    k, kind = min(events)
+    if kind == "meet" and k > 0:
+        gap = lambda x: final.speed_at(x) - float(velocity_cap(problem, np.array([x]))[0])  # noqa: E731
+        a_s, b_s = s[k - 1], s[k]
+        try:
+            s_exit = brentq(gap, max(a_s, low_s), b_s, xtol=1e-14) if gap(max(a_s, low_s)) > 0 else max(a_s, low_s)
+        except ValueError:
+            s_exit = b_s
+    elif kind == "meet":
+        s_exit = s[0]
+    else:
+        # Locate the exit between samples: where c c' crosses the bound that ends the slide.
+        def margin(x: float) -> float:
+            h = 1e-7
+            grid = np.clip(np.array([x - h, x, x + h]), 0.0, 1.0)
+            cap_x, _, low_x, up_x = cap_accelerations(problem, grid)
+            need = cap_x[1] * (cap_x[2] - cap_x[0]) / (grid[2] - grid[0])
+            return float(up_x[1] - need) if kind == "leave" else float(need - low_x[1])
+        a_s, b_s = s[max(k - 1, 0)], s[k]
+        try:
+            s_exit = brentq(margin, a_s, b_s, xtol=1e-13) if margin(a_s) > 0.0 > margin(b_s) else a_s
+        except ValueError:
+            s_exit = a_s
+    keep = s < s_exit
+    grid = np.append(s[keep], s_exit)
+    if grid.size < 2:
+        return None
+    piece = CurvePiece(grid, velocity_cap(problem, grid), "velocity cap")
+    return piece, kind, float(s_exit)
 
 
 def _meets(other: Branch):
@@ -292,7 +421,9 @@ class SwitchingRobustMethod:
         if final.stop is not None and final.stop.kind != "mvc":
             return Solution(Status.FAILED, f"final backward branch {final.stop}")
         points_used: list[dict] = []
-        profile = _Profile()
+        profile = _Profile(
+            (lambda s: float(velocity_cap(problem, np.array([s]))[0])) if problem.robot.velocity_limit is not None else None
+        )
         current = (0.0, problem.start_path_speed)
         start_kind = "start"
         for _ in range(200):
@@ -309,6 +440,22 @@ class SwitchingRobustMethod:
                 return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
             profile.add(forward, 0.0, forward.end_time)
             s_hit = forward.stop.s
+            slide = _slide(problem, final, s_hit) if problem.robot.velocity_limit is not None else None
+            if slide is not None:
+                piece, kind, s_exit = slide
+                profile.add_curve(piece)
+                points_used.append({"s": float(piece.s[0]), "path_velocity": float(piece.path_velocity[0]),
+                                    "kind": "velocity cap (enter)", "reached_mvc_at": s_hit})
+                if kind == "meet":
+                    found = final.time_at(s_exit)
+                    profile.add(final, 0.0, final.end_time if found is None else float(found[1]))
+                    return self._finish(problem, profile.pieces, points_used, options)
+                if kind == "leave":  # the cap rises faster than the arm can accelerate: leave it below
+                    current, start_kind = (s_exit, float(piece.path_velocity[-1])), "velocity cap"
+                    points_used.append({"s": s_exit, "path_velocity": current[1], "kind": "velocity cap (leave)",
+                                        "reached_mvc_at": s_hit})
+                    continue
+                s_hit = s_exit  # the cap falls too fast, or the torque MVC drops below it: brake before
             if candidates is None:
                 candidates = analysis.switching_points()
             chosen = None
@@ -324,6 +471,14 @@ class SwitchingRobustMethod:
                 if braking.stop is None and end.get("kind") == "meet":
                     chosen = (point, braking, end)
                     break
+                if braking.stop is not None and braking.stop.kind == "mvc":
+                    # Reaching the MVC exactly where the profile rides it (a slide along a
+                    # velocity cap) is meeting the profile there.
+                    s_c, sd_c = braking.stop.s, braking.stop.path_velocity
+                    on_profile = profile.speed(s_c) if s_c <= profile.s_end else math.nan
+                    if np.isfinite(on_profile) and abs(on_profile - sd_c) <= 1e-7 * max(sd_c, 1e-12):
+                        chosen = (point, braking, {"kind": "meet", "s": s_c, "path_velocity": sd_c})
+                        break
             if chosen is None:
                 return Solution(Status.FAILED, f"forward branch reached the maximum-velocity curve at s={s_hit:.9g} "
                                 f"and no switching point after it yields a braking arc that meets the profile")
@@ -341,13 +496,29 @@ class SwitchingRobustMethod:
     def _finish(problem, pieces, points_used, options) -> Solution:
         profile, error = assemble_profile(problem, pieces, float(options.get("profile_tolerance", 1e-7)),
                                           int(options.get("max_profile_knots", 1_000_000)))
+        if problem.robot.velocity_limit is not None:
+            # Cheap self-check before claiming success: the profile must stay under the cap.
+            over = profile.path_velocity > velocity_cap(problem, profile.s) * (1.0 + 1e-6)
+            if np.any(over):
+                s_over = float(profile.s[int(np.argmax(over))])
+                return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap at s={s_over:.6g} "
+                                "(a velocity-cap configuration this method does not handle yet)", profile,
+                                details={"switching_points": points_used})
         determining = []
-        for branch, t_from, t_to in pieces:
+        duration = 0.0
+        for piece in pieces:
+            if isinstance(piece, CurvePiece):
+                determining.append({"s_from": float(piece.s[0]), "s_to": float(piece.s[-1]), "joint": piece.label,
+                                    "joint_index": -1, "sign": 0.0, "branch": "slide"})
+                duration += piece.duration
+                continue
+            branch, t_from, t_to = piece
             rows = _joint_intervals(problem, branch, t_from, t_to)
             determining += rows if branch.direction == FORWARD else rows[::-1]
+            duration += t_to - t_from
         details = {
             "switching_points": points_used,
-            "integrated_duration": float(sum(t_to - t_from for _, t_from, t_to in pieces)),
+            "integrated_duration": float(duration),
             "time_law_duration": profile.time_law().duration,
             "profile_knots": int(profile.s.size),
             "profile_error_estimate": error,
