@@ -46,7 +46,8 @@ def _branch_curve(problem, direction: int):
 
 def phase_plane(problem, file: FilePath) -> None:
     s = np.linspace(0.0, 1.0, 300)
-    mvc = maximum_velocity_curve(problem.path_dynamics(s), problem.torque_limit)
+    # Every limited quantity: torques, and joint velocities/accelerations where the robot has them.
+    mvc = maximum_velocity_curve(problem.path_constraints(s), problem.constraint_limit)
     figure, axes = plt.subplots(figsize=(7, 4))
     bounded = mvc < 1e3  # above that the torque limits do not bound ṡ there
     axes.plot(s[bounded], mvc[bounded], color="red", lw=1.5, label="maximum-velocity curve")
@@ -207,7 +208,8 @@ def write_plots(suite: Suite, results: FilePath | str | None = None) -> list[Fil
     rows = load_rows(directory / "results.csv")
     files = []
     by_name = {p.name: p for p in suite.problems}
-    representative = [name for name in ("pendulum_swing", "planar_2r_mvc", "pendulum_viscous", "ur5-s0-rigid")
+    representative = [name for name in ("pendulum_swing", "planar_2r_mvc", "pendulum_viscous", "ur5-s0-rigid",
+                                        "panda-s0-urdf_velocity")
                       if name in by_name] or [suite.problems[0].name]
 
     def problem(name):
