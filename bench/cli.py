@@ -155,9 +155,18 @@ def command_run(args: argparse.Namespace) -> int:
     if args.only_problem is not None and args.only_problem not in {p.name for p in suite.problems}:
         raise InputError(f"--only-problem: {args.only_problem!r} is not in suite {suite.name}")
     start = time.monotonic()
+    if args.scheduler is not None and args.executor != "dask":
+        raise InputError("--scheduler: only with --executor dask")
+    if args.executor == "dask":
+        from bench.dask_executor import DaskMissing, _import_distributed
+
+        try:
+            _import_distributed()
+        except DaskMissing as error:
+            raise InputError(str(error)) from None
     file = run_suite(suite, args.results, jobs=args.jobs, rerun=args.rerun, only_method=args.only_method,
                      only_problem=args.only_problem, timeout=args.timeout, plugins=args.plugin,
-                     compute_references=not args.no_references)
+                     compute_references=not args.no_references, executor=args.executor, scheduler=args.scheduler)
     print(f"results: {file} ({time.monotonic() - start:.1f} s wall)")
     return EXIT_OK
 
@@ -193,6 +202,17 @@ def command_plot(args: argparse.Namespace) -> int:
 
     files = write_plots(_suite(args), args.results)
     print(f"plots: {len(files)} files in {files[0].parent if files else '-'}")
+    return EXIT_OK
+
+
+def command_sweep(args: argparse.Namespace) -> int:
+    from bench.sweep import write_sweep
+
+    robots = [name.strip() for name in args.robots.split(",") if name.strip()]
+    if not robots:
+        raise InputError("--robots: give catalog robot names separated by commas")
+    file = write_sweep(robots, args.paths, args.seed, args.drives, args.out)
+    print(f"suite: {file} (run it with: toppbench run --suite {file} --executor dask)")
     return EXIT_OK
 
 
@@ -253,6 +273,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--only-problem", help="only this problem")
     run.add_argument("--plugin", action="append", default=[], help="import this module in the workers (extra methods)")
     run.add_argument("--no-references", action="store_true", help="do not compute missing reference optima first")
+    run.add_argument("--executor", choices=("local", "dask"), default="local",
+                     help="local process pool (default) or Dask (pip install 'toppbench[dask]')")
+    run.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786 (default: a LocalCluster)")
     run.set_defaults(handler=command_run)
 
     reference = commands.add_parser("reference", help="compute the reference optima of a suite's problems")
@@ -269,6 +292,14 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--suite", default="default")
     plot.add_argument("--results", default="results")
     plot.set_defaults(handler=command_plot)
+
+    sweep = commands.add_parser("sweep", help="write a suite of many seeded random paths per robot")
+    sweep.add_argument("--robots", required=True, help="catalog robots, comma separated (e.g. ur5,panda)")
+    sweep.add_argument("--paths", type=_positive_int, required=True, help="random paths per robot")
+    sweep.add_argument("--seed", type=_integer_at_least(0), default=0, help="first seed (default 0)")
+    sweep.add_argument("--drives", action="store_true", help="add armature 0.05 and viscous friction 0.5")
+    sweep.add_argument("--out", help="suite file to write (default: results/sweeps/<name>.toml)")
+    sweep.set_defaults(handler=command_sweep)
 
     guard_command = commands.add_parser("guard", help="run the guard suite against tests/guard_thresholds.toml")
     guard_command.add_argument("--update", action="store_true", help="rewrite the limits from this run and print the changes")

@@ -16,6 +16,8 @@ from bench.runner import results_dir
 from bench.suite import Suite
 
 TIME_SHIFT = 0.01  # seconds added before the geometric mean, so tiny times do not dominate
+PER_PROBLEM_LIMIT = 60  # larger suites (sweeps) list failures only
+FAILURE_LIMIT = 200  # beyond this, failures are counted by method and status
 
 
 def markdown_table(frame: pd.DataFrame) -> str:
@@ -49,6 +51,16 @@ def with_references(rows: pd.DataFrame, references: ReferenceTable) -> pd.DataFr
     return rows
 
 
+def wilson_interval(successes: int, total: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """95 % Wilson score interval of a success rate."""
+    if total == 0:
+        return math.nan, math.nan
+    p = successes / total
+    centre = (p + z**2 / (2 * total)) / (1 + z**2 / total)
+    half = z * math.sqrt(p * (1 - p) / total + z**2 / (4 * total**2)) / (1 + z**2 / total)
+    return centre - half, centre + half
+
+
 def aggregate(rows: pd.DataFrame, timeout: float) -> pd.DataFrame:
     """One row per method × grid: success, correctness, normalized CPU, gaps, violation."""
     out = []
@@ -58,10 +70,12 @@ def aggregate(rows: pd.DataFrame, timeout: float) -> pd.DataFrame:
         cpu = np.where(verified, group["solve_s"].astype(float).fillna(timeout), timeout)
         gaps = group.loc[verified, "gap"].astype(float).dropna()
         violations = group.loc[group["max_torque_violation"].notna(), "max_torque_violation"].astype(float)
+        low, high = wilson_interval(int(verified.sum()), len(group))
         out.append({
             "method": _label(method, grid),
             "cases": len(group),
             "success (verified)": f"{100 * verified.mean():.0f} %",
+            "95 % interval": f"{100 * low:.0f}–{100 * high:.0f} %",
             "correct (ok ⇔ verified)": f"{100 * (ok == verified).mean():.0f} %",
             "_cpu": shifted_geometric_mean(cpu),
             "median gap": _fmt(float(gaps.median()) if len(gaps) else math.nan),
@@ -134,7 +148,10 @@ def write_report(suite: Suite, results: FilePath | str | None = None) -> FilePat
     else:
         lines += [markdown_table(aggregate(rows, suite.timeout)), ""]
         confirmed = sum(1 for p in suite.problems if references.duration(p.name) is not None)
-        lines += [
+        if len(suite.problems) > PER_PROBLEM_LIMIT:
+            lines += ["## Reference optima", "", f"{confirmed} of {len(suite.problems)} problems have a confirmed"
+                      " reference (see `reference.csv`).", ""]
+        lines += [] if len(suite.problems) > PER_PROBLEM_LIMIT else [
             "## Reference optima",
             "",
             f"{confirmed} of {len(suite.problems)} problems have a confirmed reference (see `reference.csv`:"
@@ -147,13 +164,21 @@ def write_report(suite: Suite, results: FilePath | str | None = None) -> FilePat
             ref_rows.append({"problem": p.name, "T* (s)": _fmt(float(row.get("reference_duration", math.nan) or math.nan), 9),
                              "confirmed": row.get("confirmed", "–"), "source": row.get("source", "") or "–",
                              "spread": _fmt(float(row.get("spread", math.nan) or math.nan), 2)})
-        lines += [markdown_table(pd.DataFrame(ref_rows)), ""]
-        lines += ["## Per problem", "", "Duration in seconds (gap to the reference); ✗ the method's status when"
-                  " the verifier did not accept the answer.", "", markdown_table(per_problem(rows)), ""]
+        if len(suite.problems) <= PER_PROBLEM_LIMIT:
+            lines += [markdown_table(pd.DataFrame(ref_rows)), ""]
+        if len(suite.problems) <= PER_PROBLEM_LIMIT:
+            lines += ["## Per problem", "", "Duration in seconds (gap to the reference); ✗ the method's status when"
+                      " the verifier did not accept the answer.", "", markdown_table(per_problem(rows)), ""]
+        else:
+            lines += ["## Per problem", "", f"{len(suite.problems)} problems: listed in `results.csv`; the failures"
+                      " are below.", ""]
         failures = rows[~rows["verified"].astype(bool)]
         lines += ["## Failures", ""]
         if failures.empty:
             lines.append("None.")
+        elif len(failures) > FAILURE_LIMIT:
+            counts = failures.groupby(["method", "grid", "status"]).size().reset_index(name="cases")
+            lines += [f"{len(failures)} failures; by method and status:", "", markdown_table(counts), ""]
         else:
             table = failures[["problem", "method", "grid", "status", "message", "verifier_message"]].copy()
             table["message"] = table["message"].str.slice(0, 140)

@@ -34,11 +34,18 @@ THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"
 RESULTS_ROOT = FilePath("results")
 
 
-def _worker_main(connection, plugins: Sequence[str]) -> None:
-    """A worker: import the heavy libraries once, then solve tasks until told to stop."""
+_PREPARED: set[tuple[str, ...]] = set()
+
+
+def prepare_worker(plugins: Sequence[str] = ()) -> None:
+    """Pin BLAS/OpenMP threads, import the methods and heavy libraries and any plugin modules
+    (once per process)."""
+    key = tuple(plugins)
+    if key in _PREPARED:
+        return
     for variable in THREAD_VARIABLES:
         os.environ[variable] = "1"
-    import methods  # noqa: F401  (registers the built-in methods; imports numpy with 1 thread)
+    import methods  # noqa: F401  (registers the built-in methods)
 
     for module in plugins:
         importlib.import_module(module)
@@ -47,6 +54,19 @@ def _worker_main(connection, plugins: Sequence[str]) -> None:
         import toppra  # noqa: F401
     except ImportError:  # pragma: no cover - a partial install still runs what it can
         pass
+    _PREPARED.add(key)
+
+
+def handle_task(task: dict, plugins: Sequence[str] = ()) -> dict:
+    """The row for one task (a case or a reference), wherever it runs."""
+    prepare_worker(plugins)
+    handler = solve_case if task.get("kind") == "case" else _TASK_KINDS[task["kind"]]
+    return handler(task)
+
+
+def _worker_main(connection, plugins: Sequence[str]) -> None:
+    """A local worker: prepare once, then solve tasks until told to stop."""
+    prepare_worker(plugins)
     while True:
         try:
             task = connection.recv()
@@ -54,8 +74,7 @@ def _worker_main(connection, plugins: Sequence[str]) -> None:
             return
         if task is None:
             return
-        handler = solve_case if task.get("kind") == "case" else _TASK_KINDS[task["kind"]]
-        connection.send(handler(task))
+        connection.send(handle_task(task, plugins))
 
 
 def _reference_task(task: dict) -> dict:
@@ -124,6 +143,9 @@ class Progress:
         self.stream.flush()
 
 
+EXECUTORS = ("local", "dask")
+
+
 def run_tasks(
     tasks: Sequence[dict],
     on_result: Callable[[dict, dict], None],
@@ -131,10 +153,25 @@ def run_tasks(
     timeout: float = 120.0,
     plugins: Sequence[str] = (),
     on_failure: Callable[[dict, Status, str], dict] = failure_row,
+    executor: str = "local",
+    scheduler: str | None = None,
 ) -> None:
-    """Run ``tasks`` on ``jobs`` workers; ``on_result(task, row)`` gets every row in turn."""
+    """Run ``tasks`` on ``jobs`` workers; ``on_result(task, row)`` gets every row in turn.
+
+    ``executor``: ``"local"`` (the process pool below) or ``"dask"``
+    (:func:`bench.dask_executor.run_tasks_dask`, on ``scheduler`` or a LocalCluster).
+    """
     if not tasks:
         return
+    if executor == "dask":
+        from bench.dask_executor import run_tasks_dask
+
+        for variable in THREAD_VARIABLES:
+            os.environ[variable] = "1"  # inherited by LocalCluster's worker processes
+        run_tasks_dask(tasks, on_result, jobs, timeout, plugins, on_failure, scheduler)
+        return
+    if executor != "local":
+        raise ValueError(f"executor: unknown {executor!r} (valid: {', '.join(EXECUTORS)})")
     for variable in THREAD_VARIABLES:
         os.environ[variable] = "1"  # inherited by the spawned workers before they import numpy
     context = multiprocessing.get_context("spawn")
@@ -222,6 +259,8 @@ def run_suite(
     plugins: Sequence[str] = (),
     progress: bool = True,
     compute_references: bool = True,
+    executor: str = "local",
+    scheduler: str | None = None,
 ) -> FilePath:
     """Run every case of ``suite`` not yet in ``<results>/<suite>/results.csv``; returns that file."""
     from bench.reference import ReferenceTable, reference_tasks
@@ -244,14 +283,15 @@ def run_suite(
 
             run_tasks(tasks, store, jobs=jobs, timeout=max(limit, 600.0), plugins=plugins,
                       on_failure=lambda task, status, message: {"problem": task["problem"], "confirmed": False,
-                                                                "note": f"{status.value}: {message}"})
+                                                                "note": f"{status.value}: {message}"},
+                      executor=executor, scheduler=scheduler)
     store_file = ResultsFile(directory / "results.csv")
     cases = suite.cases(only_method, only_problem)
     if rerun:
         store_file.drop(case.key for case in cases)
     todo = [case for case in cases if not store_file.has(case.key)]
-    (directory / "run.json").write_text(json.dumps({"suite": suite.name, "suite_file": suite.file,
-                                                    "jobs": jobs, "machine": machine_info()}, indent=2))
+    (directory / "run.json").write_text(json.dumps({"suite": suite.name, "suite_file": suite.file, "jobs": jobs,
+                                                    "executor": executor, "machine": machine_info()}, indent=2))
     bar = Progress(len(todo)) if progress else None
     tasks = [task_of(case, references.duration(case.problem.name)) for case in todo]
 
@@ -261,7 +301,7 @@ def run_suite(
             bar.update(f"{row['problem']} {row['method']} {row['grid'] or '-'}: {row['status']}"
                        f"{' verified' if row['verified'] else ''}")
 
-    run_tasks(tasks, write, jobs=jobs, timeout=limit, plugins=plugins)
+    run_tasks(tasks, write, jobs=jobs, timeout=limit, plugins=plugins, executor=executor, scheduler=scheduler)
     # Rows land in finishing order; once all are in, put them in the suite's case order.
     store_file.reorder(case.key for case in suite.cases())
     return store_file.file

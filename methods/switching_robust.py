@@ -202,11 +202,40 @@ class MvcAnalysis:
 
 
 def _s_at(branch: Branch, t: float) -> float:
+    if not branch.segments:  # a branch stopped at its very start covers only its origin
+        return float(branch.origin)
     for segment in branch.segments:
         if t <= segment.t_end:
             return float(branch.to_s(segment.solution(max(t, segment.t_start))[0]))
     last = branch.segments[-1]
     return float(branch.to_s(last.solution(last.t_end)[0]))
+
+
+SELF_CHECK_SAMPLES = 4000
+SELF_CHECK_TOLERANCE = 1e-4
+
+
+def self_check(problem: PathProblem, profile) -> tuple[float, float, str]:
+    """The largest relative excess of any constraint row over its bound on the profile's own
+    time law, at both ends of SELF_CHECK_SAMPLES intervals spread over the profile, with the
+    method's path coefficients (not the verifier's inverse dynamics): (excess, s, row name)."""
+    law = profile.time_law()
+    count = law.path_acceleration.size
+    index = np.unique(np.linspace(0, count - 1, min(SELF_CHECK_SAMPLES, count)).astype(int))
+    limit = problem.constraint_limit
+    worst, where, name = 0.0, 0.0, ""
+    for end in (0, 1):
+        s = law.s[index + end]
+        rows = problem.path_constraints(s)
+        sd = law.path_velocity[index + end]
+        sdd = law.path_acceleration[index]
+        torque = rows.torque(sdd, sd)
+        excess = np.max(np.abs(torque) / limit - 1.0, axis=1)
+        k = int(np.argmax(excess))
+        if excess[k] > worst:
+            worst, where = float(excess[k]), float(s[k])
+            name = problem.constraint_names[int(np.argmax(np.abs(torque[k]) / limit))]
+    return worst, where, name
 
 
 class _Profile:
@@ -504,6 +533,12 @@ class SwitchingRobustMethod:
                 return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap at s={s_over:.6g} "
                                 "(a velocity-cap configuration this method does not handle yet)", profile,
                                 details={"switching_points": points_used})
+        excess, s_bad, row = self_check(problem, profile)
+        if excess > SELF_CHECK_TOLERANCE:
+            # Never an infeasible answer called optimal: say where the assembly went wrong.
+            return Solution(Status.FAILED, f"the assembled profile exceeds the limit of {row} by {excess:.3g} at "
+                            f"s={s_bad:.6g} (a switching configuration this method does not handle yet)", profile,
+                            details={"switching_points": points_used, "self_check_excess": excess})
         determining = []
         duration = 0.0
         for piece in pieces:
@@ -522,6 +557,7 @@ class SwitchingRobustMethod:
             "time_law_duration": profile.time_law().duration,
             "profile_knots": int(profile.s.size),
             "profile_error_estimate": error,
+            "self_check_excess": excess,
             "determining_joint": determining,
             "switch_count": len(points_used) + 1,
         }

@@ -1,0 +1,76 @@
+"""The runner on Dask: the same rows as the local executor, timeouts, and resume after a kill."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import toy_methods  # noqa: F401  (registers the test-only methods)
+from bench.results import load_rows
+from bench.runner import run_suite
+from bench.suite import load_suite
+
+pytest.importorskip("distributed")
+TESTS = Path(__file__).resolve().parents[1]
+
+
+def test_quick_suite_gives_the_same_rows_as_the_local_executor(tmp_path):
+    suite = load_suite("quick")
+    local = load_rows(run_suite(suite, tmp_path / "local", jobs=2, progress=False, compute_references=False))
+    dask = load_rows(run_suite(suite, tmp_path / "dask", jobs=2, progress=False, compute_references=False,
+                               executor="dask"))
+    assert len(local) == len(dask) == len(suite.cases())
+    key = ["problem", "method", "grid", "repeat"]
+    assert list(local[key].itertuples(index=False)) == list(dask[key].itertuples(index=False))
+    assert list(local["status"]) == list(dask["status"])
+    assert list(local["verified"]) == list(dask["verified"])
+    for a, b in zip(local["duration"], dask["duration"]):
+        assert (a != a and b != b) or abs(a - b) <= 1e-12 * abs(a)
+
+
+def write_suite(tmp_path, methods, name="dmini"):
+    text = f'name = "{name}"\n[[problems]]\nname = "swing"\nrobot = {{ name = "pendulum" }}\n' \
+           'path = { waypoints = [[-1.0], [1.0]] }\n'
+    for method in methods:
+        text += f"[[methods]]\n{method}\n"
+    file = tmp_path / f"{name}.toml"
+    file.write_text(text)
+    return file
+
+
+def test_a_hanging_method_on_dask_becomes_a_timeout_row(tmp_path):
+    suite = load_suite(str(write_suite(tmp_path, ['name = "test-sleep"', 'name = "test-exit"',
+                                                   'name = "toppra"\ngrids = [50]'])))
+    rows = load_rows(run_suite(suite, tmp_path / "r", jobs=2, timeout=3.0, plugins=["toy_methods"], progress=False,
+                               compute_references=False, executor="dask"))
+    status = dict(zip(rows["method"], rows["status"]))
+    assert status == {"test-sleep": "timeout", "test-exit": "error", "toppra": "ok"}
+    assert "exit code 3" in rows.loc[rows["method"] == "test-exit", "message"].iloc[0]
+
+
+def test_killed_dask_driver_resumes_without_lost_or_duplicated_rows(tmp_path):
+    suite_file = write_suite(tmp_path, ['name = "test-slow"\ngrids = [20, 30, 40, 50, 60, 70, 80, 90, 100, 110]'])
+    results = tmp_path / "results"
+    command = [sys.executable, "-m", "bench.cli", "run", "--suite", str(suite_file), "--results", str(results),
+               "--plugin", "toy_methods", "--jobs", "2", "--no-references", "--executor", "dask"]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
+    runner = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)
+    csv_file = results / "dmini" / "results.csv"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if csv_file.exists() and len(csv_file.read_text().splitlines()) >= 3:
+            break
+        time.sleep(0.05)
+    os.killpg(runner.pid, signal.SIGKILL)
+    runner.wait()
+    before = load_rows(csv_file)
+    assert 2 <= len(before) < 10
+    subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=300)
+    after = load_rows(csv_file)
+    keys = list(zip(after["problem"], after["method"], after["grid"]))
+    assert len(keys) == len(set(keys)) == 10 and set(after["status"]) == {"ok"}
