@@ -13,7 +13,6 @@ an ``error`` row. A lost Dask worker's case is retried once (``retries=1``) and 
 
 from __future__ import annotations
 
-import importlib
 import os
 import pickle
 import select
@@ -130,8 +129,3 @@ def run_tasks_dask(
         client.close()
         if cluster is not None:
             cluster.close()
-
-
-def ensure_plugins(plugins: Sequence[str]) -> None:
-    for module in plugins:
-        importlib.import_module(module)

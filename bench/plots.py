@@ -17,7 +17,7 @@ import pandas as pd  # noqa: E402
 
 from bench.case import problem_of  # noqa: E402
 from bench.reference import ReferenceTable  # noqa: E402
-from bench.report import with_references  # noqa: E402
+from bench.report import _label, with_references  # noqa: E402
 from bench.results import load_rows  # noqa: E402
 from bench.runner import results_dir  # noqa: E402
 from bench.suite import Suite  # noqa: E402
@@ -121,10 +121,6 @@ def transients(problem, file: FilePath) -> None:
     figure.tight_layout()
     figure.savefig(file, dpi=DPI)
     plt.close(figure)
-
-
-def _label(method: str, grid: str) -> str:
-    return f"{method} N={grid}" if grid else method
 
 
 def accuracy_vs_cost(rows: pd.DataFrame, file: FilePath) -> None:

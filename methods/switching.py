@@ -390,6 +390,21 @@ class PhaseIntegrator:
         return joint, bound_sign
 
 
+def meets_branch(other: Branch):
+    """Event g(s, ṡ) = ṡ − ṡ_other(s) inside the other branch's s-range (−1 outside)."""
+    low, high = other.s_range
+
+    def meet(s: float, sd: float) -> float:
+        if s < low:
+            return -1.0
+        # Past the far end (an integration step may overshoot s = 1) compare with the end value,
+        # so that the sign change inside the step is still seen and located.
+        value = other.speed_at(min(s, high))
+        return float(sd - value) if np.isfinite(value) else -1.0
+
+    return meet
+
+
 # --------------------------------------------------------------------------- the profile
 def _cut_steps(edges: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Times that cut step i of ``edges`` into ``counts[i]`` equal pieces, and each time's step."""
@@ -601,13 +616,7 @@ class SwitchingMethod:
             return Solution(Status.INFEASIBLE, f"end path speed is above the maximum-velocity curve: {backward.stop}", details=details)
         s_low = backward.s_range[0]
 
-        def meet(s: float, sd: float) -> float:
-            if s < s_low:
-                return -1.0
-            other = backward.speed_at(min(s, 1.0))
-            return float(sd - other) if np.isfinite(other) else -1.0
-
-        forward = integrator.branch((0.0, problem.start_path_speed), FORWARD, extra_events=[("meet", meet, 1)])
+        forward = integrator.branch((0.0, problem.start_path_speed), FORWARD, extra_events=[("meet", meets_branch(backward), 1)])
         details["forward_switches"] = forward.switches
         if forward.stop is not None:
             if forward.stop.kind == "mvc" and not forward.segments:

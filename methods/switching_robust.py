@@ -53,6 +53,7 @@ from methods.switching import (
     PhaseIntegrator,
     _joint_intervals,
     assemble_profile,
+    meets_branch,
 )
 from robots.problem import PathProblem
 
@@ -397,21 +398,6 @@ def _slide(problem: PathProblem, final: Branch, s_start: float):
     return piece, kind, float(s_exit)
 
 
-def _meets(other: Branch):
-    """Event g(s, ṡ) = ṡ − ṡ_other(s) inside the other branch's s-range (−1 outside)."""
-    low, high = other.s_range
-
-    def meet(s: float, sd: float) -> float:
-        if s < low:
-            return -1.0
-        # Past the far end (an integration step may overshoot s = 1) compare with the end value,
-        # so that the sign change inside the step is still seen and located.
-        value = other.speed_at(min(s, high))
-        return float(sd - value) if np.isfinite(value) else -1.0
-
-    return meet
-
-
 @register("switching-robust")
 class SwitchingRobustMethod:
     """The switching method with switching points on the MVC (Pham 2014's completion).
@@ -456,7 +442,7 @@ class SwitchingRobustMethod:
         current = (0.0, problem.start_path_speed)
         start_kind = "start"
         for _ in range(200):
-            forward = integrator.branch(current, FORWARD, extra_events=[("meet", _meets(final), 1)],
+            forward = integrator.branch(current, FORWARD, extra_events=[("meet", meets_branch(final), 1)],
                                         start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE)
             last = forward.switches[-1] if forward.switches else {}
             if forward.stop is None and last.get("kind") == "meet":

@@ -13,6 +13,7 @@ import toy_methods  # noqa: F401  (registers the test-only methods)
 from bench.results import load_rows
 from bench.runner import run_suite
 from bench.suite import load_suite
+from suite_files import write_suite as write_shared
 
 pytest.importorskip("distributed")
 TESTS = Path(__file__).resolve().parents[1]
@@ -32,14 +33,8 @@ def test_quick_suite_gives_the_same_rows_as_the_local_executor(tmp_path):
         assert (a != a and b != b) or abs(a - b) <= 1e-12 * abs(a)
 
 
-def write_suite(tmp_path, methods, name="dmini"):
-    text = f'name = "{name}"\n[[problems]]\nname = "swing"\nrobot = {{ name = "pendulum" }}\n' \
-           'path = { waypoints = [[-1.0], [1.0]] }\n'
-    for method in methods:
-        text += f"[[methods]]\n{method}\n"
-    file = tmp_path / f"{name}.toml"
-    file.write_text(text)
-    return file
+def write_suite(tmp_path, methods):
+    return write_shared(tmp_path, methods, name="dmini", problems=1)
 
 
 def test_a_hanging_method_on_dask_becomes_a_timeout_row(tmp_path):

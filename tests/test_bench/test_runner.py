@@ -14,19 +14,9 @@ from bench.cli import main
 from bench.results import load_rows
 from bench.runner import run_suite
 from bench.suite import load_suite
+from suite_files import PENDULUM, write_suite
 
 TESTS = Path(__file__).resolve().parents[1]
-PENDULUM = 'robot = { name = "pendulum" }\npath = { waypoints = [[-1.0], [1.0]] }\n'
-
-
-def write_suite(tmp_path, methods, name="mini", timeout=60):
-    text = f'name = "{name}"\ntimeout = {timeout}\n[[problems]]\nname = "swing"\n{PENDULUM}'
-    text += '[[problems]]\nname = "swing2"\nrobot = { name = "pendulum" }\npath = { waypoints = [[-0.5], [1.2]] }\n'
-    for method in methods:
-        text += f"[[methods]]\n{method}\n"
-    file = tmp_path / f"{name}.toml"
-    file.write_text(text)
-    return file
 
 
 def test_crashing_and_hanging_methods_cost_one_row_each(tmp_path):
