@@ -31,7 +31,7 @@ bench-cpu: $(STAMP)
 	mkdir -p results/cpu
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 $(PY) -m pytest tests/benchmarks -q -o addopts="" \
 		--benchmark-timer=time.process_time --benchmark-json=results/cpu/benchmark.json
-	$(PY) -m bench.experiments.cpu_ratios results/cpu/benchmark.json
+	$(PY) -m toppbench.experiments.cpu_ratios results/cpu/benchmark.json
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

@@ -10,11 +10,11 @@ import math
 import traceback
 from typing import Any, Mapping
 
-from bench.problem_file import problem_from_mapping
-from bench.suite import Case, grid_label
-from bench.verify import DEFAULT_TOLERANCES, verify
-from methods.base import MethodOptions, get_method
-from methods.solution import Solution, Status
+from toppbench.problem_file import problem_from_mapping
+from toppbench.suite import Case, grid_label
+from toppbench.verify import DEFAULT_TOLERANCES, verify
+from toppbench.methods.base import MethodOptions, get_method
+from toppbench.methods.solution import Solution, Status
 
 _PROBLEMS: dict[tuple[str, str], Any] = {}
 

@@ -10,11 +10,11 @@ import time
 import traceback
 from typing import Sequence
 
-from bench.problem_file import ProblemError, load_problem
-from bench.trajectory import write_trajectory_csv
-from bench.verify import DEFAULT_TOLERANCES, Tolerances, verify
-from methods.base import MethodOptions, get_method, method_names
-from methods.solution import Solution, Status
+from toppbench.problem_file import ProblemError, load_problem
+from toppbench.trajectory import write_trajectory_csv
+from toppbench.verify import DEFAULT_TOLERANCES, Tolerances, verify
+from toppbench.methods.base import MethodOptions, get_method, method_names
+from toppbench.methods.solution import Solution, Status
 
 EXIT_OK, EXIT_NOT_ACCEPTED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -117,7 +117,7 @@ def command_check(args: argparse.Namespace) -> int:
 
 def command_list(args: argparse.Namespace) -> int:
     if args.what == "robots":
-        from robots.catalog import describe
+        from toppbench.robots.catalog import describe
 
         rows = describe()
         width = max(len(row["name"]) for row in rows)
@@ -133,7 +133,7 @@ def command_list(args: argparse.Namespace) -> int:
 
 
 def _suite(args: argparse.Namespace):
-    from bench.suite import load_suite
+    from toppbench.suite import load_suite
 
     return load_suite(args.suite)
 
@@ -141,7 +141,7 @@ def _suite(args: argparse.Namespace):
 def command_run(args: argparse.Namespace) -> int:
     import importlib
 
-    from bench.runner import run_suite
+    from toppbench.runner import run_suite
 
     for module in args.plugin:  # extra methods must be registered before the suite names them
         try:
@@ -158,7 +158,7 @@ def command_run(args: argparse.Namespace) -> int:
     if args.scheduler is not None and args.executor != "dask":
         raise InputError("--scheduler: only with --executor dask")
     if args.executor == "dask":
-        from bench.dask_executor import DaskMissing, _import_distributed
+        from toppbench.dask_executor import DaskMissing, _import_distributed
 
         try:
             _import_distributed()
@@ -172,8 +172,8 @@ def command_run(args: argparse.Namespace) -> int:
 
 
 def command_reference(args: argparse.Namespace) -> int:
-    from bench.reference import ReferenceTable, reference_tasks
-    from bench.runner import results_dir, run_tasks
+    from toppbench.reference import ReferenceTable, reference_tasks
+    from toppbench.runner import results_dir, run_tasks
 
     suite = _suite(args)
     directory = results_dir(suite, args.results)
@@ -191,14 +191,14 @@ def command_reference(args: argparse.Namespace) -> int:
 
 
 def command_report(args: argparse.Namespace) -> int:
-    from bench.report import write_report
+    from toppbench.report import write_report
 
     print(f"report: {write_report(_suite(args), args.results)}")
     return EXIT_OK
 
 
 def command_plot(args: argparse.Namespace) -> int:
-    from bench.plots import write_plots
+    from toppbench.plots import write_plots
 
     files = write_plots(_suite(args), args.results)
     print(f"plots: {len(files)} files in {files[0].parent if files else '-'}")
@@ -206,7 +206,7 @@ def command_plot(args: argparse.Namespace) -> int:
 
 
 def command_sweep(args: argparse.Namespace) -> int:
-    from bench.sweep import write_sweep
+    from toppbench.sweep import write_sweep
 
     robots = [name.strip() for name in args.robots.split(",") if name.strip()]
     if not robots:
@@ -217,7 +217,7 @@ def command_sweep(args: argparse.Namespace) -> int:
 
 
 def command_guard(args: argparse.Namespace) -> int:
-    from bench import guard
+    from toppbench import guard
 
     rows = guard.measure(args.results, jobs=args.jobs)
     if args.update:

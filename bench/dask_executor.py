@@ -20,7 +20,7 @@ import signal
 import time
 from typing import Callable, Sequence
 
-from methods.solution import Status
+from toppbench.methods.solution import Status
 
 
 class DaskMissing(RuntimeError):
@@ -42,8 +42,8 @@ def run_case_with_timeout(task: dict, timeout: float, plugins: Sequence[str]) ->
     Dask's worker processes are daemonic, and ``multiprocessing`` refuses them children, so the
     child is a plain ``os.fork`` that sends its pickled row through a pipe.
     """
-    from bench.case import failure_row
-    from bench.runner import handle_task, prepare_worker
+    from toppbench.case import failure_row
+    from toppbench.runner import handle_task, prepare_worker
 
     prepare_worker(plugins)  # heavy imports once per Dask worker, inherited by every child
     if task.get("kind") != "case":

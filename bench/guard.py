@@ -16,11 +16,11 @@ from typing import Any, Mapping
 
 import pandas as pd
 
-from bench.reference import ReferenceTable
-from bench.report import markdown_table, with_references
-from bench.results import load_rows
-from bench.runner import run_suite
-from bench.suite import load_suite
+from toppbench.reference import ReferenceTable
+from toppbench.report import markdown_table, with_references
+from toppbench.results import load_rows
+from toppbench.runner import run_suite
+from toppbench.suite import load_suite
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -15,16 +15,16 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from bench.case import problem_of  # noqa: E402
-from bench.reference import ReferenceTable  # noqa: E402
-from bench.report import _label, with_references  # noqa: E402
-from bench.results import load_rows  # noqa: E402
-from bench.runner import results_dir  # noqa: E402
-from bench.suite import Suite  # noqa: E402
-from bench.verify import joint_trajectory  # noqa: E402
-from methods.base import MethodOptions, get_method  # noqa: E402
-from methods.phase_plane import maximum_velocity_curve  # noqa: E402
-from methods.switching import BACKWARD, FORWARD, IntegrationSettings, PhaseIntegrator  # noqa: E402
+from toppbench.case import problem_of  # noqa: E402
+from toppbench.reference import ReferenceTable  # noqa: E402
+from toppbench.report import _label, with_references  # noqa: E402
+from toppbench.results import load_rows  # noqa: E402
+from toppbench.runner import results_dir  # noqa: E402
+from toppbench.suite import Suite  # noqa: E402
+from toppbench.verify import joint_trajectory  # noqa: E402
+from toppbench.methods.base import MethodOptions, get_method  # noqa: E402
+from toppbench.methods.phase_plane import maximum_velocity_curve  # noqa: E402
+from toppbench.methods.switching import BACKWARD, FORWARD, IntegrationSettings, PhaseIntegrator  # noqa: E402
 
 DPI = 90
 COLORS = {"switching": "black", "toppra": "tab:blue", "toppra-viscous": "tab:cyan", "casadi": "tab:orange",

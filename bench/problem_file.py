@@ -14,11 +14,11 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from robots.catalog import load_model, robot_names
-from robots.path import SplinePath, random_waypoints
-from robots.problem import PathProblem
-from robots.robot import Robot, with_drives
-from robots.urdf import load_urdf_model
+from toppbench.robots.catalog import load_model, robot_names
+from toppbench.robots.path import SplinePath, random_waypoints
+from toppbench.robots.problem import PathProblem
+from toppbench.robots.robot import Robot, with_drives
+from toppbench.robots.urdf import load_urdf_model
 
 if sys.version_info >= (3, 11):
     import tomllib

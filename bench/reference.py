@@ -70,9 +70,9 @@ def _duration(problem, method: str, grid: int | None, verified: bool) -> float |
     """The duration of a method's answer: only if the verifier accepts it (``verified``), or
     for the inputs of an extrapolation, whenever the method itself reports ok (a coarse grid's
     answer may violate between gridpoints and still converge)."""
-    from bench.verify import verify
-    from methods.base import MethodOptions, get_method
-    from methods.solution import Status
+    from toppbench.verify import verify
+    from toppbench.methods.base import MethodOptions, get_method
+    from toppbench.methods.solution import Status
 
     solution = get_method(method).solve(problem, MethodOptions(grid=grid))
     verdict = verify(problem, solution)
@@ -145,7 +145,7 @@ def reference_tasks(problems: Iterable) -> list[dict]:
 
 def reference_row(task: Mapping[str, Any]) -> dict[str, Any]:
     """Computed in a worker: the reference row of one problem."""
-    from bench.case import problem_of
+    from toppbench.case import problem_of
 
     problem = problem_of(task)
     return decide(task["problem"], candidates(problem))
@@ -158,7 +158,7 @@ class ReferenceTable:
         self.file = FilePath(file)
         self.rows: dict[str, dict] = {}
         if self.file.exists() and self.file.stat().st_size:
-            from bench.results import repair
+            from toppbench.results import repair
 
             repair(self.file)
             frame = pd.read_csv(self.file, keep_default_na=False, na_values={"reference_duration": [""]})

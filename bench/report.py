@@ -10,10 +10,10 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from bench.reference import ReferenceTable
-from bench.results import load_rows
-from bench.runner import results_dir
-from bench.suite import Suite
+from toppbench.reference import ReferenceTable
+from toppbench.results import load_rows
+from toppbench.runner import results_dir
+from toppbench.suite import Suite
 
 TIME_SHIFT = 0.01  # seconds added before the geometric mean, so tiny times do not dominate
 PER_PROBLEM_LIMIT = 60  # larger suites (sweeps) list failures only

@@ -24,10 +24,10 @@ from multiprocessing.connection import wait
 from pathlib import Path as FilePath
 from typing import Any, Callable, Sequence
 
-from bench.case import failure_row, solve_case, task_of
-from bench.results import ResultsFile
-from bench.suite import Suite
-from methods.solution import Status
+from toppbench.case import failure_row, solve_case, task_of
+from toppbench.results import ResultsFile
+from toppbench.suite import Suite
+from toppbench.methods.solution import Status
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS",
                     "VECLIB_MAXIMUM_THREADS")
@@ -45,7 +45,7 @@ def prepare_worker(plugins: Sequence[str] = ()) -> None:
         return
     for variable in THREAD_VARIABLES:
         os.environ[variable] = "1"
-    import methods  # noqa: F401  (registers the built-in methods)
+    import toppbench.methods  # noqa: F401  (registers the built-in methods)
 
     for module in plugins:
         importlib.import_module(module)
@@ -78,7 +78,7 @@ def _worker_main(connection, plugins: Sequence[str]) -> None:
 
 
 def _reference_task(task: dict) -> dict:
-    from bench.reference import reference_row
+    from toppbench.reference import reference_row
 
     return reference_row(task)
 
@@ -159,12 +159,12 @@ def run_tasks(
     """Run ``tasks`` on ``jobs`` workers; ``on_result(task, row)`` gets every row in turn.
 
     ``executor``: ``"local"`` (the process pool below) or ``"dask"``
-    (:func:`bench.dask_executor.run_tasks_dask`, on ``scheduler`` or a LocalCluster).
+    (:func:`toppbench.dask_executor.run_tasks_dask`, on ``scheduler`` or a LocalCluster).
     """
     if not tasks:
         return
     if executor == "dask":
-        from bench.dask_executor import run_tasks_dask
+        from toppbench.dask_executor import run_tasks_dask
 
         for variable in THREAD_VARIABLES:
             os.environ[variable] = "1"  # inherited by LocalCluster's worker processes
@@ -263,7 +263,7 @@ def run_suite(
     scheduler: str | None = None,
 ) -> FilePath:
     """Run every case of ``suite`` not yet in ``<results>/<suite>/results.csv``; returns that file."""
-    from bench.reference import ReferenceTable, reference_tasks
+    from toppbench.reference import ReferenceTable, reference_tasks
 
     directory = results_dir(suite, results)
     directory.mkdir(parents=True, exist_ok=True)

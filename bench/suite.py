@@ -27,7 +27,7 @@ A suite file::
     options = { discretization = "interpolation" }
 
 Every problem is validated when the suite is loaded; mistakes raise
-:class:`bench.problem_file.ProblemError` naming the suite file and the field.
+:class:`toppbench.problem_file.ProblemError` naming the suite file and the field.
 """
 
 from __future__ import annotations
@@ -36,8 +36,8 @@ from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any, Mapping
 
-from bench.problem_file import ProblemError, problem_from_mapping, read_problem_file
-from methods.base import get_method, method_names
+from toppbench.problem_file import ProblemError, problem_from_mapping, read_problem_file
+from toppbench.methods.base import get_method, method_names
 
 SUITES_DIR = FilePath(__file__).resolve().parent / "suites"
 SUITE_KEYS = ("generate", "methods", "name", "problems", "repeats", "timeout", "variants")

@@ -12,9 +12,9 @@ from __future__ import annotations
 from pathlib import Path as FilePath
 from typing import Sequence
 
-from bench.problem_file import ProblemError, problem_from_mapping
-from methods.base import get_method, method_names
-from robots.catalog import robot_names
+from toppbench.problem_file import ProblemError, problem_from_mapping
+from toppbench.methods.base import get_method, method_names
+from toppbench.robots.catalog import robot_names
 
 DRIVES = {"armature": 0.05, "viscous_friction": 0.5}
 # Waypoints in the central half of each joint's range, as in the default suite: drawn over the

@@ -7,9 +7,9 @@ from pathlib import Path as FilePath
 import numpy as np
 import pandas as pd
 
-from bench.verify import JointTrajectory, joint_trajectory
-from methods.solution import PhaseProfile
-from robots.problem import PathProblem
+from toppbench.verify import JointTrajectory, joint_trajectory
+from toppbench.methods.solution import PhaseProfile
+from toppbench.robots.problem import PathProblem
 
 
 def sample_trajectory(problem: PathProblem, profile: PhaseProfile, dt: float = 1e-3) -> JointTrajectory:

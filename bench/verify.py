@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from methods.solution import PhaseProfile, Solution, TimeLaw
-from robots.problem import PathProblem
+from toppbench.methods.solution import PhaseProfile, Solution, TimeLaw
+from toppbench.robots.problem import PathProblem
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,8 @@
-"""TOPP methods: one module per method, registered by name in :data:`methods.base.REGISTRY`."""
+"""TOPP methods: one module per method, registered by name in :data:`toppbench.methods.base.REGISTRY`."""
 
-from methods import casadi_ipopt, switching, switching_robust, toppra_method  # noqa: F401  (importing registers each method)
-from methods.base import REGISTRY, Method, MethodOptions, get_method, method_names
-from methods.solution import PhaseProfile, Solution, Status, TimeLaw
+from toppbench.methods import casadi_ipopt, switching, switching_robust, toppra_method  # noqa: F401  (importing registers each method)
+from toppbench.methods.base import REGISTRY, Method, MethodOptions, get_method, method_names
+from toppbench.methods.solution import PhaseProfile, Solution, Status, TimeLaw
 
 __all__ = [
     "REGISTRY",

@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Protocol
 
-from methods.solution import Solution
-from robots.problem import PathProblem
+from toppbench.methods.solution import Solution
+from toppbench.robots.problem import PathProblem
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,7 @@ def register(name: str) -> Callable[[Callable[[], Method]], Callable[[], Method]
 
 
 def method_names() -> list[str]:
-    import methods  # noqa: F401  (importing the package registers every built-in method)
+    import toppbench.methods  # noqa: F401  (importing the package registers every built-in method)
 
     return sorted(REGISTRY)
 

@@ -41,9 +41,9 @@ from typing import Any
 
 import numpy as np
 
-from methods.base import MethodOptions, register
-from methods.solution import PhaseProfile, Solution, Status
-from robots.problem import PathProblem
+from toppbench.methods.base import MethodOptions, register
+from toppbench.methods.solution import PhaseProfile, Solution, Status
+from toppbench.robots.problem import PathProblem
 
 DISCRETIZATIONS = ("endpoints", "midpoint")
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robots.problem import PathProblem, path_torque
+from toppbench.robots.problem import PathProblem, path_torque
 
 # |m_j| below this fraction of the largest |m_k| counts as zero inertia: such a joint bounds ṡ,
 # not s̈ (dividing by it would turn round-off into huge accelerations).
@@ -214,7 +214,7 @@ def maximum_velocity_curve(dynamics, torque_limit: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     dynamics
-        :class:`robots.problem.PathDynamics` at N samples.
+        :class:`toppbench.robots.problem.PathDynamics` at N samples.
     torque_limit
         Shape (n,).
 

@@ -2,7 +2,7 @@
 
 The paper's algorithm (section 3, second branch), with I = s in [0, 1]:
 
-1. the path q(s) is given (a :class:`robots.path.Path`);
+1. the path q(s) is given (a :class:`toppbench.robots.path.Path`);
 2. the n path-projected equations (9) come from :meth:`robots.problem.PathProblem.path_dynamics`;
 3. the determining joint at each end is the one whose equation, with its force at the bound,
    gives the smallest |s̈|;
@@ -54,10 +54,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from methods.base import MethodOptions, register
-from methods.phase_plane import ZERO_INERTIA, ChebyshevDynamics, PointEvaluator
-from methods.solution import PhaseProfile, Solution, Status
-from robots.problem import PathProblem
+from toppbench.methods.base import MethodOptions, register
+from toppbench.methods.phase_plane import ZERO_INERTIA, ChebyshevDynamics, PointEvaluator
+from toppbench.methods.solution import PhaseProfile, Solution, Status
+from toppbench.robots.problem import PathProblem
 
 FORWARD = 1
 BACKWARD = -1
@@ -155,7 +155,7 @@ class Branch:
 @dataclass(frozen=True)
 class IntegrationSettings:
     """Integrator tolerances and limits; ``interpolate`` evaluates the path dynamics through a
-    per-piece Chebyshev interpolant (:class:`methods.phase_plane.ChebyshevDynamics`, checked to
+    per-piece Chebyshev interpolant (:class:`toppbench.methods.phase_plane.ChebyshevDynamics`, checked to
     1e-12 relative at build) instead of three RNEA calls per point."""
 
     rtol: float = 1e-11

@@ -27,9 +27,9 @@ Switching points on the MVC (found on a grid, refined by root finding):
   (1e-6) on each side, since the equation itself cannot be integrated through 0/0.
 
 The MVC is computed in closed form (each pair of joint bounds gives a quadratic in ṡ, viscous
-friction included), see :func:`methods.phase_plane.maximum_velocity_curve`. Integration and
-the dense profile are the faithful method's (:class:`methods.switching.PhaseIntegrator`,
-:func:`methods.switching.assemble_profile`).
+friction included), see :func:`toppbench.methods.phase_plane.maximum_velocity_curve`. Integration and
+the dense profile are the faithful method's (:class:`toppbench.methods.switching.PhaseIntegrator`,
+:func:`toppbench.methods.switching.assemble_profile`).
 """
 
 from __future__ import annotations
@@ -41,10 +41,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from methods.base import MethodOptions, register
-from methods.phase_plane import ZERO_INERTIA, maximum_velocity_curve
-from methods.solution import Solution, Status
-from methods.switching import (
+from toppbench.methods.base import MethodOptions, register
+from toppbench.methods.phase_plane import ZERO_INERTIA, maximum_velocity_curve
+from toppbench.methods.solution import Solution, Status
+from toppbench.methods.switching import (
     BACKWARD,
     FORWARD,
     Branch,
@@ -55,7 +55,7 @@ from methods.switching import (
     assemble_profile,
     meets_branch,
 )
-from robots.problem import PathProblem
+from toppbench.robots.problem import PathProblem
 
 START_TOLERANCE = 1e-7  # on the MVC the s̈ interval is a point; accept its round-off closure
 

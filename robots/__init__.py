@@ -1,8 +1,8 @@
 """The physical problem: robots with drives, the catalog, URDF loading, paths, path problems."""
 
-from robots.path import Path, SplinePath, random_waypoints
-from robots.problem import PathDynamics, PathProblem, StaticCheck
-from robots.robot import Robot, with_drives
+from toppbench.robots.path import Path, SplinePath, random_waypoints
+from toppbench.robots.problem import PathDynamics, PathProblem, StaticCheck
+from toppbench.robots.robot import Robot, with_drives
 
 __all__ = [
     "Path",

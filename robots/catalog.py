@@ -12,7 +12,7 @@ from typing import Callable
 import numpy as np
 import pinocchio as pin
 
-from robots import builtin
+from toppbench.robots import builtin
 
 
 @dataclass(frozen=True)

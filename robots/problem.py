@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robots.path import Path
-from robots.robot import Robot
+from toppbench.robots.path import Path
+from toppbench.robots.robot import Robot
 
 
 def path_torque(coefficients, path_acceleration, path_velocity):

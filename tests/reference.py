@@ -11,7 +11,7 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from robots.problem import PathProblem
+from toppbench.robots.problem import PathProblem
 
 
 def acceleration_bounds(problem: PathProblem, s: float, sd: float) -> tuple[float, float]:

@@ -5,10 +5,10 @@ import math
 import pandas as pd
 import pytest
 
-from bench import guard
-from bench.case import problem_of
-from bench.reference import ReferenceTable, candidates, decide
-from bench.suite import load_suite
+from toppbench import guard
+from toppbench.case import problem_of
+from toppbench.reference import ReferenceTable, candidates, decide
+from toppbench.suite import load_suite
 
 
 @pytest.fixture(scope="module")

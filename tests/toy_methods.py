@@ -4,7 +4,7 @@ import ctypes
 import os
 import time
 
-from methods.base import MethodOptions, get_method, register
+from toppbench.methods.base import MethodOptions, get_method, register
 
 
 @register("test-sleep")

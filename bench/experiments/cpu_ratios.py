@@ -1,6 +1,6 @@
 """Ratios of each method's solve CPU to toppra N=1000 from a pytest-benchmark JSON file.
 
-Run: ``.venv/bin/python -m bench.experiments.cpu_ratios results/cpu/benchmark.json`` (``make
+Run: ``.venv/bin/python -m toppbench.experiments.cpu_ratios results/cpu/benchmark.json`` (``make
 bench-cpu`` does); writes ``ratios.md`` next to the JSON file and prints it.
 """
 

@@ -1,6 +1,6 @@
 """Discretization schemes and warm start, against the committed default-suite references.
 
-Run: ``.venv/bin/python -m bench.experiments.schemes`` (about a minute on 2 cores).
+Run: ``.venv/bin/python -m toppbench.experiments.schemes`` (about a minute on 2 cores).
 Prints, per problem, method, scheme and N: the verified duration's gap to the reference and the
 verified torque violation; then casadi's Ipopt iterations and solve CPU cold and warm-started
 from toppra's profile.
@@ -15,11 +15,11 @@ for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 from pathlib import Path  # noqa: E402
 
-from bench.case import problem_of  # noqa: E402
-from bench.reference import ReferenceTable  # noqa: E402
-from bench.suite import load_suite  # noqa: E402
-from bench.verify import verify  # noqa: E402
-from methods.base import MethodOptions, get_method  # noqa: E402
+from toppbench.case import problem_of  # noqa: E402
+from toppbench.reference import ReferenceTable  # noqa: E402
+from toppbench.suite import load_suite  # noqa: E402
+from toppbench.verify import verify  # noqa: E402
+from toppbench.methods.base import MethodOptions, get_method  # noqa: E402
 
 PROBLEMS = ("pendulum_swing", "planar_2r-s0-rigid", "ur5-s0-rigid", "panda-s0-rigid", "panda-s0-drives")
 SCHEMES = {"toppra": ("interpolation", "collocation"), "toppra-viscous": ("interpolation", "collocation"),

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench.cli import main
+from toppbench.cli import main
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "bench" / "problems"
 

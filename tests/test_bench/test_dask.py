@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 
 import toy_methods  # noqa: F401  (registers the test-only methods)
-from bench.results import load_rows
-from bench.runner import run_suite
-from bench.suite import load_suite
+from toppbench.results import load_rows
+from toppbench.runner import run_suite
+from toppbench.suite import load_suite
 from suite_files import write_suite as write_shared
 
 pytest.importorskip("distributed")
@@ -50,7 +50,7 @@ def test_a_hanging_method_on_dask_becomes_a_timeout_row(tmp_path):
 def test_killed_dask_driver_resumes_without_lost_or_duplicated_rows(tmp_path):
     suite_file = write_suite(tmp_path, ['name = "test-slow"\ngrids = [20, 30, 40, 50, 60, 70, 80, 90, 100, 110]'])
     results = tmp_path / "results"
-    command = [sys.executable, "-m", "bench.cli", "run", "--suite", str(suite_file), "--results", str(results),
+    command = [sys.executable, "-m", "toppbench.cli", "run", "--suite", str(suite_file), "--results", str(results),
                "--plugin", "toy_methods", "--jobs", "2", "--no-references", "--executor", "dask"]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
     runner = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,

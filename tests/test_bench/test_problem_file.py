@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.cli import main
-from bench.problem_file import ProblemError, load_problem, problem_from_mapping
+from toppbench.cli import main
+from toppbench.problem_file import ProblemError, load_problem, problem_from_mapping
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "bench" / "problems"
 

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from bench.reference import decide, extrapolate
+from toppbench.reference import decide, extrapolate
 
 
 def test_richardson_removes_first_and_second_order_terms():

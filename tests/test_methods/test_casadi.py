@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from bench.verify import verify
-from methods import MethodOptions, PhaseProfile, Status, get_method
-from methods import casadi_ipopt
+from toppbench.verify import verify
+from toppbench.methods import MethodOptions, PhaseProfile, Status, get_method
+from toppbench.methods import casadi_ipopt
 from reference import phase_plane_reference
-from robots import PathProblem, SplinePath, with_drives
-from robots.catalog import load_model
+from toppbench.robots import PathProblem, SplinePath, with_drives
+from toppbench.robots.catalog import load_model
 
 CASADI = get_method("casadi")
 

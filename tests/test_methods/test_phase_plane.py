@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from bench.problem_file import problem_from_mapping
-from methods.phase_plane import ChebyshevDynamics, PointEvaluator, maximum_velocity_curve
+from toppbench.problem_file import problem_from_mapping
+from toppbench.methods.phase_plane import ChebyshevDynamics, PointEvaluator, maximum_velocity_curve
 from reference import acceleration_bounds
 
 

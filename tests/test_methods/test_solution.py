@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from methods import PhaseProfile, Solution, Status
+from toppbench.methods import PhaseProfile, Solution, Status
 
 
 def test_time_law_is_exact_for_constant_acceleration():

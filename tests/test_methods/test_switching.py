@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from bench.verify import verify
-from methods import MethodOptions, Status, get_method
+from toppbench.verify import verify
+from toppbench.methods import MethodOptions, Status, get_method
 from reference import acceleration_bounds, gantry_model, phase_plane_reference
-from robots import PathProblem, SplinePath, with_drives
-from robots.catalog import load_model
+from toppbench.robots import PathProblem, SplinePath, with_drives
+from toppbench.robots.catalog import load_model
 
 SWITCHING = get_method("switching")
 # The constant-s̈ time law errs by O(knot spacing); the 1e-6 torque target needs a knot

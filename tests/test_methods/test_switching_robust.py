@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from bench.problem_file import problem_from_mapping
-from bench.verify import verify
-from methods import MethodOptions, Status, get_method
+from toppbench.problem_file import problem_from_mapping
+from toppbench.verify import verify
+from toppbench.methods import MethodOptions, Status, get_method
 from reference import gantry_model
-from robots import PathProblem, SplinePath, with_drives
-from robots.catalog import load_model
+from toppbench.robots import PathProblem, SplinePath, with_drives
+from toppbench.robots.catalog import load_model
 
 ROBUST = get_method("switching-robust")
 

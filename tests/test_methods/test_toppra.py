@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from bench.verify import verify
-from methods import MethodOptions, Status, get_method
+from toppbench.verify import verify
+from toppbench.methods import MethodOptions, Status, get_method
 from reference import phase_plane_reference
-from robots import PathProblem, SplinePath, with_drives
-from robots.catalog import load_model
+from toppbench.robots import PathProblem, SplinePath, with_drives
+from toppbench.robots.catalog import load_model
 
 
 def problem(name, waypoints, **drives):

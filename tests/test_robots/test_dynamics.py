@@ -4,8 +4,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from robots import PathProblem, SplinePath, random_waypoints, with_drives
-from robots.catalog import load_model, robot_names
+from toppbench.robots import PathProblem, SplinePath, random_waypoints, with_drives
+from toppbench.robots.catalog import load_model, robot_names
 
 
 def _problem_with_drives(name: str, seed: int) -> PathProblem:

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from robots import SplinePath, random_waypoints
-from robots.catalog import describe, load_model, robot_names
+from toppbench.robots import SplinePath, random_waypoints
+from toppbench.robots.catalog import describe, load_model, robot_names
 
 
 def test_two_waypoints_give_a_straight_line():
