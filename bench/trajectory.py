@@ -8,11 +8,11 @@ import numpy as np
 import pandas as pd
 
 from toppbench.verify import JointTrajectory, joint_trajectory
-from toppbench.methods.solution import PhaseProfile
+from toppbench.methods.solution import Profile
 from toppbench.robots.problem import PathProblem
 
 
-def sample_trajectory(problem: PathProblem, profile: PhaseProfile, dt: float = 1e-3) -> JointTrajectory:
+def sample_trajectory(problem: PathProblem, profile: Profile, dt: float = 1e-3) -> JointTrajectory:
     """The profile's time law at step ``dt`` from 0 to the duration, both ends included."""
     law = profile.time_law()
     return joint_trajectory(problem, law, law.uniform_times(dt=dt))
@@ -33,7 +33,7 @@ def trajectory_frame(problem: PathProblem, trajectory: JointTrajectory) -> pd.Da
     return pd.DataFrame(columns)
 
 
-def write_trajectory_csv(problem: PathProblem, profile: PhaseProfile, file: str | FilePath, dt: float = 1e-3) -> int:
+def write_trajectory_csv(problem: PathProblem, profile: Profile, file: str | FilePath, dt: float = 1e-3) -> int:
     """Write the trajectory CSV (no index column); returns the number of rows."""
     frame = trajectory_frame(problem, sample_trajectory(problem, profile, dt))
     frame.to_csv(file, index=False, float_format="%.12g")

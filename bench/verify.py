@@ -1,8 +1,8 @@
 """The independent verifier: judges a method's profile by recomputed joint torques.
 
 It never takes a method's word. From the profile it builds the time law (constant s̈ between
-samples), samples it uniformly in time, maps (s, ṡ, s̈) to (q, q̇, q̈) through the path, and
-recomputes the torques with :meth:`robots.robot.Robot.inverse_dynamics` — Pinocchio's RNEA on
+knots, or the high-order law of a smooth profile), samples it uniformly in time, maps (s, ṡ, s̈) to (q, q̇, q̈) through the path, and
+recomputes the torques with :meth:`toppbench.robots.robot.Robot.inverse_dynamics` — Pinocchio's RNEA on
 the joint trajectory, not the path-projected coefficients any method uses.
 """
 
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toppbench.methods.solution import PhaseProfile, Solution, TimeLaw
+from toppbench.methods.solution import Profile, Solution, TimeLaw
 from toppbench.robots.problem import PathProblem
 
 
@@ -96,7 +96,7 @@ def _failure(reason: str, duration: float = math.nan) -> Verification:
 
 def verify(
     problem: PathProblem,
-    solution: Solution | PhaseProfile | None,
+    solution: Solution | Profile | None,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     min_samples: int = 4000,
     max_step: float = 1e-3,

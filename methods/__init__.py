@@ -2,13 +2,26 @@
 
 from toppbench.methods import casadi_ipopt, switching, switching_robust, toppra_method  # noqa: F401  (importing registers each method)
 from toppbench.methods.base import REGISTRY, Method, MethodOptions, get_method, method_names
-from toppbench.methods.solution import PhaseProfile, Solution, Status, TimeLaw
+from toppbench.methods.solution import (
+    ConstantAccelerationTimeLaw,
+    HermiteTimeLaw,
+    PhaseProfile,
+    Profile,
+    SmoothPhaseProfile,
+    Solution,
+    Status,
+    TimeLaw,
+)
 
 __all__ = [
+    "ConstantAccelerationTimeLaw",
+    "HermiteTimeLaw",
     "REGISTRY",
     "Method",
     "MethodOptions",
     "PhaseProfile",
+    "Profile",
+    "SmoothPhaseProfile",
     "Solution",
     "Status",
     "TimeLaw",

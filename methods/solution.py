@@ -1,10 +1,17 @@
-"""What a method returns: a status, a phase profile ṡ(s), and the time law it implies."""
+"""What a method returns: a status, a phase profile ṡ(s), and the time law it implies.
+
+Two kinds of profile share one interface (``s``, ``path_velocity``, ``time_law()`` with
+``duration``, ``knot_times``, ``sample(times)``, ``uniform_times``): :class:`PhaseProfile`, constant
+s̈ between knots (what grid methods produce), and :class:`SmoothPhaseProfile`, ṡ and one-sided s̈
+at every knot with a high-order time law (what integration methods produce).
+"""
 
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any, Mapping, Union
 
 import numpy as np
 
@@ -20,9 +27,28 @@ class Status(str, enum.Enum):
     TIMEOUT = "timeout"
 
 
+def _checked_knots(s: np.ndarray, path_velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Read-only float copies of knots and path speeds, validated as every profile needs them."""
+    s = np.array(s, dtype=float)
+    sd = np.array(path_velocity, dtype=float)
+    if s.ndim != 1 or s.shape != sd.shape or s.size < 2:
+        raise ValueError("a phase profile needs s and path_velocity of the same shape (K,), K >= 2")
+    if not (np.all(np.isfinite(s)) and np.all(np.isfinite(sd))):
+        raise ValueError("a phase profile must be finite")
+    if np.any(np.diff(s) <= 0.0):
+        raise ValueError("phase profile s must be strictly increasing")
+    if np.any(sd < 0.0):
+        raise ValueError("phase profile path_velocity must be >= 0")
+    s.setflags(write=False)
+    sd.setflags(write=False)
+    return s, sd
+
+
 @dataclass(frozen=True)
 class PhaseProfile:
-    """Path speed ṡ at strictly increasing path positions s.
+    """Path speed ṡ at strictly increasing path positions s, constant s̈ between them.
+
+    This is what grid methods produce: ṡ² linear in s on each interval.
 
     Parameters
     ----------
@@ -36,27 +62,123 @@ class PhaseProfile:
     path_velocity: np.ndarray
 
     def __post_init__(self) -> None:
-        s = np.array(self.s, dtype=float)
-        sd = np.array(self.path_velocity, dtype=float)
-        if s.ndim != 1 or s.shape != sd.shape or s.size < 2:
-            raise ValueError("a phase profile needs s and path_velocity of the same shape (K,), K >= 2")
-        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(sd))):
-            raise ValueError("a phase profile must be finite")
-        if np.any(np.diff(s) <= 0.0):
-            raise ValueError("phase profile s must be strictly increasing")
-        if np.any(sd < 0.0):
-            raise ValueError("phase profile path_velocity must be >= 0")
-        s.setflags(write=False)
-        sd.setflags(write=False)
+        s, sd = _checked_knots(self.s, self.path_velocity)
         object.__setattr__(self, "s", s)
         object.__setattr__(self, "path_velocity", sd)
 
-    def time_law(self) -> "TimeLaw":
-        return TimeLaw(self)
+    @property
+    def knot_count(self) -> int:
+        return int(self.s.size)
+
+    def time_law(self) -> "ConstantAccelerationTimeLaw":
+        return ConstantAccelerationTimeLaw(self)
+
+
+@dataclass(frozen=True)
+class SmoothPhaseProfile:
+    """A high-order phase profile: ṡ and one-sided s̈ at every knot.
+
+    On each interval [s_k, s_k+1], b = ṡ² is the cubic Hermite interpolant of b_k, b_k+1 and
+    b' = 2 s̈ at both ends (so a quadratic b, i.e. s̈ linear in s, is represented exactly). An s̈
+    jump at a knot is given by the two one-sided values of the neighbouring intervals. This is
+    what integration methods produce from their own steps, where the dynamics give s̈ exactly.
+
+    Parameters
+    ----------
+    s
+        Shape (K,), K >= 2, strictly increasing.
+    path_velocity
+        Shape (K,), ṡ >= 0 and finite.
+    path_acceleration_start
+        Shape (K-1,): s̈ just after s_k (the right limit at the start of interval k).
+    path_acceleration_end
+        Shape (K-1,): s̈ just before s_k+1 (the left limit at the end of interval k).
+    """
+
+    s: np.ndarray
+    path_velocity: np.ndarray
+    path_acceleration_start: np.ndarray
+    path_acceleration_end: np.ndarray
+
+    def __post_init__(self) -> None:
+        s, sd = _checked_knots(self.s, self.path_velocity)
+        start = np.array(self.path_acceleration_start, dtype=float)
+        end = np.array(self.path_acceleration_end, dtype=float)
+        if start.shape != (s.size - 1,) or end.shape != (s.size - 1,):
+            raise ValueError("path_acceleration_start and path_acceleration_end need shape (K-1,)")
+        if not (np.all(np.isfinite(start)) and np.all(np.isfinite(end))):
+            raise ValueError("a phase profile must be finite")
+        start.setflags(write=False)
+        end.setflags(write=False)
+        object.__setattr__(self, "s", s)
+        object.__setattr__(self, "path_velocity", sd)
+        object.__setattr__(self, "path_acceleration_start", start)
+        object.__setattr__(self, "path_acceleration_end", end)
+
+    @classmethod
+    def from_knots(cls, s: np.ndarray, path_velocity: np.ndarray, path_acceleration: np.ndarray) -> "SmoothPhaseProfile":
+        """A profile whose s̈ is continuous: ``path_acceleration`` of shape (K,) at the knots."""
+        sdd = np.asarray(path_acceleration, dtype=float)
+        if sdd.ndim != 1 or sdd.size != np.size(s):
+            raise ValueError("path_acceleration needs shape (K,), like s")
+        return cls(s, path_velocity, sdd[:-1], sdd[1:])
+
+    @property
+    def knot_count(self) -> int:
+        return int(self.s.size)
+
+    def time_law(self) -> "HermiteTimeLaw":
+        return HermiteTimeLaw(self)
+
+
+Profile = Union[PhaseProfile, SmoothPhaseProfile]
+"""Either kind of phase profile; both give a :class:`TimeLaw` through ``time_law()``."""
 
 
 class TimeLaw:
-    """The time law of a phase profile, exact for ṡ² linear in s between samples.
+    """What every time law offers: knot times, the duration, sampling at given times.
+
+    Attributes
+    ----------
+    s, path_velocity
+        The profile's knots and path speeds, shape (K,).
+    knot_times
+        Time at each knot, shape (K,), from 0 to the duration.
+    """
+
+    s: np.ndarray
+    path_velocity: np.ndarray
+    knot_times: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        return float(self.knot_times[-1])
+
+    def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """s, ṡ, s̈ at the given times (clipped to [0, duration]), each of shape (M,).
+
+        At a sample time on a knot, s̈ is the one of the interval starting there (the last
+        interval's at the final time).
+        """
+        raise NotImplementedError
+
+    def uniform_times(self, dt: float | None = None, count: int | None = None) -> np.ndarray:
+        """Times from 0 to the duration, both included: step ``dt``, or ``count`` samples."""
+        if count is None:
+            if dt is None or dt <= 0.0:
+                raise ValueError("give dt > 0 or count >= 2")
+            count = int(np.ceil(self.duration / dt)) + 1
+        return np.linspace(0.0, self.duration, max(int(count), 2))
+
+    def _interval_of(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Times clipped to [0, duration] and the index of the interval each falls in."""
+        t = np.clip(np.asarray(times, dtype=float), 0.0, self.duration)
+        k = np.searchsorted(self.knot_times, t, side="right") - 1
+        return t, np.clip(k, 0, self.s.size - 2)
+
+
+class ConstantAccelerationTimeLaw(TimeLaw):
+    """The time law of a :class:`PhaseProfile`, exact for ṡ² linear in s between samples.
 
     On each interval [s_k, s_k+1] the path acceleration is the constant
     ``s̈_k = (ṡ_k+1² − ṡ_k²) / (2 (s_k+1 − s_k))`` and the interval takes
@@ -80,21 +202,9 @@ class TimeLaw:
         self.path_acceleration = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * ds)
         """Constant s̈ on each interval. Shape (K-1,)."""
         self.knot_times = np.concatenate(([0.0], np.cumsum(2.0 * ds / speed_sum)))
-        """Time at each sample. Shape (K,)."""
-
-    @property
-    def duration(self) -> float:
-        return float(self.knot_times[-1])
 
     def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """s, ṡ, s̈ at the given times (clipped to [0, duration]), each of shape (M,).
-
-        At a sample time on a knot, s̈ is the one of the interval starting there (the last
-        interval's at the final time).
-        """
-        t = np.clip(np.asarray(times, dtype=float), 0.0, self.duration)
-        k = np.searchsorted(self.knot_times, t, side="right") - 1
-        k = np.clip(k, 0, self.s.size - 2)
+        t, k = self._interval_of(times)
         tau = t - self.knot_times[k]
         sdd = self.path_acceleration[k]
         sd = self.path_velocity[k] + sdd * tau
@@ -104,13 +214,152 @@ class TimeLaw:
         sd = np.maximum(sd, 0.0)
         return s, sd, sdd
 
-    def uniform_times(self, dt: float | None = None, count: int | None = None) -> np.ndarray:
-        """Times from 0 to the duration, both included: step ``dt``, or ``count`` samples."""
-        if count is None:
-            if dt is None or dt <= 0.0:
-                raise ValueError("give dt > 0 or count >= 2")
-            count = int(np.ceil(self.duration / dt)) + 1
-        return np.linspace(0.0, self.duration, max(int(count), 2))
+
+# Gauss–Legendre nodes and weights on [0, 1]; 8 nodes integrate a degree-15 polynomial exactly.
+_GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(8)
+_GAUSS_X = 0.5 * (_GAUSS_X + 1.0)
+_GAUSS_W = 0.5 * _GAUSS_W
+
+
+class HermiteTimeLaw(TimeLaw):
+    """The time law of a :class:`SmoothPhaseProfile`.
+
+    On interval k, with x = (s − s_k)/h_k ∈ [0, 1], ``b(x) = c0 + c1 x + c2 x² + c3 x³`` is the
+    cubic Hermite interpolant of ṡ², and the interval takes ``h ∫ dx / sqrt(b(x))``. Each interval
+    is integrated as two halves, each from its end: with ξ ∈ [0, 1/2] the distance from that end,
+    b_e the end's ṡ² and μ the slope of b away from it, a half on which b more than doubles
+    (μ/2 > b_e: near rest) is integrated in v = sqrt(b_e + μ ξ) − sqrt(b_e), where the
+    integrand stays finite and smooth even at rest (b_e = 0: the inverse-square-root singularity
+    is integrated analytically by the substitution); any other half directly in ξ. 8-point
+    Gauss–Legendre quadrature on each half; sampling at given times inverts the monotone t(v) by
+    safeguarded Newton iterations.
+
+    Raises
+    ------
+    ValueError
+        If the motion would never leave (or reach) a rest point (ṡ = 0 with s̈ <= 0 at an
+        interval's start, or s̈ >= 0 at its end), or if ṡ² of the interpolant is not positive
+        inside an interval.
+    """
+
+    def __init__(self, profile: SmoothPhaseProfile) -> None:
+        s, sd = profile.s, profile.path_velocity
+        h = np.diff(s)
+        b0, b1 = sd[:-1] ** 2, sd[1:] ** 2
+        # Slopes of b in the local coordinate x: db/dx = h db/ds = 2 h s̈.
+        m0 = 2.0 * h * profile.path_acceleration_start
+        m1 = 2.0 * h * profile.path_acceleration_end
+        stuck = ((b0 == 0.0) & (m0 <= 0.0)) | ((b1 == 0.0) & (m1 >= 0.0))
+        if np.any(stuck):
+            k = int(np.argmax(stuck))
+            raise ValueError(f"profile at rest with no path acceleration to leave or reach it on s=[{s[k]:.6g}, {s[k + 1]:.6g}]")
+        self.s = s
+        self.path_velocity = sd
+        self.interval_length = h
+        """h_k = s_k+1 − s_k. Shape (K-1,)."""
+        self.coefficients = np.stack((b0, m0, 3.0 * (b1 - b0) - 2.0 * m0 - m1, 2.0 * (b0 - b1) + m0 + m1), axis=1)
+        """c0..c3 of b(x) on each interval. Shape (K-1, 4)."""
+        # Per half (0: from the start, 1: from the end): ξ(v) = α v² + β v on v ∈ [0, V].
+        self._alpha = np.zeros((2, h.size))
+        self._beta = np.ones((2, h.size))
+        self._extent = np.full((2, h.size), 0.5)
+        for half, (b_end, slope) in enumerate(((b0, m0), (b1, -m1))):
+            graded = 0.5 * slope > b_end
+            root = np.sqrt(b_end[graded])
+            mu = slope[graded]
+            self._alpha[half, graded] = 1.0 / mu
+            self._beta[half, graded] = 2.0 * root / mu
+            self._extent[half, graded] = 0.5 * mu / (np.sqrt(b_end[graded] + 0.5 * mu) + root)
+        intervals = np.arange(h.size)
+        left = self._half_time(0, intervals, self._extent[0])
+        right = self._half_time(1, intervals, self._extent[1])
+        if not (np.all(np.isfinite(left)) and np.all(np.isfinite(right))):
+            k = int(np.argmax(~(np.isfinite(left) & np.isfinite(right))))
+            raise ValueError(f"profile speed squared is not positive inside s=[{s[k]:.6g}, {s[k + 1]:.6g}]")
+        self.midpoint_times = np.concatenate(([0.0], np.cumsum(left + right)[:-1])) + left
+        """Time at each interval's midpoint. Shape (K-1,)."""
+        self.knot_times = np.concatenate(([0.0], np.cumsum(left + right)))
+
+    def _position(self, half: int, k: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x ∈ [0, 1] and dx/dv at v on the given half of intervals k (v of shape (M,) or (M, G))."""
+        alpha, beta = self._alpha[half, k], self._beta[half, k]
+        if v.ndim == 2:
+            alpha, beta = alpha[:, None], beta[:, None]
+        xi = np.minimum(v * (alpha * v + beta), 0.5)
+        rate = 2.0 * alpha * v + beta
+        return (1.0 - xi, -rate) if half == 1 else (xi, rate)
+
+    def _b(self, k: np.ndarray, x: np.ndarray) -> np.ndarray:
+        c = self.coefficients[k]
+        if x.ndim == 2:
+            c = c[:, None, :]
+        return c[..., 0] + x * (c[..., 1] + x * (c[..., 2] + x * c[..., 3]))
+
+    def _integrand(self, half: int, k: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """dt/dv = h |dx/dv| / sqrt(b); inf where b <= 0. Same shape as v."""
+        x, rate = self._position(half, k, v)
+        b = self._b(k, x)
+        h = self.interval_length[k]
+        if v.ndim == 2:
+            h = h[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            value = h * np.abs(rate) / np.sqrt(np.where(b > 0.0, b, 1.0))
+        # At a rest end (b = 0 at v = 0) the integrand has a finite limit that b/rate hides.
+        return np.where(b > 0.0, value, np.inf)
+
+    def _half_time(self, half: int, k: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Time from the half's end to v, by Gauss–Legendre in v. Shape of k."""
+        nodes = v[:, None] * _GAUSS_X[None, :]
+        with np.errstate(invalid="ignore"):
+            return np.where(v > 0.0, v * (self._integrand(half, k, nodes) @ _GAUSS_W), 0.0)
+
+    def _solve_half(self, half: int, k: np.ndarray, target: np.ndarray, total: np.ndarray) -> np.ndarray:
+        """v ∈ [0, V] with half-time(v) = target, by Newton steps kept inside a bracket."""
+        low = np.zeros_like(target)
+        high = self._extent[half, k].copy()
+        # The integrand in v varies little on a half, so the time fraction is a close first guess.
+        v = high * np.clip(target / np.where(total > 0.0, total, 1.0), 0.0, 1.0)
+        for _ in range(60):
+            error = self._half_time(half, k, v) - target
+            low = np.where(error <= 0.0, v, low)
+            high = np.where(error >= 0.0, v, high)
+            slope = self._integrand(half, k, v[:, None])[:, 0]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = v - error / slope
+            bisect = ~np.isfinite(step) | (step < low) | (step > high)
+            new_v = np.where(bisect, 0.5 * (low + high), step)
+            # Converged when the time is right to the round-off of the sample times themselves
+            # (they are of the order of the duration), or v stopped moving.
+            eps = 4.0 * np.finfo(float).eps
+            done = (np.abs(error) <= eps * self.duration) | (np.abs(new_v - v) <= eps * np.maximum(v, self._extent[half, k]))
+            v = new_v
+            if np.all(done):
+                return v
+        return v
+
+    def sample(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t, k = self._interval_of(times)
+        in_left = t <= self.midpoint_times[k]
+        x = np.empty_like(t)
+        for half, chosen in ((0, in_left), (1, ~in_left)):
+            if not np.any(chosen):
+                continue
+            kk = k[chosen]
+            if half == 1:
+                target = self.knot_times[kk + 1] - t[chosen]
+                total = self.knot_times[kk + 1] - self.midpoint_times[kk]
+            else:
+                target = t[chosen] - self.knot_times[kk]
+                total = self.midpoint_times[kk] - self.knot_times[kk]
+            v = self._solve_half(half, kk, np.maximum(target, 0.0), total)
+            x[chosen] = self._position(half, kk, v)[0]
+        h = self.interval_length[k]
+        c = self.coefficients[k]
+        s = np.minimum(self.s[k] + x * h, self.s[k + 1])
+        b = self._b(k, x)
+        sd = np.sqrt(np.maximum(b, 0.0))
+        sdd = (c[:, 1] + x * (2.0 * c[:, 2] + 3.0 * x * c[:, 3])) / (2.0 * h)
+        return s, sd, sdd
 
 
 @dataclass(frozen=True)
@@ -134,7 +383,7 @@ class Solution:
 
     status: Status
     message: str = ""
-    profile: PhaseProfile | None = None
+    profile: Profile | None = None
     setup_s: float = 0.0
     solve_s: float = 0.0
     details: Mapping[str, Any] = field(default_factory=dict)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from toppbench.verify import Tolerances, verify
-from toppbench.methods import PhaseProfile, Solution, Status
+from toppbench.methods import PhaseProfile, SmoothPhaseProfile, Solution, Status
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
 
@@ -86,3 +86,36 @@ def test_violation_between_knots_is_caught():
     expected = (abs(inertia * accel + gravity_peak) - 8.0) / 8.0
     assert expected > 0.1
     assert verdict.max_torque_violation == pytest.approx(expected, rel=1e-5)
+
+
+def test_judges_a_smooth_profile_like_a_constant_acceleration_one(point_mass_problem):
+    # The pendulum-free point mass under gravity-free bang-bang: the same motion written as a
+    # SmoothPhaseProfile (s̈ one-sided at the switch) and as constant-s̈ knots agree exactly.
+    accel = FORCE / (MASS * LENGTH)
+    smooth = SmoothPhaseProfile(np.array([0.0, 0.5, 1.0]), np.sqrt([0.0, accel, 0.0]),
+                                np.array([accel, -accel]), np.array([accel, -accel]))
+    for profile in (smooth, bang_bang()):
+        verdict = verify(point_mass_problem, profile)
+        assert verdict.success, verdict.reason
+        assert verdict.duration == pytest.approx(2 * np.sqrt(MASS * LENGTH / FORCE), rel=1e-12)
+        assert verdict.max_torque_violation <= 1e-12
+
+
+def test_smooth_profile_violation_converges_to_the_constant_acceleration_ones():
+    # A pendulum swing whose ṡ² is a smooth non-polynomial profile: constant-s̈ knots of the same
+    # ṡ converge (first order in the violation) to the smooth profile's verdict.
+    robot = with_drives("pendulum", load_model("pendulum"))
+    problem = PathProblem("swing", robot, SplinePath(np.array([[-1.0], [1.0]])))
+    # Fast enough to exceed the 8 N·m limit by ~16 %, so the violation is a measured number.
+    b = lambda s: 40.0 * np.sin(np.pi * s) ** 2 + 0.1  # noqa: E731
+    db = lambda s: 40.0 * np.pi * np.sin(2 * np.pi * s)  # noqa: E731
+    s = np.linspace(0.0, 1.0, 2001)
+    smooth = verify(problem, SmoothPhaseProfile.from_knots(s, np.sqrt(b(s)), 0.5 * db(s)))
+    gaps = []
+    for knots in (101, 1001, 10001):
+        dense = np.linspace(0.0, 1.0, knots)
+        coarse = verify(problem, PhaseProfile(dense, np.sqrt(b(dense))))
+        assert coarse.duration == pytest.approx(smooth.duration, rel=100.0 / knots**2)
+        gaps.append(abs(coarse.max_torque_violation - smooth.max_torque_violation))
+    assert smooth.max_torque_violation > 0.1
+    assert gaps[0] / gaps[1] > 5.0 and gaps[1] / gaps[2] > 5.0

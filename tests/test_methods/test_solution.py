@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from toppbench.methods import PhaseProfile, Solution, Status
+from toppbench.methods import PhaseProfile, SmoothPhaseProfile, Solution, Status
 
 
 def test_time_law_is_exact_for_constant_acceleration():
@@ -46,3 +46,75 @@ def test_solution_duration_follows_its_profile():
     profile = PhaseProfile(np.linspace(0.0, 1.0, 3), np.array([1.0, 1.0, 1.0]))
     assert Solution(Status.OK, profile=profile).duration == pytest.approx(1.0)
     assert Solution(Status.FAILED).duration is None
+
+
+# --- the high-order profile (SmoothPhaseProfile, HermiteTimeLaw) ---------------------------------
+
+
+def _smooth(s, b, db_ds):
+    """A SmoothPhaseProfile with ṡ² = b(s) and s̈ = b'(s)/2 at the knots."""
+    return SmoothPhaseProfile.from_knots(s, np.sqrt(b(s)), 0.5 * db_ds(s))
+
+
+def test_hermite_time_law_of_a_motion_that_never_stops():
+    # ṡ² = 1 + s²: t(s) = asinh(s), so s(t) = sinh(t), ṡ = cosh(t), s̈ = sinh(t) cosh(t) / ... = s.
+    s = np.linspace(0.0, 1.0, 6)
+    law = _smooth(s, lambda x: 1.0 + x**2, lambda x: 2.0 * x).time_law()
+    assert abs(law.duration - np.arcsinh(1.0)) <= 1e-10
+    assert np.max(np.abs(law.knot_times - np.arcsinh(s))) <= 1e-10
+    t = np.linspace(0.0, law.duration, 101)
+    s_t, sd_t, sdd_t = law.sample(t)
+    assert np.max(np.abs(s_t - np.sinh(t))) <= 1e-10
+    assert np.max(np.abs(sd_t - np.cosh(t))) <= 1e-10
+    assert np.max(np.abs(sdd_t - np.sinh(t))) <= 1e-10
+
+
+def test_hermite_time_law_rest_to_rest():
+    # ṡ² = s (1 − s): t(s) = 2 asin(sqrt(s)), s(t) = sin²(t/2), duration π; both ends at rest.
+    s = np.linspace(0.0, 1.0, 4)
+    law = _smooth(s, lambda x: x * (1.0 - x), lambda x: 1.0 - 2.0 * x).time_law()
+    assert abs(law.duration - np.pi) <= 1e-10
+    t = np.linspace(0.0, np.pi, 201)
+    s_t, sd_t, sdd_t = law.sample(t)
+    assert np.max(np.abs(s_t - np.sin(t / 2) ** 2)) <= 1e-10
+    assert np.max(np.abs(sd_t - 0.5 * np.sin(t))) <= 1e-10
+    assert np.max(np.abs(sdd_t - 0.5 * np.cos(t))) <= 1e-10
+    assert s_t[0] == 0.0 and s_t[-1] == 1.0
+
+
+def test_hermite_time_law_converges_at_fourth_order():
+    # ṡ² = exp(s) is not a cubic: the interpolant's error falls like h⁴.
+    exact = 2.0 * (1.0 - np.exp(-0.5))
+    errors = []
+    for knots in (5, 10, 20, 40):
+        s = np.linspace(0.0, 1.0, knots)
+        errors.append(abs(_smooth(s, np.exp, np.exp).time_law().duration - exact))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(orders > 3.5), orders
+
+
+def test_hermite_time_law_keeps_an_acceleration_jump():
+    # Bang-bang from rest to rest: s̈ = +2 then −2, switching at s = 1/2 (t = 1/2 each half).
+    s = np.array([0.0, 0.5, 1.0])
+    profile = SmoothPhaseProfile(s, np.array([0.0, np.sqrt(2.0), 0.0]), np.array([2.0, -2.0]), np.array([2.0, -2.0]))
+    law = profile.time_law()
+    assert abs(law.duration - np.sqrt(2.0)) <= 1e-12
+    _, _, sdd = law.sample(np.array([0.1, 0.7, law.duration / 2 - 1e-9, law.duration / 2 + 1e-9, 1.3]))
+    assert np.allclose(sdd, [2.0, 2.0, 2.0, -2.0, -2.0])
+
+
+def test_hermite_time_law_rejects_a_motion_that_never_leaves_rest():
+    s = np.array([0.0, 1.0])
+    with pytest.raises(ValueError, match="at rest"):
+        SmoothPhaseProfile(s, np.array([0.0, 1.0]), np.array([0.0]), np.array([0.5])).time_law()
+    with pytest.raises(ValueError, match="not positive"):
+        # ṡ² dips below zero inside: b = 1 at both ends with slopes −10 and +10.
+        SmoothPhaseProfile(s, np.array([1.0, 1.0]), np.array([-5.0]), np.array([5.0])).time_law()
+
+
+def test_constant_and_smooth_profiles_agree_as_knots_are_refined():
+    # The same motion, ṡ² = 1 + s²: the constant-s̈ duration converges to the smooth one (2nd order).
+    smooth = _smooth(np.linspace(0.0, 1.0, 11), lambda x: 1.0 + x**2, lambda x: 2.0 * x).time_law().duration
+    gaps = [abs(PhaseProfile(np.linspace(0, 1, n), np.sqrt(1 + np.linspace(0, 1, n) ** 2)).time_law().duration - smooth)
+            for n in (11, 101, 1001)]
+    assert gaps[2] < gaps[1] < gaps[0] and gaps[2] <= 1e-6
