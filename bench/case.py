@@ -10,7 +10,9 @@ import math
 import traceback
 from typing import Any, Mapping
 
+from toppbench.feasible import feasible_duration, relative_gap
 from toppbench.problem_file import problem_from_mapping
+from toppbench.profile_store import PROFILE_KEY, profile_record
 from toppbench.suite import Case, grid_label
 from toppbench.verify import DEFAULT_TOLERANCES, verify
 from toppbench.methods.base import MethodOptions, get_method
@@ -64,7 +66,12 @@ def failure_row(task: Mapping[str, Any], status: Status, message: str) -> dict[s
 
 
 def solve_case(task: Mapping[str, Any]) -> dict[str, Any]:
-    """Solve and verify one case; a method exception becomes an ``error`` row."""
+    """Solve and verify one case; a method exception becomes an ``error`` row.
+
+    Beside the verdict, the row carries the answer's feasible duration (the smallest uniform
+    slow-down the verifier accepts, :mod:`toppbench.feasible`) and, under
+    :data:`toppbench.profile_store.PROFILE_KEY`, the profile's knots for the runner to store.
+    """
     problem = problem_of(task)
     method = get_method(task["method"])
     options = MethodOptions(grid=task["grid"], extra=task["options"])
@@ -76,7 +83,8 @@ def solve_case(task: Mapping[str, Any]) -> dict[str, Any]:
     verdict = verify(problem, solution, DEFAULT_TOLERANCES)
     reference = task.get("reference")
     duration = verdict.duration if solution.profile is not None else math.nan
-    gap = (duration - reference) / reference if reference and math.isfinite(duration) else math.nan
+    gap = relative_gap(duration, reference)
+    feasible = feasible_duration(problem, solution.profile, DEFAULT_TOLERANCES, verdict=verdict)
     details = solution.details or {}
     return {
         **base_row(task, problem.dof),
@@ -94,4 +102,9 @@ def solve_case(task: Mapping[str, Any]) -> dict[str, Any]:
         "verifier_message": verdict.reason,
         "max_velocity_violation": verdict.max_velocity_violation,
         "max_acceleration_violation": verdict.max_acceleration_violation,
+        "feasible_duration": feasible.duration,
+        "feasible_gap": relative_gap(feasible.duration, reference),
+        "feasible_slowdown": feasible.slowdown,
+        "feasible_message": feasible.message,
+        PROFILE_KEY: profile_record(solution),
     }

@@ -39,6 +39,10 @@ COLUMNS = (
     "verifier_message",
     "max_velocity_violation",
     "max_acceleration_violation",
+    "feasible_duration",
+    "feasible_gap",
+    "feasible_slowdown",
+    "feasible_message",
 )
 KEY = ("problem", "method", "grid", "repeat")
 
@@ -74,11 +78,33 @@ def load_rows(file: FilePath) -> pd.DataFrame:
         return pd.DataFrame(columns=list(COLUMNS))
     frame = pd.read_csv(file, dtype={"grid": str, "message": str, "verifier_message": str}, keep_default_na=False,
                         na_values={c: [""] for c in COLUMNS if c not in ("grid", "message", "verifier_message", "path")})
+    frame = _with_all_columns(frame)
     frame["grid"] = frame["grid"].fillna("").astype(str)
-    for column in ("message", "verifier_message", "path"):
+    for column in ("message", "verifier_message", "path", "feasible_message"):
         frame[column] = frame[column].fillna("").astype(str)
     frame["verified"] = frame["verified"].astype(str) == "True"
     return frame
+
+
+def _with_all_columns(frame: pd.DataFrame) -> pd.DataFrame:
+    """A frame read from a file written before columns were appended to the schema: the missing
+    columns empty, in schema order."""
+    missing = [column for column in COLUMNS if column not in frame.columns]
+    if not missing:
+        return frame
+    return frame.assign(**{column: float("nan") for column in missing})[list(COLUMNS)]
+
+
+def _upgrade_schema(file: FilePath) -> None:
+    """Rewrite a results file whose header lacks appended columns, so new rows line up."""
+    with file.open(newline="") as handle:
+        header = next(csv.reader(handle), None)
+    if header is None or tuple(header) == COLUMNS:
+        return
+    frame = load_rows(file)
+    temporary = file.with_suffix(".tmp")
+    frame.to_csv(temporary, index=False, columns=list(COLUMNS))
+    os.replace(temporary, file)
 
 
 def row_key(row: Mapping[str, Any]) -> tuple[str, str, str, int]:
@@ -99,6 +125,7 @@ class ResultsFile:
         if not self.file.exists() or self.file.stat().st_size == 0:
             with self.file.open("w", newline="") as handle:
                 csv.writer(handle).writerow(COLUMNS)
+        _upgrade_schema(self.file)
         self.keys = {row_key(row) for _, row in load_rows(self.file).iterrows()}
 
     def has(self, key: tuple[str, str, str, int]) -> bool:

@@ -25,6 +25,7 @@ from pathlib import Path as FilePath
 from typing import Any, Callable, Sequence
 
 from toppbench.case import failure_row, solve_case, task_of
+from toppbench.profile_store import save_case_profile
 from toppbench.results import ResultsFile
 from toppbench.suite import Suite
 from toppbench.methods.solution import Status
@@ -296,6 +297,7 @@ def run_suite(
     tasks = [task_of(case, references.duration(case.problem.name)) for case in todo]
 
     def write(task: dict, row: dict) -> None:
+        save_case_profile(directory, row)  # pops the profile arrays off the row
         store_file.append(row)
         if bar:
             bar.update(f"{row['problem']} {row['method']} {row['grid'] or '-'}: {row['status']}"

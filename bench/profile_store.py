@@ -1,0 +1,107 @@
+"""Each case's phase profile, stored next to its row so figures never solve again.
+
+One compressed ``.npz`` per case (repeat 0 only): ``<results>/<suite>/profiles/<problem>__<method>__<grid>.npz``
+(grid ``-`` for integration methods), holding the knots only:
+
+* ``kind``: ``"constant"`` (:class:`PhaseProfile`) or ``"smooth"`` (:class:`SmoothPhaseProfile`);
+* ``s``, ``path_velocity``: shape (K,);
+* ``path_acceleration_start``, ``path_acceleration_end``: shape (K-1,), smooth profiles only;
+* ``switch_s``, ``switch_path_velocity``: shape (P,), the switching points a method reports
+  (empty when it reports none).
+
+In the worker, :func:`profile_record` packs these arrays into the result row under
+:data:`PROFILE_KEY`; the runner pops them and writes the file with :func:`save_case_profile`
+(the CSV never sees them).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path as FilePath
+from typing import Any, Mapping, MutableMapping
+
+import numpy as np
+
+from toppbench.methods.solution import PhaseProfile, Profile, SmoothPhaseProfile, Solution
+
+PROFILE_KEY = "profile_arrays"
+"""The row key that carries a case's profile arrays from the worker to the runner."""
+DIRECTORY = "profiles"
+
+
+def profile_arrays(profile: Profile, switching_points: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """The arrays that rebuild ``profile`` (see the module doc); ``switching_points`` shape (P, 2)."""
+    points = np.zeros((0, 2)) if switching_points is None else np.asarray(switching_points, dtype=float).reshape(-1, 2)
+    arrays = {"s": np.asarray(profile.s), "path_velocity": np.asarray(profile.path_velocity),
+              "switch_s": points[:, 0], "switch_path_velocity": points[:, 1]}
+    if isinstance(profile, SmoothPhaseProfile):
+        arrays.update(kind=np.array("smooth"), path_acceleration_start=np.asarray(profile.path_acceleration_start),
+                      path_acceleration_end=np.asarray(profile.path_acceleration_end))
+    else:
+        arrays["kind"] = np.array("constant")
+    return arrays
+
+
+def switching_points(details: Mapping[str, Any]) -> np.ndarray:
+    """The (s, ṡ) switching points in a method's details, shape (P, 2) (``switching_point`` or
+    ``switching_points`` entries with ``s`` and ``path_velocity``)."""
+    points = list(details.get("switching_points", []) or [])
+    if isinstance(details.get("switching_point"), Mapping):
+        points.append(details["switching_point"])
+    rows = [(float(p["s"]), float(p["path_velocity"])) for p in points
+            if isinstance(p, Mapping) and "s" in p and "path_velocity" in p]
+    return np.array(rows, dtype=float).reshape(-1, 2)
+
+
+def profile_record(solution: Solution) -> dict[str, np.ndarray] | None:
+    """The arrays to store for a method's answer, None when it has no profile."""
+    if solution.profile is None:
+        return None
+    return profile_arrays(solution.profile, switching_points(solution.details or {}))
+
+
+def profile_from_arrays(arrays: Mapping[str, np.ndarray]) -> Profile:
+    """Rebuild the profile stored by :func:`profile_arrays`."""
+    if str(arrays["kind"]) == "smooth":
+        return SmoothPhaseProfile(arrays["s"], arrays["path_velocity"], arrays["path_acceleration_start"],
+                                  arrays["path_acceleration_end"])
+    return PhaseProfile(arrays["s"], arrays["path_velocity"])
+
+
+def _safe(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._+-]", "_", text)
+
+
+def profile_file(directory: FilePath | str, problem: str, method: str, grid: str) -> FilePath:
+    """Where the profile of (problem, method, grid) lives under a suite's results directory."""
+    return FilePath(directory) / DIRECTORY / f"{_safe(problem)}__{_safe(method)}__{_safe(grid) or '-'}.npz"
+
+
+def save_case_profile(directory: FilePath | str, row: MutableMapping[str, Any]) -> FilePath | None:
+    """Pop the profile arrays off ``row`` and write them (repeat 0 only); a case without a
+    profile removes any stale file of the same case. Returns the file written, if any."""
+    arrays = row.pop(PROFILE_KEY, None)
+    if int(row.get("repeat") or 0) != 0:
+        return None
+    grid = "" if row.get("grid") is None else str(row["grid"])
+    file = profile_file(directory, str(row["problem"]), str(row["method"]), grid)
+    if arrays is None:
+        file.unlink(missing_ok=True)
+        return None
+    file.parent.mkdir(parents=True, exist_ok=True)
+    temporary = file.with_name(file.name + ".tmp.npz")
+    np.savez_compressed(temporary, **arrays)
+    os.replace(temporary, file)
+    return file
+
+
+def load_case_profile(directory: FilePath | str, problem: str, method: str, grid: str) -> tuple[Profile, np.ndarray] | None:
+    """The stored profile and switching points, shape (P, 2), of one case; None if not stored."""
+    file = profile_file(directory, problem, method, grid)
+    if not file.exists():
+        return None
+    with np.load(file, allow_pickle=False) as data:
+        arrays = {key: data[key] for key in data.files}
+    points = np.stack((arrays["switch_s"], arrays["switch_path_velocity"]), axis=1)
+    return profile_from_arrays(arrays), points
