@@ -93,8 +93,23 @@ def command_solve(args: argparse.Namespace) -> int:
             record["trajectory_rows"] = write_trajectory_csv(problem, solution.profile, args.out, dt=args.dt)
         except ValueError as error:
             record["verifier"] = f"{record['verifier']}; trajectory not written: {error}".lstrip("; ")
+    if args.plot:
+        record["plot"] = _solve_plot(problem, args.method, record["grid"], solution, verdict.success, args.plot)
     print(json.dumps(record))
     return EXIT_OK if verdict.success else EXIT_NOT_ACCEPTED
+
+
+def _solve_plot(problem, method: str, grid: int | None, solution: Solution, verified: bool, file: str) -> str:
+    """Draw one solve's phase plane and joint figure into ``file``; returns what was written."""
+    if solution.profile is None:
+        return f"not drawn: {method} gave no profile"
+    from toppbench.plots import StoredAnswer, solve_figure
+    from toppbench.profile_store import switching_points
+
+    answer = StoredAnswer(method, "" if grid is None else str(grid), solution.profile,
+                          switching_points(solution.details or {}), verified)
+    solve_figure(problem, answer, file)
+    return file
 
 
 def command_check(args: argparse.Namespace) -> int:
@@ -200,7 +215,12 @@ def command_report(args: argparse.Namespace) -> int:
 def command_plot(args: argparse.Namespace) -> int:
     from toppbench.plots import write_plots
 
-    files = write_plots(_suite(args), args.results)
+    from toppbench.plots import PlotError
+
+    try:
+        files = write_plots(_suite(args), args.results, problems=args.problem)
+    except PlotError as error:
+        raise InputError(str(error)) from None
     print(f"plots: {len(files)} files in {files[0].parent if files else '-'}")
     return EXIT_OK
 
@@ -254,6 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--tolerance", type=_positive_float, default=DEFAULT_TOLERANCES.torque_violation,
                        help="accepted relative torque violation (default 1e-3)")
     solve.add_argument("--verbose", action="store_true", help="let the solver print its log")
+    solve.add_argument("--plot", help="draw the phase plane and per-joint figure of this solve into this PNG file")
     solve.set_defaults(handler=command_solve)
 
     check = commands.add_parser("check", help="validate a problem file and check static feasibility")
@@ -291,6 +312,8 @@ def build_parser() -> argparse.ArgumentParser:
     plot = commands.add_parser("plot", help="write the figures under results/<suite>/plots/")
     plot.add_argument("--suite", default="default")
     plot.add_argument("--results", default="results")
+    plot.add_argument("--problem", action="append", default=None,
+                      help="draw this problem's phase plane and joint figure (repeatable; default: representative ones)")
     plot.set_defaults(handler=command_plot)
 
     sweep = commands.add_parser("sweep", help="write a suite of many seeded random paths per robot")

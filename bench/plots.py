@@ -1,4 +1,9 @@
-"""Paper-style figures of a suite's results, as PNG under ``results/<suite>/plots/``.
+"""Figures of a suite's results, as PNG under ``results/<suite>/plots/``.
+
+Everything is drawn from stored results: ``results.csv``, ``reference.csv`` and the profiles the
+runner stored under ``profiles/`` (:mod:`toppbench.profile_store`). No method is called here;
+torques are recomputed from a stored profile by inverse dynamics, as the verifier does. Every
+legend sits outside the axes, and every title says what the figure shows.
 
 Nothing here shows a window: figures are drawn on matplotlib's Agg canvas and saved.
 """
@@ -6,7 +11,9 @@ Nothing here shows a window: figures are drawn on matplotlib's Agg canvas and sa
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path as FilePath
+from typing import Sequence
 
 import matplotlib
 
@@ -16,214 +23,368 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from toppbench.case import problem_of  # noqa: E402
+from toppbench.profile_store import load_case_profile  # noqa: E402
 from toppbench.reference import ReferenceTable  # noqa: E402
-from toppbench.report import _label, with_references  # noqa: E402
+from toppbench.report import common_problems, compared_methods, labelled, method_label, with_references  # noqa: E402
 from toppbench.results import load_rows  # noqa: E402
 from toppbench.runner import results_dir  # noqa: E402
 from toppbench.suite import Suite  # noqa: E402
 from toppbench.verify import joint_trajectory  # noqa: E402
-from toppbench.methods.base import MethodOptions, get_method  # noqa: E402
-from toppbench.methods.phase_plane import maximum_velocity_curve  # noqa: E402
-from toppbench.methods.switching import BACKWARD, FORWARD, IntegrationSettings, PhaseIntegrator  # noqa: E402
+from toppbench.methods.solution import Profile  # noqa: E402
+from toppbench.robots.problem import PathProblem  # noqa: E402
 
 DPI = 90
 COLORS = {"switching": "black", "toppra": "tab:blue", "toppra-viscous": "tab:cyan", "casadi": "tab:orange",
           "switching-robust": "tab:green"}
+# One line style per grid size class, so N = 100 and N = 1000 of one method differ.
+GRID_STYLES = {"": "-", "coarse": ":", "fine": "--"}
+COARSE_GRID = 500
+REPRESENTATIVE = ("pendulum_swing", "planar_2r_mvc", "pendulum_viscous", "ur5-s0-rigid", "panda-s0-urdf_velocity")
+JOINT_SAMPLES = 800
+MVC_CUTOFF = 1e6  # above this the limits do not bound ṡ there
 
 
-def _branch_curve(problem, direction: int):
-    integrator = PhaseIntegrator(problem, IntegrationSettings())
-    start = (0.0, problem.start_path_speed) if direction == FORWARD else (1.0, problem.end_path_speed)
-    branch = integrator.branch(start, direction)
-    s_parts, sd_parts = [], []
-    for segment in branch.segments:
-        t = np.linspace(segment.t_start, segment.t_end, 200)
-        distance, sd = segment.solution(t)
-        s_parts.append(branch.to_s(distance))
-        sd_parts.append(sd)
-    return np.concatenate(s_parts) if s_parts else np.zeros(0), np.concatenate(sd_parts) if sd_parts else np.zeros(0), branch
+class PlotError(ValueError):
+    """A plot request naming something the results do not have."""
 
 
-def phase_plane(problem, file: FilePath) -> None:
-    s = np.linspace(0.0, 1.0, 300)
-    # Every limited quantity: torques, and joint velocities/accelerations where the robot has them.
-    mvc = maximum_velocity_curve(problem.path_constraints(s), problem.constraint_limit)
-    figure, axes = plt.subplots(figsize=(7, 4))
-    bounded = mvc < 1e3  # above that the torque limits do not bound ṡ there
-    axes.plot(s[bounded], mvc[bounded], color="red", lw=1.5, label="maximum-velocity curve")
-    heights = []
-    for direction, style, name in ((FORWARD, "-", "forward branch"), (BACKWARD, "--", "backward branch")):
-        bs, bsd, branch = _branch_curve(problem, direction)
-        heights.append(bsd.max() if bsd.size else 0.0)
-        axes.plot(bs, bsd, style, color="black", lw=1.0, label=f"switching: {name}")
-        for switch in branch.switches[1:]:
-            if switch["kind"] in ("constraint", "inertia_sign"):
-                axes.plot(switch["s"], switch["path_velocity"], "o", color="black", ms=4)
-        if branch.stop is not None:
-            axes.plot(branch.stop.s, branch.stop.path_velocity, "x", color="red", ms=8, mew=2)
-    switching = get_method("switching").solve(problem, MethodOptions())
-    if switching.profile is not None:
-        point = switching.details["switching_point"]
-        axes.plot(point["s"], point["path_velocity"], "s", color="black", ms=6, label="switching point")
-    robust = get_method("switching-robust").solve(problem, MethodOptions())
-    if robust.profile is not None:
-        axes.plot(robust.profile.s, robust.profile.path_velocity, "-", lw=1.2, color=COLORS["switching-robust"],
-                  label="switching-robust")
-        heights.append(robust.profile.path_velocity.max())
-        for k, point in enumerate(robust.details.get("switching_points", [])):
-            axes.plot(point["s"], point["path_velocity"], "D", ms=5, color=COLORS["switching-robust"],
-                      label="switching points on the MVC" if k == 0 else None)
-    for method, grid in (("toppra", 100), ("casadi", 100)):
-        if method == "toppra" and problem.robot.has_viscous_friction:
-            method = "toppra-viscous"
-        solution = get_method(method).solve(problem, MethodOptions(grid=grid))
-        if solution.profile is not None:
-            axes.plot(solution.profile.s, solution.profile.path_velocity, ".", ms=2.5, color=COLORS[method],
-                      label=f"{method} N={grid}")
-            heights.append(solution.profile.path_velocity.max())
-    axes.set_ylim(0, 1.3 * max(max(heights), 1e-9))
+@dataclass(frozen=True)
+class StoredAnswer:
+    """One case's stored profile, with the method and grid that produced it."""
+
+    method: str
+    grid: str
+    profile: Profile
+    switching_points: np.ndarray
+    """(s, ṡ) switching points the method reported, shape (P, 2)."""
+    verified: bool | None = None
+
+    @property
+    def label(self) -> str:
+        return method_label(self.method, self.grid)
+
+
+def _grid_class(grid: str) -> str:
+    return "" if not grid else ("coarse" if int(grid) < COARSE_GRID else "fine")
+
+
+def _style(method: str, grid: str) -> dict:
+    return {"color": COLORS.get(method, "grey"), "linestyle": GRID_STYLES[_grid_class(grid)]}
+
+
+def _outside_legend(axes, **options) -> None:
+    handles, labels = axes.get_legend_handles_labels()
+    if handles:
+        axes.legend(handles, labels, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                    **options)
+
+
+def _save(figure, file: FilePath) -> None:
+    figure.savefig(file, dpi=DPI, bbox_inches="tight")
+    plt.close(figure)
+
+
+# --------------------------------------------------------------------------- adapters
+def maximum_velocity_curve(problem: PathProblem, s: np.ndarray) -> np.ndarray:
+    """The MVC of every limited quantity at ``s``, shape (M,) (inf where unbounded).
+
+    A local adapter: the phase-plane engine's modules are being restructured; only this line
+    knows where the MVC lives.
+    """
+    from toppbench.methods.phase_plane import maximum_velocity_curve as engine_mvc
+
+    return engine_mvc(problem.path_constraints(s), problem.constraint_limit)
+
+
+def stored_answers(directory: FilePath, rows: pd.DataFrame, problem: str) -> list[StoredAnswer]:
+    """The stored profiles of ``problem`` (repeat 0), in the rows' method × grid order."""
+    answers = []
+    own = rows[(rows["problem"] == problem) & (rows["repeat"] == 0)]
+    for row in own.itertuples(index=False):
+        stored = load_case_profile(directory, problem, row.method, row.grid)
+        if stored is not None:
+            answers.append(StoredAnswer(row.method, row.grid, stored[0], stored[1], bool(row.verified)))
+    return answers
+
+
+# --------------------------------------------------------------------------- phase plane
+def draw_phase_plane(axes, problem: PathProblem, answers: Sequence[StoredAnswer]) -> None:
+    """The MVC and every answer's ṡ(s) on ``axes``."""
+    s = np.linspace(0.0, 1.0, 400)
+    mvc = maximum_velocity_curve(problem, s)
+    peaks = [float(a.profile.path_velocity.max()) for a in answers] or [1.0]
+    top = 1.3 * max(peaks)
+    bounded = np.isfinite(mvc) & (mvc < MVC_CUTOFF)
+    if bounded.any():
+        lowest = float(mvc[bounded].min())
+        # Show the MVC where it binds; keep the profiles readable when it is far above them.
+        top = max(top, min(1.1 * lowest, 3.0 * max(peaks)))
+        above = lowest > top
+        axes.plot(s[bounded], np.minimum(mvc[bounded], 10 * top), color="red", lw=1.5, zorder=1,
+                  label="maximum-velocity curve" + (f" (above the axis; lowest {lowest:.3g})" if above else ""))
+    else:
+        axes.plot([], [], color="red", lw=1.5, label="maximum-velocity curve: unbounded on this path")
+    exact = [a for a in answers if not a.grid]
+    grids = sorted((a for a in answers if a.grid), key=lambda a: (int(a.grid), a.method))
+    markers = {"casadi": ("o", 5, "none"), "toppra": (".", 4, None), "toppra-viscous": ("x", 4, None)}
+    for order, answer in enumerate(exact):
+        axes.plot(answer.profile.s, answer.profile.path_velocity, lw=2.2 - 0.8 * order, zorder=3 + order,
+                  label=answer.label + ("" if answer.verified else " (rejected)"), **_style(answer.method, ""))
+    for answer in grids:
+        style = _style(answer.method, answer.grid)
+        text = answer.label + ("" if answer.verified else " (rejected)")
+        if _grid_class(answer.grid) == "coarse":
+            marker, size, face = markers.get(answer.method, ("+", 4, None))
+            axes.plot(answer.profile.s, answer.profile.path_velocity, marker, ms=size, color=style["color"],
+                      markerfacecolor=face if face else style["color"], zorder=6, label=text)
+        else:
+            axes.plot(answer.profile.s, answer.profile.path_velocity, lw=0.9, zorder=5, label=text, **style)
+    symbols = {"switching": "s", "switching-robust": "D"}
+    for answer in exact:
+        if answer.switching_points.size:
+            axes.plot(answer.switching_points[:, 0], answer.switching_points[:, 1], symbols.get(answer.method, "^"),
+                      ms=5, color=COLORS.get(answer.method, "grey"), markerfacecolor="white", zorder=8,
+                      label=f"{answer.label}: switching points")
+    axes.set_ylim(0.0, top)
+    axes.set_xlim(0.0, 1.0)
     axes.set_xlabel("path position s")
     axes.set_ylabel("path speed ṡ (1/s)")
-    axes.set_title(f"Phase plane: {problem.name} ({problem.robot.name}, {problem.dof} DOF)")
-    axes.legend(fontsize=7, loc="upper right")
-    figure.tight_layout()
-    figure.savefig(file, dpi=DPI)
-    plt.close(figure)
 
 
-def transients(problem, file: FilePath) -> None:
-    """Torques over time normalised by their limits, and s(t), ṡ(t): the paper's transients."""
-    solution = get_method("switching").solve(problem, MethodOptions())
-    label = "switching"
-    if solution.profile is None:
-        method = "toppra-viscous" if problem.robot.has_viscous_friction else "toppra"
-        solution = get_method(method).solve(problem, MethodOptions(grid=1000))
-        label = f"{method} N=1000"
-    law = solution.profile.time_law()
-    trajectory = joint_trajectory(problem, law, law.uniform_times(count=2000))
-    figure, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-    ratio = trajectory.tau / problem.torque_limit
-    for j, joint in enumerate(problem.robot.joint_names):
-        top.plot(trajectory.t, ratio[:, j], lw=1, label=joint)
-    top.axhspan(-1, 1, color="grey", alpha=0.12)
-    top.axhline(1, color="grey", lw=0.8)
-    top.axhline(-1, color="grey", lw=0.8)
-    for row in solution.details.get("determining_joint", []):
-        times = np.interp([row["s_from"], row["s_to"]], trajectory.s, trajectory.t)
-        top.annotate(row["joint"], (times.mean(), 1.05 * row["sign"]), ha="center", fontsize=7)
-    top.set_ylabel("τ / τmax")
-    top.set_title(f"Joint torques and transients: {problem.name} ({label})")
-    top.legend(fontsize=7, ncol=4)
-    bottom.plot(trajectory.t, trajectory.s, label="s(t)")
-    bottom.plot(trajectory.t, trajectory.path_velocity / max(trajectory.path_velocity.max(), 1e-12), label="ṡ(t) / max ṡ")
-    bottom.set_xlabel("time t (s)")
-    bottom.legend(fontsize=7)
-    figure.tight_layout()
-    figure.savefig(file, dpi=DPI)
-    plt.close(figure)
+def phase_plane(problem: PathProblem, answers: Sequence[StoredAnswer], file: FilePath) -> None:
+    figure, axes = plt.subplots(figsize=(7.5, 4))
+    draw_phase_plane(axes, problem, answers)
+    what = "every method's ṡ(s) against the maximum-velocity curve" if answers else "no stored profile (no method answered)"
+    axes.set_title(f"Phase plane of {problem.name} ({problem.robot.name}, {problem.dof} DOF): {what}", fontsize=9)
+    _outside_legend(axes)
+    _save(figure, file)
 
 
+# --------------------------------------------------------------------------- joints
+def _joint_ratios(problem: PathProblem, profile: Profile) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Times (M,), τ/τmax (M, n) and q̇/q̇max (M, n) or None without velocity limits."""
+    law = profile.time_law()
+    trajectory = joint_trajectory(problem, law, law.uniform_times(count=JOINT_SAMPLES))
+    torque = trajectory.tau / problem.torque_limit
+    limit = problem.robot.velocity_limit
+    return trajectory.t, torque, None if limit is None else trajectory.dq / limit
+
+
+def _joint_answers(answers: Sequence[StoredAnswer]) -> list[StoredAnswer]:
+    """One answer per method: its finest grid (integration methods as they are)."""
+    chosen: dict[str, StoredAnswer] = {}
+    for answer in answers:
+        best = chosen.get(answer.method)
+        if best is None or (answer.grid and best.grid and int(answer.grid) > int(best.grid)):
+            chosen[answer.method] = answer
+    return [chosen[m] for m in sorted(chosen)]
+
+
+def _determining(answers: Sequence[StoredAnswer]) -> StoredAnswer | None:
+    """The answer whose determining joint is marked: a verified exact one first."""
+    ranked = sorted(answers, key=lambda a: (not a.verified, bool(a.grid), a.method != "switching-robust", a.method))
+    return ranked[0] if ranked else None
+
+
+def draw_joints(axes_grid: np.ndarray, problem: PathProblem, answers: Sequence[StoredAnswer]) -> str:
+    """τ_j/τmax_j (column 0) and q̇_j/q̇max_j (column 1, if limited) per joint (rows) on
+    ``axes_grid`` of shape (n, 1 or 2). Returns the label of the answer whose determining
+    joint is shaded."""
+    names = problem.robot.joint_names
+    marked = _determining(answers)
+    marked_label = ""
+    for answer in answers:
+        try:
+            times, torque, velocity = _joint_ratios(problem, answer.profile)
+        except ValueError:
+            continue
+        for j in range(problem.dof):
+            axes_grid[j, 0].plot(times, torque[:, j], lw=1.0, label=answer.label, **_style(answer.method, answer.grid))
+            if velocity is not None and axes_grid.shape[1] > 1:
+                axes_grid[j, 1].plot(times, velocity[:, j], lw=1.0, label=answer.label,
+                                     **_style(answer.method, answer.grid))
+        if answer is marked:
+            marked_label = answer.label
+            ratio = np.abs(torque) if velocity is None else np.maximum(np.abs(torque), np.abs(velocity))
+            winner = np.argmax(ratio, axis=1)
+            for j in range(problem.dof):
+                active = winner == j
+                for column in range(axes_grid.shape[1]):
+                    axes_grid[j, column].fill_between(times, -1.15, 1.15, where=active, color="0.88", step="mid",
+                                                      zorder=0, label="determining joint" if j == 0 else None)
+    for j in range(problem.dof):
+        for column in range(axes_grid.shape[1]):
+            axes = axes_grid[j, column]
+            axes.axhline(1.0, color="red", lw=0.6)
+            axes.axhline(-1.0, color="red", lw=0.6)
+            axes.set_ylim(-1.15, 1.15)
+            axes.tick_params(labelsize=7)
+        axes_grid[j, 0].set_ylabel(f"{names[j]}\nτ/τmax", fontsize=7)
+        if axes_grid.shape[1] > 1:
+            axes_grid[j, 1].set_ylabel("q̇/q̇max", fontsize=7)
+    for column in range(axes_grid.shape[1]):
+        axes_grid[-1, column].set_xlabel("time t (s)")
+    return marked_label
+
+
+def joints_figure(problem: PathProblem, answers: Sequence[StoredAnswer], file: FilePath) -> None:
+    columns = 2 if problem.robot.velocity_limit is not None else 1
+    figure, axes_grid = plt.subplots(problem.dof, columns, figsize=(6 + 3 * (columns - 1), 1.2 * problem.dof + 1.4),
+                                     sharex=True, squeeze=False)
+    chosen = _joint_answers(answers)
+    marked = draw_joints(axes_grid, problem, chosen)
+    what = "τ_j/τmax_j" + (" and q̇_j/q̇max_j" if columns == 2 else "")
+    title = f"Per joint {what} over time: {problem.name} ({problem.robot.name}, {problem.dof} DOF)"
+    title += f"\nshaded: the joint nearest its limit (determining) for {marked}" if marked else "\nno stored profile"
+    figure.suptitle(title, fontsize=9)
+    _outside_legend(axes_grid[0, -1])
+    _save(figure, file)
+
+
+def solve_figure(problem: PathProblem, answer: StoredAnswer, file: FilePath) -> None:
+    """One solve: its phase plane (left) and per-joint torque ratios (right), one PNG."""
+    columns = 2 if problem.robot.velocity_limit is not None else 1
+    figure = plt.figure(figsize=(8 + 3 * columns, max(4.0, 1.1 * problem.dof + 1.4)))
+    grid = figure.add_gridspec(problem.dof, 1 + columns, width_ratios=[1.6] + [1.0] * columns)
+    plane = figure.add_subplot(grid[:, 0])
+    draw_phase_plane(plane, problem, [answer])
+    plane.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
+    axes_grid = np.array([[figure.add_subplot(grid[j, 1 + c]) for c in range(columns)] for j in range(problem.dof)])
+    draw_joints(axes_grid, problem, [answer])
+    figure.suptitle(f"{answer.label} on {problem.name}: phase plane against the MVC (left), per joint τ/τmax"
+                    + (" and q̇/q̇max" if columns == 2 else "") + " over time (right, shaded: determining joint)",
+                    fontsize=9)
+    _save(figure, file)
+
+
+# --------------------------------------------------------------------------- from the rows
 def accuracy_vs_cost(rows: pd.DataFrame, file: FilePath) -> None:
-    verified = rows[rows["verified"].astype(bool)]
-    figure, (left, right) = plt.subplots(1, 2, figsize=(9, 4))
-    for (method, grid), group in verified.groupby(["method", "grid"]):
-        cpu = float(group["solve_s"].median())
-        gap = float(group["gap"].abs().median())
-        violation = float(group["max_torque_violation"].median())
-        marker = "o" if not grid else ("s" if int(grid) < 500 else "D")
-        color = COLORS.get(method, "grey")
-        if math.isfinite(gap):
+    """Median solve CPU against median feasible gap (left) and median |gap| (right), each over
+    the problems every plotted method answered."""
+    rows = labelled(rows)
+    figure, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
+    for axes, column, value, floor in ((left, "feasible", "feasible_gap", 1e-10), (right, "verified", "gap", 1e-10)):
+        methods = compared_methods(rows, column)
+        problems = common_problems(rows, methods, column)
+        subset = rows[(rows["repeat"] == 0) & rows["problem"].isin(problems) & rows["label"].isin(methods)]
+        for label, group in subset.groupby("label", sort=True):
+            method, grid = group["method"].iloc[0], group["grid"].iloc[0]
+            cpu = float(group["solve_s"].astype(float).median())
+            gap = float(group[value].astype(float).abs().median())
+            if not (math.isfinite(cpu) and math.isfinite(gap)):
+                continue
+            marker = "o" if not grid else ("s" if int(grid) < COARSE_GRID else "D")
             # Exact methods sit at round-off; show them on a floor rather than at 1e-16.
-            left.loglog(cpu, max(gap, 1e-10), marker, color=color, label=_label(method, grid))
-        right.loglog(cpu, max(violation, 1e-12), marker, color=color, label=_label(method, grid))
-    left.set_xlabel("median solve CPU (s)")
-    left.set_ylabel("median |gap| to the reference (floor 1e-10)")
-    right.set_xlabel("median solve CPU (s)")
-    right.set_ylabel("median verified torque violation")
-    left.set_title("Accuracy against cost (verified answers)")
-    right.legend(fontsize=7)
-    figure.tight_layout()
-    figure.savefig(file, dpi=DPI)
-    plt.close(figure)
+            axes.loglog(max(cpu, 1e-6), max(gap, floor), marker, color=COLORS.get(method, "grey"), label=label,
+                        markerfacecolor="none" if grid and int(grid) < COARSE_GRID else None)
+        what = "feasible gap (slowed until accepted)" if column == "feasible" else "|gap| of verified answers"
+        axes.set_title(f"Median {what} vs CPU\nover the {len(problems)} problems all {len(methods)} methods answered",
+                       fontsize=9)
+        axes.set_xlabel("median solve CPU (s)")
+        axes.set_ylabel(f"median {what} (floor {floor:g})", fontsize=8)
+    _outside_legend(right)
+    _save(figure, file)
 
 
 def performance_profile(rows: pd.DataFrame, timeout: float, file: FilePath) -> None:
-    rows = rows[rows["repeat"] == 0].copy()
-    rows["label"] = [_label(m, g) for m, g in zip(rows["method"], rows["grid"])]
-    rows["cost"] = np.where(rows["verified"].astype(bool), rows["solve_s"].astype(float), np.inf)
+    rows = labelled(rows)
+    rows = rows[rows["repeat"] == 0]
+    rows = rows.assign(cost=np.where(rows["verified"], rows["solve_s"].astype(float), np.inf))
     table = rows.pivot_table(index="problem", columns="label", values="cost", aggfunc="min")
     best = table.min(axis=1).replace(np.inf, np.nan)
     ratios = table.div(best, axis=0)
-    figure, axes = plt.subplots(figsize=(7, 4))
-    taus = np.logspace(0, 4, 200)
+    finite = ratios.to_numpy()[np.isfinite(ratios.to_numpy())]
+    right = max(10.0, 1.5 * float(finite.max())) if finite.size else 10.0
+    figure, axes = plt.subplots(figsize=(7.5, 4))
+    taus = np.logspace(0, math.log10(right), 300)
     for label in ratios.columns:
+        method, grid = rows.loc[rows["label"] == label, ["method", "grid"]].iloc[0]
         values = ratios[label].to_numpy()
         fraction = [(values <= tau).mean() for tau in taus]
-        axes.semilogx(taus, fraction, label=label, color=COLORS.get(label.split(" ")[0], None))
+        axes.semilogx(taus, fraction, label=label, lw=1.4, **_style(method, grid))
+    axes.set_xlim(1.0, right)
     axes.set_xlabel("solve CPU within τ × the best verified method")
     axes.set_ylabel("fraction of problems")
-    axes.set_title("Performance profile (unverified answers never count)")
+    axes.set_title(f"Performance profile over {len(ratios)} problems: fraction solved (verified) within τ × the"
+                   " fastest", fontsize=9)
     axes.set_ylim(0, 1.02)
-    axes.legend(fontsize=7)
-    figure.tight_layout()
-    figure.savefig(file, dpi=DPI)
-    plt.close(figure)
+    _outside_legend(axes)
+    _save(figure, file)
 
 
-def convergence(problem, reference: float | None, file: FilePath) -> None:
-    grids = [25, 50, 100, 200, 400, 800, 1600]
-    figure, axes = plt.subplots(figsize=(7, 4))
-    for method in ("toppra-viscous" if problem.robot.has_viscous_friction else "toppra", "casadi"):
-        durations = []
-        for grid in grids:
-            solution = get_method(method).solve(problem, MethodOptions(grid=grid))
-            durations.append(solution.duration if solution.duration is not None else np.nan)
-        durations = np.array(durations)
-        if reference:
-            axes.loglog(grids, np.abs(durations - reference) / reference, "o-", color=COLORS[method], label=method)
-        else:
-            axes.semilogx(grids, durations, "o-", color=COLORS[method], label=method)
-    if reference:
-        axes.loglog(grids, 1.0 / np.array(grids, dtype=float), ":", color="grey", label="1/N")
-        axes.set_ylabel("|T(N) − T*| / T*")
-    else:
-        axes.set_ylabel("duration T(N) (s)")
+def convergence(rows: pd.DataFrame, file: FilePath) -> None:
+    """|T(N) − T*|/T* against the grid for each grid method, over the problems with a reference."""
+    rows = labelled(rows)
+    rows = rows[(rows["repeat"] == 0) & (rows["grid"] != "") & np.isfinite(rows["gap"].astype(float))]
+    figure, axes = plt.subplots(figsize=(7.5, 4))
+    grids_seen: set[int] = set()
+    for method, group in rows.groupby("method", sort=True):
+        for _, problem_rows in group.groupby("problem", sort=True):
+            ordered = problem_rows.assign(n=problem_rows["grid"].astype(int)).sort_values("n")
+            axes.loglog(ordered["n"], ordered["gap"].abs(), lw=0.4, alpha=0.35, color=COLORS.get(method, "grey"))
+        medians = group.assign(n=group["grid"].astype(int)).groupby("n")["gap"].apply(lambda g: g.abs().median())
+        grids_seen |= set(medians.index)
+        axes.loglog(medians.index, medians.to_numpy(), "o-", lw=2, color=COLORS.get(method, "grey"),
+                    label=f"{method} (median over {group['problem'].nunique()} problems)")
+    if grids_seen:
+        n = np.array(sorted(grids_seen), dtype=float)
+        axes.loglog(n, 1.0 / n, ":", color="grey", label="1/N")
     axes.set_xlabel("grid intervals N")
-    axes.set_title(f"Convergence with the grid: {problem.name}" + ("" if reference else " (no confirmed reference)"))
-    axes.legend(fontsize=7)
-    figure.tight_layout()
-    figure.savefig(file, dpi=DPI)
-    plt.close(figure)
+    axes.set_ylabel("|T(N) − T*| / T*")
+    axes.set_title("Convergence with the grid: duration error against confirmed references (thin: each problem)",
+                   fontsize=9)
+    _outside_legend(axes)
+    _save(figure, file)
 
 
-def write_plots(suite: Suite, results: FilePath | str | None = None) -> list[FilePath]:
+# --------------------------------------------------------------------------- driver
+def chosen_problems(suite: Suite, names: Sequence[str] | None = None) -> list[str]:
+    """The problems to draw: ``names`` (each must be in the suite), else the representative
+    ones present, else the first problem and the first multi-joint one."""
+    valid = [p.name for p in suite.problems]
+    if names:
+        unknown = [n for n in names if n not in valid]
+        if unknown:
+            shown = ", ".join(valid[:20]) + (", ..." if len(valid) > 20 else "")
+            raise PlotError(f"--problem: {', '.join(map(repr, unknown))} not in suite {suite.name} (its problems: {shown})")
+        return list(dict.fromkeys(names))
+    present = [n for n in REPRESENTATIVE if n in valid]
+    if present:
+        return present
+    if not valid:
+        return []
+    multi = next((p.name for p in suite.problems if p.name != valid[0] and not _single_joint(p)), None)
+    return [valid[0]] + ([multi] if multi else [])
+
+
+def _single_joint(entry) -> bool:
+    return entry.robot in ("point_mass", "pendulum")
+
+
+def write_plots(suite: Suite, results: FilePath | str | None = None, problems: Sequence[str] | None = None) -> list[FilePath]:
+    """Every figure of ``suite`` from its stored results; ``problems`` chooses the per-problem ones."""
     directory = results_dir(suite, results)
     plots = directory / "plots"
     plots.mkdir(parents=True, exist_ok=True)
     references = ReferenceTable(directory / "reference.csv")
     rows = load_rows(directory / "results.csv")
-    files = []
+    names = chosen_problems(suite, problems)
     by_name = {p.name: p for p in suite.problems}
-    representative = [name for name in ("pendulum_swing", "planar_2r_mvc", "pendulum_viscous", "ur5-s0-rigid",
-                                        "panda-s0-urdf_velocity")
-                      if name in by_name] or [suite.problems[0].name]
-
-    def problem(name):
-        p = by_name[name]
-        return problem_of({"problem": p.name, "spec": p.spec, "base_dir": p.base_dir})
-
-    for name in representative:
+    files = []
+    for name in names:
+        entry = by_name[name]
+        problem = problem_of({"problem": entry.name, "spec": entry.spec, "base_dir": entry.base_dir})
+        answers = stored_answers(directory, rows, name)
         files.append(plots / f"phase_plane_{name}.png")
-        phase_plane(problem(name), files[-1])
-    files.append(plots / f"transients_{representative[0]}.png")
-    transients(problem(representative[0]), files[-1])
-    convergence_problem = next((n for n in ("planar_2r-s0-rigid", "pendulum_swing") if n in by_name), representative[0])
-    files.append(plots / f"convergence_{convergence_problem}.png")
-    convergence(problem(convergence_problem), references.duration(convergence_problem), files[-1])
+        phase_plane(problem, answers, files[-1])
+        files.append(plots / f"joints_{name}.png")
+        joints_figure(problem, answers, files[-1])
     if not rows.empty:
         rows = with_references(rows, references)
         files.append(plots / "accuracy_vs_cost.png")
         accuracy_vs_cost(rows, files[-1])
         files.append(plots / "performance_profile.png")
         performance_profile(rows, suite.timeout, files[-1])
+        files.append(plots / "convergence.png")
+        convergence(rows, files[-1])
     return files

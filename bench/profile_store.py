@@ -7,7 +7,13 @@ One compressed ``.npz`` per case (repeat 0 only): ``<results>/<suite>/profiles/<
 * ``s``, ``path_velocity``: shape (K,);
 * ``path_acceleration_start``, ``path_acceleration_end``: shape (K-1,), smooth profiles only;
 * ``switch_s``, ``switch_path_velocity``: shape (P,), the switching points a method reports
-  (empty when it reports none).
+  (empty when it reports none);
+* ``knot_count``: the profile's own number of knots K.
+
+A profile of more than :data:`MAX_STORED_KNOTS` knots (the switching methods' adaptive profiles
+reach 10⁵–10⁶, 12 MB a case) is stored thinned to that many, every ⌈K/MAX⌉-th knot of its own
+adaptive grid (dense where ṡ bends), which is plenty to draw it; the row's numbers (duration,
+verdict, feasible duration) always come from the full profile.
 
 In the worker, :func:`profile_record` packs these arrays into the result row under
 :data:`PROFILE_KEY`; the runner pops them and writes the file with :func:`save_case_profile`
@@ -25,19 +31,35 @@ import numpy as np
 
 from toppbench.methods.solution import PhaseProfile, Profile, SmoothPhaseProfile, Solution
 
+MAX_STORED_KNOTS = 5000
+"""At most this many knots are stored per case (see the module doc)."""
 PROFILE_KEY = "profile_arrays"
 """The row key that carries a case's profile arrays from the worker to the runner."""
 DIRECTORY = "profiles"
 
 
-def profile_arrays(profile: Profile, switching_points: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """The arrays that rebuild ``profile`` (see the module doc); ``switching_points`` shape (P, 2)."""
+def stored_knots(count: int, limit: int = MAX_STORED_KNOTS) -> np.ndarray:
+    """Indices of the knots kept of ``count``: all, or ``limit`` evenly spread in index with
+    both ends. Shape (min(count, limit),)."""
+    if count <= limit:
+        return np.arange(count)
+    return np.unique(np.round(np.linspace(0, count - 1, limit)).astype(int))
+
+
+def profile_arrays(profile: Profile, switching_points: np.ndarray | None = None,
+                   limit: int = MAX_STORED_KNOTS) -> dict[str, np.ndarray]:
+    """The arrays that rebuild ``profile`` (thinned to ``limit`` knots, see the module doc);
+    ``switching_points`` shape (P, 2)."""
     points = np.zeros((0, 2)) if switching_points is None else np.asarray(switching_points, dtype=float).reshape(-1, 2)
-    arrays = {"s": np.asarray(profile.s), "path_velocity": np.asarray(profile.path_velocity),
-              "switch_s": points[:, 0], "switch_path_velocity": points[:, 1]}
+    keep = stored_knots(profile.s.size, limit)
+    arrays = {"s": np.asarray(profile.s)[keep], "path_velocity": np.asarray(profile.path_velocity)[keep],
+              "switch_s": points[:, 0], "switch_path_velocity": points[:, 1], "knot_count": np.array(profile.s.size)}
     if isinstance(profile, SmoothPhaseProfile):
-        arrays.update(kind=np.array("smooth"), path_acceleration_start=np.asarray(profile.path_acceleration_start),
-                      path_acceleration_end=np.asarray(profile.path_acceleration_end))
+        # Interval i of the thinned profile spans the original intervals keep[i] .. keep[i+1]-1:
+        # its one-sided s̈ are those at its two ends.
+        arrays.update(kind=np.array("smooth"),
+                      path_acceleration_start=np.asarray(profile.path_acceleration_start)[keep[:-1]],
+                      path_acceleration_end=np.asarray(profile.path_acceleration_end)[keep[1:] - 1])
     else:
         arrays["kind"] = np.array("constant")
     return arrays

@@ -76,8 +76,9 @@ def load_rows(file: FilePath) -> pd.DataFrame:
     repair(file)
     if not file.exists() or file.stat().st_size == 0:
         return pd.DataFrame(columns=list(COLUMNS))
-    frame = pd.read_csv(file, dtype={"grid": str, "message": str, "verifier_message": str}, keep_default_na=False,
-                        na_values={c: [""] for c in COLUMNS if c not in ("grid", "message", "verifier_message", "path")})
+    frame = pd.read_csv(file, dtype={"grid": str, "message": str, "verifier_message": str, "feasible_message": str},
+                        keep_default_na=False, na_values={c: [""] for c in COLUMNS if c not in (
+                            "grid", "message", "verifier_message", "path", "feasible_message")})
     frame = _with_all_columns(frame)
     frame["grid"] = frame["grid"].fillna("").astype(str)
     for column in ("message", "verifier_message", "path", "feasible_message"):
@@ -92,7 +93,7 @@ def _with_all_columns(frame: pd.DataFrame) -> pd.DataFrame:
     missing = [column for column in COLUMNS if column not in frame.columns]
     if not missing:
         return frame
-    return frame.assign(**{column: float("nan") for column in missing})[list(COLUMNS)]
+    return frame.assign(**{column: "" if column == "feasible_message" else float("nan") for column in missing})[list(COLUMNS)]
 
 
 def _upgrade_schema(file: FilePath) -> None:
