@@ -120,7 +120,8 @@ def draw_phase_plane(axes, problem: PathProblem, answers: Sequence[StoredAnswer]
         # Show the MVC where it binds; keep the profiles readable when it is far above them.
         top = max(top, min(1.1 * lowest, 3.0 * max(peaks)))
         above = lowest > top
-        axes.plot(s[bounded], np.minimum(mvc[bounded], 10 * top), color="red", lw=1.5, zorder=1,
+        # On top (thin), so it shows where a profile rides along it.
+        axes.plot(s[bounded], np.minimum(mvc[bounded], 10 * top), color="red", lw=1.1, zorder=7,
                   label="maximum-velocity curve" + (f" (above the axis; lowest {lowest:.3g})" if above else ""))
     else:
         axes.plot([], [], color="red", lw=1.5, label="maximum-velocity curve: unbounded on this path")
@@ -237,6 +238,7 @@ def joints_figure(problem: PathProblem, answers: Sequence[StoredAnswer], file: F
     title = f"Per joint {what} over time: {problem.name} ({problem.robot.name}, {problem.dof} DOF)"
     title += f"\nshaded: the joint nearest its limit (determining) for {marked}" if marked else "\nno stored profile"
     figure.suptitle(title, fontsize=9)
+    figure.subplots_adjust(top=1.0 - 0.75 / figure.get_figheight(), hspace=0.25)
     _outside_legend(axes_grid[0, -1])
     _save(figure, file)
 

@@ -11,8 +11,9 @@ One compressed ``.npz`` per case (repeat 0 only): ``<results>/<suite>/profiles/<
 * ``knot_count``: the profile's own number of knots K.
 
 A profile of more than :data:`MAX_STORED_KNOTS` knots (the switching methods' adaptive profiles
-reach 10⁵–10⁶, 12 MB a case) is stored thinned to that many, every ⌈K/MAX⌉-th knot of its own
-adaptive grid (dense where ṡ bends), which is plenty to draw it; the row's numbers (duration,
+reach 10⁵–10⁶, 12 MB a case) is stored thinned to about that many: the knots around its largest
+s̈ jumps and the rest evenly spread over its own adaptive grid (dense where ṡ bends), which is
+plenty to draw it; the row's numbers (duration,
 verdict, feasible duration) always come from the full profile.
 
 In the worker, :func:`profile_record` packs these arrays into the result row under
@@ -38,12 +39,33 @@ PROFILE_KEY = "profile_arrays"
 DIRECTORY = "profiles"
 
 
-def stored_knots(count: int, limit: int = MAX_STORED_KNOTS) -> np.ndarray:
-    """Indices of the knots kept of ``count``: all, or ``limit`` evenly spread in index with
-    both ends. Shape (min(count, limit),)."""
+def stored_knots(acceleration_jump: np.ndarray, limit: int = MAX_STORED_KNOTS) -> np.ndarray:
+    """Indices of the knots kept: all when there are at most ``limit``; else both ends, the
+    knots with the largest s̈ jumps (a quarter of ``limit``, each with its neighbours, so the
+    corners of a profile stay corners) and the rest evenly spread in index.
+
+    Parameters
+    ----------
+    acceleration_jump
+        Shape (K,): |s̈ after − s̈ before| at each knot (0 at the ends).
+    """
+    count = acceleration_jump.size
     if count <= limit:
         return np.arange(count)
-    return np.unique(np.round(np.linspace(0, count - 1, limit)).astype(int))
+    corners = np.argsort(-acceleration_jump, kind="stable")[: limit // 4]
+    corners = np.clip(np.concatenate((corners - 1, corners, corners + 1)), 0, count - 1)
+    spread = np.round(np.linspace(0, count - 1, max(limit - corners.size, 2))).astype(int)
+    return np.unique(np.concatenate((corners, spread)))
+
+
+def _acceleration_jumps(profile: Profile) -> np.ndarray:
+    if isinstance(profile, SmoothPhaseProfile):
+        before, after = profile.path_acceleration_end, profile.path_acceleration_start
+    else:
+        before = after = profile.time_law().path_acceleration if profile.s.size > 1 else np.zeros(0)
+    jumps = np.zeros(profile.s.size)
+    jumps[1:-1] = np.abs(after[1:] - before[:-1])
+    return jumps
 
 
 def profile_arrays(profile: Profile, switching_points: np.ndarray | None = None,
@@ -51,7 +73,13 @@ def profile_arrays(profile: Profile, switching_points: np.ndarray | None = None,
     """The arrays that rebuild ``profile`` (thinned to ``limit`` knots, see the module doc);
     ``switching_points`` shape (P, 2)."""
     points = np.zeros((0, 2)) if switching_points is None else np.asarray(switching_points, dtype=float).reshape(-1, 2)
-    keep = stored_knots(profile.s.size, limit)
+    if profile.s.size <= limit:
+        keep = np.arange(profile.s.size)
+    else:
+        try:
+            keep = stored_knots(_acceleration_jumps(profile), limit)
+        except ValueError:  # no time law (at rest on an interval): no s̈ to weigh corners by
+            keep = stored_knots(np.zeros(profile.s.size), limit)
     arrays = {"s": np.asarray(profile.s)[keep], "path_velocity": np.asarray(profile.path_velocity)[keep],
               "switch_s": points[:, 0], "switch_path_velocity": points[:, 1], "knot_count": np.array(profile.s.size)}
     if isinstance(profile, SmoothPhaseProfile):
