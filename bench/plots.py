@@ -250,7 +250,7 @@ def solve_figure(problem: PathProblem, answer: StoredAnswer, file: FilePath) -> 
     grid = figure.add_gridspec(problem.dof, 1 + columns, width_ratios=[1.6] + [1.0] * columns)
     plane = figure.add_subplot(grid[:, 0])
     draw_phase_plane(plane, problem, [answer])
-    plane.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
+    plane.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
     axes_grid = np.array([[figure.add_subplot(grid[j, 1 + c]) for c in range(columns)] for j in range(problem.dof)])
     draw_joints(axes_grid, problem, [answer])
     figure.suptitle(f"{answer.label} on {problem.name}: phase plane against the MVC (left), per joint τ/τmax"

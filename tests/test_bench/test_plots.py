@@ -52,8 +52,11 @@ def test_runner_stores_each_profile_of_its_row(stored):
         assert loaded is not None, (row.problem, row.method)
         profile, points = loaded
         kind = SmoothPhaseProfile if isinstance(profile, SmoothPhaseProfile) else PhaseProfile
-        # The stored profile gives back the row's duration exactly (same knots, same time law).
-        assert profile.time_law().duration == pytest.approx(row.duration, rel=1e-12), kind
+        with np.load(profile_file(directory, row.problem, row.method, row.grid)) as data:
+            thinned = int(data["knot_count"]) > profile.s.size
+        # The stored profile gives back the row's duration: exactly (same knots, same time law),
+        # or, thinned from a long adaptive profile, to drawing accuracy.
+        assert profile.time_law().duration == pytest.approx(row.duration, rel=1e-5 if thinned else 1e-12), kind
         assert points.ndim == 2 and points.shape[1] == 2
     assert "profile_arrays" not in rows.columns
     assert np.isfinite(rows["feasible_duration"]).all()
