@@ -349,6 +349,9 @@ def per_problem(rows: pd.DataFrame) -> pd.DataFrame:
                     text += f"; feasible {row.feasible_duration:.6g}"
                     if math.isfinite(row.feasible_gap):
                         text += f" ({row.feasible_gap:+.1e})"
+                elif math.isfinite(row.duration):  # it has a profile
+                    # No message: a row written before feasible durations were measured.
+                    text += "; no slow-down is accepted" if row.feasible_message else "; feasible duration not measured"
             entry[method_label(row.method, row.grid)] = text
         table.append(entry)
     return pd.DataFrame(table, columns=["problem", "reference T* (s)", *labels]).fillna("")

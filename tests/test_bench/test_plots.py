@@ -5,7 +5,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from toppbench.case import problem_of
 from toppbench.cli import main
+from toppbench.verify import verify
 from toppbench.plots import PlotError, write_plots
 from toppbench.profile_store import load_case_profile, profile_file
 from toppbench.results import load_rows
@@ -30,6 +32,11 @@ name = "switching-robust"
 name = "toppra"
 grids = [40]
 """
+
+
+def problem_of_row(suite, name):
+    entry = next(p for p in suite.problems if p.name == name)
+    return problem_of({"problem": entry.name, "spec": entry.spec, "base_dir": entry.base_dir})
 
 
 @pytest.fixture(scope="module")
@@ -57,6 +64,8 @@ def test_runner_stores_each_profile_of_its_row(stored):
         # The stored profile gives back the row's duration: exactly (same knots, same time law),
         # or, thinned from a long adaptive profile, to drawing accuracy.
         assert profile.time_law().duration == pytest.approx(row.duration, rel=1e-5 if thinned else 1e-12), kind
+        if thinned:
+            assert verify(problem_of_row(suite, row.problem), profile).max_torque_violation < 5e-3
         assert points.ndim == 2 and points.shape[1] == 2
     assert "profile_arrays" not in rows.columns
     assert np.isfinite(rows["feasible_duration"]).all()
@@ -131,5 +140,4 @@ def test_long_profiles_are_stored_thinned_and_keep_their_duration():
         thinned = profile_from_arrays(arrays)
         assert type(thinned) is type(profile)
         assert thinned.s[0] == 0.0 and thinned.s[-1] == 1.0
-        # Close enough to draw: the thinned ṡ(s) is a tenth as fine as this uniform one.
-        assert thinned.time_law().duration == pytest.approx(profile.time_law().duration, rel=1e-3)
+        assert thinned.time_law().duration == pytest.approx(profile.time_law().duration, rel=1e-5)
