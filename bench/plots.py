@@ -326,7 +326,10 @@ def convergence(rows: pd.DataFrame, file: FilePath) -> None:
             axes.loglog(ordered["n"], ordered["gap"].abs(), lw=0.4, alpha=0.35, color=COLORS.get(method, "grey"))
         medians = group.assign(n=group["grid"].astype(int)).groupby("n")["gap"].apply(lambda g: g.abs().median())
         grids_seen |= set(medians.index)
-        axes.loglog(medians.index, medians.to_numpy(), "o-", lw=2, color=COLORS.get(method, "grey"),
+        # Methods that give the same durations overlap: distinct markers and widths keep each visible.
+        order = sorted(rows["method"].unique()).index(method)
+        axes.loglog(medians.index, medians.to_numpy(), "os^vD"[order % 5] + "-", lw=3.0 - 0.7 * (order % 3),
+                    ms=9 - 2 * (order % 3), color=COLORS.get(method, "grey"), markerfacecolor="none",
                     label=f"{method} (median over {group['problem'].nunique()} problems)")
     if grids_seen:
         n = np.array(sorted(grids_seen), dtype=float)
