@@ -64,9 +64,6 @@ def method_label(method: str, grid: str) -> str:
     return f"{method} N={grid}" if grid else method
 
 
-_label = method_label  # the name plots.py imported before it was public
-
-
 def _fmt(value: float, digits: int = 3) -> str:
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "–"
@@ -256,15 +253,7 @@ def which_method_when(rows: pd.DataFrame, timeout: float, features: Mapping[str,
     most = stats.sort_values(["success", "cpu_solved_median", "label"], ascending=[False, True, True]).iloc[0]
     lines.append(f"**Most robust**: `{most.label}`, verified on {most.verified} of {most.cases} cases"
                  f" ({100 * most.success:.0f} %).")
-    runnable = stats[np.isfinite(stats["median_feasible_gap"])]
-    if not runnable.empty:
-        best = runnable.sort_values(["median_feasible_gap", "label"]).iloc[0]
-        cheap = runnable.sort_values(["cpu_solved_median", "label"]).iloc[0] if runnable["cpu_solved_median"].notna().any() else None
-        text = (f"**Shortest runnable motion**: `{best.label}`, median feasible gap {_fmt(best.median_feasible_gap)}"
-                " (its answers slowed until the verifier accepts them)")
-        lines.append(text + "." if cheap is None or cheap.label == best.label else
-                     text + f"; `{cheap.label}` costs least per verified answer and needs"
-                     f" {_fmt(cheap.median_feasible_gap)} (median feasible gap).")
+    lines += _runnable_lines(rows)
     rows = labelled(rows)
     rows = rows[rows["repeat"] == 0]
     for feature in Feature:
@@ -277,9 +266,38 @@ def which_method_when(rows: pd.DataFrame, timeout: float, features: Mapping[str,
         rates = rates.assign(rate=rates["verified"] / rates["cases"]).sort_values(["rate"], ascending=False, kind="stable")
         top = [f"`{label}` {int(r.verified)}/{int(r.cases)}" for label, r in rates.head(3).iterrows()]
         refused = sorted(label for label, r in rates.iterrows() if r.unsupported == r.cases)
-        text = f"**With {feature.value}** ({len(names)} problems): verified by " + ", ".join(top)
+        text = (f"**With {feature.value}** ({len(names)} problem{'' if len(names) == 1 else 's'}): verified by "
+                + ", ".join(top))
         lines.append(text + (f"; unsupported by {', '.join(f'`{x}`' for x in refused)}." if refused else "."))
     return [f"- {line}" for line in lines]
+
+
+def _runnable_lines(rows: pd.DataFrame) -> list[str]:
+    """The shortest runnable motion and the cheapest runnable one, over the problems on which
+    every method with feasible answers (on ≥ COMPARED_SUCCESS of its cases) has one."""
+    rows = labelled(rows)
+    methods = compared_methods(rows, "feasible")
+    problems = common_problems(rows, methods, "feasible")
+    if not problems:
+        return []
+    first = rows[(rows["repeat"] == 0) & rows["problem"].isin(problems)]
+    table = pd.DataFrame([{"label": label,
+                           "gap": _median(first.loc[first["label"] == label, "feasible_gap"].astype(float)),
+                           "cpu": _median(first.loc[first["label"] == label, "solve_s"].astype(float))}
+                          for label in methods])
+    lines = []
+    ranked = table[np.isfinite(table["gap"])].sort_values(["gap", "label"])
+    if not ranked.empty:
+        best = ranked.iloc[0]
+        lines.append(f"**Shortest runnable motion**: `{best.label}`, median feasible gap {_fmt(best.gap)} (answers"
+                     f" slowed until the verifier accepts them; over the {len(problems)} problems where all of"
+                     f" {len(methods)} methods have one).")
+    cheap = table[np.isfinite(table["cpu"])].sort_values(["cpu", "label"])
+    if not cheap.empty:
+        row = cheap.iloc[0]
+        lines.append(f"**Cheapest runnable motion**: `{row.label}`, median {_fmt(row.cpu)} s solve CPU; slowed until"
+                     f" accepted it is {_fmt(row.gap)} (median feasible gap) longer than the optimum, same problems.")
+    return lines
 
 
 _VIOLATION_WORDS = ("torque violation", "velocity violation", "acceleration violation")
