@@ -122,6 +122,9 @@ def feasible_duration(
     first = verdict if verdict is not None else judge(1.0)
     if first.success:
         return FeasibleDuration(FeasibleOutcome.AS_IS, first.duration, 1.0, "", calls)
+    if not (math.isfinite(first.duration) and first.duration > 0.0):  # no time law: slowing cannot give one
+        return FeasibleDuration(FeasibleOutcome.NOT_FEASIBLE, math.nan, math.nan,
+                                f"no slow-down is accepted: {first.reason}", calls)
     # A first guess from the violation (exact for inertia-only torques), then doubling up to the cap.
     worst = max(first.max_torque_violation, first.max_velocity_violation, first.max_acceleration_violation)
     guess = math.sqrt(1.0 + worst) * (1.0 + 10.0 * scale_tolerance) if math.isfinite(worst) else 2.0

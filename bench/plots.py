@@ -358,12 +358,12 @@ def chosen_problems(suite: Suite, names: Sequence[str] | None = None) -> list[st
         return present
     if not valid:
         return []
-    multi = next((p.name for p in suite.problems if p.name != valid[0] and not _single_joint(p)), None)
+    multi = next((p.name for p in suite.problems[1:] if _problem(p).dof > 1), None)
     return [valid[0]] + ([multi] if multi else [])
 
 
-def _single_joint(entry) -> bool:
-    return entry.robot in ("point_mass", "pendulum")
+def _problem(entry) -> PathProblem:
+    return problem_of({"problem": entry.name, "spec": entry.spec, "base_dir": entry.base_dir})
 
 
 def write_plots(suite: Suite, results: FilePath | str | None = None, problems: Sequence[str] | None = None) -> list[FilePath]:
@@ -377,8 +377,7 @@ def write_plots(suite: Suite, results: FilePath | str | None = None, problems: S
     by_name = {p.name: p for p in suite.problems}
     files = []
     for name in names:
-        entry = by_name[name]
-        problem = problem_of({"problem": entry.name, "spec": entry.spec, "base_dir": entry.base_dir})
+        problem = _problem(by_name[name])
         answers = stored_answers(directory, rows, name)
         files.append(plots / f"phase_plane_{name}.png")
         phase_plane(problem, answers, files[-1])

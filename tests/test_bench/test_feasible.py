@@ -79,6 +79,10 @@ def test_answers_no_slow_down_can_fix_say_so(point_mass_problem):
     off_the_path = PhaseProfile(np.array([0.0, 0.5, 1.1]), np.array([0.0, 1.0, 0.0]))
     result = feasible_duration(point_mass_problem, off_the_path)
     assert result.outcome is FeasibleOutcome.NOT_FEASIBLE and "leaves s in [0, 1]" in result.message
+    at_rest = PhaseProfile(np.array([0.0, 0.5, 1.0]), np.array([0.0, 0.0, 0.0]))  # never leaves s = 0
+    result = feasible_duration(point_mass_problem, at_rest)
+    assert result.outcome is FeasibleOutcome.NOT_FEASIBLE and "no time law" in result.message
+    assert result.verifier_calls == 1
     none = feasible_duration(point_mass_problem, None)
     assert none.outcome is FeasibleOutcome.NO_PROFILE and none.verifier_calls == 0
 

@@ -141,3 +141,11 @@ def test_long_profiles_are_stored_thinned_and_keep_their_duration():
         assert type(thinned) is type(profile)
         assert thinned.s[0] == 0.0 and thinned.s[-1] == 1.0
         assert thinned.time_law().duration == pytest.approx(profile.time_law().duration, rel=1e-5)
+
+
+def test_a_custom_suite_draws_its_first_problem_and_its_first_multi_joint_one(stored):
+    from toppbench.plots import chosen_problems
+
+    suite, _ = stored
+    assert chosen_problems(suite) == ["swing", "arm"]
+    assert chosen_problems(suite, ["arm", "arm"]) == ["arm"]
