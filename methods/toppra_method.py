@@ -24,25 +24,60 @@ Two methods:
 Joint velocity and acceleration limits go in through toppra's ``JointVelocityConstraint`` and
 ``JointAccelerationConstraint`` (the latter with the same discretization scheme).
 
+The path parameter's scale
+--------------------------
+toppra works in its own path parameter, and its numbers are only good in a range of it. The
+``seidel`` wrapper boxes every stage's variables, |u| <= U and x <= X with u = σ̈, x = σ̇²
+(U = X = 1e8 in toppra 0.6: σ̇ <= 1e4; read from the wrapper at run time, see
+:func:`solver_box`). ``toppra.constants.MAXSD`` (100) is NOT that bound: the seidel wrapper
+never reads it. A profile on the box is floored by it, not by the robot: too slow, or — when
+the box empties a controllable set — "not controllable". At the other end the forward pass
+lowers each x_{i+1} by ``toppra.constants.TINY`` (1e-8, or by 1e-4 of x below x = 1e-4) to stay
+inside the controllable sets, so a profile whose x is small against N·TINY is slowed by
+toppra's round-off. toppra's users meet both ends on short, fast or slow moves (toppra issues
+#15, #17, #26; its robustness problems ``small_joint``) and rescale the path so the path speed
+is moderate; toppra once had a ``scaling`` argument for it (PR #21, since removed).
+
+We do the same, from the problem: toppra's parameter is σ = L·s with L a power of two, so
+q(σ/L), dq/dσ = q'/L, d²q/dσ² = q''/L² and the gridpoints L·s_i are exact in floating point,
+and the profile maps back exactly, ṡ = σ̇ / L. The first solve uses L = 1. Its answer, in
+toppra's own parameter, is accepted when no variable sits on the box and its peak x is at least
+:func:`speed_floor` = N·TINY / 1e-4 (toppra's round-off at most 1e-4 of the duration — the
+measured cost is about 0.14 of that). Otherwise L is chosen so the peak x lands at the
+geometric mean of that floor and X (u must stay as far below U, as u scales with L and x with
+L²) — from the measured peak, or, when the solve gave no profile, from an estimate of the path
+speed (:func:`path_speed_estimate`) — and toppra solves again, at most
+``MAX_SCALE_ATTEMPTS`` times in all. Where L = 1 is accepted (every problem of the default
+suite) the answer is bit for bit the unscaled one. An answer still on the box is reported as
+``failed`` with the bound named, never as an optimum. ``details["path_scale"]`` holds L and
+``details["scale_attempts"]`` every attempt.
+
 The returned profile is toppra's own gridpoint profile (ṡ at the gridpoints), not a spline
-fitted through it, so the verifier judges the method itself. toppra caps ṡ at
-``toppra.constants.MAXSD`` (100); a solution on the cap is reported as ``failed`` with that
-reason instead of as a (falsely slow) optimum.
+fitted through it, so the verifier judges the method itself.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
+import math
 import time
-from typing import Any
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any, Callable
 
 import numpy as np
 
 from toppbench.methods.base import MethodOptions, register
 from toppbench.methods.solution import PhaseProfile, Solution, Status
-from toppbench.robots.problem import PathProblem
+from toppbench.robots.problem import PathDynamics, PathProblem
 
 DISCRETIZATIONS = ("interpolation", "collocation")
+ROUND_OFF = 1e-4
+"""Largest share of the duration toppra's TINY steps may cost before we rescale (see module doc)."""
+MAX_SCALE_ATTEMPTS = 5
+ON_BOX = 1.0 - 1e-6
+"""A variable at this fraction of the seidel box or beyond is on it."""
 
 
 def _toppra():
@@ -54,19 +89,63 @@ def _toppra():
     return toppra
 
 
-def _path_wrapper(problem: PathProblem):
-    """Our path as a toppra geometric path (no second spline fit)."""
+@dataclass(frozen=True)
+class SolverBox:
+    """The box the seidel wrapper puts on every stage: |u| <= ``path_acceleration``, x <= ``path_speed_squared``."""
+
+    path_acceleration: float
+    path_speed_squared: float
+
+
+@lru_cache(maxsize=1)
+def solver_box() -> SolverBox:
+    """toppra's seidel box, read by solving one unconstrained stage (the bounds are not exported)."""
     ta = _toppra()
+    from toppra.solverwrapper.cy_seidel_solverwrapper import seidelWrapper
+
+    line = ta.SplineInterpolator([0.0, 1.0], [[0.0], [1.0]])
+    wrapper = seidelWrapper([], line, np.array([0.0, 1.0]))
+    free = np.nan
+    # solve_stagewise_optim minimises (u, x)·g: g = (-1, 0) maximises u, g = (0, -1) maximises x.
+    u_max = wrapper.solve_stagewise_optim(0, None, np.array([-1.0, 0.0]), free, free, free, free)[0]
+    x_max = wrapper.solve_stagewise_optim(0, None, np.array([0.0, -1.0]), free, free, free, free)[1]
+    return SolverBox(float(u_max), float(x_max))
+
+
+def speed_floor(intervals: int) -> float:
+    """Smallest peak x = σ̇² accepted: N·TINY within ``ROUND_OFF`` of it."""
+    return intervals * float(_toppra().constants.TINY) / ROUND_OFF
+
+
+@dataclass(frozen=True)
+class PathScale:
+    """toppra's path parameter σ = ``length`` · s, with ``length`` a power of two (exact maps)."""
+
+    length: float = 1.0
+
+    def gridpoints(self, s: np.ndarray) -> np.ndarray:
+        return self.length * s
+
+    def dynamics(self, d: PathDynamics) -> PathDynamics:
+        """Eq. (9) coefficients per σ: m/L (of σ̈), n/L² (of σ̇²), p/L (of σ̇); r, c unchanged."""
+        L = self.length
+        return dataclasses.replace(d, inertia=d.inertia / L, quadratic=d.quadratic / L**2, viscous=d.viscous / L)
+
+
+def _path_wrapper(problem: PathProblem, scale: PathScale):
+    """Our path as a toppra geometric path in σ = L·s (no second spline fit)."""
+    ta = _toppra()
+    L = scale.length
 
     class _Path(ta.interpolator.AbstractGeometricPath):
         def __init__(self) -> None:
             self._path = problem.path
 
         def __call__(self, path_positions, order: int = 0) -> np.ndarray:
-            s = np.asarray(path_positions, dtype=float)
+            sigma = np.asarray(path_positions, dtype=float)
             evaluate = (self._path.q, self._path.dq_ds, self._path.d2q_ds2)[order]
-            values = evaluate(np.atleast_1d(s))
-            return values[0] if s.ndim == 0 else values
+            values = evaluate(np.atleast_1d(sigma) / L) / L**order
+            return values[0] if sigma.ndim == 0 else values
 
         @property
         def dof(self) -> int:
@@ -74,7 +153,7 @@ def _path_wrapper(problem: PathProblem):
 
         @property
         def path_interval(self) -> np.ndarray:
-            return np.array([0.0, 1.0])
+            return np.array([0.0, L])
 
     return _Path()
 
@@ -117,42 +196,184 @@ def _kinematic_constraints(problem: PathProblem, scheme) -> list:
     return out
 
 
-def _run(problem: PathProblem, constraint, gridpoints: np.ndarray, scheme=None) -> tuple[Any, float, float]:
-    """Build TOPPRA (this evaluates the constraint parameters) and solve; time each part."""
+@dataclass(frozen=True)
+class Attempt:
+    """One toppra solve at one scale; ``path_velocity``/``path_acceleration`` are σ̇, σ̈ (or None)."""
+
+    scale: PathScale
+    instance: Any
+    path_velocity: np.ndarray | None
+    path_acceleration: np.ndarray | None
+    setup_s: float
+    solve_s: float
+    details: dict = dataclasses.field(default_factory=dict)
+
+    @property
+    def status(self) -> Status:
+        if self.instance is None:
+            return Status.FAILED
+        return _status_of(self.instance.problem_data.return_code)
+
+    @property
+    def has_profile(self) -> bool:
+        sd = self.path_velocity
+        return self.status is Status.OK and sd is not None and bool(np.all(np.isfinite(sd)))
+
+    def box_reason(self, s: np.ndarray) -> str:
+        """Why this answer sits on toppra's seidel box (in toppra's own σ), or ""."""
+        box = solver_box()
+        x = np.asarray(self.path_velocity, dtype=float) ** 2
+        u = np.abs(np.asarray(self.path_acceleration, dtype=float))
+        reasons = []
+        for name, values, bound, where in (("σ̇²", x, box.path_speed_squared, s),
+                                           ("|σ̈|", u, box.path_acceleration, s[:-1])):
+            on = values >= bound * ON_BOX
+            if np.any(on):
+                reasons.append(f"{name} <= {bound:.3g} for s in [{where[on].min():.4g}, {where[on].max():.4g}]")
+        if not reasons:
+            return ""
+        return (f"toppra's seidel box binds at path scale σ = {self.scale.length:g}·s ({'; '.join(reasons)}): "
+                "the duration is floored by the solver's bound, not the robot's limits")
+
+
+def _run(problem: PathProblem, constraint, scale: PathScale, s: np.ndarray, scheme=None) -> Attempt:
+    """Build TOPPRA in σ = L·s (this evaluates the constraint parameters) and solve; time each part."""
     ta = _toppra()
     start = time.process_time()
     constraints = [constraint] + (_kinematic_constraints(problem, scheme) if scheme is not None else [])
-    instance = ta.algorithm.TOPPRA(constraints, _path_wrapper(problem), gridpoints=gridpoints, solver_wrapper="seidel")
+    instance = ta.algorithm.TOPPRA(constraints, _path_wrapper(problem, scale), gridpoints=scale.gridpoints(s),
+                                   solver_wrapper="seidel")
     setup_s = time.process_time() - start
     start = time.process_time()
-    _, sd, _, _ = instance.compute_parameterization(problem.start_path_speed, problem.end_path_speed, return_data=True)
+    L = scale.length
+    sdd, sd, _, _ = instance.compute_parameterization(L * problem.start_path_speed, L * problem.end_path_speed,
+                                                      return_data=True)
     solve_s = time.process_time() - start
-    return (instance, sd), setup_s, solve_s
+    return Attempt(scale, instance, sd, sdd, setup_s, solve_s)
 
 
-def _capped(sd: np.ndarray, gridpoints: np.ndarray) -> str:
-    cap = float(_toppra().constants.MAXSD)
-    on_cap = sd >= cap * (1.0 - 1e-6)
-    if not np.any(on_cap):
-        return ""
-    s = gridpoints[on_cap]
-    return (
-        f"path speed sits on toppra's cap ṡ <= {cap:g} (MAXSD) for s in [{s.min():.4g}, {s.max():.4g}]: "
-        "the duration is floored by the cap, not the torque limits"
-    )
+def path_speed_estimate(problem: PathProblem, s: np.ndarray) -> float:
+    """A rough size of x = ṡ² (per our s) on the optimal profile, from the constraint rows.
+
+    With ū(s) the largest s̈ any single row allows at rest (m_r s̈ + r_r + c_r within the
+    row's bound), accelerating at ū over the path reaches x = 2∫ū ds; the estimate is half of
+    that, capped by the largest speed the zero-inertia rows (joint velocities, joints at a turn)
+    allow anywhere. Only a starting point for the scale: the solve it leads to is measured.
+    Returns 0 when no row bounds s̈ (nothing to scale by).
+    """
+    rows = problem.path_constraints(s)
+    limit = problem.constraint_limit
+    m, n, p = rows.inertia, rows.quadratic, rows.viscous
+    at_rest = rows.gravity + rows.coulomb
+    scale_of_row = np.maximum(np.abs(m).max(axis=0), 1e-300)
+    moving = np.abs(m) > 1e-12 * scale_of_row
+    with np.errstate(divide="ignore", invalid="ignore"):
+        headroom = np.where(moving, (limit - np.sign(m) * at_rest) / np.abs(m), np.inf)
+        u_max = np.maximum(headroom.min(axis=1), 0.0)
+        # Rows without inertia bound ṡ alone: |n| x + |p| ṡ <= limit - |r + c| (upper bound of x).
+        room = np.maximum(limit - np.abs(at_rest), 0.0)
+        b, c = np.abs(n), np.abs(p)
+        root = np.where(b > 0.0, (-c + np.sqrt(c**2 + 4.0 * b * room)) / (2.0 * b),
+                        np.where(c > 0.0, room / c, np.inf))
+        cap = np.where(moving, np.inf, root**2).min(axis=1)
+    finite = np.isfinite(u_max)
+    if not np.any(finite):
+        return 0.0
+    # Where no row has inertia (every joint at a turn) s̈ is free: take the largest bound elsewhere.
+    u_max = np.where(finite, u_max, u_max[finite].max())
+    estimate = float(np.trapezoid(u_max, s))
+    if np.all(np.isfinite(cap)):
+        estimate = min(estimate, float(cap.max()))
+    return estimate if np.isfinite(estimate) else 0.0
 
 
-def _solution_from(instance, sd, gridpoints, setup_s, solve_s, details) -> Solution:
-    code = instance.problem_data.return_code
-    status = _status_of(code)
-    details = {**details, "return_code": str(code.name)}
-    if status is not Status.OK or sd is None:
-        return Solution(status, f"toppra: {code.value}", setup_s=setup_s, solve_s=solve_s, details=details)
-    sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
-    profile = PhaseProfile(gridpoints, sd)
-    cap = _capped(sd, gridpoints)
-    if cap:
-        return Solution(Status.FAILED, cap, profile, setup_s, solve_s, details)
+def _next_scale(attempt: Attempt, problem: PathProblem, s: np.ndarray) -> tuple[PathScale | None, str, float]:
+    """The scale to try next, why, and the setup CPU time it took; None when the attempt stands."""
+    box = solver_box()
+    floor = speed_floor(s.size - 1)
+    x_target = math.sqrt(floor * box.path_speed_squared)
+    u_target = box.path_acceleration * math.sqrt(x_target / box.path_speed_squared)
+    L = attempt.scale.length
+    spent = 0.0
+    if attempt.has_profile:
+        x_peak = float(np.max(attempt.path_velocity**2))
+        u_peak = float(np.max(np.abs(attempt.path_acceleration))) if attempt.path_acceleration.size else 0.0
+        if attempt.box_reason(s):
+            # On the box the true peak is at least the box: shrink as if it were the box.
+            factor = min(math.sqrt(x_target / x_peak) if x_peak >= box.path_speed_squared * ON_BOX else 1.0,
+                         u_target / u_peak if u_peak >= box.path_acceleration * ON_BOX else 1.0)
+            why = "on the solver box"
+        elif 0.0 < x_peak < floor:
+            factor = math.sqrt(x_target / x_peak)
+            if u_peak > 0.0:
+                factor = min(factor, max(u_target / u_peak, 1.0))
+            why = f"peak σ̇² {x_peak:.3g} below the round-off floor {floor:.3g}"
+        else:
+            return None, "", spent
+    else:
+        start = time.process_time()
+        estimate = path_speed_estimate(problem, s)
+        spent = time.process_time() - start
+        if estimate <= 0.0:
+            return None, "", spent
+        factor = math.sqrt(x_target / estimate) / L
+        why = f"no profile; estimated peak ṡ² {estimate:.3g} per s"
+    length = 2.0 ** round(math.log2(L * factor))
+    if length == L:
+        return None, "", spent
+    return PathScale(length), why, spent
+
+
+def _scaled_solve(attempt_at: Callable[[PathScale], Attempt], problem: PathProblem, s: np.ndarray) -> tuple[Attempt, list, float, float]:
+    """Solve at L = 1, then rescale while the answer is on the box or below the floor.
+
+    Returns the attempt to report (the last with an accepted profile, else the last one), the
+    attempts' records, and the CPU seconds of setup and solve summed over every attempt.
+    """
+    scale, attempts, records = PathScale(), [], []
+    setup_s = solve_s = 0.0
+    tried = set()
+    solved = None  # the last attempt with a profile off the box
+    for _ in range(MAX_SCALE_ATTEMPTS):
+        attempt = attempt_at(scale)
+        tried.add(scale.length)
+        attempts.append(attempt)
+        setup_s += attempt.setup_s
+        solve_s += attempt.solve_s
+        record = {"path_scale": scale.length, "status": attempt.status.value}
+        if attempt.has_profile:
+            record["peak_toppra_path_speed"] = float(np.max(attempt.path_velocity))
+            if not attempt.box_reason(s):
+                solved = attempt
+        records.append(record)
+        if not attempt.has_profile and solved is not None:
+            # toppra solved at another scale but not at this one (it can lose a turn of the path,
+            # where no joint moves, at some scales): try halfway back, in log L.
+            halfway = 2.0 ** round((math.log2(scale.length) + math.log2(solved.scale.length)) / 2.0)
+            following, why = PathScale(halfway), f"no profile; halfway back to σ = {solved.scale.length:g}·s"
+        else:
+            following, why, spent = _next_scale(attempt, problem, s)
+            setup_s += spent
+        if following is None or following.length in tried:
+            break
+        record["rescaled_because"] = why
+        scale = following
+    return (solved if solved is not None else attempts[-1]), records, setup_s, solve_s
+
+
+def _solution_from(attempt: Attempt, s: np.ndarray, setup_s: float, solve_s: float, details: dict) -> Solution:
+    details = {**details, "path_scale": attempt.scale.length}
+    if attempt.instance is not None:
+        details["return_code"] = str(attempt.instance.problem_data.return_code.name)
+    if not attempt.has_profile:
+        code = attempt.instance.problem_data.return_code if attempt.instance is not None else None
+        message = f"toppra: {code.value}" if code is not None else "toppra: no run"
+        return Solution(attempt.status, message, setup_s=setup_s, solve_s=solve_s, details=details)
+    sd = np.maximum(np.asarray(attempt.path_velocity, dtype=float), 0.0) / attempt.scale.length
+    profile = PhaseProfile(s, sd)
+    box = attempt.box_reason(s)
+    if box:
+        return Solution(Status.FAILED, box, profile, setup_s, solve_s, details)
     return Solution(Status.OK, "", profile, setup_s, solve_s, details)
 
 
@@ -178,15 +399,20 @@ class ToppraMethod:
         _quiet(options.verbose)
         scheme_name, scheme = _discretization(options)
         limit = problem.torque_limit
-        constraint = ta.constraint.JointTorqueConstraint(
-            problem.robot.rnea,
-            np.column_stack((-limit, limit)),
-            problem.robot.coulomb_friction,
-            discretization_scheme=scheme,
-        )
-        gridpoints = np.linspace(0.0, 1.0, _grid(options) + 1)
-        (instance, sd), setup_s, solve_s = _run(problem, constraint, gridpoints, scheme)
-        return _solution_from(instance, sd, gridpoints, setup_s, solve_s, {"discretization": scheme_name})
+        s = np.linspace(0.0, 1.0, _grid(options) + 1)
+
+        def attempt_at(scale: PathScale) -> Attempt:
+            constraint = ta.constraint.JointTorqueConstraint(
+                problem.robot.rnea,
+                np.column_stack((-limit, limit)),
+                problem.robot.coulomb_friction,
+                discretization_scheme=scheme,
+            )
+            return _run(problem, constraint, scale, s, scheme)
+
+        attempt, records, setup_s, solve_s = _scaled_solve(attempt_at, problem, s)
+        details = {"discretization": scheme_name, "scale_attempts": records}
+        return _solution_from(attempt, s, setup_s, solve_s, details)
 
 
 def _sqrt_bounds(x_low: np.ndarray, x_high: np.ndarray, x_touch: np.ndarray):
@@ -215,6 +441,7 @@ class ViscousTorqueConstraint:
     everywhere) and its chord over a band ``[x_low, x_high]`` (a lower bound inside it), with
     ``x`` confined to the band at every gridpoint. Which bound goes to which side depends on
     the sign of p_j. The constraint has m = 2n rows: n for the upper side, n for the lower.
+    ``dynamics`` and the band are in toppra's parameter (see :meth:`PathScale.dynamics`).
     """
 
     def __init__(self, dynamics, limit: np.ndarray, x_low, x_high, x_touch, scheme) -> None:
@@ -276,7 +503,10 @@ class ToppraViscousMethod:
     ``[(1 − w) x_k, (1 + w) x_k]``; w starts at 1 and halves whenever no gridpoint ends on a
     band edge, and doubles when the band makes the problem infeasible. It stops when
     ``max |ṡ_k+1 − ṡ_k| <= tolerance × max ṡ_k`` (default 1e-6) or after ``max_iterations``
-    (default 40). Without viscous friction it is plain ``toppra`` (one iteration).
+    (default 40). Without viscous friction it is plain ``toppra`` (one iteration). The whole
+    fixed point runs in toppra's parameter σ = L·s; when its result sits on toppra's box or
+    below the round-off floor it runs again at another L (module docstring), so the
+    iterations never settle on a profile floored by the solver.
 
     Options: ``grid``; ``extra``: ``discretization``, ``tolerance``, ``max_iterations``.
     """
@@ -285,39 +515,79 @@ class ToppraViscousMethod:
     uses_grid = True
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
-        ta = _toppra()
         _quiet(options.verbose)
         scheme_name, scheme = _discretization(options)
-        n_grid = _grid(options)
-        gridpoints = np.linspace(0.0, 1.0, n_grid + 1)
+        s = np.linspace(0.0, 1.0, _grid(options) + 1)
         tolerance = float(options.get("tolerance", 1e-6))
         max_iterations = int(options.get("max_iterations", 40))
         start = time.process_time()
-        dynamics = problem.path_dynamics(gridpoints)
-        setup_s = time.process_time() - start
+        dynamics = problem.path_dynamics(s)
+        dynamics_s = time.process_time() - start
+
+        def attempt_at(scale: PathScale, guess_required: bool = True) -> Attempt:
+            return self._fixed_point(problem, scale.dynamics(dynamics), scale, s, scheme, tolerance, max_iterations,
+                                     guess_required)
+
+        attempt, records, setup_s, solve_s = _scaled_solve(attempt_at, problem, s)
+        setup_s += dynamics_s
+        if attempt.details.get("initial_guess") == "failed":
+            # No scale gave a profile without the viscous term: start from a constant guess at L = 1.
+            attempt = attempt_at(PathScale(), guess_required=False)
+            setup_s += attempt.setup_s
+            solve_s += attempt.solve_s
+            records.append({"path_scale": 1.0, "status": attempt.status.value, "initial_guess": "constant"})
+        history = attempt.details["history"]
+        details = {"discretization": scheme_name, "iterations": len(history), "history": history,
+                   "scale_attempts": records}
+        if attempt.status is not Status.OK or attempt.path_velocity is None:
+            code = attempt.instance.problem_data.return_code if attempt.instance is not None else None
+            message = f"toppra-viscous: no feasible profile within the bands ({code.value if code else 'no run'})"
+            details["path_scale"] = attempt.scale.length
+            return Solution(Status.INFEASIBLE if code is not None else Status.FAILED, message,
+                            setup_s=setup_s, solve_s=solve_s, details=details)
+        solution = _solution_from(attempt, s, setup_s, solve_s, details)
+        if solution.status is Status.OK and history[-1].get("change", np.inf) > tolerance:
+            return Solution(Status.FAILED, f"not converged after {len(history)} iterations "
+                            f"(last change {history[-1].get('change', np.nan):.3g})", solution.profile,
+                            setup_s, solve_s, solution.details)
+        return solution
+
+    @classmethod
+    def _fixed_point(cls, problem: PathProblem, dynamics: PathDynamics, scale: PathScale, s: np.ndarray, scheme,
+                     tolerance: float, max_iterations: int, guess_required: bool) -> Attempt:
+        """The band iterations at one scale; ``dynamics`` already per σ. The last iterate as an Attempt.
+
+        When toppra finds no profile without the viscous term and ``guess_required``, the
+        iterations do not start (a constant guess with a shrinking band converges on a profile
+        floored by the band schedule); the failed dry solve is returned, marked
+        ``details["initial_guess"] == "failed"``, so the caller can rescale.
+        """
         limit = problem.torque_limit
-        cap_x = float(ta.constants.MAXX)
-        x_start, x_end = problem.start_path_speed**2, problem.end_path_speed**2
-
-        def attempt(x_low, x_high, x_touch):
-            constraint = ViscousTorqueConstraint(dynamics, limit, x_low, x_high, x_touch, scheme)
-            return _run(problem, constraint.toppra_constraint, gridpoints, scheme)
-
+        cap_x = solver_box().path_speed_squared
+        L = scale.length
+        x_start, x_end = (L * problem.start_path_speed) ** 2, (L * problem.end_path_speed) ** 2
         # The first reference profile: toppra with the viscous term dropped.
-        start = time.process_time()
-        x_ref = self._initial_guess(problem, dynamics, gridpoints, scheme)
-        solve_s = time.process_time() - start
+        dry = cls._initial_guess(problem, dynamics, scale, s, scheme)
+        if not dry.has_profile:
+            if guess_required:
+                return dataclasses.replace(dry, details={"history": [], "initial_guess": "failed"})
+            x_ref = np.ones(s.size)
+        else:
+            x_ref = np.maximum(np.asarray(dry.path_velocity, dtype=float) ** 2, 1e-8)
+        setup_s, solve_s = 0.0, dry.setup_s + dry.solve_s  # the dry solve counts as solving, setup included
         width = 1.0
         history = []
-        instance, sd = None, None
+        last = Attempt(scale, None, None, None, 0.0, 0.0)
         for iteration in range(1, max_iterations + 1):
             x_low = np.maximum((1.0 - width) * x_ref, 0.0)
             x_high = np.minimum((1.0 + width) * x_ref, cap_x)
             x_low[0], x_high[0], x_low[-1], x_high[-1] = x_start, x_start, x_end, x_end
             x_touch = np.maximum(x_ref, np.maximum(x_high * 1e-3, 1e-12))
-            (instance, sd), setup_i, solve_i = attempt(x_low, x_high, x_touch)
-            setup_s += setup_i
-            solve_s += solve_i
+            constraint = ViscousTorqueConstraint(dynamics, limit, x_low, x_high, x_touch, scheme)
+            last = _run(problem, constraint.toppra_constraint, scale, s, scheme)
+            setup_s += last.setup_s
+            solve_s += last.solve_s
+            sd = last.path_velocity
             if sd is None or np.any(~np.isfinite(sd)):
                 history.append({"iteration": iteration, "band": width, "status": "infeasible"})
                 if width >= 8.0:
@@ -333,22 +603,12 @@ class ToppraViscousMethod:
                 break
             if not on_edge:
                 width = max(width / 2.0, 1e-6)
-        details = {"discretization": scheme_name, "iterations": len(history), "history": history}
-        if instance is None or sd is None or np.any(~np.isfinite(sd)):
-            code = instance.problem_data.return_code if instance is not None else None
-            message = f"toppra-viscous: no feasible profile within the bands ({code.value if code else 'no run'})"
-            return Solution(Status.INFEASIBLE if code is not None else Status.FAILED, message,
-                            setup_s=setup_s, solve_s=solve_s, details=details)
-        solution = _solution_from(instance, sd, gridpoints, setup_s, solve_s, details)
-        if solution.status is Status.OK and history[-1].get("change", np.inf) > tolerance:
-            return Solution(Status.FAILED, f"not converged after {len(history)} iterations "
-                            f"(last change {history[-1].get('change', np.nan):.3g})", solution.profile,
-                            setup_s, solve_s, details)
-        return solution
+        return dataclasses.replace(last, setup_s=setup_s, solve_s=solve_s, details={"history": history})
 
     @staticmethod
-    def _initial_guess(problem: PathProblem, dynamics, gridpoints, scheme) -> np.ndarray:
-        """x = ṡ² of toppra without the viscous term (a starting point, not an answer)."""
+    def _initial_guess(problem: PathProblem, dynamics: PathDynamics, scale: PathScale, s: np.ndarray,
+                       scheme) -> Attempt:
+        """toppra without the viscous term: its x = σ̇² is a starting point, not an answer."""
         ta = _toppra()
         limit = problem.torque_limit
 
@@ -372,7 +632,4 @@ class ToppraViscousMethod:
             def get_dof(inner):
                 return dynamics.inertia.shape[1]
 
-        (instance, sd), _, _ = _run(problem, _Dry(), gridpoints, scheme)
-        if sd is None or np.any(~np.isfinite(sd)):
-            return np.ones(gridpoints.size)
-        return np.maximum(np.asarray(sd, dtype=float) ** 2, 1e-8)
+        return _run(problem, _Dry(), scale, s, scheme)

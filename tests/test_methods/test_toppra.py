@@ -77,10 +77,3 @@ def test_coulomb_friction_goes_through_fs_coef():
     relative, _ = gap("toppra", prob, 1000, reference)
     assert 0.0 <= relative <= 2e-4
 
-
-def test_a_solution_on_the_speed_cap_is_not_called_optimal():
-    prob = problem("point_mass", [[-0.5], [0.5]], torque_limit=[1e6])
-    solution = get_method("toppra").solve(prob, MethodOptions(grid=100))
-    assert solution.status is Status.FAILED
-    assert "cap" in solution.message and "MAXSD" in solution.message
-    assert verify(prob, solution).success  # feasible, only not optimal
