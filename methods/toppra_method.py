@@ -324,7 +324,9 @@ def _next_scale(attempt: Attempt, problem: PathProblem, s: np.ndarray) -> tuple[
     return PathScale(length), why, spent
 
 
-def _scaled_solve(attempt_at: Callable[[PathScale], Attempt], problem: PathProblem, s: np.ndarray) -> tuple[Attempt, list, float, float]:
+def _scaled_solve(
+    attempt_at: Callable[[PathScale], Attempt], problem: PathProblem, s: np.ndarray
+) -> tuple[Attempt, list, float, float]:
     """Solve at L = 1, then rescale while the answer is on the box or below the floor.
 
     Returns the attempt to report (the last with an accepted profile, else the last one), the

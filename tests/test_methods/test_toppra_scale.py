@@ -97,7 +97,8 @@ def test_the_answer_does_not_depend_on_the_problem_units(method):
     # (M q̈ + K q̇, no gravity): the optimum is T/k, and ṡ grows by k — across toppra's box.
     def problem(k):
         return gantry_problem([[0.0, -0.25, 0.0], [0.0, 0.25, 0.25]],
-                              torque_limit=[20.0 * k**2] * 3, viscous_friction=[0.0 if method == "toppra" else 3.0 * k] * 3)
+                              torque_limit=[20.0 * k**2] * 3,
+                              viscous_friction=[0.0 if method == "toppra" else 3.0 * k] * 3)
 
     base = solve(method, problem(1.0), 200)[1].duration
     for k in (2.0**-6, 2.0**14):
