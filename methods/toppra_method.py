@@ -42,15 +42,18 @@ We do the same, from the problem: toppra's parameter is σ = L·s with L a power
 q(σ/L), dq/dσ = q'/L, d²q/dσ² = q''/L² and the gridpoints L·s_i are exact in floating point,
 and the profile maps back exactly, ṡ = σ̇ / L. The first solve uses L = 1. Its answer, in
 toppra's own parameter, is accepted when no variable sits on the box and its peak x is at least
-:func:`speed_floor` = N·TINY / 1e-4 (toppra's round-off at most 1e-4 of the duration — the
-measured cost is about 0.14 of that). Otherwise L is chosen so the peak x lands at the
+:func:`speed_floor` = N·TINY / 1e-4 (toppra's round-off at most 1e-4 of the duration — measured
+on a point mass at N = 1000, about 0.14 of that). Otherwise L is chosen so the peak x lands at the
 geometric mean of that floor and X (u must stay as far below U, as u scales with L and x with
 L²) — from the measured peak, or, when the solve gave no profile, from an estimate of the path
 speed (:func:`path_speed_estimate`) — and toppra solves again, at most
-``MAX_SCALE_ATTEMPTS`` times in all. Where L = 1 is accepted (every problem of the default
-suite) the answer is bit for bit the unscaled one. An answer still on the box is reported as
-``failed`` with the bound named, never as an optimum. ``details["path_scale"]`` holds L and
-``details["scale_attempts"]`` every attempt.
+``MAX_SCALE_ATTEMPTS`` times in all. toppra does not solve every problem at every scale (on a
+torque-limited path through a turn, where the moving joint reverses, it finds the scaled problem
+"not controllable" beyond some L), so a scale it cannot solve is followed by the one halfway
+back, in log L, to the last solved scale; the answer is the last solved one. Where L = 1 is
+accepted (every problem of the default suite) the answer is bit for bit the unscaled one. An
+answer still on the box is reported as ``failed`` with the bound named, never as an optimum.
+``details["path_scale"]`` holds L and ``details["scale_attempts"]`` every attempt.
 
 The returned profile is toppra's own gridpoint profile (ṡ at the gridpoints), not a spline
 fitted through it, so the verifier judges the method itself.
