@@ -7,14 +7,13 @@ import json
 import math
 import sys
 import time
-import traceback
 from typing import Sequence
 
+from toppbench.api import DEFAULT_GRID, declared_velocity_note, solve, velocity_limit_note
+from toppbench.plugins import import_plugin
 from toppbench.problem_file import ProblemError, load_problem
-from toppbench.trajectory import write_trajectory_csv
-from toppbench.verify import DEFAULT_TOLERANCES, Tolerances, verify
-from toppbench.methods.base import MethodOptions, get_method, method_names
-from toppbench.methods.solution import Solution, Status
+from toppbench.verify import DEFAULT_TOLERANCES, Tolerances
+from toppbench.methods.base import get_method, method_names
 
 EXIT_OK, EXIT_NOT_ACCEPTED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -23,19 +22,15 @@ class InputError(Exception):
     """A user mistake on the command line: reported in one line, exit code 2."""
 
 
-def _json_number(value: float | None) -> float | None:
-    return None if value is None or not math.isfinite(value) else float(value)
-
-
-def solve_and_verify(problem, method_name: str, grid: int | None, verbose: bool, tolerances: Tolerances):
-    """Solve with the named method, turning a crash into an ``error`` solution, then verify."""
-    method = get_method(method_name)
-    try:
-        solution = method.solve(problem, MethodOptions(grid=grid, verbose=verbose))
-    except Exception as error:  # a crashing method costs its own answer, not the command
-        last = traceback.extract_tb(error.__traceback__)[-1]
-        solution = Solution(Status.ERROR, f"{type(error).__name__}: {error} ({last.filename}:{last.lineno})")
-    return solution, verify(problem, solution, tolerances)
+def import_plugins(specs: Sequence[str]) -> None:
+    """Import every ``--plugin`` (module name or .py file) so its methods are registered."""
+    for spec in specs:
+        try:
+            import_plugin(spec)
+        except ImportError as error:
+            raise InputError(f"--plugin: {error}") from None
+        except Exception as error:  # the plugin's own code failed while importing
+            raise InputError(f"--plugin: importing {spec!r} raised {type(error).__name__}: {error}") from None
 
 
 def _positive_float(text: str) -> float:
@@ -68,37 +63,30 @@ _positive_int = _integer_at_least(1)
 
 
 def command_solve(args: argparse.Namespace) -> int:
+    import_plugins(args.plugin)
     if args.method not in method_names():
         raise InputError(f"--method: unknown method {args.method!r} (valid methods: {', '.join(method_names())})")
     problem = load_problem(args.file)
     tolerances = Tolerances(torque_violation=args.tolerance, boundary_speed=DEFAULT_TOLERANCES.boundary_speed)
-    solution, verdict = solve_and_verify(problem, args.method, args.grid, args.verbose, tolerances)
-    method = get_method(args.method)
-    record = {
-        "problem": problem.name,
-        "method": args.method,
-        "grid": args.grid if method.uses_grid else None,
-        "status": solution.status.value,
-        "verified": verdict.success,
-        "duration": _json_number(verdict.duration),
-        "max_torque_violation": _json_number(verdict.max_torque_violation),
-        "boundary_error": _json_number(verdict.boundary_error),
-        "setup_s": solution.setup_s,
-        "solve_s": solution.solve_s,
-        "message": solution.message,
-        "verifier": verdict.reason,
-    }
-    if args.out and solution.profile is not None:
-        try:
-            record["trajectory_rows"] = write_trajectory_csv(problem, solution.profile, args.out, dt=args.dt)
-        except ValueError as error:
-            record["verifier"] = f"{record['verifier']}; trajectory not written: {error}".lstrip("; ")
+    result = solve(problem, args.method, args.grid, tolerances=tolerances, verbose=args.verbose)
+    record = result.record()
+    trajectory = result.trajectory
+    if args.out and trajectory is not None:
+        record["trajectory_rows"] = trajectory.to_csv(args.out, dt=args.dt)
+    elif args.out and result.solution.profile is not None:
+        record["verifier"] = f"{record['verifier']}; trajectory not written: the profile has no time law".lstrip("; ")
+    note = velocity_limit_note(result, args.tolerance)
+    if note:
+        print(f"toppbench: {note}", file=sys.stderr)
     print(json.dumps(record))
-    return EXIT_OK if verdict.success else EXIT_NOT_ACCEPTED
+    return EXIT_OK if result.verified else EXIT_NOT_ACCEPTED
 
 
 def command_check(args: argparse.Namespace) -> int:
     problem = load_problem(args.file)
+    note = declared_velocity_note(problem)
+    if note:
+        print(f"toppbench: {note}", file=sys.stderr)
     static = problem.static_check()
     record = {
         "problem": problem.name,
@@ -139,15 +127,9 @@ def _suite(args: argparse.Namespace):
 
 
 def command_run(args: argparse.Namespace) -> int:
-    import importlib
-
     from toppbench.runner import run_suite
 
-    for module in args.plugin:  # extra methods must be registered before the suite names them
-        try:
-            importlib.import_module(module)
-        except ImportError as error:
-            raise InputError(f"--plugin: cannot import {module!r}: {error}") from None
+    import_plugins(args.plugin)  # extra methods must be registered before the suite names them
     suite = _suite(args)
     if args.only_method is not None and args.only_method not in {m.name for m in suite.methods}:
         raise InputError(f"--only-method: {args.only_method!r} is not in suite {suite.name} "
@@ -236,6 +218,18 @@ def command_guard(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: the version line, computed only when asked (it may call git)."""
+
+    def __init__(self, option_strings, dest, **kwargs) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        from toppbench.run_identity import version_line
+
+        parser.exit(EXIT_OK, version_line() + "\n")
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit code 2
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
@@ -243,17 +237,21 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="toppbench", description="Time-optimal path parameterization benchmark")
+    parser.add_argument("--version", action=_VersionAction, help="print toppbench's version (and git commit) and exit")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     solve = commands.add_parser("solve", help="solve one problem file with one method and verify the answer")
     solve.add_argument("file", help="problem file (TOML)")
     solve.add_argument("--method", required=True, help="method name (see 'toppbench list methods')")
-    solve.add_argument("--grid", type=_grid, default=100, help="grid intervals for grid methods (default 100)")
+    solve.add_argument("--grid", type=_grid, default=DEFAULT_GRID,
+                       help=f"grid intervals for grid methods (default {DEFAULT_GRID})")
     solve.add_argument("--out", help="write the trajectory to this CSV file")
     solve.add_argument("--dt", type=_positive_float, default=1e-3, help="CSV time step in seconds (default 0.001)")
     solve.add_argument("--tolerance", type=_positive_float, default=DEFAULT_TOLERANCES.torque_violation,
                        help="accepted relative torque violation (default 1e-3)")
     solve.add_argument("--verbose", action="store_true", help="let the solver print its log")
+    solve.add_argument("--plugin", action="append", default=[],
+                       help="import this module (name on PYTHONPATH, or a .py file) first: its methods become --method choices")
     solve.set_defaults(handler=command_solve)
 
     check = commands.add_parser("check", help="validate a problem file and check static feasibility")
@@ -271,7 +269,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--rerun", action="store_true", help="solve cases again that already have a row")
     run.add_argument("--only-method", help="only this method")
     run.add_argument("--only-problem", help="only this problem")
-    run.add_argument("--plugin", action="append", default=[], help="import this module in the workers (extra methods)")
+    run.add_argument("--plugin", action="append", default=[],
+                     help="import this module (name on PYTHONPATH, or a .py file) in the workers (extra methods)")
     run.add_argument("--no-references", action="store_true", help="do not compute missing reference optima first")
     run.add_argument("--executor", choices=("local", "dask"), default="local",
                      help="local process pool (default) or Dask (pip install 'toppbench[dask]')")

@@ -42,6 +42,12 @@ def _fmt(value: float, digits: int = 3) -> str:
     return f"{value:.{digits}g}"
 
 
+def _commit_note(git: dict | None) -> str:
+    if not git:
+        return ""
+    return f"; toppbench git {git['commit'][:12]}{' (modified)' if git.get('dirty') else ''}"
+
+
 def with_references(rows: pd.DataFrame, references: ReferenceTable) -> pd.DataFrame:
     """Fill reference_duration and gap from the reference table (confirmed references only)."""
     rows = rows.copy()
@@ -128,7 +134,8 @@ def write_report(suite: Suite, results: FilePath | str | None = None) -> FilePat
         "",
         f"- Date: {machine.get('date', '?')}; machine: {machine.get('cpu', '?')}, {machine.get('cores', '?')} cores;"
         f" Python {machine.get('python', '?')}; {machine.get('platform', '?')}",
-        "- Packages: " + ", ".join(f"{k} {v}" for k, v in sorted(machine.get("packages", {}).items())),
+        "- Packages: " + ", ".join(f"{k} {v}" for k, v in sorted(machine.get("packages", {}).items()))
+        + _commit_note(run.get("toppbench", {}).get("git")),
         f"- Suite file: `{FilePath(suite.file).name}`: {len(suite.problems)} problems, methods "
         + ", ".join(_label(m.name, "/".join(str(g) for g in m.grids if g)) for m in suite.methods)
         + f"; {run.get('jobs', '?')} worker processes, one BLAS thread each; timeout {suite.timeout:g} s per case.",

@@ -6,16 +6,14 @@
   ``os._exit``, OOM kill), becomes one ``timeout``/``error`` row; the worker is replaced and
   the run goes on.
 * Every finished row is appended and flushed at once; a run started again skips the cases
-  already in the results file (``--rerun`` solves them again and replaces their rows).
+  already in the results file (``--rerun`` solves them again and replaces their rows), if
+  they were measured on this machine and environment (:mod:`toppbench.run_identity`).
 """
 
 from __future__ import annotations
 
-import importlib
-import json
 import multiprocessing
 import os
-import platform
 import sys
 import time
 from collections import deque
@@ -25,8 +23,10 @@ from pathlib import Path as FilePath
 from typing import Any, Callable, Sequence
 
 from toppbench.case import failure_row, solve_case, task_of
+from toppbench.plugins import import_plugin
 from toppbench.results import ResultsFile
-from toppbench.suite import Suite
+from toppbench.run_identity import claim_results_folder, portable_suite_file, run_record
+from toppbench.suite import SUITES_DIR, Suite
 from toppbench.methods.solution import Status
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS",
@@ -48,7 +48,7 @@ def prepare_worker(plugins: Sequence[str] = ()) -> None:
     import toppbench.methods  # noqa: F401  (registers the built-in methods)
 
     for module in plugins:
-        importlib.import_module(module)
+        import_plugin(module)
     try:
         import casadi  # noqa: F401
         import toppra  # noqa: F401
@@ -215,35 +215,6 @@ def run_tasks(
             worker.stop(kill=worker.task is not None)
 
 
-def machine_info() -> dict[str, Any]:
-    """Machine and package versions, recorded once per run."""
-    from importlib import metadata
-
-    packages = {}
-    for name in ("numpy", "scipy", "pin", "casadi", "toppra", "pandas", "matplotlib", "example-robot-data-loaders"):
-        try:
-            packages[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            packages[name] = None
-    cpu = platform.processor() or ""
-    try:
-        with open("/proc/cpuinfo") as handle:
-            for line in handle:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return {
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "packages": packages,
-        "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-    }
-
-
 def results_dir(suite: Suite, root: FilePath | str | None = None) -> FilePath:
     return FilePath(root if root is not None else RESULTS_ROOT) / suite.name
 
@@ -267,6 +238,8 @@ def run_suite(
 
     directory = results_dir(suite, results)
     directory.mkdir(parents=True, exist_ok=True)
+    # Resume only rows of this machine and environment; others are moved aside (run_identity).
+    claim_results_folder(directory, run_record(suite.name, portable_suite_file(suite.file, SUITES_DIR), jobs, executor))
     references = ReferenceTable(directory / "reference.csv")
     limit = suite.timeout if timeout is None else timeout
     if compute_references:
@@ -290,8 +263,6 @@ def run_suite(
     if rerun:
         store_file.drop(case.key for case in cases)
     todo = [case for case in cases if not store_file.has(case.key)]
-    (directory / "run.json").write_text(json.dumps({"suite": suite.name, "suite_file": suite.file, "jobs": jobs,
-                                                    "executor": executor, "machine": machine_info()}, indent=2))
     bar = Progress(len(todo)) if progress else None
     tasks = [task_of(case, references.duration(case.problem.name)) for case in todo]
 
