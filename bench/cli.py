@@ -300,7 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--out", help="suite file to write (default: results/sweeps/<name>.toml)")
     sweep.set_defaults(handler=command_sweep)
 
-    guard_command = commands.add_parser("guard", help="run the guard suite against tests/guard_thresholds.toml")
+    guard_command = commands.add_parser("guard", help="run the guard suite against its committed limits (bench/suites/guard/thresholds.toml)")
     guard_command.add_argument("--update", action="store_true", help="rewrite the limits from this run and print the changes")
     guard_command.add_argument("--results", default="results", help="results root directory (default: results)")
     guard_command.add_argument("--jobs", type=_positive_int, default=2)

@@ -1,6 +1,7 @@
 """The regression guard: the ``guard`` suite's results against committed per-case limits.
 
-Limits live in ``tests/guard_thresholds.toml`` and are WRITTEN by ``toppbench guard --update``
+Limits live in ``bench/suites/guard/thresholds.toml`` (package data, next to the guard's
+reference optima ``reference.csv``) and are WRITTEN by ``toppbench guard --update``
 from a measured run, with the headroom below; never by hand. A case fails the guard when its
 status or verdict changes, when its |gap| to the reference exceeds its limit, or when its
 verified torque violation does.
@@ -20,15 +21,17 @@ from toppbench.reference import ReferenceTable
 from toppbench.report import markdown_table, with_references
 from toppbench.results import load_rows
 from toppbench.runner import run_suite
-from toppbench.suite import load_suite
+from toppbench.suite import SUITES_DIR, load_suite
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-THRESHOLDS = FilePath(__file__).resolve().parents[1] / "tests" / "guard_thresholds.toml"
-REFERENCES = FilePath(__file__).resolve().parents[1] / "results" / "guard" / "reference.csv"
+# Package data, so an installed toppbench carries them; in a checkout they are bench/suites/guard/.
+GUARD_DIR = SUITES_DIR / "guard"
+THRESHOLDS = GUARD_DIR / "thresholds.toml"
+REFERENCES = GUARD_DIR / "reference.csv"
 GAP_HEADROOM = (0.25, 2e-6)  # limit = |gap| (1 + 0.25) + 2e-6
 VIOLATION_HEADROOM = (0.5, 1e-6)  # limit = violation (1 + 0.5) + 1e-6
 
