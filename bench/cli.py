@@ -227,7 +227,8 @@ class _VersionAction(argparse.Action):
     def __call__(self, parser, namespace, values, option_string=None) -> None:
         from toppbench.run_identity import version_line
 
-        parser.exit(EXIT_OK, version_line() + "\n")
+        print(version_line())
+        parser.exit(EXIT_OK)
 
 
 class _Parser(argparse.ArgumentParser):
