@@ -263,6 +263,9 @@ def run_suite(
     if rerun:
         store_file.drop(case.key for case in cases)
     todo = [case for case in cases if not store_file.has(case.key)]
+    if progress:
+        sys.stderr.write(f"toppbench: solving {len(todo)} of {len(cases)} cases on this machine"
+                         f" ({len(cases) - len(todo)} already measured here by an earlier run)\n")
     bar = Progress(len(todo)) if progress else None
     tasks = [task_of(case, references.duration(case.problem.name)) for case in todo]
 

@@ -1,0 +1,130 @@
+"""The wheel: built without warnings, installed into a fresh venv, it runs from outside the repository.
+
+The fresh venv gets the wheel alone (``--no-deps``, no index); its dependencies come from this
+interpreter's site-packages through a ``.pth`` file, so the test needs no network and no
+download, while toppbench itself can only come from the wheel.
+"""
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from readme import readme_block
+
+pytestmark = pytest.mark.slow
+
+REPO = Path(__file__).resolve().parents[1]
+SOURCE_IGNORE = shutil.ignore_patterns(".git", ".venv", "results", "build", "dist", "*.egg-info", "__pycache__",
+                                       ".pytest_cache", ".benchmarks", "out")
+
+
+def _run(command, cwd, env=None, timeout=300):
+    done = subprocess.run(command, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    assert done.returncode == 0, f"{command} exit {done.returncode}\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
+    return done
+
+
+def _setuptools_is_recent() -> bool:
+    try:
+        import setuptools
+    except ImportError:
+        return False
+    return int(setuptools.__version__.split(".")[0]) >= 77
+
+
+def _dependency_dirs() -> list[str]:
+    """This interpreter's site-packages folders (where numpy, pinocchio, ... live)."""
+    dirs = [p for p in sys.path if p.rstrip("/").endswith("site-packages") and Path(p).is_dir()]
+    return list(dict.fromkeys(dirs))
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    root = tmp_path_factory.mktemp("wheel")
+    source = root / "source"
+    shutil.copytree(REPO, source, ignore=SOURCE_IGNORE)
+    # Build as a user would, with verbose backend output to look for warnings; byte-compiling
+    # is left on (PYTHONDONTWRITEBYTECODE makes setuptools log that it skips it).
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    isolation = ["--no-build-isolation"] if _setuptools_is_recent() else []  # offline when setuptools >= 77 is here
+    build = _run([sys.executable, "-m", "pip", "wheel", "-v", "--no-deps", *isolation, "-w", str(root / "dist"), "."],
+                 cwd=source, env=env)
+    wheels = list((root / "dist").glob("toppbench-*.whl"))
+    assert len(wheels) == 1
+    venv = root / "venv"
+    _run([sys.executable, "-m", "venv", str(venv)], cwd=root)
+    python = venv / "bin" / "python"
+    site = Path(_run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], cwd=root)
+                .stdout.strip())
+    before = {p.name for p in site.iterdir()}
+    _run([str(python), "-m", "pip", "install", "--no-deps", "--no-index", str(wheels[0])], cwd=root)
+    after = {p.name for p in site.iterdir()}
+    (site / "zz_toppbench_test_dependencies.pth").write_text("\n".join(_dependency_dirs()) + "\n")
+    outside = root / "outside"
+    outside.mkdir()
+    clean_env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    return {"root": root, "venv": venv, "python": python, "site": site, "new": after - before, "build": build,
+            "outside": outside, "env": clean_env}
+
+
+def test_the_build_backend_prints_no_warning(installed):
+    output = installed["build"].stdout + installed["build"].stderr
+    warnings = [line for line in output.splitlines() if re.search(r"warn", line, re.I)]
+    assert not warnings, "\n".join(warnings)
+
+
+def test_only_toppbench_lands_in_site_packages(installed):
+    assert installed["new"] == {"toppbench", f"toppbench-{_version(installed)}.dist-info"}
+    shown = _run([str(installed["python"]), "-m", "pip", "show", "-f", "toppbench"], cwd=installed["outside"],
+                 env=installed["env"]).stdout
+    assert f"Location: {installed['site']}" in shown
+    files = [line.strip() for line in shown.split("Files:", 1)[1].splitlines() if line.strip()]
+    tops = {f.split("/")[0] for f in files if not f.startswith("..")}  # "../../../bin/toppbench" is the script
+    assert tops == installed["new"]
+    for data in ("toppbench/suites/default.toml", "toppbench/suites/quick.toml", "toppbench/suites/guard.toml",
+                 "toppbench/suites/guard/thresholds.toml", "toppbench/suites/guard/reference.csv",
+                 "toppbench/problems/two_link.urdf", "toppbench/problems/planar_2r_mvc.toml"):
+        assert data in files, data
+
+
+def _version(installed):
+    return _run([str(installed["python"]), "-c", "import importlib.metadata as m; print(m.version('toppbench'))"],
+                cwd=installed["outside"], env=installed["env"]).stdout.strip()
+
+
+def test_the_installed_package_runs_a_built_in_case_from_outside_the_repository(installed, tmp_path):
+    toppbench = str(installed["venv"] / "bin" / "toppbench")
+    env = {**installed["env"], "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    where = _run([str(installed["python"]), "-c", "import toppbench; print(toppbench.__file__)"],
+                 cwd=installed["outside"], env=env).stdout.strip()
+    assert Path(where).is_relative_to(installed["site"])
+    version = _run([toppbench, "--version"], cwd=installed["outside"], env=env).stdout.strip()
+    assert version == f"toppbench {_version(installed)}"  # an installed copy has no git commit
+    results = tmp_path / "results"
+    # A quick-suite case, and a default-suite case from a problem file with a URDF (package data).
+    for suite, problem, method in (("quick", "pendulum_swing", "switching"),
+                                   ("default", "two_link_urdf", "switching-robust")):
+        _run([toppbench, "run", "--suite", suite, "--only-problem", problem, "--only-method", method,
+              "--results", str(results), "--jobs", "1", "--no-references"], cwd=installed["outside"], env=env)
+        rows = (results / suite / "results.csv").read_text().splitlines()
+        assert len(rows) == 2 and ",ok,True," in rows[1], rows
+        run = json.loads((results / suite / "run.json").read_text())
+        assert run["suite_file"] == f"suites/{suite}.toml" and run["toppbench"]["git"] is None
+        assert run["machine"]["packages"]["toppbench"] == _version(installed)
+    guard = ("from toppbench import guard; limits = guard.read_limits(); "
+             "assert limits and guard.REFERENCES.is_file(); print(len(limits))")
+    assert int(_run([str(installed["python"]), "-c", guard], cwd=installed["outside"], env=env).stdout) > 0
+
+
+def test_the_readme_api_example_runs_on_the_installed_package(installed):
+    script = installed["outside"] / "api_example.py"
+    script.write_text(readme_block("api"))
+    done = _run([str(installed["python"]), str(script)], cwd=installed["outside"], env=installed["env"])
+    assert done.stdout.startswith("ok True ")
+    assert (installed["outside"] / "ur5_line.csv").is_file()
