@@ -15,7 +15,6 @@ A result counts only when :attr:`Result.verified` is true: the independent verif
 from __future__ import annotations
 
 import math
-import traceback
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path as FilePath
@@ -25,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from toppbench import problem_file
+from toppbench.failures import crash_solution
 from toppbench.trajectory import trajectory_frame
 from toppbench.verify import DEFAULT_TOLERANCES, JointTrajectory, Tolerances, Verification, joint_trajectory, sample_count, verify
 from toppbench.methods.base import MethodOptions, get_method, method_names
@@ -274,8 +274,7 @@ def solve(problem: PathProblem, method: str = "switching-robust", grid: int | No
     try:
         solution = solver.solve(problem, MethodOptions(grid=used_grid, verbose=verbose, extra=dict(options or {})))
     except Exception as error:  # a crashing method costs its own answer, not the caller's program
-        last = traceback.extract_tb(error.__traceback__)[-1]
-        solution = Solution(Status.ERROR, f"{type(error).__name__}: {error} ({last.filename}:{last.lineno})")
+        solution = crash_solution(error)
     return Result(problem, method, used_grid, solution, verify(problem, solution, tolerances))
 
 

@@ -7,14 +7,14 @@ mapping and is rebuilt (and cached) in the worker.
 from __future__ import annotations
 
 import math
-import traceback
 from typing import Any, Mapping
 
+from toppbench.failures import crash_solution
 from toppbench.problem_file import problem_from_mapping
 from toppbench.suite import Case, grid_label
 from toppbench.verify import DEFAULT_TOLERANCES, verify
 from toppbench.methods.base import MethodOptions, get_method
-from toppbench.methods.solution import Solution, Status
+from toppbench.methods.solution import Status
 
 _PROBLEMS: dict[tuple[str, str], Any] = {}
 
@@ -71,8 +71,7 @@ def solve_case(task: Mapping[str, Any]) -> dict[str, Any]:
     try:
         solution = method.solve(problem, options)
     except Exception as error:  # one row, not the run
-        frame = traceback.extract_tb(error.__traceback__)[-1]
-        solution = Solution(Status.ERROR, f"{type(error).__name__}: {error} ({frame.filename}:{frame.lineno})")
+        solution = crash_solution(error)
     verdict = verify(problem, solution, DEFAULT_TOLERANCES)
     reference = task.get("reference")
     duration = verdict.duration if solution.profile is not None else math.nan

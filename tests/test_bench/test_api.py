@@ -98,6 +98,8 @@ def test_a_crashing_method_is_an_error_result(pendulum):
     result = toppbench.solve(pendulum, "test-raise")
     assert result.status is toppbench.Status.ERROR and not result.verified and result.trajectory is None
     assert "RuntimeError: planted failure" in result.solution.message
+    # Where it was raised, without an absolute path (rows are committed): the test module's own name.
+    assert re.search(r"\(toy_methods\.py:\d+\)$", result.solution.message), result.solution.message
 
 
 def _write_plugin(tmp_path):
