@@ -7,10 +7,11 @@ import json
 import math
 import sys
 import time
+from pathlib import Path
 from typing import Sequence
 
 from toppbench.api import DEFAULT_GRID, declared_velocity_note, solve, velocity_limit_note
-from toppbench.plugins import import_plugin
+from toppbench.plugins import import_plugin, is_file_spec
 from toppbench.problem_file import ProblemError, load_problem
 from toppbench.verify import DEFAULT_TOLERANCES, Tolerances
 from toppbench.methods.base import get_method, method_names
@@ -22,8 +23,12 @@ class InputError(Exception):
     """A user mistake on the command line: reported in one line, exit code 2."""
 
 
-def import_plugins(specs: Sequence[str]) -> None:
-    """Import every ``--plugin`` (module name or .py file) so its methods are registered."""
+def import_plugins(specs: Sequence[str]) -> list[str]:
+    """Import every ``--plugin`` (module name or .py file) so its methods are registered.
+
+    Returns the plugins as worker processes should import them: files as absolute paths, so a
+    worker started in another directory finds them too.
+    """
     for spec in specs:
         try:
             import_plugin(spec)
@@ -31,6 +36,7 @@ def import_plugins(specs: Sequence[str]) -> None:
             raise InputError(f"--plugin: {error}") from None
         except Exception as error:  # the plugin's own code failed while importing
             raise InputError(f"--plugin: importing {spec!r} raised {type(error).__name__}: {error}") from None
+    return [str(Path(spec).resolve()) if is_file_spec(spec) else spec for spec in specs]
 
 
 def _positive_float(text: str) -> float:
@@ -129,7 +135,7 @@ def _suite(args: argparse.Namespace):
 def command_run(args: argparse.Namespace) -> int:
     from toppbench.runner import run_suite
 
-    import_plugins(args.plugin)  # extra methods must be registered before the suite names them
+    plugins = import_plugins(args.plugin)  # extra methods must be registered before the suite names them
     suite = _suite(args)
     if args.only_method is not None and args.only_method not in {m.name for m in suite.methods}:
         raise InputError(f"--only-method: {args.only_method!r} is not in suite {suite.name} "
@@ -147,7 +153,7 @@ def command_run(args: argparse.Namespace) -> int:
         except DaskMissing as error:
             raise InputError(str(error)) from None
     file = run_suite(suite, args.results, jobs=args.jobs, rerun=args.rerun, only_method=args.only_method,
-                     only_problem=args.only_problem, timeout=args.timeout, plugins=args.plugin,
+                     only_problem=args.only_problem, timeout=args.timeout, plugins=plugins,
                      compute_references=not args.no_references, executor=args.executor, scheduler=args.scheduler)
     print(f"results: {file} ({time.monotonic() - start:.1f} s wall)")
     return EXIT_OK

@@ -13,8 +13,6 @@ from toppbench.api import declared_velocity_note, velocity_limit_note
 from toppbench.cli import main
 from toppbench.plugins import import_plugin
 from toppbench.results import COLUMNS
-from toppbench.runner import run_suite
-from toppbench.suite import load_suite
 from readme import README, readme_block
 from suite_files import write_suite
 
@@ -124,9 +122,17 @@ def test_readme_plugin_as_a_module_name_and_in_the_runner(tmp_path, monkeypatch)
     monkeypatch.delitem(sys.modules, "my_methods", raising=False)  # an earlier test imported its own copy
     module = import_plugin("my_methods")
     assert "toppra-slowed" in toppbench.method_names() and module.__file__ == str(file)
-    suite = load_suite(str(write_suite(tmp_path, ['name = "toppra-slowed"\ngrids = [50]'], problems=1)))
-    rows = pd.read_csv(run_suite(suite, tmp_path / "results", jobs=1, plugins=[str(file)], progress=False,
-                                 compute_references=False))
+    assert import_plugin(str(file)) is module  # the same file by path is not imported twice
+
+
+def test_run_plugin_by_relative_file_path(tmp_path, monkeypatch, capsys):
+    _write_plugin(tmp_path)
+    suite = write_suite(tmp_path, ['name = "toppra-slowed"\ngrids = [50]'], problems=1)
+    monkeypatch.chdir(tmp_path)
+    code, stdout, _ = run(capsys, "run", "--suite", str(suite), "--plugin", "my_methods.py", "--results", "results",
+                          "--jobs", "1", "--no-references")
+    assert code == 0 and stdout.startswith("results: ")
+    rows = pd.read_csv(tmp_path / "results" / "mini" / "results.csv")
     assert list(rows["method"]) == ["toppra-slowed"] and bool(rows["verified"].iloc[0])
 
 
