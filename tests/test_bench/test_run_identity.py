@@ -6,7 +6,6 @@ import re
 from pathlib import Path
 
 import pandas as pd
-import pytest
 
 from toppbench import run_identity
 from toppbench.cli import main
