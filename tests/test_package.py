@@ -107,19 +107,20 @@ def test_the_installed_package_runs_a_built_in_case_from_outside_the_repository(
     version = _run([toppbench, "--version"], cwd=installed["outside"], env=env).stdout.strip()
     assert version == f"toppbench {_version(installed)}"  # an installed copy has no git commit
     results = tmp_path / "results"
-    # A quick-suite case, and a default-suite case from a problem file with a URDF (package data).
-    for suite, problem, method in (("quick", "pendulum_swing", "switching"),
-                                   ("default", "two_link_urdf", "switching-robust")):
-        _run([toppbench, "run", "--suite", suite, "--only-problem", problem, "--only-method", method,
-              "--results", str(results), "--jobs", "1", "--no-references"], cwd=installed["outside"], env=env)
-        rows = (results / suite / "results.csv").read_text().splitlines()
-        assert len(rows) == 2 and ",ok,True," in rows[1], rows
-        run = json.loads((results / suite / "run.json").read_text())
-        assert run["suite_file"] == f"suites/{suite}.toml" and run["toppbench"]["git"] is None
-        assert run["machine"]["packages"]["toppbench"] == _version(installed)
-    guard = ("from toppbench import guard; limits = guard.read_limits(); "
-             "assert limits and guard.REFERENCES.is_file(); print(len(limits))")
-    assert int(_run([str(installed["python"]), "-c", guard], cwd=installed["outside"], env=env).stdout) > 0
+    # A default-suite case from a problem file with a URDF: both are package data.
+    _run([toppbench, "run", "--suite", "default", "--only-problem", "two_link_urdf", "--only-method", "switching-robust",
+          "--results", str(results), "--jobs", "1", "--no-references"], cwd=installed["outside"], env=env)
+    rows = (results / "default" / "results.csv").read_text().splitlines()
+    assert len(rows) == 2 and ",ok,True," in rows[1], rows
+    run = json.loads((results / "default" / "run.json").read_text())
+    assert run["suite_file"] == "suites/default.toml" and run["toppbench"]["git"] is None
+    assert run["machine"]["packages"]["toppbench"] == _version(installed)
+    # Every built-in suite loads (its problems validated), and the guard finds its limits and references.
+    data = ("from toppbench import guard; from toppbench.suite import SUITES_DIR, load_suite; "
+            "suites = sorted(p.stem for p in SUITES_DIR.glob('*.toml')); [load_suite(name) for name in suites]; "
+            "assert guard.read_limits() and guard.REFERENCES.is_file(); print(' '.join(suites))")
+    assert _run([str(installed["python"]), "-c", data], cwd=installed["outside"], env=env).stdout.split() == \
+        ["default", "guard", "quick"]
 
 
 def test_the_readme_api_example_runs_on_the_installed_package(installed):
