@@ -76,6 +76,12 @@ def _median(values: Iterable[float]) -> float:
     return float(np.median(values)) if values.size else math.nan
 
 
+def _commit_note(git: dict | None) -> str:
+    if not git:
+        return ""
+    return f"; toppbench git {git['commit'][:12]}{' (modified)' if git.get('dirty') else ''}"
+
+
 def with_references(rows: pd.DataFrame, references: ReferenceTable) -> pd.DataFrame:
     """Fill reference_duration, gap and feasible_gap from the reference table (confirmed only)."""
     rows = rows.copy()
@@ -412,7 +418,8 @@ def write_report(suite: Suite, results: FilePath | str | None = None) -> FilePat
         "",
         f"- Date: {machine.get('date', '?')}; machine: {machine.get('cpu', '?')}, {machine.get('cores', '?')} cores;"
         f" Python {machine.get('python', '?')}; {machine.get('platform', '?')}",
-        "- Packages: " + ", ".join(f"{k} {v}" for k, v in sorted(machine.get("packages", {}).items())),
+        "- Packages: " + ", ".join(f"{k} {v}" for k, v in sorted(machine.get("packages", {}).items()))
+        + _commit_note(run.get("toppbench", {}).get("git")),
         f"- Suite file: `{FilePath(suite.file).name}`: {len(suite.problems)} problems, methods "
         + ", ".join(method_label(m.name, "/".join(str(g) for g in m.grids if g)) for m in suite.methods)
         + f"; {run.get('jobs', '?')} worker processes, one BLAS thread each; timeout {suite.timeout:g} s per case.",
