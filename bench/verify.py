@@ -55,6 +55,8 @@ class Verification:
     """Like the torque violation, for |q̇_j| against the velocity limits (0 without limits)."""
     max_acceleration_violation: float = 0.0
     """Like the torque violation, for |q̈_j| against the acceleration limits (0 without limits)."""
+    samples_capped: bool = False
+    """The motion was too long for ``max_step``: judged on ``max_samples`` uniform samples (plus every knot)."""
 
 
 @dataclass(frozen=True)
@@ -85,13 +87,54 @@ def joint_trajectory(problem: PathProblem, law: TimeLaw, times: np.ndarray) -> J
     return JointTrajectory(np.asarray(times, dtype=float), s, sd, sdd, q, dq, ddq, tau)
 
 
-def sample_count(duration: float, min_samples: int = 4000, max_step: float = 1e-3) -> int:
-    """The finer of ``max_step`` seconds and ``min_samples`` samples."""
-    return max(min_samples, int(math.ceil(duration / max_step)) + 1)
+MAX_UNIFORM_SAMPLES = 1_000_000
+"""At most this many uniform samples in time (besides the profile's knots, which are always judged)."""
+
+CHUNK = 65_536
+"""Samples mapped to joint space at once: the verifier's memory does not grow with the sample count."""
+
+
+def sample_count(duration: float, min_samples: int = 4000, max_step: float = 1e-3,
+                 max_samples: int = MAX_UNIFORM_SAMPLES) -> int:
+    """The finer of ``max_step`` seconds and ``min_samples`` samples, but at most ``max_samples``."""
+    wanted = duration / max_step + 1
+    if not math.isfinite(wanted) or wanted > max_samples:
+        return max_samples
+    return min(max(min_samples, int(math.ceil(wanted))), max_samples)
 
 
 def _failure(reason: str, duration: float = math.nan) -> Verification:
     return Verification(False, reason, duration, math.nan, math.nan, False, 0)
+
+
+class _Measures:
+    """Largest relative violations and the first non-finite quantity, accumulated chunk by chunk."""
+
+    QUANTITIES = {"s": "s", "path_velocity": "ṡ", "path_acceleration": "s̈", "q": "q", "dq": "q̇", "ddq": "q̈",
+                  "tau": "torque"}
+
+    def __init__(self, problem: PathProblem) -> None:
+        robot = problem.robot
+        self.limits = {"torque": (problem.torque_limit, "tau"), "velocity": (robot.velocity_limit, "dq"),
+                       "acceleration": (robot.acceleration_limit, "ddq")}
+        self.violation = {label: 0.0 for label in self.limits}
+        self.non_finite = ""
+
+    def add(self, trajectory: JointTrajectory) -> None:
+        for name, label in self.QUANTITIES.items():
+            values = getattr(trajectory, name)
+            bad = ~np.isfinite(values)
+            if np.any(bad) and not self.non_finite:
+                i = int(np.argmax(bad.reshape(values.shape[0], -1).any(axis=1)))
+                self.non_finite = f"{label} is not finite at t={trajectory.t[i]:.6g} (s={trajectory.s[i]:.6g})"
+        for label, (limit, name) in self.limits.items():
+            if limit is not None:
+                values = getattr(trajectory, name)
+                relative = (np.abs(values) - limit) / limit
+                # A NaN must never read as "no violation" (max(0, nan) is 0): non-finite values
+                # are reported by name above, the finite ones still give the largest violation.
+                worst = float(np.max(np.where(np.isfinite(relative), relative, -np.inf)))
+                self.violation[label] = max(self.violation[label], worst)
 
 
 def verify(
@@ -100,8 +143,12 @@ def verify(
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     min_samples: int = 4000,
     max_step: float = 1e-3,
+    max_samples: int = MAX_UNIFORM_SAMPLES,
 ) -> Verification:
     """Measure a solution against the problem; ignore the method's own status.
+
+    Every measured quantity (duration, boundary error, violations, and s, ṡ, s̈, q, q̇, q̈, τ at
+    every sample) must be finite for success; a non-finite one is a failure naming it.
 
     Parameters
     ----------
@@ -111,14 +158,17 @@ def verify(
         A method's solution (its ``profile`` is judged) or a bare profile.
     tolerances
         Named acceptance thresholds.
-    min_samples, max_step
-        Sampling in time: the finer of ``max_step`` seconds and ``min_samples`` samples.
+    min_samples, max_step, max_samples
+        Sampling in time: the finer of ``max_step`` seconds and ``min_samples`` samples, at most
+        ``max_samples`` of them (``samples_capped`` says so), plus every knot of the profile;
+        ``samples`` counts both.
     """
     profile = solution.profile if isinstance(solution, Solution) else solution
     if profile is None:
         return _failure("no profile")
     try:
-        law = profile.time_law()
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow shows up as a non-finite s̈ below
+            law = profile.time_law()
     except ValueError as error:
         return _failure(f"no time law: {error}")
     duration = law.duration
@@ -133,17 +183,24 @@ def verify(
             abs(profile.path_velocity[-1] - problem.end_path_speed),
         )
     )
-    count = sample_count(duration, min_samples, max_step)
-    trajectory = joint_trajectory(problem, law, law.uniform_times(count=count))
-    def relative_violation(values: np.ndarray, limit: np.ndarray | None) -> float:
-        if limit is None:
-            return 0.0
-        return float(max(0.0, np.max((np.abs(values) - limit) / limit)))
-
-    violation = relative_violation(trajectory.tau, problem.torque_limit)
-    velocity_violation = relative_violation(trajectory.dq, problem.robot.velocity_limit)
-    acceleration_violation = relative_violation(trajectory.ddq, problem.robot.acceleration_limit)
+    count = sample_count(duration, min_samples, max_step, max_samples)
+    capped = count < duration / max_step + 1
+    measures = _Measures(problem)
+    # Every knot too: an interval shorter than the uniform step (a spike of s̈) is judged at its start.
+    times = (law.uniform_times(count=count), law.knot_times)
+    count += int(law.knot_times.size)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported as a non-finite quantity
+        for block in times:
+            for first in range(0, block.size, CHUNK):
+                measures.add(joint_trajectory(problem, law, block[first:first + CHUNK]))
+    violation = measures.violation["torque"]
+    velocity_violation = measures.violation["velocity"]
+    acceleration_violation = measures.violation["acceleration"]
     reasons = []
+    if measures.non_finite:
+        reasons.append(measures.non_finite)
+    if not math.isfinite(boundary_error):
+        reasons.append(f"boundary error is {boundary_error}")
     if not inside:
         reasons.append(f"profile leaves s in [0, 1] (s from {s[0]:.3g} to {s[-1]:.3g})")
     elif not covers:
@@ -163,4 +220,5 @@ def verify(
         samples=count,
         max_velocity_violation=velocity_violation,
         max_acceleration_violation=acceleration_violation,
+        samples_capped=capped,
     )

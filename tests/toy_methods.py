@@ -4,7 +4,10 @@ import ctypes
 import os
 import time
 
+import numpy as np
+
 from toppbench.methods.base import MethodOptions, get_method, register
+from toppbench.methods.solution import PhaseProfile, Solution, Status
 
 
 @register("test-sleep")
@@ -54,3 +57,16 @@ class Slow:
     def solve(self, problem, options):
         time.sleep(0.4)
         return get_method("toppra").solve(problem, MethodOptions(grid=options.grid))
+
+
+@register("test-overflow")
+class Overflow:
+    """A finite profile so fast that ṡ² overflows: every recomputed torque is NaN."""
+
+    name = "test-overflow"
+    uses_grid = False
+
+    def solve(self, problem, options):
+        s = np.array([0.0, 0.3, 0.7, 1.0])
+        speed = np.array([problem.start_path_speed, 1e155, 1e155, problem.end_path_speed])
+        return Solution(Status.OK, profile=PhaseProfile(s, speed))
