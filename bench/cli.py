@@ -98,21 +98,14 @@ def command_solve(args: argparse.Namespace) -> int:
 
 
 def command_check(args: argparse.Namespace) -> int:
+    from toppbench.methods.feasibility import check_feasibility
+
     problem = load_problem(args.file)
-    static = problem.static_check()
-    record = {
-        "problem": problem.name,
-        "robot": problem.robot.name,
-        "dof": problem.dof,
-        "valid": True,
-        "statically_feasible": static.feasible,
-        "worst_gravity_ratio": static.worst_ratio,
-        "worst_s": static.worst_s,
-        "worst_joint": static.worst_joint,
-        "message": "" if static.feasible else f"statically infeasible: {static.reason()}",
-    }
+    feasibility = check_feasibility(problem)
+    record = {"problem": problem.name, "robot": problem.robot.name, "dof": problem.dof, "valid": True,
+              **feasibility.as_record()}
     print(json.dumps(record))
-    return EXIT_OK if static.feasible else EXIT_NOT_ACCEPTED
+    return EXIT_OK if feasibility.feasible else EXIT_NOT_ACCEPTED
 
 
 def command_list(args: argparse.Namespace) -> int:
@@ -256,7 +249,7 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--verbose", action="store_true", help="let the solver print its log")
     solve.set_defaults(handler=command_solve)
 
-    check = commands.add_parser("check", help="validate a problem file and check static feasibility")
+    check = commands.add_parser("check", help="validate a problem file and check that a parameterization can exist")
     check.add_argument("file", help="problem file (TOML)")
     check.set_defaults(handler=command_check)
 

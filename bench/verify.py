@@ -88,7 +88,7 @@ def joint_trajectory(problem: PathProblem, law: TimeLaw, times: np.ndarray) -> J
 
 
 MAX_UNIFORM_SAMPLES = 1_000_000
-"""At most this many uniform samples in time (besides the profile's knots, which are always judged)."""
+"""At most this many uniform samples in time; a longer motion is judged on these plus every profile knot."""
 
 CHUNK = 65_536
 """Samples mapped to joint space at once: the verifier's memory does not grow with the sample count."""
@@ -160,8 +160,8 @@ def verify(
         Named acceptance thresholds.
     min_samples, max_step, max_samples
         Sampling in time: the finer of ``max_step`` seconds and ``min_samples`` samples, at most
-        ``max_samples`` of them (``samples_capped`` says so), plus every knot of the profile;
-        ``samples`` counts both.
+        ``max_samples`` of them; when capped (``samples_capped``), every knot of the profile is
+        judged too, and ``samples`` counts both.
     """
     profile = solution.profile if isinstance(solution, Solution) else solution
     if profile is None:
@@ -186,9 +186,10 @@ def verify(
     count = sample_count(duration, min_samples, max_step, max_samples)
     capped = count < duration / max_step + 1
     measures = _Measures(problem)
-    # Every knot too: an interval shorter than the uniform step (a spike of s̈) is judged at its start.
-    times = (law.uniform_times(count=count), law.knot_times)
-    count += int(law.knot_times.size)
+    # A capped motion is judged at every knot too: an interval shorter than the uniform step
+    # (a spike of s̈) is then still judged at its start.
+    times = (law.uniform_times(count=count),) + ((law.knot_times,) if capped else ())
+    count += int(law.knot_times.size) if capped else 0
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported as a non-finite quantity
         for block in times:
             for first in range(0, block.size, CHUNK):

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from toppbench.methods.base import MethodOptions, register
+from toppbench.methods.feasibility import check_feasibility, infeasible_solution
 from toppbench.methods.solution import PhaseProfile, Solution, Status
 from toppbench.robots.problem import PathProblem
 
@@ -170,11 +171,10 @@ class CasadiMethod:
             raise ValueError(f"discretization: unknown scheme {scheme!r} (valid: {', '.join(DISCRETIZATIONS)})")
         grid = 100 if options.grid is None else int(options.grid)
         start = time.process_time()
-        static = problem.static_check()
-        if not static.feasible:
+        feasibility = check_feasibility(problem)
+        if not feasibility.feasible:
             # Presolve: no parameterization exists; Ipopt would only confirm it slowly.
-            return Solution(Status.INFEASIBLE, f"statically infeasible: {static.reason()}",
-                            setup_s=time.process_time() - start)
+            return infeasible_solution(feasibility, time.process_time() - start)
         # Torque rows, then joint acceleration and velocity rows (same form, see path_constraints).
         limit = problem.constraint_limit
         nlp, built = nlp_for(limit.size, grid, scheme, options.verbose)

@@ -55,6 +55,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from toppbench.methods.base import MethodOptions, register
+from toppbench.methods.feasibility import check_feasibility, infeasible_solution, unreachable_boundary
 from toppbench.methods.phase_plane import ZERO_INERTIA, ChebyshevDynamics, PointEvaluator
 from toppbench.methods.solution import PhaseProfile, Solution, Status
 from toppbench.robots.problem import PathProblem
@@ -586,15 +587,15 @@ class SwitchingMethod:
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
         setup_start = time.process_time()
-        static = problem.static_check()
+        if problem.robot.has_kinematic_limits:
+            return Solution(Status.UNSUPPORTED, "the paper's method bounds joint torques only; use switching-robust "
+                            "for joint velocity or acceleration limits")
+        feasibility = check_feasibility(problem)
+        if not feasibility.feasible:
+            return infeasible_solution(feasibility, time.process_time() - setup_start)
         settings = IntegrationSettings(rtol=options.get("rtol", 1e-11), atol=options.get("atol", 1e-12))
         integrator = PhaseIntegrator(problem, settings)
         setup_s = time.process_time() - setup_start
-        if not static.feasible:
-            return Solution(Status.INFEASIBLE, f"statically infeasible: {static.reason()}", setup_s=setup_s)
-        if problem.robot.has_kinematic_limits:
-            return Solution(Status.UNSUPPORTED, "the paper's method bounds joint torques only; use switching-robust "
-                            "for joint velocity or acceleration limits", setup_s=setup_s)
         start = time.process_time()
         solution = self._solve(problem, integrator, options)
         solve_s = time.process_time() - start
@@ -624,6 +625,10 @@ class SwitchingMethod:
             return Solution(Status.FAILED, f"forward branch {forward.stop}", details=details)
         last = forward.switches[-1]
         if last["kind"] != "meet":
+            unreachable = unreachable_boundary(problem, backward.speed_at(0.0) if backward.stop is None else math.nan,
+                                               forward.speed_at(1.0))
+            if unreachable is not None:
+                return infeasible_solution(unreachable)
             return Solution(Status.FAILED, f"forward branch reached s=1 without meeting the backward branch", details=details)
         s_meet, sd_meet = last["s"], last["path_velocity"]
         if backward.stop is not None and s_meet <= s_low + 1e-9:

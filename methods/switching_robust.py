@@ -42,6 +42,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from toppbench.methods.base import MethodOptions, register
+from toppbench.methods.feasibility import check_feasibility, infeasible_solution, unreachable_boundary
 from toppbench.methods.phase_plane import ZERO_INERTIA, maximum_velocity_curve
 from toppbench.methods.solution import Solution, Status
 from toppbench.methods.switching import (
@@ -412,12 +413,12 @@ class SwitchingRobustMethod:
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
         start = time.process_time()
-        static = problem.static_check()
+        feasibility = check_feasibility(problem)
+        if not feasibility.feasible:
+            return infeasible_solution(feasibility, time.process_time() - start)
         integrator = PhaseIntegrator(problem, IntegrationSettings(rtol=options.get("rtol", 1e-11),
                                                                   atol=options.get("atol", 1e-12)))
         setup_s = time.process_time() - start
-        if not static.feasible:
-            return Solution(Status.INFEASIBLE, f"statically infeasible: {static.reason()}", setup_s=setup_s)
         start = time.process_time()
         solution = self._solve(problem, integrator, options)
         return Solution(solution.status, solution.message, solution.profile, setup_s=setup_s,
@@ -451,6 +452,11 @@ class SwitchingRobustMethod:
                 profile.add(final, 0.0, final.end_time if found is None else float(found[1]))
                 return self._finish(problem, profile.pieces, points_used, options)
             if forward.stop is None or forward.stop.kind not in ("mvc", "stall"):
+                if forward.stop is None:
+                    unreachable = unreachable_boundary(problem, final.speed_at(0.0) if final.stop is None else math.nan,
+                                                       forward.speed_at(1.0))
+                    if unreachable is not None:
+                        return infeasible_solution(unreachable)
                 reason = forward.stop or "reached s=1 without meeting the final backward branch"
                 return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
             profile.add(forward, 0.0, forward.end_time)

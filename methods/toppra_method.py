@@ -125,8 +125,10 @@ def _run(problem: PathProblem, constraint, gridpoints: np.ndarray, scheme=None) 
     instance = ta.algorithm.TOPPRA(constraints, _path_wrapper(problem), gridpoints=gridpoints, solver_wrapper="seidel")
     setup_s = time.process_time() - start
     start = time.process_time()
-    _, sd, _, _ = instance.compute_parameterization(problem.start_path_speed, problem.end_path_speed, return_data=True)
+    _, sd, _, controllable = instance.compute_parameterization(problem.start_path_speed, problem.end_path_speed,
+                                                              return_data=True)
     solve_s = time.process_time() - start
+    instance.problem_data.K = controllable  # toppra keeps K only on success; it also says where a failure is
     return (instance, sd), setup_s, solve_s
 
 
@@ -142,12 +144,26 @@ def _capped(sd: np.ndarray, gridpoints: np.ndarray) -> str:
     )
 
 
+def _uncontrollable_at(instance, gridpoints: np.ndarray) -> str:
+    """Where toppra's controllable sets K (squared path speeds, shape (N+1, 2)) became empty."""
+    controllable = instance.problem_data.K
+    if controllable is None:
+        return ""
+    empty = np.isnan(controllable).any(axis=1)
+    if np.any(empty):  # computed backward from the end: the last empty set is the first one found
+        i = int(np.flatnonzero(empty)[-1])
+        return f"; no controllable path speed at s={gridpoints[i]:.6g} (gridpoint {i} of {gridpoints.size - 1})"
+    low, high = np.sqrt(np.maximum(controllable[0], 0.0))
+    return f"; start path speed outside the controllable set [{low:.6g}, {high:.6g}] at s=0"
+
+
 def _solution_from(instance, sd, gridpoints, setup_s, solve_s, details) -> Solution:
     code = instance.problem_data.return_code
     status = _status_of(code)
     details = {**details, "return_code": str(code.name)}
     if status is not Status.OK or sd is None:
-        return Solution(status, f"toppra: {code.value}", setup_s=setup_s, solve_s=solve_s, details=details)
+        where = _uncontrollable_at(instance, gridpoints) if status is Status.INFEASIBLE else ""
+        return Solution(status, f"toppra: {code.value}{where}", setup_s=setup_s, solve_s=solve_s, details=details)
     sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
     profile = PhaseProfile(gridpoints, sd)
     cap = _capped(sd, gridpoints)
@@ -336,7 +352,8 @@ class ToppraViscousMethod:
         details = {"discretization": scheme_name, "iterations": len(history), "history": history}
         if instance is None or sd is None or np.any(~np.isfinite(sd)):
             code = instance.problem_data.return_code if instance is not None else None
-            message = f"toppra-viscous: no feasible profile within the bands ({code.value if code else 'no run'})"
+            where = _uncontrollable_at(instance, gridpoints) if code is not None else ""
+            message = f"toppra-viscous: no feasible profile within the bands ({code.value if code else 'no run'}){where}"
             return Solution(Status.INFEASIBLE if code is not None else Status.FAILED, message,
                             setup_s=setup_s, solve_s=solve_s, details=details)
         solution = _solution_from(instance, sd, gridpoints, setup_s, solve_s, details)

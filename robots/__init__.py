@@ -1,7 +1,7 @@
 """The physical problem: robots with drives, the catalog, URDF loading, paths, path problems."""
 
 from toppbench.robots.path import Path, SplinePath, random_waypoints
-from toppbench.robots.problem import PathDynamics, PathProblem, StaticCheck
+from toppbench.robots.problem import PathDynamics, PathProblem
 from toppbench.robots.robot import Robot, with_drives
 
 __all__ = [
@@ -10,7 +10,6 @@ __all__ = [
     "PathProblem",
     "Robot",
     "SplinePath",
-    "StaticCheck",
     "random_waypoints",
     "with_drives",
 ]

@@ -66,23 +66,6 @@ class PathDynamics:
         return path_torque(self, sdd, sd)
 
 
-@dataclass(frozen=True)
-class StaticCheck:
-    """Whether the robot can hold still everywhere on the path (|r_j(s)| <= τmax_j)."""
-
-    feasible: bool
-    worst_ratio: float
-    """max over s and j of |r_j(s)| / τmax_j."""
-    worst_s: float
-    worst_joint: str
-
-    def reason(self) -> str:
-        return (
-            f"gravity torque of joint {self.worst_joint} at s={self.worst_s:.6g} is "
-            f"{self.worst_ratio:.4g} x its limit"
-        )
-
-
 @dataclass(frozen=True, eq=False)
 class PathProblem:
     """Traverse ``path`` from s=0 to s=1 in minimum time within the robot's torque limits.
@@ -178,17 +161,3 @@ class PathProblem:
         if self.robot.velocity_limit is not None:
             rows.append((zero, zero, tangent, zero, zero))
         return PathDynamics(d.s, *(np.hstack(parts) for parts in zip(*rows)))
-
-    def static_check(self, samples: int = 2001) -> StaticCheck:
-        """Gravity torque within limits at rest along the whole path, on ``samples`` points."""
-        s = np.linspace(0.0, 1.0, samples)
-        q = self.path.q(s)
-        ratio = np.abs(np.array([self.robot.gravity(qi) for qi in q])) / self.torque_limit
-        index = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-        worst = float(ratio[index])
-        return StaticCheck(
-            feasible=worst <= 1.0,
-            worst_ratio=worst,
-            worst_s=float(s[index[0]]),
-            worst_joint=self.robot.joint_names[index[1]],
-        )

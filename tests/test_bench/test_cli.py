@@ -72,15 +72,25 @@ def test_bad_option_values_exit_2(capsys):
         assert code == 2 and len(stderr.strip().splitlines()) == 1
 
 
-def test_check_reports_static_feasibility(tmp_path, capsys):
+def test_check_reports_feasibility_with_where(tmp_path, capsys):
     code, stdout, _ = run(capsys, "check", str(PROBLEMS / "pendulum.toml"))
-    assert code == 0 and json.loads(stdout)["statically_feasible"] is True
+    assert code == 0 and json.loads(stdout)["feasible"] is True
+    # Gravity above the limit at horizontal (2.45 against 2.0) is balanced by s̈: still feasible.
     weak = tmp_path / "weak.toml"
     weak.write_text('[robot]\nname = "pendulum"\ntorque_limit = [2.0]\n[path]\nwaypoints = [[0.0], [2.0]]\n')
     code, stdout, _ = run(capsys, "check", str(weak))
+    assert code == 0 and json.loads(stdout)["feasible"] is True
+    turn = tmp_path / "turn.toml"
+    turn.write_text('[robot]\nname = "pendulum"\ntorque_limit = [2.0]\n[path]\nwaypoints = [[2.5], [1.5707963267948966], [2.5]]\n')
+    code, stdout, _ = run(capsys, "check", str(turn))
     record = json.loads(stdout)
-    assert code == 1 and record["statically_feasible"] is False
-    assert record["worst_joint"] == "hinge" and record["worst_s"] == pytest.approx(np.pi / 4, abs=1e-3)
+    assert code == 1 and record["feasible"] is False and record["obstruction"] == "path"
+    assert record["s"] == pytest.approx(0.5) and record["limits"] == ["hinge"]
+    # Coulomb friction counts: 9 against a limit of 8 at the bottom, where gravity is 0.
+    sticky = tmp_path / "sticky.toml"
+    sticky.write_text('[robot]\nname = "pendulum"\ncoulomb_friction = 9.0\n[path]\nwaypoints = [[0.0], [1.0]]\n')
+    code, stdout, _ = run(capsys, "check", str(sticky))
+    assert code == 1 and json.loads(stdout)["obstruction"] == "start"
 
 
 def test_list_robots_and_methods(capsys):

@@ -75,11 +75,15 @@ def test_midpoint_scheme_trades_violation_for_gap():
     assert m.max_torque_violation > e.max_torque_violation
 
 
-def test_static_infeasibility_is_a_status():
+def test_presolve_infeasibility_is_a_status_with_where():
+    """A turn above horizontal (m = 0 there, gravity 2.45 > 2.0) is infeasible at s = 0.5."""
     robot = with_drives("pendulum", load_model("pendulum"), torque_limit=[2.0])
-    problem = PathProblem("weak", robot, SplinePath(np.array([[0.0], [2.0]])))
+    problem = PathProblem("turn", robot, SplinePath(np.array([[2.5], [np.pi / 2], [2.5]])))
     solution = solve(problem, 50)
-    assert solution.status is Status.INFEASIBLE and "s=0.785" in solution.message
+    assert solution.status is Status.INFEASIBLE and "on the path at s=0.5" in solution.message
+    # Gravity above the limit where s̈ can balance it is not: the old static check said so.
+    weak = PathProblem("weak", robot, SplinePath(np.array([[0.0], [2.0]])))
+    assert verify(weak, solve(weak, 50)).success
 
 
 def test_dynamic_infeasibility_reported_by_ipopt():

@@ -92,12 +92,13 @@ def test_reaching_the_maximum_velocity_curve_fails_with_where():
     assert lower > upper  # slightly faster has no admissible acceleration at all
 
 
-def test_static_infeasibility_is_a_status_with_where():
+def test_gravity_above_a_limit_is_not_infeasible_where_acceleration_balances_it():
+    """Through horizontal with 2.0 against 2.45 N·m of gravity: the old static check said infeasible."""
     robot = with_drives("pendulum", load_model("pendulum"), torque_limit=[2.0])
     problem = PathProblem("weak", robot, SplinePath(np.array([[0.0], [2.0]])))
     solution = solve(problem)
-    assert solution.status is Status.INFEASIBLE
-    assert "s=0.785" in solution.message and "hinge" in solution.message
+    assert solution.status is Status.OK, solution.message
+    assert verify(problem, solution).success
 
 
 def test_profile_error_estimate_is_honest_and_first_order():

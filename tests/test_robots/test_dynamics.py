@@ -92,13 +92,3 @@ def test_friction_terms():
     # At rest Coulomb friction is set-valued: zero unless a motion direction is given.
     assert robot.inverse_dynamics(q, np.array([0.0]), np.array([0.0]))[0] == 0.0
     assert robot.inverse_dynamics(q, np.array([0.0]), np.array([0.0]), motion_direction=np.array([-1.0]))[0] == -0.2
-
-
-def test_static_check_reports_where():
-    robot = with_drives("pendulum", load_model("pendulum"), torque_limit=[2.0])
-    problem = PathProblem("weak", robot, SplinePath(np.array([[0.0], [2.0]])))
-    check = problem.static_check()
-    assert not check.feasible
-    # The largest gravity torque of the hanging rod is at q = pi/2, i.e. s = pi/4.
-    assert check.worst_s == pytest.approx(np.pi / 4, abs=1e-3)
-    assert check.worst_ratio == pytest.approx(1.0 * 9.81 * 0.25 / 2.0, rel=1e-6)

@@ -1,0 +1,286 @@
+"""Presolve: can any parameterization exist? Infeasible only where the phase plane says so.
+
+Gravity above a torque limit at rest does NOT make a path infeasible: wherever m_j(s) ≠ 0 a
+path acceleration s̈ can balance it. A path is infeasible (as checked here, on a grid of s plus
+every point where some inertia term m_j(s) crosses zero) when
+
+* the start is at rest and no s̈ >= 0 is admissible there (the motion could not leave rest), or
+  the start speed ṡ_0 > 0 admits no s̈ at all (it is above the maximum-velocity curve);
+* the end is at rest and no s̈ <= 0 is admissible there (the motion could not arrive at rest),
+  or the end speed admits no s̈;
+* at some s no path speed ṡ > 0 admits an s̈ (the admissible ṡ at that s are at most {0}).
+
+"Admissible" means within every row of :meth:`toppbench.robots.problem.PathProblem.path_constraints`:
+joint torques with viscous and Coulomb friction (at rest, Coulomb friction in the direction of the
+motion that is about to start or has just ended), joint accelerations and joint velocities.
+The check is conservative: it never calls a feasible path infeasible except within round-off,
+and a path it passes can still be infeasible between its samples or globally (a start speed
+too high to brake in time); the methods find those.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from toppbench.methods.phase_plane import ZERO_INERTIA, PointDynamics, maximum_velocity_curve
+from toppbench.methods.solution import Solution, Status
+from toppbench.robots.problem import PathDynamics, PathProblem, path_torque
+
+SAMPLES = 2001
+"""Path positions checked (uniform in s), besides the zero crossings of every m_j(s)."""
+
+RELATIVE_TOLERANCE = 1e-9
+"""An interval closed by less than this (relative to the size of its bounds) counts as open."""
+
+
+class Obstruction(str, enum.Enum):
+    """Where a path problem is infeasible."""
+
+    START = "start"
+    END = "end"
+    PATH = "path"
+
+
+@dataclass(frozen=True)
+class Feasibility:
+    """The presolve's verdict: feasible, or where (``obstruction``, ``s``) and by which limits."""
+
+    feasible: bool
+    obstruction: Obstruction | None = None
+    s: float = float("nan")
+    limits: tuple[str, ...] = ()
+    """Names of the constraint rows in conflict there (``PathProblem.constraint_names``)."""
+    detail: str = ""
+
+    def reason(self) -> str:
+        """One line: which obstruction, where, and which limits."""
+        if self.feasible:
+            return ""
+        where = "on the path" if self.obstruction is Obstruction.PATH else f"at the {self.obstruction.value}"
+        return f"infeasible {where} at s={self.s:.6g}: {self.detail}"
+
+    def as_record(self) -> dict:
+        """JSON-ready fields for the ``check`` command and method details."""
+        return {
+            "feasible": self.feasible,
+            "obstruction": None if self.obstruction is None else self.obstruction.value,
+            "s": None if self.feasible else self.s,
+            "limits": list(self.limits),
+            "message": self.reason(),
+        }
+
+
+def _zero_small_inertia(d: PathDynamics) -> PathDynamics:
+    """Rows whose m_j is round-off next to the largest |m| on the whole path bound ṡ, not s̈."""
+    scale = float(np.max(np.abs(d.inertia))) if d.inertia.size else 0.0
+    tiny = np.abs(d.inertia) <= ZERO_INERTIA * max(scale, 1e-300)
+    return replace(d, inertia=np.where(tiny, 0.0, d.inertia))
+
+
+def _point(d: PathDynamics, i: int) -> PointDynamics:
+    return PointDynamics(float(d.s[i]), d.inertia[i], d.quadratic[i], d.viscous[i], d.gravity[i], d.coulomb[i])
+
+
+def _at_rest(point: PointDynamics) -> PointDynamics:
+    """The one-sided limit ṡ → 0+: Coulomb friction already acts (the motion starts or ends forward)."""
+    return replace(point, gravity=point.gravity + point.coulomb, coulomb=np.zeros_like(point.coulomb))
+
+
+def _margins(point: PointDynamics, limit: np.ndarray, speeds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """At each ṡ of ``speeds`` (shape (C,)): (max lower − min upper, its lower row, its upper row).
+
+    A zero-inertia row j bounds ṡ alone; outside its limit it closes the interval by its excess
+    (reported as both rows). Non-finite torques (ṡ² overflowing) close it too. Shapes (C,).
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        rest = path_torque(point, 0.0, speeds[:, None])  # (C, rows): n ṡ² + p ṡ + r (+ c)
+        m = point.inertia
+        active = m != 0.0
+        safe = np.where(active, m, 1.0)
+        a = (limit - rest) / safe
+        b = (-limit - rest) / safe
+        lower = np.where(active, np.minimum(a, b), -np.inf)
+        upper = np.where(active, np.maximum(a, b), np.inf)
+        low_row, high_row = np.argmax(lower, axis=1), np.argmin(upper, axis=1)
+        low, high = np.max(lower, axis=1), np.min(upper, axis=1)
+        size = np.maximum(np.maximum(np.abs(low), np.abs(high)), 1.0)
+        gap = np.where(np.isfinite(low) & np.isfinite(high), (low - high) / size, -np.inf)
+        # Zero-inertia rows: relative excess over the limit.
+        excess = np.where(active, -np.inf, (np.abs(rest) - limit) / limit)
+        worst_zero = np.argmax(excess, axis=1)
+        zero_gap = np.max(excess, axis=1)
+        use_zero = zero_gap > gap
+        gap = np.where(use_zero, zero_gap, gap)
+        low_row = np.where(use_zero, worst_zero, low_row)
+        high_row = np.where(use_zero, worst_zero, high_row)
+        broken = ~np.all(np.isfinite(rest), axis=1)
+    return np.where(broken, np.inf, gap), low_row, high_row  # inf: the torques overflow
+
+
+def _positive_roots(c0: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> np.ndarray:
+    """Every real root ṡ > 0 of c0 + c1 ṡ + c2 ṡ² (arrays of one shape), flattened."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        discriminant = c1**2 - 4.0 * c0 * c2
+        root = np.sqrt(np.where(discriminant >= 0.0, discriminant, np.nan))
+        quadratic = c2 != 0.0
+        roots = np.concatenate((
+            np.where(quadratic, (-c1 + root) / (2.0 * c2), np.nan),
+            np.where(quadratic, (-c1 - root) / (2.0 * c2), np.nan),
+            np.where(~quadratic & (c1 != 0.0), -c0 / c1, np.nan),
+        ))
+    return roots[np.isfinite(roots) & (roots > 0.0)]
+
+
+def _closed_for_every_speed(point: PointDynamics, limit: np.ndarray) -> tuple[bool, int, int]:
+    """Whether no ṡ > 0 admits an s̈ at this point; else False. With the rows in conflict.
+
+    Every limit pair (upper of row j − lower of row k) and every zero-inertia row is a
+    quadratic in ṡ; the admissible ṡ are where all are >= 0, a union of intervals whose ends are
+    among their roots. So it is enough to try every root, a point between each two, one below
+    the smallest and one above the largest.
+    """
+    m = point.inertia
+    active = np.flatnonzero(m != 0.0)
+    zero = np.flatnonzero(m == 0.0)
+    offset = point.gravity + point.coulomb
+    sign = np.sign(m)
+    coefficients = []
+    for j in active:
+        for k in active:
+            if j != k:
+                coefficients.append((
+                    (sign[j] * limit[j] - offset[j]) / m[j] - (-sign[k] * limit[k] - offset[k]) / m[k],
+                    -point.viscous[j] / m[j] + point.viscous[k] / m[k],
+                    -point.quadratic[j] / m[j] + point.quadratic[k] / m[k],
+                ))
+    for k in zero:
+        for side in (1.0, -1.0):
+            coefficients.append((limit[k] - side * offset[k], -side * point.viscous[k], -side * point.quadratic[k]))
+    roots = np.unique(_positive_roots(*(np.array(c, dtype=float) for c in zip(*coefficients)))) if coefficients else np.array([])
+    if roots.size:
+        candidates = np.concatenate((roots, (roots[:-1] + roots[1:]) / 2.0, [roots[0] / 2.0, 2.0 * roots[-1]]))
+    else:
+        candidates = np.array([1.0])
+    gap, low_row, high_row = _margins(point, limit, candidates)
+    best = int(np.argmin(gap))
+    return bool(gap[best] > RELATIVE_TOLERANCE), int(low_row[best]), int(high_row[best])
+
+
+def _inertia_zero_crossings(problem: PathProblem, d: PathDynamics, iterations: int = 60) -> PathDynamics:
+    """Every (s, row) where m_row(s) changes sign between samples, refined by bisection, with m_row = 0."""
+    i, j = np.nonzero(d.inertia[:-1] * d.inertia[1:] < 0.0)
+    if i.size == 0:
+        return d
+    low, high = d.s[i].copy(), d.s[i + 1].copy()
+    sign_low = np.sign(d.inertia[i, j])
+    for _ in range(iterations):
+        mid = (low + high) / 2.0
+        same = np.sign(problem.path_constraints(mid).inertia[np.arange(i.size), j]) == sign_low
+        low, high = np.where(same, mid, low), np.where(same, high, mid)
+    crossing = problem.path_constraints((low + high) / 2.0)
+    inertia = crossing.inertia.copy()
+    inertia[np.arange(i.size), j] = 0.0
+    return replace(crossing, inertia=inertia)
+
+
+def _names(problem: PathProblem, rows: tuple[int, int]) -> tuple[str, ...]:
+    names = problem.constraint_names
+    return tuple(dict.fromkeys(names[r] for r in rows))
+
+
+def _boundary(problem: PathProblem, point: PointDynamics, speed: float, where: Obstruction) -> Feasibility | None:
+    """The start or end state: admissible, or the reason it is not."""
+    limit = problem.constraint_limit
+    s = point.s
+    if speed > 0.0:
+        gap, low_row, high_row = _margins(point, limit, np.array([speed]))
+        if gap[0] <= RELATIVE_TOLERANCE:
+            return None
+        if gap[0] == np.inf:
+            return Feasibility(False, where, s, (), f"the {where.value} path speed {speed:g} makes the path "
+                               "dynamics overflow (ṡ² is not a finite number)")
+        rows = _names(problem, (int(low_row[0]), int(high_row[0])))
+        return Feasibility(False, where, s, rows, f"the {where.value} path speed {speed:g} admits no path "
+                           f"acceleration (above the maximum-velocity curve; limits in conflict: {', '.join(rows)})")
+    rest = _at_rest(point)
+    gap, low_row, high_row = _margins(rest, limit, np.array([0.0]))
+    if gap[0] > RELATIVE_TOLERANCE:
+        rows = _names(problem, (int(low_row[0]), int(high_row[0])))
+        return Feasibility(False, where, s, rows, f"at rest no path acceleration satisfies every limit "
+                           f"(limits in conflict: {', '.join(rows)})")
+    # Leaving rest needs s̈ >= 0, arriving at rest s̈ <= 0: the side the interval must reach.
+    lower, upper, lower_joint, upper_joint = rest.acceleration_bounds(limit, 0.0)
+    size = max(abs(lower), abs(upper), 1.0) if np.isfinite(lower) and np.isfinite(upper) else 1.0
+    if where is Obstruction.START and upper < -RELATIVE_TOLERANCE * size:
+        rows = _names(problem, (upper_joint,))
+        return Feasibility(False, where, s, rows, f"cannot leave rest: {rows[0]} allows only s̈ <= {upper:.6g} < 0")
+    if where is Obstruction.END and lower > RELATIVE_TOLERANCE * size:
+        rows = _names(problem, (lower_joint,))
+        return Feasibility(False, where, s, rows, f"cannot arrive at rest: {rows[0]} needs s̈ >= {lower:.6g} > 0")
+    return None
+
+
+def check_feasibility(problem: PathProblem, samples: int = SAMPLES) -> Feasibility:
+    """Whether a parameterization can exist; if not, where and which limits (see the module doc).
+
+    Parameters
+    ----------
+    problem
+        The path problem (every row of ``path_constraints``, with its boundary speeds).
+    samples
+        Uniform path positions checked for a point no ṡ > 0 can pass.
+    """
+    limit = problem.constraint_limit
+    d = _zero_small_inertia(problem.path_constraints(np.linspace(0.0, 1.0, samples)))
+    start = _boundary(problem, _point(d, 0), problem.start_path_speed, Obstruction.START)
+    if start is not None:
+        return start
+    end = _boundary(problem, _point(d, d.s.size - 1), problem.end_path_speed, Obstruction.END)
+    if end is not None:
+        return end
+    crossings = _inertia_zero_crossings(problem, d)
+    points = [d] + ([crossings] if crossings is not d else [])
+    suspects = []
+    for dynamics in points:
+        mvc = maximum_velocity_curve(dynamics, limit)
+        # A positive MVC already proves ṡ in (0, MVC) admissible; only MVC = 0 needs a closer look.
+        suspects += [(float(dynamics.s[i]), dynamics, i) for i in np.flatnonzero(~(mvc > 0.0))]
+    for s, dynamics, i in sorted(suspects, key=lambda item: item[0]):
+        closed, low_row, high_row = _closed_for_every_speed(_point(dynamics, i), limit)
+        if closed:
+            rows = _names(problem, (low_row, high_row))
+            return Feasibility(False, Obstruction.PATH, s, rows, "no path speed ṡ > 0 admits a path acceleration "
+                               f"there (limits in conflict: {', '.join(rows)})")
+    return Feasibility(True)
+
+
+def infeasible_solution(feasibility: Feasibility, setup_s: float = 0.0) -> Solution:
+    """A method's answer when the presolve finds no parameterization: ``infeasible`` with where."""
+    return Solution(Status.INFEASIBLE, feasibility.reason(), setup_s=setup_s,
+                    details={"infeasible": feasibility.as_record()})
+
+
+def unreachable_boundary(problem: PathProblem, braking_speed_at_start: float,
+                         fastest_speed_at_end: float) -> Feasibility | None:
+    """A boundary speed no motion can have, judged from two phase curves that ran the whole path.
+
+    Parameters
+    ----------
+    braking_speed_at_start
+        ṡ at s = 0 of the maximum-deceleration curve integrated backward from (1, ṡ_end) that
+        reached s = 0 (NaN if it did not): any faster start cannot brake in time.
+    fastest_speed_at_end
+        ṡ at s = 1 of the maximum-acceleration curve from (0, ṡ_start) that reached s = 1 (NaN if
+        it did not): no motion arrives faster.
+    """
+    tolerance = 1e-9
+    if problem.start_path_speed > braking_speed_at_start * (1.0 + tolerance):
+        return Feasibility(False, Obstruction.START, 0.0, (), f"the start path speed {problem.start_path_speed:g} is "
+                           f"above the braking curve from the end (at most {braking_speed_at_start:.6g} at s=0)")
+    if problem.end_path_speed > fastest_speed_at_end * (1.0 + tolerance):
+        return Feasibility(False, Obstruction.END, 1.0, (), f"the end path speed {problem.end_path_speed:g} is above "
+                           f"the fastest arrival from the start (at most {fastest_speed_at_end:.6g} at s=1)")
+    return None

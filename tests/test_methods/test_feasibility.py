@@ -1,0 +1,122 @@
+"""The presolve: infeasible only where the phase plane has no room, and it says where."""
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from toppbench.methods import MethodOptions, Status, get_method
+from toppbench.methods.feasibility import Obstruction, check_feasibility
+from toppbench.problem_file import problem_from_mapping
+from toppbench.verify import verify
+
+HORIZONTAL = float(np.pi / 2)
+PRESOLVING = ("switching", "switching-robust", "casadi")
+
+
+def pendulum(waypoints, boundary=None, **robot):
+    spec = {"robot": {"name": "pendulum", **robot}, "path": {"waypoints": [[q] for q in waypoints]}}
+    return problem_from_mapping({**spec, "boundary": boundary or {}})
+
+
+def test_gravity_above_the_limit_at_rest_is_not_infeasible():
+    """The issue's case: joint1 holds 3.14 x its limit at rest, yet every method finds a verified motion."""
+    problem = problem_from_mapping({"robot": {"name": "planar_2r", "torque_limit": [3.0, 1.0]},
+                                    "path": {"waypoints": [[-1.0, 0.5], [1.0, -0.5]]}})
+    at_rest = np.abs(problem.robot.gravity(problem.path.q(np.array([0.0]))[0])) / problem.torque_limit
+    assert at_rest[0] > 3.0
+    assert check_feasibility(problem).feasible
+    for name in PRESOLVING + ("toppra",):
+        solution = get_method(name).solve(problem, MethodOptions(grid=100))
+        verdict = verify(problem, solution)
+        assert verdict.success, f"{name}: {solution.status} {solution.message} {verdict.reason}"
+
+
+def test_a_pendulum_that_must_turn_back_above_horizontal_is_infeasible_there():
+    """Down from 2.5 rad to horizontal and back up: at the turn m(s) = 0 and τ = n ṡ² + r >= r > τmax."""
+    problem = pendulum([2.5, HORIZONTAL, 2.5], torque_limit=[2.0])
+    turn = problem.path_dynamics(np.array([0.5]))
+    assert turn.inertia[0, 0] == pytest.approx(0.0, abs=1e-12)
+    assert turn.quadratic[0, 0] > 0.0 and turn.gravity[0, 0] > 2.0  # both push the same way, past the limit
+    result = check_feasibility(problem)
+    assert not result.feasible and result.obstruction is Obstruction.PATH
+    assert result.s == pytest.approx(0.5, abs=1e-12) and result.limits == ("hinge",)
+    assert "on the path at s=0.5" in result.reason()
+    for name in PRESOLVING:
+        solution = get_method(name).solve(problem, MethodOptions(grid=50))
+        assert solution.status is Status.INFEASIBLE and "on the path at s=0.5" in solution.message, name
+        assert solution.details["infeasible"]["obstruction"] == "path"
+
+
+def test_a_turn_between_the_samples_is_found_at_its_zero_of_inertia():
+    problem = pendulum([2.5, HORIZONTAL, 2.2, 2.9], torque_limit=[2.0])
+    turn = brentq(lambda s: problem.path.dq_ds(np.array([s]))[0, 0], 0.2, 0.5, xtol=1e-15)
+    assert problem.path.q(np.array([turn]))[0, 0] < 1.8  # still above horizontal there, where gravity is > 2
+    result = check_feasibility(problem)
+    assert result.obstruction is Obstruction.PATH and result.s == pytest.approx(turn, abs=1e-9)
+    assert turn * 2000 % 1 > 1e-3  # not one of the uniform samples
+
+
+def test_start_and_end_at_rest_need_the_right_sign_of_acceleration():
+    # Horizontal, at rest, about to rise: gravity 2.45 against 2.0 allows only braking (s̈ < 0).
+    leave = check_feasibility(pendulum([HORIZONTAL, 2.5], torque_limit=[2.0]))
+    assert leave.obstruction is Obstruction.START and leave.s == 0.0 and leave.limits == ("hinge",)
+    assert "cannot leave rest" in leave.reason()
+    arrive = check_feasibility(pendulum([2.5, HORIZONTAL], torque_limit=[2.0]))
+    assert arrive.obstruction is Obstruction.END and arrive.s == 1.0 and "cannot arrive at rest" in arrive.reason()
+    # The same states the other way round are fine: gravity helps (falling away, arriving from below).
+    assert check_feasibility(pendulum([HORIZONTAL, 0.0], torque_limit=[2.0])).feasible
+    assert check_feasibility(pendulum([0.0, HORIZONTAL], torque_limit=[2.0])).feasible
+
+
+def test_coulomb_friction_counts_when_leaving_rest():
+    """At the bottom gravity is 0, but Coulomb friction 9 against a limit of 8 keeps the arm still."""
+    result = check_feasibility(pendulum([0.0, 1.0], coulomb_friction=[9.0]))
+    assert result.obstruction is Obstruction.START and "cannot leave rest" in result.reason()
+    # Already moving, a deceleration can carry it past the friction.
+    assert check_feasibility(pendulum([0.0, 1.0], {"start_path_speed": 1.0}, coulomb_friction=[9.0])).feasible
+
+
+def test_kinematic_rows_are_checked_with_the_torques():
+    # Leaving horizontal downwards needs s̈ >= 0.45/|m| for the torque, an acceleration limit forbids it.
+    problem = pendulum([HORIZONTAL, 0.0], torque_limit=[2.0], acceleration_limit=[0.1])
+    result = check_feasibility(problem)
+    assert result.obstruction is Obstruction.START and set(result.limits) == {"hinge", "hinge (acceleration)"}
+    fast = problem_from_mapping({"robot": {"name": "planar_2r", "velocity_limit": [1.0, 1.0]},
+                                 "path": {"waypoints": [[0.0, 0.0], [1.0, 1.0]]}, "boundary": {"start_path_speed": 2.0}})
+    result = check_feasibility(fast)
+    assert result.obstruction is Obstruction.START and "joint1 (velocity)" in result.limits
+    assert "above the maximum-velocity curve" in result.reason()
+
+
+@pytest.mark.parametrize("name", ["switching", "switching-robust"])
+def test_a_start_speed_of_1e300_is_infeasible_not_an_overflow(name):
+    for robot in ("pendulum", "point_mass"):
+        problem = problem_from_mapping({"robot": {"name": robot}, "path": {"waypoints": [[-0.5], [0.5]]},
+                                        "boundary": {"start_path_speed": 1e300}})
+        solution = get_method(name).solve(problem, MethodOptions())
+        assert solution.status is Status.INFEASIBLE and "at the start at s=0" in solution.message
+
+
+@pytest.mark.parametrize("name", ["switching", "switching-robust"])
+def test_boundary_speeds_too_high_to_brake_or_reach_are_infeasible_with_where(name):
+    too_fast = get_method(name).solve(pendulum([-1.0, 1.0], {"start_path_speed": 100.0}), MethodOptions())
+    assert too_fast.status is Status.INFEASIBLE
+    assert "at the start at s=0" in too_fast.message and "braking curve" in too_fast.message
+    unreachable = get_method(name).solve(pendulum([-1.0, 1.0], {"end_path_speed": 100.0}), MethodOptions())
+    assert unreachable.status is Status.INFEASIBLE
+    assert "at the end at s=1" in unreachable.message and "fastest arrival" in unreachable.message
+    # The bound it names is the real one, by toppra: a start 1 % below it is solved and verified,
+    # 1 % above it is not controllable.
+    bound = float(too_fast.message.split("at most ")[1].split()[0])
+    below = pendulum([-1.0, 1.0], {"start_path_speed": 0.99 * bound})
+    assert verify(below, get_method("toppra").solve(below, MethodOptions(grid=400))).success
+    above = pendulum([-1.0, 1.0], {"start_path_speed": 1.01 * bound})
+    assert get_method("toppra").solve(above, MethodOptions(grid=400)).status is Status.INFEASIBLE
+
+
+@pytest.mark.parametrize("name", ["toppra", "toppra-viscous"])
+def test_toppra_says_where_its_controllable_sets_run_empty(name):
+    solution = get_method(name).solve(pendulum([2.5, HORIZONTAL, 2.5], torque_limit=[2.0]), MethodOptions(grid=100))
+    assert solution.status is Status.INFEASIBLE
+    s = float(solution.message.split("no controllable path speed at s=")[1].split()[0])
+    assert 0.5 <= s < 1.0  # swept backward from the end, it runs empty at or after the turn
