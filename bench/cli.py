@@ -11,9 +11,9 @@ import traceback
 from typing import Sequence
 
 from toppbench.problem_file import ProblemError, load_problem
-from toppbench.trajectory import write_trajectory_csv
+from toppbench.trajectory import TooManyRows, write_trajectory_csv
 from toppbench.verify import DEFAULT_TOLERANCES, Tolerances, verify
-from toppbench.methods.base import MethodOptions, get_method, method_names
+from toppbench.methods.base import MAX_GRID, MethodOptions, get_method, method_names
 from toppbench.methods.solution import Solution, Status
 
 EXIT_OK, EXIT_NOT_ACCEPTED, EXIT_BAD_INPUT = 0, 1, 2
@@ -48,22 +48,23 @@ def _positive_float(text: str) -> float:
     return value
 
 
-def _integer_at_least(minimum: int):
-    """An argparse type: an integer >= ``minimum``, or a one-line error."""
+def _integer_at_least(minimum: int, maximum: int | None = None):
+    """An argparse type: an integer >= ``minimum`` (and <= ``maximum``), or a one-line error."""
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             value = None
-        if value is None or value < minimum:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}")
+        if value is None or value < minimum or (maximum is not None and value > maximum):
+            expected = f">= {minimum}" if maximum is None else f"from {minimum} to {maximum}"
+            raise argparse.ArgumentTypeError(f"expected an integer {expected}, got {text!r}")
         return value
 
     return parse
 
 
-_grid = _integer_at_least(2)
+_grid = _integer_at_least(2, MAX_GRID)
 _positive_int = _integer_at_least(1)
 
 
@@ -87,10 +88,15 @@ def command_solve(args: argparse.Namespace) -> int:
         "solve_s": solution.solve_s,
         "message": solution.message,
         "verifier": verdict.reason,
+        "verifier_samples": verdict.samples,
+        "verifier_samples_capped": verdict.samples_capped,
     }
     if args.out and solution.profile is not None:
         try:
             record["trajectory_rows"] = write_trajectory_csv(problem, solution.profile, args.out, dt=args.dt)
+        except TooManyRows as error:
+            print(json.dumps(record))  # the result is kept; only the trajectory is refused
+            raise InputError(f"--dt: {error}; trajectory not written") from None
         except ValueError as error:
             record["verifier"] = f"{record['verifier']}; trajectory not written: {error}".lstrip("; ")
     print(json.dumps(record))

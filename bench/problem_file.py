@@ -47,6 +47,9 @@ PATH_KEYS = ("random", "waypoints")
 RANDOM_KEYS = ("range_fraction", "seed", "waypoints")
 BOUNDARY_KEYS = ("end_path_speed", "start_path_speed")
 PATH_CHECK_SAMPLES = 2001
+MAX_WAYPOINTS = 1000
+"""Most waypoints a path may have (listed or random): every method's cost grows with the spline's pieces."""
+MASS_CHECK_SAMPLES = 11
 
 
 def _check_keys(table: Mapping[str, Any], allowed: tuple[str, ...], where: str) -> None:
@@ -64,14 +67,21 @@ def _table(value: Any, field: str) -> Mapping[str, Any]:
 def _number(value: Any, field: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ProblemError(f"{field}: expected a number, got {value!r}")
-    if not math.isfinite(value):
+    try:
+        number = float(value)
+    except OverflowError:  # TOML integers have no size limit in Python; a float does
+        raise ProblemError(f"{field}: expected a finite number, got an integer of {len(str(abs(value)))} digits "
+                           "(too large for a float)") from None
+    if not math.isfinite(number):
         raise ProblemError(f"{field}: expected a finite number, got {value}")
-    return float(value)
+    return number
 
 
-def _integer(value: Any, field: str, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ProblemError(f"{field}: expected an integer >= {minimum}, got {value!r}")
+def _integer(value: Any, field: str, minimum: int, maximum: int | None = None) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum or (maximum is not None and value > maximum):
+        expected = f">= {minimum}" if maximum is None else f"from {minimum} to {maximum}"
+        shown = repr(value) if len(repr(value)) <= 40 else f"an integer of {len(str(abs(value)))} digits"
+        raise ProblemError(f"{field}: expected an integer {expected}, got {shown}")
     return int(value)
 
 
@@ -167,9 +177,9 @@ def _waypoints(table: Mapping[str, Any], robot: Robot) -> np.ndarray:
     lower, upper = robot.lower_position_limit, robot.upper_position_limit
     if "waypoints" in table:
         rows = table["waypoints"]
-        if not isinstance(rows, list) or len(rows) < 2:
+        if not isinstance(rows, list) or not 2 <= len(rows) <= MAX_WAYPOINTS:
             count = len(rows) if isinstance(rows, list) else 0
-            raise ProblemError(f"path.waypoints: expected at least 2 waypoints, got {count}")
+            raise ProblemError(f"path.waypoints: expected 2 to {MAX_WAYPOINTS} waypoints, got {count}")
         waypoints = np.array([_vector(row, f"path.waypoints[{k}]", n) for k, row in enumerate(rows)])
     else:
         spec = _table(table["random"], "path.random")
@@ -177,7 +187,7 @@ def _waypoints(table: Mapping[str, Any], robot: Robot) -> np.ndarray:
         if "seed" not in spec:
             raise ProblemError("path.random.seed: required (an integer >= 0), so the path is reproducible")
         seed = _integer(spec["seed"], "path.random.seed", 0)
-        count = _integer(spec.get("waypoints", 5), "path.random.waypoints", 2)
+        count = _integer(spec.get("waypoints", 5), "path.random.waypoints", 2, MAX_WAYPOINTS)
         fraction = _number(spec.get("range_fraction", 0.5), "path.random.range_fraction")
         if not 0.0 < fraction <= 1.0:
             raise ProblemError(f"path.random.range_fraction: expected a value in (0, 1], got {fraction:g}")
@@ -210,6 +220,21 @@ def _check_path(path: SplinePath, robot: Robot) -> None:
         )
 
 
+def _check_mass(path: SplinePath, robot: Robot, field: str) -> None:
+    """The mass matrix (armature included) must be positive definite along the path: a joint that
+    moves no inertia has no defined acceleration, and every method would divide by zero."""
+    for q in path.q(np.linspace(0.0, 1.0, MASS_CHECK_SAMPLES)):
+        mass = robot.mass_matrix(q)
+        eigenvalues = np.linalg.eigvalsh(mass)
+        if not eigenvalues[0] > 1e-12 * max(float(eigenvalues[-1]), 0.0):
+            joint = robot.joint_names[int(np.argmin(np.diag(mass)))]
+            raise ProblemError(
+                f"{field}: the mass matrix is singular at q={np.round(q, 4).tolist()} (smallest eigenvalue "
+                f"{eigenvalues[0]:.3g}; joint {joint} moves the least inertia): give its links mass and "
+                "inertia, or an armature"
+            )
+
+
 def problem_from_mapping(spec: Mapping[str, Any], base_dir: FilePath | str = ".", default_name: str = "problem") -> PathProblem:
     """Build a :class:`PathProblem` from a parsed problem description.
 
@@ -230,6 +255,7 @@ def problem_from_mapping(spec: Mapping[str, Any], base_dir: FilePath | str = "."
     robot = _robot(_table(spec["robot"], "robot"), FilePath(base_dir))
     path = SplinePath(_waypoints(_table(spec["path"], "path"), robot))
     _check_path(path, robot)
+    _check_mass(path, robot, "robot.urdf" if "urdf" in spec["robot"] else "robot")
     boundary = _table(spec.get("boundary", {}), "boundary")
     _check_keys(boundary, BOUNDARY_KEYS, "boundary.")
     speeds = {}
@@ -251,6 +277,9 @@ def read_problem_file(file: str | FilePath) -> tuple[dict[str, Any], FilePath]:
             spec = tomllib.load(handle)
     except tomllib.TOMLDecodeError as error:
         raise ProblemError(f"{file}: not valid TOML: {error}") from error
+    except UnicodeDecodeError as error:
+        raise ProblemError(f"{file}: not UTF-8 text (byte {error.object[error.start]:#04x} at offset "
+                           f"{error.start}); TOML files are UTF-8") from None
     return spec, file.resolve().parent
 
 

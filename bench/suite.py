@@ -37,7 +37,7 @@ from pathlib import Path as FilePath
 from typing import Any, Mapping
 
 from toppbench.problem_file import ProblemError, problem_from_mapping, read_problem_file
-from toppbench.methods.base import get_method, method_names
+from toppbench.methods.base import MAX_GRID, get_method, method_names
 
 SUITES_DIR = FilePath(__file__).resolve().parent / "suites"
 SUITE_KEYS = ("generate", "methods", "name", "problems", "repeats", "timeout", "variants")
@@ -125,6 +125,13 @@ def _positive_int(value: Any, where: str, file: FilePath, minimum: int = 1) -> i
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise _fail(file, f"{where}: expected an integer >= {minimum}, got {value!r}")
     return value
+
+
+def _grid(value: Any, where: str, file: FilePath) -> int:
+    grid = _positive_int(value, where, file, minimum=2)
+    if grid > MAX_GRID:
+        raise _fail(file, f"{where}: expected an integer <= {MAX_GRID} (the largest grid), got {grid}")
+    return grid
 
 
 def _problem(spec: Mapping[str, Any], base_dir: FilePath, file: FilePath, where: str, default_name: str,
@@ -227,7 +234,7 @@ def load_suite(name_or_file: str) -> Suite:
             grids = entry.get("grids", [100])
             if not isinstance(grids, list) or not grids:
                 raise _fail(file, f"{where}.grids: expected a list of integers >= 2")
-            grids = tuple(_positive_int(g, f"{where}.grids", file, minimum=2) for g in grids)
+            grids = tuple(_grid(g, f"{where}.grids", file) for g in grids)
         else:
             if "grids" in entry:
                 raise _fail(file, f"{where}.grids: {entry['name']} is an integration method and takes no grid")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path as FilePath
 
 import numpy as np
@@ -11,11 +12,37 @@ from toppbench.verify import JointTrajectory, joint_trajectory
 from toppbench.methods.solution import PhaseProfile
 from toppbench.robots.problem import PathProblem
 
+MAX_ROWS = 1_000_000
+"""Largest trajectory CSV (rows): a smaller time step is refused, not written."""
+
+CHUNK_ROWS = 50_000
+"""Rows computed and written at once, so memory does not grow with the file."""
+
+
+class TooManyRows(ValueError):
+    """The time step would give more than :data:`MAX_ROWS` rows."""
+
+
+def row_count(profile: PhaseProfile, dt: float) -> int:
+    """Rows of the trajectory at step ``dt``: from 0 to the duration, both ends included.
+
+    Raises
+    ------
+    TooManyRows
+        Above :data:`MAX_ROWS`, naming the smallest step that fits.
+    """
+    duration = profile.time_law().duration
+    rows = duration / dt + 1
+    if not math.isfinite(rows) or rows > MAX_ROWS:
+        raise TooManyRows(f"{dt:g} s gives {rows:.3g} rows for a {duration:.6g} s motion; at most {MAX_ROWS} "
+                          f"(a step >= {duration / (MAX_ROWS - 1):.3g} s)")
+    return max(int(math.ceil(duration / dt)) + 1, 2)
+
 
 def sample_trajectory(problem: PathProblem, profile: PhaseProfile, dt: float = 1e-3) -> JointTrajectory:
-    """The profile's time law at step ``dt`` from 0 to the duration, both ends included."""
+    """The profile's time law at step ``dt`` from 0 to the duration, both ends included (at most :data:`MAX_ROWS`)."""
     law = profile.time_law()
-    return joint_trajectory(problem, law, law.uniform_times(dt=dt))
+    return joint_trajectory(problem, law, law.uniform_times(count=row_count(profile, dt)))
 
 
 def trajectory_frame(problem: PathProblem, trajectory: JointTrajectory) -> pd.DataFrame:
@@ -34,7 +61,17 @@ def trajectory_frame(problem: PathProblem, trajectory: JointTrajectory) -> pd.Da
 
 
 def write_trajectory_csv(problem: PathProblem, profile: PhaseProfile, file: str | FilePath, dt: float = 1e-3) -> int:
-    """Write the trajectory CSV (no index column); returns the number of rows."""
-    frame = trajectory_frame(problem, sample_trajectory(problem, profile, dt))
-    frame.to_csv(file, index=False, float_format="%.12g")
-    return len(frame)
+    """Write the trajectory CSV (no index column); returns the number of rows.
+
+    Raises
+    ------
+    TooManyRows
+        Before writing anything, if ``dt`` would give more than :data:`MAX_ROWS` rows.
+    """
+    law = profile.time_law()
+    times = law.uniform_times(count=row_count(profile, dt))
+    with open(file, "w", newline="") as handle:
+        for first in range(0, times.size, CHUNK_ROWS):
+            frame = trajectory_frame(problem, joint_trajectory(problem, law, times[first:first + CHUNK_ROWS]))
+            frame.to_csv(handle, index=False, header=first == 0, float_format="%.12g")
+    return int(times.size)

@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Protocol
 
 from toppbench.methods.solution import Solution
 from toppbench.robots.problem import PathProblem
+
+
+MAX_GRID = 20_000
+"""Largest grid (intervals in s) a grid method accepts: casadi's NLP grows with it (579 MB peak
+for ur5 at 5 000 intervals), and an unbounded grid exhausts the machine."""
 
 
 @dataclass(frozen=True)
@@ -16,7 +22,8 @@ class MethodOptions:
     Parameters
     ----------
     grid
-        Number of intervals in s for grid methods; ignored by integration methods.
+        Number of intervals in s for grid methods, 2 to :data:`MAX_GRID`; ignored by integration
+        methods.
     verbose
         Let the solver print its own log.
     extra
@@ -26,6 +33,11 @@ class MethodOptions:
     grid: int | None = None
     verbose: bool = False
     extra: Mapping[str, Any] | None = None
+
+    def __post_init__(self) -> None:
+        if self.grid is not None and (isinstance(self.grid, bool) or not isinstance(self.grid, numbers.Integral)
+                                      or not 2 <= self.grid <= MAX_GRID):
+            raise ValueError(f"grid: expected an integer from 2 to {MAX_GRID}, got {self.grid!r}")
 
     def get(self, name: str, default: Any) -> Any:
         return default if self.extra is None else self.extra.get(name, default)

@@ -110,6 +110,11 @@ class Robot:
         """Rigid-body inverse dynamics with armature (Pinocchio RNEA) for ONE state. Shape (n,)."""
         return pin.rnea(self.model, self._data, q, qd, qdd).copy()
 
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia M(q), armature included, for one configuration. Shape (n, n)."""
+        mass = pin.crba(self.model, self._data, q).copy()
+        return np.triu(mass) + np.triu(mass, 1).T  # Pinocchio fills the upper triangle only
+
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Gravity torque for one configuration. Shape (n,)."""
         return pin.computeGeneralizedGravity(self.model, self._data, q).copy()

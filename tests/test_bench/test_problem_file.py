@@ -77,7 +77,7 @@ PATH = "[path]\nwaypoints = [[0.0, 0.0], [1.0, 1.0]]\n"
         (ROBOT + "viscous_friction = [1.0, inf]\n" + PATH, "robot.viscous_friction[1]: expected a finite number, got inf"),
         (ROBOT + "torque_limit = [1.0, 0.0]\n" + PATH, "robot.torque_limit[1]: expected a value > 0, got 0"),
         (ROBOT + "armature = [-1.0, 0.0]\n" + PATH, "robot.armature[0]: expected a value >= 0, got -1"),
-        (ROBOT + "[path]\nwaypoints = [[0.0, 0.0]]\n", "path.waypoints: expected at least 2 waypoints, got 1"),
+        (ROBOT + "[path]\nwaypoints = [[0.0, 0.0]]\n", "path.waypoints: expected 2 to 1000 waypoints, got 1"),
         (ROBOT + "[path]\nwaypoints = [[0.5, 0.5], [0.5, 0.5]]\n", "path.waypoints: all waypoints are equal (a zero-length path)"),
         (ROBOT + "[path]\nwaypoints = [[0.0, 0.0], [4.0, 0.0]]\n", "path.waypoints[1][0]: 4 is outside the joint limits [-3.14159, 3.14159] of joint1"),
         (ROBOT + "[path]\nwaypoints = [[0.0, 0.0], [1.0]]\n", "path.waypoints[1]: expected 2 values (one per joint), got 1"),
@@ -94,6 +94,12 @@ PATH = "[path]\nwaypoints = [[0.0, 0.0], [1.0, 1.0]]\n"
         (ROBOT + 'torque_limit = "big"\n' + PATH, "robot.torque_limit: expected a list of 2 numbers, got 'big'"),
         (ROBOT, "path: required table"),
         ("[robot\n", "not valid TOML"),
+        (ROBOT + "torque_limit = [1" + "0" * 400 + ", 1.0]\n" + PATH,
+         "robot.torque_limit[0]: expected a finite number, got an integer of 401 digits (too large for a float)"),
+        (ROBOT + "[path]\nrandom = { seed = 1, waypoints = 10000000 }\n",
+         "path.random.waypoints: expected an integer from 2 to 1000, got 10000000"),
+        (ROBOT + "[path]\nwaypoints = [" + "[0.0, 0.0], [0.5, 0.5], " * 501 + "]\n",
+         "path.waypoints: expected 2 to 1000 waypoints, got 1002"),
     ],
 )
 def test_bad_input_is_one_line_naming_the_field(tmp_path, capsys, text, expected):
@@ -114,3 +120,34 @@ def test_bad_input_is_one_line_naming_the_field(tmp_path, capsys, text, expected
 def test_spline_overshooting_the_limits_is_rejected(tmp_path):
     with pytest.raises(ProblemError, match="the spline through them leaves the joint limits of joint1"):
         load_problem(write(tmp_path, ROBOT + "[path]\nwaypoints = [[3.0, 0.0], [0.0, 0.0], [3.1, 0.0], [0.0, 0.0]]\n"))
+
+
+def test_non_utf8_bytes_are_one_line(tmp_path, capsys):
+    file = tmp_path / "latin1.toml"
+    file.write_bytes('name = "caf\u00e9"\n'.encode("latin-1") + (ROBOT + PATH).encode())
+    with pytest.raises(ProblemError, match=r"not UTF-8 text \(byte 0xe9 at offset 11\)"):
+        load_problem(file)
+    assert main(["check", str(file)]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_a_zero_mass_urdf_is_rejected_naming_the_field(tmp_path, capsys):
+    text = (PROBLEMS / "two_link.urdf").read_text()
+    for mass in ('value="1.5"', 'value="0.8"'):
+        text = text.replace(f"<mass {mass}/>", '<mass value="0.0"/>')
+    text = text.replace('ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.001"', 'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"')
+    text = text.replace('ixx="0.006" ixy="0" ixz="0" iyy="0.006" iyz="0" izz="0.0005"', 'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"')
+    assert text.count('<mass value="0.0"/>') == 2
+    (tmp_path / "ghost.urdf").write_text(text)
+    file = write(tmp_path, '[robot]\nurdf = "ghost.urdf"\n[path]\nwaypoints = [[-1.0, 0.5], [1.0, 0.2]]\n')
+    with pytest.raises(ProblemError, match="robot.urdf: the mass matrix is singular"):
+        load_problem(file)
+    for argv in (["check", str(file)], ["solve", str(file), "--method", "switching-robust"],
+                 ["solve", str(file), "--method", "casadi"]):
+        assert main(argv) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 3 and all("robot.urdf: the mass matrix is singular" in line for line in lines)
+    # An armature alone makes the same arm a valid (if weightless) robot.
+    (tmp_path / "ok.toml").write_text('[robot]\nurdf = "ghost.urdf"\narmature = [0.01, 0.01]\n'
+                                      '[path]\nwaypoints = [[-1.0, 0.5], [1.0, 0.2]]\n')
+    assert load_problem(tmp_path / "ok.toml").robot.armature.tolist() == [0.01, 0.01]
