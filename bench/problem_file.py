@@ -16,7 +16,7 @@ import numpy as np
 
 from toppbench.robots.catalog import load_model, robot_names
 from toppbench.robots.path import SplinePath, random_waypoints
-from toppbench.robots.problem import PathProblem
+from toppbench.robots.problem import MAX_PATH_SPEED, PathProblem
 from toppbench.robots.robot import Robot, with_drives
 from toppbench.robots.urdf import load_urdf_model
 
@@ -263,6 +263,9 @@ def problem_from_mapping(spec: Mapping[str, Any], base_dir: FilePath | str = "."
         value = _number(boundary.get(key, 0.0), f"boundary.{key}")
         if value < 0.0:
             raise ProblemError(f"boundary.{key}: expected a path speed >= 0, got {value:g}")
+        if value > MAX_PATH_SPEED:
+            raise ProblemError(f"boundary.{key}: expected a path speed <= {MAX_PATH_SPEED:g} (1/s: the whole path "
+                               f"in a microsecond), got {value:g}")
         speeds[key] = value
     return PathProblem(name, robot, path, **speeds)
 

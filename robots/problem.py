@@ -66,6 +66,11 @@ class PathDynamics:
         return path_torque(self, sdd, sd)
 
 
+MAX_PATH_SPEED = 1e6
+"""Largest boundary path speed ṡ (1/s; the whole path in a microsecond): beyond any real motion,
+and small enough that ṡ² and the torques it drives stay finite floats."""
+
+
 @dataclass(frozen=True, eq=False)
 class PathProblem:
     """Traverse ``path`` from s=0 to s=1 in minimum time within the robot's torque limits.
@@ -79,7 +84,7 @@ class PathProblem:
     path
         The geometric path, with ``path.dof == robot.dof``.
     start_path_speed, end_path_speed
-        ṡ at s=0 and at s=1 (0 for rest to rest).
+        ṡ at s=0 and at s=1 (0 for rest to rest), at most :data:`MAX_PATH_SPEED`.
     """
 
     name: str
@@ -93,8 +98,8 @@ class PathProblem:
             raise ValueError(f"path has {self.path.dof} joints, robot {self.robot.name} has {self.robot.dof}")
         for label in ("start_path_speed", "end_path_speed"):
             value = getattr(self, label)
-            if not np.isfinite(value) or value < 0.0:
-                raise ValueError(f"{label} must be a finite number >= 0, got {value}")
+            if not np.isfinite(value) or not 0.0 <= value <= MAX_PATH_SPEED:
+                raise ValueError(f"{label} must be a number from 0 to {MAX_PATH_SPEED:g}, got {value}")
 
     @property
     def dof(self) -> int:

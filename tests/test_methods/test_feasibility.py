@@ -4,9 +4,12 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from toppbench.cli import main
 from toppbench.methods import MethodOptions, Status, get_method
 from toppbench.methods.feasibility import Obstruction, check_feasibility
 from toppbench.problem_file import problem_from_mapping
+from toppbench.robots import PathProblem, SplinePath, with_drives
+from toppbench.robots.catalog import load_model
 from toppbench.verify import verify
 
 HORIZONTAL = float(np.pi / 2)
@@ -88,13 +91,24 @@ def test_kinematic_rows_are_checked_with_the_torques():
     assert "above the maximum-velocity curve" in result.reason()
 
 
-@pytest.mark.parametrize("name", ["switching", "switching-robust"])
-def test_a_start_speed_of_1e300_is_infeasible_not_an_overflow(name):
-    for robot in ("pendulum", "point_mass"):
-        problem = problem_from_mapping({"robot": {"name": robot}, "path": {"waypoints": [[-0.5], [0.5]]},
-                                        "boundary": {"start_path_speed": 1e300}})
-        solution = get_method(name).solve(problem, MethodOptions())
-        assert solution.status is Status.INFEASIBLE and "at the start at s=0" in solution.message
+def test_a_start_speed_of_1e300_is_bad_input_not_an_overflow(tmp_path, capsys):
+    file = tmp_path / "fast.toml"
+    file.write_text('[robot]\nname = "pendulum"\n[path]\nwaypoints = [[-0.5], [0.5]]\n[boundary]\nstart_path_speed = 1e300\n')
+    for name in ("switching", "switching-robust", "toppra", "casadi"):
+        assert main(["solve", str(file), "--method", name]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 4 and all("boundary.start_path_speed: expected a path speed <= 1e+06" in line for line in lines)
+    with pytest.raises(ValueError, match="start_path_speed must be a number from 0 to 1e"):
+        PathProblem("fast", with_drives("pm", load_model("point_mass")), SplinePath(np.array([[0.0], [0.5]])),
+                    start_path_speed=1e300)
+
+
+@pytest.mark.parametrize("name", ["switching", "switching-robust", "toppra"])
+def test_the_largest_start_speed_is_infeasible_not_an_error(name):
+    problem = pendulum([-1.0, 1.0], {"start_path_speed": 1e6})
+    solution = get_method(name).solve(problem, MethodOptions(grid=100))
+    assert solution.status is Status.INFEASIBLE, solution.message
+    assert "s=0" in solution.message
 
 
 @pytest.mark.parametrize("name", ["switching", "switching-robust"])
