@@ -131,10 +131,10 @@ class _Measures:
             if limit is not None:
                 values = getattr(trajectory, name)
                 relative = (np.abs(values) - limit) / limit
-                # A NaN must never read as "no violation" (max(0, nan) is 0): non-finite values
-                # are reported by name above, the finite ones still give the largest violation.
-                worst = float(np.max(np.where(np.isfinite(relative), relative, -np.inf)))
-                self.violation[label] = max(self.violation[label], worst)
+                # A NaN must never read as "no violation" (max(0, nan) is 0): over non-finite
+                # values the violation is NaN, and stays NaN (max(nan, x) is nan).
+                worst = float(np.max(relative)) if np.all(np.isfinite(relative)) else math.nan
+                self.violation[label] = max(self.violation[label], worst) if math.isfinite(worst) else math.nan
 
 
 def verify(

@@ -97,6 +97,7 @@ def test_non_finite_torques_are_a_failure(point_mass_problem):
     verdict = verify(point_mass_problem, solution)
     assert not verdict.success
     assert "is not finite" in verdict.reason
+    assert np.isnan(verdict.max_torque_violation)  # not the 0 that max(0, nan) gave
     assert verdict.boundary_error == 0.0  # the boundaries are right: only the finiteness check catches it
 
 
