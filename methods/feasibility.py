@@ -15,7 +15,9 @@ joint torques with viscous and Coulomb friction (at rest, Coulomb friction in th
 motion that is about to start or has just ended), joint accelerations and joint velocities.
 The check is conservative: it never calls a feasible path infeasible except within round-off,
 and a path it passes can still be infeasible between its samples or globally (a start speed
-too high to brake in time); the methods find those.
+too high to brake in time); the methods find those. Where a joint reverses (dq_j/ds = 0) its
+Coulomb friction is set-valued, and a point there counts as closed only if it is closed with
+the friction of either side (toppra and casadi, which take one side, may still find it closed).
 """
 
 from __future__ import annotations
@@ -78,6 +80,23 @@ def _zero_small_inertia(d: PathDynamics) -> PathDynamics:
     scale = float(np.max(np.abs(d.inertia))) if d.inertia.size else 0.0
     tiny = np.abs(d.inertia) <= ZERO_INERTIA * max(scale, 1e-300)
     return replace(d, inertia=np.where(tiny, 0.0, d.inertia))
+
+
+def _friction_variants(problem: PathProblem, d: PathDynamics) -> tuple[PathDynamics, ...]:
+    """``d``, plus, where a joint's dq/ds is zero to round-off (it reverses there and its Coulomb
+    friction is set-valued in [-F_c, F_c]), ``d`` with that friction at +F_c and at -F_c."""
+    tangent = np.abs(problem.path.dq_ds(d.s))
+    friction = problem.robot.coulomb_friction
+    reversing = (tangent <= ZERO_INERTIA * max(float(np.max(tangent)), 1e-300)) & (friction > 0.0)
+    if not np.any(reversing):
+        return (d,)
+    n = problem.dof
+    variants = [d]
+    for sign in (1.0, -1.0):
+        coulomb = d.coulomb.copy()
+        coulomb[:, :n] = np.where(reversing, sign * friction, coulomb[:, :n])
+        variants.append(replace(d, coulomb=coulomb))
+    return tuple(variants)
 
 
 def _point(d: PathDynamics, i: int) -> PointDynamics:
@@ -169,21 +188,27 @@ def _closed_for_every_speed(point: PointDynamics, limit: np.ndarray) -> tuple[bo
     return bool(gap[best] > RELATIVE_TOLERANCE), int(low_row[best]), int(high_row[best])
 
 
-def _inertia_zero_crossings(problem: PathProblem, d: PathDynamics, iterations: int = 60) -> PathDynamics:
-    """Every (s, row) where m_row(s) changes sign between samples, refined by bisection, with m_row = 0."""
+def _inertia_zero_crossings(problem: PathProblem, d: PathDynamics, iterations: int = 50) -> tuple[PathDynamics, ...]:
+    """Every (s, row) where m_row(s) changes sign between samples, refined by bisection, with m_row = 0.
+
+    Returned twice, with Coulomb friction as just before and as just after the crossing: where a
+    joint reverses there its friction is set-valued, and either sign may be the one that fits.
+    Empty if no m_row changes sign.
+    """
     i, j = np.nonzero(d.inertia[:-1] * d.inertia[1:] < 0.0)
     if i.size == 0:
-        return d
+        return ()
+    rows = np.arange(i.size)
     low, high = d.s[i].copy(), d.s[i + 1].copy()
     sign_low = np.sign(d.inertia[i, j])
     for _ in range(iterations):
         mid = (low + high) / 2.0
-        same = np.sign(problem.path_constraints(mid).inertia[np.arange(i.size), j]) == sign_low
+        same = np.sign(problem.path_constraints(mid).inertia[rows, j]) == sign_low
         low, high = np.where(same, mid, low), np.where(same, high, mid)
     crossing = problem.path_constraints((low + high) / 2.0)
     inertia = crossing.inertia.copy()
-    inertia[np.arange(i.size), j] = 0.0
-    return replace(crossing, inertia=inertia)
+    inertia[rows, j] = 0.0
+    return tuple(replace(crossing, inertia=inertia, coulomb=problem.path_constraints(side).coulomb) for side in (low, high))
 
 
 def _names(problem: PathProblem, rows: tuple[int, int]) -> tuple[str, ...]:
@@ -241,17 +266,19 @@ def check_feasibility(problem: PathProblem, samples: int = SAMPLES) -> Feasibili
     end = _boundary(problem, _point(d, d.s.size - 1), problem.end_path_speed, Obstruction.END)
     if end is not None:
         return end
-    crossings = _inertia_zero_crossings(problem, d)
-    points = [d] + ([crossings] if crossings is not d else [])
     suspects = []
-    for dynamics in points:
-        mvc = maximum_velocity_curve(dynamics, limit)
+    # Each group: the same points in variants that differ in Coulomb friction only (a joint that
+    # reverses there); a point counts as closed only if it is closed in every variant.
+    for variants in (_friction_variants(problem, d), _inertia_zero_crossings(problem, d)):
+        if not variants:
+            continue
         # A positive MVC already proves ṡ in (0, MVC) admissible; only MVC = 0 needs a closer look.
-        suspects += [(float(dynamics.s[i]), dynamics, i) for i in np.flatnonzero(~(mvc > 0.0))]
-    for s, dynamics, i in sorted(suspects, key=lambda item: item[0]):
-        closed, low_row, high_row = _closed_for_every_speed(_point(dynamics, i), limit)
-        if closed:
-            rows = _names(problem, (low_row, high_row))
+        closed = np.logical_and.reduce([~(maximum_velocity_curve(v, limit) > 0.0) for v in variants])
+        suspects += [(float(variants[0].s[i]), variants, int(i)) for i in np.flatnonzero(closed)]
+    for s, variants, i in sorted(suspects, key=lambda item: item[0]):
+        verdicts = [_closed_for_every_speed(_point(v, i), limit) for v in variants]
+        if all(closed for closed, _, _ in verdicts):
+            rows = _names(problem, verdicts[0][1:])
             return Feasibility(False, Obstruction.PATH, s, rows, "no path speed ṡ > 0 admits a path acceleration "
                                f"there (limits in conflict: {', '.join(rows)})")
     return Feasibility(True)
