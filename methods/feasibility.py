@@ -27,12 +27,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from toppbench.methods.phase_plane import ZERO_INERTIA, PointDynamics, maximum_velocity_curve
+from toppbench.methods.phase_plane import ZERO_INERTIA, PointDynamics
 from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathDynamics, PathProblem, path_torque
 
 SAMPLES = 2001
 """Path positions checked (uniform in s), besides the zero crossings of every m_j(s)."""
+
+CRAWL_SPEED = 1e-6
+"""A path speed tried first at every point: where it is admissible the point is passable."""
 
 RELATIVE_TOLERANCE = 1e-9
 """An interval closed by less than this (relative to the size of its bounds) counts as open."""
@@ -108,8 +111,12 @@ def _at_rest(point: PointDynamics) -> PointDynamics:
     return replace(point, gravity=point.gravity + point.coulomb, coulomb=np.zeros_like(point.coulomb))
 
 
-def _margins(point: PointDynamics, limit: np.ndarray, speeds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _margins(point: PointDynamics | PathDynamics, limit: np.ndarray,
+             speeds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """At each ṡ of ``speeds`` (shape (C,)): (max lower − min upper, its lower row, its upper row).
+
+    ``point`` is one point (arrays (rows,), every speed tried there) or C points (arrays
+    (C, rows), one speed each).
 
     A zero-inertia row j bounds ṡ alone; outside its limit it closes the interval by its excess
     (reported as both rows). Non-finite torques (ṡ² overflowing) close it too. Shapes (C,).
@@ -272,8 +279,9 @@ def check_feasibility(problem: PathProblem, samples: int = SAMPLES) -> Feasibili
     for variants in (_friction_variants(problem, d), _inertia_zero_crossings(problem, d)):
         if not variants:
             continue
-        # A positive MVC already proves ṡ in (0, MVC) admissible; only MVC = 0 needs a closer look.
-        closed = np.logical_and.reduce([~(maximum_velocity_curve(v, limit) > 0.0) for v in variants])
+        # One admissible crawl speed proves a point passable; only the others need a closer look.
+        crawl = np.full(variants[0].s.size, CRAWL_SPEED)
+        closed = np.logical_and.reduce([_margins(v, limit, crawl)[0] > RELATIVE_TOLERANCE for v in variants])
         suspects += [(float(variants[0].s[i]), variants, int(i)) for i in np.flatnonzero(closed)]
     for s, variants, i in sorted(suspects, key=lambda item: item[0]):
         verdicts = [_closed_for_every_speed(_point(v, i), limit) for v in variants]
