@@ -132,7 +132,7 @@ def _margins(point: PointDynamics | PathDynamics, limit: np.ndarray,
         upper = np.where(active, np.maximum(a, b), np.inf)
         low_row, high_row = np.argmax(lower, axis=1), np.argmin(upper, axis=1)
         low, high = np.max(lower, axis=1), np.min(upper, axis=1)
-        size = np.maximum(np.maximum(np.abs(low), np.abs(high)), 1.0)
+        size = np.maximum(np.maximum(np.abs(low), np.abs(high)), 1e-300)  # relative: s̈ has no natural unit
         gap = np.where(np.isfinite(low) & np.isfinite(high), (low - high) / size, -np.inf)
         # Zero-inertia rows: relative excess over the limit.
         excess = np.where(active, -np.inf, (np.abs(rest) - limit) / limit)
@@ -245,7 +245,7 @@ def _boundary(problem: PathProblem, point: PointDynamics, speed: float, where: O
                            f"(limits in conflict: {', '.join(rows)})")
     # Leaving rest needs s̈ >= 0, arriving at rest s̈ <= 0: the side the interval must reach.
     lower, upper, lower_joint, upper_joint = rest.acceleration_bounds(limit, 0.0)
-    size = max(abs(lower), abs(upper), 1.0) if np.isfinite(lower) and np.isfinite(upper) else 1.0
+    size = max(abs(lower), abs(upper), 1e-300) if np.isfinite(lower) and np.isfinite(upper) else 1.0
     if where is Obstruction.START and upper < -RELATIVE_TOLERANCE * size:
         rows = _names(problem, (upper_joint,))
         return Feasibility(False, where, s, rows, f"cannot leave rest: {rows[0]} allows only s̈ <= {upper:.6g} < 0")
