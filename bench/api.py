@@ -25,10 +25,10 @@ import pandas as pd
 
 from toppbench import problem_file
 from toppbench.failures import crash_solution
-from toppbench.trajectory import trajectory_frame
+from toppbench.trajectory import sample_trajectory, trajectory_frame, write_trajectory_csv
 from toppbench.verify import DEFAULT_TOLERANCES, JointTrajectory, Tolerances, Verification, joint_trajectory, sample_count, verify
 from toppbench.methods.base import MethodOptions, get_method, method_names
-from toppbench.methods.solution import PhaseProfile, Solution, Status
+from toppbench.methods.solution import PhaseProfile, Profile, Solution, Status
 from toppbench.robots.problem import PathProblem
 
 PROBLEMS_DIR = FilePath(__file__).resolve().parent / "problems"
@@ -103,7 +103,7 @@ class Trajectory:
         If the profile has no time law (it rests on a whole interval).
     """
 
-    def __init__(self, problem: PathProblem, profile: PhaseProfile) -> None:
+    def __init__(self, problem: PathProblem, profile: Profile) -> None:
         self.problem = problem
         self.profile = profile
         self.law = profile.time_law()
@@ -146,20 +146,33 @@ class Trajectory:
         return tau[0] if scalar else tau
 
     def sample(self, dt: float = 1e-3) -> JointTrajectory:
-        """Uniform in time at step ``dt`` from 0 to the duration, both ends included."""
+        """Uniform in time at step ``dt`` from 0 to the duration, both ends included.
+
+        Raises
+        ------
+        ValueError
+            If ``dt`` is not a positive number of seconds, or (:class:`TooManyRows`) would give
+            more than :data:`toppbench.trajectory.MAX_ROWS` samples.
+        """
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt: expected seconds > 0, got {dt!r}")
-        return joint_trajectory(self.problem, self.law, self.law.uniform_times(dt=dt))
+        return sample_trajectory(self.problem, self.profile, dt)
 
     def to_frame(self, dt: float = 1e-3) -> pd.DataFrame:
         """Columns ``t, s, sd, sdd``, then ``q_<joint>``, ``dq_<joint>``, ``ddq_<joint>``, ``tau_<joint>``."""
         return trajectory_frame(self.problem, self.sample(dt))
 
     def to_csv(self, file: str | PathLike[str], dt: float = 1e-3) -> int:
-        """Write :meth:`to_frame` as CSV (no index column); returns the number of rows."""
-        frame = self.to_frame(dt)
-        frame.to_csv(file, index=False, float_format="%.12g")
-        return len(frame)
+        """Write :meth:`to_frame` as CSV (no index column), in chunks; returns the number of rows.
+
+        Raises
+        ------
+        ValueError
+            As :meth:`sample`, before anything is written.
+        """
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt: expected seconds > 0, got {dt!r}")
+        return write_trajectory_csv(self.problem, self.profile, file, dt)
 
 
 def _json_number(value: float | None) -> float | None:
@@ -232,6 +245,8 @@ class Result:
             "solve_s": self.solution.solve_s,
             "message": self.solution.message,
             "verifier": v.reason,
+            "verifier_samples": v.samples,
+            "verifier_samples_capped": v.samples_capped,
         }
 
 

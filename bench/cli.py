@@ -13,8 +13,9 @@ from typing import Sequence
 from toppbench.api import DEFAULT_GRID, declared_velocity_note, solve, velocity_limit_note
 from toppbench.plugins import import_plugin, is_file_spec
 from toppbench.problem_file import ProblemError, load_problem
+from toppbench.trajectory import TooManyRows
 from toppbench.verify import DEFAULT_TOLERANCES, Tolerances
-from toppbench.methods.base import get_method, method_names
+from toppbench.methods.base import MAX_GRID, get_method, method_names
 from toppbench.methods.solution import Solution
 
 EXIT_OK, EXIT_NOT_ACCEPTED, EXIT_BAD_INPUT = 0, 1, 2
@@ -50,22 +51,23 @@ def _positive_float(text: str) -> float:
     return value
 
 
-def _integer_at_least(minimum: int):
-    """An argparse type: an integer >= ``minimum``, or a one-line error."""
+def _integer_at_least(minimum: int, maximum: int | None = None):
+    """An argparse type: an integer >= ``minimum`` (and <= ``maximum``), or a one-line error."""
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             value = None
-        if value is None or value < minimum:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {text!r}")
+        if value is None or value < minimum or (maximum is not None and value > maximum):
+            expected = f">= {minimum}" if maximum is None else f"from {minimum} to {maximum}"
+            raise argparse.ArgumentTypeError(f"expected an integer {expected}, got {text!r}")
         return value
 
     return parse
 
 
-_grid = _integer_at_least(2)
+_grid = _integer_at_least(2, MAX_GRID)
 _positive_int = _integer_at_least(1)
 
 
@@ -79,7 +81,11 @@ def command_solve(args: argparse.Namespace) -> int:
     record = result.record()
     trajectory = result.trajectory
     if args.out and trajectory is not None:
-        record["trajectory_rows"] = trajectory.to_csv(args.out, dt=args.dt)
+        try:
+            record["trajectory_rows"] = trajectory.to_csv(args.out, dt=args.dt)
+        except TooManyRows as error:
+            print(json.dumps(record))  # the result is kept; only the trajectory is refused
+            raise InputError(f"--dt: {error}; trajectory not written") from None
     elif args.out and result.solution.profile is not None:
         record["verifier"] = f"{record['verifier']}; trajectory not written: the profile has no time law".lstrip("; ")
     note = velocity_limit_note(result, args.tolerance)
@@ -105,24 +111,17 @@ def _solve_plot(problem, method: str, grid: int | None, solution: Solution, veri
 
 
 def command_check(args: argparse.Namespace) -> int:
+    from toppbench.methods.feasibility import check_feasibility
+
     problem = load_problem(args.file)
     note = declared_velocity_note(problem)
     if note:
         print(f"toppbench: {note}", file=sys.stderr)
-    static = problem.static_check()
-    record = {
-        "problem": problem.name,
-        "robot": problem.robot.name,
-        "dof": problem.dof,
-        "valid": True,
-        "statically_feasible": static.feasible,
-        "worst_gravity_ratio": static.worst_ratio,
-        "worst_s": static.worst_s,
-        "worst_joint": static.worst_joint,
-        "message": "" if static.feasible else f"statically infeasible: {static.reason()}",
-    }
+    feasibility = check_feasibility(problem)
+    record = {"problem": problem.name, "robot": problem.robot.name, "dof": problem.dof, "valid": True,
+              **feasibility.as_record()}
     print(json.dumps(record))
-    return EXIT_OK if static.feasible else EXIT_NOT_ACCEPTED
+    return EXIT_OK if feasibility.feasible else EXIT_NOT_ACCEPTED
 
 
 def command_list(args: argparse.Namespace) -> int:
@@ -283,7 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--plot", help="draw the phase plane and per-joint figure of this solve into this PNG file")
     solve.set_defaults(handler=command_solve)
 
-    check = commands.add_parser("check", help="validate a problem file and check static feasibility")
+    check = commands.add_parser("check", help="validate a problem file and check that a parameterization can exist")
     check.add_argument("file", help="problem file (TOML)")
     check.set_defaults(handler=command_check)
 

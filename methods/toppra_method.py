@@ -249,9 +249,10 @@ def _run(problem: PathProblem, constraint, scale: PathScale, s: np.ndarray, sche
     setup_s = time.process_time() - start
     start = time.process_time()
     L = scale.length
-    sdd, sd, _, _ = instance.compute_parameterization(L * problem.start_path_speed, L * problem.end_path_speed,
-                                                      return_data=True)
+    sdd, sd, _, controllable = instance.compute_parameterization(L * problem.start_path_speed,
+                                                                 L * problem.end_path_speed, return_data=True)
     solve_s = time.process_time() - start
+    instance.problem_data.K = controllable  # toppra keeps K only on success; it also says where a failure is
     return Attempt(scale, instance, sd, sdd, setup_s, solve_s)
 
 
@@ -366,6 +367,19 @@ def _scaled_solve(
     return (solved if solved is not None else attempts[-1]), records, setup_s, solve_s
 
 
+def _uncontrollable_at(attempt: "Attempt", s: np.ndarray) -> str:
+    """Where toppra's controllable sets K (σ̇², shape (N+1, 2)) became empty, in our s and ṡ."""
+    controllable = attempt.instance.problem_data.K if attempt.instance is not None else None
+    if controllable is None:
+        return ""
+    empty = np.isnan(controllable).any(axis=1)
+    if np.any(empty):  # computed backward from the end: the last empty set is the first one found
+        i = int(np.flatnonzero(empty)[-1])
+        return f"; no controllable path speed at s={s[i]:.6g} (gridpoint {i} of {s.size - 1})"
+    low, high = np.sqrt(np.maximum(controllable[0], 0.0)) / attempt.scale.length
+    return f"; start path speed outside the controllable set [{low:.6g}, {high:.6g}] at s=0"
+
+
 def _solution_from(attempt: Attempt, s: np.ndarray, setup_s: float, solve_s: float, details: dict) -> Solution:
     details = {**details, "path_scale": attempt.scale.length}
     if attempt.instance is not None:
@@ -373,6 +387,8 @@ def _solution_from(attempt: Attempt, s: np.ndarray, setup_s: float, solve_s: flo
     if not attempt.has_profile:
         code = attempt.instance.problem_data.return_code if attempt.instance is not None else None
         message = f"toppra: {code.value}" if code is not None else "toppra: no run"
+        if attempt.status is Status.INFEASIBLE:
+            message += _uncontrollable_at(attempt, s)
         return Solution(attempt.status, message, setup_s=setup_s, solve_s=solve_s, details=details)
     sd = np.maximum(np.asarray(attempt.path_velocity, dtype=float), 0.0) / attempt.scale.length
     profile = PhaseProfile(s, sd)
@@ -547,6 +563,8 @@ class ToppraViscousMethod:
         if attempt.status is not Status.OK or attempt.path_velocity is None:
             code = attempt.instance.problem_data.return_code if attempt.instance is not None else None
             message = f"toppra-viscous: no feasible profile within the bands ({code.value if code else 'no run'})"
+            if code is not None:
+                message += _uncontrollable_at(attempt, s)
             details["path_scale"] = attempt.scale.length
             return Solution(Status.INFEASIBLE if code is not None else Status.FAILED, message,
                             setup_s=setup_s, solve_s=solve_s, details=details)

@@ -66,21 +66,9 @@ class PathDynamics:
         return path_torque(self, sdd, sd)
 
 
-@dataclass(frozen=True)
-class StaticCheck:
-    """Whether the robot can hold still everywhere on the path (|r_j(s)| <= τmax_j)."""
-
-    feasible: bool
-    worst_ratio: float
-    """max over s and j of |r_j(s)| / τmax_j."""
-    worst_s: float
-    worst_joint: str
-
-    def reason(self) -> str:
-        return (
-            f"gravity torque of joint {self.worst_joint} at s={self.worst_s:.6g} is "
-            f"{self.worst_ratio:.4g} x its limit"
-        )
+MAX_PATH_SPEED = 1e6
+"""Largest boundary path speed ṡ (1/s; the whole path in a microsecond): beyond any real motion,
+and small enough that ṡ² and the torques it drives stay finite floats."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,7 +84,7 @@ class PathProblem:
     path
         The geometric path, with ``path.dof == robot.dof``.
     start_path_speed, end_path_speed
-        ṡ at s=0 and at s=1 (0 for rest to rest).
+        ṡ at s=0 and at s=1 (0 for rest to rest), at most :data:`MAX_PATH_SPEED`.
     """
 
     name: str
@@ -110,8 +98,8 @@ class PathProblem:
             raise ValueError(f"path has {self.path.dof} joints, robot {self.robot.name} has {self.robot.dof}")
         for label in ("start_path_speed", "end_path_speed"):
             value = getattr(self, label)
-            if not np.isfinite(value) or value < 0.0:
-                raise ValueError(f"{label} must be a finite number >= 0, got {value}")
+            if not np.isfinite(value) or not 0.0 <= value <= MAX_PATH_SPEED:
+                raise ValueError(f"{label} must be a number from 0 to {MAX_PATH_SPEED:g}, got {value}")
 
     @property
     def dof(self) -> int:
@@ -178,17 +166,3 @@ class PathProblem:
         if self.robot.velocity_limit is not None:
             rows.append((zero, zero, tangent, zero, zero))
         return PathDynamics(d.s, *(np.hstack(parts) for parts in zip(*rows)))
-
-    def static_check(self, samples: int = 2001) -> StaticCheck:
-        """Gravity torque within limits at rest along the whole path, on ``samples`` points."""
-        s = np.linspace(0.0, 1.0, samples)
-        q = self.path.q(s)
-        ratio = np.abs(np.array([self.robot.gravity(qi) for qi in q])) / self.torque_limit
-        index = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-        worst = float(ratio[index])
-        return StaticCheck(
-            feasible=worst <= 1.0,
-            worst_ratio=worst,
-            worst_s=float(s[index[0]]),
-            worst_joint=self.robot.joint_names[index[1]],
-        )
