@@ -24,7 +24,7 @@ from toppbench.suite import Suite  # noqa: E402
 from toppbench.verify import joint_trajectory  # noqa: E402
 from toppbench.methods.base import MethodOptions, get_method  # noqa: E402
 from toppbench.methods.phase_plane import maximum_velocity_curve  # noqa: E402
-from toppbench.methods.switching import BACKWARD, FORWARD, IntegrationSettings, PhaseIntegrator  # noqa: E402
+from toppbench.methods.integration import BACKWARD, FORWARD, IntegrationSettings, PhaseIntegrator  # noqa: E402
 
 DPI = 90
 COLORS = {"switching": "black", "toppra": "tab:blue", "toppra-viscous": "tab:cyan", "casadi": "tab:orange",

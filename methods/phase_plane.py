@@ -1,9 +1,17 @@
-"""Phase-plane tools shared by the integration methods: point-wise dynamics and s̈ bounds.
+"""The phase plane of a path problem: coefficient tables, the s̈ bounds, the maximum-velocity curve.
 
-In the phase plane (s, ṡ) every joint j gives, through ``tau_j = m_j s̈ + n_j ṡ² + p_j ṡ + r_j
-+ c_j`` and ``|tau_j| <= τmax_j``, an interval of admissible path accelerations s̈ (when
-m_j ≠ 0) or a condition on ṡ alone (when m_j = 0). Their intersection is [lower, upper]; the
-maximum-velocity curve (MVC) is where it closes.
+Every constraint row j (a joint torque, and where the robot has them a joint acceleration or a
+joint velocity) has the form of the paper's eq. (9),
+
+    row_j = a_j s̈ + b_j ṡ² + c_j ṡ + d_j + e_j [ṡ > 0],   |row_j| <= limit_j,
+
+so at a fixed (s, ṡ) it gives an interval of admissible path accelerations s̈ (when a_j ≠ 0) or
+a condition on ṡ alone (when a_j = 0, e.g. a velocity row). Both ends of a row's interval are
+quadratics in ṡ, ``(±limit − d − e − c ṡ − b ṡ²)/a`` (:func:`bound_quadratics`); their
+intersection is [lower, upper] and the maximum-velocity curve (MVC) is where it closes.
+
+The row coefficients use neutral names (:class:`RowCoefficients`): a row of a velocity limit
+has a ṡ coefficient, not a "viscous" one.
 """
 
 from __future__ import annotations
@@ -13,62 +21,123 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toppbench.robots.problem import PathProblem, path_torque
+from toppbench.robots.problem import PathDynamics, PathProblem
 
-# |m_j| below this fraction of the largest |m_k| counts as zero inertia: such a joint bounds ṡ,
-# not s̈ (dividing by it would turn round-off into huge accelerations).
+# |a_j| below this fraction of the largest |a_k| counts as zero: such a row bounds ṡ, not s̈
+# (dividing by it would turn round-off into huge accelerations).
 ZERO_INERTIA = 1e-10
 
 
 @dataclass(frozen=True)
-class PointDynamics:
-    """Path dynamics at one s; every array has shape (n,)."""
+class RowCoefficients:
+    """Coefficients of the constraint rows, at N samples (arrays (N, R)) or one point ((R,)).
 
-    s: float
-    inertia: np.ndarray
-    quadratic: np.ndarray
-    viscous: np.ndarray
-    gravity: np.ndarray
-    coulomb: np.ndarray
+    ``row = acceleration s̈ + speed_squared ṡ² + speed ṡ + constant + moving [ṡ > 0]``.
+    """
 
-    def torque(self, path_acceleration: float, path_velocity: float) -> np.ndarray:
-        """Joint torques at this s for the given s̈ and ṡ (Coulomb included for ṡ > 0)."""
-        return path_torque(self, path_acceleration, path_velocity)
+    s: np.ndarray | float
+    acceleration: np.ndarray
+    speed_squared: np.ndarray
+    speed: np.ndarray
+    constant: np.ndarray
+    moving: np.ndarray
 
-    def velocity_torque(self, path_velocity: float) -> np.ndarray:
-        """Torque without the inertial term: n ṡ² + p ṡ + r (+ c while moving). Shape (n,)."""
-        return self.torque(0.0, path_velocity)
+    @classmethod
+    def of(cls, dynamics: PathDynamics) -> "RowCoefficients":
+        """The rows of :meth:`toppbench.robots.problem.PathProblem.path_constraints`."""
+        return cls(dynamics.s, dynamics.inertia, dynamics.quadratic, dynamics.viscous, dynamics.gravity,
+                   dynamics.coulomb)
 
-    def acceleration_at_bound(self, joint: int, sign: float, torque_limit: np.ndarray, path_velocity: float) -> float:
-        """s̈ that puts joint ``joint`` at ``sign * torque_limit[joint]`` at this (s, ṡ)."""
-        rest = self.velocity_torque(path_velocity)[joint]
-        return float((sign * torque_limit[joint] - rest) / self.inertia[joint])
+    def at(self, index: int) -> "RowCoefficients":
+        """The point ``index`` of a sampled table."""
+        return RowCoefficients(float(np.asarray(self.s)[index]), self.acceleration[index], self.speed_squared[index],
+                               self.speed[index], self.constant[index], self.moving[index])
 
-    def acceleration_bounds(self, torque_limit: np.ndarray, path_velocity: float) -> tuple[float, float, int, int]:
-        """Admissible s̈ interval at (s, ṡ): (lower, upper, joint of lower, joint of upper).
+    def rows(self, path_acceleration, path_velocity) -> np.ndarray:
+        """Row values for s̈ and ṡ (scalars, or shape (N,) for a table). Shape like the arrays."""
+        sdd, sd = np.asarray(path_acceleration, dtype=float), np.asarray(path_velocity, dtype=float)
+        if self.acceleration.ndim == 2:
+            sdd, sd = sdd[..., None], sd[..., None]
+        return (self.acceleration * sdd + self.speed_squared * sd**2 + self.speed * sd + self.constant
+                + self.moving * (sd > 0.0))
 
-        A zero-inertia joint whose velocity torque already exceeds its limit closes the
-        interval (lower = +inf, upper = -inf, joint index of that joint).
-        """
-        rest = self.velocity_torque(path_velocity)
-        scale = np.max(np.abs(self.inertia)) if self.inertia.size else 0.0
-        active = np.abs(self.inertia) > ZERO_INERTIA * max(scale, 1e-300)
-        lower, upper, lower_joint, upper_joint = -np.inf, np.inf, -1, -1
-        for j in range(self.inertia.size):
-            if not active[j]:
-                # A zero-inertia row bounds ṡ only; round-off on its bound (as on a velocity cap
-                # the profile rides) is not a violation.
-                if abs(rest[j]) > torque_limit[j] * (1.0 + 1e-12):
-                    return np.inf, -np.inf, j, j
-                continue
-            a = (torque_limit[j] - rest[j]) / self.inertia[j]
-            b = (-torque_limit[j] - rest[j]) / self.inertia[j]
-            low, high = (b, a) if a >= b else (a, b)
-            if low > lower:
-                lower, lower_joint = low, j
-            if high < upper:
-                upper, upper_joint = high, j
-        return float(lower), float(upper), lower_joint, upper_joint
+
+@dataclass(frozen=True)
+class BoundQuadratics:
+    """Both ends of each row's s̈ interval as quadratics in ṡ: ``upper_j(ṡ) = upper[0] + upper[1] ṡ
+    + upper[2] ṡ²`` and the same for ``lower`` (the linear and quadratic terms are shared), for
+    the rows with ``active`` (non-zero) s̈ coefficient. Arrays shaped like the row coefficients."""
+
+    upper: tuple[np.ndarray, np.ndarray, np.ndarray]
+    lower: tuple[np.ndarray, np.ndarray, np.ndarray]
+    active: np.ndarray
+
+
+def bound_quadratics(rows: RowCoefficients, limit: np.ndarray, moving: bool | np.ndarray = True) -> BoundQuadratics:
+    """The s̈ bounds of every row as quadratics in ṡ, the one formula all s̈ bounds come from.
+
+    ``moving`` includes the ``moving`` term (ṡ > 0); False for a point at rest.
+    """
+    a = rows.acceleration
+    scale = np.max(np.abs(a), axis=-1, keepdims=True) if a.size else np.zeros(a.shape[:-1] + (1,))
+    active = np.abs(a) > ZERO_INERTIA * np.maximum(scale, 1e-300)
+    safe = np.where(active, a, 1.0)
+    sign = np.sign(safe)
+    moving = np.asarray(moving, dtype=float)
+    offset = rows.constant + rows.moving * (moving[..., None] if moving.ndim else moving)
+    linear, quadratic = -rows.speed / safe, -rows.speed_squared / safe
+    upper = ((sign * limit - offset) / safe, linear, quadratic)
+    lower = ((-sign * limit - offset) / safe, linear, quadratic)
+    return BoundQuadratics(upper, lower, active)
+
+
+def _evaluate(quadratic: tuple[np.ndarray, np.ndarray, np.ndarray], sd) -> np.ndarray:
+    return quadratic[0] + quadratic[1] * sd + quadratic[2] * sd**2
+
+
+def active_interval(rows: RowCoefficients, limit: np.ndarray, path_velocity):
+    """The s̈ interval of the rows with a ≠ 0 alone at (s, ṡ): (lower, upper, row of lower, row of
+    upper), from :func:`bound_quadratics`. One point (scalars out) or a table with ṡ of shape (N,)
+    (arrays (N,) out); rows -1 and ±inf where no row has a ≠ 0."""
+    sd = np.asarray(path_velocity, dtype=float)
+    quadratics = bound_quadratics(rows, limit, sd > 0.0)
+    column = sd[..., None] if rows.acceleration.ndim == 2 else sd
+    upper_rows = np.where(quadratics.active, _evaluate(quadratics.upper, column), np.inf)
+    lower_rows = np.where(quadratics.active, _evaluate(quadratics.lower, column), -np.inf)
+    upper_row = np.argmin(upper_rows, axis=-1)
+    lower_row = np.argmax(lower_rows, axis=-1)
+    upper = np.take_along_axis(upper_rows, np.expand_dims(upper_row, -1), -1)[..., 0]
+    lower = np.take_along_axis(lower_rows, np.expand_dims(lower_row, -1), -1)[..., 0]
+    none = ~np.any(quadratics.active, axis=-1)
+    return lower, upper, np.where(none, -1, lower_row), np.where(none, -1, upper_row)
+
+
+def acceleration_bounds(rows: RowCoefficients, limit: np.ndarray, path_velocity):
+    """Admissible s̈ interval at (s, ṡ): (lower, upper, row of lower, row of upper).
+
+    :func:`active_interval`, closed (lower = +inf, upper = -inf, that row's index for both) by a
+    zero-coefficient row whose value at this ṡ already exceeds its limit. One point (scalars
+    out) or a table with ṡ of shape (N,) (arrays (N,) out).
+    """
+    sd = np.asarray(path_velocity, dtype=float)
+    lower, upper, lower_row, upper_row = active_interval(rows, limit, sd)
+    active = bound_quadratics(rows, limit).active
+    # A zero-coefficient row bounds ṡ only; round-off on its bound (as on a velocity cap the
+    # profile rides) is not a violation.
+    over = (~active) & (np.abs(rows.rows(0.0, sd)) > limit * (1.0 + 1e-12))
+    closed = np.any(over, axis=-1)
+    closing_row = np.argmax(over, axis=-1)
+    upper, lower = np.where(closed, -np.inf, upper), np.where(closed, np.inf, lower)
+    upper_row, lower_row = np.where(closed, closing_row, upper_row), np.where(closed, closing_row, lower_row)
+    if np.ndim(upper) == 0:
+        return float(lower), float(upper), int(lower_row), int(upper_row)
+    return lower, upper, lower_row, upper_row
+
+
+def acceleration_at_bound(rows: RowCoefficients, row: int, sign: float, limit: np.ndarray, path_velocity: float) -> float:
+    """s̈ that puts row ``row`` at ``sign * limit[row]`` at this (s, ṡ) (one point)."""
+    rest = rows.rows(0.0, path_velocity)[row]
+    return float((sign * limit[row] - rest) / rows.acceleration[row])
 
 
 class ChebyshevDynamics:
@@ -131,16 +200,16 @@ class ChebyshevDynamics:
         # T_k(x) = cos(k arccos x), then one dot product with the piece's coefficients.
         return np.cos(self._orders * math.acos(x)) @ self.coefficients[piece]
 
-    def __call__(self, s: float) -> PointDynamics:
+    def __call__(self, s: float) -> RowCoefficients:
         v = self._values(s)
         n = self.n
-        coulomb = np.zeros(n)
-        coulomb[: self.dof] = self.coulomb_coefficient * np.sign(v[4 * n:])
-        return PointDynamics(s, v[:n], v[n:2 * n], v[2 * n:3 * n], v[3 * n:4 * n], coulomb)
+        moving = np.zeros(n)
+        moving[: self.dof] = self.coulomb_coefficient * np.sign(v[4 * n:])
+        return RowCoefficients(s, v[:n], v[n:2 * n], v[2 * n:3 * n], v[3 * n:4 * n], moving)
 
 
 class PointEvaluator:
-    """Evaluates :class:`PointDynamics` at scalar s, caching the last few points.
+    """Evaluates :class:`RowCoefficients` at scalar s, caching the last few points.
 
     Integrators and their event functions ask for the same s many times in a row; the cache
     turns those repeats into dictionary look-ups. ``source`` evaluates a point (default: the
@@ -149,16 +218,15 @@ class PointEvaluator:
 
     def __init__(self, problem: PathProblem, cache_size: int = 64, source=None) -> None:
         self.problem = problem
-        self._cache: dict[float, PointDynamics] = {}
+        self._cache: dict[float, RowCoefficients] = {}
         self._cache_size = cache_size
         self._source = source or self._exact
         self.evaluations = 0
 
-    def _exact(self, s: float) -> PointDynamics:
-        d = self.problem.path_constraints(np.array([s]))
-        return PointDynamics(s, d.inertia[0], d.quadratic[0], d.viscous[0], d.gravity[0], d.coulomb[0])
+    def _exact(self, s: float) -> RowCoefficients:
+        return RowCoefficients.of(self.problem.path_constraints(np.array([s]))).at(0)
 
-    def __call__(self, s: float) -> PointDynamics:
+    def __call__(self, s: float) -> RowCoefficients:
         s = float(s)
         hit = self._cache.get(s)
         if hit is not None:
@@ -201,53 +269,53 @@ def _first_negative_root(constant: np.ndarray, linear: np.ndarray, quadratic: np
     return np.where(constant < 0.0, 0.0, out)
 
 
-def maximum_velocity_curve(dynamics, torque_limit: np.ndarray) -> np.ndarray:
+def maximum_velocity_curve(dynamics, limit: np.ndarray) -> np.ndarray:
     """The MVC at every sample of ``dynamics``: the largest ṡ with a non-empty s̈ interval.
 
-    For joints j and k with m ≠ 0 the interval stays open while ``upper_j(ṡ) >= lower_k(ṡ)``;
-    both bounds are ``(±τmax − r − c − p ṡ − n ṡ²)/m``, so each pair gives a quadratic in ṡ
-    (linear in ṡ² without viscous friction) whose first positive root closes the interval.
-    A zero-inertia joint bounds ṡ through ``|n ṡ² + p ṡ + r + c| <= τmax``. The MVC is the
-    smallest such root (``inf`` where the limits never bound ṡ). Assumes, as every TOPP
-    method does, that the admissible ṡ at each s form one interval [0, MVC(s)].
+    For rows j and k with a ≠ 0 the interval stays open while ``upper_j(ṡ) >= lower_k(ṡ)``; both
+    are quadratics in ṡ (:func:`bound_quadratics`), so each pair gives a quadratic whose first
+    positive root closes the interval. A zero-coefficient row bounds ṡ through
+    ``|b ṡ² + c ṡ + d + e| <= limit``. The MVC is the smallest such root (``inf`` where the limits
+    never bound ṡ). Assumes, as every TOPP method does, that the admissible ṡ at each s form one
+    interval [0, MVC(s)].
 
     Parameters
     ----------
     dynamics
-        :class:`toppbench.robots.problem.PathDynamics` at N samples.
-    torque_limit
-        Shape (n,).
+        :class:`toppbench.robots.problem.PathDynamics` or :class:`RowCoefficients` at N samples.
+    limit
+        Shape (R,).
 
     Returns
     -------
     np.ndarray
         Shape (N,).
     """
-    m, n, p = dynamics.inertia, dynamics.quadratic, dynamics.viscous
-    offset = dynamics.gravity + dynamics.coulomb
-    limit = np.broadcast_to(torque_limit, m.shape)
-    scale = np.max(np.abs(m), axis=1, keepdims=True)
-    active = np.abs(m) > ZERO_INERTIA * np.maximum(scale, 1e-300)
-    safe_m = np.where(active, m, 1.0)
-    sign = np.sign(safe_m)
-    # Bounds as c0 + c1 ṡ + c2 ṡ² per joint.
-    up0 = (sign * limit - offset) / safe_m
-    low0 = (-sign * limit - offset) / safe_m
-    slope1 = -p / safe_m
-    slope2 = -n / safe_m
-    mvc = np.full(m.shape[0], np.inf)
-    dof = m.shape[1]
-    for j in range(dof):
-        for k in range(dof):
+    rows = dynamics if isinstance(dynamics, RowCoefficients) else RowCoefficients.of(dynamics)
+    quadratics = bound_quadratics(rows, limit)
+    (up0, slope1, slope2), low0, active = quadratics.upper, quadratics.lower[0], quadratics.active
+    limit = np.broadcast_to(limit, rows.acceleration.shape)
+    offset = rows.constant + rows.moving
+    mvc = np.full(rows.acceleration.shape[0], np.inf)
+    count = rows.acceleration.shape[1]
+    for j in range(count):
+        for k in range(count):
             if j == k:
                 continue
             pair = active[:, j] & active[:, k]
             root = _first_negative_root(up0[:, j] - low0[:, k], slope1[:, j] - slope1[:, k], slope2[:, j] - slope2[:, k])
             mvc = np.where(pair, np.minimum(mvc, root), mvc)
-    for k in range(dof):
+    for k in range(count):
         still = ~active[:, k]
         for side in (1.0, -1.0):
-            # side * (n ṡ² + p ṡ + offset) <= τmax  <=>  τmax - side * (...) >= 0
-            root = _first_negative_root(limit[:, k] - side * offset[:, k], -side * p[:, k], -side * n[:, k])
+            # side * (b ṡ² + c ṡ + offset) <= limit  <=>  limit - side * (...) >= 0
+            root = _first_negative_root(limit[:, k] - side * offset[:, k], -side * rows.speed[:, k],
+                                        -side * rows.speed_squared[:, k])
             mvc = np.where(still, np.minimum(mvc, root), mvc)
     return mvc
+
+
+def mvc_acceleration(rows: RowCoefficients, limit: np.ndarray, mvc: np.ndarray) -> np.ndarray:
+    """The admissible s̈ on the MVC: the tightest upper bound of the rows with a ≠ 0 there (= the
+    lower one; a zero-coefficient row that defines the MVC is on its bound, not over it). Shape (N,)."""
+    return active_interval(rows, limit, mvc)[1]

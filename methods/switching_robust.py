@@ -28,8 +28,8 @@ Switching points on the MVC (found on a grid, refined by root finding):
 
 The MVC is computed in closed form (each pair of joint bounds gives a quadratic in ṡ, viscous
 friction included), see :func:`toppbench.methods.phase_plane.maximum_velocity_curve`. Integration and
-the dense profile are the faithful method's (:class:`toppbench.methods.switching.PhaseIntegrator`,
-:func:`toppbench.methods.switching.assemble_profile`).
+the dense profile are the engine's (:class:`toppbench.methods.integration.PhaseIntegrator`,
+:func:`toppbench.methods.profile.assemble_profile`), shared with the faithful method.
 """
 
 from __future__ import annotations
@@ -42,19 +42,10 @@ import numpy as np
 from scipy.optimize import brentq
 
 from toppbench.methods.base import MethodOptions, register
-from toppbench.methods.phase_plane import ZERO_INERTIA, maximum_velocity_curve
+from toppbench.methods.integration import BACKWARD, FORWARD, Branch, IntegrationSettings, PhaseIntegrator, meets_branch
+from toppbench.methods.phase_plane import RowCoefficients, active_interval, maximum_velocity_curve, mvc_acceleration
+from toppbench.methods.profile import SELF_CHECK_TOLERANCE, CurvePiece, assemble_profile, joint_intervals, self_check
 from toppbench.methods.solution import Solution, Status
-from toppbench.methods.switching import (
-    BACKWARD,
-    FORWARD,
-    Branch,
-    CurvePiece,
-    IntegrationSettings,
-    PhaseIntegrator,
-    _joint_intervals,
-    assemble_profile,
-    meets_branch,
-)
 from toppbench.robots.problem import PathProblem
 
 START_TOLERANCE = 1e-7  # on the MVC the s̈ interval is a point; accept its round-off closure
@@ -90,18 +81,6 @@ class MvcAnalysis:
         s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, 1.0)
         return maximum_velocity_curve(self.problem.path_constraints(s), self.limit)
 
-    def _mvc_acceleration(self, dynamics, mvc: np.ndarray) -> np.ndarray:
-        """The admissible s̈ on the MVC: the tightest upper bound there (= the lower one)."""
-        m, n, p = dynamics.inertia, dynamics.quadratic, dynamics.viscous
-        offset = dynamics.gravity + dynamics.coulomb
-        scale = np.max(np.abs(m), axis=1, keepdims=True)
-        active = np.abs(m) > ZERO_INERTIA * np.maximum(scale, 1e-300)
-        safe = np.where(active, m, 1.0)
-        sd = mvc[:, None]
-        upper = (np.sign(safe) * self.limit - offset - p * sd - n * sd**2) / safe
-        upper = np.where(active, upper, np.inf)
-        return np.min(upper, axis=1)
-
     def switch_function(self, s: np.ndarray, step: float = 1e-7) -> np.ndarray:
         """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds, with the derivative by central differences."""
         s = np.atleast_1d(s)
@@ -109,7 +88,7 @@ class MvcAnalysis:
         values = self.at(np.concatenate((s, left, right)))
         mvc, mvc_left, mvc_right = values[: s.size], values[s.size: 2 * s.size], values[2 * s.size:]
         slope = (mvc_right - mvc_left) / np.maximum(right - left, 1e-300)
-        accel = self._mvc_acceleration(self.problem.path_constraints(s), mvc)
+        accel = mvc_acceleration(RowCoefficients.of(self.problem.path_constraints(s)), self.limit, mvc)
         return accel / mvc - slope
 
     def singular_joint(self, a: float, b: float) -> int | None:
@@ -117,11 +96,11 @@ class MvcAnalysis:
         d = self.problem.path_constraints(np.array([a, b]))
         for j in np.flatnonzero(np.sign(d.inertia[0]) != np.sign(d.inertia[1])):
             s_star = brentq(lambda s: self.problem.path_constraints(np.array([s])).inertia[0, j], a, b, xtol=1e-15)
-            point = self.problem.path_constraints(np.array([s_star]))
+            point = RowCoefficients.of(self.problem.path_constraints(np.array([s_star])))
             alone = maximum_velocity_curve(point, self.limit)[0]
             if math.isfinite(alone):
-                # Does joint j's velocity-only bound (m_j = 0) define the MVC here?
-                rest = point.quadratic[0, j] * alone**2 + point.viscous[0, j] * alone + point.gravity[0, j] + point.coulomb[0, j]
+                # Does row j's velocity-only bound (a_j = 0) define the MVC here?
+                rest = point.rows(np.zeros(1), np.array([alone]))[0, j]
                 if abs(abs(rest) - self.limit[j]) <= 1e-6 * self.limit[j]:
                     return int(j)
         return None
@@ -131,11 +110,11 @@ class MvcAnalysis:
         s_star = brentq(lambda s: problem.path_constraints(np.array([s])).inertia[0, j], a, b, xtol=1e-15)
         sd = float(self.at(s_star)[0])
         h = 1e-6
-        d = problem.path_constraints(np.array([s_star - h, s_star, s_star + h]))
+        d = RowCoefficients.of(problem.path_constraints(np.array([s_star - h, s_star, s_star + h])))
         derivative = lambda values: (values[2, j] - values[0, j]) / (2 * h)  # noqa: E731
-        numerator = (derivative(d.quadratic) * sd**2 + derivative(d.viscous) * sd + derivative(d.gravity)
-                     + derivative(d.coulomb))
-        denominator = derivative(d.inertia) + 2.0 * d.quadratic[1, j] + d.viscous[1, j] / sd
+        numerator = (derivative(d.speed_squared) * sd**2 + derivative(d.speed) * sd + derivative(d.constant)
+                     + derivative(d.moving))
+        denominator = derivative(d.acceleration) + 2.0 * d.speed_squared[1, j] + d.speed[1, j] / sd
         if denominator == 0.0:
             return None
         accel = -numerator / denominator
@@ -202,43 +181,6 @@ class MvcAnalysis:
         return out
 
 
-def _s_at(branch: Branch, t: float) -> float:
-    if not branch.segments:  # a branch stopped at its very start covers only its origin
-        return float(branch.origin)
-    for segment in branch.segments:
-        if t <= segment.t_end:
-            return float(branch.to_s(segment.solution(max(t, segment.t_start))[0]))
-    last = branch.segments[-1]
-    return float(branch.to_s(last.solution(last.t_end)[0]))
-
-
-SELF_CHECK_SAMPLES = 4000
-SELF_CHECK_TOLERANCE = 1e-4
-
-
-def self_check(problem: PathProblem, profile) -> tuple[float, float, str]:
-    """The largest relative excess of any constraint row over its bound on the profile's own
-    time law, at both ends of SELF_CHECK_SAMPLES intervals spread over the profile, with the
-    method's path coefficients (not the verifier's inverse dynamics): (excess, s, row name)."""
-    law = profile.time_law()
-    count = law.path_acceleration.size
-    index = np.unique(np.linspace(0, count - 1, min(SELF_CHECK_SAMPLES, count)).astype(int))
-    limit = problem.constraint_limit
-    worst, where, name = 0.0, 0.0, ""
-    for end in (0, 1):
-        s = law.s[index + end]
-        rows = problem.path_constraints(s)
-        sd = law.path_velocity[index + end]
-        sdd = law.path_acceleration[index]
-        torque = rows.torque(sdd, sd)
-        excess = np.max(np.abs(torque) / limit - 1.0, axis=1)
-        k = int(np.argmax(excess))
-        if excess[k] > worst:
-            worst, where = float(excess[k]), float(s[k])
-            name = problem.constraint_names[int(np.argmax(np.abs(torque[k]) / limit))]
-    return worst, where, name
-
-
 class _Profile:
     """The profile built so far: branch pieces (branch, t_from, t_to) covering [0, s_end]."""
 
@@ -252,7 +194,7 @@ class _Profile:
         if isinstance(piece, CurvePiece):
             return float(piece.s[0]), float(piece.s[-1])
         branch, t_from, t_to = piece
-        a, b = _s_at(branch, t_from), _s_at(branch, t_to)
+        a, b = branch.s_at(t_from), branch.s_at(t_to)
         return min(a, b), max(a, b)
 
     @property
@@ -324,20 +266,12 @@ def cap_accelerations(problem: PathProblem, s: np.ndarray):
     """On the velocity cap c(s): (c, the s̈ = c c' that riding it needs, and the lower and upper
     s̈ bounds of the torque and acceleration rows at ṡ = c), each of shape (N,)."""
     cap = velocity_cap(problem, s)
-    d = problem.path_constraints(s)
-    limit = problem.constraint_limit
     rows = problem.dof + (problem.dof if problem.robot.acceleration_limit is not None else 0)
-    m, n, p = d.inertia[:, :rows], d.quadratic[:, :rows], d.viscous[:, :rows]
-    offset = (d.gravity + d.coulomb)[:, :rows]
-    scale = np.max(np.abs(m), axis=1, keepdims=True)
-    active = np.abs(m) > ZERO_INERTIA * np.maximum(scale, 1e-300)
-    safe = np.where(active, m, 1.0)
-    sd = np.where(np.isfinite(cap), cap, 0.0)[:, None]
-    rest = n * sd**2 + p * sd + offset
-    a = (limit[:rows] - rest) / safe
-    b = (-limit[:rows] - rest) / safe
-    upper = np.min(np.where(active, np.maximum(a, b), np.inf), axis=1)
-    lower = np.max(np.where(active, np.minimum(a, b), -np.inf), axis=1)
+    d = RowCoefficients.of(problem.path_constraints(s))
+    torque_and_acceleration = RowCoefficients(d.s, *(getattr(d, name)[:, :rows] for name in
+                                                     ("acceleration", "speed_squared", "speed", "constant", "moving")))
+    lower, upper, _, _ = active_interval(torque_and_acceleration, problem.constraint_limit[:rows],
+                                         np.where(np.isfinite(cap), cap, 0.0))
     with np.errstate(invalid="ignore"):
         required = cap * np.gradient(cap, s)
     return cap, required, lower, upper
@@ -534,7 +468,7 @@ class SwitchingRobustMethod:
                 duration += piece.duration
                 continue
             branch, t_from, t_to = piece
-            rows = _joint_intervals(problem, branch, t_from, t_to)
+            rows = joint_intervals(problem, branch, t_from, t_to)
             determining += rows if branch.direction == FORWARD else rows[::-1]
             duration += t_to - t_from
         details = {

@@ -36,7 +36,7 @@ def test_chebyshev_dynamics_match_the_exact_ones(robot):
     rng = np.random.default_rng(0)
     for s in rng.uniform(0.0, 1.0, 50):
         a, b = interpolated(s), exact(s)
-        for name, limit in (("inertia", 1.0), ("quadratic", 1.0), ("viscous", 1.0), ("gravity", 1.0)):
+        for name, limit in (("acceleration", 1.0), ("speed_squared", 1.0), ("speed", 1.0), ("constant", 1.0)):
             scale = problem.torque_limit * limit
             assert np.max(np.abs(getattr(a, name) - getattr(b, name)) / scale) <= 1e-10
-        assert np.array_equal(a.coulomb, b.coulomb)
+        assert np.array_equal(a.moving, b.moving)

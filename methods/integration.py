@@ -1,0 +1,382 @@
+"""Integration of phase-plane branches: a determining row held at its bound, with event location.
+
+A branch starts at (s, ṡ) and integrates forward (maximum acceleration) or backward (maximum
+deceleration) until it reaches the far end of the path or an event stops it: the MVC, another
+row reaching its bound (a change of determining row), a zero of the determining row's s̈
+coefficient (its bound flips side), a sign change of a joint's dq/ds (Coulomb friction), meeting
+another branch, or coming to rest.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from toppbench.methods.phase_plane import (
+    ZERO_INERTIA,
+    ChebyshevDynamics,
+    PointEvaluator,
+    acceleration_at_bound,
+    acceleration_bounds,
+)
+from toppbench.robots.problem import PathProblem
+
+FORWARD = 1
+BACKWARD = -1
+
+
+class BranchStop(Exception):
+    """A branch cannot go on: ``kind`` is 'mvc', 'stall', 'integration' or 'segments'."""
+
+    def __init__(self, kind: str, s: float, path_velocity: float, message: str) -> None:
+        super().__init__(message)
+        self.kind = kind
+        self.s = s
+        self.path_velocity = path_velocity
+
+
+@dataclass
+class Segment:
+    """One stretch of a branch with a fixed determining joint and force sign.
+
+    ``solution`` is SciPy's dense output over [t_start, t_end] in the branch's own time
+    (forward time, or time-to-go for a backward branch) of the state
+    (distance travelled along s from the branch's start, ṡ). Integrating the distance instead
+    of s keeps full relative precision close to the branch's start: near s = 1 the doubles are
+    1.1e-16 apart, coarse next to the 1e-13 knot spacing a braking curve needs there.
+    """
+
+    solution: object
+    t_start: float
+    t_end: float
+    joint: int
+    sign: float
+
+    def steps(self, t_from: float = -math.inf, t_to: float = math.inf) -> np.ndarray:
+        """Integration-step boundaries inside [max(t_start, t_from), min(t_end, t_to)]."""
+        t_begin, t_stop = max(self.t_start, t_from), min(self.t_end, t_to)
+        ts = np.asarray(self.solution.ts)
+        return np.concatenate(([t_begin], ts[(ts > t_begin) & (ts < t_stop)], [t_stop]))
+
+
+@dataclass
+class Branch:
+    """A forward or backward phase curve made of segments, starting at s = ``origin``."""
+
+    direction: int
+    origin: float
+    segments: list[Segment] = field(default_factory=list)
+    switches: list[dict] = field(default_factory=list)
+    end_s: float = math.nan
+    end_time: float = math.nan
+    stop: BranchStop | None = None
+    _step_distance: list[np.ndarray] = field(default_factory=list)
+
+    def to_s(self, distance: np.ndarray | float) -> np.ndarray | float:
+        return self.origin + self.direction * distance
+
+    def to_distance(self, s: float) -> float:
+        return self.direction * (s - self.origin)
+
+    def finalize(self) -> None:
+        """Record the distance at every integration step, for :meth:`speed_at`."""
+        self._step_distance = [np.asarray(seg.solution(seg.steps()))[0] for seg in self.segments]
+
+    @property
+    def s_range(self) -> tuple[float, float]:
+        values = self.to_s(np.concatenate(self._step_distance))
+        return float(values.min()), float(values.max())
+
+    def time_at(self, s: float) -> tuple[Segment, float] | None:
+        """(segment, branch time) at which the branch passes path position s, or None."""
+        distance = self.to_distance(s)
+        for segment, step_distance in zip(self.segments, self._step_distance):
+            if not step_distance[0] <= distance <= step_distance[-1]:
+                continue
+            steps = segment.steps()
+            index = int(np.clip(np.searchsorted(step_distance, distance), 1, len(step_distance) - 1))
+            t_a, t_b = steps[index - 1], steps[index]
+            f = lambda t: float(segment.solution(t)[0]) - distance  # noqa: E731
+            f_a, f_b = f(t_a), f(t_b)
+            if f_a >= 0.0:
+                return segment, t_a
+            if f_b <= 0.0:
+                return segment, t_b
+            return segment, brentq(f, t_a, t_b, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+        return None
+
+    def s_at(self, t: float) -> float:
+        """Path position at branch time t (clamped to the branch's time span)."""
+        if not self.segments:  # a branch stopped at its very start covers only its origin
+            return float(self.origin)
+        for segment in self.segments:
+            if t <= segment.t_end:
+                return float(self.to_s(segment.solution(max(t, segment.t_start))[0]))
+        last = self.segments[-1]
+        return float(self.to_s(last.solution(last.t_end)[0]))
+
+    def speed_at(self, s: float) -> float:
+        """ṡ of this branch at path position s (a branch is monotone in s), NaN outside it."""
+        found = self.time_at(s)
+        if found is None:
+            return math.nan
+        segment, t = found
+        return float(segment.solution(t)[1])
+
+
+@dataclass(frozen=True)
+class IntegrationSettings:
+    """Integrator tolerances and limits; ``interpolate`` evaluates the path dynamics through a
+    per-piece Chebyshev interpolant (:class:`toppbench.methods.phase_plane.ChebyshevDynamics`, checked to
+    1e-12 relative at build) instead of three RNEA calls per point."""
+
+    rtol: float = 1e-11
+    atol: float = 1e-12
+    max_segments: int = 500
+    max_time: float = 1e4
+    interpolate: bool = True
+
+
+class PhaseIntegrator:
+    """Integrates one determining equation of (9) at a time, with event location.
+
+    This is the machinery of the paper's step 5, shared by ``switching`` and ``switching-robust``.
+    """
+
+    def __init__(self, problem: PathProblem, settings: IntegrationSettings) -> None:
+        self.problem = problem
+        self.settings = settings
+        self.interpolation = None
+        waypoints = getattr(problem.path, "waypoints", None)
+        if settings.interpolate and waypoints is not None:
+            try:
+                self.interpolation = ChebyshevDynamics(problem, np.linspace(0.0, 1.0, len(waypoints)))
+            except ValueError:  # not smooth enough to interpolate: evaluate exactly
+                self.interpolation = None
+        self.evaluate = PointEvaluator(problem, source=self.interpolation)
+        self.limit = problem.constraint_limit  # torque rows, then acceleration and velocity rows
+        robot = problem.robot
+        self.coulomb_joints = [j for j in range(problem.dof) if robot.coulomb_friction[j] != 0.0]
+        self.rows = self.limit.size
+
+    # ----------------------------------------------------------------- determining joint
+    def determining_joint(
+        self, s: float, path_velocity: float, direction: int, tolerance: float = 0.0
+    ) -> tuple[int, float, float]:
+        """The paper's step 3-4 at (s, ṡ): (joint, force sign, s̈) for the given direction.
+
+        Forward: every joint's force at the sign of eq. (18), ``sign(m_j)``; backward: at the
+        sign of eq. (19), ``−sign(m_j)``. The determining joint gives the smallest |s̈|.
+        ``tolerance`` (relative) accepts an interval closed by round-off, as on the MVC itself.
+
+        Raises
+        ------
+        BranchStop
+            'mvc' if the admissible interval of s̈ is empty here.
+        """
+        point = self.evaluate(s)
+        lower, upper, lower_joint, upper_joint = acceleration_bounds(point, self.limit, path_velocity)
+        closed = not (np.isfinite(lower) or np.isfinite(upper)) or lower == np.inf or upper == -np.inf
+        if closed or lower > upper + tolerance * max(1.0, abs(upper), abs(lower)):
+            raise BranchStop(
+                "mvc",
+                s,
+                path_velocity,
+                f"reached the maximum-velocity curve at s={s:.9g} (path speed {path_velocity:.6g})",
+            )
+        if direction == FORWARD:
+            joint = upper_joint
+            sign = float(np.sign(point.acceleration[joint]))
+            return joint, sign, upper
+        joint = lower_joint
+        sign = -float(np.sign(point.acceleration[joint]))
+        return joint, sign, lower
+
+    # ----------------------------------------------------------------- one segment
+    def _segment(
+        self,
+        branch: Branch,
+        t0: float,
+        y0: np.ndarray,
+        joint: int,
+        sign: float,
+        extra_events: list[tuple[str, Callable[[float, float], float], int]],
+    ):
+        """Integrate with ``joint`` held at ``sign`` × its limit until the first event.
+
+        The state is (distance from the branch's origin, ṡ); d distance/dt = ṡ and
+        dṡ/dt = direction × s̈ in the branch's own time.
+        """
+        evaluate, limit, direction = self.evaluate, self.limit, branch.direction
+        origin = branch.origin
+        others = [k for k in range(self.rows) if k != joint]
+        memo: dict[tuple[float, float], tuple[float, float, np.ndarray]] = {}
+
+        def state(y: np.ndarray) -> tuple[float, float, np.ndarray]:
+            """(s, s̈, joint torques) at the integrator's state y, cached per state."""
+            key = (float(y[0]), float(y[1]))
+            hit = memo.get(key)
+            if hit is None:
+                s = min(max(origin + direction * key[0], 0.0), 1.0)
+                point = evaluate(s)
+                sdd = acceleration_at_bound(point, joint, sign, limit, key[1])
+                hit = (s, sdd, point.rows(sdd, key[1]))
+                if len(memo) > 32:
+                    memo.clear()
+                memo[key] = hit
+            return hit
+
+        def rhs(t: float, y: np.ndarray) -> list[float]:
+            return [y[1], direction * state(y)[1]]
+
+        events: list[Callable] = []
+        labels: list[tuple[str, int, float]] = []
+
+        def add(function: Callable, label: tuple[str, int, float], crossing: int) -> None:
+            function.terminal = True
+            function.direction = crossing
+            events.append(function)
+            labels.append(label)
+
+        for k in others:
+            for bound_sign in (1.0, -1.0):
+                add(
+                    (lambda k, b: lambda t, y: limit[k] - b * state(y)[2][k])(k, bound_sign),
+                    ("torque", k, bound_sign),
+                    -1,
+                )
+        add(lambda t, y: evaluate(state(y)[0]).acceleration[joint], ("inertia", joint, 0.0), 0)
+        for k in self.coulomb_joints:
+            add(
+                (lambda k: lambda t, y: float(self.problem.path.dq_ds(np.array([state(y)[0]]))[0, k]))(k),
+                ("coulomb", k, 0.0),
+                0,
+            )
+        span = 1.0 - origin if direction == FORWARD else origin
+        add(lambda t, y: y[0] - span, ("end", -1, 0.0), 1)
+        if direction == FORWARD:
+            add(lambda t, y: y[1], ("stall", -1, 0.0), -1)
+        for name, function, crossing in extra_events:
+            add((lambda f: lambda t, y: f(origin + direction * y[0], y[1]))(function), (name, -1, 0.0), crossing)
+
+        result = solve_ivp(
+            rhs,
+            (t0, t0 + self.settings.max_time),
+            y0,
+            method="DOP853",
+            rtol=self.settings.rtol,
+            atol=self.settings.atol,
+            events=events,
+            dense_output=True,
+        )
+        if result.status == -1:
+            s, sd = branch.to_s(result.y[0, -1]), result.y[1, -1]
+            raise BranchStop("integration", float(s), float(sd), f"integration failed at s={s:.9g}: {result.message}")
+        fired = [(times[0], i) for i, times in enumerate(result.t_events) if len(times)]
+        if not fired:
+            s, sd = branch.to_s(result.y[0, -1]), result.y[1, -1]
+            raise BranchStop("integration", float(s), float(sd), f"branch did not end within {self.settings.max_time} s")
+        t_event, index = min(fired)
+        y_event = np.asarray(result.y_events[index][0], dtype=float)
+        if labels[index][0] == "end":
+            y_event[0] = span  # land exactly on the end of the path
+        return result.sol, float(t_event), y_event, labels[index]
+
+    # ----------------------------------------------------------------- a whole branch
+    def branch(
+        self,
+        start: tuple[float, float],
+        direction: int,
+        extra_events: list[tuple[str, Callable[[float, float], float], int]] | None = None,
+        on_constraint_switch: Callable[[float, float, int, float, int], tuple[int, float]] | None = None,
+        start_tolerance: float = 0.0,
+    ) -> Branch:
+        """Integrate from ``start`` = (s, ṡ) until s reaches the far end or an extra event fires.
+
+        ``extra_events`` are (name, g(s, ṡ), crossing direction); a branch ends at the first
+        zero of any of them. ``on_constraint_switch(s, ṡ, joint, bound_sign, direction)``
+        decides what a torque event means; by default the paper's rule (:meth:`paper_switch`).
+        A stop that is not an extra event or the end is stored in ``Branch.stop``.
+        """
+        extra_events = extra_events or []
+        decide = on_constraint_switch or self.paper_switch
+        s0, sd0 = start
+        branch = Branch(direction, float(s0))
+        t = 0.0
+        y = np.array([0.0, sd0], dtype=float)
+        try:
+            joint, sign, _ = self.determining_joint(s0, sd0, direction, start_tolerance)
+            branch.switches.append({"kind": "start", "s": s0, "path_velocity": sd0, "t": 0.0, "joint": joint, "sign": sign})
+            while True:
+                if len(branch.segments) >= self.settings.max_segments:
+                    s = float(branch.to_s(y[0]))
+                    raise BranchStop("segments", s, float(y[1]), f"more than {self.settings.max_segments} segments")
+                sol, t_event, y_event, (kind, k, bound_sign) = self._segment(branch, t, y, joint, sign, extra_events)
+                branch.segments.append(Segment(sol, t, t_event, joint, sign))
+                s, sd = float(branch.to_s(y_event[0])), float(y_event[1])
+                zero_length = t_event - t <= 1e-12 * max(1.0, abs(t))
+                t, y = t_event, y_event
+                record = {"kind": kind, "s": s, "path_velocity": sd, "t": t}
+                if kind == "torque":
+                    if zero_length:
+                        # Two constraints keep handing over to each other: both are at their
+                        # bounds, so the admissible interval has closed.
+                        raise BranchStop(
+                            "mvc", s, sd, f"reached the maximum-velocity curve at s={s:.9g} (path speed {sd:.6g})"
+                        )
+                    joint, sign = decide(s, sd, k, bound_sign, direction)
+                    record["kind"] = "constraint"
+                elif kind == "inertia":
+                    sign = -sign
+                    record["kind"] = "inertia_sign"
+                elif kind == "coulomb":
+                    # Friction changed sign: step past the kink, then re-pick the tightest bound.
+                    s_after = min(max(s + direction * 1e-12, 0.0), 1.0)
+                    joint, sign, _ = self.determining_joint(s_after, sd, direction)
+                elif kind == "stall":
+                    raise BranchStop("stall", s, sd, f"came to rest at s={s:.9g} before the end")
+                else:  # the end of the path, or one of the caller's events
+                    branch.end_s, branch.end_time = s, t
+                    branch.switches.append({**record, "joint": joint, "sign": sign})
+                    break
+                branch.switches.append({**record, "joint": joint, "sign": sign})
+        except BranchStop as stop:
+            branch.stop = stop
+            branch.end_s, branch.end_time = stop.s, t
+        branch.finalize()
+        return branch
+
+    def paper_switch(self, s: float, sd: float, joint: int, bound_sign: float, direction: int) -> tuple[int, float]:
+        """Joint ``joint`` reached ``bound_sign`` × its limit: it becomes determining at that bound.
+
+        Raises
+        ------
+        BranchStop
+            'mvc' when that bound limits s̈ from the wrong side (the interval has closed).
+        """
+        point = self.evaluate(s)
+        scale = float(np.max(np.abs(point.acceleration)))
+        m = point.acceleration[joint]
+        if abs(m) <= ZERO_INERTIA * scale or bound_sign * m * direction < 0.0:
+            raise BranchStop("mvc", s, sd, f"reached the maximum-velocity curve at s={s:.9g} (path speed {sd:.6g})")
+        return joint, bound_sign
+
+
+def meets_branch(other: Branch):
+    """Event g(s, ṡ) = ṡ − ṡ_other(s) inside the other branch's s-range (−1 outside)."""
+    low, high = other.s_range
+
+    def meet(s: float, sd: float) -> float:
+        if s < low:
+            return -1.0
+        # Past the far end (an integration step may overshoot s = 1) compare with the end value,
+        # so that the sign change inside the step is still seen and located.
+        value = other.speed_at(min(s, high))
+        return float(sd - value) if np.isfinite(value) else -1.0
+
+    return meet

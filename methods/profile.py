@@ -1,0 +1,203 @@
+"""Profile assembly from integrated branches, the determining rows along it, and the self-check."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from toppbench.methods.integration import BACKWARD, FORWARD, Branch, Segment
+from toppbench.methods.phase_plane import RowCoefficients
+from toppbench.methods.solution import PhaseProfile
+from toppbench.robots.problem import PathProblem
+
+def _cut_steps(edges: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Times that cut step i of ``edges`` into ``counts[i]`` equal pieces, and each time's step."""
+    step = np.repeat(np.arange(edges.size - 1), counts)
+    first = np.concatenate(([0], np.cumsum(counts)[:-1]))
+    fraction = (np.arange(step.size) - np.repeat(first, counts)) / np.repeat(counts, counts)
+    times = edges[step] + (edges[step + 1] - edges[step]) * fraction
+    return np.concatenate((times, edges[-1:])), np.concatenate((step, [edges.size - 2]))
+
+
+@dataclass(frozen=True)
+class _Samples:
+    """Samples of one segment in branch order: distance, ṡ, the step of each, and s."""
+
+    distance: np.ndarray
+    path_velocity: np.ndarray
+    step: np.ndarray
+    s: np.ndarray
+
+
+def _samples(branch: Branch, segment: Segment, times: np.ndarray, step: np.ndarray) -> _Samples:
+    """Segment samples at ``times`` as consistent (s, ṡ) pairs.
+
+    s is rounded to a double; ṡ is moved to that rounded s along the curve
+    (ṡ² changes by d(ṡ²)/d(distance) × the rounding), so that neighbouring pairs stay
+    consistent even where the knots are closer than the spacing of doubles near s = 1.
+    Samples whose rounded s repeats the previous one are dropped.
+    """
+    distance, sd = np.asarray(segment.solution(times))
+    s = branch.to_s(distance)
+    keep = np.concatenate(([True], np.diff(s) * branch.direction > 0.0))
+    distance, sd, step, s = distance[keep], sd[keep], step[keep], s[keep]
+    if s.size > 1:
+        rounding = branch.direction * (s - branch.origin) - distance
+        slope = np.gradient(sd**2, distance)
+        sd = np.sqrt(np.maximum(sd**2 + slope * rounding, 0.0))
+    return _Samples(distance, sd, step, s)
+
+
+def _interval_error(problem: PathProblem, samples: _Samples, step_weight: np.ndarray) -> np.ndarray:
+    """Estimated relative torque error of each constant-s̈ interval between samples.
+
+    Between two samples the time law replaces s̈(s) by its mean, which moves joint k's torque
+    by up to ``|m_k| |Δs̈| / 2``; relative to the limit that is ``w |Δs̈| / 2`` with
+    ``w = max_k |m_k| / τmax_k`` (taken per integration step).
+    """
+    # The same pairs the time law will use: rounded s, corrected ṡ.
+    accel = np.diff(samples.path_velocity**2) / (2.0 * np.diff(samples.s))
+    jump = np.abs(np.diff(accel))
+    if not jump.size:
+        return np.zeros(accel.size)
+    change = np.concatenate(([jump[0]], np.maximum(jump[:-1], jump[1:]), [jump[-1]]))
+    return step_weight[samples.step[:-1]] * change / 2.0
+
+
+def _branch_samples(
+    problem: PathProblem, branch: Branch, t_from: float, t_to: float, tolerance: float, max_knots: int
+) -> tuple[list[np.ndarray], list[np.ndarray], float]:
+    """Dense (s, ṡ) samples of each segment of ``branch`` between branch times t_from and t_to.
+
+    Knots are placed so that the constant-s̈ time law moves no joint torque by more than
+    ``tolerance`` of its limit (see :func:`_interval_error`); the error of an interval falls
+    like its length, so a step whose error is E with k pieces gets ``k E / tolerance`` pieces.
+    When that needs more than ``max_knots`` samples the tolerance is relaxed evenly.
+    Returns per-segment s and ṡ arrays (in branch order) and the largest remaining error estimate.
+    """
+    probe = 8
+    plans = []
+    for segment in branch.segments:
+        if segment.t_start >= t_to:
+            break
+        if segment.t_end <= t_from:
+            continue
+        edges = segment.steps(t_from, t_to)
+        edge_s = np.clip(branch.to_s(np.asarray(segment.solution(edges))[0]), 0.0, 1.0)
+        edge_weight = np.max(np.abs(RowCoefficients.of(problem.path_constraints(edge_s)).acceleration) / problem.constraint_limit, axis=1)
+        step_weight = np.maximum(edge_weight[:-1], edge_weight[1:])
+        counts = np.full(edges.size - 1, probe)
+        samples = _samples(branch, segment, *_cut_steps(edges, counts))
+        error = _interval_error(problem, samples, step_weight) if samples.s.size > 1 else np.zeros(0)
+        per_step = np.zeros(counts.size)
+        np.maximum.at(per_step, samples.step[:-1], error)
+        plans.append((segment, edges, step_weight, per_step * probe))
+    needed = sum(float(np.sum(np.maximum(e / tolerance, 2.0))) for *_, e in plans)
+    effective = tolerance * max(1.0, needed / max_knots)
+    s_parts, sd_parts, worst = [], [], 0.0
+    for segment, edges, step_weight, error_per_piece in plans:
+        counts = np.maximum(np.ceil(error_per_piece / effective), 2).astype(int)
+        samples = _samples(branch, segment, *_cut_steps(edges, counts))
+        if samples.s.size > 1:
+            worst = max(worst, float(np.max(_interval_error(problem, samples, step_weight), initial=0.0)))
+        s_parts.append(samples.s)
+        sd_parts.append(samples.path_velocity)
+    return s_parts, sd_parts, worst
+
+
+@dataclass(frozen=True)
+class CurvePiece:
+    """A stretch of profile given by samples rather than by an integrated branch (e.g. a slide
+    along a joint-velocity cap). ``s`` increasing, shape (K,); ``path_velocity`` shape (K,)."""
+
+    s: np.ndarray
+    path_velocity: np.ndarray
+    label: str
+
+    @property
+    def duration(self) -> float:
+        return PhaseProfile(self.s, self.path_velocity).time_law().duration
+
+
+def assemble_profile(
+    problem: PathProblem, pieces: list, tolerance: float, max_knots: int
+) -> tuple[PhaseProfile, float]:
+    """One increasing profile from pieces listed in path order.
+
+    A piece is (branch, t_from, t_to), the stretch of branch time it contributes (forward pieces
+    run with s, backward pieces against it and are reversed), or a :class:`CurvePiece`. Returns
+    the profile and the largest remaining estimate of the constant-s̈ error (see
+    :func:`_branch_samples`).
+    """
+    s_parts, sd_parts, worst = [], [], 0.0
+    budget = max(max_knots // max(len(pieces), 1), 16)
+    for piece in pieces:
+        if isinstance(piece, CurvePiece):
+            s_parts.append(piece.s)
+            sd_parts.append(piece.path_velocity)
+            continue
+        branch, t_from, t_to = piece
+        s_list, sd_list, error = _branch_samples(problem, branch, t_from, t_to, tolerance, budget)
+        worst = max(worst, error)
+        if branch.direction == BACKWARD:
+            s_list, sd_list = [part[::-1] for part in s_list[::-1]], [part[::-1] for part in sd_list[::-1]]
+        s_parts += s_list
+        sd_parts += sd_list
+    s, sd = np.concatenate(s_parts), np.concatenate(sd_parts)
+    # Segment ends and switching points appear twice; keep strictly increasing s.
+    keep = np.concatenate(([True], np.diff(s) > 0.0))
+    s, sd = s[keep], np.maximum(sd[keep], 0.0)
+    s[0], s[-1] = max(s[0], 0.0), min(s[-1], 1.0)
+    return PhaseProfile(s, sd), worst
+
+
+def joint_intervals(problem: PathProblem, branch: Branch, t_from: float, t_to: float) -> list[dict]:
+    """The determining joint along the used part [t_from, t_to] of a branch, as s intervals."""
+    names = problem.constraint_names
+    rows = []
+    for segment in branch.segments:
+        if segment.t_start >= t_to:
+            break
+        if segment.t_end <= t_from:
+            continue
+        ends = np.asarray(segment.solution([max(segment.t_start, t_from), min(segment.t_end, t_to)]))[0]
+        s_a, s_b = (float(v) for v in branch.to_s(ends))
+        rows.append(
+            {
+                "s_from": min(s_a, s_b),
+                "s_to": max(s_a, s_b),
+                "joint": names[segment.joint],
+                "joint_index": segment.joint,
+                "sign": segment.sign,
+                "branch": "forward" if branch.direction == FORWARD else "backward",
+            }
+        )
+    return rows
+
+
+SELF_CHECK_SAMPLES = 4000
+SELF_CHECK_TOLERANCE = 1e-4
+
+
+def self_check(problem: PathProblem, profile) -> tuple[float, float, str]:
+    """The largest relative excess of any constraint row over its bound on the profile's own
+    time law, at both ends of SELF_CHECK_SAMPLES intervals spread over the profile, with the
+    method's path coefficients (not the verifier's inverse dynamics): (excess, s, row name)."""
+    law = profile.time_law()
+    count = law.path_acceleration.size
+    index = np.unique(np.linspace(0, count - 1, min(SELF_CHECK_SAMPLES, count)).astype(int))
+    limit = problem.constraint_limit
+    worst, where, name = 0.0, 0.0, ""
+    for end in (0, 1):
+        s = law.s[index + end]
+        rows = problem.path_constraints(s)
+        sd = law.path_velocity[index + end]
+        sdd = law.path_acceleration[index]
+        torque = rows.torque(sdd, sd)
+        excess = np.max(np.abs(torque) / limit - 1.0, axis=1)
+        k = int(np.argmax(excess))
+        if excess[k] > worst:
+            worst, where = float(excess[k]), float(s[k])
+            name = problem.constraint_names[int(np.argmax(np.abs(torque[k]) / limit))]
+    return worst, where, name
