@@ -37,6 +37,10 @@ RESULTS_ROOT = FilePath("results")
 _PREPARED: set[tuple[str, ...]] = set()
 
 
+COMPILE_SECONDS: dict[str, float] = {}
+"""CPU seconds each method spent compiling in this process (see methods.base.warm_up)."""
+
+
 def prepare_worker(plugins: Sequence[str] = ()) -> None:
     """Pin BLAS/OpenMP threads, import the methods and heavy libraries and any plugin modules
     (once per process)."""
@@ -54,6 +58,12 @@ def prepare_worker(plugins: Sequence[str] = ()) -> None:
         import toppra  # noqa: F401
     except ImportError:  # pragma: no cover - a partial install still runs what it can
         pass
+    from toppbench.methods.base import REGISTRY, warm_up
+
+    # One-time JIT compilation (or loading numba's disk cache) before the first case, so that no
+    # case's setup or solve time carries it; recorded per process in COMPILE_SECONDS.
+    for name in sorted(REGISTRY):
+        COMPILE_SECONDS[name] = warm_up(REGISTRY[name]())
     _PREPARED.add(key)
 
 
@@ -61,7 +71,10 @@ def handle_task(task: dict, plugins: Sequence[str] = ()) -> dict:
     """The row for one task (a case or a reference), wherever it runs."""
     prepare_worker(plugins)
     handler = solve_case if task.get("kind") == "case" else _TASK_KINDS[task["kind"]]
-    return handler(task)
+    row = handler(task)
+    if task.get("kind") == "case":  # this worker's one-time compile cost of the method, apart from its times
+        row["compile_s"] = COMPILE_SECONDS.get(task["method"], 0.0)
+    return row
 
 
 def _worker_main(connection, plugins: Sequence[str]) -> None:

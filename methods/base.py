@@ -40,6 +40,13 @@ class Method(Protocol):
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution: ...
 
 
+def warm_up(method: Method) -> float:
+    """Let ``method`` compile or load its compiled code once (its optional ``warm_up() -> float``);
+    CPU seconds spent, 0 for a method without one. Reported apart from setup and solve times."""
+    hook = getattr(method, "warm_up", None)
+    return float(hook()) if callable(hook) else 0.0
+
+
 REGISTRY: dict[str, Callable[[], Method]] = {}
 
 

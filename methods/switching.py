@@ -48,8 +48,20 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
+
 from toppbench.methods.base import MethodOptions, register
-from toppbench.methods.integration import BACKWARD, FORWARD, Branch, IntegrationSettings, PhaseIntegrator, meets_branch
+from toppbench.methods.integration import (
+    BACKWARD,
+    FORWARD,
+    Branch,
+    CompiledIntegrator,
+    IntegrationSettings,
+    KnotCurve,
+    PhaseIntegrator,
+    meets_branch,
+    warm_up,
+)
 from toppbench.methods.profile import assemble_profile, joint_intervals
 from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathProblem
@@ -59,19 +71,28 @@ from toppbench.robots.problem import PathProblem
 class SwitchingMethod:
     """Kulakov et al. (2007), faithful: one switch between a forward and a backward branch.
 
-    Options (``MethodOptions.extra``): ``rtol`` (1e-11), ``atol`` (1e-12),
-    ``profile_tolerance`` (1e-7, relative torque change allowed within one profile interval),
-    ``max_profile_knots`` (1 000 000). ``grid`` is ignored.
+    Options (``MethodOptions.extra``): ``engine`` ("compiled", or "numpy" for the SciPy test
+    oracle), ``rtol`` (1e-12; 1e-11 for the oracle), ``atol`` (1e-13; 1e-12), and for the oracle's
+    constant-s̈ profile ``profile_tolerance`` (1e-7) and ``max_profile_knots`` (1 000 000).
+    ``grid`` is ignored.
     """
 
     name = "switching"
     uses_grid = False
 
+    def warm_up(self) -> float:
+        """Compile or load the engine's kernels once; CPU seconds spent (reported apart)."""
+        return warm_up()
+
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
         setup_start = time.process_time()
         static = problem.static_check()
-        settings = IntegrationSettings(rtol=options.get("rtol", 1e-11), atol=options.get("atol", 1e-12))
-        integrator = PhaseIntegrator(problem, settings)
+        # The compiled engine is the method; the SciPy one (engine = "numpy") is its test oracle.
+        oracle = options.get("engine", "compiled") == "numpy"
+        # In s, the rest points make ṡ = sqrt(b) non-smooth: the compiled engine runs one decade tighter.
+        rtol, atol = (1e-11, 1e-12) if oracle else (1e-12, 1e-13)
+        settings = IntegrationSettings(rtol=options.get("rtol", rtol), atol=options.get("atol", atol))
+        integrator = PhaseIntegrator(problem, settings) if oracle else CompiledIntegrator(problem, settings)
         setup_s = time.process_time() - setup_start
         if not static.feasible:
             return Solution(Status.INFEASIBLE, f"statically infeasible: {static.reason()}", setup_s=setup_s)
@@ -79,16 +100,56 @@ class SwitchingMethod:
             return Solution(Status.UNSUPPORTED, "the paper's method bounds joint torques only; use switching-robust "
                             "for joint velocity or acceleration limits", setup_s=setup_s)
         start = time.process_time()
-        solution = self._solve(problem, integrator, options)
+        solution = self._solve(problem, integrator, options) if oracle else self._solve_compiled(problem, integrator)
         solve_s = time.process_time() - start
+        evaluations = integrator.evaluate.evaluations if oracle else None
         return Solution(
             solution.status,
             solution.message,
             solution.profile,
             setup_s=setup_s,
             solve_s=solve_s,
-            details={**solution.details, "dynamics_evaluations": integrator.evaluate.evaluations},
+            details={**solution.details, "dynamics_evaluations": evaluations, "engine": "numpy" if oracle else "compiled"},
         )
+
+    def _solve_compiled(self, problem: PathProblem, integrator: CompiledIntegrator) -> Solution:
+        """Steps 5-6 on the compiled engine; the profile is the integrator's own knots."""
+        backward = integrator.branch((1.0, problem.end_path_speed), BACKWARD)
+        details: dict = {"backward_switches": backward.switches}
+        if backward.stop is not None and backward.stop.kind != "mvc":
+            return Solution(Status.FAILED, f"backward branch: {backward.stop}", details=details)
+        if backward.stop is not None and backward.s_range[0] >= 1.0 - 1e-12:
+            return Solution(Status.INFEASIBLE, f"end path speed is above the maximum-velocity curve: {backward.stop}", details=details)
+        s_low = backward.s_range[0]
+        forward = integrator.branch((0.0, problem.start_path_speed), FORWARD, meet=backward.curve)
+        details["forward_switches"] = forward.switches
+        if forward.stop is not None:
+            if forward.stop.kind == "mvc" and forward.curve.s.size < 2:
+                return Solution(Status.INFEASIBLE, f"start path speed is above the maximum-velocity curve: {forward.stop}", details=details)
+            return Solution(Status.FAILED, f"forward branch {forward.stop}", details=details)
+        last = forward.switches[-1]
+        if last["kind"] != "meet":
+            return Solution(Status.FAILED, "forward branch reached s=1 without meeting the backward branch", details=details)
+        s_meet, sd_meet = last["s"], last["path_velocity"]
+        if backward.stop is not None and s_meet <= s_low + 1e-9:
+            return Solution(Status.FAILED, f"backward branch {backward.stop}", details=details)
+        braking = backward.curve.cut(s_meet, 1.0)
+        profile = KnotCurve.join([forward.curve, braking]).profile()
+        backward_time = backward.time_at(s_meet)  # the branch's time runs from s = 1 back to s_meet
+        integrated = float(forward.times[-1]) + backward_time
+        names = problem.constraint_names
+        details.update(
+            {
+                "switching_point": {"s": s_meet, "path_velocity": sd_meet},
+                "integrated_duration": integrated,
+                "time_law_duration": profile.time_law().duration,
+                "profile_knots": int(profile.s.size),
+                "determining_joint": forward.determining(names, 0.0, s_meet) + backward.determining(names, s_meet, 1.0),
+                "switch_count": sum(1 for w in forward.switches + backward.switches if w["kind"] in ("constraint", "inertia_sign"))
+                + 1,
+            }
+        )
+        return Solution(Status.OK, "", profile, details=details)
 
     def _solve(self, problem: PathProblem, integrator: PhaseIntegrator, options: MethodOptions) -> Solution:
         backward = integrator.branch((1.0, problem.end_path_speed), BACKWARD)

@@ -18,11 +18,14 @@ def main(path: str) -> None:
         info = bench["extra_info"]
         label = info["method"] + (f" N={info['grid']}" if info["grid"] else "")
         rows[(info["problem"], label)] = bench["stats"]["median"]
-    lines = ["| problem | method | median solve CPU (s) | ratio to toppra N=1000 |", "| --- | --- | --- | --- |"]
+    lines = ["| problem | method | median solve CPU (s) | ratio to toppra N=1000 | ratio to toppra-viscous N=1000 |",
+             "| --- | --- | --- | --- | --- |"]
     for (problem, label), value in sorted(rows.items()):
-        base = rows.get((problem, "toppra N=1000"))
-        ratio = f"{value / base:.2f}" if base else "–"
-        lines.append(f"| {problem} | {label} | {value:.4f} | {ratio} |")
+        ratios = []
+        for reference in ("toppra N=1000", "toppra-viscous N=1000"):
+            base = rows.get((problem, reference))
+            ratios.append(f"{value / base:.2f}" if base else "–")
+        lines.append(f"| {problem} | {label} | {value:.4f} | {ratios[0]} | {ratios[1]} |")
     machine = data.get("machine_info", {})
     text = (f"CPU time (`time.process_time`, median of 3 rounds) from `make bench-cpu` on {machine.get('cpu', {}).get('brand_raw', '?')},"
             f" {data.get('datetime', '?')}.\n\n" + "\n".join(lines) + "\n")

@@ -8,11 +8,14 @@ import pytest
 
 from toppbench.case import problem_of
 from toppbench.suite import load_suite
-from toppbench.methods.base import MethodOptions, get_method
+from toppbench.methods.base import MethodOptions, get_method, warm_up
 
 PROBLEMS = ("ur5-s0-rigid", "panda-s0-rigid")
 CASES = [("toppra", 100), ("toppra", 1000), ("toppra-viscous", 1000), ("casadi", 100), ("casadi", 1000),
-         ("switching-robust", None)]
+         ("switching-robust", None), ("switching", None)]
+# The paper's method on a problem it solves (no MVC contact), against toppra-viscous.
+SWITCHING_PROBLEMS = ("two_link_urdf", "pendulum_viscous")
+SWITCHING_CASES = [("toppra", 1000), ("toppra-viscous", 1000), ("switching", None), ("switching-robust", None)]
 _SUITE = {p.name: p for p in load_suite("default").problems}
 
 
@@ -25,9 +28,22 @@ def _problem(name):
 @pytest.mark.parametrize("method, grid", CASES, ids=[f"{m}-{g}" if g else m for m, g in CASES])
 def test_solve_cpu(benchmark, problem_name, method, grid):
     problem = _problem(problem_name)
+    _measure(benchmark, problem_name, method, grid)
+
+
+@pytest.mark.parametrize("problem_name", SWITCHING_PROBLEMS)
+@pytest.mark.parametrize("method, grid", SWITCHING_CASES, ids=[f"{m}-{g}" if g else m for m, g in SWITCHING_CASES])
+def test_switching_cpu(benchmark, problem_name, method, grid):
+    _measure(benchmark, problem_name, method, grid)
+
+
+def _measure(benchmark, problem_name, method, grid):
+    problem = _problem(problem_name)
     solver = get_method(method)
     options = MethodOptions(grid=grid)
+    compile_s = warm_up(solver)  # one-time JIT compilation, reported apart
     solver.solve(problem, options)  # warm: NLP built, libraries loaded
-    benchmark.extra_info.update({"problem": problem_name, "method": method, "grid": grid})
+    benchmark.extra_info.update({"problem": problem_name, "method": method, "grid": grid, "compile_s": compile_s})
+    # Setup + solve, as the targets compare them (the runner reports them apart).
     solution = benchmark.pedantic(solver.solve, args=(problem, options), rounds=3, iterations=1)
     assert solution.profile is not None

@@ -101,11 +101,12 @@ def test_static_infeasibility_is_a_status_with_where():
 
 
 def test_profile_error_estimate_is_honest_and_first_order():
+    # The constant-s̈ profile of the SciPy oracle engine (the compiled one emits Hermite profiles).
     robot = with_drives("pendulum", load_model("pendulum"), armature=[0.05], viscous_friction=[1.5])
     problem = PathProblem("viscous", robot, SplinePath(np.array([[-1.0], [0.8]])))
     violations = []
     for knots in (100_000, 400_000):
-        solution = solve(problem, MethodOptions(extra={"max_profile_knots": knots}))
+        solution = solve(problem, MethodOptions(extra={"max_profile_knots": knots, "engine": "numpy"}))
         verdict = verify(problem, solution)
         estimate = solution.details["profile_error_estimate"]
         assert verdict.max_torque_violation <= 1.5 * estimate

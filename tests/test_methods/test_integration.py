@@ -1,0 +1,55 @@
+"""The compiled phase-plane engine against the SciPy oracle (the previous implementation)."""
+
+import numpy as np
+import pytest
+
+from toppbench.methods import MethodOptions, Status, get_method
+from toppbench.methods.integration import warm_up
+from toppbench.robots import PathProblem, SplinePath, with_drives
+from toppbench.robots.catalog import load_model
+from toppbench.verify import verify
+from reference import gantry_model
+
+ORACLE = MethodOptions(extra={"engine": "numpy", "max_profile_knots": 4_000_000})
+
+
+def problems():
+    gantry = with_drives("gantry", gantry_model(2.0, 1.0, (40.0, 5.0)))
+    return {
+        "point_mass": PathProblem("pm", with_drives("point_mass", load_model("point_mass"), armature=[0.5]),
+                                  SplinePath(np.array([[-0.6], [0.4]]))),
+        "pendulum": PathProblem("pendulum", with_drives("pendulum", load_model("pendulum")),
+                                SplinePath(np.array([[-1.2], [1.0]]))),
+        "gantry": PathProblem("gantry", gantry, SplinePath(np.array([[0.0, 0.0], [0.5, 0.5]]))),
+        "viscous": PathProblem("viscous", with_drives("pendulum", load_model("pendulum"), armature=[0.05],
+                                                      viscous_friction=[1.5]), SplinePath(np.array([[-1.0], [0.8]]))),
+        "coulomb": PathProblem("coulomb", with_drives("pendulum", load_model("pendulum"), coulomb_friction=[0.3]),
+                               SplinePath(np.array([[-1.0], [0.3], [-0.2]]))),
+    }
+
+
+@pytest.mark.parametrize("name", sorted(problems()))
+def test_compiled_engine_matches_the_oracle(name):
+    problem = problems()[name]
+    method = get_method("switching")
+    compiled, oracle = method.solve(problem, MethodOptions()), method.solve(problem, ORACLE)
+    assert compiled.details["engine"] == "compiled" and oracle.details["engine"] == "numpy"
+    assert compiled.status is oracle.status, (compiled.message, oracle.message)
+    if compiled.status is not Status.OK:
+        return
+    point, reference = compiled.details["switching_point"], oracle.details["switching_point"]
+    assert point["s"] == pytest.approx(reference["s"], abs=1e-10)
+    assert point["path_velocity"] == pytest.approx(reference["path_velocity"], rel=1e-10)
+    # The profile's duration to 1e-10; the engine's own time state leaves rest with one first-order
+    # step, which next to viscous friction (ṡ ~ sqrt(s) - c s) costs a few 1e-10.
+    assert compiled.duration == pytest.approx(oracle.details["integrated_duration"], rel=1e-10)
+    assert compiled.details["integrated_duration"] == pytest.approx(oracle.details["integrated_duration"], rel=1e-9)
+    verdict = verify(problem, compiled)
+    assert verdict.success and verdict.max_torque_violation <= 1e-7
+    assert compiled.profile.s.size <= 20_000  # thousands of knots, not a million
+
+
+def test_warm_up_reports_the_compile_time():
+    first = warm_up()
+    assert first >= 0.0
+    assert get_method("switching").warm_up() >= 0.0
