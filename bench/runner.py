@@ -58,12 +58,6 @@ def prepare_worker(plugins: Sequence[str] = ()) -> None:
         import toppra  # noqa: F401
     except ImportError:  # pragma: no cover - a partial install still runs what it can
         pass
-    from toppbench.methods.base import REGISTRY, warm_up
-
-    # One-time JIT compilation (or loading numba's disk cache) before the first case, so that no
-    # case's setup or solve time carries it; recorded per process in COMPILE_SECONDS.
-    for name in sorted(REGISTRY):
-        COMPILE_SECONDS[name] = warm_up(REGISTRY[name]())
     _PREPARED.add(key)
 
 
@@ -71,6 +65,13 @@ def handle_task(task: dict, plugins: Sequence[str] = ()) -> dict:
     """The row for one task (a case or a reference), wherever it runs."""
     prepare_worker(plugins)
     handler = solve_case if task.get("kind") == "case" else _TASK_KINDS[task["kind"]]
+    if task.get("kind") == "case" and task["method"] not in COMPILE_SECONDS:
+        # One-time JIT compilation (or loading numba's disk cache) before the method's first case
+        # in this process, so that no case's setup or solve time carries it.
+        from toppbench.methods.base import REGISTRY, warm_up
+
+        factory = REGISTRY.get(task["method"])
+        COMPILE_SECONDS[task["method"]] = warm_up(factory()) if factory is not None else 0.0
     row = handler(task)
     if task.get("kind") == "case":  # this worker's one-time compile cost of the method, apart from its times
         row["compile_s"] = COMPILE_SECONDS.get(task["method"], 0.0)

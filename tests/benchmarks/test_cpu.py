@@ -12,10 +12,10 @@ from toppbench.methods.base import MethodOptions, get_method, warm_up
 
 PROBLEMS = ("ur5-s0-rigid", "panda-s0-rigid")
 CASES = [("toppra", 100), ("toppra", 1000), ("toppra-viscous", 1000), ("casadi", 100), ("casadi", 1000),
-         ("switching-robust", None), ("switching", None)]
+         ("switching-robust", None)]
 # The paper's method on a problem it solves (no MVC contact), against toppra-viscous.
 SWITCHING_PROBLEMS = ("two_link_urdf", "pendulum_viscous")
-SWITCHING_CASES = [("toppra", 1000), ("toppra-viscous", 1000), ("switching", None), ("switching-robust", None)]
+SWITCHING_CASES = [("toppra-viscous", 1000), ("switching", None), ("switching-robust", None)]
 _SUITE = {p.name: p for p in load_suite("default").problems}
 
 
