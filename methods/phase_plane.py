@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from toppbench.robots.problem import PathDynamics, PathProblem
@@ -360,6 +359,8 @@ class PathTable:
                    moving, rows, problem.dof, chebyshev.error)
 
     def point(self, s: float) -> np.ndarray:
+        from toppbench.methods.kernels import table_point
+
         out = np.empty((6, self.rows))
         table_point(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient, self.rows,
                     self.dof, float(s), out)
@@ -367,6 +368,8 @@ class PathTable:
 
     def row_coefficients(self, s: np.ndarray) -> RowCoefficients:
         """Rows at the samples s (N,) from the table, as :class:`RowCoefficients` (N, R)."""
+        from toppbench.methods.kernels import table_points
+
         s = np.atleast_1d(np.asarray(s, dtype=float))
         values = table_points(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient,
                               self.rows, self.dof, s)
@@ -374,103 +377,9 @@ class PathTable:
 
     def tangent(self, s: np.ndarray) -> np.ndarray:
         """dq/ds from the table, shape (N, dof)."""
+        from toppbench.methods.kernels import table_points
+
         s = np.atleast_1d(np.asarray(s, dtype=float))
         values = table_points(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient,
                               self.rows, self.dof, s)
         return values[:, 5, : self.dof]
-
-
-@numba.njit(cache=True)
-def table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s, out):
-    """Rows at s into ``out`` (6, rows): a, b, c, d, e (see RowCoefficients), then dq/ds."""
-    pieces = mid.size
-    p = np.searchsorted(breaks, s, side="right") - 1
-    p = min(max(p, 0), pieces - 1)
-    x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
-    columns = coef.shape[2]
-    degree = coef.shape[1] - 1
-    for m in range(columns):
-        t_prev, t_cur = 1.0, x
-        value = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
-        for k in range(2, degree + 1):
-            t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
-            value += t_cur * coef[p, k, m]
-        block, j = m // rows, m % rows
-        if block < 4:
-            out[block, j] = value
-        else:
-            out[5, m - 4 * rows] = value
-    for j in range(rows):
-        out[4, j] = 0.0
-    for j in range(dof):
-        t = out[5, j]
-        out[4, j] = moving_coefficient[j] * (1.0 if t > 0.0 else (-1.0 if t < 0.0 else 0.0))
-
-
-@numba.njit(cache=True)
-def row_value(point, j, sdd, b):
-    sd = math.sqrt(max(b, 0.0))
-    return point[0, j] * sdd + point[1, j] * b + point[2, j] * sd + point[3, j] + (point[4, j] if b > 0.0 else 0.0)
-
-
-@numba.njit(cache=True)
-def at_bound(point, limit, j, sign, b):
-    """s̈ that puts row j at sign × its limit at ṡ² = b."""
-    return (sign * limit[j] - row_value(point, j, 0.0, b)) / point[0, j]
-
-
-@numba.njit(cache=True)
-def point_bounds(point, limit, b):
-    """(lower, upper, row of lower, row of upper) at ṡ² = b, the compiled form of
-    phase_plane.acceleration_bounds (closed: lower = +inf, upper = -inf)."""
-    rows = limit.size
-    scale = 0.0
-    for j in range(rows):
-        scale = max(scale, abs(point[0, j]))
-    lower, upper, lower_row, upper_row = -np.inf, np.inf, -1, -1
-    for j in range(rows):
-        if not abs(point[0, j]) > ZERO_INERTIA * max(scale, 1e-300):
-            if abs(row_value(point, j, 0.0, b)) > limit[j] * (1.0 + 1e-12):
-                return np.inf, -np.inf, j, j
-            continue
-        sign = 1.0 if point[0, j] > 0.0 else -1.0
-        high = at_bound(point, limit, j, sign, b)
-        low = at_bound(point, limit, j, -sign, b)
-        if low > lower:
-            lower, lower_row = low, j
-        if high < upper:
-            upper, upper_row = high, j
-    return lower, upper, lower_row, upper_row
-
-
-@numba.njit(cache=True)
-def hermite(s_knots, b_knots, db_start, db_end, s):
-    """b at s on a knot curve (s increasing; cubic Hermite with one-sided slopes)."""
-    k = np.searchsorted(s_knots, s, side="right") - 1
-    k = min(max(k, 0), s_knots.size - 2)
-    h = s_knots[k + 1] - s_knots[k]
-    x = (s - s_knots[k]) / h
-    h00 = (1.0 + 2.0 * x) * (1.0 - x) ** 2
-    h10 = x * (1.0 - x) ** 2
-    h01 = x * x * (3.0 - 2.0 * x)
-    h11 = x * x * (x - 1.0)
-    return h00 * b_knots[k] + h10 * h * db_start[k] + h01 * b_knots[k + 1] + h11 * h * db_end[k]
-
-
-@numba.njit(cache=True)
-def hermite_values(s_knots, b_knots, db_start, db_end, s):
-    out = np.empty(s.size)
-    for i in range(s.size):
-        out[i] = hermite(s_knots, b_knots, db_start, db_end, s[i])
-    return out
-
-
-
-
-@numba.njit(cache=True)
-def table_points(breaks, mid, half, coef, moving_coefficient, rows, dof, s):
-    """:func:`table_point` at every s (N,): shape (N, 6, rows)."""
-    out = np.empty((s.size, 6, rows))
-    for i in range(s.size):
-        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], out[i])
-    return out

@@ -1,0 +1,410 @@
+"""The compiled kernels of the phase-plane engine (numba, ``cache=True``).
+
+Kept in their own module so that importing the methods stays cheap: numba is imported (and the
+kernels compiled, or loaded from numba's on-disk cache) only when the compiled engine is first
+used, see :func:`toppbench.methods.integration.warm_up`. Where the package directory is not
+writable numba falls back to a user-wide cache directory; ``NUMBA_CACHE_DIR`` overrides both.
+
+The table layout is :class:`toppbench.methods.phase_plane.PathTable`'s: a point is an array
+(6, R) with a, b, c, d, e of every row (see :class:`toppbench.methods.phase_plane.RowCoefficients`),
+then dq/ds in the first dof entries.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from toppbench.methods.phase_plane import ZERO_INERTIA
+
+@numba.njit(cache=True)
+def table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s, out):
+    """Rows at s into ``out`` (6, rows): a, b, c, d, e (see RowCoefficients), then dq/ds."""
+    pieces = mid.size
+    p = np.searchsorted(breaks, s, side="right") - 1
+    p = min(max(p, 0), pieces - 1)
+    x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
+    columns = coef.shape[2]
+    degree = coef.shape[1] - 1
+    for m in range(columns):
+        t_prev, t_cur = 1.0, x
+        value = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
+        for k in range(2, degree + 1):
+            t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
+            value += t_cur * coef[p, k, m]
+        block, j = m // rows, m % rows
+        if block < 4:
+            out[block, j] = value
+        else:
+            out[5, m - 4 * rows] = value
+    for j in range(rows):
+        out[4, j] = 0.0
+    for j in range(dof):
+        t = out[5, j]
+        out[4, j] = moving_coefficient[j] * (1.0 if t > 0.0 else (-1.0 if t < 0.0 else 0.0))
+
+
+@numba.njit(cache=True)
+def row_value(point, j, sdd, b):
+    sd = math.sqrt(max(b, 0.0))
+    return point[0, j] * sdd + point[1, j] * b + point[2, j] * sd + point[3, j] + (point[4, j] if b > 0.0 else 0.0)
+
+
+@numba.njit(cache=True)
+def at_bound(point, limit, j, sign, b):
+    """s̈ that puts row j at sign × its limit at ṡ² = b."""
+    return (sign * limit[j] - row_value(point, j, 0.0, b)) / point[0, j]
+
+
+@numba.njit(cache=True)
+def point_bounds(point, limit, b):
+    """(lower, upper, row of lower, row of upper) at ṡ² = b, the compiled form of
+    phase_plane.acceleration_bounds (closed: lower = +inf, upper = -inf)."""
+    rows = limit.size
+    scale = 0.0
+    for j in range(rows):
+        scale = max(scale, abs(point[0, j]))
+    lower, upper, lower_row, upper_row = -np.inf, np.inf, -1, -1
+    for j in range(rows):
+        if not abs(point[0, j]) > ZERO_INERTIA * max(scale, 1e-300):
+            if abs(row_value(point, j, 0.0, b)) > limit[j] * (1.0 + 1e-12):
+                return np.inf, -np.inf, j, j
+            continue
+        sign = 1.0 if point[0, j] > 0.0 else -1.0
+        high = at_bound(point, limit, j, sign, b)
+        low = at_bound(point, limit, j, -sign, b)
+        if low > lower:
+            lower, lower_row = low, j
+        if high < upper:
+            upper, upper_row = high, j
+    return lower, upper, lower_row, upper_row
+
+
+@numba.njit(cache=True)
+def hermite(s_knots, b_knots, db_start, db_end, s):
+    """b at s on a knot curve (s increasing; cubic Hermite with one-sided slopes)."""
+    k = np.searchsorted(s_knots, s, side="right") - 1
+    k = min(max(k, 0), s_knots.size - 2)
+    h = s_knots[k + 1] - s_knots[k]
+    x = (s - s_knots[k]) / h
+    h00 = (1.0 + 2.0 * x) * (1.0 - x) ** 2
+    h10 = x * (1.0 - x) ** 2
+    h01 = x * x * (3.0 - 2.0 * x)
+    h11 = x * x * (x - 1.0)
+    return h00 * b_knots[k] + h10 * h * db_start[k] + h01 * b_knots[k + 1] + h11 * h * db_end[k]
+
+
+@numba.njit(cache=True)
+def hermite_values(s_knots, b_knots, db_start, db_end, s):
+    out = np.empty(s.size)
+    for i in range(s.size):
+        out[i] = hermite(s_knots, b_knots, db_start, db_end, s[i])
+    return out
+
+
+
+
+@numba.njit(cache=True)
+def table_points(breaks, mid, half, coef, moving_coefficient, rows, dof, s):
+    """:func:`table_point` at every s (N,): shape (N, 6, rows)."""
+    out = np.empty((s.size, 6, rows))
+    for i in range(s.size):
+        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], out[i])
+    return out
+
+
+# ----------------------------------------------------------------------------- compiled engine
+# Everything below runs in numba over ONE table of path coefficients (a per-piece Chebyshev
+# interpolant, see toppbench.methods.phase_plane.PathTable): the point evaluation, the s̈ bounds,
+# and the branch integrator with its event location. The branch is integrated in s, with state
+# (b, t) = (ṡ², time since the branch's start): db/ds = 2 s̈ and dt/ds = 1/ṡ, by Dormand–Prince
+# 5(4) steps with error control; every accepted step is a knot, where s̈ comes exactly from the
+# dynamics (a high-order profile needs no other samples).
+
+# Stop kinds of a compiled branch.
+END, MEET, MVC, STALL, SEGMENTS, KNOTS, UNDERFLOW = 0, 1, 2, 3, 4, 5, 6
+# Event kinds recorded at the knots where a segment ends.
+EVENT_ROW, EVENT_SIGN, EVENT_COULOMB = 10, 11, 12
+
+_C = np.array([0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0])
+_A = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
+               [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0],
+               [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0],
+               [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0],
+               [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0],
+               [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0]])
+_B = np.array([35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0])
+# 5th minus 4th order weights (the error estimate), the 7th weight on the FSAL stage.
+_E = np.array([71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0])
+
+
+@numba.njit(cache=True)
+def _slope(point, limit, row, sign, b, direction):
+    """(db/ds, dt/ds) with row ``row`` held at ``sign`` × its limit."""
+    sdd = at_bound(point, limit, row, sign, b)
+    return 2.0 * sdd, direction / math.sqrt(max(b, 1e-300))
+
+
+@numba.njit(cache=True)
+def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, stage_b, stage_t):
+    """One Dormand–Prince step of size h from (s0, b0, t0) with first stage (f0b, f0t).
+
+    Returns (b1, t1, error b, error t); stage slopes are left in stage_b/stage_t (7 each)."""
+    breaks, mid, half, coef, moving, rows, dof = tab
+    stage_b[0], stage_t[0] = f0b, f0t
+    for i in range(1, 6):
+        yb, yt = b0, t0
+        for j in range(i):
+            yb += h * _A[i, j] * stage_b[j]
+            yt += h * _A[i, j] * stage_t[j]
+        table_point(breaks, mid, half, coef, moving, rows, dof, s0 + _C[i] * h, point)
+        stage_b[i], stage_t[i] = _slope(point, limit, row, sign, yb, direction)
+    b1, t1 = b0, t0
+    for j in range(6):
+        b1 += h * _B[j] * stage_b[j]
+        t1 += h * _B[j] * stage_t[j]
+    table_point(breaks, mid, half, coef, moving, rows, dof, s0 + h, point)
+    stage_b[6], stage_t[6] = _slope(point, limit, row, sign, b1, direction)
+    eb, et = 0.0, 0.0
+    for j in range(7):
+        eb += h * _E[j] * stage_b[j]
+        et += h * _E[j] * stage_t[j]
+    return b1, t1, eb, et
+
+
+@numba.njit(cache=True)
+def _events(point, limit, s, b, row, sign, direction, coulomb, meet_s, meet_b, meet_ds, meet_de, g):
+    """Event functions at (s, b) with ``row`` determining; see _CROSSING for their directions."""
+    rows = limit.size
+    dof = coulomb.size
+    sdd = at_bound(point, limit, row, sign, b)
+    for k in range(rows):
+        if k == row:
+            g[2 * k] = 1.0
+            g[2 * k + 1] = 1.0
+            continue
+        value = row_value(point, k, sdd, b)
+        g[2 * k] = limit[k] - value
+        g[2 * k + 1] = limit[k] + value
+    g[2 * rows] = point[0, row]
+    for j in range(dof):
+        g[2 * rows + 1 + j] = point[5, j] if coulomb[j] else 1.0
+    g[2 * rows + 1 + dof] = b
+    if meet_s.size >= 2 and meet_s[0] <= s <= meet_s[-1]:
+        g[2 * rows + 2 + dof] = b - hermite(meet_s, meet_b, meet_ds, meet_de, s)
+    elif meet_s.size >= 2 and direction > 0 and s > meet_s[-1]:
+        # A step may overshoot the far end: compare with the end value so the crossing is seen.
+        g[2 * rows + 2 + dof] = b - meet_b[-1]
+    elif meet_s.size >= 2 and direction < 0 and s < meet_s[0]:
+        g[2 * rows + 2 + dof] = b - meet_b[0]
+    else:
+        g[2 * rows + 2 + dof] = -1.0
+
+
+@numba.njit(cache=True)
+def _crossing(count, rows, dof):
+    out = np.zeros(count, dtype=np.int64)
+    for k in range(2 * rows):
+        out[k] = -1
+    out[2 * rows + 1 + dof] = -1  # coming to rest
+    out[2 * rows + 2 + dof] = 1  # meeting the other curve from below
+    return out
+
+
+@numba.njit(cache=True)
+def determining_row(point, limit, b, direction, tolerance):
+    """The paper's steps 3-4 at (s, ṡ² = b): (row, force sign, s̈), row -1 if the interval is closed."""
+    lower, upper, lower_row, upper_row = point_bounds(point, limit, b)
+    closed = (not (np.isfinite(lower) or np.isfinite(upper))) or lower == np.inf or upper == -np.inf
+    if closed or lower > upper + tolerance * max(1.0, abs(upper), abs(lower)):
+        return -1, 0.0, 0.0
+    if direction > 0:
+        if upper_row < 0:
+            return -1, 0.0, 0.0
+        return upper_row, (1.0 if point[0, upper_row] > 0.0 else -1.0), upper
+    if lower_row < 0:
+        return -1, 0.0, 0.0
+    return lower_row, -(1.0 if point[0, lower_row] > 0.0 else -1.0), lower
+
+
+@numba.njit(cache=True)
+def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, direction, start_tolerance,
+                     coulomb, meet_s, meet_b, meet_ds, meet_de, rtol, atol, max_step, max_knots, max_segments):
+    """Integrate one branch from (s0, ṡ² = b0) in ``direction`` until the far end or a stop.
+
+    Returns (stop kind, knots s, b, t (K,), interval slopes db/ds at start and end, row and sign
+    (K-1,), events (kind, s, b, row, sign) at segment ends (E, 5))."""
+    tab = (breaks, mid, half, coef, moving, rows, dof)
+    s_end = 1.0 if direction > 0 else 0.0
+    point = np.empty((6, rows))
+    stage_b, stage_t = np.empty(7), np.empty(7)
+    ks, kb, kt = np.empty(max_knots), np.empty(max_knots), np.empty(max_knots)
+    ds0, ds1 = np.empty(max_knots), np.empty(max_knots)
+    krow, ksign = np.empty(max_knots, dtype=np.int64), np.empty(max_knots)
+    events = np.empty((max_segments + 2, 5))
+    n_events = 0
+    count = 2 * rows + 3 + dof
+    crossing = _crossing(count, rows, dof)
+    g0, g1, g2 = np.empty(count), np.empty(count), np.empty(count)
+    fired = np.zeros(count, dtype=np.bool_)
+    after = np.empty((6, rows))
+    table_point(breaks, mid, half, coef, moving, rows, dof, s0, point)
+    row, sign, _ = determining_row(point, limit, b0, direction, start_tolerance)
+    ks[0], kb[0], kt[0] = s0, b0, 0.0
+    n = 1
+    if row < 0:
+        return MVC, ks[:1], kb[:1], kt[:1], ds0[:0], ds1[:0], krow[:0], ksign[:0], events[:0]
+    s, b, t = s0, b0, 0.0
+    segment_start = s0
+    segments = 1
+    fb, ft = _slope(point, limit, row, sign, b, direction)
+    _events(point, limit, s, b, row, sign, direction, coulomb, meet_s, meet_b, meet_ds, meet_de, g0)
+    h = direction * min(max_step, 1e-3)
+    if b <= 0.0:
+        # Leaving rest: ṡ = sqrt(2 s̈ Δs) to first order; one tiny step carries the time analytically.
+        h = direction * 1e-10
+    status = END
+    while True:
+        last = direction * (s + h - s_end) >= 0.0
+        if last:
+            h = s_end - s
+        if abs(h) < 1e-15:
+            if abs(s - s_end) <= 1e-15:
+                status = END
+                break
+            status = UNDERFLOW
+            break
+        b1, t1, eb, et = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, h, point, stage_b, stage_t)
+        if b <= 0.0:
+            t1 = t + 2.0 * abs(h) / math.sqrt(max(b1, 1e-300))
+            et = 0.0
+        err = max(abs(eb) / (atol + rtol * max(abs(b), abs(b1))), abs(et) / (atol + rtol * max(abs(t), abs(t1))))
+        if not err <= 1.0:
+            h *= max(0.2, 0.9 * err ** -0.2) if np.isfinite(err) else 0.2
+            continue
+        s1 = s_end if last else s + h
+        # Events inside the accepted step (the point buffer holds the dynamics at s1).
+        _events(point, limit, s1, b1, row, sign, direction, coulomb, meet_s, meet_b, meet_ds, meet_de, g1)
+        first, first_sigma = -1, 2.0
+        for i in range(count):
+            up = g0[i] <= 0.0 and g1[i] >= 0.0 and not (g0[i] == 0.0 and g1[i] == 0.0)
+            down = g0[i] >= 0.0 and g1[i] <= 0.0 and not (g0[i] == 0.0 and g1[i] == 0.0)
+            fired[i] = (up and crossing[i] > 0) or (down and crossing[i] < 0) or ((up or down) and crossing[i] == 0)
+        for i in range(count):
+            if not fired[i]:
+                continue
+            # Illinois regula falsi on σ ∈ [0, 1], each value from a fresh step of size σh.
+            lo, hi, g_lo, g_hi = 0.0, 1.0, g0[i], g1[i]
+            sigma = 0.0 if g_lo == 0.0 else 1.0
+            if g_lo != 0.0 and g_hi != 0.0:
+                side = 0
+                for _ in range(100):
+                    sigma = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+                    if not (lo < sigma < hi):
+                        sigma = 0.5 * (lo + hi)
+                    bs, ts, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, sigma * h, point,
+                                            stage_b, stage_t)
+                    _events(point, limit, s + sigma * h, bs, row, sign, direction, coulomb, meet_s, meet_b, meet_ds,
+                            meet_de, g2)
+                    value = g2[i]
+                    if value == 0.0:
+                        break
+                    if (value > 0.0) == (g_lo > 0.0):
+                        lo, g_lo = sigma, value
+                        if side == -1:
+                            g_hi *= 0.5
+                        side = -1
+                    else:
+                        hi, g_hi = sigma, value
+                        if side == 1:
+                            g_lo *= 0.5
+                        side = 1
+                    if (hi - lo) * abs(h) <= 4e-16 * max(1.0, abs(s)):
+                        sigma = hi
+                        break
+            if sigma < first_sigma:
+                first, first_sigma = i, sigma
+        if first >= 0:
+            h_event = first_sigma * h
+            if first_sigma > 0.0:
+                b1, t1, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, h_event, point, stage_b,
+                                        stage_t)
+                if b <= 0.0:
+                    t1 = t + 2.0 * abs(h_event) / math.sqrt(max(b1, 1e-300))
+                s1 = s + h_event
+            else:
+                b1, t1, s1 = b, t, s
+                table_point(breaks, mid, half, coef, moving, rows, dof, s, point)
+        if s1 != s:
+            if n >= max_knots:
+                status = KNOTS
+                break
+            ds0[n - 1], krow[n - 1], ksign[n - 1] = fb, row, sign
+            ds1[n - 1] = 2.0 * at_bound(point, limit, row, sign, b1)
+            ks[n], kb[n], kt[n] = s1, b1, t1
+            n += 1
+        s, b, t = s1, b1, t1
+        if first < 0:
+            if s == s_end:
+                status = END
+                break
+            fb, ft = stage_b[6], stage_t[6]
+            for i in range(count):
+                g0[i] = g1[i]
+            h *= min(5.0, max(0.2, 0.9 * err ** -0.2)) if err > 0.0 else 5.0
+            h = direction * min(abs(h), max_step)
+            continue
+        # An event ends the segment at (s, b).
+        if first < 2 * rows:
+            k, bound = first // 2, (1.0 if first % 2 == 0 else -1.0)
+            scale = 0.0
+            for j in range(rows):
+                scale = max(scale, abs(point[0, j]))
+            m = point[0, k]
+            zero_length = abs(s - segment_start) <= 1e-12
+            if zero_length or abs(m) <= ZERO_INERTIA * scale or bound * m * direction < 0.0:
+                status = MVC
+                break
+            row, sign = k, bound
+            kind = EVENT_ROW
+        elif first == 2 * rows:
+            sign = -sign
+            kind = EVENT_SIGN
+        elif first <= 2 * rows + dof:
+            s_after = min(max(s + direction * 1e-12, 0.0), 1.0)
+            table_point(breaks, mid, half, coef, moving, rows, dof, s_after, point)
+            row, sign, _ = determining_row(point, limit, b, direction, 0.0)
+            if row < 0:
+                status = MVC
+                break
+            kind = EVENT_COULOMB
+        elif first == 2 * rows + 1 + dof:
+            status = STALL
+            break
+        else:
+            status = MEET
+            break
+        if segments >= max_segments:
+            status = SEGMENTS
+            break
+        events[n_events, 0], events[n_events, 1], events[n_events, 2] = kind, s, b
+        events[n_events, 3], events[n_events, 4] = row, sign
+        n_events += 1
+        segments += 1
+        segment_start = s
+        table_point(breaks, mid, half, coef, moving, rows, dof, s, point)
+        fb, ft = _slope(point, limit, row, sign, b, direction)
+        _events(point, limit, s, b, row, sign, direction, coulomb, meet_s, meet_b, meet_ds, meet_de, g0)
+        if first > 2 * rows and first <= 2 * rows + dof:
+            # Past a Coulomb kink its dq/ds has its new sign; compare from there.
+            table_point(breaks, mid, half, coef, moving, rows, dof, min(max(s + direction * 1e-12, 0.0), 1.0), after)
+            g0[first] = after[5, first - 2 * rows - 1]
+    return (status, ks[:n].copy(), kb[:n].copy(), kt[:n].copy(), ds0[:n - 1].copy(), ds1[:n - 1].copy(),
+            krow[:n - 1].copy(), ksign[:n - 1].copy(), events[:n_events].copy())
+
+
+STOP_NAMES = {END: "end", MEET: "meet", MVC: "mvc", STALL: "stall", SEGMENTS: "segments", KNOTS: "knots",
+              UNDERFLOW: "integration"}
+EVENT_NAMES = {EVENT_ROW: "constraint", EVENT_SIGN: "inertia_sign", EVENT_COULOMB: "coulomb"}
