@@ -8,7 +8,7 @@ import numpy as np
 
 from toppbench.methods.integration import BACKWARD, FORWARD, Branch, Segment
 from toppbench.methods.phase_plane import RowCoefficients
-from toppbench.methods.solution import PhaseProfile
+from toppbench.methods.solution import PhaseProfile, SmoothPhaseProfile
 from toppbench.robots.problem import PathProblem
 
 def _cut_steps(edges: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -200,4 +200,28 @@ def self_check(problem: PathProblem, profile) -> tuple[float, float, str]:
         if excess[k] > worst:
             worst, where = float(excess[k]), float(s[k])
             name = problem.constraint_names[int(np.argmax(np.abs(torque[k]) / limit))]
+    return worst, where, name
+
+
+def smooth_self_check(problem: PathProblem, profile: SmoothPhaseProfile, rows_at) -> tuple[float, float, str]:
+    """The largest relative excess of any constraint row over its bound on a
+    :class:`SmoothPhaseProfile`: at both ends of every interval with its one-sided s̈, and at
+    every interval's middle (b and s̈ of the cubic Hermite there). ``rows_at(s)`` gives the
+    method's row coefficients (N, R). Returns (excess, s, row name)."""
+    s, sd = profile.s, profile.path_velocity
+    h = np.diff(s)
+    b = sd**2
+    slope_start, slope_end = 2.0 * profile.path_acceleration_start, 2.0 * profile.path_acceleration_end
+    b_mid = (b[:-1] + b[1:]) / 2.0 + h * (slope_start - slope_end) / 8.0
+    slope_mid = 1.5 * (b[1:] - b[:-1]) / h - (slope_start + slope_end) / 4.0
+    samples = ((s[:-1], sd[:-1], profile.path_acceleration_start), (s[1:], sd[1:], profile.path_acceleration_end),
+               (s[:-1] + h / 2.0, np.sqrt(np.maximum(b_mid, 0.0)), slope_mid / 2.0))
+    limit = problem.constraint_limit
+    worst, where, name = 0.0, 0.0, ""
+    for x, speed, acceleration in samples:
+        values = np.abs(rows_at(x).rows(acceleration, speed)) / limit
+        excess = np.max(values, axis=1) - 1.0
+        k = int(np.argmax(excess))
+        if excess[k] > worst:
+            worst, where, name = float(excess[k]), float(x[k]), problem.constraint_names[int(np.argmax(values[k]))]
     return worst, where, name

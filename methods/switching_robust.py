@@ -42,9 +42,27 @@ import numpy as np
 from scipy.optimize import brentq
 
 from toppbench.methods.base import MethodOptions, register
-from toppbench.methods.integration import BACKWARD, FORWARD, Branch, IntegrationSettings, PhaseIntegrator, meets_branch
+from toppbench.methods.integration import (
+    BACKWARD,
+    FORWARD,
+    Branch,
+    CompiledBranch,
+    CompiledIntegrator,
+    IntegrationSettings,
+    KnotCurve,
+    PhaseIntegrator,
+    meets_branch,
+    warm_up,
+)
 from toppbench.methods.phase_plane import RowCoefficients, active_interval, maximum_velocity_curve, mvc_acceleration
-from toppbench.methods.profile import SELF_CHECK_TOLERANCE, CurvePiece, assemble_profile, joint_intervals, self_check
+from toppbench.methods.profile import (
+    SELF_CHECK_TOLERANCE,
+    CurvePiece,
+    assemble_profile,
+    joint_intervals,
+    self_check,
+    smooth_self_check,
+)
 from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathProblem
 
@@ -69,17 +87,19 @@ class SwitchingPoint:
 class MvcAnalysis:
     """The MVC on a grid and its switching points."""
 
-    def __init__(self, problem: PathProblem, grid: int, singular_step: float) -> None:
+    def __init__(self, problem: PathProblem, grid: int, singular_step: float, rows=None) -> None:
         self.problem = problem
+        # The row coefficients at samples s (N,): exact by default, or the engine's table.
+        self.rows = rows or (lambda s: RowCoefficients.of(problem.path_constraints(s)))
         self.limit = problem.constraint_limit
         self.singular_step = singular_step
         self.s = np.linspace(0.0, 1.0, grid + 1)
-        self.dynamics = problem.path_constraints(self.s)
+        self.dynamics = self.rows(self.s)
         self.mvc = maximum_velocity_curve(self.dynamics, self.limit)
 
     def at(self, s: float | np.ndarray) -> np.ndarray:
         s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, 1.0)
-        return maximum_velocity_curve(self.problem.path_constraints(s), self.limit)
+        return maximum_velocity_curve(self.rows(s), self.limit)
 
     def switch_function(self, s: np.ndarray, step: float = 1e-7) -> np.ndarray:
         """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds, with the derivative by central differences."""
@@ -88,15 +108,15 @@ class MvcAnalysis:
         values = self.at(np.concatenate((s, left, right)))
         mvc, mvc_left, mvc_right = values[: s.size], values[s.size: 2 * s.size], values[2 * s.size:]
         slope = (mvc_right - mvc_left) / np.maximum(right - left, 1e-300)
-        accel = mvc_acceleration(RowCoefficients.of(self.problem.path_constraints(s)), self.limit, mvc)
+        accel = mvc_acceleration(self.rows(s), self.limit, mvc)
         return accel / mvc - slope
 
     def singular_joint(self, a: float, b: float) -> int | None:
         """A joint whose m_j changes sign in [a, b] and bounds the MVC there, else None."""
-        d = self.problem.path_constraints(np.array([a, b]))
-        for j in np.flatnonzero(np.sign(d.inertia[0]) != np.sign(d.inertia[1])):
-            s_star = brentq(lambda s: self.problem.path_constraints(np.array([s])).inertia[0, j], a, b, xtol=1e-15)
-            point = RowCoefficients.of(self.problem.path_constraints(np.array([s_star])))
+        d = self.rows(np.array([a, b]))
+        for j in np.flatnonzero(np.sign(d.acceleration[0]) != np.sign(d.acceleration[1])):
+            s_star = brentq(lambda s: self.rows(np.array([s])).acceleration[0, j], a, b, xtol=1e-15)
+            point = self.rows(np.array([s_star]))
             alone = maximum_velocity_curve(point, self.limit)[0]
             if math.isfinite(alone):
                 # Does row j's velocity-only bound (a_j = 0) define the MVC here?
@@ -107,10 +127,10 @@ class MvcAnalysis:
 
     def singular_point(self, joint: int, a: float, b: float) -> SwitchingPoint | None:
         problem, j = self.problem, joint
-        s_star = brentq(lambda s: problem.path_constraints(np.array([s])).inertia[0, j], a, b, xtol=1e-15)
+        s_star = brentq(lambda s: self.rows(np.array([s])).acceleration[0, j], a, b, xtol=1e-15)
         sd = float(self.at(s_star)[0])
         h = 1e-6
-        d = RowCoefficients.of(problem.path_constraints(np.array([s_star - h, s_star, s_star + h])))
+        d = self.rows(np.array([s_star - h, s_star, s_star + h]))
         derivative = lambda values: (values[2, j] - values[0, j]) / (2 * h)  # noqa: E731
         numerator = (derivative(d.speed_squared) * sd**2 + derivative(d.speed) * sd + derivative(d.constant)
                      + derivative(d.moving))
@@ -169,7 +189,7 @@ class MvcAnalysis:
         needs rises through the lower bound L. A braking arc can end there on the cap (just
         before, the cap falls faster than the arm can brake)."""
         s = self.s
-        cap, required, lower, _ = cap_accelerations(self.problem, s)
+        cap, required, lower, _ = cap_accelerations(self.problem, s, self.rows)
         on_cap = np.isfinite(cap) & (cap <= self.mvc * (1.0 + 1e-9))
         margin = required - lower
         out = []
@@ -262,22 +282,23 @@ def velocity_cap(problem: PathProblem, s: np.ndarray) -> np.ndarray:
         return np.min(np.where(tangent > 0.0, problem.robot.velocity_limit / tangent, np.inf), axis=1)
 
 
-def cap_accelerations(problem: PathProblem, s: np.ndarray):
+def cap_accelerations(problem: PathProblem, s: np.ndarray, rows=None):
     """On the velocity cap c(s): (c, the s̈ = c c' that riding it needs, and the lower and upper
-    s̈ bounds of the torque and acceleration rows at ṡ = c), each of shape (N,)."""
+    s̈ bounds of the torque and acceleration rows at ṡ = c), each of shape (N,). ``rows(s)`` gives
+    the row coefficients (default: exact)."""
     cap = velocity_cap(problem, s)
-    rows = problem.dof + (problem.dof if problem.robot.acceleration_limit is not None else 0)
-    d = RowCoefficients.of(problem.path_constraints(s))
-    torque_and_acceleration = RowCoefficients(d.s, *(getattr(d, name)[:, :rows] for name in
+    count = problem.dof + (problem.dof if problem.robot.acceleration_limit is not None else 0)
+    d = rows(s) if rows is not None else RowCoefficients.of(problem.path_constraints(s))
+    torque_and_acceleration = RowCoefficients(d.s, *(getattr(d, name)[:, :count] for name in
                                                      ("acceleration", "speed_squared", "speed", "constant", "moving")))
-    lower, upper, _, _ = active_interval(torque_and_acceleration, problem.constraint_limit[:rows],
+    lower, upper, _, _ = active_interval(torque_and_acceleration, problem.constraint_limit[:count],
                                          np.where(np.isfinite(cap), cap, 0.0))
     with np.errstate(invalid="ignore"):
         required = cap * np.gradient(cap, s)
     return cap, required, lower, upper
 
 
-def _slide(problem: PathProblem, final: Branch, s_start: float):
+def _slide(problem: PathProblem, final, s_start: float, rows=None):
     """Follow the joint-velocity cap ṡ = c(s) from s_start while the other limits allow it.
 
     Riding the cap needs s̈ = c c'(s); it is admissible while that lies in the s̈ interval of the
@@ -287,7 +308,7 @@ def _slide(problem: PathProblem, final: Branch, s_start: float):
     None when the curve that stopped at s_start is not on a rideable velocity cap.
     """
     s = np.unique(np.append(np.arange(s_start, 1.0, SLIDE_STEP), 1.0))
-    cap, required, lower, upper = cap_accelerations(problem, s)
+    cap, required, lower, upper = cap_accelerations(problem, s, rows)
     if not np.all(np.isfinite(cap[:2])):
         return None
     slack = 1e-9 * np.maximum(np.abs(upper) + np.abs(lower), 1.0)
@@ -316,7 +337,7 @@ def _slide(problem: PathProblem, final: Branch, s_start: float):
         def margin(x: float) -> float:
             h = 1e-7
             grid = np.clip(np.array([x - h, x, x + h]), 0.0, 1.0)
-            cap_x, _, low_x, up_x = cap_accelerations(problem, grid)
+            cap_x, _, low_x, up_x = cap_accelerations(problem, grid, rows)
             need = cap_x[1] * (cap_x[2] - cap_x[0]) / (grid[2] - grid[0])
             return float(up_x[1] - need) if kind == "leave" else float(need - low_x[1])
         a_s, b_s = s[max(k - 1, 0)], s[k]
@@ -332,31 +353,240 @@ def _slide(problem: PathProblem, final: Branch, s_start: float):
     return piece, kind, float(s_exit)
 
 
+@dataclass
+class _Piece:
+    """A stretch of the profile: a knot curve in increasing s, from a branch (or a cap slide)."""
+
+    curve: KnotCurve
+    branch: CompiledBranch | None
+    label: str = ""
+
+    def cut(self, s_from: float, s_to: float) -> "_Piece":
+        return _Piece(self.curve.cut(s_from, s_to), self.branch, self.label)
+
+    @property
+    def duration(self) -> float:
+        low, high = self.curve.s_range
+        if self.branch is None:
+            return self.curve.profile().time_law().duration
+        return abs(self.branch.time_at(high) - self.branch.time_at(low))
+
+
+class _KnotProfile:
+    """The profile built so far on the compiled engine: pieces covering [0, s_end] in path order."""
+
+    def __init__(self) -> None:
+        self.pieces: list[_Piece] = []
+
+    @property
+    def s_end(self) -> float:
+        return self.pieces[-1].curve.s_range[1] if self.pieces else 0.0
+
+    def add(self, piece: _Piece) -> None:
+        if piece.curve.s.size >= 2:
+            self.pieces.append(piece)
+
+    def curve(self) -> KnotCurve:
+        return KnotCurve.join([piece.curve for piece in self.pieces])
+
+    def speed(self, s: float) -> float:
+        for piece in self.pieces:
+            low, high = piece.curve.s_range
+            if low <= s <= high:
+                return piece.curve.speed_at(s)
+        return math.nan
+
+    def cut(self, s: float) -> None:
+        """Keep the profile on [0, s] only."""
+        kept = []
+        for piece in self.pieces:
+            low, high = piece.curve.s_range
+            if high <= s:
+                kept.append(piece)
+            elif low < s:
+                kept.append(piece.cut(low, s))
+        self.pieces = kept
+
+
+def cap_slope(problem: PathProblem, s: np.ndarray) -> np.ndarray:
+    """d/ds of :func:`velocity_cap` (of the joint that sets it): −vmax_j sign(q'_j) q''_j / q'_j²."""
+    tangent, curvature = problem.path.dq_ds(s), problem.path.d2q_ds2(s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        caps = np.where(tangent != 0.0, problem.robot.velocity_limit / np.abs(tangent), np.inf)
+        joint = np.argmin(caps, axis=1)
+        index = np.arange(s.size)
+        q1, q2 = tangent[index, joint], curvature[index, joint]
+        return -problem.robot.velocity_limit[joint] * np.sign(q1) * q2 / q1**2
+
+
+def _cap_curve(problem: PathProblem, piece: CurvePiece, stride: int = 1) -> KnotCurve:
+    """A cap slide as a knot curve (every ``stride``-th sample and the exit; b = c², b' = 2 c c')."""
+    index = np.unique(np.append(np.arange(0, piece.s.size, stride), piece.s.size - 1))
+    s = piece.s[index]
+    cap = piece.path_velocity[index]
+    slope = 2.0 * cap * cap_slope(problem, s)
+    return KnotCurve(s, cap**2, slope[:-1].copy(), slope[1:].copy())
+
+
 @register("switching-robust")
 class SwitchingRobustMethod:
     """The switching method with switching points on the MVC (Pham 2014's completion).
 
-    Options (``MethodOptions.extra``): ``rtol`` (1e-11), ``atol`` (1e-12), ``mvc_grid``
-    (2000 intervals to locate switching points), ``singular_step`` (1e-6),
-    ``profile_tolerance`` (1e-7), ``max_profile_knots`` (1 000 000). ``grid`` is ignored.
+    Options (``MethodOptions.extra``): ``engine`` ("compiled", or "numpy" for the SciPy test
+    oracle), ``rtol`` (1e-12; 1e-11 for the oracle), ``atol`` (1e-13; 1e-12), ``mvc_grid`` (2000
+    intervals to locate switching points), ``singular_step`` (1e-6), and for the oracle's
+    constant-s̈ profile ``profile_tolerance`` (1e-7) and ``max_profile_knots`` (1 000 000).
+    ``grid`` is ignored.
     """
 
     name = "switching-robust"
     uses_grid = False
 
+    def warm_up(self) -> float:
+        """Compile or load the engine's kernels once; CPU seconds spent (reported apart)."""
+        return warm_up()
+
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
         start = time.process_time()
         static = problem.static_check()
-        integrator = PhaseIntegrator(problem, IntegrationSettings(rtol=options.get("rtol", 1e-11),
-                                                                  atol=options.get("atol", 1e-12)))
+        # The compiled engine is the method; the SciPy one (engine = "numpy") is its test oracle.
+        oracle = options.get("engine", "compiled") == "numpy"
+        rtol, atol = (1e-11, 1e-12) if oracle else (1e-12, 1e-13)
+        settings = IntegrationSettings(rtol=options.get("rtol", rtol), atol=options.get("atol", atol))
+        integrator = PhaseIntegrator(problem, settings) if oracle else CompiledIntegrator(problem, settings)
         setup_s = time.process_time() - start
         if not static.feasible:
             return Solution(Status.INFEASIBLE, f"statically infeasible: {static.reason()}", setup_s=setup_s)
         start = time.process_time()
-        solution = self._solve(problem, integrator, options)
+        if oracle:
+            solution = self._solve(problem, integrator, options)
+        else:
+            solution = self._solve_compiled(problem, integrator, options)
+        evaluations = integrator.evaluate.evaluations if oracle else None
         return Solution(solution.status, solution.message, solution.profile, setup_s=setup_s,
                         solve_s=time.process_time() - start,
-                        details={**solution.details, "dynamics_evaluations": integrator.evaluate.evaluations})
+                        details={**solution.details, "dynamics_evaluations": evaluations,
+                                 "engine": "numpy" if oracle else "compiled"})
+
+    def _solve_compiled(self, problem: PathProblem, integrator: CompiledIntegrator, options: MethodOptions) -> Solution:
+        """The algorithm of the module docstring on the compiled engine (profile = its own knots)."""
+        table = integrator.table
+        analysis = MvcAnalysis(problem, int(options.get("mvc_grid", 2000)), float(options.get("singular_step", 1e-6)),
+                               rows=table.row_coefficients)
+        for label, s_end, speed in (("start", 0.0, problem.start_path_speed), ("end", 1.0, problem.end_path_speed)):
+            limit = float(analysis.at(s_end)[0])
+            if speed > limit * (1.0 + 1e-12):
+                return Solution(Status.INFEASIBLE, f"{label} path speed {speed:g} is above the maximum-velocity curve "
+                                f"({limit:.6g}) at s={s_end:g}")
+        candidates = None  # computed only if the forward curve reaches the MVC
+        final = integrator.branch((1.0, problem.end_path_speed), BACKWARD)
+        if final.stop is not None and final.stop.kind != "mvc":
+            return Solution(Status.FAILED, f"final backward branch {final.stop}")
+        points_used: list[dict] = []
+        profile = _KnotProfile()
+        capped = problem.robot.velocity_limit is not None
+        current = (0.0, problem.start_path_speed)
+        start_kind = "start"
+        for _ in range(200):
+            forward = integrator.branch(current, FORWARD, meet=final.curve,
+                                        start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE)
+            last = forward.switches[-1] if forward.switches else {}
+            if forward.stop is None and last.get("kind") == "meet":
+                profile.add(_Piece(forward.curve, forward))
+                profile.add(_Piece(final.curve.cut(last["s"], 1.0), final))
+                return self._finish_compiled(problem, integrator, profile, points_used)
+            if forward.stop is None or forward.stop.kind not in ("mvc", "stall"):
+                reason = forward.stop or "reached s=1 without meeting the final backward branch"
+                return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
+            profile.add(_Piece(forward.curve, forward))
+            s_hit = forward.stop.s
+            slide = _slide(problem, final, s_hit, table.row_coefficients) if capped else None
+            if slide is not None:
+                piece, kind, s_exit = slide
+                profile.add(_Piece(_cap_curve(problem, piece), None, piece.label))
+                points_used.append({"s": float(piece.s[0]), "path_velocity": float(piece.path_velocity[0]),
+                                    "kind": "velocity cap (enter)", "reached_mvc_at": s_hit})
+                if kind == "meet":
+                    profile.add(_Piece(final.curve.cut(s_exit, 1.0), final))
+                    return self._finish_compiled(problem, integrator, profile, points_used)
+                if kind == "leave":  # the cap rises faster than the arm can accelerate: leave it below
+                    current, start_kind = (s_exit, float(piece.path_velocity[-1])), "velocity cap"
+                    points_used.append({"s": s_exit, "path_velocity": current[1], "kind": "velocity cap (leave)",
+                                        "reached_mvc_at": s_hit})
+                    continue
+                s_hit = s_exit  # the cap falls too fast, or the torque MVC drops below it: brake before
+            if candidates is None:
+                candidates = analysis.switching_points()
+            chosen = None
+            so_far = profile.curve()
+            for point in candidates:
+                if point.s <= s_hit + 1e-12:
+                    continue
+                # The braking arc must meet the profile built so far; where it does, the
+                # profile beyond is replaced (it may pass under several earlier pieces).
+                braking = integrator.branch(point.backward_start, BACKWARD, meet=so_far, start_tolerance=START_TOLERANCE)
+                end = braking.switches[-1] if braking.switches else {}
+                if braking.stop is None and end.get("kind") == "meet":
+                    chosen = (point, braking, end)
+                    break
+                if braking.stop is not None and braking.stop.kind == "mvc":
+                    # Reaching the MVC exactly where the profile rides it (a slide along a
+                    # velocity cap) is meeting the profile there.
+                    s_c, sd_c = braking.stop.s, braking.stop.path_velocity
+                    on_profile = profile.speed(s_c) if s_c <= profile.s_end else math.nan
+                    if np.isfinite(on_profile) and abs(on_profile - sd_c) <= 1e-7 * max(sd_c, 1e-12):
+                        chosen = (point, braking, {"kind": "meet", "s": s_c, "path_velocity": sd_c})
+                        break
+            if chosen is None:
+                return Solution(Status.FAILED, f"forward branch reached the maximum-velocity curve at s={s_hit:.9g} "
+                                f"and no switching point after it yields a braking arc that meets the profile")
+            point, braking, end = chosen
+            profile.cut(end["s"])
+            # Switching points the new braking arc passed under are no longer on the profile.
+            points_used = [p for p in points_used if p["s"] < end["s"]]
+            profile.add(_Piece(braking.curve, braking))
+            points_used.append({"s": point.s, "path_velocity": point.path_velocity, "kind": point.kind,
+                                "reached_mvc_at": s_hit})
+            current, start_kind = point.forward_start, point.kind
+        return Solution(Status.FAILED, "more than 200 switching points")
+
+    @staticmethod
+    def _finish_compiled(problem: PathProblem, integrator: CompiledIntegrator, profile: _KnotProfile,
+                         points_used: list[dict]) -> Solution:
+        curve = profile.curve()
+        smooth = curve.profile()
+        if problem.robot.velocity_limit is not None:
+            # Cheap self-check before claiming success: the profile must stay under the cap.
+            over = smooth.path_velocity > velocity_cap(problem, smooth.s) * (1.0 + 1e-6)
+            if np.any(over):
+                s_over = float(smooth.s[int(np.argmax(over))])
+                return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap at s={s_over:.6g} "
+                                "(a velocity-cap configuration this method does not handle yet)", smooth,
+                                details={"switching_points": points_used})
+        excess, s_bad, row = smooth_self_check(problem, smooth, integrator.table.row_coefficients)
+        if excess > SELF_CHECK_TOLERANCE:
+            return Solution(Status.FAILED, f"the assembled profile exceeds the limit of {row} by {excess:.3g} at "
+                            f"s={s_bad:.6g} (a switching configuration this method does not handle yet)", smooth,
+                            details={"switching_points": points_used, "self_check_excess": excess})
+        names = problem.constraint_names
+        determining = []
+        for piece in profile.pieces:
+            low, high = piece.curve.s_range
+            if piece.branch is None:
+                determining.append({"s_from": low, "s_to": high, "joint": piece.label, "joint_index": -1, "sign": 0.0,
+                                    "branch": "slide"})
+            else:
+                determining += piece.branch.determining(names, low, high)
+        details = {
+            "switching_points": points_used,
+            "integrated_duration": float(sum(piece.duration for piece in profile.pieces)),
+            "time_law_duration": smooth.time_law().duration,
+            "profile_knots": int(smooth.s.size),
+            "self_check_excess": excess,
+            "determining_joint": determining,
+            "switch_count": len(points_used) + 1,
+        }
+        return Solution(Status.OK, "", smooth, details=details)
 
     def _solve(self, problem: PathProblem, integrator: PhaseIntegrator, options: MethodOptions) -> Solution:
         analysis = MvcAnalysis(problem, int(options.get("mvc_grid", 2000)), float(options.get("singular_step", 1e-6)))

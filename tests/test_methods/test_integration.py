@@ -53,3 +53,28 @@ def test_warm_up_reports_the_compile_time():
     first = warm_up()
     assert first >= 0.0
     assert get_method("switching").warm_up() >= 0.0
+
+
+@pytest.mark.parametrize("mapping", [
+    {"robot": {"name": "planar_2r"}, "path": {"waypoints": [[-1.0, 0.0], [0.0, 2.0], [1.0, 0.0]]}},
+    {"robot": {"name": "planar_2r"}, "path": {"random": {"seed": 0}}},
+    {"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}},
+], ids=["mvc-tangent", "singular", "ur5"])
+def test_compiled_switching_robust_matches_the_oracle(mapping):
+    from toppbench.problem_file import problem_from_mapping
+
+    problem = problem_from_mapping(mapping)
+    method = get_method("switching-robust")
+    compiled, oracle = method.solve(problem, MethodOptions()), method.solve(problem, ORACLE)
+    assert compiled.status is Status.OK and oracle.status is Status.OK, (compiled.message, oracle.message)
+    points = [(p["s"], p["kind"]) for p in compiled.details["switching_points"]]
+    expected = [(p["s"], p["kind"]) for p in oracle.details["switching_points"]]
+    assert [k for _, k in points] == [k for _, k in expected]
+    assert np.allclose([s for s, _ in points], [s for s, _ in expected], rtol=0.0, atol=1e-10)
+    # Integrated durations leave out the same steps across singular points; the profiles bridge them.
+    assert compiled.details["integrated_duration"] == pytest.approx(oracle.details["integrated_duration"], rel=1e-9)
+    assert compiled.duration == pytest.approx(oracle.duration, rel=1e-9)
+    verdict = verify(problem, compiled)
+    # The oracle's constant-s̈ profile reaches 7e-6 ... 2e-5 here.
+    assert verdict.success and verdict.max_torque_violation <= 1e-6, verdict.max_torque_violation
+    assert compiled.profile.s.size <= 20_000
