@@ -408,3 +408,61 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
 STOP_NAMES = {END: "end", MEET: "meet", MVC: "mvc", STALL: "stall", SEGMENTS: "segments", KNOTS: "knots",
               UNDERFLOW: "integration"}
 EVENT_NAMES = {EVENT_ROW: "constraint", EVENT_SIGN: "inertia_sign", EVENT_COULOMB: "coulomb"}
+
+
+@numba.njit(cache=True)
+def first_negative_root(constant, linear, quadratic):
+    """Smallest ṡ > 0 where constant + linear ṡ + quadratic ṡ² turns negative (inf if never; 0
+    where it is negative already): the compiled form of phase_plane's vectorized one."""
+    if constant < 0.0:
+        return 0.0
+    if quadratic == 0.0:
+        return -constant / linear if linear < 0.0 else np.inf
+    root_d = math.sqrt(max(linear * linear - 4.0 * quadratic * constant, 0.0))
+    big = -0.5 * (linear + (root_d if linear >= 0.0 else -root_d))
+    best = np.inf
+    for root in (big / quadratic, constant / big if big != 0.0 else np.inf):
+        if root > 0.0 and np.isfinite(root):
+            step = root * (1.0 + 1e-9) + 1e-300
+            if constant + linear * step + quadratic * step * step < 0.0:
+                best = min(best, root)
+    return best
+
+
+@numba.njit(cache=True)
+def mvc_point(point, limit):
+    """The MVC at one point of the table (see phase_plane.maximum_velocity_curve)."""
+    rows = limit.size
+    scale = 0.0
+    for j in range(rows):
+        scale = max(scale, abs(point[0, j]))
+    best = np.inf
+    for j in range(rows):
+        a_j = point[0, j]
+        if not abs(a_j) > ZERO_INERTIA * max(scale, 1e-300):
+            offset = point[3, j] + point[4, j]
+            for side in (1.0, -1.0):
+                best = min(best, first_negative_root(limit[j] - side * offset, -side * point[2, j], -side * point[1, j]))
+            continue
+        sign_j = 1.0 if a_j > 0.0 else -1.0
+        up0 = (sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
+        for k in range(rows):
+            a_k = point[0, k]
+            if k == j or not abs(a_k) > ZERO_INERTIA * max(scale, 1e-300):
+                continue
+            sign_k = 1.0 if a_k > 0.0 else -1.0
+            low0 = (-sign_k * limit[k] - point[3, k] - point[4, k]) / a_k
+            best = min(best, first_negative_root(up0 - low0, -point[2, j] / a_j + point[2, k] / a_k,
+                                                 -point[1, j] / a_j + point[1, k] / a_k))
+    return best
+
+
+@numba.njit(cache=True)
+def mvc_points(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s):
+    """The MVC at every s (N,) from the table."""
+    out = np.empty(s.size)
+    point = np.empty((6, rows))
+    for i in range(s.size):
+        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
+        out[i] = mvc_point(point, limit)
+    return out

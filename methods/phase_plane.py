@@ -327,6 +327,9 @@ def mvc_acceleration(rows: RowCoefficients, limit: np.ndarray, mvc: np.ndarray) 
 # Pinocchio calls. A point is an array (6, R): a, b, c, d, e of every row, then dq/ds (first dof).
 
 
+TABLE_SUBDIVISION = 4
+
+
 @dataclass(frozen=True)
 class PathTable:
     """The coefficient table the compiled engine runs on (see :class:`ChebyshevDynamics`).
@@ -351,7 +354,10 @@ class PathTable:
         waypoints = getattr(problem.path, "waypoints", None)
         if waypoints is None:
             raise ValueError("the compiled engine needs a piecewise-smooth path with waypoints")
-        chebyshev = ChebyshevDynamics(problem, np.linspace(0.0, 1.0, len(waypoints)))
+        # Four sub-pieces per path piece: the interpolants reach 1e-12 at a lower degree, and a
+        # point costs (degree + 1) × columns multiply-adds.
+        breakpoints = np.linspace(0.0, 1.0, (len(waypoints) - 1) * TABLE_SUBDIVISION + 1)
+        chebyshev = ChebyshevDynamics(problem, breakpoints, degree=16)
         rows = chebyshev.n
         moving = np.zeros(rows)
         moving[: problem.dof] = problem.robot.coulomb_friction
@@ -374,6 +380,14 @@ class PathTable:
         values = table_points(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient,
                               self.rows, self.dof, s)
         return RowCoefficients(s, *(np.ascontiguousarray(values[:, k, :]) for k in range(5)))
+
+    def mvc(self, s: np.ndarray, limit: np.ndarray) -> np.ndarray:
+        """The MVC at the samples s (N,) from the table (compiled; see :func:`maximum_velocity_curve`)."""
+        from toppbench.methods.kernels import mvc_points
+
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        return mvc_points(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient, self.rows,
+                          self.dof, np.ascontiguousarray(limit, dtype=float), s)
 
     def tangent(self, s: np.ndarray) -> np.ndarray:
         """dq/ds from the table, shape (N, dof)."""

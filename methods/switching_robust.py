@@ -54,7 +54,7 @@ from toppbench.methods.integration import (
     meets_branch,
     warm_up,
 )
-from toppbench.methods.phase_plane import RowCoefficients, active_interval, maximum_velocity_curve, mvc_acceleration
+from toppbench.methods.phase_plane import PathTable, RowCoefficients, active_interval, maximum_velocity_curve, mvc_acceleration
 from toppbench.methods.profile import (
     SELF_CHECK_TOLERANCE,
     CurvePiece,
@@ -87,19 +87,22 @@ class SwitchingPoint:
 class MvcAnalysis:
     """The MVC on a grid and its switching points."""
 
-    def __init__(self, problem: PathProblem, grid: int, singular_step: float, rows=None) -> None:
+    def __init__(self, problem: PathProblem, grid: int, singular_step: float, table: PathTable | None = None) -> None:
         self.problem = problem
-        # The row coefficients at samples s (N,): exact by default, or the engine's table.
-        self.rows = rows or (lambda s: RowCoefficients.of(problem.path_constraints(s)))
+        # The row coefficients and the MVC at samples s (N,): exact by default, or from the engine's table.
+        self.rows = table.row_coefficients if table is not None else (
+            lambda s: RowCoefficients.of(problem.path_constraints(s)))
+        self._mvc = (lambda s: table.mvc(s, problem.constraint_limit)) if table is not None else (
+            lambda s: maximum_velocity_curve(self.rows(s), self.limit))
         self.limit = problem.constraint_limit
         self.singular_step = singular_step
         self.s = np.linspace(0.0, 1.0, grid + 1)
         self.dynamics = self.rows(self.s)
-        self.mvc = maximum_velocity_curve(self.dynamics, self.limit)
+        self.mvc = self._mvc(self.s)
 
     def at(self, s: float | np.ndarray) -> np.ndarray:
         s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, 1.0)
-        return maximum_velocity_curve(self.rows(s), self.limit)
+        return self._mvc(s)
 
     def switch_function(self, s: np.ndarray, step: float = 1e-7) -> np.ndarray:
         """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds, with the derivative by central differences."""
@@ -117,7 +120,7 @@ class MvcAnalysis:
         for j in np.flatnonzero(np.sign(d.acceleration[0]) != np.sign(d.acceleration[1])):
             s_star = brentq(lambda s: self.rows(np.array([s])).acceleration[0, j], a, b, xtol=1e-15)
             point = self.rows(np.array([s_star]))
-            alone = maximum_velocity_curve(point, self.limit)[0]
+            alone = self._mvc(np.array([s_star]))[0]
             if math.isfinite(alone):
                 # Does row j's velocity-only bound (a_j = 0) define the MVC here?
                 rest = point.rows(np.zeros(1), np.array([alone]))[0, j]
@@ -472,7 +475,7 @@ class SwitchingRobustMethod:
         """The algorithm of the module docstring on the compiled engine (profile = its own knots)."""
         table = integrator.table
         analysis = MvcAnalysis(problem, int(options.get("mvc_grid", 2000)), float(options.get("singular_step", 1e-6)),
-                               rows=table.row_coefficients)
+                               table=table)
         for label, s_end, speed in (("start", 0.0, problem.start_path_speed), ("end", 1.0, problem.end_path_speed)):
             limit = float(analysis.at(s_end)[0])
             if speed > limit * (1.0 + 1e-12):
