@@ -240,6 +240,7 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
     s_end = 1.0 if direction > 0 else 0.0
     point = np.empty((6, rows))
     stage_b, stage_t = np.empty(7), np.empty(7)
+    half_b, half_t, scratch = np.empty(7), np.empty(7), np.empty((6, rows))
     ks, kb, kt = np.empty(max_knots), np.empty(max_knots), np.empty(max_knots)
     ds0, ds1 = np.empty(max_knots), np.empty(max_knots)
     krow, ksign = np.empty(max_knots, dtype=np.int64), np.empty(max_knots)
@@ -338,11 +339,22 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                 b1, t1, s1 = b, t, s
                 table_point(breaks, mid, half, coef, moving, rows, dof, s, point)
         if s1 != s:
-            if n >= max_knots:
+            if n + 1 >= max_knots:
                 status = KNOTS
                 break
-            ds0[n - 1], krow[n - 1], ksign[n - 1] = fb, row, sign
-            ds1[n - 1] = 2.0 * at_bound(point, limit, row, sign, b1)
+            end_slope = 2.0 * at_bound(point, limit, row, sign, b1)
+            # A knot in the middle of every step too, from a half step (its last stage is the
+            # exact s̈ there): the cubic Hermite profile's s̈ error falls like the knot spacing
+            # cubed, so this cuts it eightfold for 6 more evaluations per step.
+            half_h = 0.5 * (s1 - s)
+            b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, half_h, scratch,
+                                          half_b, half_t)
+            if b <= 0.0:
+                t_mid = t + 2.0 * abs(half_h) / math.sqrt(max(b_mid, 1e-300))
+            ds0[n - 1], krow[n - 1], ksign[n - 1], ds1[n - 1] = fb, row, sign, half_b[6]
+            ks[n], kb[n], kt[n] = s + half_h, b_mid, t_mid
+            n += 1
+            ds0[n - 1], krow[n - 1], ksign[n - 1], ds1[n - 1] = half_b[6], row, sign, end_slope
             ks[n], kb[n], kt[n] = s1, b1, t1
             n += 1
         s, b, t = s1, b1, t1

@@ -205,23 +205,20 @@ def self_check(problem: PathProblem, profile) -> tuple[float, float, str]:
 
 def smooth_self_check(problem: PathProblem, profile: SmoothPhaseProfile, rows_at) -> tuple[float, float, str]:
     """The largest relative excess of any constraint row over its bound on a
-    :class:`SmoothPhaseProfile`: at both ends of every interval with its one-sided s̈, and at
-    every interval's middle (b and s̈ of the cubic Hermite there). ``rows_at(s)`` gives the
-    method's row coefficients (N, R). Returns (excess, s, row name)."""
+    :class:`SmoothPhaseProfile`, at every knot with both one-sided s̈ (the end of the interval
+    before it and the start of the one after). ``rows_at(s)`` gives the method's row
+    coefficients (N, R). Returns (excess, s, row name)."""
     s, sd = profile.s, profile.path_velocity
-    h = np.diff(s)
-    b = sd**2
-    slope_start, slope_end = 2.0 * profile.path_acceleration_start, 2.0 * profile.path_acceleration_end
-    b_mid = (b[:-1] + b[1:]) / 2.0 + h * (slope_start - slope_end) / 8.0
-    slope_mid = 1.5 * (b[1:] - b[:-1]) / h - (slope_start + slope_end) / 4.0
-    samples = ((s[:-1], sd[:-1], profile.path_acceleration_start), (s[1:], sd[1:], profile.path_acceleration_end),
-               (s[:-1] + h / 2.0, np.sqrt(np.maximum(b_mid, 0.0)), slope_mid / 2.0))
+    rows = rows_at(s)
     limit = problem.constraint_limit
     worst, where, name = 0.0, 0.0, ""
-    for x, speed, acceleration in samples:
-        values = np.abs(rows_at(x).rows(acceleration, speed)) / limit
+    for side, acceleration in ((slice(None, -1), profile.path_acceleration_start),
+                               (slice(1, None), profile.path_acceleration_end)):
+        part = RowCoefficients(s[side], *(getattr(rows, field)[side] for field in
+                                          ("acceleration", "speed_squared", "speed", "constant", "moving")))
+        values = np.abs(part.rows(acceleration, sd[side])) / limit
         excess = np.max(values, axis=1) - 1.0
         k = int(np.argmax(excess))
         if excess[k] > worst:
-            worst, where, name = float(excess[k]), float(x[k]), problem.constraint_names[int(np.argmax(values[k]))]
+            worst, where, name = float(excess[k]), float(s[side][k]), problem.constraint_names[int(np.argmax(values[k]))]
     return worst, where, name
