@@ -72,7 +72,7 @@ class SwitchingMethod:
     """Kulakov et al. (2007), faithful: one switch between a forward and a backward branch.
 
     Options (``MethodOptions.extra``): ``engine`` ("compiled", or "numpy" for the SciPy test
-    oracle), ``rtol`` (1e-12; 1e-11 for the oracle), ``atol`` (1e-13; 1e-12), and for the oracle's
+    oracle), ``rtol`` (2e-13; 1e-11 for the oracle), ``atol`` (2e-14; 1e-12), and for the oracle's
     constant-s̈ profile ``profile_tolerance`` (1e-7) and ``max_profile_knots`` (1 000 000).
     ``grid`` is ignored.
     """
@@ -89,8 +89,10 @@ class SwitchingMethod:
         static = problem.static_check()
         # The compiled engine is the method; the SciPy one (engine = "numpy") is its test oracle.
         oracle = options.get("engine", "compiled") == "numpy"
-        # In s, the rest points make ṡ = sqrt(b) non-smooth: the compiled engine runs one decade tighter.
-        rtol, atol = (1e-11, 1e-12) if oracle else (1e-12, 1e-13)
+        # Tighter than the oracle: the cubic Hermite profile between its knots must hold the torques
+        # to 1e-7 (its s̈ error falls like the step cubed), and in s the rest points make ṡ = sqrt(b)
+        # non-smooth.
+        rtol, atol = (1e-11, 1e-12) if oracle else (2e-13, 2e-14)
         settings = IntegrationSettings(rtol=options.get("rtol", rtol), atol=options.get("atol", atol))
         integrator = PhaseIntegrator(problem, settings) if oracle else CompiledIntegrator(problem, settings)
         setup_s = time.process_time() - setup_start

@@ -436,7 +436,7 @@ class SwitchingRobustMethod:
     """The switching method with switching points on the MVC (Pham 2014's completion).
 
     Options (``MethodOptions.extra``): ``engine`` ("compiled", or "numpy" for the SciPy test
-    oracle), ``rtol`` (1e-12; 1e-11 for the oracle), ``atol`` (1e-13; 1e-12), ``mvc_grid`` (2000
+    oracle), ``rtol`` (2e-13; 1e-11 for the oracle), ``atol`` (2e-14; 1e-12), ``mvc_grid`` (2000
     intervals to locate switching points), ``singular_step`` (1e-6), and for the oracle's
     constant-s̈ profile ``profile_tolerance`` (1e-7) and ``max_profile_knots`` (1 000 000).
     ``grid`` is ignored.
@@ -454,7 +454,8 @@ class SwitchingRobustMethod:
         static = problem.static_check()
         # The compiled engine is the method; the SciPy one (engine = "numpy") is its test oracle.
         oracle = options.get("engine", "compiled") == "numpy"
-        rtol, atol = (1e-11, 1e-12) if oracle else (1e-12, 1e-13)
+        # Tighter for the compiled engine, as in the faithful method (see there).
+        rtol, atol = (1e-11, 1e-12) if oracle else (2e-13, 2e-14)
         settings = IntegrationSettings(rtol=options.get("rtol", rtol), atol=options.get("atol", atol))
         integrator = PhaseIntegrator(problem, settings) if oracle else CompiledIntegrator(problem, settings)
         setup_s = time.process_time() - start
