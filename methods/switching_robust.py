@@ -411,24 +411,50 @@ class _KnotProfile:
         self.pieces = kept
 
 
-def cap_slope(problem: PathProblem, s: np.ndarray) -> np.ndarray:
-    """d/ds of :func:`velocity_cap` (of the joint that sets it): −vmax_j sign(q'_j) q''_j / q'_j²."""
+def _joint_caps(problem: PathProblem, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """vmax_j / |q'_j| and its s-derivative for every joint, shape (N, n) each."""
     tangent, curvature = problem.path.dq_ds(s), problem.path.d2q_ds2(s)
+    limit = problem.robot.velocity_limit
     with np.errstate(divide="ignore", invalid="ignore"):
-        caps = np.where(tangent != 0.0, problem.robot.velocity_limit / np.abs(tangent), np.inf)
-        joint = np.argmin(caps, axis=1)
-        index = np.arange(s.size)
-        q1, q2 = tangent[index, joint], curvature[index, joint]
-        return -problem.robot.velocity_limit[joint] * np.sign(q1) * q2 / q1**2
+        caps = np.where(tangent != 0.0, limit / np.abs(tangent), np.inf)
+        slopes = np.where(tangent != 0.0, -limit * np.sign(tangent) * curvature / tangent**2, 0.0)
+    return caps, slopes
 
 
-def _cap_curve(problem: PathProblem, piece: CurvePiece, stride: int = 1) -> KnotCurve:
-    """A cap slide as a knot curve (every ``stride``-th sample and the exit; b = c², b' = 2 c c')."""
-    index = np.unique(np.append(np.arange(0, piece.s.size, stride), piece.s.size - 1))
-    s = piece.s[index]
-    cap = piece.path_velocity[index]
-    slope = 2.0 * cap * cap_slope(problem, s)
-    return KnotCurve(s, cap**2, slope[:-1].copy(), slope[1:].copy())
+def _cap_curve(problem: PathProblem, piece: CurvePiece) -> KnotCurve:
+    """A cap slide as a knot curve: b = c², b' = 2 c c' of the joint that sets the cap, with an
+    exact knot (and one-sided slopes) where that joint changes, the cap's kinks."""
+    s = np.asarray(piece.s, dtype=float)
+    caps, slopes = _joint_caps(problem, s)
+    joint = np.argmin(caps, axis=1)
+    knots, start, end = [s[0]], [], []
+    index = np.arange(s.size)
+    cap, slope = caps[index, joint], slopes[index, joint]
+    for k in range(s.size - 1):
+        j, nxt = joint[k], joint[k + 1]
+        if j != nxt:
+            def gap(x: float) -> float:
+                row = _joint_caps(problem, np.array([x]))[0][0]
+                return float(row[j] - row[nxt])
+            try:
+                kink = brentq(gap, s[k], s[k + 1], xtol=1e-15)
+            except ValueError:
+                kink = 0.5 * (s[k] + s[k + 1])
+            if s[k] < kink < s[k + 1]:
+                kink_caps, kink_slopes = _joint_caps(problem, np.array([kink]))
+                value = min(kink_caps[0, j], kink_caps[0, nxt])
+                start.append(2.0 * cap[k] * slope[k])
+                end.append(2.0 * value * kink_slopes[0, j])
+                knots.append(kink)
+                start.append(2.0 * value * kink_slopes[0, nxt])
+                end.append(2.0 * cap[k + 1] * slope[k + 1])
+                knots.append(s[k + 1])
+                continue
+        start.append(2.0 * cap[k] * slope[k])
+        end.append(2.0 * cap[k + 1] * slope[k + 1])
+        knots.append(s[k + 1])
+    knots = np.array(knots)
+    return KnotCurve(knots, velocity_cap(problem, knots) ** 2, np.array(start), np.array(end))
 
 
 @register("switching-robust")
