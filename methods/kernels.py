@@ -47,6 +47,29 @@ def table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s, out):
 
 
 @numba.njit(cache=True)
+def table_row(breaks, mid, half, coef, moving_coefficient, rows, dof, s, row, out):
+    """Like :func:`table_point`, for the one row ``row`` only (out[:, row])."""
+    pieces = mid.size
+    p = np.searchsorted(breaks, s, side="right") - 1
+    p = min(max(p, 0), pieces - 1)
+    x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
+    degree = coef.shape[1] - 1
+    count = 5 if row < dof else 4
+    for block in range(count):
+        m = block * rows + row
+        t_prev, t_cur = 1.0, x
+        value = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
+        for k in range(2, degree + 1):
+            t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
+            value += t_cur * coef[p, k, m]
+        out[block if block < 4 else 5, row] = value
+    out[4, row] = 0.0
+    if row < dof:
+        t = out[5, row]
+        out[4, row] = moving_coefficient[row] * (1.0 if t > 0.0 else (-1.0 if t < 0.0 else 0.0))
+
+
+@numba.njit(cache=True)
 def row_value(point, j, sdd, b):
     sd = math.sqrt(max(b, 0.0))
     return point[0, j] * sdd + point[1, j] * b + point[2, j] * sd + point[3, j] + (point[4, j] if b > 0.0 else 0.0)
@@ -159,7 +182,8 @@ def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, s
         for j in range(i):
             yb += h * _A[i, j] * stage_b[j]
             yt += h * _A[i, j] * stage_t[j]
-        table_point(breaks, mid, half, coef, moving, rows, dof, s0 + _C[i] * h, point)
+        # The stages need the determining row only: a sixth (or less) of a full point.
+        table_row(breaks, mid, half, coef, moving, rows, dof, s0 + _C[i] * h, row, point)
         stage_b[i], stage_t[i] = _slope(point, limit, row, sign, yb, direction)
     b1, t1 = b0, t0
     for j in range(6):
@@ -477,4 +501,29 @@ def mvc_points(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s)
     for i in range(s.size):
         table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
         out[i] = mvc_point(point, limit)
+    return out
+
+
+@numba.njit(cache=True)
+def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, step):
+    """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds at every s (N,), the derivative by central differences of
+    half-width ``step`` (clipped to [0, 1]); see switching_robust.MvcAnalysis.switch_function."""
+    out = np.empty(s.size)
+    point = np.empty((6, rows))
+    for i in range(s.size):
+        left, right = min(max(s[i] - step, 0.0), 1.0), min(max(s[i] + step, 0.0), 1.0)
+        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, left, point)
+        mvc_left = mvc_point(point, limit)
+        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, right, point)
+        mvc_right = mvc_point(point, limit)
+        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
+        mvc = mvc_point(point, limit)
+        scale = 0.0
+        for j in range(rows):
+            scale = max(scale, abs(point[0, j]))
+        upper = np.inf
+        for j in range(rows):
+            if abs(point[0, j]) > ZERO_INERTIA * max(scale, 1e-300):
+                upper = min(upper, at_bound(point, limit, j, 1.0 if point[0, j] > 0.0 else -1.0, mvc * mvc))
+        out[i] = upper / mvc - (mvc_right - mvc_left) / max(right - left, 1e-300)
     return out

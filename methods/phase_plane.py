@@ -389,6 +389,14 @@ class PathTable:
         return mvc_points(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient, self.rows,
                           self.dof, np.ascontiguousarray(limit, dtype=float), s)
 
+    def switch_function(self, s: np.ndarray, limit: np.ndarray, step: float) -> np.ndarray:
+        """Δ(s) of the switching-point search at the samples s (N,) from the table (compiled)."""
+        from toppbench.methods.kernels import switch_values
+
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        return switch_values(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient,
+                             self.rows, self.dof, np.ascontiguousarray(limit, dtype=float), s, float(step))
+
     def tangent(self, s: np.ndarray) -> np.ndarray:
         """dq/ds from the table, shape (N, dof)."""
         from toppbench.methods.kernels import table_points

@@ -94,6 +94,7 @@ class MvcAnalysis:
             lambda s: RowCoefficients.of(problem.path_constraints(s)))
         self._mvc = (lambda s: table.mvc(s, problem.constraint_limit)) if table is not None else (
             lambda s: maximum_velocity_curve(self.rows(s), self.limit))
+        self.table = table
         self.limit = problem.constraint_limit
         self.singular_step = singular_step
         self.s = np.linspace(0.0, 1.0, grid + 1)
@@ -107,6 +108,8 @@ class MvcAnalysis:
     def switch_function(self, s: np.ndarray, step: float = 1e-7) -> np.ndarray:
         """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds, with the derivative by central differences."""
         s = np.atleast_1d(s)
+        if self.table is not None:
+            return self.table.switch_function(s, self.limit, step)
         left, right = np.clip(s - step, 0.0, 1.0), np.clip(s + step, 0.0, 1.0)
         values = self.at(np.concatenate((s, left, right)))
         mvc, mvc_left, mvc_right = values[: s.size], values[s.size: 2 * s.size], values[2 * s.size:]
