@@ -171,10 +171,11 @@ def _slope(point, limit, row, sign, b, direction):
 
 
 @numba.njit(cache=True)
-def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, stage_b, stage_t):
+def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, stage_b, stage_t, full_end=True):
     """One Dormand–Prince step of size h from (s0, b0, t0) with first stage (f0b, f0t).
 
-    Returns (b1, t1, error b, error t); stage slopes are left in stage_b/stage_t (7 each)."""
+    Returns (b1, t1, error b, error t); stage slopes are left in stage_b/stage_t (7 each), and
+    ``point`` holds the table at s0 + h (every row if ``full_end``, else the determining one)."""
     breaks, mid, half, coef, moving, rows, dof = tab
     stage_b[0], stage_t[0] = f0b, f0t
     for i in range(1, 6):
@@ -189,7 +190,10 @@ def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, s
     for j in range(6):
         b1 += h * _B[j] * stage_b[j]
         t1 += h * _B[j] * stage_t[j]
-    table_point(breaks, mid, half, coef, moving, rows, dof, s0 + h, point)
+    if full_end:
+        table_point(breaks, mid, half, coef, moving, rows, dof, s0 + h, point)
+    else:
+        table_row(breaks, mid, half, coef, moving, rows, dof, s0 + h, row, point)
     stage_b[6], stage_t[6] = _slope(point, limit, row, sign, b1, direction)
     eb, et = 0.0, 0.0
     for j in range(7):
@@ -372,7 +376,7 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             # cubed, so this cuts it eightfold for 6 more evaluations per step.
             half_h = 0.5 * (s1 - s)
             b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, half_h, scratch,
-                                          half_b, half_t)
+                                          half_b, half_t, False)
             if b <= 0.0:
                 t_mid = t + 2.0 * abs(half_h) / math.sqrt(max(b_mid, 1e-300))
             ds0[n - 1], krow[n - 1], ksign[n - 1], ds1[n - 1] = fb, row, sign, half_b[6]
