@@ -531,3 +531,23 @@ def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit,
                 upper = min(upper, at_bound(point, limit, j, 1.0 if point[0, j] > 0.0 else -1.0, mvc * mvc))
         out[i] = upper / mvc - (mvc_right - mvc_left) / max(right - left, 1e-300)
     return out
+
+
+@numba.njit(cache=True)
+def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, sd, accel_start, accel_end):
+    """Largest relative excess of any row over its limit at the knots of a smooth profile, with
+    the s̈ of the interval after each knot and of the one before it: (excess, knot, row)."""
+    point = np.empty((6, rows))
+    worst, where, which = -np.inf, 0, 0
+    for i in range(s.size):
+        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
+        b = sd[i] * sd[i]
+        for side in range(2):
+            if (side == 0 and i == s.size - 1) or (side == 1 and i == 0):
+                continue
+            sdd = accel_start[i] if side == 0 else accel_end[i - 1]
+            for j in range(rows):
+                excess = abs(row_value(point, j, sdd, b)) / limit[j] - 1.0
+                if excess > worst:
+                    worst, where, which = excess, i, j
+    return worst, where, which

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from toppbench.methods.integration import BACKWARD, FORWARD, Branch, Segment
-from toppbench.methods.phase_plane import RowCoefficients
+from toppbench.methods.phase_plane import PathTable, RowCoefficients
 from toppbench.methods.solution import PhaseProfile, SmoothPhaseProfile
 from toppbench.robots.problem import PathProblem
 
@@ -203,22 +203,15 @@ def self_check(problem: PathProblem, profile) -> tuple[float, float, str]:
     return worst, where, name
 
 
-def smooth_self_check(problem: PathProblem, profile: SmoothPhaseProfile, rows_at) -> tuple[float, float, str]:
+def smooth_self_check(problem: PathProblem, profile: SmoothPhaseProfile, table: PathTable) -> tuple[float, float, str]:
     """The largest relative excess of any constraint row over its bound on a
     :class:`SmoothPhaseProfile`, at every knot with both one-sided s̈ (the end of the interval
-    before it and the start of the one after). ``rows_at(s)`` gives the method's row
-    coefficients (N, R). Returns (excess, s, row name)."""
-    s, sd = profile.s, profile.path_velocity
-    rows = rows_at(s)
-    limit = problem.constraint_limit
-    worst, where, name = 0.0, 0.0, ""
-    for side, acceleration in ((slice(None, -1), profile.path_acceleration_start),
-                               (slice(1, None), profile.path_acceleration_end)):
-        part = RowCoefficients(s[side], *(getattr(rows, field)[side] for field in
-                                          ("acceleration", "speed_squared", "speed", "constant", "moving")))
-        values = np.abs(part.rows(acceleration, sd[side])) / limit
-        excess = np.max(values, axis=1) - 1.0
-        k = int(np.argmax(excess))
-        if excess[k] > worst:
-            worst, where, name = float(excess[k]), float(s[side][k]), problem.constraint_names[int(np.argmax(values[k]))]
-    return worst, where, name
+    before it and the start of the one after), with the engine's ``table`` of row coefficients
+    (compiled). Returns (excess, s, row name); the excess is clipped at 0 from below."""
+    from toppbench.methods.kernels import knot_excess
+
+    excess, knot, row = knot_excess(table.breakpoints, table.mid, table.half, table.coefficients,
+                                    table.moving_coefficient, table.rows, table.dof,
+                                    np.ascontiguousarray(problem.constraint_limit, dtype=float), profile.s,
+                                    profile.path_velocity, profile.path_acceleration_start, profile.path_acceleration_end)
+    return max(float(excess), 0.0), float(profile.s[knot]), problem.constraint_names[int(row)]

@@ -596,7 +596,7 @@ class SwitchingRobustMethod:
                 return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap at s={s_over:.6g} "
                                 "(a velocity-cap configuration this method does not handle yet)", smooth,
                                 details={"switching_points": points_used})
-        excess, s_bad, row = smooth_self_check(problem, smooth, integrator.table.row_coefficients)
+        excess, s_bad, row = smooth_self_check(problem, smooth, integrator.table)
         if excess > SELF_CHECK_TOLERANCE:
             return Solution(Status.FAILED, f"the assembled profile exceeds the limit of {row} by {excess:.3g} at "
                             f"s={s_bad:.6g} (a switching configuration this method does not handle yet)", smooth,
