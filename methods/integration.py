@@ -5,6 +5,11 @@ deceleration) until it reaches the far end of the path or an event stops it: the
 row reaching its bound (a change of determining row), a zero of the determining row's s̈
 coefficient (its bound flips side), a sign change of a joint's dq/ds (Coulomb friction), meeting
 another branch, or coming to rest.
+
+Two engines: :class:`CompiledIntegrator` (the methods' engine: kernels in
+:mod:`toppbench.methods.kernels`, integration in s over one :class:`PathTable`, branches as
+:class:`KnotCurve` knots) and :class:`PhaseIntegrator` (the previous SciPy ``solve_ivp``
+engine, in time, kept as the test oracle and for paths without a table).
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ The paper's algorithm (section 3, second branch), with I = s in [0, 1]:
    gives the smallest |s̈|;
 4. its force sign comes from (18) at the start and (19) at the end;
 5. the determining equation is integrated FORWARD in time from (s, ṡ) = (0, 0) and BACKWARD
-   in time from (1, 0) with an event-locating integrator (SciPy ``solve_ivp``, DOP853). During
+   in time from (1, 0) with an event-locating integrator (see the end of this docstring). During
    integration another joint's force reaching its bound makes that joint determining, and a
    zero crossing of the determining joint's m_j(s) flips the sign of its force;
 6. the switching point is the intersection of the two phase curves, and
@@ -37,18 +37,19 @@ Readings we had to choose where the paper is silent or ambiguous:
   (1, ṡ_end). Coulomb friction (not in the paper) makes the equations discontinuous where a
   joint's dq/ds changes sign; integration restarts there.
 
-The integrator lives in :mod:`toppbench.methods.integration`, the profile assembly in
-:mod:`toppbench.methods.profile`. The returned profile samples the integrated branches densely (per integration step, refined
-until the constant-s̈-per-interval time law changes joint torques by less than
-``profile_tolerance`` of their limits between samples), so the verifier judges the integrated
-curves, not a coarse approximation.
+The integration (step 5) runs on the compiled engine (:mod:`toppbench.methods.integration`,
+:mod:`toppbench.methods.kernels`): the branch is integrated in s rather than in time, with state
+(ṡ², t), which describes the same phase curves; its event location finds the paper's moments
+(another joint at its bound, a zero of m_j, the intersection) to the integrator's tolerance. The
+returned profile is a :class:`toppbench.methods.solution.SmoothPhaseProfile` on the integrator's
+own steps (plus one half step in each), with s̈ exact from the dynamics at every knot and
+one-sided where the determining joint changes. ``engine = "numpy"`` runs the previous SciPy
+integrator (in time, DOP853) and its dense constant-s̈ profile instead: the test oracle.
 """
 
 from __future__ import annotations
 
 import time
-
-import numpy as np
 
 from toppbench.methods.base import MethodOptions, register
 from toppbench.methods.integration import (
@@ -94,7 +95,11 @@ class SwitchingMethod:
         # non-smooth.
         rtol, atol = (1e-11, 1e-12) if oracle else (2e-13, 2e-14)
         settings = IntegrationSettings(rtol=options.get("rtol", rtol), atol=options.get("atol", atol))
-        integrator = PhaseIntegrator(problem, settings) if oracle else CompiledIntegrator(problem, settings)
+        try:
+            integrator = PhaseIntegrator(problem, settings) if oracle else CompiledIntegrator(problem, settings)
+        except ValueError:  # no table for this path (not piecewise smooth): the SciPy engine evaluates exactly
+            oracle = True
+            integrator = PhaseIntegrator(problem, IntegrationSettings())
         setup_s = time.process_time() - setup_start
         if not static.feasible:
             return Solution(Status.INFEASIBLE, f"statically infeasible: {static.reason()}", setup_s=setup_s)

@@ -27,9 +27,12 @@ Switching points on the MVC (found on a grid, refined by root finding):
   (1e-6) on each side, since the equation itself cannot be integrated through 0/0.
 
 The MVC is computed in closed form (each pair of joint bounds gives a quadratic in ṡ, viscous
-friction included), see :func:`toppbench.methods.phase_plane.maximum_velocity_curve`. Integration and
-the dense profile are the engine's (:class:`toppbench.methods.integration.PhaseIntegrator`,
-:func:`toppbench.methods.profile.assemble_profile`), shared with the faithful method.
+friction included), see :func:`toppbench.methods.phase_plane.maximum_velocity_curve`. The MVC, the
+switching function and the branches run on the faithful method's compiled engine over one table
+of path coefficients (:class:`toppbench.methods.phase_plane.PathTable`); the profile is the
+branches' own knots as a :class:`toppbench.methods.solution.SmoothPhaseProfile` (cap slides as
+b = c² with exact slopes), checked at every knot before it is returned. ``engine = "numpy"``
+runs the previous SciPy engine with its dense constant-s̈ profile: the test oracle.
 """
 
 from __future__ import annotations
@@ -486,7 +489,11 @@ class SwitchingRobustMethod:
         # Tighter for the compiled engine, as in the faithful method (see there).
         rtol, atol = (1e-11, 1e-12) if oracle else (2e-13, 2e-14)
         settings = IntegrationSettings(rtol=options.get("rtol", rtol), atol=options.get("atol", atol))
-        integrator = PhaseIntegrator(problem, settings) if oracle else CompiledIntegrator(problem, settings)
+        try:
+            integrator = PhaseIntegrator(problem, settings) if oracle else CompiledIntegrator(problem, settings)
+        except ValueError:  # no table for this path (not piecewise smooth): the SciPy engine evaluates exactly
+            oracle = True
+            integrator = PhaseIntegrator(problem, IntegrationSettings())
         setup_s = time.process_time() - start
         if not static.feasible:
             return Solution(Status.INFEASIBLE, f"statically infeasible: {static.reason()}", setup_s=setup_s)
