@@ -508,18 +508,17 @@ class CompiledBranch:
     def determining(self, names: list[str], s_from: float, s_to: float) -> list[dict]:
         """The determining row along [s_from, s_to] as s intervals, in increasing s."""
         s = self.curve.s
-        out: list[dict] = []
-        for k in range(self.rows.size):
-            a, b = max(s[k], s_from), min(s[k + 1], s_to)
-            if b <= a:
-                continue
-            row, sign = int(self.rows[k]), float(self.signs[k])
-            if out and out[-1]["joint_index"] == row and out[-1]["sign"] == sign:
-                out[-1]["s_to"] = float(b)
-                continue
-            out.append({"s_from": float(a), "s_to": float(b), "joint": names[row], "joint_index": row, "sign": sign,
-                        "branch": "forward" if self.direction == FORWARD else "backward"})
-        return out
+        low, high = np.maximum(s[:-1], s_from), np.minimum(s[1:], s_to)
+        used = np.flatnonzero(high > low)
+        if not used.size:
+            return []
+        rows, signs = self.rows[used], self.signs[used]
+        # A new run wherever the row or its sign changes.
+        starts = np.flatnonzero(np.concatenate(([True], (rows[1:] != rows[:-1]) | (signs[1:] != signs[:-1]))))
+        ends = np.concatenate((starts[1:], [used.size])) - 1
+        branch = "forward" if self.direction == FORWARD else "backward"
+        return [{"s_from": float(low[used[a]]), "s_to": float(high[used[b]]), "joint": names[int(rows[a])],
+                 "joint_index": int(rows[a]), "sign": float(signs[a]), "branch": branch} for a, b in zip(starts, ends)]
 
 
 class CompiledIntegrator:
@@ -579,7 +578,14 @@ class CompiledIntegrator:
 def warm_up() -> float:
     """Compile (or load from numba's on-disk cache) the engine's kernels; CPU seconds spent."""
     start = time.process_time()
-    from toppbench.methods.kernels import hermite_values, integrate_branch, table_points
+    from toppbench.methods.kernels import (
+        hermite_values,
+        integrate_branch,
+        knot_excess,
+        mvc_points,
+        switch_values,
+        table_points,
+    )
 
     table = _toy_table()
     limit = np.array([1.0])
@@ -588,8 +594,12 @@ def warm_up() -> float:
                      table.rows, table.dof, limit, 0.0, 0.0, FORWARD, 0.0, np.zeros(1, dtype=np.bool_), empty, empty,
                      empty, empty, 1e-9, 1e-10, 0.1, 1000, 10)
     hermite_values(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), np.array([0.5]))
-    table_points(table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
-                 table.dof, np.array([0.5]))
+    arguments = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
+                 table.dof)
+    table_points(*arguments, np.array([0.5]))
+    mvc_points(*arguments, limit, np.array([0.5]))
+    switch_values(*arguments, limit, np.array([0.5]), 1e-7)
+    knot_excess(*arguments, limit, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1))
     return time.process_time() - start
 
 

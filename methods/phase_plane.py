@@ -174,7 +174,7 @@ class ChebyshevDynamics:
             self._orders = np.arange(degree + 1, dtype=float)
             probe = (mid[:, None] + half[:, None] * np.linspace(-0.97, 0.97, 7)[None, :]).ravel()
             exact = self._exact(probe)
-            approx = np.array([self._values(s) for s in probe])
+            approx = self._values_at(probe)
             # Relative to each block's size (m, n, p, r, dq/ds over all joints): a column that is
             # zero throughout, such as the gravity torque of a vertical axis, must not divide.
             flat = values.reshape(-1, values.shape[-1])
@@ -193,6 +193,13 @@ class ChebyshevDynamics:
         d = self.problem.path_constraints(s)
         tangent = self.problem.path.dq_ds(s)
         return np.hstack((d.inertia, d.quadratic, d.viscous, d.gravity, tangent))
+
+    def _values_at(self, s: np.ndarray) -> np.ndarray:
+        """:meth:`_values` at every s (N,), shape (N, columns)."""
+        piece = np.clip(np.searchsorted(self.breakpoints, s, side="right") - 1, 0, self.mid.size - 1)
+        x = np.clip((s - self.mid[piece]) / self.half[piece], -1.0, 1.0)
+        basis = np.cos(self._orders[None, :] * np.arccos(x)[:, None])
+        return np.einsum("nk,nkm->nm", basis, self.coefficients[piece])
 
     def _values(self, s: float) -> np.ndarray:
         piece = int(np.clip(np.searchsorted(self.breakpoints, s, side="right") - 1, 0, self.mid.size - 1))
