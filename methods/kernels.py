@@ -71,8 +71,11 @@ def table_row(breaks, mid, half, coef, moving_coefficient, rows, dof, s, row, ou
 
 @numba.njit(cache=True)
 def row_value(point, j, sdd, b):
+    """Row j at (s̈, ṡ² = b). The moving term counts at rest too: a branch at rest is about to
+    leave (or has just reached) it along the path, and the one-sided limit there carries the
+    friction of that motion (as the verifier's inverse dynamics do)."""
     sd = math.sqrt(max(b, 0.0))
-    return point[0, j] * sdd + point[1, j] * b + point[2, j] * sd + point[3, j] + (point[4, j] if b > 0.0 else 0.0)
+    return point[0, j] * sdd + point[1, j] * b + point[2, j] * sd + point[3, j] + point[4, j]
 
 
 @numba.njit(cache=True)
@@ -370,7 +373,13 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             if n + 1 >= max_knots:
                 status = KNOTS
                 break
-            end_slope = 2.0 * at_bound(point, limit, row, sign, b1)
+            kink = 2 * rows < first <= 2 * rows + dof
+            if kink:
+                # At a Coulomb kink the interval ends with the friction sign from before it.
+                table_point(breaks, mid, half, coef, moving, rows, dof, s1 - direction * 1e-12, scratch)
+                end_slope = 2.0 * at_bound(scratch, limit, row, sign, b1)
+            else:
+                end_slope = 2.0 * at_bound(point, limit, row, sign, b1)
             # A knot in the middle of every step too, from a half step (its last stage is the
             # exact s̈ there): the cubic Hermite profile's s̈ error falls like the knot spacing
             # cubed, so this cuts it eightfold for 6 more evaluations per step.
@@ -434,7 +443,9 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
         n_events += 1
         segments += 1
         segment_start = s
-        table_point(breaks, mid, half, coef, moving, rows, dof, s, point)
+        # The next interval starts with the friction sign from after a Coulomb kink.
+        table_point(breaks, mid, half, coef, moving, rows, dof,
+                    min(max(s + direction * 1e-12, 0.0), 1.0) if kind == EVENT_COULOMB else s, point)
         fb, ft = _slope(point, limit, row, sign, b, direction)
         _events(point, limit, s, b, row, sign, direction, coulomb, meet_s, meet_b, meet_ds, meet_de, g0)
         if first > 2 * rows and first <= 2 * rows + dof:

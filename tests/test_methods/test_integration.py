@@ -23,8 +23,10 @@ def problems():
         "gantry": PathProblem("gantry", gantry, SplinePath(np.array([[0.0, 0.0], [0.5, 0.5]]))),
         "viscous": PathProblem("viscous", with_drives("pendulum", load_model("pendulum"), armature=[0.05],
                                                       viscous_friction=[1.5]), SplinePath(np.array([[-1.0], [0.8]]))),
-        "coulomb": PathProblem("coulomb", with_drives("pendulum", load_model("pendulum"), coulomb_friction=[0.3]),
-                               SplinePath(np.array([[-1.0], [0.3], [-0.2]]))),
+        # The lift goes up and back down while the slide keeps moving: Coulomb kinks on both branches.
+        "coulomb": PathProblem("coulomb", with_drives("gantry", gantry_model(2.0, 1.0, (40.0, 5.0)),
+                                                      coulomb_friction=[0.5, 0.3]),
+                               SplinePath(np.array([[0.0, 0.0], [0.2, 0.4], [0.0, 0.8]]))),
     }
 
 
@@ -34,9 +36,11 @@ def test_compiled_engine_matches_the_oracle(name):
     method = get_method("switching")
     compiled, oracle = method.solve(problem, MethodOptions()), method.solve(problem, ORACLE)
     assert compiled.details["engine"] == "compiled" and oracle.details["engine"] == "numpy"
-    assert compiled.status is oracle.status, (compiled.message, oracle.message)
-    if compiled.status is not Status.OK:
-        return
+    assert compiled.status is Status.OK and oracle.status is Status.OK, (compiled.message, oracle.message)
+    kinds = [w["kind"] for w in compiled.details["forward_switches"] + compiled.details["backward_switches"]]
+    assert kinds == [w["kind"] for w in oracle.details["forward_switches"] + oracle.details["backward_switches"]]
+    if name == "coulomb":
+        assert "coulomb" in kinds
     point, reference = compiled.details["switching_point"], oracle.details["switching_point"]
     assert point["s"] == pytest.approx(reference["s"], abs=1e-10)
     assert point["path_velocity"] == pytest.approx(reference["path_velocity"], rel=1e-10)
