@@ -545,9 +545,29 @@ def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit,
 
 
 @numba.njit(cache=True)
+def _moving_sign(breaks, mid, half, coef, rows, dof, s, j):
+    """sign(dq_j/ds) at s from the table (the tangent column of joint j only)."""
+    pieces = mid.size
+    p = np.searchsorted(breaks, s, side="right") - 1
+    p = min(max(p, 0), pieces - 1)
+    x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
+    m = 4 * rows + j
+    degree = coef.shape[1] - 1
+    t_prev, t_cur = 1.0, x
+    value = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
+    for k in range(2, degree + 1):
+        t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
+        value += t_cur * coef[p, k, m]
+    return 1.0 if value > 0.0 else (-1.0 if value < 0.0 else 0.0)
+
+
+@numba.njit(cache=True)
 def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, sd, accel_start, accel_end):
     """Largest relative excess of any row over its limit at the knots of a smooth profile, with
-    the s̈ of the interval after each knot and of the one before it: (excess, knot, row)."""
+    the s̈ of the interval after each knot and of the one before it: (excess, knot, row).
+
+    Each side takes its Coulomb sign from inside its interval, so that a knot on a friction kink
+    (dq_j/ds = 0 there) is judged by the two one-sided limits."""
     point = np.empty((6, rows))
     worst, where, which = -np.inf, 0, 0
     for i in range(s.size):
@@ -557,8 +577,12 @@ def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s
             if (side == 0 and i == s.size - 1) or (side == 1 and i == 0):
                 continue
             sdd = accel_start[i] if side == 0 else accel_end[i - 1]
+            inside = 0.5 * (s[i] + s[i + 1]) if side == 0 else 0.5 * (s[i - 1] + s[i])
             for j in range(rows):
-                excess = abs(row_value(point, j, sdd, b)) / limit[j] - 1.0
+                value = row_value(point, j, sdd, b)
+                if j < dof and moving_coefficient[j] != 0.0:
+                    value += moving_coefficient[j] * _moving_sign(breaks, mid, half, coef, rows, dof, inside, j) - point[4, j]
+                excess = abs(value) / limit[j] - 1.0
                 if excess > worst:
                     worst, where, which = excess, i, j
     return worst, where, which

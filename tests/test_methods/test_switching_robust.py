@@ -105,3 +105,17 @@ def test_a_start_speed_above_the_mvc_is_infeasible():
                                     "boundary": {"start_path_speed": 50.0}})
     solution = ROBUST.solve(problem, MethodOptions())
     assert solution.status is Status.INFEASIBLE and "above the maximum-velocity curve" in solution.message
+
+
+@pytest.mark.parametrize("robot", ["planar_2r", "ur5"])
+def test_coulomb_friction_kinks_are_judged_one_sided(robot):
+    # Joints reverse along these paths: Coulomb friction flips sign there, an s̈ jump at a knot.
+    # The self-check must judge each side with its own friction (not call a good profile bad).
+    problem = problem_from_mapping({"robot": {"name": robot, "coulomb_friction": 0.3, "viscous_friction": 0.2,
+                                              "armature": 0.05}, "path": {"random": {"seed": 1}}})
+    tangent = problem.path.dq_ds(np.linspace(0.0, 1.0, 2001))
+    assert np.any(np.diff(np.sign(tangent), axis=0) != 0)  # some joint does reverse
+    solution = ROBUST.solve(problem, MethodOptions())
+    verdict = accepted(problem, solution)
+    assert verdict.max_torque_violation <= 1e-7
+    assert solution.details["self_check_excess"] <= 1e-7
