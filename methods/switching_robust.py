@@ -101,7 +101,6 @@ class MvcAnalysis:
         self.limit = problem.constraint_limit
         self.singular_step = singular_step
         self.s = np.linspace(0.0, 1.0, grid + 1)
-        self.dynamics = self.rows(self.s)
         self.mvc = self._mvc(self.s)
 
     def at(self, s: float | np.ndarray) -> np.ndarray:
