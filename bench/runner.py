@@ -38,6 +38,10 @@ RESULTS_ROOT = FilePath("results")
 _PREPARED: set[tuple[str, ...]] = set()
 
 
+COMPILE_SECONDS: dict[str, float] = {}
+"""CPU seconds each method spent compiling in this process (see methods.base.warm_up)."""
+
+
 def prepare_worker(plugins: Sequence[str] = ()) -> None:
     """Pin BLAS/OpenMP threads, import the methods and heavy libraries and any plugin modules
     (once per process)."""
@@ -62,7 +66,17 @@ def handle_task(task: dict, plugins: Sequence[str] = ()) -> dict:
     """The row for one task (a case or a reference), wherever it runs."""
     prepare_worker(plugins)
     handler = solve_case if task.get("kind") == "case" else _TASK_KINDS[task["kind"]]
-    return handler(task)
+    if task.get("kind") == "case" and task["method"] not in COMPILE_SECONDS:
+        # One-time JIT compilation (or loading numba's disk cache) before the method's first case
+        # in this process, so that no case's setup or solve time carries it.
+        from toppbench.methods.base import REGISTRY, warm_up
+
+        factory = REGISTRY.get(task["method"])
+        COMPILE_SECONDS[task["method"]] = warm_up(factory()) if factory is not None else 0.0
+    row = handler(task)
+    if task.get("kind") == "case":  # this worker's one-time compile cost of the method, apart from its times
+        row["compile_s"] = COMPILE_SECONDS.get(task["method"], 0.0)
+    return row
 
 
 def _worker_main(connection, plugins: Sequence[str]) -> None:

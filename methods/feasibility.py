@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from toppbench.methods.phase_plane import ZERO_INERTIA, PointDynamics
+from toppbench.methods.phase_plane import ZERO_INERTIA, RowCoefficients, acceleration_bounds
 from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathDynamics, PathProblem, path_torque
 
@@ -76,6 +76,23 @@ class Feasibility:
             "limits": list(self.limits),
             "message": self.reason(),
         }
+
+
+@dataclass(frozen=True)
+class PointDynamics:
+    """Path dynamics at one s, named as in :class:`PathDynamics`; every array has shape (n,)."""
+
+    s: float
+    inertia: np.ndarray
+    quadratic: np.ndarray
+    viscous: np.ndarray
+    gravity: np.ndarray
+    coulomb: np.ndarray
+
+    def acceleration_bounds(self, limit: np.ndarray, path_velocity: float) -> tuple[float, float, int, int]:
+        """The engine's admissible s̈ interval at (s, ṡ): (lower, upper, row of lower, row of upper)."""
+        rows = RowCoefficients(self.s, self.inertia, self.quadratic, self.viscous, self.gravity, self.coulomb)
+        return acceleration_bounds(rows, limit, path_velocity)
 
 
 def _zero_small_inertia(d: PathDynamics) -> PathDynamics:

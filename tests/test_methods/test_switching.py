@@ -102,11 +102,12 @@ def test_gravity_above_a_limit_is_not_infeasible_where_acceleration_balances_it(
 
 
 def test_profile_error_estimate_is_honest_and_first_order():
+    # The constant-s̈ profile of the SciPy oracle engine (the compiled one emits Hermite profiles).
     robot = with_drives("pendulum", load_model("pendulum"), armature=[0.05], viscous_friction=[1.5])
     problem = PathProblem("viscous", robot, SplinePath(np.array([[-1.0], [0.8]])))
     violations = []
     for knots in (100_000, 400_000):
-        solution = solve(problem, MethodOptions(extra={"max_profile_knots": knots}))
+        solution = solve(problem, MethodOptions(extra={"max_profile_knots": knots, "engine": "numpy"}))
         verdict = verify(problem, solution)
         estimate = solution.details["profile_error_estimate"]
         assert verdict.max_torque_violation <= 1.5 * estimate

@@ -1,0 +1,84 @@
+"""The compiled phase-plane engine against the SciPy oracle (the previous implementation)."""
+
+import numpy as np
+import pytest
+
+from toppbench.methods import MethodOptions, Status, get_method
+from toppbench.methods.integration import warm_up
+from toppbench.robots import PathProblem, SplinePath, with_drives
+from toppbench.robots.catalog import load_model
+from toppbench.verify import verify
+from reference import gantry_model
+
+ORACLE = MethodOptions(extra={"engine": "numpy", "max_profile_knots": 4_000_000})
+
+
+def problems():
+    gantry = with_drives("gantry", gantry_model(2.0, 1.0, (40.0, 5.0)))
+    return {
+        "point_mass": PathProblem("pm", with_drives("point_mass", load_model("point_mass"), armature=[0.5]),
+                                  SplinePath(np.array([[-0.6], [0.4]]))),
+        "pendulum": PathProblem("pendulum", with_drives("pendulum", load_model("pendulum")),
+                                SplinePath(np.array([[-1.2], [1.0]]))),
+        "gantry": PathProblem("gantry", gantry, SplinePath(np.array([[0.0, 0.0], [0.5, 0.5]]))),
+        "viscous": PathProblem("viscous", with_drives("pendulum", load_model("pendulum"), armature=[0.05],
+                                                      viscous_friction=[1.5]), SplinePath(np.array([[-1.0], [0.8]]))),
+        # The lift goes up and back down while the slide keeps moving: Coulomb kinks on both branches.
+        "coulomb": PathProblem("coulomb", with_drives("gantry", gantry_model(2.0, 1.0, (40.0, 5.0)),
+                                                      coulomb_friction=[0.5, 0.3]),
+                               SplinePath(np.array([[0.0, 0.0], [0.2, 0.4], [0.0, 0.8]]))),
+    }
+
+
+@pytest.mark.parametrize("name", sorted(problems()))
+def test_compiled_engine_matches_the_oracle(name):
+    problem = problems()[name]
+    method = get_method("switching")
+    compiled, oracle = method.solve(problem, MethodOptions()), method.solve(problem, ORACLE)
+    assert compiled.details["engine"] == "compiled" and oracle.details["engine"] == "numpy"
+    assert compiled.status is Status.OK and oracle.status is Status.OK, (compiled.message, oracle.message)
+    kinds = [w["kind"] for w in compiled.details["forward_switches"] + compiled.details["backward_switches"]]
+    assert kinds == [w["kind"] for w in oracle.details["forward_switches"] + oracle.details["backward_switches"]]
+    if name == "coulomb":
+        assert "coulomb" in kinds
+    point, reference = compiled.details["switching_point"], oracle.details["switching_point"]
+    assert point["s"] == pytest.approx(reference["s"], abs=1e-10)
+    assert point["path_velocity"] == pytest.approx(reference["path_velocity"], rel=1e-10)
+    # The profile's duration to 1e-10; the engine's own time state leaves rest with one first-order
+    # step, which next to viscous friction (ṡ ~ sqrt(s) - c s) costs a few 1e-10.
+    assert compiled.duration == pytest.approx(oracle.details["integrated_duration"], rel=1e-10)
+    assert compiled.details["integrated_duration"] == pytest.approx(oracle.details["integrated_duration"], rel=1e-9)
+    verdict = verify(problem, compiled)
+    assert verdict.success and verdict.max_torque_violation <= 1e-7
+    assert compiled.profile.s.size <= 20_000  # thousands of knots, not a million
+
+
+def test_warm_up_reports_the_compile_time():
+    first = warm_up()
+    assert first >= 0.0
+    assert get_method("switching").warm_up() >= 0.0
+
+
+@pytest.mark.parametrize("mapping", [
+    {"robot": {"name": "planar_2r"}, "path": {"waypoints": [[-1.0, 0.0], [0.0, 2.0], [1.0, 0.0]]}},
+    {"robot": {"name": "planar_2r"}, "path": {"random": {"seed": 0}}},
+    {"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}},
+], ids=["mvc-tangent", "singular", "ur5"])
+def test_compiled_switching_robust_matches_the_oracle(mapping):
+    from toppbench.problem_file import problem_from_mapping
+
+    problem = problem_from_mapping(mapping)
+    method = get_method("switching-robust")
+    compiled, oracle = method.solve(problem, MethodOptions()), method.solve(problem, ORACLE)
+    assert compiled.status is Status.OK and oracle.status is Status.OK, (compiled.message, oracle.message)
+    points = [(p["s"], p["kind"]) for p in compiled.details["switching_points"]]
+    expected = [(p["s"], p["kind"]) for p in oracle.details["switching_points"]]
+    assert [k for _, k in points] == [k for _, k in expected]
+    assert np.allclose([s for s, _ in points], [s for s, _ in expected], rtol=0.0, atol=1e-10)
+    # Integrated durations leave out the same steps across singular points; the profiles bridge them.
+    assert compiled.details["integrated_duration"] == pytest.approx(oracle.details["integrated_duration"], rel=1e-9)
+    assert compiled.duration == pytest.approx(oracle.duration, rel=1e-9)
+    verdict = verify(problem, compiled)
+    # The oracle's constant-s̈ profile reaches 7e-6 ... 2e-5 here.
+    assert verdict.success and verdict.max_torque_violation <= 1e-6, verdict.max_torque_violation
+    assert compiled.profile.s.size <= 20_000
