@@ -160,8 +160,8 @@ def verify(
         Named acceptance thresholds.
     min_samples, max_step, max_samples
         Sampling in time: the finer of ``max_step`` seconds and ``min_samples`` samples, at most
-        ``max_samples`` of them; when capped (``samples_capped``), every knot of the profile is
-        judged too, and ``samples`` counts both.
+        ``max_samples`` of them (``samples_capped`` says the step was coarsened); every knot of
+        the profile is judged too, and ``samples`` counts both.
     """
     profile = solution.profile if isinstance(solution, Solution) else solution
     if profile is None:
@@ -186,10 +186,10 @@ def verify(
     count = sample_count(duration, min_samples, max_step, max_samples)
     capped = count < duration / max_step + 1
     measures = _Measures(problem)
-    # A capped motion is judged at every knot too: an interval shorter than the uniform step
-    # (a spike of s̈) is then still judged at its start.
-    times = (law.uniform_times(count=count),) + ((law.knot_times,) if capped else ())
-    count += int(law.knot_times.size) if capped else 0
+    # Every knot is judged too: an interval shorter than the uniform step (a spike of s̈ that
+    # uniform samples would step over) is then still judged at its start.
+    times = (law.uniform_times(count=count), law.knot_times)
+    count += int(law.knot_times.size)
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported as a non-finite quantity
         for block in times:
             for first in range(0, block.size, CHUNK):

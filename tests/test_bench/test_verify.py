@@ -29,7 +29,7 @@ def test_accepts_the_closed_form_optimum(point_mass_problem):
     assert verdict.success, verdict.reason
     assert verdict.max_torque_violation < 1e-9
     assert verdict.duration == pytest.approx(2 * np.sqrt(MASS * LENGTH / FORCE), rel=1e-12)
-    assert verdict.boundary_error == 0.0 and verdict.samples == 4000 and not verdict.samples_capped
+    assert verdict.boundary_error == 0.0 and verdict.samples == 4000 + 3 and not verdict.samples_capped
 
 
 def test_reports_the_real_violation_of_a_too_fast_profile(point_mass_problem):
@@ -66,7 +66,7 @@ def test_tolerance_is_named_and_used(point_mass_problem):
 def test_samples_every_millisecond_on_long_motions(point_mass_problem):
     slow = PhaseProfile(np.linspace(0.0, 1.0, 3), np.array([0.05, 0.05, 0.05]))  # 20 s
     verdict = verify(point_mass_problem, Solution(Status.OK, profile=slow), Tolerances(boundary_speed=1.0))
-    assert verdict.samples == 20001 and not verdict.samples_capped
+    assert verdict.samples == 20001 + 3 and not verdict.samples_capped
 
 
 def test_violation_between_knots_is_caught():
@@ -142,6 +142,12 @@ def test_a_very_long_motion_is_judged_on_capped_samples_plus_every_knot(point_ma
     verdict = verify(point_mass_problem, spike, Tolerances(boundary_speed=np.inf), max_samples=1000)
     assert verdict.samples_capped and verdict.samples == 1000 + s.size
     assert not verdict.success and verdict.max_torque_violation == pytest.approx(110 - 1, rel=1e-3)
-    uniform_only = verify(point_mass_problem, spike, Tolerances(boundary_speed=np.inf), min_samples=1000, max_step=1.0)
-    assert not uniform_only.samples_capped and uniform_only.samples == 1000
-    assert uniform_only.max_torque_violation < 1e-9  # what the knots add
+
+
+def test_every_knot_is_judged_even_when_the_samples_are_not_capped(point_mass_problem):
+    # The same spike with a 1 s uniform step (19 samples, not capped): only its knot can catch it.
+    s = np.array([0.0, 0.5, 0.5 + 1e-6, 1.0])
+    spike = PhaseProfile(s, np.array([0.05, 0.05, 0.06, 0.06]))
+    verdict = verify(point_mass_problem, spike, Tolerances(boundary_speed=np.inf), min_samples=10, max_step=1.0)
+    assert not verdict.samples_capped and verdict.samples == 20 + s.size  # ceil(18.33 / 1) + 1 uniform
+    assert not verdict.success and verdict.max_torque_violation == pytest.approx(110 - 1, rel=1e-3)
