@@ -1,36 +1,40 @@
 """Direct transcription with CasADi + Ipopt (name ``casadi``).
 
-The convex-optimization TOPP of Verscheure et al. (IEEE TAC 54(10), 2009) on N uniform
-intervals of s, written with the path speed itself as the variable:
+The convex-optimization TOPP of Verscheure et al. (IEEE TAC 54(10), 2009) on N intervals of
+s, in one of three schemes (option ``discretization``):
 
-* variables ``w_i = ṡ_i = √b_i >= 0`` at the N+1 gridpoints (b = ṡ² in Verscheure's
-  notation). With √b as the variable the viscous term p √b is the smooth p w, and nothing
-  is evaluated at a square root's singular point;
-* ``a_i = (w_i+1² − w_i²) / (2 Δs)``, the constant s̈ on interval i (so b_i+1 − b_i = 2 a_i Δs);
-* objective ``Σ 2 Δs / (w_i + w_i+1)``, the exact time of constant-s̈ intervals (the same time
-  law the verifier uses); Ipopt's interior point keeps every free w_i > 0, so no term is
-  ever 1/0 (only w_0 and w_N are fixed, by the boundary speeds);
-* torque constraints ``−1 <= (m a + n b + p √b + r + c) / τmax <= 1``, scaled by the limits,
-  and joint acceleration and velocity limits as rows of the same form
-  (:meth:`robots.problem.PathProblem.path_constraints`: q̈ = q' a + q'' b, q̇ = q' √b),
-  at the collocation points chosen by the option ``discretization``:
+* ``"quadratic"`` (default), second order: b = ṡ² a C¹ piecewise quadratic in s (s̈
+  continuous, piecewise linear), every limit row imposed at the gridpoints and at each
+  interval's Bernstein control point, so that it holds between gridpoints too; gridpoints
+  graded towards a rest end under viscous friction. See
+  :mod:`toppbench.methods.casadi_transcription`. The answer is a
+  :class:`~toppbench.methods.solution.SmoothPhaseProfile`.
+* ``"endpoints"`` and ``"midpoint"``, first order, on the N+1 uniform gridpoints with the path
+  speed itself as the variable:
 
-  - ``"endpoints"`` (default): each interval's torques at BOTH of its gridpoints, with that
-    interval's a and the gridpoint's own b. These are the points where the piecewise-constant
-    time law strays furthest from the continuous optimum, so the answer is feasible there by
-    construction and the verifier sees violations only from curvature between gridpoints (as
-    toppra's interpolation scheme). Conservative by O(Δs) in time.
-  - ``"midpoint"`` (Verscheure's choice): once per interval at its midpoint, with
-    b = (b_i + b_i+1)/2. Less conservative; violates by O(Δs) at the gridpoints.
+  - variables ``w_i = ṡ_i = √b_i >= 0``. With √b as the variable the viscous term p √b is the
+    smooth p w, and nothing is evaluated at a square root's singular point;
+  - ``a_i = (w_i+1² − w_i²) / (2 Δs)``, the constant s̈ on interval i;
+  - objective ``Σ 2 Δs / (w_i + w_i+1)``, the exact time of constant-s̈ intervals; Ipopt's
+    interior point keeps every free w_i > 0 (only w_0 and w_N are fixed, by the boundary
+    speeds);
+  - the limit rows ``−1 <= (m a + n b + p √b + r + c) / τmax <= 1`` (torques, then joint
+    acceleration and velocity limits, :meth:`robots.problem.PathProblem.path_constraints`):
+    ``"endpoints"`` at BOTH gridpoints of each interval, with that interval's a and the
+    gridpoint's own b (toppra's interpolation scheme: conservative by O(Δs) in time);
+    ``"midpoint"`` (Verscheure's choice) once per interval at its midpoint with
+    b = (b_i + b_i+1)/2 (violates by O(Δs) at the gridpoints).
 
-Viscous friction is modelled exactly by the p w term. It makes the problem NON-CONVEX (the
+  The answer is a constant-s̈ :class:`~toppbench.methods.solution.PhaseProfile`.
+
+Viscous friction is modelled exactly by the p √b term. It makes the problem NON-CONVEX (the
 convexity of Verscheure's formulation rests on the constraints being linear in (a, b)), so
 Ipopt returns a local solution.
 
-The NLP is built symbolically once per (dof, N, discretization) with every path coefficient,
-torque limit and boundary speed as a parameter, and cached: a second problem of the same
-shape reuses it. Building is timed as setup (with the coefficient evaluation); the Ipopt call
-is the solve. Ipopt prints nothing unless ``verbose``.
+The NLP is built symbolically once per shape (rows, N, scheme) with every path coefficient,
+interval length, torque limit and boundary speed as a parameter, and cached: a second problem
+of the same shape reuses it. Building is timed as setup (with the coefficient evaluation); the
+Ipopt call is the solve. Ipopt prints nothing unless ``verbose``.
 """
 
 from __future__ import annotations
@@ -42,10 +46,11 @@ from typing import Any
 import numpy as np
 
 from toppbench.methods.base import MethodOptions, register
+from toppbench.methods import casadi_transcription as quadratic
 from toppbench.methods.solution import PhaseProfile, Solution, Status
 from toppbench.robots.problem import PathProblem
 
-DISCRETIZATIONS = ("endpoints", "midpoint")
+DISCRETIZATIONS = ("quadratic", "endpoints", "midpoint")
 
 # Ipopt return status -> our Status; anything else is 'failed' with Ipopt's word for it.
 IPOPT_STATUS = {
@@ -109,7 +114,13 @@ def _build(dof: int, grid: int, scheme: str, verbose: bool) -> _Nlp:
         ca.reshape(offset, -1, 1),
         inverse_limit.T,
     )
-    options = {
+    solver = ca.nlpsol("topp", "ipopt", {"x": w, "p": parameters, "f": objective, "g": constraints}, ipopt_options(verbose))
+    BUILD_COUNT["count"] += 1
+    return _Nlp(solver, n_points, time.process_time() - start)
+
+
+def ipopt_options(verbose: bool) -> dict[str, Any]:
+    return {
         "print_time": False,
         "ipopt.print_level": 5 if verbose else 0,
         "ipopt.sb": "yes",
@@ -118,17 +129,29 @@ def _build(dof: int, grid: int, scheme: str, verbose: bool) -> _Nlp:
         "ipopt.acceptable_tol": 1e-7,
         "ipopt.mu_strategy": "adaptive",
     }
-    solver = ca.nlpsol("topp", "ipopt", {"x": w, "p": parameters, "f": objective, "g": constraints}, options)
+
+
+def _build_quadratic(rows: int, grid: int, viscous: bool, verbose: bool) -> _Nlp:
+    import casadi as ca
+
+    start = time.process_time()
+    solver = ca.nlpsol("topp", "ipopt", quadratic.build(rows, grid, viscous), ipopt_options(verbose))
     BUILD_COUNT["count"] += 1
-    return _Nlp(solver, n_points, time.process_time() - start)
+    return _Nlp(solver, 2 * grid + 1, time.process_time() - start)
 
 
-def nlp_for(dof: int, grid: int, scheme: str, verbose: bool = False) -> tuple[_Nlp, bool]:
-    """The cached NLP for this shape, building it on first use: (nlp, built_now)."""
-    key = (dof, grid, scheme, verbose)
+def nlp_for(dof: int, grid: int, scheme: str, verbose: bool = False, viscous: bool = False) -> tuple[_Nlp, bool]:
+    """The cached NLP for this shape, building it on first use: (nlp, built_now).
+
+    ``dof`` counts the limit rows per point; ``viscous`` matters for ``"quadratic"`` only.
+    """
+    key = (dof, grid, scheme, verbose, viscous and scheme == "quadratic")
     if key in _CACHE:
         return _CACHE[key], False
-    _CACHE[key] = _build(dof, grid, scheme, verbose)
+    if scheme == "quadratic":
+        _CACHE[key] = _build_quadratic(dof, grid, viscous, verbose)
+    else:
+        _CACHE[key] = _build(dof, grid, scheme, verbose)
     return _CACHE[key], True
 
 
@@ -139,25 +162,98 @@ def _collocation_s(grid: int, scheme: str) -> np.ndarray:
     return (s[:-1] + s[1:]) / 2.0
 
 
-def _initial_speeds(problem: PathProblem, s: np.ndarray) -> np.ndarray:
-    """A slow bang-bang guess: half the smallest rest-to-rest acceleration the limits allow."""
-    dynamics = problem.path_dynamics(s)
-    spare = problem.torque_limit - np.abs(dynamics.gravity + dynamics.coulomb)
-    with np.errstate(divide="ignore"):
-        ratio = np.where(np.abs(dynamics.inertia) > 0.0, spare / np.abs(dynamics.inertia), np.inf)
-    accel = max(float(np.min(ratio)) * 0.5, 1e-6)
-    v0, v1 = problem.start_path_speed, problem.end_path_speed
-    up = np.sqrt(v0**2 + 2 * accel * s)
-    down = np.sqrt(v1**2 + 2 * accel * (1.0 - s))
-    return np.maximum(np.minimum(up, down), 1e-3)
+
+
+def ipopt_solution(return_status: str, iterations: int) -> tuple[Status, str]:
+    """Our status and message for Ipopt's return status."""
+    status = IPOPT_STATUS.get(return_status, Status.FAILED)
+    message = "" if return_status == "Solve_Succeeded" else f"Ipopt: {return_status}"
+    return status, message
+
+
+def _solve_first_order(problem: PathProblem, grid: int, scheme: str, options: MethodOptions, start: float) -> Solution:
+    """The ``endpoints`` / ``midpoint`` schemes (w = ṡ at uniform gridpoints)."""
+    limit = problem.constraint_limit
+    nlp, built = nlp_for(limit.size, grid, scheme, options.verbose)
+    s_grid = np.linspace(0.0, 1.0, grid + 1)
+    d = problem.path_constraints(_collocation_s(grid, scheme))
+    parameters = np.concatenate(
+        (
+            [1.0 / grid],
+            d.inertia.ravel(order="F"),
+            d.quadratic.ravel(order="F"),
+            d.viscous.ravel(order="F"),
+            (d.gravity + d.coulomb).ravel(order="F"),
+            1.0 / limit,
+        )
+    )
+    warm = options.get("warm_start", None)
+    guess = np.interp(s_grid, warm.s, warm.path_velocity) if warm is not None else quadratic.slow_profile(problem, s_grid)
+    lower = np.zeros(grid + 1)
+    upper = np.full(grid + 1, np.inf)
+    lower[0] = upper[0] = problem.start_path_speed
+    lower[-1] = upper[-1] = problem.end_path_speed
+    guess = np.clip(guess, lower, np.where(np.isfinite(upper), upper, guess))
+    setup_s = time.process_time() - start
+    start = time.process_time()
+    result = nlp.solver(x0=guess, p=parameters, lbx=lower, ubx=upper, lbg=-1.0, ubg=1.0)
+    solve_s = time.process_time() - start
+    stats = nlp.solver.stats()
+    return_status = str(stats.get("return_status", "unknown"))
+    status, message = ipopt_solution(return_status, int(stats.get("iter_count", -1)))
+    details = {
+        "discretization": scheme,
+        "iterations": int(stats.get("iter_count", -1)),
+        "return_status": return_status,
+        "nlp_built": built,
+        "nlp_build_s": nlp.build_s if built else 0.0,
+        "warm_start": warm is not None,
+    }
+    speeds = np.maximum(np.asarray(result["x"], dtype=float).ravel(), 0.0)
+    profile = None
+    if np.all(np.isfinite(speeds)) and np.all(speeds[:-1] + speeds[1:] > 0.0):
+        profile = PhaseProfile(s_grid, speeds)
+    return Solution(status, message, profile, setup_s, solve_s, details)
+
+
+def _solve_quadratic(problem: PathProblem, grid: int, options: MethodOptions, start: float) -> Solution:
+    warm = options.get("warm_start", None)
+    transcription = quadratic.transcribe(problem, grid, warm)
+    rows, _, viscous = transcription.shape
+    nlp, built = nlp_for(rows, grid, "quadratic", options.verbose, viscous)
+    setup_s = time.process_time() - start
+    start = time.process_time()
+    result = nlp.solver(x0=transcription.x0, p=transcription.p, lbx=transcription.lbx, ubx=transcription.ubx,
+                        lbg=transcription.lbg, ubg=transcription.ubg)
+    solve_s = time.process_time() - start
+    stats = nlp.solver.stats()
+    return_status = str(stats.get("return_status", "unknown"))
+    iterations = int(stats.get("iter_count", -1))
+    status, message = ipopt_solution(return_status, iterations)
+    details = {
+        "discretization": "quadratic",
+        "iterations": iterations,
+        "return_status": return_status,
+        "nlp_built": built,
+        "nlp_build_s": nlp.build_s if built else 0.0,
+        "warm_start": warm is not None,
+    }
+    profile = None
+    x = np.asarray(result["x"], dtype=float).ravel()
+    if np.all(np.isfinite(x)):
+        try:
+            profile = transcription.profile(x)
+        except ValueError as error:  # e.g. an infeasible problem's iterate that never leaves rest
+            message = message or f"no profile: {error}"
+    return Solution(status, message, profile, setup_s, solve_s, details)
 
 
 @register("casadi")
 class CasadiMethod:
     """Direct transcription on a grid of N intervals, solved by Ipopt through CasADi.
 
-    Options: ``grid`` (N, default 100); ``extra``: ``discretization`` (``"endpoints"``
-    default, or ``"midpoint"``), ``warm_start`` (a :class:`PhaseProfile` to start Ipopt
+    Options: ``grid`` (N, default 100); ``extra``: ``discretization`` (``"quadratic"``
+    default, ``"endpoints"`` or ``"midpoint"``), ``warm_start`` (a profile to start Ipopt
     from, e.g. another method's answer, interpolated onto the grid).
     """
 
@@ -165,7 +261,7 @@ class CasadiMethod:
     uses_grid = True
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
-        scheme = options.get("discretization", "endpoints")
+        scheme = options.get("discretization", "quadratic")
         if scheme not in DISCRETIZATIONS:
             raise ValueError(f"discretization: unknown scheme {scheme!r} (valid: {', '.join(DISCRETIZATIONS)})")
         grid = 100 if options.grid is None else int(options.grid)
@@ -175,51 +271,6 @@ class CasadiMethod:
             # Presolve: no parameterization exists; Ipopt would only confirm it slowly.
             return Solution(Status.INFEASIBLE, f"statically infeasible: {static.reason()}",
                             setup_s=time.process_time() - start)
-        # Torque rows, then joint acceleration and velocity rows (same form, see path_constraints).
-        limit = problem.constraint_limit
-        nlp, built = nlp_for(limit.size, grid, scheme, options.verbose)
-        s_grid = np.linspace(0.0, 1.0, grid + 1)
-        d = problem.path_constraints(_collocation_s(grid, scheme))
-        parameters = np.concatenate(
-            (
-                [1.0 / grid],
-                d.inertia.ravel(order="F"),
-                d.quadratic.ravel(order="F"),
-                d.viscous.ravel(order="F"),
-                (d.gravity + d.coulomb).ravel(order="F"),
-                1.0 / limit,
-            )
-        )
-        warm = options.get("warm_start", None)
-        if warm is not None:
-            guess = np.interp(s_grid, warm.s, warm.path_velocity)
-        else:
-            guess = _initial_speeds(problem, s_grid)
-        lower = np.zeros(grid + 1)
-        upper = np.full(grid + 1, np.inf)
-        lower[0] = upper[0] = problem.start_path_speed
-        lower[-1] = upper[-1] = problem.end_path_speed
-        guess = np.clip(guess, lower, np.where(np.isfinite(upper), upper, guess))
-        setup_s = time.process_time() - start
-        start = time.process_time()
-        result = nlp.solver(x0=guess, p=parameters, lbx=lower, ubx=upper, lbg=-1.0, ubg=1.0)
-        solve_s = time.process_time() - start
-        stats = nlp.solver.stats()
-        return_status = str(stats.get("return_status", "unknown"))
-        status = IPOPT_STATUS.get(return_status, Status.FAILED)
-        details = {
-            "discretization": scheme,
-            "iterations": int(stats.get("iter_count", -1)),
-            "return_status": return_status,
-            "nlp_built": built,
-            "nlp_build_s": nlp.build_s if built else 0.0,
-            "warm_start": warm is not None,
-        }
-        speeds = np.maximum(np.asarray(result["x"], dtype=float).ravel(), 0.0)
-        profile = None
-        if np.all(np.isfinite(speeds)) and np.all(speeds[:-1] + speeds[1:] > 0.0):
-            profile = PhaseProfile(s_grid, speeds)
-        message = "" if status is Status.OK else f"Ipopt: {return_status}"
-        if status is Status.OK and return_status != "Solve_Succeeded":
-            message = f"Ipopt: {return_status}"
-        return Solution(status, message, profile, setup_s, solve_s, details)
+        if scheme == "quadratic":
+            return _solve_quadratic(problem, grid, options, start)
+        return _solve_first_order(problem, grid, scheme, options, start)

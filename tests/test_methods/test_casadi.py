@@ -48,13 +48,13 @@ def test_point_mass_matches_the_gridded_closed_form(scheme):
     assert errors[2] <= errors[1] / 4  # at least first order; O(Δs²) here
 
 
-def test_pendulum_with_viscous_friction_converges_to_the_reference():
+def test_endpoints_scheme_with_viscous_friction_converges_to_the_reference():
     robot = with_drives("pendulum", load_model("pendulum"), armature=[0.05], viscous_friction=[1.5])
     problem = PathProblem("viscous", robot, SplinePath(np.array([[-1.0], [0.8]])))
     reference = phase_plane_reference(problem)
     gaps = {}
     for grid in (50, 200, 800):
-        solution = solve(problem, grid)
+        solution = solve(problem, grid, discretization="endpoints")
         assert solution.status is Status.OK, solution.message
         verdict = verify(problem, solution)
         assert verdict.success and verdict.max_torque_violation <= 1e-6  # endpoints scheme: feasible at knots
