@@ -69,7 +69,8 @@ def test_midpoint_scheme_trades_violation_for_gap():
     robot = with_drives("pendulum", load_model("pendulum"))
     problem = PathProblem("p", robot, SplinePath(np.array([[-1.0], [1.0]])))
     reference = phase_plane_reference(problem)
-    endpoints, midpoint = solve(problem, 200), solve(problem, 200, discretization="midpoint")
+    endpoints = solve(problem, 200, discretization="endpoints")
+    midpoint = solve(problem, 200, discretization="midpoint")
     e, m = verify(problem, endpoints), verify(problem, midpoint)
     assert abs(m.duration - reference) < abs(e.duration - reference)
     assert m.max_torque_violation > e.max_torque_violation
