@@ -3,12 +3,12 @@
 The convex-optimization TOPP of Verscheure et al. (IEEE TAC 54(10), 2009) on N intervals of
 s, in one of three schemes (option ``discretization``):
 
-* ``"quadratic"`` (default), second order: b = ṡ² a C¹ piecewise quadratic in s (s̈
-  continuous, piecewise linear), every limit row imposed at the gridpoints and at each
-  interval's Bernstein control point, so that it holds between gridpoints too; gridpoints
-  graded towards a rest end under viscous friction. See
-  :mod:`toppbench.methods.casadi_transcription`. The answer is a
-  :class:`~toppbench.methods.solution.SmoothPhaseProfile`.
+* ``"hermite"`` (default) and ``"quadratic"``, second order: b = ṡ² a cubic Hermite (resp. C¹
+  quadratic) in s with s̈ continuous, every limit row imposed at the gridpoints and at each
+  interval's Bernstein control values, so that it holds between gridpoints too; gridpoints
+  graded towards a rest end under viscous friction; objective max Σ h b (a linear program
+  without viscous friction). See :mod:`toppbench.methods.casadi_transcription`. The answer
+  is a :class:`~toppbench.methods.solution.SmoothPhaseProfile`.
 * ``"endpoints"`` and ``"midpoint"``, first order, on the N+1 uniform gridpoints with the path
   speed itself as the variable:
 
@@ -46,11 +46,11 @@ from typing import Any
 import numpy as np
 
 from toppbench.methods.base import MethodOptions, register
-from toppbench.methods import casadi_transcription as quadratic
+from toppbench.methods import casadi_transcription as transcription
 from toppbench.methods.solution import PhaseProfile, Solution, Status
 from toppbench.robots.problem import PathProblem
 
-DISCRETIZATIONS = ("quadratic", "endpoints", "midpoint")
+DISCRETIZATIONS = ("hermite", "quadratic", "endpoints", "midpoint")
 
 # Ipopt return status -> our Status; anything else is 'failed' with Ipopt's word for it.
 IPOPT_STATUS = {
@@ -131,11 +131,15 @@ def ipopt_options(verbose: bool) -> dict[str, Any]:
     }
 
 
-def _build_quadratic(rows: int, grid: int, viscous: bool, verbose: bool) -> _Nlp:
+def _build_second_order(scheme: str, rows: int, grid: int, viscous: bool, verbose: bool) -> _Nlp:
     import casadi as ca
 
     start = time.process_time()
-    solver = ca.nlpsol("topp", "ipopt", quadratic.build(rows, grid, viscous), ipopt_options(verbose))
+    options = ipopt_options(verbose)
+    if not viscous:
+        # A linear program: Ipopt need not re-evaluate constant derivatives.
+        options.update({"ipopt.hessian_constant": "yes", "ipopt.jac_c_constant": "yes", "ipopt.jac_d_constant": "yes"})
+    solver = ca.nlpsol("topp", "ipopt", transcription.build(scheme, rows, grid, viscous), options)
     BUILD_COUNT["count"] += 1
     return _Nlp(solver, 2 * grid + 1, time.process_time() - start)
 
@@ -143,13 +147,14 @@ def _build_quadratic(rows: int, grid: int, viscous: bool, verbose: bool) -> _Nlp
 def nlp_for(dof: int, grid: int, scheme: str, verbose: bool = False, viscous: bool = False) -> tuple[_Nlp, bool]:
     """The cached NLP for this shape, building it on first use: (nlp, built_now).
 
-    ``dof`` counts the limit rows per point; ``viscous`` matters for ``"quadratic"`` only.
+    ``dof`` counts the limit rows per point; ``viscous`` matters for the second-order schemes only.
     """
-    key = (dof, grid, scheme, verbose, viscous and scheme == "quadratic")
+    second_order = scheme in transcription.SCHEMES
+    key = (dof, grid, scheme, verbose, viscous and second_order)
     if key in _CACHE:
         return _CACHE[key], False
-    if scheme == "quadratic":
-        _CACHE[key] = _build_quadratic(dof, grid, viscous, verbose)
+    if second_order:
+        _CACHE[key] = _build_second_order(scheme, dof, grid, viscous, verbose)
     else:
         _CACHE[key] = _build(dof, grid, scheme, verbose)
     return _CACHE[key], True
@@ -188,7 +193,7 @@ def _solve_first_order(problem: PathProblem, grid: int, scheme: str, options: Me
         )
     )
     warm = options.get("warm_start", None)
-    guess = np.interp(s_grid, warm.s, warm.path_velocity) if warm is not None else quadratic.slow_profile(problem, s_grid)
+    guess = np.interp(s_grid, warm.s, warm.path_velocity) if warm is not None else transcription.slow_profile(problem, s_grid)
     lower = np.zeros(grid + 1)
     upper = np.full(grid + 1, np.inf)
     lower[0] = upper[0] = problem.start_path_speed
@@ -216,22 +221,22 @@ def _solve_first_order(problem: PathProblem, grid: int, scheme: str, options: Me
     return Solution(status, message, profile, setup_s, solve_s, details)
 
 
-def _solve_quadratic(problem: PathProblem, grid: int, options: MethodOptions, start: float) -> Solution:
+def _solve_second_order(problem: PathProblem, grid: int, scheme: str, options: MethodOptions, start: float) -> Solution:
     warm = options.get("warm_start", None)
-    transcription = quadratic.transcribe(problem, grid, warm)
-    rows, _, viscous = transcription.shape
-    nlp, built = nlp_for(rows, grid, "quadratic", options.verbose, viscous)
+    transcribed = transcription.transcribe(problem, grid, scheme, warm)
+    _, rows, _, viscous = transcribed.shape
+    nlp, built = nlp_for(rows, grid, scheme, options.verbose, viscous)
     setup_s = time.process_time() - start
     start = time.process_time()
-    result = nlp.solver(x0=transcription.x0, p=transcription.p, lbx=transcription.lbx, ubx=transcription.ubx,
-                        lbg=transcription.lbg, ubg=transcription.ubg)
+    result = nlp.solver(x0=transcribed.x0, p=transcribed.p, lbx=transcribed.lbx, ubx=transcribed.ubx,
+                        lbg=transcribed.lbg, ubg=transcribed.ubg)
     solve_s = time.process_time() - start
     stats = nlp.solver.stats()
     return_status = str(stats.get("return_status", "unknown"))
     iterations = int(stats.get("iter_count", -1))
     status, message = ipopt_solution(return_status, iterations)
     details = {
-        "discretization": "quadratic",
+        "discretization": scheme,
         "iterations": iterations,
         "return_status": return_status,
         "nlp_built": built,
@@ -242,7 +247,7 @@ def _solve_quadratic(problem: PathProblem, grid: int, options: MethodOptions, st
     x = np.asarray(result["x"], dtype=float).ravel()
     if np.all(np.isfinite(x)):
         try:
-            profile = transcription.profile(x)
+            profile = transcribed.profile(x)
         except ValueError as error:  # e.g. an infeasible problem's iterate that never leaves rest
             message = message or f"no profile: {error}"
     return Solution(status, message, profile, setup_s, solve_s, details)
@@ -252,8 +257,8 @@ def _solve_quadratic(problem: PathProblem, grid: int, options: MethodOptions, st
 class CasadiMethod:
     """Direct transcription on a grid of N intervals, solved by Ipopt through CasADi.
 
-    Options: ``grid`` (N, default 100); ``extra``: ``discretization`` (``"quadratic"``
-    default, ``"endpoints"`` or ``"midpoint"``), ``warm_start`` (a profile to start Ipopt
+    Options: ``grid`` (N, default 100); ``extra``: ``discretization`` (``"hermite"``
+    default, ``"quadratic"``, ``"endpoints"`` or ``"midpoint"``), ``warm_start`` (a profile to start Ipopt
     from, e.g. another method's answer, interpolated onto the grid).
     """
 
@@ -261,7 +266,7 @@ class CasadiMethod:
     uses_grid = True
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
-        scheme = options.get("discretization", "quadratic")
+        scheme = options.get("discretization", "hermite")
         if scheme not in DISCRETIZATIONS:
             raise ValueError(f"discretization: unknown scheme {scheme!r} (valid: {', '.join(DISCRETIZATIONS)})")
         grid = 100 if options.grid is None else int(options.grid)
@@ -271,6 +276,6 @@ class CasadiMethod:
             # Presolve: no parameterization exists; Ipopt would only confirm it slowly.
             return Solution(Status.INFEASIBLE, f"statically infeasible: {static.reason()}",
                             setup_s=time.process_time() - start)
-        if scheme == "quadratic":
-            return _solve_quadratic(problem, grid, options, start)
+        if scheme in transcription.SCHEMES:
+            return _solve_second_order(problem, grid, scheme, options, start)
         return _solve_first_order(problem, grid, scheme, options, start)

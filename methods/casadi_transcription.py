@@ -1,32 +1,39 @@
-"""The second-order transcription shared by the CasADi methods (scheme ``"quadratic"``).
+"""The second-order transcriptions shared by the CasADi methods (schemes ``hermite``, ``quadratic``).
 
-On N uniform intervals of s (step h) the squared path speed b = ṡ² is a C¹ piecewise
-quadratic: the unknowns are b_k and the path acceleration a_k = s̈ = b'/2 at the N+1
-gridpoints, tied by
+On N intervals of s the unknowns are b_k = ṡ_k² and the path acceleration a_k = s̈_k = b'/2 at
+the N+1 gridpoints (b_0, b_N are the boundary speeds squared). Every limited quantity is a row
+``g = m s̈ + n b + p √b + r`` (torques, then joint accelerations; a joint velocity enters as
+``q'² b <= v²``), scaled by its limit.
 
-    b_k+1 = b_k + h (a_k + a_k+1)                       (trapezoid rule on b' = 2 s̈, exact)
+``"hermite"``
+    b is the cubic Hermite interpolant of (b_k, b'_k = 2 a_k) on each interval (s̈ continuous,
+    piecewise quadratic): exactly the :class:`SmoothPhaseProfile` the verifier integrates.
+    No equality rows. With m, n, r frozen on an interval and no viscous term, g along the
+    interval is a cubic; its Bernstein control values are g_k, g_k+1 and the two interior ones
+    ``c1 = (−5 g0 + 18 g⅓ − 9 g⅔ + 2 g1)/6``, ``c2 = (2 g0 − 9 g⅓ + 18 g⅔ − 5 g1)/6`` (from the
+    rows at fractions 0, ⅓, ⅔, 1), and a cubic lies within the hull of its control values. So
+    imposing |g| <= 1 at the gridpoints and on c1, c2 keeps every row within its limit between
+    gridpoints too, up to the O(h³) variation of the coefficients inside an interval (and the
+    √b curvature of a viscous term). (Hermite–Simpson, rows at the gridpoints and midpoints
+    only, is 4th order on arcs but lets the cubic overshoot between the points at a switch:
+    measured 7–12 % torque violations on the default suite at every N.)
+``"quadratic"``
+    b is a C¹ piecewise quadratic (s̈ continuous, piecewise linear): ``b_k+1 = b_k + h (a_k +
+    a_k+1)`` as N equality rows; rows at the gridpoints and the quadratic's Bernstein control
+    value ``c = 2 g½ − (g0 + g1)/2``. One degree of freedom per interval against two rows per
+    interval, so it cannot ride a limit curve exactly: second order but with a large constant
+    (UR5 path: gap 2.9e-3 at N = 200 against 4.0e-4 for ``hermite``).
 
-so s̈ is continuous and piecewise linear, and on interval k, with x = s − s_k,
+Objective: maximize Σ h_k b_k (as a minimization, −Σ h_k b_k), linear. The time-optimal
+profile of these problems is the largest feasible b at every s (the phase-plane picture;
+exactly so for the first-order schemes, where it is what toppra computes), and any positive
+weights select it; a linear objective makes the problem without viscous friction a linear
+program, so every solver (Ipopt, HiGHS, ...) solves the SAME problem, and Ipopt's Hessian is
+zero. The answer's time is what the verifier measures on the profile.
 
-    b(x) = b_k + 2 a_k x + (a_k+1 − a_k) x² / h.
-
-Every limited quantity is a row ``g = m s̈ + n b + p √b + r`` (torques, then joint
-accelerations; joint velocities enter as ``q'² b <= v²``), scaled by its limit. Without
-viscous friction (p = 0) and with m, n, r frozen on an interval, g(x) is a quadratic in x;
-its Bernstein form on the interval has the control values g_k, g_k+1 and
-``c_k = 2 g(s_k+½) − (g_k + g_k+1) / 2``, and a quadratic lies within the hull of its control
-values. So the rows are imposed at the gridpoints (g_k) and at the interval control points
-(c_k): |g| <= 1 between gridpoints, up to the O(h³) variation of m, n, r within an interval
-(and the √b curvature of a viscous term). The midpoint value itself is implied
-(g_k+½ = (g_k + 2 c_k + g_k+1) / 4).
-
-The objective is Σ 2h / (√b_k + √b_k+1), convex in b (the exact time of a linear b; the
-answer's true time, of the quadratic b, is what the verifier measures). Without viscous
-friction every row is linear in (b, a): a convex program with linear constraints. The end
-speeds are parameters, so no √ is ever taken of a variable at 0.
-
-The unknowns are ordered stage-wise, x = (a_0, b_1, a_1, ..., b_N−1, a_N−1, a_N), the
-equality rows in the same order, so the KKT system is banded.
+The unknowns are ordered stage-wise, x = (a_0, b_1, a_1, ..., b_N−1, a_N−1, a_N), so the
+constraint Jacobian is banded. The end speeds are parameters, so no √ is ever taken of a
+variable at 0.
 """
 
 from __future__ import annotations
@@ -38,23 +45,30 @@ import numpy as np
 from toppbench.methods.solution import SmoothPhaseProfile
 from toppbench.robots.problem import PathProblem
 
-# Row kinds of the parameter layout: coefficient blocks passed per point.
+SCHEMES = ("hermite", "quadratic")
+FRACTIONS = {"hermite": (1.0 / 3.0, 2.0 / 3.0), "quadratic": (0.5,)}
+"""Where inside each interval the rows' coefficients are sampled, per scheme."""
+
+# Coefficient blocks passed per point (a rigid problem has no viscous block).
 _BLOCKS_RIGID = ("inertia", "quadratic", "offset")
 _BLOCKS_VISCOUS = ("inertia", "quadratic", "viscous", "offset")
 
 
 @dataclass(frozen=True)
 class Rows:
-    """Scaled row coefficients at the gridpoints and interval midpoints.
+    """Scaled row coefficients at the gridpoints and inside every interval.
 
-    Each array has shape (N+1, rows) (``*_knots``) or (N, rows) (``*_mid``); a row is
+    ``knots`` holds the blocks (inertia, quadratic, [viscous,] offset) at the gridpoints, each
+    of shape (N+1, rows); ``inner`` the same blocks at the points s_k + f h_k, one tuple per
+    fraction f of ``fractions``, each block of shape (N, rows). A row is
     ``inertia s̈ + quadratic b + viscous √b + offset`` in units of its limit.
     """
 
     s: np.ndarray
     """Gridpoints, shape (N+1,)."""
     knots: tuple[np.ndarray, ...]
-    mid: tuple[np.ndarray, ...]
+    inner: tuple[tuple[np.ndarray, ...], ...]
+    fractions: tuple[float, ...]
     lower: np.ndarray
     """Lower bound per row, shape (rows,): −1, or −inf for a velocity row (q'² b >= 0 always)."""
     viscous: bool
@@ -64,11 +78,11 @@ def knots(problem: PathProblem, grid: int, end_fraction: float = 0.3, power: flo
     """The N+1 gridpoints: uniform, or graded towards an end at rest under viscous friction.
 
     Near a rest end with viscous friction the optimal b(s) has an s^3/2 term (the friction
-    p √b grows like √s), which a piecewise quadratic on a uniform grid resolves only to
+    p √b grows like √s), which a piecewise polynomial on a uniform grid resolves only to
     first order in h. Spacing that shrinks towards that end like u^power over the first
     ``end_fraction`` of the intervals (s ~ u³ for power 2) restores second order: measured on
-    the viscous pendulum, gaps 1.2e-3, 8.3e-5, 4.3e-6 at N = 50, 200, 800 against 1.4e-2,
-    3.4e-3, 8.8e-4 on the uniform grid. Shape (N+1,).
+    the viscous pendulum with the ``quadratic`` scheme, gaps 1.2e-3, 8.3e-5, 4.3e-6 at N = 50,
+    200, 800 against 1.4e-2, 3.4e-3, 8.8e-4 on the uniform grid. Shape (N+1,).
     """
     u = np.linspace(0.0, 1.0, grid + 1)
     if not problem.robot.has_viscous_friction:
@@ -78,24 +92,25 @@ def knots(problem: PathProblem, grid: int, end_fraction: float = 0.3, power: flo
         density = np.minimum(density, (u / end_fraction) ** power)
     if problem.end_path_speed == 0.0:
         density = np.minimum(density, ((1.0 - u) / end_fraction) ** power)
-    # Cumulative trapezoid of the (piecewise linear) density: s is C¹ in u.
+    # Cumulative trapezoid of the density: s is C¹ in u.
     s = np.concatenate(([0.0], np.cumsum((density[:-1] + density[1:]) / 2.0)))
     s /= s[-1]
     s[-1] = 1.0
     return s
 
 
-def quadratic_rows(problem: PathProblem, s: np.ndarray) -> Rows:
-    """Every row of :meth:`PathProblem.path_constraints` at gridpoints s and midpoints, scaled."""
+def scheme_rows(problem: PathProblem, s: np.ndarray, scheme: str) -> Rows:
+    """Every row of :meth:`PathProblem.path_constraints` at gridpoints s and inside each interval, scaled."""
+    fractions = FRACTIONS[scheme]
     grid = s.size - 1
-    points = np.concatenate((s, (s[:-1] + s[1:]) / 2.0))
+    h = np.diff(s)
+    points = np.concatenate([s] + [s[:-1] + f * h for f in fractions])
     d = problem.path_constraints(points)
     limit = problem.constraint_limit.astype(float).copy()
     inertia, quadratic, viscous = d.inertia.copy(), d.quadratic.copy(), d.viscous.copy()
     offset = d.gravity + d.coulomb
     lower = np.full(limit.size, -1.0)
-    robot = problem.robot
-    if robot.velocity_limit is not None:
+    if problem.robot.velocity_limit is not None:
         # |q' ṡ| <= v  <=>  q'² b <= v²: linear in b, and never active from below.
         velocity = slice(limit.size - problem.dof, limit.size)
         quadratic[:, velocity] = viscous[:, velocity] ** 2
@@ -103,13 +118,11 @@ def quadratic_rows(problem: PathProblem, s: np.ndarray) -> Rows:
         limit[velocity] = limit[velocity] ** 2
         lower[velocity] = -np.inf
     scale = 1.0 / limit
-    blocks = [inertia * scale, quadratic * scale]
     has_viscous = bool(np.any(viscous != 0.0))
-    if has_viscous:
-        blocks.append(viscous * scale)
-    blocks.append(offset * scale)
+    blocks = [inertia * scale, quadratic * scale] + ([viscous * scale] if has_viscous else []) + [offset * scale]
     n = grid + 1
-    return Rows(s, tuple(b[:n] for b in blocks), tuple(b[n:] for b in blocks), lower, has_viscous)
+    inner = tuple(tuple(b[n + i * grid:n + (i + 1) * grid] for b in blocks) for i in range(len(fractions)))
+    return Rows(s, tuple(b[:n] for b in blocks), inner, fractions, lower, has_viscous)
 
 
 def unknown_count(grid: int) -> int:
@@ -117,23 +130,32 @@ def unknown_count(grid: int) -> int:
     return 2 * grid
 
 
+def _indices(grid: int) -> tuple[list[int], list[int]]:
+    # x = (a_0, b_1, a_1, b_2, ..., b_N−1, a_N−1, a_N): a_k at 2k for k < N, a_N last.
+    return list(range(0, 2 * grid - 1, 2)) + [2 * grid - 1], list(range(1, 2 * grid - 1, 2))
+
+
 def split(x, grid: int):
     """(a, b_inner) from x, as CasADi or numpy slices: a shape (N+1,), b_inner (N−1,)."""
-    # x = (a_0, b_1, a_1, b_2, ..., b_N−1, a_N−1, a_N): a_k at 2k for k < N, a_N last.
-    a_index = list(range(0, 2 * grid - 1, 2)) + [2 * grid - 1]
-    b_index = list(range(1, 2 * grid - 1, 2))
+    a_index, b_index = _indices(grid)
     return x[a_index], x[b_index]
 
 
-def build(rows_count: int, grid: int, viscous: bool):
-    """The symbolic NLP of the quadratic scheme.
+def hermite_point(b0, b1, a0, a1, h, t: float):
+    """b and s̈ = b'/2 at s_k + t h, b the cubic Hermite of (b, b' = 2 s̈) at the interval's ends."""
+    h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
+    d00, d10, d01, d11 = 6 * t**2 - 6 * t, 3 * t**2 - 4 * t + 1, -6 * t**2 + 6 * t, 3 * t**2 - 2 * t
+    value = h00 * b0 + 2 * h10 * h * a0 + h01 * b1 + 2 * h11 * h * a1
+    accel = (d00 * b0 + 2 * d10 * h * a0 + d01 * b1 + 2 * d11 * h * a1) / (2 * h)
+    return value, accel
 
-    Returns
-    -------
-    dict
-        ``x``, ``p``, ``f``, ``g`` (CasADi SX) for ``casadi.nlpsol``; g holds the N
-        equalities, then the rows at the gridpoints, then at the control points (each point's
-        rows together). Bounds: :func:`constraint_bounds`.
+
+def build(scheme: str, rows_count: int, grid: int, viscous: bool) -> dict:
+    """The symbolic NLP of ``scheme`` for ``casadi.nlpsol`` (keys x, p, f, g; CasADi SX).
+
+    g holds, in this order: for ``quadratic`` the N equality rows; the rows at the gridpoints
+    (each point's rows together); the rows at the interior control values (one block per
+    control value). Bounds: :func:`constraint_bounds`; parameters: :func:`parameters`.
     """
     import casadi as ca
 
@@ -142,60 +164,57 @@ def build(rows_count: int, grid: int, viscous: bool):
     h = ca.SX.sym("h", grid)
     v0, v1 = ca.SX.sym("v0"), ca.SX.sym("v1")
     blocks = _BLOCKS_VISCOUS if viscous else _BLOCKS_RIGID
-    knots = {name: ca.SX.sym(f"{name}_k", grid + 1, rows_count) for name in blocks}
-    mid = {name: ca.SX.sym(f"{name}_m", grid, rows_count) for name in blocks}
+    fractions = FRACTIONS[scheme]
+    at_knots = {name: ca.SX.sym(f"{name}_k", grid + 1, rows_count) for name in blocks}
+    inner = [{name: ca.SX.sym(f"{name}_{i}", grid, rows_count) for name in blocks} for i in range(len(fractions))]
     b = ca.vertcat(v0**2, b_inner, v1**2)
-    root = ca.vertcat(v0, ca.sqrt(b_inner), v1)
-    equalities = b[1:] - b[:-1] - h * (a[:-1] + a[1:])
-    a_mid = (a[:-1] + a[1:]) / 2.0
-    b_mid = b[:-1] + h * (3.0 * a[:-1] + a[1:]) / 4.0
     ones = ca.DM.ones(1, rows_count)
 
-    def row(coefficients, accel, speed_sq, speed):
+    def row(coefficients, accel, speed_sq):
         value = coefficients["inertia"] * (accel @ ones) + coefficients["quadratic"] * (speed_sq @ ones)
         if viscous:
-            value = value + coefficients["viscous"] * (speed @ ones)
+            # b is positive on every profile that moves, but an iterate may not be (inside an
+            # interval, or by Ipopt's relaxed bound b_k >= −1e-8): the floor keeps √ finite
+            # and never binds at a solution.
+            value = value + coefficients["viscous"] * (ca.sqrt(ca.fmax(speed_sq, 1e-12)) @ ones)
         return value + coefficients["offset"]
 
-    # √b at the midpoint only with viscous friction; b_mid > 0 there on every profile that
-    # moves, but an iterate may not, hence the floor (it never binds at a solution).
-    g_knots = row(knots, a, b, root)
-    g_mid = row(mid, a_mid, b_mid, ca.sqrt(ca.fmax(b_mid, 1e-12)) if viscous else None)
-    control = 2.0 * g_mid - (g_knots[:-1, :] + g_knots[1:, :]) / 2.0
-    g = ca.vertcat(equalities, ca.reshape(g_knots.T, -1, 1), ca.reshape(control.T, -1, 1))
-    f = ca.sum1(2.0 * h / (root[:-1] + root[1:]))
-    p = ca.vertcat(v0, v1, h, *[ca.reshape(knots[n], -1, 1) for n in blocks], *[ca.reshape(mid[n], -1, 1) for n in blocks])
-    return {"x": x, "p": p, "f": f, "g": g}
+    g_knots = row(at_knots, a, b)
+    parts = []
+    if scheme == "quadratic":
+        parts.append(b[1:] - b[:-1] - h * (a[:-1] + a[1:]))
+        b_mid = b[:-1] + h * (3.0 * a[:-1] + a[1:]) / 4.0
+        g_mid = row(inner[0], (a[:-1] + a[1:]) / 2.0, b_mid)
+        control = [2.0 * g_mid - (g_knots[:-1, :] + g_knots[1:, :]) / 2.0]
+    else:
+        g0, g3 = g_knots[:-1, :], g_knots[1:, :]
+        g1, g2 = (row(c, point[1], point[0]) for c, point in
+                  ((inner[i], hermite_point(b[:-1], b[1:], a[:-1], a[1:], h, f)) for i, f in enumerate(fractions)))
+        control = [(-5 * g0 + 18 * g1 - 9 * g2 + 2 * g3) / 6.0, (2 * g0 - 9 * g1 + 18 * g2 - 5 * g3) / 6.0]
+    parts.append(ca.reshape(g_knots.T, -1, 1))
+    parts += [ca.reshape(c.T, -1, 1) for c in control]
+    f = -ca.dot(h[:-1], b_inner)
+    p = ca.vertcat(v0, v1, h, *[ca.reshape(at_knots[n], -1, 1) for n in blocks],
+                   *[ca.reshape(c[n], -1, 1) for c in inner for n in blocks])
+    return {"x": x, "p": p, "f": f, "g": ca.vertcat(*parts)}
 
 
 def parameters(rows: Rows, start_speed: float, end_speed: float) -> np.ndarray:
     """The parameter vector of :func:`build` (column-major blocks, as CasADi reshapes)."""
     parts = [np.array([start_speed, end_speed]), np.diff(rows.s)]
     parts += [block.ravel(order="F") for block in rows.knots]
-    parts += [block.ravel(order="F") for block in rows.mid]
+    parts += [block.ravel(order="F") for inner in rows.inner for block in inner]
     return np.concatenate(parts)
 
 
-def constraint_bounds(rows: Rows, grid: int) -> tuple[np.ndarray, np.ndarray]:
-    """(lbg, ubg) for :func:`build`'s g: equalities, then knot rows, then control rows."""
-    per_point = rows.lower
-    lower = np.concatenate((np.zeros(grid), np.tile(per_point, grid + 1), np.tile(per_point, grid)))
-    upper = np.concatenate((np.zeros(grid), np.ones(rows.lower.size * (2 * grid + 1))))
+def constraint_bounds(scheme: str, rows: Rows) -> tuple[np.ndarray, np.ndarray]:
+    """(lbg, ubg) for :func:`build`'s g."""
+    grid = rows.s.size - 1
+    controls = 1 if scheme == "quadratic" else 2
+    equalities = grid if scheme == "quadratic" else 0
+    lower = np.concatenate([np.zeros(equalities), np.tile(rows.lower, grid + 1)] + [np.tile(rows.lower, grid)] * controls)
+    upper = np.concatenate((np.zeros(equalities), np.ones(rows.lower.size * (grid + 1 + controls * grid))))
     return lower, upper
-
-
-def initial_guess(problem: PathProblem, s: np.ndarray, speeds: np.ndarray | None = None) -> np.ndarray:
-    """x from speeds ṡ_k at the gridpoints s (shape (N+1,)), a_k by differences of b."""
-    grid = s.size - 1
-    if speeds is None:
-        speeds = slow_profile(problem, s)
-    b = np.asarray(speeds, dtype=float) ** 2
-    b[0], b[-1] = problem.start_path_speed**2, problem.end_path_speed**2
-    accel = np.gradient(b, s) / 2.0
-    x = np.empty(unknown_count(grid))
-    x[list(range(0, 2 * grid - 1, 2)) + [2 * grid - 1]] = accel
-    x[list(range(1, 2 * grid - 1, 2))] = b[1:-1]
-    return x
 
 
 def slow_profile(problem: PathProblem, s: np.ndarray) -> np.ndarray:
@@ -211,23 +230,36 @@ def slow_profile(problem: PathProblem, s: np.ndarray) -> np.ndarray:
     return np.maximum(np.minimum(up, down), 1e-3)
 
 
+def initial_guess(problem: PathProblem, s: np.ndarray, speeds: np.ndarray | None = None) -> np.ndarray:
+    """x from speeds ṡ_k at the gridpoints s (shape (N+1,)), a_k by differences of b."""
+    grid = s.size - 1
+    if speeds is None:
+        speeds = slow_profile(problem, s)
+    b = np.asarray(speeds, dtype=float) ** 2
+    b[0], b[-1] = problem.start_path_speed**2, problem.end_path_speed**2
+    a_index, b_index = _indices(grid)
+    x = np.empty(unknown_count(grid))
+    x[a_index] = np.gradient(b, s) / 2.0
+    x[b_index] = b[1:-1]
+    return x
+
+
 def knot_values(x: np.ndarray, grid: int, start_speed: float, end_speed: float) -> tuple[np.ndarray, np.ndarray]:
     """(ṡ, s̈) at the gridpoints from a solution x, each shape (N+1,)."""
-    x = np.asarray(x, dtype=float).ravel()
-    a, b_inner = split(x, grid)
+    a, b_inner = split(np.asarray(x, dtype=float).ravel(), grid)
     b = np.concatenate(([start_speed**2], np.maximum(b_inner, 0.0), [end_speed**2]))
     return np.sqrt(b), a
-
 
 
 @dataclass(frozen=True)
 class Transcription:
     """One problem transcribed on one grid: everything a solver call needs, as numpy arrays.
 
-    ``x0`` (2N,), ``lbx``/``ubx`` (2N,), ``p`` (parameters of :func:`build`), ``lbg``/``ubg``
-    (bounds of its g).
+    ``x0``, ``lbx``, ``ubx`` shape (2N,); ``p`` the parameters of :func:`build`; ``lbg``,
+    ``ubg`` the bounds of its g.
     """
 
+    scheme: str
     rows: Rows
     x0: np.ndarray
     lbx: np.ndarray
@@ -243,30 +275,31 @@ class Transcription:
         return self.rows.s.size - 1
 
     @property
-    def shape(self) -> tuple[int, int, bool]:
-        """What the symbolic NLP depends on: (rows per point, N, viscous)."""
-        return self.rows.knots[0].shape[1], self.grid, self.rows.viscous
+    def shape(self) -> tuple[str, int, int, bool]:
+        """What the symbolic NLP depends on: (scheme, rows per point, N, viscous)."""
+        return self.scheme, self.rows.knots[0].shape[1], self.grid, self.rows.viscous
 
     def profile(self, x: np.ndarray) -> SmoothPhaseProfile:
-        """The answer x as a profile (b quadratic, s̈ continuous: Hermite-exact)."""
+        """The answer x as a profile (s̈ continuous; b cubic Hermite, exact for both schemes)."""
         speed, accel = knot_values(x, self.grid, self.start_speed, self.end_speed)
         return SmoothPhaseProfile.from_knots(self.rows.s, speed, accel)
 
 
-def transcribe(problem: PathProblem, grid: int, warm_start=None, s: np.ndarray | None = None) -> Transcription:
+def transcribe(problem: PathProblem, grid: int, scheme: str = "hermite", warm_start=None) -> Transcription:
     """Rows, bounds, parameters and a start point for ``problem`` on N = ``grid`` intervals.
 
     ``warm_start``: any profile with ``s`` and ``path_velocity`` (interpolated onto the grid);
-    default a slow bang-bang guess. ``s``: the gridpoints (default :func:`knots`).
+    default a slow bang-bang guess.
     """
-    s = knots(problem, grid) if s is None else np.asarray(s, dtype=float)
-    rows = quadratic_rows(problem, s)
+    if scheme not in SCHEMES:
+        raise ValueError(f"discretization: unknown scheme {scheme!r} (valid: {', '.join(SCHEMES)})")
+    s = knots(problem, grid)
+    rows = scheme_rows(problem, s, scheme)
     speeds = None if warm_start is None else np.interp(s, warm_start.s, warm_start.path_velocity)
     x0 = initial_guess(problem, s, speeds)
     lbx = np.full(x0.size, -np.inf)
-    _, b_index = split(np.arange(x0.size), grid)
-    lbx[b_index] = 0.0
+    lbx[_indices(grid)[1]] = 0.0
     ubx = np.full(x0.size, np.inf)
-    lbg, ubg = constraint_bounds(rows, grid)
+    lbg, ubg = constraint_bounds(scheme, rows)
     v0, v1 = problem.start_path_speed, problem.end_path_speed
-    return Transcription(rows, x0, lbx, ubx, parameters(rows, v0, v1), lbg, ubg, v0, v1)
+    return Transcription(scheme, rows, x0, lbx, ubx, parameters(rows, v0, v1), lbg, ubg, v0, v1)
