@@ -1,7 +1,7 @@
 """The ``casadi`` transcription solved as a linear program by HiGHS through CasADi (``casadi-highs``).
 
 Without viscous friction every row of the second-order schemes is linear in the unknowns
-(b, s̈ at the gridpoints) and the objective max Σ h b is linear
+(b, s̈ at the gridpoints) and the objective max ∫ b ds is linear
 (:mod:`toppbench.methods.casadi_transcription`): a linear program, the same problem
 ``casadi`` hands to Ipopt. Here it goes to HiGHS (``casadi.conic(..., "highs")``, its dual
 simplex) instead: a vertex solution with exact activity, no barrier iterations. The
@@ -37,6 +37,8 @@ HIGHS_STATUS = {
 class _Lp:
     matrices: Any
     """casadi.Function p -> (A, g at x = 0)."""
+    cost: Any
+    """casadi.Function p -> the objective's (constant) gradient."""
     solver: Any
     build_s: float
 
@@ -57,9 +59,10 @@ def lp_for(scheme: str, rows: int, grid: int, verbose: bool) -> tuple[_Lp, bool]
     jacobian = ca.jacobian(g, x)
     zero = ca.DM.zeros(x.numel())
     matrices = ca.Function("lp_rows", [p], [jacobian, ca.substitute(g, x, zero)])
+    cost = ca.Function("lp_cost", [p], [ca.gradient(nlp["f"], x)])
     structure = {"a": jacobian.sparsity(), "h": ca.Sparsity(x.numel(), x.numel())}
     solver = ca.conic("topp_lp", "highs", structure, {"highs": {"output_flag": bool(verbose)}, "print_time": False, "error_on_fail": False})
-    _CACHE[key] = _Lp(matrices, solver, time.process_time() - start)
+    _CACHE[key] = _Lp(matrices, cost, solver, time.process_time() - start)
     return _CACHE[key], True
 
 
@@ -92,8 +95,7 @@ class CasadiHighsMethod:
         lp, built = lp_for(scheme, rows, grid, options.verbose)
         matrix, offset = lp.matrices(transcribed.p)
         offset = np.asarray(offset, dtype=float).ravel()
-        cost = np.zeros(transcribed.x0.size)
-        cost[transcription.split(np.arange(cost.size), grid)[1]] = -np.diff(transcribed.rows.s)[:-1]
+        cost = np.asarray(lp.cost(transcribed.p), dtype=float).ravel()
         setup_s = time.process_time() - start
         start = time.process_time()
         result = lp.solver(g=cost, a=matrix, lba=transcribed.lbg - offset, uba=transcribed.ubg - offset,

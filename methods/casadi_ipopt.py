@@ -6,7 +6,7 @@ s, in one of three schemes (option ``discretization``):
 * ``"hermite"`` (default) and ``"quadratic"``, second order: b = ṡ² a cubic Hermite (resp. C¹
   quadratic) in s with s̈ continuous, every limit row imposed at the gridpoints and at each
   interval's Bernstein control values, so that it holds between gridpoints too; gridpoints
-  graded towards a rest end under viscous friction; objective max Σ h b (a linear program
+  graded towards a rest end under viscous friction; objective max ∫ b ds (a linear program
   without viscous friction). See :mod:`toppbench.methods.casadi_transcription`. The answer
   is a :class:`~toppbench.methods.solution.SmoothPhaseProfile`.
 * ``"endpoints"`` and ``"midpoint"``, first order, on the N+1 uniform gridpoints with the path
@@ -137,7 +137,9 @@ def _build_second_order(scheme: str, rows: int, grid: int, viscous: bool, verbos
     start = time.process_time()
     options = ipopt_options(verbose)
     if not viscous:
-        # A linear program: Ipopt need not re-evaluate constant derivatives.
+        # A linear program: Ipopt need not re-evaluate constant derivatives. (Mehrotra's
+        # predictor-corrector would save iterations, 22 instead of 27 on the UR5 path at
+        # N = 1000, but then Ipopt no longer detects an infeasible problem: it runs to max_iter.)
         options.update({"ipopt.hessian_constant": "yes", "ipopt.jac_c_constant": "yes", "ipopt.jac_d_constant": "yes"})
     solver = ca.nlpsol("topp", "ipopt", transcription.build(scheme, rows, grid, viscous), options)
     BUILD_COUNT["count"] += 1

@@ -24,12 +24,15 @@ the N+1 gridpoints (b_0, b_N are the boundary speeds squared). Every limited qua
     interval, so it cannot ride a limit curve exactly: second order but with a large constant
     (UR5 path: gap 2.9e-3 at N = 200 against 4.0e-4 for ``hermite``).
 
-Objective: maximize Σ h_k b_k (as a minimization, −Σ h_k b_k), linear. The time-optimal
-profile of these problems is the largest feasible b at every s (the phase-plane picture;
-exactly so for the first-order schemes, where it is what toppra computes), and any positive
-weights select it; a linear objective makes the problem without viscous friction a linear
-program, so every solver (Ipopt, HiGHS, ...) solves the SAME problem, and Ipopt's Hessian is
-zero. The answer's time is what the verifier measures on the profile.
+Objective: maximize ∫ b ds of the interpolant (as a minimization of its negative), linear:
+``Σ h_k (b_k + b_k+1)/2 + h_k² (a_k − a_k+1)/6``. The time-optimal profile of these problems is
+the largest feasible b at every s (the phase-plane picture; exactly so for the first-order
+schemes, where it is what toppra computes), which any positive weighting selects. A linear
+objective makes the problem without viscous friction a linear program, so every solver
+(Ipopt, HiGHS, ...) solves the SAME problem, and Ipopt's Hessian is zero. (Σ h b_k at the
+gridpoints alone leaves s̈ undetermined where b is pinned, as on a velocity cap: two solvers
+then returned the same b_k with durations 1e-3 apart.) The answer's time is what the
+verifier measures on the profile.
 
 The unknowns are ordered stage-wise, x = (a_0, b_1, a_1, ..., b_N−1, a_N−1, a_N), so the
 constraint Jacobian is banded. The end speeds are parameters, so no √ is ever taken of a
@@ -193,7 +196,8 @@ def build(scheme: str, rows_count: int, grid: int, viscous: bool) -> dict:
         control = [(-5 * g0 + 18 * g1 - 9 * g2 + 2 * g3) / 6.0, (2 * g0 - 9 * g1 + 18 * g2 - 5 * g3) / 6.0]
     parts.append(ca.reshape(g_knots.T, -1, 1))
     parts += [ca.reshape(c.T, -1, 1) for c in control]
-    f = -ca.dot(h[:-1], b_inner)
+    # −∫ b ds of the cubic Hermite (exact for the quadratic too): h (b_k + b_k+1)/2 + h² (a_k − a_k+1)/6.
+    f = -ca.sum1(h * (b[:-1] + b[1:]) / 2.0 + h**2 * (a[:-1] - a[1:]) / 6.0)
     p = ca.vertcat(v0, v1, h, *[ca.reshape(at_knots[n], -1, 1) for n in blocks],
                    *[ca.reshape(c[n], -1, 1) for c in inner for n in blocks])
     return {"x": x, "p": p, "f": f, "g": ca.vertcat(*parts)}

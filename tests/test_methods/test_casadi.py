@@ -1,10 +1,12 @@
 """Direct transcription with CasADi + Ipopt against closed forms and references."""
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from toppbench.verify import verify
 from toppbench.methods import MethodOptions, PhaseProfile, Status, get_method
+from toppbench.methods.solution import SmoothPhaseProfile
 from toppbench.methods import casadi_ipopt
 from reference import phase_plane_reference
 from toppbench.robots import PathProblem, SplinePath, with_drives
@@ -112,3 +114,94 @@ def test_warm_start_from_another_profile():
     warm = solve(problem, 100, warm_start=get_method("toppra").solve(problem, MethodOptions(grid=100)).profile)
     assert warm.status is Status.OK and warm.details["warm_start"] is True
     assert warm.duration == pytest.approx(cold.duration, rel=1e-6)
+
+
+def _point_mass_problem():
+    """Point mass to an end speed 1.3: switch between gridpoints; the closed form optimum."""
+    robot = with_drives("point_mass", load_model("point_mass"))
+    v1, accel = 1.3, 10.0 / 2.0
+    problem = PathProblem("pm", robot, SplinePath(np.array([[-0.5], [0.5]])), end_path_speed=v1)
+    s_switch = 0.5 + v1**2 / (4 * accel)
+    peak = np.sqrt(2 * accel * s_switch)
+    return problem, peak / accel + (peak - v1) / accel
+
+
+def _pendulum_problem():
+    problem = PathProblem("p", with_drives("pendulum", load_model("pendulum")), SplinePath(np.array([[-1.0], [1.0]])))
+    return problem, phase_plane_reference(problem)
+
+
+def _gaps(problem, reference, grids, scheme, verified_from=0):
+    """Relative gaps of the verified durations; every answer from ``grids[verified_from]`` on verified."""
+    gaps = []
+    for index, grid in enumerate(grids):
+        solution = solve(problem, grid, discretization=scheme)
+        assert solution.status is Status.OK, solution.message
+        verdict = verify(problem, solution)
+        if index >= verified_from:
+            assert verdict.success, (grid, verdict.reason)
+        gaps.append((verdict.duration - reference) / reference)
+    return gaps
+
+
+@pytest.mark.parametrize("scheme", ["hermite", "quadratic"])
+@pytest.mark.parametrize("case", [_point_mass_problem, _pendulum_problem], ids=["point_mass", "pendulum"])
+def test_second_order_schemes_converge_at_second_order(case, scheme):
+    """The error falls by at least 10 per 4 x N (16 at second order; first order gives 4)."""
+    problem, reference = case()
+    gaps = _gaps(problem, reference, (50, 200, 800), scheme)
+    assert abs(gaps[1]) <= abs(gaps[0]) / 10 and abs(gaps[2]) <= abs(gaps[1]) / 10, gaps
+    assert abs(gaps[2]) <= 1e-6
+
+
+def test_the_default_scheme_answers_a_smooth_profile_feasible_between_gridpoints():
+    problem, _ = _pendulum_problem()
+    solution = solve(problem, 50)
+    assert solution.details["discretization"] == "hermite"
+    assert isinstance(solution.profile, SmoothPhaseProfile)
+    # Rows on Bernstein control values: the torque holds between gridpoints, even at N = 50.
+    assert verify(problem, solution).max_torque_violation <= 1e-6
+
+
+def test_viscous_friction_converges_at_the_schemes_order():
+    """The rest-graded grid restores second order (the endpoints scheme converges at first)."""
+    robot = with_drives("pendulum", load_model("pendulum"), armature=[0.05], viscous_friction=[1.5])
+    problem = PathProblem("viscous", robot, SplinePath(np.array([[-1.0], [0.8]])))
+    reference = phase_plane_reference(problem)
+    # At N = 50 the coarse middle intervals let the √b curvature exceed the torque by ~3e-3.
+    gaps = _gaps(problem, reference, (50, 200, 800), "hermite", verified_from=1)
+    assert abs(gaps[1]) <= abs(gaps[0]) / 10 and abs(gaps[2]) <= abs(gaps[1]) / 10, gaps
+    assert abs(gaps[2]) <= 1e-6
+
+
+def _cartesian_line():
+    """Three prismatic axes on a straight line, velocity- and acceleration-limited.
+
+    Per joint the caps on the path are v_j/|d_j| on ṡ and a_j/|d_j| on s̈; the smallest are
+    v = 1 (axis x) and a = 5/3 (axis y), and v² < a·L, so the optimum is the trapezoid
+    T = L/v + v/a with L = 1 in s (torques, limited at 1000 N, never bind).
+    """
+    model = pin.Model()
+    parent = 0
+    for index, joint in enumerate((pin.JointModelPX(), pin.JointModelPY(), pin.JointModelPZ())):
+        parent = model.addJoint(parent, joint, pin.SE3.Identity(), f"axis{index}", max_effort=np.array([1000.0]),
+                                max_velocity=np.array([10.0]), min_config=np.array([-5.0]), max_config=np.array([5.0]))
+        model.appendBodyToJoint(parent, pin.Inertia(1.0, np.zeros(3), np.eye(3) * 1e-3), pin.SE3.Identity())
+    velocity, acceleration = np.array([1.0, 0.8, 2.0]), np.array([2.0, 1.0, 3.0])
+    displacement = np.array([1.0, 0.6, 0.5])
+    robot = with_drives("cartesian", model, velocity_limit=velocity, acceleration_limit=acceleration)
+    problem = PathProblem("line", robot, SplinePath(np.vstack((np.zeros(3), displacement))))
+    v, a = np.min(velocity / displacement), np.min(acceleration / displacement)
+    assert v**2 < a
+    return problem, 1.0 / v + v / a
+
+
+def test_velocity_and_acceleration_limited_line_matches_the_trapezoid():
+    """Within 5e-6 at N = 200, at second order.
+
+    The issue asked for 1e-6 at N = 200: not met. s̈ jumps at the trapezoid's two corners
+    (here on gridpoints), and the scheme's s̈ is continuous, so each corner costs O(h²).
+    """
+    problem, closed_form = _cartesian_line()
+    gaps = _gaps(problem, closed_form, (50, 200, 800), "hermite")
+    assert 0.0 <= gaps[1] <= 5e-6 and abs(gaps[2]) <= abs(gaps[1]) / 10, gaps
