@@ -23,7 +23,7 @@ from toppbench.methods.base import MethodOptions, get_method  # noqa: E402
 
 PROBLEMS = ("pendulum_swing", "planar_2r-s0-rigid", "ur5-s0-rigid", "panda-s0-rigid", "panda-s0-drives")
 SCHEMES = {"toppra": ("interpolation", "collocation"), "toppra-viscous": ("interpolation", "collocation"),
-           "casadi": ("endpoints", "midpoint")}
+           "casadi": ("hermite", "quadratic", "endpoints", "midpoint")}
 
 
 def main() -> None:

@@ -31,3 +31,30 @@ def test_solve_cpu(benchmark, problem_name, method, grid):
     benchmark.extra_info.update({"problem": problem_name, "method": method, "grid": grid})
     solution = benchmark.pedantic(solver.solve, args=(problem, options), rounds=3, iterations=1)
     assert solution.profile is not None
+
+
+# casadi's second-order transcription (issue 17): Ipopt and the HiGHS variant, on the same paths,
+# and on a 7-DOF path with joint velocity and acceleration limits (with toppra beside them).
+CASADI_CASES = [("casadi", 200), ("casadi", 1000), ("casadi-highs", 200), ("casadi-highs", 1000)]
+LIMITED = {"robot": {"name": "panda", "velocity_limit": "urdf", "acceleration_limit": [4.0] * 7},
+           "path": {"random": {"seed": 0}}}
+
+
+@pytest.mark.parametrize("problem_name", PROBLEMS)
+@pytest.mark.parametrize("method, grid", CASADI_CASES, ids=[f"{m}-{g}" for m, g in CASADI_CASES])
+def test_casadi_solve_cpu(benchmark, problem_name, method, grid):
+    test_solve_cpu(benchmark, problem_name, method, grid)
+
+
+@pytest.mark.parametrize("method, grid", CASADI_CASES + [("toppra", 1000)],
+                         ids=[f"{m}-{g}" for m, g in CASADI_CASES + [("toppra", 1000)]])
+def test_casadi_solve_cpu_with_kinematic_limits(benchmark, method, grid):
+    from toppbench.problem_file import problem_from_mapping
+
+    problem = problem_from_mapping(LIMITED)
+    solver = get_method(method)
+    options = MethodOptions(grid=grid)
+    solver.solve(problem, options)  # warm: NLP built, libraries loaded
+    benchmark.extra_info.update({"problem": "panda-random0-velocity+acceleration", "method": method, "grid": grid})
+    solution = benchmark.pedantic(solver.solve, args=(problem, options), rounds=3, iterations=1)
+    assert solution.profile is not None
