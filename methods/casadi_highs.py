@@ -1,4 +1,7 @@
-"""The ``casadi`` transcription solved as a linear program by HiGHS through CasADi (``casadi-highs``).
+"""The ``casadi`` transcription solved as a linear program through CasADi's conic solvers.
+
+``casadi-highs`` (HiGHS, dual simplex) here; ``casadi-ipqp`` (CasADi's own interior-point QP
+solver) in :mod:`toppbench.methods.casadi_ipqp`, through the same :class:`LpMethod`.
 
 Without viscous friction every row of the second-order schemes is linear in the unknowns
 (b, s̈ at the gridpoints) and the objective max ∫ b ds is linear
@@ -31,6 +34,7 @@ HIGHS_STATUS = {
     "Primal infeasible or unbounded": Status.INFEASIBLE,
     "Time limit reached": Status.TIMEOUT,
 }
+IPQP_STATUS = {"success": Status.OK, "Maximum number of iterations reached": Status.FAILED}
 
 
 @dataclass
@@ -46,9 +50,17 @@ class _Lp:
 _CACHE: dict[tuple, _Lp] = {}
 
 
-def lp_for(scheme: str, rows: int, grid: int, verbose: bool) -> tuple[_Lp, bool]:
-    """The cached LP for this shape, building it on first use: (lp, built_now)."""
-    key = (scheme, rows, grid, verbose)
+def _conic_options(solver: str, verbose: bool) -> dict[str, Any]:
+    common = {"print_time": False, "error_on_fail": False}
+    if solver == "highs":
+        return {**common, "highs": {"output_flag": bool(verbose)}}
+    return {**common, "print_iter": bool(verbose), "print_header": bool(verbose), "print_info": bool(verbose),
+            "constr_viol_tol": 1e-9, "dual_inf_tol": 1e-9, "max_iter": 200}
+
+
+def lp_for(scheme: str, rows: int, grid: int, verbose: bool, solver: str = "highs") -> tuple[_Lp, bool]:
+    """The cached LP for this shape and conic solver, building it on first use: (lp, built_now)."""
+    key = (scheme, rows, grid, verbose, solver)
     if key in _CACHE:
         return _CACHE[key], False
     import casadi as ca
@@ -61,21 +73,27 @@ def lp_for(scheme: str, rows: int, grid: int, verbose: bool) -> tuple[_Lp, bool]
     matrices = ca.Function("lp_rows", [p], [jacobian, ca.substitute(g, x, zero)])
     cost = ca.Function("lp_cost", [p], [ca.gradient(nlp["f"], x)])
     structure = {"a": jacobian.sparsity(), "h": ca.Sparsity(x.numel(), x.numel())}
-    solver = ca.conic("topp_lp", "highs", structure, {"highs": {"output_flag": bool(verbose)}, "print_time": False, "error_on_fail": False})
-    _CACHE[key] = _Lp(matrices, cost, solver, time.process_time() - start)
+    conic = ca.conic("topp_lp", solver, structure, _conic_options(solver, verbose))
+    _CACHE[key] = _Lp(matrices, cost, conic, time.process_time() - start)
     return _CACHE[key], True
 
 
-@register("casadi-highs")
-class CasadiHighsMethod:
-    """``casadi``'s second-order transcription as a linear program, solved by HiGHS.
+class LpMethod:
+    """``casadi``'s second-order transcription as a linear program, solved by a CasADi conic solver.
 
     Options: ``grid`` (N, default 100); ``extra["discretization"]`` (``"hermite"`` default,
     or ``"quadratic"``).
     """
 
-    name = "casadi-highs"
+    name = "casadi-lp"
     uses_grid = True
+    solver = "highs"
+    label = "HiGHS"
+    statuses = HIGHS_STATUS
+    cost_scale = None
+    """If set, the objective is scaled so that its largest coefficient is this (see casadi-ipqp)."""
+    fallback = None
+    """If set, a conic solver that takes over (same LP, its CPU added to the solve) when this one fails."""
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
         scheme = options.get("discretization", "hermite")
@@ -92,26 +110,41 @@ class CasadiHighsMethod:
                             setup_s=time.process_time() - start)
         transcribed = transcription.transcribe(problem, grid, scheme)
         _, rows, _, _ = transcribed.shape
-        lp, built = lp_for(scheme, rows, grid, options.verbose)
+        lp, built = lp_for(scheme, rows, grid, options.verbose, self.solver)
+        backup = None if self.fallback is None else lp_for(scheme, rows, grid, options.verbose, self.fallback)[0]
         matrix, offset = lp.matrices(transcribed.p)
         offset = np.asarray(offset, dtype=float).ravel()
         cost = np.asarray(lp.cost(transcribed.p), dtype=float).ravel()
+        scaled = cost if self.cost_scale is None else cost * (self.cost_scale / np.max(np.abs(cost)))
+        bounds = {"a": matrix, "lba": transcribed.lbg - offset, "uba": transcribed.ubg - offset,
+                  "lbx": transcribed.lbx, "ubx": transcribed.ubx}
         setup_s = time.process_time() - start
         start = time.process_time()
-        result = lp.solver(g=cost, a=matrix, lba=transcribed.lbg - offset, uba=transcribed.ubg - offset,
-                           lbx=transcribed.lbx, ubx=transcribed.ubx)
-        solve_s = time.process_time() - start
+        result = lp.solver(g=scaled, **bounds)
         stats = lp.solver.stats()
         return_status = str(stats.get("return_status", "unknown"))
-        status = HIGHS_STATUS.get(return_status, Status.FAILED) if stats.get("success", False) or return_status != "Optimal" else Status.FAILED
+        status = self.statuses.get(return_status, Status.FAILED) if stats.get("success", False) else Status.FAILED
         details = {
             "discretization": scheme,
             "return_status": return_status,
             "rows": int(transcribed.lbg.size),
             "lp_built": built,
             "lp_build_s": lp.build_s if built else 0.0,
+            "fallback": False,
         }
-        message = "" if status is Status.OK else f"HiGHS: {return_status}"
+        label = self.label
+        if status is not Status.OK and backup is not None:
+            # Same LP, the robust solver: the answer stays this transcription's optimum.
+            result = backup.solver(g=cost, **bounds)
+            stats = backup.solver.stats()
+            return_status = str(stats.get("return_status", "unknown"))
+            status = HIGHS_STATUS.get(return_status, Status.FAILED) if stats.get("success", False) else Status.FAILED
+            details.update(fallback=True, fallback_status=return_status)
+            label = f"{self.label} failed ({details['return_status']}), then HiGHS"
+        if return_status in ("Infeasible", "Primal infeasible or unbounded"):
+            status = Status.INFEASIBLE
+        solve_s = time.process_time() - start
+        message = "" if status is Status.OK else f"{label}: {return_status}"
         profile = None
         x = np.asarray(result["x"], dtype=float).ravel()
         if status is Status.OK and np.all(np.isfinite(x)):
@@ -120,3 +153,10 @@ class CasadiHighsMethod:
             except ValueError as error:
                 status, message = Status.FAILED, f"no profile: {error}"
         return Solution(status, message, profile, setup_s, solve_s, details)
+
+
+@register("casadi-highs")
+class CasadiHighsMethod(LpMethod):
+    """``casadi``'s second-order transcription as a linear program, solved by HiGHS (dual simplex)."""
+
+    name = "casadi-highs"

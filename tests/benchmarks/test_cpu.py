@@ -33,9 +33,10 @@ def test_solve_cpu(benchmark, problem_name, method, grid):
     assert solution.profile is not None
 
 
-# casadi's second-order transcription (issue 17): Ipopt and the HiGHS variant, on the same paths,
+# casadi's second-order transcription (issue 17): Ipopt and the HiGHS and ipqp variants, on the same paths,
 # and on a 7-DOF path with joint velocity and acceleration limits (with toppra beside them).
-CASADI_CASES = [("casadi", 200), ("casadi", 1000), ("casadi-highs", 200), ("casadi-highs", 1000)]
+CASADI_CASES = [("casadi", 200), ("casadi", 1000), ("casadi-highs", 200), ("casadi-highs", 1000),
+                ("casadi-ipqp", 200), ("casadi-ipqp", 1000)]
 LIMITED = {"robot": {"name": "panda", "velocity_limit": "urdf", "acceleration_limit": [4.0] * 7},
            "path": {"random": {"seed": 0}}}
 

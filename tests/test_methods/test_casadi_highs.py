@@ -1,4 +1,4 @@
-"""casadi-highs: the same transcription as casadi, as a linear program solved by HiGHS."""
+"""casadi-highs and casadi-ipqp: the same transcription as casadi, as a linear program (HiGHS, ipqp)."""
 
 import numpy as np
 import pytest
@@ -16,12 +16,13 @@ PROBLEMS = {
 }
 
 
+@pytest.mark.parametrize("method", ["casadi-highs", "casadi-ipqp"])
 @pytest.mark.parametrize("scheme", ["hermite", "quadratic"])
 @pytest.mark.parametrize("name", sorted(PROBLEMS))
-def test_same_optimum_as_ipopt_on_the_same_transcription(name, scheme):
+def test_same_optimum_as_ipopt_on_the_same_transcription(name, scheme, method):
     problem = problem_from_mapping(PROBLEMS[name])
     options = MethodOptions(grid=100, extra={"discretization": scheme})
-    lp = get_method("casadi-highs").solve(problem, options)
+    lp = get_method(method).solve(problem, options)
     nlp = get_method("casadi").solve(problem, options)
     assert lp.status is Status.OK and nlp.status is Status.OK, (lp.message, nlp.message)
     assert lp.details["discretization"] == scheme
@@ -33,10 +34,11 @@ def test_same_optimum_as_ipopt_on_the_same_transcription(name, scheme):
         assert verify(problem, lp).success
 
 
-def test_viscous_friction_is_unsupported():
+@pytest.mark.parametrize("method", ["casadi-highs", "casadi-ipqp"])
+def test_viscous_friction_is_unsupported(method):
     robot = with_drives("pendulum", load_model("pendulum"), viscous_friction=[1.0])
     problem = PathProblem("v", robot, SplinePath(np.array([[-1.0], [0.8]])))
-    solution = get_method("casadi-highs").solve(problem, MethodOptions(grid=50))
+    solution = get_method(method).solve(problem, MethodOptions(grid=50))
     assert solution.status is Status.UNSUPPORTED and "casadi (Ipopt)" in solution.message
 
 
@@ -45,3 +47,6 @@ def test_dynamic_infeasibility_is_a_status():
     problem = PathProblem("fast", robot, SplinePath(np.array([[-0.5], [0.5]])), start_path_speed=5.0)
     solution = get_method("casadi-highs").solve(problem, MethodOptions(grid=50))
     assert solution.status is Status.INFEASIBLE and solution.profile is None
+    # ipqp has no infeasibility certificate: it runs out of iterations, and HiGHS decides.
+    solution = get_method("casadi-ipqp").solve(problem, MethodOptions(grid=50))
+    assert solution.status is Status.INFEASIBLE and solution.profile is None and solution.details["fallback"]
