@@ -1,0 +1,162 @@
+"""The ``casadi`` transcription solved as a linear program through CasADi's conic solvers.
+
+``casadi-highs`` (HiGHS, dual simplex) here; ``casadi-ipqp`` (CasADi's own interior-point QP
+solver) in :mod:`toppbench.methods.casadi_ipqp`, through the same :class:`LpMethod`.
+
+Without viscous friction every row of the second-order schemes is linear in the unknowns
+(b, s̈ at the gridpoints) and the objective max ∫ b ds is linear
+(:mod:`toppbench.methods.casadi_transcription`): a linear program, the same problem
+``casadi`` hands to Ipopt. Here it goes to HiGHS (``casadi.conic(..., "highs")``, its dual
+simplex) instead: a vertex solution with exact activity, no barrier iterations. The
+constraint matrix and offsets are CasADi functions of the parameters, built once per shape
+(rows, N, scheme) and cached like ``casadi``'s NLP.
+
+With viscous friction (p √b, not linear) the method answers ``unsupported``; ``casadi``
+(Ipopt) models it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from toppbench.methods import casadi_transcription as transcription
+from toppbench.methods.base import MethodOptions, register
+from toppbench.methods.feasibility import check_feasibility, infeasible_solution
+from toppbench.methods.solution import Solution, Status
+from toppbench.robots.problem import PathProblem
+
+HIGHS_STATUS = {
+    "Optimal": Status.OK,
+    "Infeasible": Status.INFEASIBLE,
+    "Primal infeasible or unbounded": Status.INFEASIBLE,
+    "Time limit reached": Status.TIMEOUT,
+}
+IPQP_STATUS = {"success": Status.OK, "Maximum number of iterations reached": Status.FAILED}
+
+
+@dataclass
+class _Lp:
+    matrices: Any
+    """casadi.Function p -> (A, g at x = 0)."""
+    cost: Any
+    """casadi.Function p -> the objective's (constant) gradient."""
+    solver: Any
+    build_s: float
+
+
+_CACHE: dict[tuple, _Lp] = {}
+
+
+def _conic_options(solver: str, verbose: bool) -> dict[str, Any]:
+    common = {"print_time": False, "error_on_fail": False}
+    if solver == "highs":
+        return {**common, "highs": {"output_flag": bool(verbose)}}
+    return {**common, "print_iter": bool(verbose), "print_header": bool(verbose), "print_info": bool(verbose),
+            "constr_viol_tol": 1e-9, "dual_inf_tol": 1e-9, "max_iter": 200}
+
+
+def lp_for(scheme: str, rows: int, grid: int, verbose: bool, solver: str = "highs") -> tuple[_Lp, bool]:
+    """The cached LP for this shape and conic solver, building it on first use: (lp, built_now)."""
+    key = (scheme, rows, grid, verbose, solver)
+    if key in _CACHE:
+        return _CACHE[key], False
+    import casadi as ca
+
+    start = time.process_time()
+    nlp = transcription.build(scheme, rows, grid, False)
+    x, p, g = nlp["x"], nlp["p"], nlp["g"]
+    jacobian = ca.jacobian(g, x)
+    zero = ca.DM.zeros(x.numel())
+    matrices = ca.Function("lp_rows", [p], [jacobian, ca.substitute(g, x, zero)])
+    cost = ca.Function("lp_cost", [p], [ca.gradient(nlp["f"], x)])
+    structure = {"a": jacobian.sparsity(), "h": ca.Sparsity(x.numel(), x.numel())}
+    conic = ca.conic("topp_lp", solver, structure, _conic_options(solver, verbose))
+    _CACHE[key] = _Lp(matrices, cost, conic, time.process_time() - start)
+    return _CACHE[key], True
+
+
+class LpMethod:
+    """``casadi``'s second-order transcription as a linear program, solved by a CasADi conic solver.
+
+    Options: ``grid`` (N, default 100); ``extra["discretization"]`` (``"hermite"`` default,
+    or ``"quadratic"``).
+    """
+
+    name = "casadi-lp"
+    uses_grid = True
+    solver = "highs"
+    label = "HiGHS"
+    statuses = HIGHS_STATUS
+    cost_scale = None
+    """If set, the objective is scaled so that its largest coefficient is this (see casadi-ipqp)."""
+    fallback = None
+    """If set, a conic solver that takes over (same LP, its CPU added to the solve) when this one fails."""
+
+    def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
+        scheme = options.get("discretization", "hermite")
+        if scheme not in transcription.SCHEMES:
+            raise ValueError(f"discretization: unknown scheme {scheme!r} (valid: {', '.join(transcription.SCHEMES)})")
+        if problem.robot.has_viscous_friction:
+            return Solution(Status.UNSUPPORTED, "viscous friction p(s)·ṡ makes the rows nonlinear: not a linear "
+                            "program; use casadi (Ipopt)")
+        grid = 100 if options.grid is None else int(options.grid)
+        start = time.process_time()
+        feasibility = check_feasibility(problem)
+        if not feasibility.feasible:
+            return infeasible_solution(feasibility, time.process_time() - start)
+        transcribed = transcription.transcribe(problem, grid, scheme)
+        _, rows, _, _ = transcribed.shape
+        lp, built = lp_for(scheme, rows, grid, options.verbose, self.solver)
+        backup = None if self.fallback is None else lp_for(scheme, rows, grid, options.verbose, self.fallback)[0]
+        matrix, offset = lp.matrices(transcribed.p)
+        offset = np.asarray(offset, dtype=float).ravel()
+        cost = np.asarray(lp.cost(transcribed.p), dtype=float).ravel()
+        scaled = cost if self.cost_scale is None else cost * (self.cost_scale / np.max(np.abs(cost)))
+        bounds = {"a": matrix, "lba": transcribed.lbg - offset, "uba": transcribed.ubg - offset,
+                  "lbx": transcribed.lbx, "ubx": transcribed.ubx}
+        setup_s = time.process_time() - start
+        start = time.process_time()
+        result = lp.solver(g=scaled, **bounds)
+        stats = lp.solver.stats()
+        return_status = str(stats.get("return_status", "unknown"))
+        status = self.statuses.get(return_status, Status.FAILED) if stats.get("success", False) else Status.FAILED
+        details = {
+            "discretization": scheme,
+            "return_status": return_status,
+            "rows": int(transcribed.lbg.size),
+            "lp_built": built,
+            "lp_build_s": lp.build_s if built else 0.0,
+            "fallback": False,
+        }
+        label = self.label
+        if status is not Status.OK and backup is not None:
+            # Same LP, the robust solver: the answer stays this transcription's optimum.
+            result = backup.solver(g=cost, **bounds)
+            stats = backup.solver.stats()
+            return_status = str(stats.get("return_status", "unknown"))
+            status = HIGHS_STATUS.get(return_status, Status.FAILED) if stats.get("success", False) else Status.FAILED
+            details.update(fallback=True, fallback_status=return_status)
+            label = f"{self.label} failed ({details['return_status']}), then HiGHS"
+        if return_status in ("Infeasible", "Primal infeasible or unbounded"):
+            status = Status.INFEASIBLE
+        solve_s = time.process_time() - start
+        message = "" if status is Status.OK else f"{label}: {return_status}"
+        profile = None
+        x = np.asarray(result["x"], dtype=float).ravel()
+        if status is Status.OK and np.all(np.isfinite(x)):
+            try:
+                profile = transcribed.profile(x)
+            except ValueError as error:
+                status, message = Status.FAILED, f"no profile: {error}"
+        return Solution(status, message, profile, setup_s, solve_s, details)
+
+
+@register("casadi-highs")
+class CasadiHighsMethod(LpMethod):
+    """``casadi``'s second-order transcription as a linear program, solved by HiGHS (dual simplex)."""
+
+    name = "casadi-highs"
