@@ -5,11 +5,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
+import threading
 import time
 import traceback
 from typing import Sequence
 
+from toppbench.folder import FolderError
 from toppbench.problem_file import ProblemError, load_problem
 from toppbench.trajectory import write_trajectory_csv
 from toppbench.verify import DEFAULT_TOLERANCES, Tolerances, verify
@@ -17,6 +20,15 @@ from toppbench.methods.base import MethodOptions, get_method, method_names
 from toppbench.methods.solution import Solution, Status
 
 EXIT_OK, EXIT_NOT_ACCEPTED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_SIGNAL = 128  # + the signal number, as a shell reports a process ended by a signal
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread as Python raises KeyboardInterrupt for SIGINT."""
+
+
+def _raise_terminated(signum, frame) -> None:
+    raise _Terminated()
 
 
 class InputError(Exception):
@@ -63,6 +75,16 @@ def _integer_at_least(minimum: int):
     return parse
 
 
+def _timeout(text: str) -> float:
+    from toppbench.suite import check_timeout
+
+    try:
+        return check_timeout(float(text), "seconds")
+    except (ValueError, ProblemError) as error:  # float() of text, or out of range
+        raise argparse.ArgumentTypeError(str(error) if isinstance(error, ProblemError)
+                                         else f"expected a number, got {text!r}") from None
+
+
 _grid = _integer_at_least(2)
 _positive_int = _integer_at_least(1)
 
@@ -88,12 +110,18 @@ def command_solve(args: argparse.Namespace) -> int:
         "message": solution.message,
         "verifier": verdict.reason,
     }
+    unwritable = None
     if args.out and solution.profile is not None:
         try:
             record["trajectory_rows"] = write_trajectory_csv(problem, solution.profile, args.out, dt=args.dt)
         except ValueError as error:
             record["verifier"] = f"{record['verifier']}; trajectory not written: {error}".lstrip("; ")
+        except OSError as error:  # a folder, a missing folder, no permission: the record is still printed
+            unwritable = f"--out: cannot write {args.out}: {error.strerror or error}"
+            record["trajectory_error"] = unwritable
     print(json.dumps(record))
+    if unwritable:
+        raise InputError(unwritable)
     return EXIT_OK if verdict.success else EXIT_NOT_ACCEPTED
 
 
@@ -148,6 +176,8 @@ def command_run(args: argparse.Namespace) -> int:
             importlib.import_module(module)
         except ImportError as error:
             raise InputError(f"--plugin: cannot import {module!r}: {error}") from None
+        except Exception as error:  # the plugin's own code failed while importing
+            raise InputError(f"--plugin: importing {module!r} raised {type(error).__name__}: {error}") from None
     suite = _suite(args)
     if args.only_method is not None and args.only_method not in {m.name for m in suite.methods}:
         raise InputError(f"--only-method: {args.only_method!r} is not in suite {suite.name} "
@@ -172,20 +202,25 @@ def command_run(args: argparse.Namespace) -> int:
 
 
 def command_reference(args: argparse.Namespace) -> int:
-    from toppbench.reference import ReferenceTable, reference_tasks
+    from toppbench.folder import locked_folder
+    from toppbench.reference import ReferenceTable, failure_row, reference_tasks
     from toppbench.runner import results_dir, run_tasks
 
     suite = _suite(args)
-    directory = results_dir(suite, args.results)
-    file = directory / "reference.csv"
-    if args.rerun and file.exists():
-        file.unlink()
-    table = ReferenceTable(file)
-    missing = [p for p in suite.problems if not table.has(p.name)]
-    start = time.monotonic()
-    run_tasks(reference_tasks(missing), lambda task, row: (table.append(row), print(
-        f"{row['problem']}: {row.get('reference_duration')} confirmed={row.get('confirmed')} {row.get('source', '')}",
-        flush=True)), jobs=args.jobs, timeout=args.timeout)
+    with locked_folder(results_dir(suite, args.results)) as directory:
+        file = directory / "reference.csv"
+        if args.rerun and file.exists():
+            file.unlink()
+        table = ReferenceTable(file)
+        missing = [p for p in suite.problems if not table.has(p.name)]
+        start = time.monotonic()
+
+        def store(task: dict, row: dict) -> None:
+            table.append(row)
+            print(f"{row['problem']}: {row.get('reference_duration')} confirmed={row.get('confirmed')} "
+                  f"{row.get('source') or row.get('note', '')}", flush=True)
+
+        run_tasks(reference_tasks(missing), store, jobs=args.jobs, timeout=args.timeout, on_failure=failure_row)
     print(f"references: {file} ({len(missing)} computed, {time.monotonic() - start:.1f} s wall)")
     return EXIT_OK
 
@@ -264,7 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
         command.add_argument("--suite", default="default", help="suite name (bench/suites/) or .toml file (default: default)")
         command.add_argument("--results", default="results", help="results root directory (default: results)")
         command.add_argument("--jobs", type=_positive_int, default=2, help="worker processes (default 2)")
-        command.add_argument("--timeout", type=_positive_float, default=timeout_default, help="seconds per case")
+        command.add_argument("--timeout", type=_timeout, default=timeout_default, help="seconds per case")
 
     run = commands.add_parser("run", help="solve every case of a suite with every method and verify")
     suite_options(run, None)
@@ -318,11 +353,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
     except SystemExit as exit_request:  # argparse: --help, or a bad argument (one line, code 2)
         return int(exit_request.code or 0)
+    from toppbench.runner import WorkerStartupError
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if main_thread else None
     try:
         return args.handler(args)
-    except (ProblemError, InputError) as error:
+    except (ProblemError, InputError, FolderError, WorkerStartupError) as error:
         print(f"toppbench: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except (KeyboardInterrupt, _Terminated) as stop:
+        number = signal.SIGINT if isinstance(stop, KeyboardInterrupt) else signal.SIGTERM
+        print(f"toppbench: stopped by {number.name}; rows already written are kept (run the same command again "
+              "to resume)", file=sys.stderr)
+        return EXIT_SIGNAL + number
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -43,16 +43,19 @@ def run_case_with_timeout(task: dict, timeout: float, plugins: Sequence[str]) ->
     child is a plain ``os.fork`` that sends its pickled row through a pipe.
     """
     from toppbench.case import failure_row
-    from toppbench.runner import handle_task, prepare_worker
+    from toppbench.runner import die_with_parent, handle_task, prepare_worker
 
     prepare_worker(plugins)  # heavy imports once per Dask worker, inherited by every child
     if task.get("kind") != "case":
         return handle_task(task, plugins)  # references: long, trusted code; no per-case timeout
     read_end, write_end = os.pipe()
+    parent = os.getpid()
     pid = os.fork()
     if pid == 0:  # the child: solve, send, leave without running the parent's clean-up
         os.close(read_end)
         try:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is for the driver
+            die_with_parent(parent)  # no orphan solving on when the Dask worker is gone
             data = pickle.dumps(handle_task(task, plugins))
             with os.fdopen(write_end, "wb") as stream:
                 stream.write(data)

@@ -16,6 +16,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from toppbench.case import problem_of  # noqa: E402
+from toppbench.folder import locked_folder  # noqa: E402
+from toppbench.names import file_stem  # noqa: E402
 from toppbench.reference import ReferenceTable  # noqa: E402
 from toppbench.report import _label, with_references  # noqa: E402
 from toppbench.results import load_rows  # noqa: E402
@@ -197,7 +199,18 @@ def convergence(problem, reference: float | None, file: FilePath) -> None:
 
 
 def write_plots(suite: Suite, results: FilePath | str | None = None) -> list[FilePath]:
-    directory = results_dir(suite, results)
+    """Draw the figures into ``<results>/<suite>/plots/`` (holding the folder's lock); their paths.
+
+    Raises
+    ------
+    FolderError
+        The folder cannot be written or is held by a run.
+    """
+    with locked_folder(results_dir(suite, results)) as directory:
+        return _write_plots(suite, directory)
+
+
+def _write_plots(suite: Suite, directory: FilePath) -> list[FilePath]:
     plots = directory / "plots"
     plots.mkdir(parents=True, exist_ok=True)
     references = ReferenceTable(directory / "reference.csv")
@@ -213,12 +226,12 @@ def write_plots(suite: Suite, results: FilePath | str | None = None) -> list[Fil
         return problem_of({"problem": p.name, "spec": p.spec, "base_dir": p.base_dir})
 
     for name in representative:
-        files.append(plots / f"phase_plane_{name}.png")
+        files.append(plots / f"phase_plane_{file_stem(name)}.png")
         phase_plane(problem(name), files[-1])
-    files.append(plots / f"transients_{representative[0]}.png")
+    files.append(plots / f"transients_{file_stem(representative[0])}.png")
     transients(problem(representative[0]), files[-1])
     convergence_problem = next((n for n in ("planar_2r-s0-rigid", "pendulum_swing") if n in by_name), representative[0])
-    files.append(plots / f"convergence_{convergence_problem}.png")
+    files.append(plots / f"convergence_{file_stem(convergence_problem)}.png")
     convergence(problem(convergence_problem), references.duration(convergence_problem), files[-1])
     if not rows.empty:
         rows = with_references(rows, references)

@@ -27,6 +27,8 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from toppbench.methods.solution import Status
+
 AGREEMENT = 1e-5
 COLUMNS = ("problem", "reference_duration", "confirmed", "source", "spread", "closed_form", "switching",
            "switching_robust", "toppra_extrapolated", "casadi_extrapolated", "note")
@@ -143,6 +145,12 @@ def reference_tasks(problems: Iterable) -> list[dict]:
     return [{"kind": "reference", "problem": p.name, "spec": dict(p.spec), "base_dir": p.base_dir} for p in problems]
 
 
+def failure_row(task: Mapping[str, Any], status: Status, message: str) -> dict[str, Any]:
+    """The row of a reference task that gave no answer (its worker timed out or died): an
+    unconfirmed reference for that problem, with the reason, so the run goes on."""
+    return {"problem": task["problem"], "confirmed": False, "note": f"{status.value}: {message}"}
+
+
 def reference_row(task: Mapping[str, Any]) -> dict[str, Any]:
     """Computed in a worker: the reference row of one problem."""
     from toppbench.case import problem_of
@@ -152,18 +160,27 @@ def reference_row(task: Mapping[str, Any]) -> dict[str, Any]:
 
 
 class ReferenceTable:
-    """``reference.csv``: one row per problem, appended and flushed as computed."""
+    """``reference.csv``: one row per problem, appended and flushed as computed.
+
+    Raises
+    ------
+    FolderError
+        The file is not a reference table of the current schema (it is left as it is).
+    """
 
     def __init__(self, file: FilePath) -> None:
+        from toppbench.results import check_table, repair
+
         self.file = FilePath(file)
         self.rows: dict[str, dict] = {}
+        check_table(self.file, COLUMNS)
+        repair(self.file)
         if self.file.exists() and self.file.stat().st_size:
-            from toppbench.results import repair
-
-            repair(self.file)
-            frame = pd.read_csv(self.file, keep_default_na=False, na_values={"reference_duration": [""]})
+            # Names and labels as text: a problem "01" must stay "01" to be found again.
+            frame = pd.read_csv(self.file, keep_default_na=False, na_values={"reference_duration": [""]},
+                                dtype={"problem": str, "confirmed": str, "source": str, "note": str})
             for _, row in frame.iterrows():
-                self.rows[str(row["problem"])] = dict(row)
+                self.rows[row["problem"]] = dict(row)
 
     def has(self, problem: str) -> bool:
         return problem in self.rows

@@ -10,6 +10,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
+from toppbench.folder import FolderError, locked_folder
 from toppbench.reference import ReferenceTable
 from toppbench.results import load_rows
 from toppbench.runner import results_dir
@@ -113,7 +114,22 @@ def per_problem(rows: pd.DataFrame) -> pd.DataFrame:
 
 
 def write_report(suite: Suite, results: FilePath | str | None = None) -> FilePath:
+    """Write ``<results>/<suite>/README.md`` (holding the folder's lock) and return its path.
+
+    Raises
+    ------
+    FolderError
+        There are no results for the suite yet, or the folder is held by a run.
+    """
     directory = results_dir(suite, results)
+    if not (directory / "results.csv").is_file():
+        raise FolderError(f"no results for suite {suite.name} in {directory}: run "
+                          f"'toppbench run --suite {suite.name}' first (with the same --results)")
+    with locked_folder(directory):
+        return _write_report(suite, directory)
+
+
+def _write_report(suite: Suite, directory: FilePath) -> FilePath:
     rows = load_rows(directory / "results.csv")
     references = ReferenceTable(directory / "reference.csv")
     rows = with_references(rows, references) if not rows.empty else rows

@@ -2,6 +2,8 @@
 
 The file is written one flushed (and fsync'ed) line per finished case, so a run that is killed
 loses at most the case in flight; :func:`load_rows` repairs a torn last line before reading.
+Names are read back as strings (a problem ``"01"`` stays ``"01"``, not 1), so keys match on
+resume. A file that is not a results file of this schema is refused, never overwritten.
 """
 
 from __future__ import annotations
@@ -10,10 +12,13 @@ import csv
 import io
 import math
 import os
+import tempfile
 from pathlib import Path as FilePath
 from typing import Any, Iterable, Mapping
 
 import pandas as pd
+
+from toppbench.folder import FolderError
 
 COLUMNS = (
     "problem",
@@ -41,6 +46,9 @@ COLUMNS = (
     "max_acceleration_violation",
 )
 KEY = ("problem", "method", "grid", "repeat")
+# Read as text: names and labels must come back exactly as written.
+TEXT_COLUMNS = ("problem", "robot", "path", "variant", "method", "grid", "status", "verified", "message",
+                "verifier_message")
 
 
 def _cell(value: Any) -> str:
@@ -51,6 +59,32 @@ def _cell(value: Any) -> str:
     if isinstance(value, float):
         return "" if not math.isfinite(value) else repr(value)
     return str(value).replace("\n", " ")
+
+
+def check_table(file: FilePath, columns: tuple[str, ...]) -> None:
+    """Raise :class:`FolderError` unless ``file`` is a CSV with exactly ``columns``.
+
+    The header must be the current one, and every complete line must have one field per column
+    (a torn last line, without its newline, is left to :func:`repair`).
+    """
+    file = FilePath(file)
+    if not file.exists() or file.stat().st_size == 0:
+        return
+    advice = f"move it away (e.g. mv {file} {file}.old) and run again"
+    try:
+        text = file.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise FolderError(f"{file}: not a toppbench CSV file (not UTF-8 text at byte {error.start}); {advice}") from None
+    complete = text[: text.rfind("\n") + 1] if "\n" in text else text
+    reader = csv.reader(io.StringIO(complete))
+    header = tuple(next(reader, ()))
+    if header != columns:
+        raise FolderError(f"{file}: its header is not the current schema ({len(header)} columns, expected "
+                          f"{len(columns)}: {', '.join(columns)}); {advice}")
+    for fields in reader:
+        if len(fields) != len(columns):
+            raise FolderError(f"{file}: line {reader.line_num} has {len(fields)} fields, expected {len(columns)}; "
+                              f"{advice}")
 
 
 def repair(file: FilePath) -> int:
@@ -67,17 +101,26 @@ def repair(file: FilePath) -> int:
 
 
 def load_rows(file: FilePath) -> pd.DataFrame:
-    """All complete rows of a results CSV (empty frame with the schema if there is none)."""
+    """All complete rows of a results CSV (empty frame with the schema if there is none).
+
+    Raises
+    ------
+    FolderError
+        The file is not a results file of the current schema (it is left as it is).
+    """
     file = FilePath(file)
+    check_table(file, COLUMNS)
     repair(file)
     if not file.exists() or file.stat().st_size == 0:
         return pd.DataFrame(columns=list(COLUMNS))
-    frame = pd.read_csv(file, dtype={"grid": str, "message": str, "verifier_message": str}, keep_default_na=False,
-                        na_values={c: [""] for c in COLUMNS if c not in ("grid", "message", "verifier_message", "path")})
-    frame["grid"] = frame["grid"].fillna("").astype(str)
-    for column in ("message", "verifier_message", "path"):
-        frame[column] = frame[column].fillna("").astype(str)
-    frame["verified"] = frame["verified"].astype(str) == "True"
+    try:
+        frame = pd.read_csv(file, dtype={c: str for c in TEXT_COLUMNS}, keep_default_na=False,
+                            na_values={c: [""] for c in COLUMNS if c not in TEXT_COLUMNS})
+        frame["repeat"] = frame["repeat"].astype(int)
+    except (ValueError, TypeError) as error:  # a number column holding text
+        raise FolderError(f"{file}: not a readable results file ({error}); move it away "
+                          f"(e.g. mv {file} {file}.old) and run again") from None
+    frame["verified"] = frame["verified"] == "True"
     return frame
 
 
@@ -95,6 +138,7 @@ class ResultsFile:
     def __init__(self, file: FilePath) -> None:
         self.file = FilePath(file)
         self.file.parent.mkdir(parents=True, exist_ok=True)
+        check_table(self.file, COLUMNS)
         repair(self.file)
         if not self.file.exists() or self.file.stat().st_size == 0:
             with self.file.open("w", newline="") as handle:
@@ -113,23 +157,37 @@ class ResultsFile:
         keep = [row_key(row) not in keys for _, row in frame.iterrows()]
         removed = len(frame) - sum(keep)
         if removed:
-            temporary = self.file.with_suffix(".tmp")
-            frame[keep].to_csv(temporary, index=False, columns=list(COLUMNS))
-            os.replace(temporary, self.file)
+            self._rewrite(frame[keep])
             self.keys -= keys
         return removed
 
     def reorder(self, order: Iterable[tuple[str, str, str, int]]) -> None:
-        """Rewrite the file with its rows in ``order`` (rows not listed keep their place at the end)."""
+        """Rewrite the file with its rows in ``order`` (rows not listed keep their place at the end).
+
+        Reads the rows on disk, so call it while holding the folder's lock
+        (:func:`toppbench.folder.locked_folder`): no other writer can append in between.
+        """
         frame = load_rows(self.file)
         if frame.empty:
             return
         rank = {key: i for i, key in enumerate(order)}
         keys = [row_key(row) for _, row in frame.iterrows()]
         frame = frame.assign(_rank=[rank.get(k, len(rank) + i) for i, k in enumerate(keys)]).sort_values("_rank", kind="stable")
-        temporary = self.file.with_suffix(".tmp")
-        frame.drop(columns="_rank").to_csv(temporary, index=False, columns=list(COLUMNS))
-        os.replace(temporary, self.file)
+        self._rewrite(frame.drop(columns="_rank"))
+
+    def _rewrite(self, frame: pd.DataFrame) -> None:
+        """Replace the file by ``frame`` at once: a temporary file in the same folder, synced, then
+        renamed over it, so a kill at any moment leaves either the old or the new file."""
+        descriptor, temporary = tempfile.mkstemp(dir=self.file.parent, prefix=f".{self.file.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(descriptor, "w", newline="") as handle:
+                frame.to_csv(handle, index=False, columns=list(COLUMNS))
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(temporary, self.file)
+        except BaseException:
+            FilePath(temporary).unlink(missing_ok=True)
+            raise
 
     def append(self, row: Mapping[str, Any]) -> None:
         buffer = io.StringIO()

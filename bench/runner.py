@@ -2,21 +2,29 @@
 
 * Workers are spawned once (Pinocchio, CasADi and toppra are imported once per worker), with
   BLAS/OpenMP threads pinned to 1, and take one case at a time over a pipe.
-* Each case has a timeout. A case that overstays it, or whose worker dies (segfault,
-  ``os._exit``, OOM kill), becomes one ``timeout``/``error`` row; the worker is replaced and
-  the run goes on.
+* Each case has a timeout, counted from the moment its worker has received it: a worker gets a
+  case only once it has said it is ready (its imports done), and acknowledges each case it
+  takes, so a replacement worker's start-up is never charged to a case.
+* A case that overstays its timeout, or whose worker dies (segfault, ``os._exit``, OOM kill),
+  becomes one ``timeout``/``error`` row; the worker is replaced and the run goes on.
+* Workers die with their driver, however it ends (SIGKILL included), and ignore Ctrl-C: the
+  driver stops them and keeps every row already written.
 * Every finished row is appended and flushed at once; a run started again skips the cases
-  already in the results file (``--rerun`` solves them again and replaces their rows).
+  already in the results file (``--rerun`` solves them again and replaces their rows). A run
+  holds its results folder's lock (:mod:`toppbench.folder`) from start to end.
 """
 
 from __future__ import annotations
 
+import ctypes
 import importlib
 import json
 import multiprocessing
 import os
 import platform
+import signal
 import sys
+import threading
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -25,6 +33,7 @@ from pathlib import Path as FilePath
 from typing import Any, Callable, Sequence
 
 from toppbench.case import failure_row, solve_case, task_of
+from toppbench.folder import locked_folder
 from toppbench.results import ResultsFile
 from toppbench.suite import Suite
 from toppbench.methods.solution import Status
@@ -32,6 +41,17 @@ from toppbench.methods.solution import Status
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS",
                     "VECLIB_MAXIMUM_THREADS")
 RESULTS_ROOT = FilePath("results")
+# Seconds a new worker may take to import Pinocchio, CasADi, toppra and the plugins (a few
+# seconds on an idle machine; far more on a loaded one), and to acknowledge a case.
+STARTUP_LIMIT = 600.0
+PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+
+# What a local worker sends back: (READY,) once prepared, (STARTED,) on taking a task, (ROW, row).
+READY, STARTED, ROW = "ready", "started", "row"
+
+
+class WorkerStartupError(RuntimeError):
+    """A worker process died or hung before it could take a case (a broken plugin or install)."""
 
 
 _PREPARED: set[tuple[str, ...]] = set()
@@ -64,9 +84,34 @@ def handle_task(task: dict, plugins: Sequence[str] = ()) -> dict:
     return handler(task)
 
 
-def _worker_main(connection, plugins: Sequence[str]) -> None:
-    """A local worker: prepare once, then solve tasks until told to stop."""
+def die_with_parent(parent: int) -> None:
+    """End this process as soon as ``parent`` (the process that started it) ends.
+
+    On Linux the kernel's parent-death signal does it even when the parent is SIGKILLed;
+    elsewhere a daemon thread polls the parent's pid once a second.
+    """
+    try:
+        armed = ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+    except (OSError, AttributeError):  # not Linux
+        armed = False
+    if os.getppid() != parent:  # the parent ended before the signal was armed
+        os._exit(1)
+    if not armed:
+        def watch() -> None:
+            while os.getppid() == parent:
+                time.sleep(1.0)
+            os._exit(1)
+
+        threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
+def _worker_main(connection, plugins: Sequence[str], parent: int) -> None:
+    """A local worker: prepare once, say so, then acknowledge and solve tasks until told to stop."""
+    # Ctrl-C reaches the whole process group; the driver decides, and stops its workers itself.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent(parent)
     prepare_worker(plugins)
+    connection.send((READY,))
     while True:
         try:
             task = connection.recv()
@@ -74,7 +119,8 @@ def _worker_main(connection, plugins: Sequence[str]) -> None:
             return
         if task is None:
             return
-        connection.send(handle_task(task, plugins))
+        connection.send((STARTED,))
+        connection.send((ROW, handle_task(task, plugins)))
 
 
 def _reference_task(task: dict) -> dict:
@@ -87,18 +133,43 @@ _TASK_KINDS: dict[str, Callable[[dict], dict]] = {"reference": _reference_task}
 
 
 class _Worker:
+    """A worker process and the case it holds; its clock starts when it acknowledges the case."""
+
     def __init__(self, context, plugins: Sequence[str]) -> None:
         self.connection, child = context.Pipe()
-        self.process = context.Process(target=_worker_main, args=(child, tuple(plugins)), daemon=True)
+        self.process = context.Process(target=_worker_main, args=(child, tuple(plugins), os.getpid()), daemon=True)
         self.process.start()
         child.close()
+        self.spawned = time.monotonic()
+        self.ready = False
         self.task: dict | None = None
-        self.started = 0.0
+        self.given = 0.0
+        self.started: float | None = None
 
     def give(self, task: dict) -> None:
         self.task = task
-        self.started = time.monotonic()
+        self.given = time.monotonic()
+        self.started = None
         self.connection.send(task)
+
+    def receive(self) -> dict | None:
+        """Read what the worker has sent; the row of its case once it is there.
+
+        Raises EOFError or OSError if the worker is gone.
+        """
+        while self.connection.poll():
+            message = self.connection.recv()
+            if message[0] == READY:
+                self.ready = True
+            elif message[0] == STARTED:
+                self.started = time.monotonic()
+            else:
+                return message[1]
+        return None
+
+    def death(self) -> str:
+        code = self.process.exitcode
+        return f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
 
     def stop(self, kill: bool = False) -> None:
         if kill:
@@ -180,28 +251,36 @@ def run_tasks(
     try:
         while pending or any(w.task is not None for w in workers):
             for worker in workers:
-                if worker.task is None and pending:
+                if worker.ready and worker.task is None and pending:
                     worker.give(pending.popleft())
-            busy = [w for w in workers if w.task is not None]
-            wait([w.connection for w in busy] + [w.process.sentinel for w in busy], timeout=0.2)
+            wait([w.connection for w in workers] + [w.process.sentinel for w in workers], timeout=0.2)
             for index, worker in enumerate(workers):
-                if worker.task is None:
-                    continue
                 task = worker.task
-                row = None
-                replace = False
                 try:
-                    if worker.connection.poll():
-                        row = worker.connection.recv()
-                except (EOFError, OSError):
+                    row = worker.receive()
+                except (EOFError, OSError):  # the worker is gone; its sentinel tells how
                     row = None
+                now = time.monotonic()
+                if row is None and not worker.ready:
+                    if not worker.process.is_alive():
+                        raise WorkerStartupError(f"a worker process died while importing the methods and plugins "
+                                                 f"({worker.death()}); try: python -c 'import toppbench.methods'")
+                    if now - worker.spawned > STARTUP_LIMIT:
+                        raise WorkerStartupError(f"a worker process did not start within {STARTUP_LIMIT:g} s")
+                    continue
+                if row is None and task is None:
+                    if not worker.process.is_alive():  # an idle worker was killed: start another
+                        workers[index] = _Worker(context, plugins)
+                    continue
+                replace = False
                 if row is None and not worker.process.is_alive():
-                    code = worker.process.exitcode
-                    why = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
-                    row = on_failure(task, Status.ERROR, f"worker died ({why}) while solving")
+                    row = on_failure(task, Status.ERROR, f"worker died ({worker.death()}) while solving")
                     replace = True
-                elif row is None and time.monotonic() - worker.started > timeout:
+                elif row is None and worker.started is not None and now - worker.started > timeout:
                     row = on_failure(task, Status.TIMEOUT, f"no answer within {timeout:g} s")
+                    replace = True
+                elif row is None and worker.started is None and now - worker.given > STARTUP_LIMIT:
+                    row = on_failure(task, Status.TIMEOUT, f"the worker did not take the case within {STARTUP_LIMIT:g} s")
                     replace = True
                 if row is None:
                     continue
@@ -212,7 +291,7 @@ def run_tasks(
                 on_result(task, row)
     finally:
         for worker in workers:
-            worker.stop(kill=worker.task is not None)
+            worker.stop(kill=worker.task is not None or not worker.ready)
 
 
 def machine_info() -> dict[str, Any]:
@@ -262,11 +341,38 @@ def run_suite(
     executor: str = "local",
     scheduler: str | None = None,
 ) -> FilePath:
-    """Run every case of ``suite`` not yet in ``<results>/<suite>/results.csv``; returns that file."""
-    from toppbench.reference import ReferenceTable, reference_tasks
+    """Run every case of ``suite`` not yet in ``<results>/<suite>/results.csv``; returns that file.
 
-    directory = results_dir(suite, results)
-    directory.mkdir(parents=True, exist_ok=True)
+    Holds the results folder's lock from start to end.
+
+    Raises
+    ------
+    FolderError
+        The folder is held by another command, cannot be written, or holds a file that is not
+        of the current schema.
+    """
+    with locked_folder(results_dir(suite, results)) as directory:
+        return _run_in_folder(directory, suite, jobs, rerun, only_method, only_problem, timeout, plugins, progress,
+                              compute_references, executor, scheduler)
+
+
+def _run_in_folder(
+    directory: FilePath,
+    suite: Suite,
+    jobs: int,
+    rerun: bool,
+    only_method: str | None,
+    only_problem: str | None,
+    timeout: float | None,
+    plugins: Sequence[str],
+    progress: bool,
+    compute_references: bool,
+    executor: str,
+    scheduler: str | None,
+) -> FilePath:
+    from toppbench.reference import ReferenceTable, failure_row as reference_failure, reference_tasks
+
+    store_file = ResultsFile(directory / "results.csv")  # first: a corrupt file stops the run before any work
     references = ReferenceTable(directory / "reference.csv")
     limit = suite.timeout if timeout is None else timeout
     if compute_references:
@@ -282,10 +388,7 @@ def run_suite(
                     bar.update(f"reference {row['problem']}: {row.get('reference_duration')}")
 
             run_tasks(tasks, store, jobs=jobs, timeout=max(limit, 600.0), plugins=plugins,
-                      on_failure=lambda task, status, message: {"problem": task["problem"], "confirmed": False,
-                                                                "note": f"{status.value}: {message}"},
-                      executor=executor, scheduler=scheduler)
-    store_file = ResultsFile(directory / "results.csv")
+                      on_failure=reference_failure, executor=executor, scheduler=scheduler)
     cases = suite.cases(only_method, only_problem)
     if rerun:
         store_file.drop(case.key for case in cases)

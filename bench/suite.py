@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any, Mapping
 
+from toppbench.names import check_name
 from toppbench.problem_file import ProblemError, problem_from_mapping, read_problem_file
 from toppbench.methods.base import get_method, method_names
 
@@ -44,6 +45,7 @@ SUITE_KEYS = ("generate", "methods", "name", "problems", "repeats", "timeout", "
 GENERATE_KEYS = ("paths", "range_fraction", "robots", "seed", "variants", "waypoints")
 METHOD_KEYS = ("grids", "name", "options")
 RIGID = "rigid"
+MAX_TIMEOUT = 86400.0  # seconds per case: a day
 
 
 @dataclass(frozen=True)
@@ -127,9 +129,31 @@ def _positive_int(value: Any, where: str, file: FilePath, minimum: int = 1) -> i
     return value
 
 
+def _list(spec: Mapping[str, Any], key: str, file: FilePath, what: str) -> list:
+    value = spec.get(key, [])
+    if not isinstance(value, list):
+        raise _fail(file, f"{key}: expected a list of {what} (e.g. [[{key}]] tables), got {value!r}")
+    return value
+
+
+def check_timeout(value: Any, field: str) -> float:
+    """Seconds per case: a finite number in (0, MAX_TIMEOUT] (suite files and --timeout alike)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= MAX_TIMEOUT:
+        raise ProblemError(f"{field}: expected seconds > 0 and <= {MAX_TIMEOUT:g}, got {value!r}")
+    return float(value)
+
+
+def _read(file: FilePath) -> tuple[dict[str, Any], FilePath]:
+    try:
+        return read_problem_file(file)
+    except UnicodeDecodeError as error:
+        raise ProblemError(f"{file}: not UTF-8 text (byte {error.start})") from None
+
+
 def _problem(spec: Mapping[str, Any], base_dir: FilePath, file: FilePath, where: str, default_name: str,
              path_label: str, variant: str) -> ProblemEntry:
     try:
+        name = check_name(spec.get("name", default_name), "name")  # a resume key and part of file names
         problem = problem_from_mapping(spec, base_dir, default_name=default_name)
     except ProblemError as error:
         raise _fail(file, f"{where}: {error}") from error
@@ -137,7 +161,6 @@ def _problem(spec: Mapping[str, Any], base_dir: FilePath, file: FilePath, where:
     has_drives = problem.robot.has_viscous_friction or problem.robot.has_coulomb_friction or bool(
         (problem.robot.armature != 0.0).any()
     )
-    name = spec.get("name", default_name)
     robot = robot_table.get("name") or FilePath(str(robot_table.get("urdf", "urdf"))).stem
     return ProblemEntry(name, dict(spec), str(base_dir), robot, path_label,
                         variant if variant else ("drives" if has_drives else RIGID))
@@ -157,18 +180,19 @@ def load_suite(name_or_file: str) -> Suite:
         if not file.is_file():
             known = ", ".join(sorted(p.stem for p in SUITES_DIR.glob("*.toml")))
             raise ProblemError(f"--suite: unknown suite {name_or_file!r} (built-in suites: {known}; or give a .toml file)")
-    spec, base_dir = read_problem_file(file)
+    spec, base_dir = _read(file)
     _keys(spec, SUITE_KEYS, "", file)
-    name = spec.get("name", file.stem)
+    try:
+        name = check_name(spec.get("name", file.stem), "name")  # the results folder's name
+        timeout = check_timeout(spec.get("timeout", 120.0), "timeout")
+    except ProblemError as error:
+        raise _fail(file, str(error)) from None
     repeats = _positive_int(spec.get("repeats", 1), "repeats", file)
-    timeout = spec.get("timeout", 120.0)
-    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or timeout <= 0:
-        raise _fail(file, f"timeout: expected seconds > 0, got {timeout!r}")
     variants = spec.get("variants", {})
-    if not isinstance(variants, Mapping):
-        raise _fail(file, "variants: expected a table of named robot-field tables")
+    if not isinstance(variants, Mapping) or not all(isinstance(v, Mapping) for v in variants.values()):
+        raise _fail(file, "variants: expected a table of named robot-field tables (e.g. [variants.drives])")
     problems: list[ProblemEntry] = []
-    for index, entry in enumerate(spec.get("problems", [])):
+    for index, entry in enumerate(_list(spec, "problems", file, "problem tables")):
         where = f"problems[{index}]"
         if not isinstance(entry, Mapping):
             raise _fail(file, f"{where}: expected a table")
@@ -176,11 +200,11 @@ def load_suite(name_or_file: str) -> Suite:
             if set(entry) - {"file"}:
                 raise _fail(file, f"{where}: a problem given by 'file' takes no other keys")
             problem_file = (base_dir / str(entry["file"])).resolve()
-            inner, inner_dir = read_problem_file(problem_file)
+            inner, inner_dir = _read(problem_file)
             problems.append(_problem(inner, inner_dir, file, where, problem_file.stem, "file", ""))
         else:
             problems.append(_problem(entry, base_dir, file, where, f"problem{index}", "inline", ""))
-    for index, entry in enumerate(spec.get("generate", [])):
+    for index, entry in enumerate(_list(spec, "generate", file, "generator tables")):
         where = f"generate[{index}]"
         if not isinstance(entry, Mapping):
             raise _fail(file, f"{where}: expected a table")
@@ -193,6 +217,8 @@ def load_suite(name_or_file: str) -> Suite:
         count = _positive_int(entry.get("waypoints", 5), f"{where}.waypoints", file, minimum=2)
         fraction = entry.get("range_fraction", 0.5)
         variant_names = entry.get("variants", [RIGID])
+        if not isinstance(variant_names, list) or not variant_names:
+            raise _fail(file, f"{where}.variants: expected a list of variant names")
         for variant in variant_names:
             if variant != RIGID and variant not in variants:
                 valid = ", ".join([RIGID, *sorted(variants)])
@@ -215,19 +241,24 @@ def load_suite(name_or_file: str) -> Suite:
             raise _fail(file, f"problems: the name {problem.name!r} is used twice")
         seen.add(problem.name)
     methods: list[MethodEntry] = []
-    for index, entry in enumerate(spec.get("methods", [])):
+    for index, entry in enumerate(_list(spec, "methods", file, "method tables")):
         where = f"methods[{index}]"
         if not isinstance(entry, Mapping) or "name" not in entry:
             raise _fail(file, f"{where}: expected a table with a 'name'")
         _keys(entry, METHOD_KEYS, f"{where}.", file)
         if entry["name"] not in method_names():
             raise _fail(file, f"{where}.name: unknown method {entry['name']!r} (valid methods: {', '.join(method_names())})")
+        if any(m.name == entry["name"] for m in methods):  # one key per case: merge the grids instead
+            raise _fail(file, f"{where}.name: method {entry['name']!r} is listed twice (give all its grids in one entry)")
         method = get_method(entry["name"])
         if method.uses_grid:
             grids = entry.get("grids", [100])
             if not isinstance(grids, list) or not grids:
                 raise _fail(file, f"{where}.grids: expected a list of integers >= 2")
             grids = tuple(_positive_int(g, f"{where}.grids", file, minimum=2) for g in grids)
+            twice = sorted({g for g in grids if grids.count(g) > 1})
+            if twice:
+                raise _fail(file, f"{where}.grids: {twice[0]} is listed twice")
         else:
             if "grids" in entry:
                 raise _fail(file, f"{where}.grids: {entry['name']} is an integration method and takes no grid")
@@ -240,4 +271,4 @@ def load_suite(name_or_file: str) -> Suite:
         raise _fail(file, "problems: the suite has no problem (give [[problems]] or [[generate]])")
     if not methods:
         raise _fail(file, "methods: the suite has no method (give [[methods]])")
-    return Suite(name, str(file), tuple(problems), tuple(methods), repeats, float(timeout))
+    return Suite(name, str(file), tuple(problems), tuple(methods), repeats, timeout)

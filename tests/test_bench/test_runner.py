@@ -98,7 +98,7 @@ def test_rerun_replaces_rows(tmp_path):
          "generate[0].variants: unknown variant 'heavy' (valid: rigid)"),
         ('[[problems]]\nname = "a"\n' + PENDULUM, "methods: the suite has no method"),
         ('timeout = -1\n[[problems]]\nname = "a"\n' + PENDULUM + '[[methods]]\nname = "toppra"\n',
-         "timeout: expected seconds > 0, got -1"),
+         "timeout: expected seconds > 0 and <= 86400, got -1"),
         ('jobs = 3\n', "jobs: unknown key (valid keys: generate, methods"),
     ],
 )
