@@ -1,10 +1,21 @@
-"""Test-only methods, registered when imported (the runner's workers import it as a plugin)."""
+"""Test-only methods, registered when imported (the runner's workers import it as a plugin).
+
+Environment switches (inherited by the workers):
+
+* ``TOPPBENCH_TEST_IMPORT_DELAY``: seconds this module sleeps when imported, like a worker
+  importing heavy libraries on a loaded machine;
+* ``TOPPBENCH_TEST_MARKS``: a folder where ``test-sleep`` leaves a file named by its pid when it
+  starts, so a test knows which processes are busy.
+"""
 
 import ctypes
 import os
 import time
+from pathlib import Path
 
 from toppbench.methods.base import MethodOptions, get_method, register
+
+time.sleep(float(os.environ.get("TOPPBENCH_TEST_IMPORT_DELAY", "0")))
 
 
 @register("test-sleep")
@@ -13,6 +24,9 @@ class SleepForever:
     uses_grid = False
 
     def solve(self, problem, options):
+        marks = os.environ.get("TOPPBENCH_TEST_MARKS")
+        if marks:
+            (Path(marks) / str(os.getpid())).touch()
         while True:
             time.sleep(1.0)
 
