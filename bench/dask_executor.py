@@ -17,6 +17,7 @@ import os
 import pickle
 import select
 import signal
+import threading
 import time
 from typing import Callable, Sequence
 
@@ -34,6 +35,16 @@ def _import_distributed():
         raise DaskMissing("--executor dask needs Dask: pip install 'toppbench[dask]' "
                           "(or pip install 'dask[distributed]')") from error
     return distributed
+
+
+def dask_setup(worker) -> None:
+    """Dask's preload hook, run in each LocalCluster worker as it starts: ignore Ctrl-C.
+
+    Ctrl-C reaches the whole process group; the driver stops the cluster itself, and a worker
+    interrupted on its own would print a traceback.
+    """
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def run_case_with_timeout(task: dict, timeout: float, plugins: Sequence[str]) -> dict:
@@ -114,7 +125,8 @@ def run_tasks_dask(
     cluster = None
     if scheduler is None:
         cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                           host="127.0.0.1", dashboard_address=None, silence_logs=40)
+                                           host="127.0.0.1", dashboard_address=None, silence_logs=40,
+                                           preload=[__name__])
         client = distributed.Client(cluster)
     else:
         client = distributed.Client(scheduler)

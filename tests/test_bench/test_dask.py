@@ -13,6 +13,7 @@ import toy_methods  # noqa: F401  (registers the test-only methods)
 from toppbench.results import load_rows
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
+from processes import children, kill_all, wait_gone
 from suite_files import write_suite as write_shared
 
 pytest.importorskip("distributed")
@@ -69,3 +70,48 @@ def test_killed_dask_driver_resumes_without_lost_or_duplicated_rows(tmp_path):
     after = load_rows(csv_file)
     keys = list(zip(after["problem"], after["method"], after["grid"]))
     assert len(keys) == len(set(keys)) == 10 and set(after["status"]) == {"ok"}
+
+
+def dask_command(suite_file, results):
+    return [sys.executable, "-m", "toppbench.cli", "run", "--suite", str(suite_file), "--results", str(results),
+            "--plugin", "toy_methods", "--jobs", "2", "--no-references", "--executor", "dask"]
+
+
+def descendants(pid):
+    out = []
+    for child in children(pid):
+        out += [child, *descendants(child)]
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+@pytest.mark.parametrize("how", ["SIGKILL to the driver", "Ctrl-C to the process group"])
+def test_a_busy_dask_case_ends_with_its_driver(tmp_path, how):
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    suite_file = write_suite(tmp_path, ['name = "test-sleep"'])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]),
+           "TOPPBENCH_TEST_MARKS": str(marks)}
+    driver = subprocess.Popen(dask_command(suite_file, tmp_path / "r"), env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True, start_new_session=True)
+    processes: list[int] = []
+    try:
+        deadline = time.monotonic() + 180
+        while not any(marks.iterdir()) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert any(marks.iterdir()), "the case did not start"
+        processes = descendants(driver.pid)
+        busy = [int(p.name) for p in marks.iterdir()]
+        assert set(busy) <= set(processes)
+        if how.startswith("SIGKILL"):
+            driver.kill()
+        else:
+            os.killpg(driver.pid, signal.SIGINT)
+        _, stderr = driver.communicate(timeout=120)
+        assert wait_gone(processes) == []
+    finally:
+        driver.kill()
+        kill_all(processes)
+    if how.startswith("Ctrl-C"):
+        assert driver.returncode == 130 and "Traceback" not in stderr, stderr
+        assert stderr.strip().splitlines()[-1].startswith("toppbench: stopped by SIGINT")

@@ -24,6 +24,7 @@ from toppbench.reference import ReferenceTable
 from toppbench.results import COLUMNS, load_rows
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
+from processes import children, kill_all, wait_for_rows, wait_gone
 from suite_files import PENDULUM, write_suite
 
 TESTS = Path(__file__).resolve().parents[1]
@@ -41,52 +42,6 @@ def one_error_line(capsys) -> str:
 def run_command(suite_file, results, *extra):
     return [sys.executable, "-m", "toppbench.cli", "run", "--suite", str(suite_file), "--results", str(results),
             "--plugin", "toy_methods", "--jobs", "2", "--no-references", *extra]
-
-
-def wait_for_rows(csv_file: Path, rows: int, process: subprocess.Popen, limit: float = 180.0) -> None:
-    deadline = time.monotonic() + limit
-    while time.monotonic() < deadline:
-        if csv_file.exists() and len(csv_file.read_text().splitlines()) >= rows + 1:
-            return
-        assert process.poll() is None, "the run ended before it wrote the rows"
-        time.sleep(0.05)
-    raise AssertionError(f"fewer than {rows} rows after {limit} s")
-
-
-def running(pid: int) -> bool:
-    """Alive and not a zombie (an orphan's zombie may wait for a reaper that never comes)."""
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except (FileNotFoundError, ProcessLookupError):
-        return False
-    return state != "Z"
-
-
-def children(pid: int) -> list[int]:
-    out = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            out.append(int(stat.parent.name))
-    return out
-
-
-def wait_gone(pids, limit: float = 60.0) -> list[int]:
-    deadline = time.monotonic() + limit
-    while time.monotonic() < deadline and any(running(p) for p in pids):
-        time.sleep(0.1)
-    return [p for p in pids if running(p)]
-
-
-def kill_all(pids) -> None:
-    for pid in pids:
-        try:
-            os.kill(pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
 
 
 # --- 3. two commands on one results folder ---------------------------------------------------
