@@ -246,7 +246,10 @@ def command_sweep(args: argparse.Namespace) -> int:
     robots = [name.strip() for name in args.robots.split(",") if name.strip()]
     if not robots:
         raise InputError("--robots: give catalog robot names separated by commas")
-    file = write_sweep(robots, args.paths, args.seed, args.drives, args.out)
+    try:
+        file = write_sweep(robots, args.paths, args.seed, args.drives, args.out)
+    except OSError as error:  # --out is a folder, or in a folder that cannot be created
+        raise InputError(f"--out: cannot write {args.out or 'results/sweeps/'}: {error.strerror or error}") from None
     print(f"suite: {file} (run it with: toppbench run --suite {file} --executor dask)")
     return EXIT_OK
 

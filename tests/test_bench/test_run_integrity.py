@@ -371,3 +371,8 @@ def test_a_plugin_that_raises_is_one_line(tmp_path, capsys):
                  "--plugin", "toy_broken_plugin"]) == 2
     line = one_error_line(capsys)
     assert "--plugin: importing 'toy_broken_plugin' raised RuntimeError: planted failure" in line
+
+
+def test_sweep_out_that_is_a_folder_is_one_line(tmp_path, capsys):
+    assert main(["sweep", "--robots", "planar_2r", "--paths", "1", "--out", str(tmp_path)]) == 2
+    assert one_error_line(capsys).startswith(f"toppbench: error: --out: cannot write {tmp_path}")
