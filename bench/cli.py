@@ -76,13 +76,13 @@ def _integer_at_least(minimum: int):
 
 
 def _timeout(text: str) -> float:
-    from toppbench.suite import check_timeout
+    """Seconds per case, by the rule suite files follow (:func:`toppbench.suite.check_timeout`)."""
+    from toppbench.suite import MAX_TIMEOUT, check_timeout
 
     try:
-        return check_timeout(float(text), "seconds")
-    except (ValueError, ProblemError) as error:  # float() of text, or out of range
-        raise argparse.ArgumentTypeError(str(error) if isinstance(error, ProblemError)
-                                         else f"expected a number, got {text!r}") from None
+        return check_timeout(float(text), "--timeout")
+    except (ValueError, ProblemError):  # not a number, or out of range
+        raise argparse.ArgumentTypeError(f"expected seconds > 0 and <= {MAX_TIMEOUT:g}, got {text!r}") from None
 
 
 _grid = _integer_at_least(2)
@@ -367,6 +367,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except (KeyboardInterrupt, _Terminated) as stop:
         number = signal.SIGINT if isinstance(stop, KeyboardInterrupt) else signal.SIGTERM
+        if sys.stderr.isatty():  # after a progress bar's unfinished line
+            print(file=sys.stderr)
         print(f"toppbench: stopped by {number.name}; rows already written are kept (run the same command again "
               "to resume)", file=sys.stderr)
         return EXIT_SIGNAL + number

@@ -8,7 +8,8 @@ Per-case timeouts hold on Dask too: inside the Dask worker each case runs in a f
 process (the worker has imported Pinocchio, CasADi and toppra once; the child inherits them),
 which is killed when it overstays the timeout, giving a ``timeout`` row; a child that dies gives
 an ``error`` row. A lost Dask worker's case is retried once (``retries=1``) and then recorded as
-``error``.
+``error``. The forked child dies with its Dask worker (and a LocalCluster's workers with the
+driver); LocalCluster workers ignore Ctrl-C, which the driver handles.
 """
 
 from __future__ import annotations
