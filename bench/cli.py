@@ -5,13 +5,16 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Sequence
 
 from toppbench.api import DEFAULT_GRID, declared_velocity_note, solve, velocity_limit_note
 from toppbench.plugins import import_plugin, is_file_spec
+from toppbench.folder import FolderError
 from toppbench.problem_file import ProblemError, load_problem
 from toppbench.trajectory import TooManyRows
 from toppbench.verify import DEFAULT_TOLERANCES, Tolerances
@@ -19,6 +22,15 @@ from toppbench.methods.base import MAX_GRID, get_method, method_names
 from toppbench.methods.solution import Solution
 
 EXIT_OK, EXIT_NOT_ACCEPTED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_SIGNAL = 128  # + the signal number, as a shell reports a process ended by a signal
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread as Python raises KeyboardInterrupt for SIGINT."""
+
+
+def _raise_terminated(signum, frame) -> None:
+    raise _Terminated()
 
 
 class InputError(Exception):
@@ -67,6 +79,16 @@ def _integer_at_least(minimum: int, maximum: int | None = None):
     return parse
 
 
+def _timeout(text: str) -> float:
+    """Seconds per case, by the rule suite files follow (:func:`toppbench.suite.check_timeout`)."""
+    from toppbench.suite import MAX_TIMEOUT, check_timeout
+
+    try:
+        return check_timeout(float(text), "--timeout")
+    except (ValueError, ProblemError):  # not a number, or out of range
+        raise argparse.ArgumentTypeError(f"expected seconds > 0 and <= {MAX_TIMEOUT:g}, got {text!r}") from None
+
+
 _grid = _integer_at_least(2, MAX_GRID)
 _positive_int = _integer_at_least(1)
 
@@ -80,12 +102,16 @@ def command_solve(args: argparse.Namespace) -> int:
     result = solve(problem, args.method, args.grid, tolerances=tolerances, verbose=args.verbose)
     record = result.record()
     trajectory = result.trajectory
+    unwritable = None
     if args.out and trajectory is not None:
         try:
             record["trajectory_rows"] = trajectory.to_csv(args.out, dt=args.dt)
         except TooManyRows as error:
             print(json.dumps(record))  # the result is kept; only the trajectory is refused
             raise InputError(f"--dt: {error}; trajectory not written") from None
+        except OSError as error:  # a folder, a missing folder, no permission: the record is still printed
+            unwritable = f"--out: cannot write {args.out}: {error.strerror or error}"
+            record["trajectory_error"] = unwritable
     elif args.out and result.solution.profile is not None:
         record["verifier"] = f"{record['verifier']}; trajectory not written: the profile has no time law".lstrip("; ")
     note = velocity_limit_note(result, args.tolerance)
@@ -94,6 +120,8 @@ def command_solve(args: argparse.Namespace) -> int:
     if args.plot:
         record["plot"] = _solve_plot(problem, result.method, result.grid, result.solution, result.verified, args.plot)
     print(json.dumps(record))
+    if unwritable:
+        raise InputError(unwritable)
     return EXIT_OK if result.verified else EXIT_NOT_ACCEPTED
 
 
@@ -175,20 +203,25 @@ def command_run(args: argparse.Namespace) -> int:
 
 
 def command_reference(args: argparse.Namespace) -> int:
-    from toppbench.reference import ReferenceTable, reference_tasks
+    from toppbench.folder import locked_folder
+    from toppbench.reference import ReferenceTable, failure_row, reference_tasks
     from toppbench.runner import results_dir, run_tasks
 
     suite = _suite(args)
-    directory = results_dir(suite, args.results)
-    file = directory / "reference.csv"
-    if args.rerun and file.exists():
-        file.unlink()
-    table = ReferenceTable(file)
-    missing = [p for p in suite.problems if not table.has(p.name)]
-    start = time.monotonic()
-    run_tasks(reference_tasks(missing), lambda task, row: (table.append(row), print(
-        f"{row['problem']}: {row.get('reference_duration')} confirmed={row.get('confirmed')} {row.get('source', '')}",
-        flush=True)), jobs=args.jobs, timeout=args.timeout)
+    with locked_folder(results_dir(suite, args.results)) as directory:
+        file = directory / "reference.csv"
+        if args.rerun and file.exists():
+            file.unlink()
+        table = ReferenceTable(file)
+        missing = [p for p in suite.problems if not table.has(p.name)]
+        start = time.monotonic()
+
+        def store(task: dict, row: dict) -> None:
+            table.append(row)
+            print(f"{row['problem']}: {row.get('reference_duration')} confirmed={row.get('confirmed')} "
+                  f"{row.get('source') or row.get('note', '')}", flush=True)
+
+        run_tasks(reference_tasks(missing), store, jobs=args.jobs, timeout=args.timeout, on_failure=failure_row)
     print(f"references: {file} ({len(missing)} computed, {time.monotonic() - start:.1f} s wall)")
     return EXIT_OK
 
@@ -219,7 +252,10 @@ def command_sweep(args: argparse.Namespace) -> int:
     robots = [name.strip() for name in args.robots.split(",") if name.strip()]
     if not robots:
         raise InputError("--robots: give catalog robot names separated by commas")
-    file = write_sweep(robots, args.paths, args.seed, args.drives, args.out)
+    try:
+        file = write_sweep(robots, args.paths, args.seed, args.drives, args.out)
+    except OSError as error:  # --out is a folder, or in a folder that cannot be created
+        raise InputError(f"--out: cannot write {args.out or 'results/sweeps/'}: {error.strerror or error}") from None
     print(f"suite: {file} (run it with: toppbench run --suite {file} --executor dask)")
     return EXIT_OK
 
@@ -290,7 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
         command.add_argument("--suite", default="default", help="suite name (bench/suites/) or .toml file (default: default)")
         command.add_argument("--results", default="results", help="results root directory (default: results)")
         command.add_argument("--jobs", type=_positive_int, default=2, help="worker processes (default 2)")
-        command.add_argument("--timeout", type=_positive_float, default=timeout_default, help="seconds per case")
+        command.add_argument("--timeout", type=_timeout, default=timeout_default, help="seconds per case")
 
     run = commands.add_parser("run", help="solve every case of a suite with every method and verify")
     suite_options(run, None)
@@ -347,11 +383,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
     except SystemExit as exit_request:  # argparse: --help, or a bad argument (one line, code 2)
         return int(exit_request.code or 0)
+    from toppbench.runner import WorkerStartupError
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if main_thread else None
     try:
         return args.handler(args)
-    except (ProblemError, InputError) as error:
+    except (ProblemError, InputError, FolderError, WorkerStartupError) as error:
         print(f"toppbench: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except (KeyboardInterrupt, _Terminated) as stop:
+        number = signal.SIGINT if isinstance(stop, KeyboardInterrupt) else signal.SIGTERM
+        if sys.stderr.isatty():  # after a progress bar's unfinished line
+            print(file=sys.stderr)
+        print(f"toppbench: stopped by {number.name}; rows already written are kept (run the same command again "
+              "to resume)", file=sys.stderr)
+        return EXIT_SIGNAL + number
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

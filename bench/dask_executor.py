@@ -8,7 +8,8 @@ Per-case timeouts hold on Dask too: inside the Dask worker each case runs in a f
 process (the worker has imported Pinocchio, CasADi and toppra once; the child inherits them),
 which is killed when it overstays the timeout, giving a ``timeout`` row; a child that dies gives
 an ``error`` row. A lost Dask worker's case is retried once (``retries=1``) and then recorded as
-``error``.
+``error``. The forked child dies with its Dask worker (and a LocalCluster's workers with the
+driver); LocalCluster workers ignore Ctrl-C, which the driver handles.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import os
 import pickle
 import select
 import signal
+import threading
 import time
 from typing import Callable, Sequence
 
@@ -36,6 +38,16 @@ def _import_distributed():
     return distributed
 
 
+def dask_setup(worker) -> None:
+    """Dask's preload hook, run in each LocalCluster worker as it starts: ignore Ctrl-C.
+
+    Ctrl-C reaches the whole process group; the driver stops the cluster itself, and a worker
+    interrupted on its own would print a traceback.
+    """
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def run_case_with_timeout(task: dict, timeout: float, plugins: Sequence[str]) -> dict:
     """Run one task in a forked child of this (Dask) worker; a row in every outcome.
 
@@ -43,16 +55,19 @@ def run_case_with_timeout(task: dict, timeout: float, plugins: Sequence[str]) ->
     child is a plain ``os.fork`` that sends its pickled row through a pipe.
     """
     from toppbench.case import failure_row
-    from toppbench.runner import handle_task, prepare_worker
+    from toppbench.runner import die_with_parent, handle_task, prepare_worker
 
     prepare_worker(plugins)  # heavy imports once per Dask worker, inherited by every child
     if task.get("kind") != "case":
         return handle_task(task, plugins)  # references: long, trusted code; no per-case timeout
     read_end, write_end = os.pipe()
+    parent = os.getpid()
     pid = os.fork()
     if pid == 0:  # the child: solve, send, leave without running the parent's clean-up
         os.close(read_end)
         try:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is for the driver
+            die_with_parent(parent)  # no orphan solving on when the Dask worker is gone
             data = pickle.dumps(handle_task(task, plugins))
             with os.fdopen(write_end, "wb") as stream:
                 stream.write(data)
@@ -111,7 +126,8 @@ def run_tasks_dask(
     cluster = None
     if scheduler is None:
         cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                           host="127.0.0.1", dashboard_address=None, silence_logs=40)
+                                           host="127.0.0.1", dashboard_address=None, silence_logs=40,
+                                           preload=[__name__])
         client = distributed.Client(cluster)
     else:
         client = distributed.Client(scheduler)

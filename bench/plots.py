@@ -24,6 +24,8 @@ import pandas as pd  # noqa: E402
 
 from toppbench.case import problem_of  # noqa: E402
 from toppbench.profile_store import load_case_profile  # noqa: E402
+from toppbench.folder import locked_folder  # noqa: E402
+from toppbench.names import file_stem  # noqa: E402
 from toppbench.reference import ReferenceTable  # noqa: E402
 from toppbench.report import common_problems, compared_methods, labelled, method_label, with_references  # noqa: E402
 from toppbench.results import load_rows  # noqa: E402
@@ -367,8 +369,19 @@ def _problem(entry) -> PathProblem:
 
 
 def write_plots(suite: Suite, results: FilePath | str | None = None, problems: Sequence[str] | None = None) -> list[FilePath]:
-    """Every figure of ``suite`` from its stored results; ``problems`` chooses the per-problem ones."""
-    directory = results_dir(suite, results)
+    """Every figure of ``suite`` from its stored results into ``<results>/<suite>/plots/`` (holding
+    the folder's lock); ``problems`` chooses the per-problem ones. Returns their paths.
+
+    Raises
+    ------
+    FolderError
+        The folder cannot be written or is held by a run.
+    """
+    with locked_folder(results_dir(suite, results)) as directory:
+        return _write_plots(suite, directory, problems)
+
+
+def _write_plots(suite: Suite, directory: FilePath, problems: Sequence[str] | None) -> list[FilePath]:
     plots = directory / "plots"
     plots.mkdir(parents=True, exist_ok=True)
     references = ReferenceTable(directory / "reference.csv")
@@ -379,9 +392,9 @@ def write_plots(suite: Suite, results: FilePath | str | None = None, problems: S
     for name in names:
         problem = _problem(by_name[name])
         answers = stored_answers(directory, rows, name)
-        files.append(plots / f"phase_plane_{name}.png")
+        files.append(plots / f"phase_plane_{file_stem(name)}.png")
         phase_plane(problem, answers, files[-1])
-        files.append(plots / f"joints_{name}.png")
+        files.append(plots / f"joints_{file_stem(name)}.png")
         joints_figure(problem, answers, files[-1])
     if not rows.empty:
         rows = with_references(rows, references)
