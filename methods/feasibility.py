@@ -23,6 +23,7 @@ the friction of either side (toppra and casadi, which take one side, may still f
 from __future__ import annotations
 
 import enum
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -212,7 +213,8 @@ def _closed_for_every_speed(point: PointDynamics, limit: np.ndarray) -> tuple[bo
     return bool(gap[best] > RELATIVE_TOLERANCE), int(low_row[best]), int(high_row[best])
 
 
-def _inertia_zero_crossings(problem: PathProblem, d: PathDynamics, iterations: int = 50) -> tuple[PathDynamics, ...]:
+def _inertia_zero_crossings(constraints: Callable[[np.ndarray], PathDynamics], d: PathDynamics,
+                            iterations: int = 50) -> tuple[PathDynamics, ...]:
     """Every (s, row) where m_row(s) changes sign between samples, refined by bisection, with m_row = 0.
 
     Returned twice, with Coulomb friction as just before and as just after the crossing: where a
@@ -227,12 +229,12 @@ def _inertia_zero_crossings(problem: PathProblem, d: PathDynamics, iterations: i
     sign_low = np.sign(d.inertia[i, j])
     for _ in range(iterations):
         mid = (low + high) / 2.0
-        same = np.sign(problem.path_constraints(mid).inertia[rows, j]) == sign_low
+        same = np.sign(constraints(mid).inertia[rows, j]) == sign_low
         low, high = np.where(same, mid, low), np.where(same, high, mid)
-    crossing = problem.path_constraints((low + high) / 2.0)
+    crossing = constraints((low + high) / 2.0)
     inertia = crossing.inertia.copy()
     inertia[rows, j] = 0.0
-    return tuple(replace(crossing, inertia=inertia, coulomb=problem.path_constraints(side).coulomb) for side in (low, high))
+    return tuple(replace(crossing, inertia=inertia, coulomb=constraints(side).coulomb) for side in (low, high))
 
 
 def _names(problem: PathProblem, rows: tuple[int, int]) -> tuple[str, ...]:
@@ -272,7 +274,8 @@ def _boundary(problem: PathProblem, point: PointDynamics, speed: float, where: O
     return None
 
 
-def check_feasibility(problem: PathProblem, samples: int = SAMPLES) -> Feasibility:
+def check_feasibility(problem: PathProblem, samples: int = SAMPLES,
+                      constraints: Callable[[np.ndarray], PathDynamics] | None = None) -> Feasibility:
     """Whether a parameterization can exist; if not, where and which limits (see the module doc).
 
     Parameters
@@ -281,9 +284,15 @@ def check_feasibility(problem: PathProblem, samples: int = SAMPLES) -> Feasibili
         The path problem (every row of ``path_constraints``, with its boundary speeds).
     samples
         Uniform path positions checked for a point no ṡ > 0 can pass.
+    constraints
+        The rows at samples s (N,), as ``problem.path_constraints`` (the default, exact) gives
+        them; a method that already holds them in a table (the compiled engine's
+        :meth:`toppbench.methods.phase_plane.PathTable.path_constraints`) passes it instead of
+        a second batch of Pinocchio calls.
     """
     limit = problem.constraint_limit
-    d = _zero_small_inertia(problem.path_constraints(np.linspace(0.0, 1.0, samples)))
+    constraints = constraints or problem.path_constraints
+    d = _zero_small_inertia(constraints(np.linspace(0.0, 1.0, samples)))
     start = _boundary(problem, _point(d, 0), problem.start_path_speed, Obstruction.START)
     if start is not None:
         return start
@@ -293,7 +302,7 @@ def check_feasibility(problem: PathProblem, samples: int = SAMPLES) -> Feasibili
     suspects = []
     # Each group: the same points in variants that differ in Coulomb friction only (a joint that
     # reverses there); a point counts as closed only if it is closed in every variant.
-    for variants in (_friction_variants(problem, d), _inertia_zero_crossings(problem, d)):
+    for variants in (_friction_variants(problem, d), _inertia_zero_crossings(constraints, d)):
         if not variants:
             continue
         # One admissible crawl speed proves a point passable; only the others need a closer look.

@@ -26,19 +26,25 @@ def table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s, out):
     p = np.searchsorted(breaks, s, side="right") - 1
     p = min(max(p, 0), pieces - 1)
     x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
-    columns = coef.shape[2]
     degree = coef.shape[1] - 1
-    for m in range(columns):
-        t_prev, t_cur = 1.0, x
-        value = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
-        for k in range(2, degree + 1):
-            t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
-            value += t_cur * coef[p, k, m]
-        block, j = m // rows, m % rows
-        if block < 4:
-            out[block, j] = value
-        else:
-            out[5, m - 4 * rows] = value
+    # Degree outer, columns inner: T_k(x) once per degree and the coefficients read in memory
+    # order; each column is summed in the same order as before (bitwise the same values).
+    tangent = 4 * rows
+    for block in range(4):
+        for j in range(rows):
+            m = block * rows + j
+            out[block, j] = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
+    for j in range(dof):
+        m = tangent + j
+        out[5, j] = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
+    t_prev, t_cur = 1.0, x
+    for k in range(2, degree + 1):
+        t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
+        for block in range(4):
+            for j in range(rows):
+                out[block, j] += t_cur * coef[p, k, block * rows + j]
+        for j in range(dof):
+            out[5, j] += t_cur * coef[p, k, tangent + j]
     for j in range(rows):
         out[4, j] = 0.0
     for j in range(dof):

@@ -404,6 +404,12 @@ class PathTable:
         return switch_values(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient,
                              self.rows, self.dof, np.ascontiguousarray(limit, dtype=float), s, float(step))
 
+    def path_constraints(self, s: np.ndarray) -> PathDynamics:
+        """The rows of :meth:`toppbench.robots.problem.PathProblem.path_constraints` at the samples
+        s (N,) from the table (to its checked ``error``, no Pinocchio call), arrays (N, R)."""
+        rows = self.row_coefficients(s)
+        return PathDynamics(rows.s, rows.acceleration, rows.speed_squared, rows.speed, rows.constant, rows.moving)
+
     def tangent(self, s: np.ndarray) -> np.ndarray:
         """dq/ds from the table, shape (N, dof)."""
         from toppbench.methods.kernels import table_points

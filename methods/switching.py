@@ -91,9 +91,6 @@ class SwitchingMethod:
         if problem.robot.has_kinematic_limits:
             return Solution(Status.UNSUPPORTED, "the paper's method bounds joint torques only; use switching-robust "
                             "for joint velocity or acceleration limits")
-        feasibility = check_feasibility(problem)
-        if not feasibility.feasible:
-            return infeasible_solution(feasibility, time.process_time() - setup_start)
         # The compiled engine is the method; the SciPy one (engine = "numpy") is its test oracle.
         oracle = options.get("engine", "compiled") == "numpy"
         # Tighter than the oracle: the cubic Hermite profile between its knots must hold the torques
@@ -106,6 +103,10 @@ class SwitchingMethod:
         except ValueError:  # no table for this path (not piecewise smooth): the SciPy engine evaluates exactly
             oracle = True
             integrator = PhaseIntegrator(problem, IntegrationSettings())
+        # The presolve reads the engine's table: one batch of Pinocchio calls for both.
+        feasibility = check_feasibility(problem, constraints=None if oracle else integrator.table.path_constraints)
+        if not feasibility.feasible:
+            return infeasible_solution(feasibility, time.process_time() - setup_start)
         setup_s = time.process_time() - setup_start
         start = time.process_time()
         solution = self._solve(problem, integrator, options) if oracle else self._solve_compiled(problem, integrator)

@@ -483,9 +483,6 @@ class SwitchingRobustMethod:
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
         start = time.process_time()
-        feasibility = check_feasibility(problem)
-        if not feasibility.feasible:
-            return infeasible_solution(feasibility, time.process_time() - start)
         # The compiled engine is the method; the SciPy one (engine = "numpy") is its test oracle.
         oracle = options.get("engine", "compiled") == "numpy"
         # Tighter for the compiled engine, as in the faithful method (see there).
@@ -496,6 +493,10 @@ class SwitchingRobustMethod:
         except ValueError:  # no table for this path (not piecewise smooth): the SciPy engine evaluates exactly
             oracle = True
             integrator = PhaseIntegrator(problem, IntegrationSettings())
+        # The presolve reads the engine's table: one batch of Pinocchio calls for both.
+        feasibility = check_feasibility(problem, constraints=None if oracle else integrator.table.path_constraints)
+        if not feasibility.feasible:
+            return infeasible_solution(feasibility, time.process_time() - start)
         setup_s = time.process_time() - start
         start = time.process_time()
         if oracle:
