@@ -598,7 +598,7 @@ def warm_up() -> float:
                  table.dof)
     table_points(*arguments, np.array([0.5]))
     mvc_points(*arguments, limit, np.array([0.5]))
-    switch_values(*arguments, limit, np.array([0.5]), 1e-7)
+    switch_values(*arguments, limit, np.array([0.5]), 1e-7, np.zeros(0))
     knot_excess(*arguments, limit, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1))
     return time.process_time() - start
 

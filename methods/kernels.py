@@ -526,9 +526,11 @@ def mvc_points(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s)
 
 
 @numba.njit(cache=True)
-def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, step):
+def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, step, known_mvc):
     """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds at every s (N,), the derivative by central differences of
-    half-width ``step`` (clipped to [0, 1]); see switching_robust.MvcAnalysis.switch_function."""
+    half-width ``step`` (clipped to [0, 1]); see switching_robust.MvcAnalysis.switch_function.
+    ``known_mvc`` (N,) is the MVC at s where the caller has it already (:func:`mvc_points`), or
+    empty."""
     out = np.empty(s.size)
     point = np.empty((6, rows))
     for i in range(s.size):
@@ -538,7 +540,7 @@ def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit,
         table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, right, point)
         mvc_right = mvc_point(point, limit)
         table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
-        mvc = mvc_point(point, limit)
+        mvc = known_mvc[i] if known_mvc.size == s.size else mvc_point(point, limit)
         scale = 0.0
         for j in range(rows):
             scale = max(scale, abs(point[0, j]))

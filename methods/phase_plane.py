@@ -396,13 +396,15 @@ class PathTable:
         return mvc_points(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient, self.rows,
                           self.dof, np.ascontiguousarray(limit, dtype=float), s)
 
-    def switch_function(self, s: np.ndarray, limit: np.ndarray, step: float) -> np.ndarray:
-        """Δ(s) of the switching-point search at the samples s (N,) from the table (compiled)."""
+    def switch_function(self, s: np.ndarray, limit: np.ndarray, step: float, mvc: np.ndarray | None = None) -> np.ndarray:
+        """Δ(s) of the switching-point search at the samples s (N,) from the table (compiled);
+        ``mvc`` (N,), if given, is :meth:`mvc` at s (not computed again)."""
         from toppbench.methods.kernels import switch_values
 
         s = np.atleast_1d(np.asarray(s, dtype=float))
+        known = np.zeros(0) if mvc is None else np.ascontiguousarray(mvc, dtype=float)
         return switch_values(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient,
-                             self.rows, self.dof, np.ascontiguousarray(limit, dtype=float), s, float(step))
+                             self.rows, self.dof, np.ascontiguousarray(limit, dtype=float), s, float(step), known)
 
     def path_constraints(self, s: np.ndarray) -> PathDynamics:
         """The rows of :meth:`toppbench.robots.problem.PathProblem.path_constraints` at the samples

@@ -108,11 +108,12 @@ class MvcAnalysis:
         s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, 1.0)
         return self._mvc(s)
 
-    def switch_function(self, s: np.ndarray, step: float = 1e-7) -> np.ndarray:
-        """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds, with the derivative by central differences."""
+    def switch_function(self, s: np.ndarray, step: float = 1e-7, mvc: np.ndarray | None = None) -> np.ndarray:
+        """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds, with the derivative by central differences; ``mvc``
+        (shape of s), if given, is the MVC at s already known (the compiled engine reuses it)."""
         s = np.atleast_1d(s)
         if self.table is not None:
-            return self.table.switch_function(s, self.limit, step)
+            return self.table.switch_function(s, self.limit, step, mvc)
         left, right = np.clip(s - step, 0.0, 1.0), np.clip(s + step, 0.0, 1.0)
         values = self.at(np.concatenate((s, left, right)))
         mvc, mvc_left, mvc_right = values[: s.size], values[s.size: 2 * s.size], values[2 * s.size:]
@@ -161,7 +162,7 @@ class MvcAnalysis:
         finite = np.isfinite(mvc)
         delta = np.full(s.size, np.nan)
         if np.any(finite):
-            delta[finite] = self.switch_function(s[finite])
+            delta[finite] = self.switch_function(s[finite], mvc=mvc[finite])
         points: list[SwitchingPoint] = []
         if self.problem.robot.velocity_limit is not None:
             points += self._velocity_cap_points()
