@@ -61,14 +61,15 @@ def table_row(breaks, mid, half, coef, moving_coefficient, rows, dof, s, row, ou
     x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
     degree = coef.shape[1] - 1
     count = 5 if row < dof else 4
+    # As in table_point: T_k(x) once for all of the row's columns, each summed in column order.
     for block in range(count):
         m = block * rows + row
-        t_prev, t_cur = 1.0, x
-        value = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
-        for k in range(2, degree + 1):
-            t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
-            value += t_cur * coef[p, k, m]
-        out[block if block < 4 else 5, row] = value
+        out[block if block < 4 else 5, row] = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
+    t_prev, t_cur = 1.0, x
+    for k in range(2, degree + 1):
+        t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
+        for block in range(count):
+            out[block if block < 4 else 5, row] += t_cur * coef[p, k, block * rows + row]
     out[4, row] = 0.0
     if row < dof:
         t = out[5, row]
