@@ -166,18 +166,21 @@ class MvcAnalysis:
         points: list[SwitchingPoint] = []
         if self.problem.robot.velocity_limit is not None:
             points += self._velocity_cap_points()
-        for k in range(s.size - 1):
+        # The grid intervals [s_k, s_k+1] that hold a candidate, screened on the whole grid at once.
+        both = finite[:-1] & finite[1:]
+        with np.errstate(invalid="ignore"):
+            jump = mvc[1:] - mvc[:-1]
+            before = np.abs(mvc[:-1] - mvc[np.maximum(np.arange(s.size - 1) - 1, 0)])
+            # A drop of the MVC, or Δ turning from > 0 to <= 0.
+            drop = both & (np.abs(jump) > 0.05 * np.maximum(mvc[:-1], mvc[1:])) & (np.abs(jump) > 10 * before)
+            turn = both & ~drop & (delta[:-1] > 0.0) & (delta[1:] <= 0.0)
+        for k in (int(k) for k in np.flatnonzero(drop | turn)):
             a, b = s[k], s[k + 1]
-            if not (finite[k] and finite[k + 1]):
-                continue
-            jump = mvc[k + 1] - mvc[k]
-            if abs(jump) > 0.05 * max(mvc[k], mvc[k + 1]) and abs(jump) > 10 * abs(mvc[k] - mvc[max(k - 1, 0)]):
-                # A drop of the MVC: the lower side is where the motion must pass.
-                lower_s = b if jump < 0 else a
+            if drop[k]:
+                # The lower side of the drop is where the motion must pass.
+                lower_s = b if jump[k] < 0 else a
                 sd = float(min(mvc[k], mvc[k + 1]))
                 points.append(SwitchingPoint(lower_s, sd, "discontinuity", (lower_s, sd), (lower_s, sd)))
-                continue
-            if not (delta[k] > 0.0 and delta[k + 1] <= 0.0):
                 continue
             joint = self.singular_joint(a, b)
             if joint is not None:
