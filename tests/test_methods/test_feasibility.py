@@ -134,3 +134,17 @@ def test_toppra_says_where_its_controllable_sets_run_empty(name):
     assert solution.status is Status.INFEASIBLE
     s = float(solution.message.split("no controllable path speed at s=")[1].split()[0])
     assert 0.5 <= s < 1.0  # swept backward from the end, it runs empty at or after the turn
+
+
+@pytest.mark.parametrize("waypoints, limit", [([2.5, HORIZONTAL, 2.5], 2.0), ([2.5, HORIZONTAL, 2.2, 2.9], 2.0),
+                                              ([HORIZONTAL, 2.5], 2.0), ([2.5, HORIZONTAL], 2.0), ([0.0, 1.0], 5.0)])
+def test_the_presolve_on_the_engine_table_agrees_with_the_exact_one(waypoints, limit):
+    """The switching methods pass their PathTable instead of a second batch of Pinocchio calls:
+    the same verdict, place (to the table's accuracy) and limits as the exact presolve."""
+    from toppbench.methods.phase_plane import PathTable
+
+    problem = pendulum(waypoints, torque_limit=[limit])
+    exact = check_feasibility(problem)
+    table = check_feasibility(problem, constraints=PathTable.build(problem).path_constraints)
+    assert (table.feasible, table.obstruction, table.limits) == (exact.feasible, exact.obstruction, exact.limits)
+    assert table.s == pytest.approx(exact.s, abs=1e-9, nan_ok=True)
