@@ -26,19 +26,25 @@ def table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s, out):
     p = np.searchsorted(breaks, s, side="right") - 1
     p = min(max(p, 0), pieces - 1)
     x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
-    columns = coef.shape[2]
     degree = coef.shape[1] - 1
-    for m in range(columns):
-        t_prev, t_cur = 1.0, x
-        value = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
-        for k in range(2, degree + 1):
-            t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
-            value += t_cur * coef[p, k, m]
-        block, j = m // rows, m % rows
-        if block < 4:
-            out[block, j] = value
-        else:
-            out[5, m - 4 * rows] = value
+    # Degree outer, columns inner: T_k(x) once per degree and the coefficients read in memory
+    # order; each column is summed in the same order as before (bitwise the same values).
+    tangent = 4 * rows
+    for block in range(4):
+        for j in range(rows):
+            m = block * rows + j
+            out[block, j] = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
+    for j in range(dof):
+        m = tangent + j
+        out[5, j] = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
+    t_prev, t_cur = 1.0, x
+    for k in range(2, degree + 1):
+        t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
+        for block in range(4):
+            for j in range(rows):
+                out[block, j] += t_cur * coef[p, k, block * rows + j]
+        for j in range(dof):
+            out[5, j] += t_cur * coef[p, k, tangent + j]
     for j in range(rows):
         out[4, j] = 0.0
     for j in range(dof):
@@ -55,14 +61,15 @@ def table_row(breaks, mid, half, coef, moving_coefficient, rows, dof, s, row, ou
     x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
     degree = coef.shape[1] - 1
     count = 5 if row < dof else 4
+    # As in table_point: T_k(x) once for all of the row's columns, each summed in column order.
     for block in range(count):
         m = block * rows + row
-        t_prev, t_cur = 1.0, x
-        value = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
-        for k in range(2, degree + 1):
-            t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
-            value += t_cur * coef[p, k, m]
-        out[block if block < 4 else 5, row] = value
+        out[block if block < 4 else 5, row] = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
+    t_prev, t_cur = 1.0, x
+    for k in range(2, degree + 1):
+        t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
+        for block in range(count):
+            out[block if block < 4 else 5, row] += t_cur * coef[p, k, block * rows + row]
     out[4, row] = 0.0
     if row < dof:
         t = out[5, row]
@@ -520,9 +527,11 @@ def mvc_points(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s)
 
 
 @numba.njit(cache=True)
-def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, step):
+def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, step, known_mvc):
     """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds at every s (N,), the derivative by central differences of
-    half-width ``step`` (clipped to [0, 1]); see switching_robust.MvcAnalysis.switch_function."""
+    half-width ``step`` (clipped to [0, 1]); see switching_robust.MvcAnalysis.switch_function.
+    ``known_mvc`` (N,) is the MVC at s where the caller has it already (:func:`mvc_points`), or
+    empty."""
     out = np.empty(s.size)
     point = np.empty((6, rows))
     for i in range(s.size):
@@ -532,7 +541,7 @@ def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit,
         table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, right, point)
         mvc_right = mvc_point(point, limit)
         table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
-        mvc = mvc_point(point, limit)
+        mvc = known_mvc[i] if known_mvc.size == s.size else mvc_point(point, limit)
         scale = 0.0
         for j in range(rows):
             scale = max(scale, abs(point[0, j]))

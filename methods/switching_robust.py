@@ -108,11 +108,12 @@ class MvcAnalysis:
         s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, 1.0)
         return self._mvc(s)
 
-    def switch_function(self, s: np.ndarray, step: float = 1e-7) -> np.ndarray:
-        """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds, with the derivative by central differences."""
+    def switch_function(self, s: np.ndarray, step: float = 1e-7, mvc: np.ndarray | None = None) -> np.ndarray:
+        """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds, with the derivative by central differences; ``mvc``
+        (shape of s), if given, is the MVC at s already known (the compiled engine reuses it)."""
         s = np.atleast_1d(s)
         if self.table is not None:
-            return self.table.switch_function(s, self.limit, step)
+            return self.table.switch_function(s, self.limit, step, mvc)
         left, right = np.clip(s - step, 0.0, 1.0), np.clip(s + step, 0.0, 1.0)
         values = self.at(np.concatenate((s, left, right)))
         mvc, mvc_left, mvc_right = values[: s.size], values[s.size: 2 * s.size], values[2 * s.size:]
@@ -161,22 +162,25 @@ class MvcAnalysis:
         finite = np.isfinite(mvc)
         delta = np.full(s.size, np.nan)
         if np.any(finite):
-            delta[finite] = self.switch_function(s[finite])
+            delta[finite] = self.switch_function(s[finite], mvc=mvc[finite])
         points: list[SwitchingPoint] = []
         if self.problem.robot.velocity_limit is not None:
             points += self._velocity_cap_points()
-        for k in range(s.size - 1):
+        # The grid intervals [s_k, s_k+1] that hold a candidate, screened on the whole grid at once.
+        both = finite[:-1] & finite[1:]
+        with np.errstate(invalid="ignore"):
+            jump = mvc[1:] - mvc[:-1]
+            before = np.abs(mvc[:-1] - mvc[np.maximum(np.arange(s.size - 1) - 1, 0)])
+            # A drop of the MVC, or Δ turning from > 0 to <= 0.
+            drop = both & (np.abs(jump) > 0.05 * np.maximum(mvc[:-1], mvc[1:])) & (np.abs(jump) > 10 * before)
+            turn = both & ~drop & (delta[:-1] > 0.0) & (delta[1:] <= 0.0)
+        for k in (int(k) for k in np.flatnonzero(drop | turn)):
             a, b = s[k], s[k + 1]
-            if not (finite[k] and finite[k + 1]):
-                continue
-            jump = mvc[k + 1] - mvc[k]
-            if abs(jump) > 0.05 * max(mvc[k], mvc[k + 1]) and abs(jump) > 10 * abs(mvc[k] - mvc[max(k - 1, 0)]):
-                # A drop of the MVC: the lower side is where the motion must pass.
-                lower_s = b if jump < 0 else a
+            if drop[k]:
+                # The lower side of the drop is where the motion must pass.
+                lower_s = b if jump[k] < 0 else a
                 sd = float(min(mvc[k], mvc[k + 1]))
                 points.append(SwitchingPoint(lower_s, sd, "discontinuity", (lower_s, sd), (lower_s, sd)))
-                continue
-            if not (delta[k] > 0.0 and delta[k + 1] <= 0.0):
                 continue
             joint = self.singular_joint(a, b)
             if joint is not None:
@@ -483,9 +487,6 @@ class SwitchingRobustMethod:
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
         start = time.process_time()
-        feasibility = check_feasibility(problem)
-        if not feasibility.feasible:
-            return infeasible_solution(feasibility, time.process_time() - start)
         # The compiled engine is the method; the SciPy one (engine = "numpy") is its test oracle.
         oracle = options.get("engine", "compiled") == "numpy"
         # Tighter for the compiled engine, as in the faithful method (see there).
@@ -496,6 +497,10 @@ class SwitchingRobustMethod:
         except ValueError:  # no table for this path (not piecewise smooth): the SciPy engine evaluates exactly
             oracle = True
             integrator = PhaseIntegrator(problem, IntegrationSettings())
+        # The presolve reads the engine's table: one batch of Pinocchio calls for both.
+        feasibility = check_feasibility(problem, constraints=None if oracle else integrator.table.path_constraints)
+        if not feasibility.feasible:
+            return infeasible_solution(feasibility, time.process_time() - start)
         setup_s = time.process_time() - start
         start = time.process_time()
         if oracle:
