@@ -440,8 +440,9 @@ def _write_report(suite: Suite, directory: FilePath) -> FilePath:
         + ", ".join(method_label(m.name, "/".join(str(g) for g in m.grids if g)) for m in suite.methods)
         + f"; {run.get('jobs', '?')} worker processes, one BLAS thread each; timeout {suite.timeout:g} s per case.",
         "",
-        "Success is the verifier's verdict: torques recomputed by inverse dynamics on a 1 ms / 4000-sample"
-        " grid within 1e-3 of the limits, boundary speeds within 1e-6. \"Correct\" is how often the method's own"
+        "Success is the verifier's verdict: torques (and joint velocities and accelerations where limited)"
+        " recomputed by inverse dynamics on a 1 ms / 4000-sample grid plus every knot of the profile, within"
+        " 1e-3 of the limits, boundary speeds within 1e-6, every quantity finite. \"Correct\" is how often the method's own"
         " `ok` agrees with that verdict. CPU is `time.process_time()` around the solve only, given over the solved"
         " (verified) cases and, for the ranking, with failures charged the timeout; the shifted geometric mean"
         f" uses a shift of {TIME_SHIFT} s. The gap (T − T*)/T* is signed: a grid method can undercut the optimum"

@@ -48,6 +48,7 @@ COLUMNS = (
     "feasible_gap",
     "feasible_slowdown",
     "feasible_message",
+    "compile_s",
 )
 KEY = ("problem", "method", "grid", "repeat")
 # Read as text: names and labels must come back exactly as written.
