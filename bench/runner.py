@@ -205,11 +205,15 @@ class Progress:
     """A bar with ETA on a terminal, one plain line per case elsewhere (CI)."""
 
     total: int
-    stream: Any = sys.stderr
+    stream: Any = None
+    """Where to write; None is the standard error stream at the time the bar is made (not at
+    import, when a test harness may have replaced it with a stream it later closes)."""
     done: int = 0
     started: float = 0.0
 
     def __post_init__(self) -> None:
+        if self.stream is None:
+            self.stream = sys.stderr
         self.started = time.monotonic()
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
 

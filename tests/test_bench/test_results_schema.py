@@ -5,7 +5,8 @@ import math
 
 from toppbench.results import COLUMNS, ResultsFile, load_rows
 
-OLD = [c for c in COLUMNS if not c.startswith("feasible_")]
+# The 23-column schema of the previous release: every column before the feasible ones.
+OLD = list(COLUMNS[: COLUMNS.index("feasible_duration")])
 
 
 def test_an_old_file_gains_the_new_columns_and_new_rows_line_up(tmp_path):
