@@ -609,3 +609,23 @@ def _toy_table() -> PathTable:
     coefficients[0, 0, 0] = 1.0  # a = 1
     coefficients[0, 0, 4] = 1.0  # dq/ds = 1
     return PathTable(np.array([0.0, 1.0]), np.array([0.5]), np.array([0.5]), coefficients, np.zeros(1), 1, 1, 0.0)
+
+
+def choose_integrator(problem: PathProblem, engine: str = "compiled", rtol: float | None = None,
+                      atol: float | None = None) -> "tuple[PhaseIntegrator | CompiledIntegrator, bool]":
+    """The integrator a switching method runs on, and whether it is the SciPy oracle.
+
+    The compiled engine is the method; the SciPy one (``engine = "numpy"``) is its test oracle,
+    also used where the path has no table (not piecewise smooth: it evaluates exactly). The
+    compiled engine's default tolerances are tighter than the oracle's: the cubic Hermite profile
+    between its knots must hold the torques to 1e-7 (its s̈ error falls like the step cubed), and
+    in s the rest points make ṡ = sqrt(b) non-smooth.
+    """
+    oracle = engine == "numpy"
+    default_rtol, default_atol = (1e-11, 1e-12) if oracle else (2e-13, 2e-14)
+    settings = IntegrationSettings(rtol=default_rtol if rtol is None else rtol,
+                                   atol=default_atol if atol is None else atol)
+    try:
+        return (PhaseIntegrator(problem, settings) if oracle else CompiledIntegrator(problem, settings)), oracle
+    except ValueError:  # no table for this path
+        return PhaseIntegrator(problem, IntegrationSettings()), True

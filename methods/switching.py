@@ -58,9 +58,9 @@ from toppbench.methods.integration import (
     FORWARD,
     Branch,
     CompiledIntegrator,
-    IntegrationSettings,
     KnotCurve,
     PhaseIntegrator,
+    choose_integrator,
     meets_branch,
     warm_up,
 )
@@ -91,18 +91,8 @@ class SwitchingMethod:
         if problem.robot.has_kinematic_limits:
             return Solution(Status.UNSUPPORTED, "the paper's method bounds joint torques only; use switching-robust "
                             "for joint velocity or acceleration limits")
-        # The compiled engine is the method; the SciPy one (engine = "numpy") is its test oracle.
-        oracle = options.get("engine", "compiled") == "numpy"
-        # Tighter than the oracle: the cubic Hermite profile between its knots must hold the torques
-        # to 1e-7 (its s̈ error falls like the step cubed), and in s the rest points make ṡ = sqrt(b)
-        # non-smooth.
-        rtol, atol = (1e-11, 1e-12) if oracle else (2e-13, 2e-14)
-        settings = IntegrationSettings(rtol=options.get("rtol", rtol), atol=options.get("atol", atol))
-        try:
-            integrator = PhaseIntegrator(problem, settings) if oracle else CompiledIntegrator(problem, settings)
-        except ValueError:  # no table for this path (not piecewise smooth): the SciPy engine evaluates exactly
-            oracle = True
-            integrator = PhaseIntegrator(problem, IntegrationSettings())
+        integrator, oracle = choose_integrator(problem, options.get("engine", "compiled"), options.get("rtol", None),
+                                               options.get("atol", None))
         # The presolve reads the engine's table: one batch of Pinocchio calls for both.
         feasibility = check_feasibility(problem, constraints=None if oracle else integrator.table.path_constraints)
         if not feasibility.feasible:

@@ -52,9 +52,9 @@ from toppbench.methods.integration import (
     Branch,
     CompiledBranch,
     CompiledIntegrator,
-    IntegrationSettings,
     KnotCurve,
     PhaseIntegrator,
+    choose_integrator,
     meets_branch,
     warm_up,
 )
@@ -487,16 +487,8 @@ class SwitchingRobustMethod:
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
         start = time.process_time()
-        # The compiled engine is the method; the SciPy one (engine = "numpy") is its test oracle.
-        oracle = options.get("engine", "compiled") == "numpy"
-        # Tighter for the compiled engine, as in the faithful method (see there).
-        rtol, atol = (1e-11, 1e-12) if oracle else (2e-13, 2e-14)
-        settings = IntegrationSettings(rtol=options.get("rtol", rtol), atol=options.get("atol", atol))
-        try:
-            integrator = PhaseIntegrator(problem, settings) if oracle else CompiledIntegrator(problem, settings)
-        except ValueError:  # no table for this path (not piecewise smooth): the SciPy engine evaluates exactly
-            oracle = True
-            integrator = PhaseIntegrator(problem, IntegrationSettings())
+        integrator, oracle = choose_integrator(problem, options.get("engine", "compiled"), options.get("rtol", None),
+                                               options.get("atol", None))
         # The presolve reads the engine's table: one batch of Pinocchio calls for both.
         feasibility = check_feasibility(problem, constraints=None if oracle else integrator.table.path_constraints)
         if not feasibility.feasible:
