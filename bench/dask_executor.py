@@ -14,6 +14,7 @@ driver); LocalCluster workers ignore Ctrl-C, which the driver handles.
 
 from __future__ import annotations
 
+import logging
 import os
 import pickle
 import select
@@ -46,6 +47,9 @@ def dask_setup(worker) -> None:
     """
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # While a stopped run shuts the cluster down, a worker's heartbeat to the closed scheduler
+    # fails and Dask logs it with a traceback; a lost case is an error row, not a log line.
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
 
 
 def run_case_with_timeout(task: dict, timeout: float, plugins: Sequence[str]) -> dict:
@@ -126,7 +130,7 @@ def run_tasks_dask(
     cluster = None
     if scheduler is None:
         cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                           host="127.0.0.1", dashboard_address=None, silence_logs=40,
+                                           host="127.0.0.1", dashboard_address=None, silence_logs=logging.CRITICAL,
                                            preload=[__name__])
         client = distributed.Client(cluster)
     else:
