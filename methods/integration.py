@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -33,6 +33,9 @@ from toppbench.methods.phase_plane import (
 )
 from toppbench.methods.solution import SmoothPhaseProfile
 from toppbench.robots.problem import PathProblem
+
+if TYPE_CHECKING:
+    from toppbench.methods.feasibility import Feasibility
 
 FORWARD = 1
 BACKWARD = -1
@@ -629,3 +632,13 @@ def choose_integrator(problem: PathProblem, engine: str = "compiled", rtol: floa
         return (PhaseIntegrator(problem, settings) if oracle else CompiledIntegrator(problem, settings)), oracle
     except ValueError:  # no table for this path
         return PhaseIntegrator(problem, IntegrationSettings()), True
+
+
+def engine_for(problem: PathProblem, options) -> "tuple[PhaseIntegrator | CompiledIntegrator, bool, Feasibility]":
+    """:func:`choose_integrator` from a method's options (``engine``, ``rtol``, ``atol``), and
+    the feasibility presolve on the engine's own table: one batch of Pinocchio calls for both."""
+    from toppbench.methods.feasibility import check_feasibility
+
+    integrator, oracle = choose_integrator(problem, options.get("engine", "compiled"), options.get("rtol", None),
+                                           options.get("atol", None))
+    return integrator, oracle, check_feasibility(problem, constraints=None if oracle else integrator.table.path_constraints)

@@ -52,7 +52,7 @@ from __future__ import annotations
 import time
 
 from toppbench.methods.base import MethodOptions, register
-from toppbench.methods.feasibility import check_feasibility, infeasible_solution, unreachable_boundary
+from toppbench.methods.feasibility import infeasible_solution, unreachable_boundary
 from toppbench.methods.integration import (
     BACKWARD,
     FORWARD,
@@ -60,7 +60,7 @@ from toppbench.methods.integration import (
     CompiledIntegrator,
     KnotCurve,
     PhaseIntegrator,
-    choose_integrator,
+    engine_for,
     meets_branch,
     warm_up,
 )
@@ -91,10 +91,7 @@ class SwitchingMethod:
         if problem.robot.has_kinematic_limits:
             return Solution(Status.UNSUPPORTED, "the paper's method bounds joint torques only; use switching-robust "
                             "for joint velocity or acceleration limits")
-        integrator, oracle = choose_integrator(problem, options.get("engine", "compiled"), options.get("rtol", None),
-                                               options.get("atol", None))
-        # The presolve reads the engine's table: one batch of Pinocchio calls for both.
-        feasibility = check_feasibility(problem, constraints=None if oracle else integrator.table.path_constraints)
+        integrator, oracle, feasibility = engine_for(problem, options)
         if not feasibility.feasible:
             return infeasible_solution(feasibility, time.process_time() - setup_start)
         setup_s = time.process_time() - setup_start

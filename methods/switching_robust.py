@@ -45,7 +45,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from toppbench.methods.base import MethodOptions, register
-from toppbench.methods.feasibility import check_feasibility, infeasible_solution, unreachable_boundary
+from toppbench.methods.feasibility import infeasible_solution, unreachable_boundary
 from toppbench.methods.integration import (
     BACKWARD,
     FORWARD,
@@ -54,7 +54,7 @@ from toppbench.methods.integration import (
     CompiledIntegrator,
     KnotCurve,
     PhaseIntegrator,
-    choose_integrator,
+    engine_for,
     meets_branch,
     warm_up,
 )
@@ -487,10 +487,7 @@ class SwitchingRobustMethod:
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
         start = time.process_time()
-        integrator, oracle = choose_integrator(problem, options.get("engine", "compiled"), options.get("rtol", None),
-                                               options.get("atol", None))
-        # The presolve reads the engine's table: one batch of Pinocchio calls for both.
-        feasibility = check_feasibility(problem, constraints=None if oracle else integrator.table.path_constraints)
+        integrator, oracle, feasibility = engine_for(problem, options)
         if not feasibility.feasible:
             return infeasible_solution(feasibility, time.process_time() - start)
         setup_s = time.process_time() - start
