@@ -180,11 +180,13 @@ def command_run(args: argparse.Namespace) -> int:
 
     plugins = import_plugins(args.plugin)  # extra methods must be registered before the suite names them
     suite = _suite(args)
-    if args.only_method is not None and args.only_method not in {m.name for m in suite.methods}:
-        raise InputError(f"--only-method: {args.only_method!r} is not in suite {suite.name} "
-                         f"(its methods: {', '.join(m.name for m in suite.methods)})")
-    if args.only_problem is not None and args.only_problem not in {p.name for p in suite.problems}:
-        raise InputError(f"--only-problem: {args.only_problem!r} is not in suite {suite.name}")
+    for name in args.only_method or []:
+        if name not in {m.name for m in suite.methods}:
+            raise InputError(f"--only-method: {name!r} is not in suite {suite.name} "
+                             f"(its methods: {', '.join(m.name for m in suite.methods)})")
+    for name in args.only_problem or []:
+        if name not in {p.name for p in suite.problems}:
+            raise InputError(f"--only-problem: {name!r} is not in suite {suite.name}")
     start = time.monotonic()
     if args.scheduler is not None and args.executor != "dask":
         raise InputError("--scheduler: only with --executor dask")
@@ -195,8 +197,9 @@ def command_run(args: argparse.Namespace) -> int:
             _import_distributed()
         except DaskMissing as error:
             raise InputError(str(error)) from None
-    file = run_suite(suite, args.results, jobs=args.jobs, rerun=args.rerun, only_method=args.only_method,
-                     only_problem=args.only_problem, timeout=args.timeout, plugins=plugins,
+    file = run_suite(suite, args.results, jobs=args.jobs, rerun=args.rerun,
+                     only_method=frozenset(args.only_method) if args.only_method else None,
+                     only_problem=frozenset(args.only_problem) if args.only_problem else None, timeout=args.timeout, plugins=plugins,
                      compute_references=not args.no_references, executor=args.executor, scheduler=args.scheduler)
     print(f"results: {file} ({time.monotonic() - start:.1f} s wall)")
     return EXIT_OK
@@ -331,8 +334,8 @@ def build_parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="solve every case of a suite with every method and verify")
     suite_options(run, None)
     run.add_argument("--rerun", action="store_true", help="solve cases again that already have a row")
-    run.add_argument("--only-method", help="only this method")
-    run.add_argument("--only-problem", help="only this problem")
+    run.add_argument("--only-method", action="append", help="only this method (repeat the option for several)")
+    run.add_argument("--only-problem", action="append", help="only this problem (repeat the option for several)")
     run.add_argument("--plugin", action="append", default=[],
                      help="import this module (name on PYTHONPATH, or a .py file) in the workers (extra methods)")
     run.add_argument("--no-references", action="store_true", help="do not compute missing reference optima first")

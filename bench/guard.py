@@ -10,6 +10,7 @@ verified torque violation does.
 from __future__ import annotations
 
 import math
+import os
 import shutil
 import sys
 from pathlib import Path as FilePath
@@ -17,6 +18,7 @@ from typing import Any, Mapping
 
 import pandas as pd
 
+from toppbench.folder import locked_folder
 from toppbench.reference import ReferenceTable
 from toppbench.report import markdown_table, with_references
 from toppbench.results import load_rows
@@ -47,7 +49,12 @@ def measure(results_root: FilePath | str, jobs: int = 2) -> pd.DataFrame:
     directory = FilePath(results_root) / suite.name
     directory.mkdir(parents=True, exist_ok=True)
     if REFERENCES.exists() and REFERENCES.resolve() != (directory / "reference.csv").resolve():
-        shutil.copy(REFERENCES, directory / "reference.csv")
+        # Under the folder's lock and by an atomic rename: a guard run already going on in
+        # this folder refuses this one and never reads a half-copied table.
+        with locked_folder(directory):
+            staged = directory / ".reference.csv.tmp"
+            shutil.copy(REFERENCES, staged)
+            os.replace(staged, directory / "reference.csv")
     file = run_suite(suite, results_root, jobs=jobs, rerun=True, progress=False, compute_references=False)
     return with_references(load_rows(file), ReferenceTable(directory / "reference.csv"))
 

@@ -28,7 +28,7 @@ from collections import deque
 from dataclasses import dataclass
 from multiprocessing.connection import wait
 from pathlib import Path as FilePath
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Collection, Sequence
 
 from toppbench.case import failure_row, solve_case, task_of
 from toppbench.folder import locked_folder
@@ -322,8 +322,8 @@ def run_suite(
     results: FilePath | str | None = None,
     jobs: int = 2,
     rerun: bool = False,
-    only_method: str | None = None,
-    only_problem: str | None = None,
+    only_method: Collection[str] | str | None = None,
+    only_problem: Collection[str] | str | None = None,
     timeout: float | None = None,
     plugins: Sequence[str] = (),
     progress: bool = True,
@@ -333,7 +333,8 @@ def run_suite(
 ) -> FilePath:
     """Run every case of ``suite`` not yet in ``<results>/<suite>/results.csv``; returns that file.
 
-    Holds the results folder's lock from start to end.
+    Holds the results folder's lock from start to end. ``only_method`` / ``only_problem``: a
+    name or a collection of names to run (None: every one).
 
     Raises
     ------
@@ -351,8 +352,8 @@ def _run_in_folder(
     suite: Suite,
     jobs: int,
     rerun: bool,
-    only_method: str | None,
-    only_problem: str | None,
+    only_method: Collection[str] | str | None,
+    only_problem: Collection[str] | str | None,
     timeout: float | None,
     plugins: Sequence[str],
     progress: bool,
@@ -370,8 +371,9 @@ def _run_in_folder(
     references = ReferenceTable(directory / "reference.csv")
     limit = suite.timeout if timeout is None else timeout
     if compute_references:
+        selected = {case.problem.name for case in suite.cases(None, only_problem)}
         missing = [p for p in suite.problems if not references.has(p.name)
-                   and (only_problem is None or p.name == only_problem)]
+                   and p.name in selected]
         if missing:
             tasks = reference_tasks(missing)
             bar = Progress(len(tasks)) if progress else None

@@ -34,13 +34,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
-from typing import Any, Mapping
+from typing import Any, Collection, Mapping
 
 from toppbench.names import check_name
 from toppbench.problem_file import ProblemError, problem_from_mapping, read_problem_file
 from toppbench.methods.base import MAX_GRID, get_method, method_names
 
 SUITES_DIR = FilePath(__file__).resolve().parent / "suites"
+MAX_REPEATS = 100
+"""Most timing repeats of a case: each is a full solve."""
+MAX_PATHS = 10_000
+"""Most random paths a generator table may ask for, per robot and variant."""
 SUITE_KEYS = ("generate", "methods", "name", "problems", "repeats", "timeout", "variants")
 GENERATE_KEYS = ("paths", "range_fraction", "robots", "seed", "variants", "waypoints")
 METHOD_KEYS = ("grids", "name", "options")
@@ -98,14 +102,20 @@ class Suite:
     repeats: int = 1
     timeout: float = 120.0
 
-    def cases(self, only_method: str | None = None, only_problem: str | None = None) -> list[Case]:
-        """Every case in a stable order: problems as listed, then methods, grids, repeats."""
+    def cases(self, only_method: Collection[str] | str | None = None,
+              only_problem: Collection[str] | str | None = None) -> list[Case]:
+        """Every case in a stable order: problems as listed, then methods, grids, repeats.
+
+        ``only_method`` / ``only_problem``: a name or a collection of names to keep (None: all).
+        """
+        methods = {only_method} if isinstance(only_method, str) else only_method
+        problems = {only_problem} if isinstance(only_problem, str) else only_problem
         out = []
         for problem in self.problems:
-            if only_problem is not None and problem.name != only_problem:
+            if problems is not None and problem.name not in problems:
                 continue
             for method in self.methods:
-                if only_method is not None and method.name != only_method:
+                if methods is not None and method.name not in methods:
                     continue
                 for grid in method.grids:
                     for repeat in range(self.repeats):
@@ -123,9 +133,11 @@ def _keys(table: Mapping[str, Any], allowed: tuple[str, ...], where: str, file: 
             raise _fail(file, f"{where}{key}: unknown key (valid keys: {', '.join(allowed)})")
 
 
-def _positive_int(value: Any, where: str, file: FilePath, minimum: int = 1) -> int:
+def _positive_int(value: Any, where: str, file: FilePath, minimum: int = 1, maximum: int | None = None) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise _fail(file, f"{where}: expected an integer >= {minimum}, got {value!r}")
+    if maximum is not None and value > maximum:
+        raise _fail(file, f"{where}: expected an integer <= {maximum}, got {value!r}")
     return value
 
 
@@ -194,7 +206,7 @@ def load_suite(name_or_file: str) -> Suite:
         timeout = check_timeout(spec.get("timeout", 120.0), "timeout")
     except ProblemError as error:
         raise _fail(file, str(error)) from None
-    repeats = _positive_int(spec.get("repeats", 1), "repeats", file)
+    repeats = _positive_int(spec.get("repeats", 1), "repeats", file, maximum=MAX_REPEATS)
     variants = spec.get("variants", {})
     if not isinstance(variants, Mapping) or not all(isinstance(v, Mapping) for v in variants.values()):
         raise _fail(file, "variants: expected a table of named robot-field tables (e.g. [variants.drives])")
@@ -219,7 +231,7 @@ def load_suite(name_or_file: str) -> Suite:
         robots = entry.get("robots")
         if not isinstance(robots, list) or not robots:
             raise _fail(file, f"{where}.robots: expected a list of catalog robot names")
-        paths = _positive_int(entry.get("paths", 1), f"{where}.paths", file)
+        paths = _positive_int(entry.get("paths", 1), f"{where}.paths", file, maximum=MAX_PATHS)
         seed = _positive_int(entry.get("seed", 0), f"{where}.seed", file, minimum=0)
         count = _positive_int(entry.get("waypoints", 5), f"{where}.waypoints", file, minimum=2)
         fraction = entry.get("range_fraction", 0.5)

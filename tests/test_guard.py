@@ -60,3 +60,15 @@ def test_a_changed_status_is_caught(rows):
     changed.loc[changed.index[0], "status"] = "failed"
     failures = guard.check(changed, guard.read_limits())
     assert len(failures) == 1 and failures[0]["quantity"] == "status"
+
+
+def test_guard_refuses_a_folder_another_command_holds_and_leaves_its_references(tmp_path):
+    from toppbench.folder import FolderError, locked_folder
+
+    folder = tmp_path / "guard"
+    folder.mkdir()
+    (folder / "reference.csv").write_text("being written by another command\n")
+    with locked_folder(folder):
+        with pytest.raises(FolderError):
+            guard.measure(tmp_path, jobs=1)
+    assert (folder / "reference.csv").read_text() == "being written by another command\n"

@@ -153,6 +153,8 @@ def test_a_replacement_workers_start_up_is_not_charged_to_the_next_case(tmp_path
         ("timeout = inf\n", "timeout: expected seconds > 0 and <= 86400, got inf"),
         ("timeout = 1e400\n", "timeout: expected seconds > 0 and <= 86400, got inf"),
         ("timeout = 99999999999999999999999999999999\n", "timeout: expected seconds > 0 and <= 86400, got 9999"),
+        ("repeats = 1000000\n", "repeats: expected an integer <= 100, got 1000000"),
+        ('[[generate]]\nrobots = ["pendulum"]\npaths = 100000000\n', "generate[0].paths: expected an integer <= 10000"),
     ],
 )
 def test_suite_name_and_timeout_are_validated(tmp_path, capsys, text, expected):
@@ -163,6 +165,17 @@ def test_suite_name_and_timeout_are_validated(tmp_path, capsys, text, expected):
     line = one_error_line(capsys)
     assert str(file) in line and expected in line, line
     assert sorted(tmp_path.rglob("*")) == sorted([file, tmp_path / "r"])  # nothing written anywhere
+
+
+def test_only_method_and_only_problem_can_be_repeated(tmp_path):
+    suite_file = write_suite(tmp_path, ['name = "toppra"\ngrids = [20]', 'name = "switching"', 'name = "switching-robust"'])
+    results = tmp_path / "r"
+    assert main(["run", "--suite", str(suite_file), "--results", str(results), "--jobs", "1", "--no-references",
+                 "--only-method", "toppra", "--only-method", "switching", "--only-problem", "swing",
+                 "--only-problem", "swing2"]) == 0
+    rows = load_rows(results / "mini" / "results.csv")
+    assert sorted(zip(rows["problem"], rows["method"])) == [("swing", "switching"), ("swing", "toppra"),
+                                                            ("swing2", "switching"), ("swing2", "toppra")]
 
 
 @pytest.mark.parametrize("value", ["nan", "inf", "-1", "0", "1e6", "abc"])
