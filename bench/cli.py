@@ -16,6 +16,7 @@ from toppbench.api import DEFAULT_GRID, declared_velocity_note, solve, velocity_
 from toppbench.plugins import import_plugin, is_file_spec
 from toppbench.folder import FolderError
 from toppbench.problem_file import ProblemError, load_problem
+from toppbench.sweep import MAX_PATHS as MAX_SWEEP_PATHS, PathKind, VelocityLimit
 from toppbench.trajectory import TooManyRows
 from toppbench.verify import DEFAULT_TOLERANCES, Tolerances
 from toppbench.methods.base import MAX_GRID, get_method, method_names
@@ -87,6 +88,17 @@ def _timeout(text: str) -> float:
         return check_timeout(float(text), "--timeout")
     except (ValueError, ProblemError):  # not a number, or out of range
         raise argparse.ArgumentTypeError(f"expected seconds > 0 and <= {MAX_TIMEOUT:g}, got {text!r}") from None
+
+
+def _fraction(text: str) -> float:
+    """An argparse type: a number in (0, 1], or a one-line error."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0.0 < value <= 1.0):
+        raise argparse.ArgumentTypeError(f"expected a fraction in (0, 1], got {text!r}")
+    return value
 
 
 _grid = _integer_at_least(2, MAX_GRID)
@@ -247,13 +259,13 @@ def command_plot(args: argparse.Namespace) -> int:
 
 
 def command_sweep(args: argparse.Namespace) -> int:
-    from toppbench.sweep import write_sweep
+    from toppbench.sweep import SweepOptions, write_sweep
 
-    robots = [name.strip() for name in args.robots.split(",") if name.strip()]
-    if not robots:
-        raise InputError("--robots: give catalog robot names separated by commas")
+    robots = tuple(name.strip() for name in args.robots.split(",") if name.strip())
+    options = SweepOptions(robots, args.paths, args.seed, args.drives, VelocityLimit(args.velocity_limit),
+                           args.acceleration_limit, PathKind(args.path))
     try:
-        file = write_sweep(robots, args.paths, args.seed, args.drives, args.out)
+        file = write_sweep(options, args.out)
     except OSError as error:  # --out is a folder, or in a folder that cannot be created
         raise InputError(f"--out: cannot write {args.out or 'results/sweeps/'}: {error.strerror or error}") from None
     print(f"suite: {file} (run it with: toppbench run --suite {file} --executor dask)")
@@ -360,9 +372,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     sweep = commands.add_parser("sweep", help="write a suite of many seeded random paths per robot")
     sweep.add_argument("--robots", required=True, help="catalog robots, comma separated (e.g. ur5,panda)")
-    sweep.add_argument("--paths", type=_positive_int, required=True, help="random paths per robot")
+    sweep.add_argument("--paths", type=_integer_at_least(1, MAX_SWEEP_PATHS), required=True,
+                       help=f"random paths per robot (at most {MAX_SWEEP_PATHS})")
     sweep.add_argument("--seed", type=_integer_at_least(0), default=0, help="first seed (default 0)")
     sweep.add_argument("--drives", action="store_true", help="add armature 0.05 and viscous friction 0.5")
+    sweep.add_argument("--velocity-limit", choices=[limit.value for limit in VelocityLimit],
+                       default=VelocityLimit.NONE.value, help="joint velocity limits: none (default) or urdf")
+    sweep.add_argument("--acceleration-limit", type=_fraction, default=None, metavar="FRACTION",
+                       help="joint acceleration limit: this fraction, in (0, 1], of each joint's "
+                            "torque-limited acceleration τ/M_jj at the centre of its range (default: none)")
+    sweep.add_argument("--path", choices=[kind.value for kind in PathKind],
+                       default=PathKind.RANDOM.value,
+                       help="kind of path: random (5 waypoints, default), repeat (one listed twice: a stop), "
+                            "out-and-back (one joint a→b→a, the others fixed), out-and-back-moving (the others move)")
     sweep.add_argument("--out", help="suite file to write (default: results/sweeps/<name>.toml)")
     sweep.set_defaults(handler=command_sweep)
 

@@ -1,17 +1,33 @@
-"""Sweep suites get confirmed references like the default suite, so their reports show gaps."""
+"""Sweep suites: every option is written, validated and reproducible; sweeps get confirmed references."""
 
 import math
+import sys
 
+import numpy as np
+import pytest
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+from toppbench.cli import main
+from toppbench.problem_file import ProblemError
 from toppbench.reference import ReferenceTable
 from toppbench.report import with_references, write_report
 from toppbench.results import load_rows
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
-from toppbench.sweep import sweep_suite
+from toppbench.sweep import (MAX_PATHS, PathKind, SweepOptions, VelocityLimit, path_waypoints,
+                             reference_acceleration, sweep_suite)
+
+
+def _problems(text):
+    return tomllib.loads(text)["problems"]
 
 
 def test_a_tiny_sweep_has_confirmed_references_gaps_and_feasible_gaps(tmp_path):
-    name, text, skipped = sweep_suite(["planar_2r"], 1, seed=0)
+    name, text, skipped = sweep_suite(SweepOptions(("planar_2r",), 1, seed=0))
     file = tmp_path / f"{name}.toml"
     file.write_text(text)
     suite = load_suite(str(file))
@@ -27,3 +43,86 @@ def test_a_tiny_sweep_has_confirmed_references_gaps_and_feasible_gaps(tmp_path):
     report = write_report(suite, tmp_path / "results").read_text()
     assert "1 of 1 problems have a confirmed reference" in report
     assert "## Which method when" in report.split("## Methods")[0]
+
+
+def test_the_header_gives_the_command_that_writes_the_same_file_again(tmp_path, capsys):
+    options = SweepOptions(("planar_2r", "ur5"), 2, seed=3, drives=True, velocity_limit=VelocityLimit.URDF,
+                           acceleration_fraction=0.7, path_kind=PathKind.REPEAT)
+    name, text, _ = sweep_suite(options)
+    assert name == "sweep-planar_2r-ur5-2-drives-urdf_velocity-acceleration0.7-repeat"
+    first = text.splitlines()[0]
+    assert first == ("# Written by `toppbench sweep --robots planar_2r,ur5 --paths 2 --seed 3 --drives "
+                     "--velocity-limit urdf --acceleration-limit 0.7 --path repeat`.")
+    command = first.split("`")[1].split()[2:]
+    out = tmp_path / "again.toml"
+    assert main([*("sweep", *command), "--out", str(out)]) == 0
+    assert out.read_text() == text  # deterministic: the same seeds give the same file
+    suite = load_suite(str(out))
+    assert suite.name == name
+    assert [p.name for p in suite.problems] == [f"{robot}-s{k}-drives-urdf_velocity-acceleration0.7-repeat"
+                                                for k in (3, 4) for robot in ("planar_2r", "ur5")]  # interleaved
+
+
+def test_limits_in_the_robot_tables():
+    options = SweepOptions(("ur5",), 1, drives=True, velocity_limit=VelocityLimit.URDF, acceleration_fraction=0.5)
+    robot = _problems(sweep_suite(options)[1])[0]["robot"]
+    assert robot["velocity_limit"] == "urdf"
+    assert robot["armature"] == 0.05 and robot["viscous_friction"] == 0.5
+    np.testing.assert_allclose(robot["acceleration_limit"], 0.5 * reference_acceleration("ur5"), rtol=1e-3)
+    rigid = _problems(sweep_suite(SweepOptions(("ur5",), 1))[1])[0]["robot"]
+    assert rigid == {"name": "ur5"}
+
+
+def test_a_repeated_waypoint_is_listed_twice_in_a_row_inside_the_path():
+    lower, upper = -np.ones(3), np.ones(3)
+    for seed in range(20):
+        waypoints = path_waypoints(lower, upper, seed, PathKind.REPEAT)
+        assert waypoints.shape == (6, 3)
+        same = [k for k in range(5) if np.array_equal(waypoints[k], waypoints[k + 1])]
+        assert len(same) == 1 and 1 <= same[0] <= 3  # never the first or the last waypoint
+    listed = _problems(sweep_suite(SweepOptions(("ur5",), 2, path_kind=PathKind.REPEAT))[1])
+    for problem in listed:
+        rows = problem["path"]["waypoints"]
+        assert len(rows) == 6 and any(rows[k] == rows[k + 1] for k in range(5))
+
+
+@pytest.mark.parametrize("kind", [PathKind.OUT_AND_BACK, PathKind.OUT_AND_BACK_MOVING])
+def test_out_and_back_moves_one_joint_out_and_back(kind):
+    for problem in _problems(sweep_suite(SweepOptions(("ur5",), 3, path_kind=kind))[1]):
+        waypoints = np.array(problem["path"]["waypoints"])
+        assert waypoints.shape == (3, 6)
+        returns = np.flatnonzero(waypoints[0] == waypoints[2])
+        if kind is PathKind.OUT_AND_BACK:  # the others stay: the path stops at its middle
+            assert np.all(waypoints == waypoints[0], axis=0).sum() == 5
+            moving = np.flatnonzero(np.any(waypoints != waypoints[0], axis=0))
+            assert moving.size == 1 and moving[0] in returns
+        else:
+            assert returns.size == 1 and waypoints[1, returns[0]] != waypoints[0, returns[0]]
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--paths", str(MAX_PATHS + 1)], f"argument --paths: expected an integer from 1 to {MAX_PATHS}"),
+    (["--paths", "0"], "argument --paths: expected an integer from 1 to"),
+    (["--path", "loop"], "argument --path: invalid choice: 'loop' (choose from 'random', 'repeat', 'out-and-back'"),
+    (["--velocity-limit", "datasheet"], "argument --velocity-limit: invalid choice: 'datasheet' (choose from 'none', 'urdf')"),
+    (["--acceleration-limit", "1.5"], "argument --acceleration-limit: expected a fraction in (0, 1], got '1.5'"),
+    (["--acceleration-limit", "nan"], "argument --acceleration-limit: expected a fraction in (0, 1]"),
+    (["--robots", "ur5,ur5"], "--robots: a robot is listed twice"),
+    (["--robots", "ur6"], "--robots: unknown robot 'ur6' (valid names: "),
+])
+def test_bad_options_are_one_line_naming_the_option_exit_2(tmp_path, capsys, arguments, message):
+    base = {"--robots": "ur5", "--paths": "1"}
+    for key, value in zip(arguments[::2], arguments[1::2]):
+        base[key] = value
+    argv = ["sweep", *[item for pair in base.items() for item in pair], "--out", str(tmp_path / "s.toml")]
+    assert main(argv) == 2
+    error = capsys.readouterr().err
+    assert message in error and error.count("\n") == 1, error
+    assert not (tmp_path / "s.toml").exists()
+
+
+def test_options_are_checked_in_the_library_too():
+    with pytest.raises(ProblemError, match="--acceleration-limit"):
+        SweepOptions(("ur5",), 1, acceleration_fraction=0.0)
+    with pytest.raises(ProblemError, match="--paths"):
+        SweepOptions(("ur5",), MAX_PATHS + 1)
