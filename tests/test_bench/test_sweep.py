@@ -126,3 +126,29 @@ def test_options_are_checked_in_the_library_too():
         SweepOptions(("ur5",), 1, acceleration_fraction=0.0)
     with pytest.raises(ProblemError, match="--paths"):
         SweepOptions(("ur5",), MAX_PATHS + 1)
+
+
+def test_the_reference_acceleration_is_the_torque_limit_over_the_joint_inertia_at_the_centre():
+    import pinocchio as pin
+
+    from toppbench.robots.catalog import load_model
+
+    model = load_model("ur5")
+    centre = (model.lowerPositionLimit + model.upperPositionLimit) / 2.0
+    mass = pin.crba(model, model.createData(), centre)
+    np.testing.assert_allclose(reference_acceleration("ur5"), model.effortLimit / np.diag(mass), rtol=1e-12)
+
+
+def test_a_robot_whose_paths_keep_failing_is_an_error_not_an_endless_loop(monkeypatch):
+    import toppbench.sweep as sweep
+
+    real = sweep.problem_from_mapping
+
+    def no_path_fits(spec, *args, **kwargs):
+        if "name" in spec:  # the per-path check; the robot check has no name
+            raise ProblemError("path.waypoints: the spline through them leaves the joint limits")
+        return real(spec, *args, **kwargs)
+
+    monkeypatch.setattr(sweep, "problem_from_mapping", no_path_fits)
+    with pytest.raises(ProblemError, match=r"--path: only 0 of 2 out-and-back paths of ur5 are valid after 41 seeds"):
+        sweep_suite(SweepOptions(("ur5",), 2, path_kind=PathKind.OUT_AND_BACK))
