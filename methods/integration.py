@@ -30,6 +30,7 @@ from toppbench.methods.phase_plane import (
     PointEvaluator,
     acceleration_at_bound,
     acceleration_bounds,
+    path_pieces,
 )
 from toppbench.methods.solution import SmoothPhaseProfile
 from toppbench.robots.problem import PathProblem
@@ -169,7 +170,7 @@ class PhaseIntegrator:
         waypoints = getattr(problem.path, "waypoints", None)
         if settings.interpolate and waypoints is not None:
             try:
-                self.interpolation = ChebyshevDynamics(problem, np.linspace(0.0, 1.0, len(waypoints)))
+                self.interpolation = ChebyshevDynamics(problem, np.linspace(0.0, 1.0, path_pieces(problem.path)))
             except ValueError:  # not smooth enough to interpolate: evaluate exactly
                 self.interpolation = None
         self.evaluate = PointEvaluator(problem, source=self.interpolation)
@@ -536,8 +537,13 @@ class CompiledIntegrator:
         self.branches = 0
 
     def branch(self, start: tuple[float, float], direction: int, meet: KnotCurve | None = None,
-               start_tolerance: float = 0.0) -> CompiledBranch:
-        """Integrate from ``start`` = (s, ṡ) until the far end, the MVC, a stop, or meeting ``meet``."""
+               start_tolerance: float = 0.0, s_end: float | None = None) -> CompiledBranch:
+        """Integrate from ``start`` = (s, ṡ) until the far end, the MVC, a stop, or meeting ``meet``.
+
+        ``s_end`` (default: the path's end in ``direction``) is where the branch must end short of
+        a point it cannot pass, a stop of the path (dq/ds = 0, where ṡ of a branch heading for
+        it grows without bound); a branch that reaches it ends with the stop kind 'path stop'.
+        """
         from toppbench.methods.kernels import EVENT_NAMES, STOP_NAMES, integrate_branch
 
         self.branches += 1
@@ -545,11 +551,12 @@ class CompiledIntegrator:
         empty = np.zeros(0)
         curve = meet if meet is not None else KnotCurve(empty, empty, empty, empty)
         s0, sd0 = float(start[0]), float(start[1])
+        path_end = 1.0 if direction == FORWARD else 0.0
         status, s, b, t, slope0, slope1, rows, signs, events = integrate_branch(
             table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
             table.dof, self.limit, s0, sd0 * sd0, int(direction), float(start_tolerance), self.coulomb,
             curve.s, curve.b, curve.slope_start, curve.slope_end, settings.rtol, settings.atol, settings.max_step,
-            settings.max_knots, settings.max_segments)
+            settings.max_knots, settings.max_segments, path_end if s_end is None else float(s_end))
         end_s, end_sd = float(s[-1]), float(math.sqrt(max(b[-1], 0.0)))
         switches = [{"kind": "start", "s": s0, "path_velocity": sd0, "t": 0.0,
                      "joint": int(rows[0]) if rows.size else -1, "sign": float(signs[0]) if signs.size else 0.0}]
@@ -558,6 +565,8 @@ class CompiledIntegrator:
                              "joint": int(row), "sign": float(sign)})
         stop = None
         kind = STOP_NAMES[int(status)]
+        if kind == "end" and s_end is not None and float(s_end) != path_end:
+            kind = "path stop"
         if kind in ("end", "meet"):
             switches.append({"kind": kind, "s": end_s, "path_velocity": end_sd, "t": float(t[-1]),
                              "joint": int(rows[-1]) if rows.size else -1, "sign": float(signs[-1]) if signs.size else 0.0})
@@ -566,7 +575,8 @@ class CompiledIntegrator:
                     "stall": f"came to rest at s={end_s:.9g} before the end",
                     "segments": f"more than {settings.max_segments} segments",
                     "knots": f"more than {settings.max_knots} integration steps",
-                    "integration": f"integration failed at s={end_s:.9g}: step size underflow"}[kind]
+                    "integration": f"integration failed at s={end_s:.9g}: step size underflow",
+                    "path stop": f"reached s={end_s:.9g}, next to a stop of the path (dq/ds = 0)"}[kind]
             stop = BranchStop(kind, end_s, end_sd, text)
         if direction == BACKWARD:
             s, b, t = s[::-1], b[::-1], t[::-1]
@@ -595,7 +605,7 @@ def warm_up() -> float:
     empty = np.zeros(0)
     integrate_branch(table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient,
                      table.rows, table.dof, limit, 0.0, 0.0, FORWARD, 0.0, np.zeros(1, dtype=np.bool_), empty, empty,
-                     empty, empty, 1e-9, 1e-10, 0.1, 1000, 10)
+                     empty, empty, 1e-9, 1e-10, 0.1, 1000, 10, 1.0)
     hermite_values(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), np.array([0.5]))
     arguments = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
                  table.dof)

@@ -269,13 +269,14 @@ def determining_row(point, limit, b, direction, tolerance):
 
 @numba.njit(cache=True)
 def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, direction, start_tolerance,
-                     coulomb, meet_s, meet_b, meet_ds, meet_de, rtol, atol, max_step, max_knots, max_segments):
-    """Integrate one branch from (s0, ṡ² = b0) in ``direction`` until the far end or a stop.
+                     coulomb, meet_s, meet_b, meet_ds, meet_de, rtol, atol, max_step, max_knots, max_segments,
+                     s_end):
+    """Integrate one branch from (s0, ṡ² = b0) in ``direction`` until its far end ``s_end`` (the
+    path's end, or just before a stop of the path, which no branch crosses) or a stop.
 
     Returns (stop kind, knots s, b, t (K,), interval slopes db/ds at start and end, row and sign
     (K-1,), events (kind, s, b, row, sign) at segment ends (E, 5))."""
     tab = (breaks, mid, half, coef, moving, rows, dof)
-    s_end = 1.0 if direction > 0 else 0.0
     point = np.empty((6, rows))
     stage_b, stage_t = np.empty(7), np.empty(7)
     half_b, half_t, scratch = np.empty(7), np.empty(7), np.empty((6, rows))

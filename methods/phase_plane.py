@@ -328,6 +328,14 @@ def mvc_acceleration(rows: RowCoefficients, limit: np.ndarray, mvc: np.ndarray) 
     return active_interval(rows, limit, mvc)[1]
 
 
+def path_pieces(path) -> int:
+    """How many knots (uniform on [0, 1], the path smooth between them) a path with waypoints
+    has: its ``knots`` where it has them (a repeated waypoint, a stop, is one knot), else one
+    per waypoint."""
+    knots = getattr(path, "knots", None)
+    return len(knots) if knots is not None else len(path.waypoints)
+
+
 # ----------------------------------------------------------------------------- the compiled table
 # The compiled engine (toppbench.methods.integration) evaluates the rows of a problem from ONE
 # table: the per-piece Chebyshev interpolant of ChebyshevDynamics, built from one batch of
@@ -362,8 +370,9 @@ class PathTable:
         if waypoints is None:
             raise ValueError("the compiled engine needs a piecewise-smooth path with waypoints")
         # Four sub-pieces per path piece: the interpolants reach 1e-12 at a lower degree, and a
-        # point costs (degree + 1) × columns multiply-adds.
-        breakpoints = np.linspace(0.0, 1.0, (len(waypoints) - 1) * TABLE_SUBDIVISION + 1)
+        # point costs (degree + 1) × columns multiply-adds. The pieces are between the path's
+        # knots (a repeated waypoint, a stop, is one knot).
+        breakpoints = np.linspace(0.0, 1.0, (path_pieces(problem.path) - 1) * TABLE_SUBDIVISION + 1)
         chebyshev = ChebyshevDynamics(problem, breakpoints, degree=16)
         rows = chebyshev.n
         moving = np.zeros(rows)

@@ -214,6 +214,116 @@ class MvcAnalysis:
         return out
 
 
+STOP_TOLERANCE = 1e-9  # |dq/ds| relative to its largest value on the path, below which a joint is at rest
+
+
+def path_stops(table: PathTable, path) -> np.ndarray:
+    """The s where the path stops, dq/ds = 0 on every joint at once (interior points only).
+
+    Every joint's dq/ds is a polynomial on each piece of the table (a spline's is quadratic, its
+    Chebyshev interpolant exact to round-off): its real roots on the piece are the candidates,
+    kept where every joint's dq/ds of the exact ``path`` vanishes there too (to
+    ``STOP_TOLERANCE`` of the largest |dq/ds|). A root next to a piece boundary is that
+    boundary (the knot of a repeated waypoint). Shape (m,), increasing.
+    """
+    first = 4 * table.rows
+    tangent = table.coefficients[:, :, first:first + table.dof]  # (pieces, degree + 1, dof)
+    # |Σ c_k T_k| <= Σ |c_k| bounds every joint's |dq/ds| on a piece; its largest is the scale.
+    scale = float(np.max(np.abs(tangent).sum(axis=1))) if tangent.size else 0.0
+    if scale == 0.0:
+        return np.zeros(0)
+    tolerance = STOP_TOLERANCE * scale
+    candidates = []
+    for piece in range(tangent.shape[0]):
+        for joint in range(table.dof):
+            series = np.polynomial.chebyshev.chebtrim(tangent[piece, :, joint], 1e-3 * tolerance)
+            if series.size < 2:
+                continue  # a joint at rest on the whole piece stops nowhere in particular
+            roots = np.polynomial.chebyshev.chebroots(series)
+            real = roots[np.abs(roots.imag) <= 1e-6].real
+            real = real[np.abs(real) <= 1.0 + 1e-9]
+            candidates += list(table.mid[piece] + table.half[piece] * np.clip(real, -1.0, 1.0))
+    stops: list[float] = []
+    for s_c in sorted(candidates):
+        if not 0.0 < s_c < 1.0:
+            continue
+        boundary = table.breakpoints[np.argmin(np.abs(table.breakpoints - s_c))]
+        if abs(boundary - s_c) <= 1e-9:
+            s_c = float(boundary)
+        if np.max(np.abs(path.dq_ds(np.array([s_c]))[0])) > tolerance:
+            continue
+        if stops and s_c - stops[-1] <= 1e-9:
+            continue
+        stops.append(float(s_c))
+    return np.array(stops)
+
+
+def _one_sided_columns(table: PathTable, s: float, side: float) -> tuple[np.ndarray, np.ndarray]:
+    """The table's columns (a, b, c, d of every row, then dq/ds) at s as the limit from ``side``
+    (−1: from below, +1: from above), and their s-derivatives: at a knot the path's d²q/ds²
+    jumps, so each side has its own. Shapes (4 R + dof,) each."""
+    breaks = table.breakpoints
+    piece = int(np.searchsorted(breaks, s, side="left" if side < 0 else "right")) - 1
+    piece = min(max(piece, 0), table.mid.size - 1)
+    x = min(max((s - table.mid[piece]) / table.half[piece], -1.0), 1.0)
+    series = table.coefficients[piece]
+    values = np.polynomial.chebyshev.chebval(x, series)
+    slopes = np.polynomial.chebyshev.chebval(x, np.polynomial.chebyshev.chebder(series, axis=0)) / table.half[piece]
+    return values, slopes
+
+
+def stop_point(table: PathTable, limit: np.ndarray, s_star: float, step: float) -> SwitchingPoint | None:
+    """The switching point where the path stops (dq/ds = 0 on every joint at s*).
+
+    There every inertia term m_j vanishes at once, so each row bounds ṡ alone: ṡ* is the largest
+    ṡ with every |b_j ṡ² + c_j ṡ + d_j + e_j| <= limit_j (the MVC at s*, from the one-sided
+    rows of both sides where d²q/ds² jumps). A braking curve reaches (s*, ṡ*) from below s* and an
+    accelerating one leaves it above, each along the limiting slope of the row that bounds ṡ*
+    on its side (:meth:`MvcAnalysis.singular_point`'s formula, Pham 2014); their starts are
+    ``step`` away. None if no limit bounds ṡ at s*.
+    """
+    rows = limit.size
+    sides = {}
+    for side in (-1.0, 1.0):
+        values, slopes = _one_sided_columns(table, s_star, side)
+        block = lambda k, v=values: v[k * rows:(k + 1) * rows]  # noqa: E731
+        moving = table.moving_coefficient.copy()
+        # The friction sign of the motion on this side: dq_j/ds ≈ side × (s − s*) × d²q_j/ds².
+        curvature = slopes[4 * rows: 4 * rows + table.dof]
+        moving[: table.dof] *= np.sign(side * curvature)
+        # Each row's own velocity-only bound: one row per sample, with a = 0.
+        alone = RowCoefficients(np.full(rows, s_star), np.zeros((rows, 1)), block(1)[:, None], block(2)[:, None],
+                                block(3)[:, None], moving[:, None])
+        bounds = maximum_velocity_curve(alone, limit[:, None])
+        sides[side] = (values, slopes, bounds)
+    sd_star = float(min(np.min(sides[-1.0][2]), np.min(sides[1.0][2])))
+    if not math.isfinite(sd_star) or sd_star <= 0.0:
+        return None
+    starts = {}
+    for side, (values, slopes, bounds) in sides.items():
+        j = int(np.argmin(bounds))
+        accel = 0.0
+        if bounds[j] <= sd_star * (1.0 + 1e-12):  # on this side's own singular curve
+            d = lambda k, v=slopes: v[k * rows + j]  # noqa: E731
+            numerator = d(1) * sd_star**2 + d(2) * sd_star + d(3)
+            denominator = d(0) + 2.0 * values[rows + j] + values[2 * rows + j] / sd_star
+            accel = -numerator / denominator if denominator != 0.0 else 0.0
+        b = sd_star**2 + side * 2.0 * accel * step
+        starts[side] = (s_star + side * step, math.sqrt(max(b, 0.0)))
+    return SwitchingPoint(s_star, sd_star, "stop", backward_start=starts[-1.0], forward_start=starts[1.0])
+
+
+def with_stops(points: list[SwitchingPoint], stops: list[SwitchingPoint], grid: np.ndarray) -> list[SwitchingPoint]:
+    """The switching points of the MVC grid with the path's stops in their place: the grid's
+    points within two grid intervals of a stop are artefacts of it (every m_j, and the MVC
+    with them, degenerate there) and are dropped. In increasing s."""
+    if not stops:
+        return points
+    spacing = 2.0 * float(np.max(np.diff(grid)))
+    kept = [p for p in points if all(abs(p.s - stop.s) > spacing for stop in stops)]
+    return sorted(kept + list(stops), key=lambda point: point.s)
+
+
 class _Profile:
     """The profile built so far: branch pieces (branch, t_from, t_to) covering [0, s_end]."""
 
@@ -385,6 +495,13 @@ class _Piece:
         return abs(self.branch.time_at(high) - self.branch.time_at(low))
 
 
+def _continues(profile: "_KnotProfile", end: dict, tolerance: float = 1e-6) -> bool:
+    """Whether a braking arc's meet ``end`` (s, path_velocity) is on the profile: ṡ agrees
+    there to ``tolerance`` relative."""
+    on_profile = profile.speed(end["s"])
+    return bool(np.isfinite(on_profile) and abs(on_profile - end["path_velocity"]) <= tolerance * max(on_profile, 1e-12))
+
+
 class _KnotProfile:
     """The profile built so far on the compiled engine: pieces covering [0, s_end] in path order."""
 
@@ -512,9 +629,25 @@ class SwitchingRobustMethod:
             if speed > limit * (1.0 + 1e-12):
                 return Solution(Status.INFEASIBLE, f"{label} path speed {speed:g} is above the maximum-velocity curve "
                                 f"({limit:.6g}) at s={s_end:g}")
+        # Where the path stops (dq/ds = 0): no branch crosses one, each stops `singular_step` short.
+        step = float(options.get("singular_step", 1e-6))
+        stops = []
+        for s_stop in path_stops(table, problem.path):
+            point = stop_point(table, problem.constraint_limit, float(s_stop), step)
+            if point is None or not step < s_stop < 1.0 - step:
+                where = "no limit bounds the path speed there" if point is None else "next to an end of the path"
+                return Solution(Status.FAILED, f"the path stops (dq/ds = 0 on every joint) at s={s_stop:.9g} and "
+                                f"{where}: a singular configuration this method does not handle")
+            stops.append(point)
+
+        def branch_end(s0: float, direction: int) -> float | None:
+            """The far end of a branch from s0: just short of the next stop that way (None: the path's end)."""
+            ahead = [p.s - direction * step for p in stops if direction * (p.s - s0) > 0.5 * step]
+            return (min(ahead) if direction == FORWARD else max(ahead)) if ahead else None
+
         candidates = None  # computed only if the forward curve reaches the MVC
-        final = integrator.branch((1.0, problem.end_path_speed), BACKWARD)
-        if final.stop is not None and final.stop.kind != "mvc":
+        final = integrator.branch((1.0, problem.end_path_speed), BACKWARD, s_end=branch_end(1.0, BACKWARD))
+        if final.stop is not None and final.stop.kind not in ("mvc", "path stop"):
             return Solution(Status.FAILED, f"final backward branch {final.stop}")
         points_used: list[dict] = []
         profile = _KnotProfile()
@@ -523,13 +656,14 @@ class SwitchingRobustMethod:
         start_kind = "start"
         for _ in range(200):
             forward = integrator.branch(current, FORWARD, meet=final.curve,
-                                        start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE)
+                                        start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE,
+                                        s_end=branch_end(current[0], FORWARD))
             last = forward.switches[-1] if forward.switches else {}
             if forward.stop is None and last.get("kind") == "meet":
                 profile.add(_Piece(forward.curve, forward))
                 profile.add(_Piece(final.curve.cut(last["s"], 1.0), final))
                 return self._finish_compiled(problem, integrator, profile, points_used)
-            if forward.stop is None or forward.stop.kind not in ("mvc", "stall"):
+            if forward.stop is None or forward.stop.kind not in ("mvc", "stall", "path stop"):
                 if forward.stop is None:
                     unreachable = unreachable_boundary(problem, final.speed_at(0.0) if final.stop is None else math.nan,
                                                        forward.speed_at(1.0))
@@ -539,7 +673,8 @@ class SwitchingRobustMethod:
                 return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
             profile.add(_Piece(forward.curve, forward))
             s_hit = forward.stop.s
-            slide = _slide(problem, final, s_hit, table.row_coefficients) if capped else None
+            slide = (_slide(problem, final, s_hit, table.row_coefficients)
+                     if capped and forward.stop.kind != "path stop" else None)
             if slide is not None:
                 piece, kind, s_exit = slide
                 profile.add(_Piece(_cap_curve(problem, piece), None, piece.label))
@@ -555,7 +690,7 @@ class SwitchingRobustMethod:
                     continue
                 s_hit = s_exit  # the cap falls too fast, or the torque MVC drops below it: brake before
             if candidates is None:
-                candidates = analysis.switching_points()
+                candidates = with_stops(analysis.switching_points(), stops, analysis.s)
             chosen = None
             so_far = profile.curve()
             for point in candidates:
@@ -563,9 +698,12 @@ class SwitchingRobustMethod:
                     continue
                 # The braking arc must meet the profile built so far; where it does, the
                 # profile beyond is replaced (it may pass under several earlier pieces).
-                braking = integrator.branch(point.backward_start, BACKWARD, meet=so_far, start_tolerance=START_TOLERANCE)
+                braking = integrator.branch(point.backward_start, BACKWARD, meet=so_far, start_tolerance=START_TOLERANCE,
+                                            s_end=branch_end(point.backward_start[0], BACKWARD))
                 end = braking.switches[-1] if braking.switches else {}
-                if braking.stop is None and end.get("kind") == "meet":
+                # A meet is where the arc crosses the profile, not where it enters the profile's
+                # s-range above it (the end of a branch stopped below the arc).
+                if braking.stop is None and end.get("kind") == "meet" and _continues(profile, end):
                     chosen = (point, braking, end)
                     break
                 if braking.stop is not None and braking.stop.kind == "mvc":
