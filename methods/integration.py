@@ -43,7 +43,8 @@ BACKWARD = -1
 
 
 class BranchStop(Exception):
-    """A branch cannot go on: ``kind`` is 'mvc', 'stall', 'integration' or 'segments'."""
+    """A branch cannot go on: ``kind`` is 'mvc', 'stall', 'integration', 'segments' (and in the
+    compiled engine 'knots', or 'path stop' where it reached its ``s_end`` short of a stop)."""
 
     def __init__(self, kind: str, s: float, path_velocity: float, message: str) -> None:
         super().__init__(message)

@@ -25,6 +25,13 @@ Switching points on the MVC (found on a grid, refined by root finding):
   acceleration (Pham 2014) ``s̈* = −(n_j' ṡ² + p_j' ṡ + r_j' + c_j') / (m_j' + 2 n_j + p_j/ṡ)``.
   The branches leave the singular point along that slope, a path step of ``singular_step``
   (1e-6) on each side, since the equation itself cannot be integrated through 0/0.
+* stops: where the path stops (dq/ds = 0 on every joint, :func:`path_stops`, from the roots of
+  the tangent polynomials) every m_j vanishes at once and each row bounds ṡ alone; ṡ* is the
+  MVC there (the velocity-only bounds of both one-sided limits, as d²q/ds² may jump), and the
+  braking and accelerating arcs leave it along the limiting slopes (:func:`stop_point`). A
+  branch heading for a stop from either side has ṡ growing without bound, so none crosses one:
+  each ends ``singular_step`` short of it (the engine's ``s_end``, stop kind 'path stop'), a
+  forward branch ending there goes on from the stop's switching point like one reaching the MVC.
 
 The MVC is computed in closed form (each pair of joint bounds gives a quadratic in ṡ, viscous
 friction included), see :func:`toppbench.methods.phase_plane.maximum_velocity_curve`. The MVC, the
@@ -218,7 +225,7 @@ STOP_TOLERANCE = 1e-9  # |dq/ds| relative to its largest value on the path, belo
 
 
 def path_stops(table: PathTable, path) -> np.ndarray:
-    """The s where the path stops, dq/ds = 0 on every joint at once (interior points only).
+    """The s where the path stops, dq/ds = 0 on every joint at once (its ends included).
 
     Every joint's dq/ds is a polynomial on each piece of the table (a spline's is quadratic, its
     Chebyshev interpolant exact to round-off): its real roots on the piece are the candidates,
@@ -245,8 +252,6 @@ def path_stops(table: PathTable, path) -> np.ndarray:
             candidates += list(table.mid[piece] + table.half[piece] * np.clip(real, -1.0, 1.0))
     stops: list[float] = []
     for s_c in sorted(candidates):
-        if not 0.0 < s_c < 1.0:
-            continue
         boundary = table.breakpoints[np.argmin(np.abs(table.breakpoints - s_c))]
         if abs(boundary - s_c) <= 1e-9:
             s_c = float(boundary)

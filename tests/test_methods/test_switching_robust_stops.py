@@ -163,3 +163,15 @@ def test_a_stop_at_an_end_of_the_path_is_a_failure_that_names_it():
     solution = ROBUST.solve(point_mass([0.0, 0.0, 0.5]), MethodOptions())
     assert solution.status is Status.FAILED
     assert "stops" in solution.message and "s=0" in solution.message
+
+
+@pytest.mark.parametrize("waypoints", [[0.0, 0.5, 0.0], [0.0, 0.5, 0.5, 0.0]], ids=["parabola", "repeated"])
+def test_out_and_back_with_velocity_and_acceleration_limits_is_two_trapezoids(waypoints):
+    d, velocity = 0.5, 0.8
+    problem = problem_from_mapping({"robot": {"name": "point_mass", "acceleration_limit": [ACCELERATION],
+                                              "velocity_limit": [velocity], "torque_limit": [1e3]},
+                                    "path": {"waypoints": [[w] for w in waypoints]}})
+    verdict = accepted(problem, ROBUST.solve(problem, MethodOptions()))
+    assert d > velocity**2 / ACCELERATION  # each half reaches the cap: a trapezoid
+    exact = 2.0 * (d / velocity + velocity / ACCELERATION)
+    assert abs(verdict.duration - exact) <= 1e-6 * exact
