@@ -240,26 +240,45 @@ def path_stops(table: PathTable, path) -> np.ndarray:
     if scale == 0.0:
         return np.zeros(0)
     tolerance = STOP_TOLERANCE * scale
-    candidates = []
-    for piece in range(tangent.shape[0]):
-        for joint in range(table.dof):
-            series = np.polynomial.chebyshev.chebtrim(tangent[piece, :, joint], 1e-3 * tolerance)
-            if series.size < 2:
-                continue  # a joint at rest on the whole piece stops nowhere in particular
-            roots = np.polynomial.chebyshev.chebroots(series)
-            real = roots[np.abs(roots.imag) <= 1e-6].real
-            real = real[np.abs(real) <= 1.0 + 1e-9]
-            candidates += list(table.mid[piece] + table.half[piece] * np.clip(real, -1.0, 1.0))
+    series = tangent.transpose(0, 2, 1).reshape(-1, tangent.shape[1])  # (pieces × dof, degree + 1)
+    piece = np.repeat(np.arange(tangent.shape[0]), table.dof)
+    significant = np.abs(series) > 1e-3 * tolerance
+    degree = int(np.max(np.nonzero(significant.any(axis=0))[0], initial=0))
+    moving = significant[:, 1:].any(axis=1)  # a joint at rest on a whole piece stops nowhere in particular
+    if degree <= 2:
+        # c0 + c1 T1 + c2 T2 = (c0 - c2) + c1 x + 2 c2 x²: both roots at once.
+        c0, c1, c2 = (series[:, k] if k < series.shape[1] else np.zeros(len(series)) for k in range(3))
+        constant, linear, quadratic = c0 - c2, c1, 2.0 * c2
+        discriminant = linear**2 - 4.0 * quadratic * constant
+        flat = np.abs(quadratic) <= 1e-3 * tolerance
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # Numerically stable roots; a double root (dq/ds touching 0) may come out slightly complex.
+            root_d = np.sqrt(np.maximum(discriminant, 0.0))
+            big = -0.5 * (linear + np.where(linear >= 0.0, root_d, -root_d))
+            first = np.where(flat, -constant / linear, big / quadratic)
+            second = np.where(flat, np.nan, constant / big)
+        real = flat | (discriminant >= -1e-12 * scale**2)
+        roots = np.where((moving & real)[:, None], np.stack((first, second), axis=1), np.nan)
+        owners = np.repeat(piece[:, None], 2, axis=1)
+        keep = np.isfinite(roots) & (np.abs(roots) <= 1.0 + 1e-9)
+        x, owner = roots[keep], owners[keep]
+    else:
+        found = [(k, r.real) for k in np.flatnonzero(moving)
+                 for r in np.polynomial.chebyshev.chebroots(np.polynomial.chebyshev.chebtrim(series[k], 1e-3 * tolerance))
+                 if abs(r.imag) <= 1e-6 and abs(r.real) <= 1.0 + 1e-9]
+        owner = np.array([piece[k] for k, _ in found], dtype=int)
+        x = np.array([r for _, r in found])
+    if x.size == 0:
+        return np.zeros(0)
+    candidates = np.sort(table.mid[owner] + table.half[owner] * np.clip(x, -1.0, 1.0))
+    # A root next to a piece boundary is that boundary.
+    nearest = table.breakpoints[np.argmin(np.abs(table.breakpoints[None, :] - candidates[:, None]), axis=1)]
+    candidates = np.unique(np.where(np.abs(nearest - candidates) <= 1e-9, nearest, candidates))
+    at_rest = np.max(np.abs(path.dq_ds(candidates)), axis=1) <= tolerance
     stops: list[float] = []
-    for s_c in sorted(candidates):
-        boundary = table.breakpoints[np.argmin(np.abs(table.breakpoints - s_c))]
-        if abs(boundary - s_c) <= 1e-9:
-            s_c = float(boundary)
-        if np.max(np.abs(path.dq_ds(np.array([s_c]))[0])) > tolerance:
-            continue
-        if stops and s_c - stops[-1] <= 1e-9:
-            continue
-        stops.append(float(s_c))
+    for s_c in candidates[at_rest]:
+        if not stops or s_c - stops[-1] > 1e-9:
+            stops.append(float(s_c))
     return np.array(stops)
 
 
