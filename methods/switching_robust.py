@@ -739,7 +739,8 @@ class SwitchingRobustMethod:
                         chosen = (point, braking, {"kind": "meet", "s": s_c, "path_velocity": sd_c})
                         break
             if chosen is None:
-                return Solution(Status.FAILED, f"forward branch reached the maximum-velocity curve at s={s_hit:.9g} "
+                reached = "a stop of the path" if forward.stop.kind == "path stop" else "the maximum-velocity curve"
+                return Solution(Status.FAILED, f"forward branch reached {reached} at s={s_hit:.9g} "
                                 f"and no switching point after it yields a braking arc that meets the profile")
             point, braking, end = chosen
             profile.cut(end["s"])
