@@ -282,6 +282,24 @@ def path_stops(table: PathTable, path) -> np.ndarray:
     return np.array(stops)
 
 
+def sampled_path_stops(path, samples: int = 4001) -> np.ndarray:
+    """:func:`path_stops` for a path without a table: the roots of every joint's dq/ds between
+    ``samples`` uniform samples (by root finding) and the samples where it vanishes, kept where
+    every joint is at rest (to ``STOP_TOLERANCE`` of the largest |dq/ds|). Shape (m,), increasing."""
+    s = np.linspace(0.0, 1.0, samples)
+    tangent = path.dq_ds(s)
+    tolerance = STOP_TOLERANCE * float(np.max(np.abs(tangent)))
+    candidates = list(s[np.max(np.abs(tangent), axis=1) <= tolerance])
+    for j in range(tangent.shape[1]):
+        for k in np.flatnonzero(tangent[:-1, j] * tangent[1:, j] < 0.0):
+            candidates.append(brentq(lambda x: float(path.dq_ds(np.array([x]))[0, j]), s[k], s[k + 1], xtol=1e-15))
+    if not candidates:
+        return np.zeros(0)
+    candidates = np.unique(candidates)
+    at_rest = np.max(np.abs(path.dq_ds(candidates)), axis=1) <= tolerance
+    return candidates[at_rest]
+
+
 def _one_sided_columns(table: PathTable, s: float, side: float) -> tuple[np.ndarray, np.ndarray]:
     """The table's columns (a, b, c, d of every row, then dq/ds) at s as the limit from ``side``
     (−1: from below, +1: from above), and their s-derivatives: at a knot the path's d²q/ds²
@@ -791,6 +809,11 @@ class SwitchingRobustMethod:
         return Solution(Status.OK, "", smooth, details=details)
 
     def _solve(self, problem: PathProblem, integrator: PhaseIntegrator, options: MethodOptions) -> Solution:
+        stops = sampled_path_stops(problem.path)
+        if stops.size:
+            return Solution(Status.FAILED, f"the path stops (dq/ds = 0 on every joint) at s={stops[0]:.9g}: a "
+                            "singular configuration the SciPy engine (the oracle, and the engine where the path "
+                            "has no coefficient table) does not handle")
         analysis = MvcAnalysis(problem, int(options.get("mvc_grid", 2000)), float(options.get("singular_step", 1e-6)))
         for label, s_end, speed in (("start", 0.0, problem.start_path_speed), ("end", 1.0, problem.end_path_speed)):
             limit = float(analysis.at(s_end)[0])

@@ -175,3 +175,11 @@ def test_out_and_back_with_velocity_and_acceleration_limits_is_two_trapezoids(wa
     assert d > velocity**2 / ACCELERATION  # each half reaches the cap: a trapezoid
     exact = 2.0 * (d / velocity + velocity / ACCELERATION)
     assert abs(verdict.duration - exact) <= 1e-6 * exact
+
+
+def test_the_scipy_engine_fails_on_a_stop_naming_it():
+    # The oracle engine (also the engine where the path has no coefficient table, e.g. when the
+    # table cannot reach its accuracy) does not handle stops: a failure, never a wrong `ok`.
+    solution = ROBUST.solve(point_mass([0.0, 0.5, 0.0]), MethodOptions(extra={"engine": "numpy"}))
+    assert solution.status is Status.FAILED and solution.details["engine"] == "numpy"
+    assert "stops" in solution.message and "s=0.5" in solution.message
