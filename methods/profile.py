@@ -106,6 +106,26 @@ def _branch_samples(
     return s_parts, sd_parts, worst
 
 
+JUNCTION_GAP = 1e-9
+"""Where two parts of a profile (segments of a branch, or branches) meet, knots closer than this
+in s are one knot: the ends of two curves that meet agree in ṡ only to round-off, and an interval
+of a few ulps between them would carry s̈ = Δ(ṡ²)/(2 Δs) of that round-off over nothing, a spike
+the time law never spends time on but a check at the knots reads as a huge torque."""
+
+
+def _join_parts(s_parts: list[np.ndarray], sd_parts: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Parts listed in path order (each increasing in s) as one increasing profile: the samples
+    of a part that fall within JUNCTION_GAP of (or before) the end of the parts before it are dropped."""
+    s_out, sd_out, last = [], [], -np.inf
+    for s, sd in zip(s_parts, sd_parts):
+        keep = s > last + (JUNCTION_GAP if np.isfinite(last) else 0.0)
+        if np.any(keep):
+            s_out.append(s[keep])
+            sd_out.append(sd[keep])
+            last = float(s[keep][-1])
+    return np.concatenate(s_out), np.concatenate(sd_out)
+
+
 @dataclass(frozen=True)
 class CurvePiece:
     """A stretch of profile given by samples rather than by an integrated branch (e.g. a slide
@@ -144,10 +164,8 @@ def assemble_profile(
             s_list, sd_list = [part[::-1] for part in s_list[::-1]], [part[::-1] for part in sd_list[::-1]]
         s_parts += s_list
         sd_parts += sd_list
-    s, sd = np.concatenate(s_parts), np.concatenate(sd_parts)
-    # Segment ends and switching points appear twice; keep strictly increasing s.
-    keep = np.concatenate(([True], np.diff(s) > 0.0))
-    s, sd = s[keep], np.maximum(sd[keep], 0.0)
+    s, sd = _join_parts(s_parts, sd_parts)
+    sd = np.maximum(sd, 0.0)
     s[0], s[-1] = max(s[0], 0.0), min(s[-1], 1.0)
     return PhaseProfile(s, sd), worst
 
