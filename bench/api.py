@@ -209,6 +209,11 @@ class Result:
         return self.solution.status
 
     @property
+    def verdicts_agree(self) -> bool:
+        """The method's own status and the verifier's verdict agree: ``ok`` ⇔ verified."""
+        return (self.solution.status is Status.OK) == self.verified
+
+    @property
     def duration(self) -> float:
         """The verifier's duration in seconds (NaN without a usable profile)."""
         return self.verification.duration
@@ -236,6 +241,7 @@ class Result:
             "grid": self.grid,
             "status": self.solution.status.value,
             "verified": self.verified,
+            "verdicts_agree": self.verdicts_agree,
             "duration": _json_number(v.duration),
             "max_torque_violation": _json_number(v.max_torque_violation),
             "max_velocity_violation": _json_number(v.max_velocity_violation),
@@ -331,6 +337,17 @@ def velocity_limit_note(result: Result, tolerance: float = DEFAULT_TOLERANCES.to
     return (f"note: the answer reaches |q̇| = {speed[joint]:.3g} on joint {name}, above the {declared[joint]:.3g} "
             "its robot model declares; this problem does not apply the model's velocity limits "
             "(add velocity_limit = \"urdf\" under [robot] to apply them)")
+
+
+def verdict_note(result: Result) -> str | None:
+    """One line when the method's status and the verifier's verdict disagree (None when they agree)."""
+    if result.verdicts_agree:
+        return None
+    if result.verified:
+        return (f"note: {result.method} says {result.status.value} but the verifier accepts its answer "
+                "(the verifier's verdict decides the exit code)")
+    reason = result.verification.reason or "rejected"
+    return f"note: {result.method} says ok but the verifier rejects its answer: {reason}"
 
 
 def declared_velocity_note(problem: PathProblem) -> str | None:

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import Sequence
 
-from toppbench.api import DEFAULT_GRID, declared_velocity_note, solve, velocity_limit_note
+from toppbench.api import DEFAULT_GRID, declared_velocity_note, solve, velocity_limit_note, verdict_note
 from toppbench.plugins import import_plugin, is_file_spec
 from toppbench.folder import FolderError
 from toppbench.problem_file import ProblemError, load_problem
@@ -114,9 +114,9 @@ def command_solve(args: argparse.Namespace) -> int:
             record["trajectory_error"] = unwritable
     elif args.out and result.solution.profile is not None:
         record["verifier"] = f"{record['verifier']}; trajectory not written: the profile has no time law".lstrip("; ")
-    note = velocity_limit_note(result, args.tolerance)
-    if note:
-        print(f"toppbench: {note}", file=sys.stderr)
+    for note in (velocity_limit_note(result, args.tolerance), verdict_note(result)):
+        if note:
+            print(f"toppbench: {note}", file=sys.stderr)
     if args.plot:
         record["plot"] = _solve_plot(problem, result.method, result.grid, result.solution, result.verified, args.plot)
     print(json.dumps(record))

@@ -101,3 +101,55 @@ def test_list_robots_and_methods(capsys):
     assert "[150, 150, 150, 28, 28, 28]" in stdout
     code, stdout, _ = run(capsys, "list", "methods")
     assert code == 0 and "switching" in stdout
+
+
+DISAGREEING_METHODS = '''
+from dataclasses import replace
+
+import numpy as np
+
+from toppbench.methods.base import get_method, register
+from toppbench.methods.solution import PhaseProfile, Solution, Status
+
+
+@register("test-modest")
+class Modest:
+    """switching's answer, called failed."""
+
+    name, uses_grid = "test-modest", False
+
+    def solve(self, problem, options):
+        return replace(get_method("switching").solve(problem, options), status=Status.FAILED, message="not sure")
+
+
+@register("test-boastful")
+class Boastful:
+    """switching's answer twice as fast, called ok."""
+
+    name, uses_grid = "test-boastful", False
+
+    def solve(self, problem, options):
+        profile = get_method("switching").solve(problem, options).profile
+        law = profile.time_law()
+        return Solution(Status.OK, profile=PhaseProfile(law.s, 2.0 * law.path_velocity))
+'''
+
+
+@pytest.mark.parametrize("method, code, agree_text", [("test-modest", 0, "says failed but the verifier accepts"),
+                                                      ("test-boastful", 1, "says ok but the verifier rejects")])
+def test_a_status_the_verifier_contradicts_is_said_plainly(tmp_path, capsys, method, code, agree_text):
+    plugin = tmp_path / "disagreeing.py"
+    plugin.write_text(DISAGREEING_METHODS)
+    exit_code, stdout, stderr = run(capsys, "solve", str(PROBLEMS / "pendulum.toml"), "--method", method,
+                                    "--plugin", str(plugin))
+    record = json.loads(stdout)
+    assert exit_code == code and record["verified"] is (code == 0)  # the verifier's verdict decides
+    assert record["verdicts_agree"] is False
+    notes = [line for line in stderr.splitlines() if agree_text in line]
+    assert len(notes) == 1 and method in notes[0]
+
+
+def test_agreeing_verdicts_print_no_note(capsys):
+    code, stdout, stderr = run(capsys, "solve", str(PROBLEMS / "planar_2r_mvc.toml"), "--method", "switching")
+    assert code == 1 and json.loads(stdout)["verdicts_agree"] is True  # failed, and not verified
+    assert "verifier" not in stderr
