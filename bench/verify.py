@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toppbench.methods.solution import Profile, Solution, TimeLaw
+from toppbench.methods.solution import ACCEPTED_VIOLATION, Profile, Solution, TimeLaw
 from toppbench.robots.problem import PathProblem
 
 
@@ -32,7 +32,7 @@ class Tolerances:
         How far the profile's first and last s may be from 0 and 1.
     """
 
-    torque_violation: float = 1e-3
+    torque_violation: float = ACCEPTED_VIOLATION
     boundary_speed: float = 1e-6
     path_coverage: float = 1e-9
 

@@ -602,7 +602,7 @@ def warm_up() -> float:
     table_points(*arguments, np.array([0.5]))
     mvc_points(*arguments, limit, np.array([0.5]))
     switch_values(*arguments, limit, np.array([0.5]), 1e-7, np.zeros(0))
-    knot_excess(*arguments, limit, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1))
+    knot_excess(*arguments, limit, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), False)
     return time.process_time() - start
 
 

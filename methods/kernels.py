@@ -570,16 +570,25 @@ def _moving_sign(breaks, mid, half, coef, rows, dof, s, j):
     return 1.0 if value > 0.0 else (-1.0 if value < 0.0 else 0.0)
 
 
+MIDPOINT_MIN_LENGTH = 1e-7
+"""An interval shorter than this in s (next to a rest point) is judged at its knots only: the
+Hermite's own error there is nil (its s̈ error falls like h³), and s̈ recomputed from Δb/h would
+read the rounding of s itself (ulp(s)/h > 1e-9)."""
+
+
 @numba.njit(cache=True)
-def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, sd, accel_start, accel_end):
-    """Largest relative excess of any row over its limit at the knots of a smooth profile, with
-    the s̈ of the interval after each knot and of the one before it: (excess, knot, row).
+def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, sd, accel_start, accel_end,
+                at_midpoints=False):
+    """Largest relative excess of any row over its limit on a smooth profile: at every knot with
+    the s̈ of the interval after it and of the one before it (where s̈ jumps, each side is judged
+    with its own value), or with ``at_midpoints`` at the middle of every interval instead (b = ṡ²
+    and s̈ of the cubic Hermite there): (excess, s of the worst point, row).
 
     Each side takes its Coulomb sign from inside its interval, so that a knot on a friction kink
     (dq_j/ds = 0 there) is judged by the two one-sided limits."""
     point = np.empty((6, rows))
-    worst, where, which = -np.inf, 0, 0
-    for i in range(s.size):
+    worst, where, which = -np.inf, s[0], 0
+    for i in range(0 if at_midpoints else s.size):
         table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
         b = sd[i] * sd[i]
         for side in range(2):
@@ -593,5 +602,20 @@ def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s
                     value += moving_coefficient[j] * _moving_sign(breaks, mid, half, coef, rows, dof, inside, j) - point[4, j]
                 excess = abs(value) / limit[j] - 1.0
                 if excess > worst:
-                    worst, where, which = excess, i, j
+                    worst, where, which = excess, s[i], j
+    for i in range(s.size - 1 if at_midpoints else 0):
+        # The interval's middle: b = (b0 + b1)/2 + h (b0' − b1')/8, s̈ = b'/2 with
+        # b' = 3 (b1 − b0)/(2h) − (b0' + b1')/4 there (the cubic Hermite at x = 1/2).
+        h = s[i + 1] - s[i]
+        if h < MIDPOINT_MIN_LENGTH:
+            continue
+        b0, b1 = sd[i] * sd[i], sd[i + 1] * sd[i + 1]
+        m0, m1 = 2.0 * accel_start[i], 2.0 * accel_end[i]
+        b = 0.5 * (b0 + b1) + h * (m0 - m1) / 8.0
+        sdd = 0.5 * (1.5 * (b1 - b0) / h - 0.25 * (m0 + m1))
+        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i] + 0.5 * h, point)
+        for j in range(rows):
+            excess = abs(row_value(point, j, sdd, b)) / limit[j] - 1.0
+            if excess > worst:
+                worst, where, which = excess, s[i] + 0.5 * h, j
     return worst, where, which

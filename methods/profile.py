@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toppbench.methods.integration import BACKWARD, FORWARD, Branch, Segment
+from toppbench.methods.integration import BACKWARD, FORWARD, Branch, KnotCurve, Segment
 from toppbench.methods.phase_plane import PathTable, RowCoefficients
-from toppbench.methods.solution import PhaseProfile, SmoothPhaseProfile
+from toppbench.methods.solution import ACCEPTED_VIOLATION, PhaseProfile, SmoothPhaseProfile
 from toppbench.robots.problem import PathProblem
 
 def _cut_steps(edges: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -195,7 +195,10 @@ def joint_intervals(problem: PathProblem, branch: Branch, t_from: float, t_to: f
 
 
 SELF_CHECK_SAMPLES = 4000
-SELF_CHECK_TOLERANCE = 1e-4
+SELF_CHECK_TOLERANCE = ACCEPTED_VIOLATION
+"""A profile whose own check finds a larger relative excess is not called ``ok``: the verifier's
+default, so that the method's word and the verifier's agree (a real answer is far inside it, an
+assembly error far outside)."""
 
 
 def self_check(problem: PathProblem, profile) -> tuple[float, float, str]:
@@ -221,15 +224,78 @@ def self_check(problem: PathProblem, profile) -> tuple[float, float, str]:
     return worst, where, name
 
 
-def smooth_self_check(problem: PathProblem, profile: SmoothPhaseProfile, table: PathTable) -> tuple[float, float, str]:
+def smooth_self_check(problem: PathProblem, profile: SmoothPhaseProfile, table: PathTable,
+                      at_midpoints: bool = False) -> tuple[float, float, str]:
     """The largest relative excess of any constraint row over its bound on a
     :class:`SmoothPhaseProfile`, at every knot with both one-sided s̈ (the end of the interval
-    before it and the start of the one after), with the engine's ``table`` of row coefficients
-    (compiled). Returns (excess, s, row name); the excess is clipped at 0 from below."""
+    before it and the start of the one after), or with ``at_midpoints`` at the middle of every
+    interval (b and s̈ of the cubic Hermite there; intervals shorter than
+    :data:`toppbench.methods.kernels.MIDPOINT_MIN_LENGTH` are left to their knots), with the
+    engine's ``table`` of row coefficients (compiled). Returns (excess, s, row name); the excess
+    is clipped at 0 from below."""
     from toppbench.methods.kernels import knot_excess
 
-    excess, knot, row = knot_excess(table.breakpoints, table.mid, table.half, table.coefficients,
-                                    table.moving_coefficient, table.rows, table.dof,
-                                    np.ascontiguousarray(problem.constraint_limit, dtype=float), profile.s,
-                                    profile.path_velocity, profile.path_acceleration_start, profile.path_acceleration_end)
-    return max(float(excess), 0.0), float(profile.s[knot]), problem.constraint_names[int(row)]
+    excess, where, row = knot_excess(table.breakpoints, table.mid, table.half, table.coefficients,
+                                     table.moving_coefficient, table.rows, table.dof,
+                                     np.ascontiguousarray(problem.constraint_limit, dtype=float), profile.s,
+                                     profile.path_velocity, profile.path_acceleration_start,
+                                     profile.path_acceleration_end, at_midpoints)
+    return max(float(excess), 0.0), float(where), problem.constraint_names[int(row)]
+
+
+MAX_PROFILE_KNOTS = 20_000
+"""A smooth profile with more knots than this is thinned (:func:`thin_curve`)."""
+
+THINNING_TOLERANCE = 1e-10
+"""How far a thinned curve may move b = ṡ² and s̈ at a dropped knot (and at the middles of the
+two intervals it joined), relative to max(b, |s̈|) there."""
+
+
+def _hermite(s0, s1, b0, b1, m0, m1, s):
+    """b and db/ds of the cubic Hermite on [s0, s1] at s (all arrays of one shape)."""
+    h = s1 - s0
+    x = (s - s0) / h
+    b = ((1 + 2 * x) * (1 - x) ** 2 * b0 + x * (1 - x) ** 2 * h * m0 + x * x * (3 - 2 * x) * b1
+         + x * x * (x - 1) * h * m1)
+    slope = ((6 * x * x - 6 * x) * b0 / h + (3 * x * x - 4 * x + 1) * m0 + (6 * x - 6 * x * x) * b1 / h
+             + (3 * x * x - 2 * x) * m1)
+    return b, slope
+
+
+def thin_curve(curve: KnotCurve, tolerance: float = THINNING_TOLERANCE, max_knots: int = MAX_PROFILE_KNOTS,
+               rounds: int = 8) -> KnotCurve:
+    """``curve`` with fewer knots while it has more than ``max_knots``.
+
+    A knot k is dropped, joining intervals k−1 and k into one, only where s̈ is continuous there
+    (the two one-sided slopes are equal: never at a switch, an event or a cap kink) and the one
+    cubic Hermite reproduces b and db/ds at s_k (the integrator's exact values) and the two old
+    Hermites at their middles to ``tolerance`` relative to max(b, |s̈|). Each round tries every
+    other knot (so joined intervals never overlap); at most ``rounds`` rounds.
+    """
+    for _ in range(rounds):
+        if curve.s.size <= max_knots:
+            break
+        s, b, m0, m1 = curve.s, curve.b, curve.slope_start, curve.slope_end
+        k = np.arange(1, s.size - 1, 2)
+        ok = m1[k - 1] == m0[k]
+        left, right = s[k - 1], s[k + 1]
+        checks = [(s[k], b[k], m0[k])]
+        for lo in (k - 1, k):
+            middle = 0.5 * (s[lo] + s[lo + 1])
+            checks.append((middle, *_hermite(s[lo], s[lo + 1], b[lo], b[lo + 1], m0[lo], m1[lo], middle)))
+        for at, b_old, slope_old in checks:
+            b_new, slope_new = _hermite(left, right, b[k - 1], b[k + 1], m0[k - 1], m1[k], at)
+            scale = np.maximum(np.abs(b_old), 0.5 * np.abs(slope_old))
+            ok &= (np.abs(b_new - b_old) <= tolerance * scale) & (0.5 * np.abs(slope_new - slope_old) <= tolerance * scale)
+        if not np.any(ok):
+            break
+        drop = k[ok]
+        keep = np.ones(s.size, dtype=bool)
+        keep[drop] = False
+        # Interval k−1 now runs to s_k+1: it keeps its start slope and takes interval k's end slope.
+        end = m1.copy()
+        end[drop - 1] = m1[drop]
+        intervals = np.ones(s.size - 1, dtype=bool)
+        intervals[drop] = False
+        curve = KnotCurve(s[keep], b[keep], m0[intervals], end[intervals])
+    return curve

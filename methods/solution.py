@@ -16,6 +16,12 @@ from typing import Any, Mapping, Union
 import numpy as np
 
 
+ACCEPTED_VIOLATION = 1e-3
+"""The relative limit violation the verifier accepts by default, and the one a method's own
+check allows before it says ``ok``: one figure, so that the two draw the line in the same place
+(a method stricter than the verifier would say ``failed`` for answers the benchmark accepts)."""
+
+
 class Status(str, enum.Enum):
     """A method's own verdict. The verifier decides success independently."""
 

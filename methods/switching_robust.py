@@ -66,6 +66,7 @@ from toppbench.methods.profile import (
     joint_intervals,
     self_check,
     smooth_self_check,
+    thin_curve,
 )
 from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathProblem
@@ -592,21 +593,27 @@ class SwitchingRobustMethod:
     @staticmethod
     def _finish_compiled(problem: PathProblem, integrator: CompiledIntegrator, profile: _KnotProfile,
                          points_used: list[dict]) -> Solution:
-        curve = profile.curve()
+        # At most MAX_PROFILE_KNOTS knots where the error allows it (cap slides are sampled densely).
+        curve = thin_curve(profile.curve())
         smooth = curve.profile()
         if problem.robot.velocity_limit is not None:
-            # Cheap self-check before claiming success: the profile must stay under the cap.
-            over = smooth.path_velocity > velocity_cap(problem, smooth.s) * (1.0 + 1e-6)
+            # Cheap self-check before claiming success: the profile must stay under the cap (to the
+            # verifier's tolerance, as every check that decides `ok`).
+            over = smooth.path_velocity > velocity_cap(problem, smooth.s) * (1.0 + SELF_CHECK_TOLERANCE)
             if np.any(over):
                 s_over = float(smooth.s[int(np.argmax(over))])
                 return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap at s={s_over:.6g} "
                                 "(a velocity-cap configuration this method does not handle yet)", smooth,
                                 details={"switching_points": points_used})
         excess, s_bad, row = smooth_self_check(problem, smooth, integrator.table)
-        if excess > SELF_CHECK_TOLERANCE:
-            return Solution(Status.FAILED, f"the assembled profile exceeds the limit of {row} by {excess:.3g} at "
+        # Between the knots too: the cubic Hermite may leave the limits where the knots do not.
+        between, s_between, row_between = smooth_self_check(problem, smooth, integrator.table, at_midpoints=True)
+        if max(excess, between) > SELF_CHECK_TOLERANCE:
+            worst, s_bad, row = max((excess, s_bad, row), (between, s_between, row_between))
+            return Solution(Status.FAILED, f"the assembled profile exceeds the limit of {row} by {worst:.3g} at "
                             f"s={s_bad:.6g} (a switching configuration this method does not handle yet)", smooth,
-                            details={"switching_points": points_used, "self_check_excess": excess})
+                            details={"switching_points": points_used, "self_check_excess": excess,
+                                     "self_check_midpoint_excess": between})
         names = problem.constraint_names
         determining = []
         for piece in profile.pieces:
@@ -622,6 +629,7 @@ class SwitchingRobustMethod:
             "time_law_duration": smooth.time_law().duration,
             "profile_knots": int(smooth.s.size),
             "self_check_excess": excess,
+            "self_check_midpoint_excess": between,
             "determining_joint": determining,
             "switch_count": len(points_used) + 1,
         }
@@ -721,7 +729,7 @@ class SwitchingRobustMethod:
                                           int(options.get("max_profile_knots", 1_000_000)))
         if problem.robot.velocity_limit is not None:
             # Cheap self-check before claiming success: the profile must stay under the cap.
-            over = profile.path_velocity > velocity_cap(problem, profile.s) * (1.0 + 1e-6)
+            over = profile.path_velocity > velocity_cap(problem, profile.s) * (1.0 + SELF_CHECK_TOLERANCE)
             if np.any(over):
                 s_over = float(profile.s[int(np.argmax(over))])
                 return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap at s={s_over:.6g} "

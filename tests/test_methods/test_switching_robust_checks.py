@@ -5,6 +5,9 @@ import pytest
 
 from reference import gantry_model
 from toppbench.methods import MethodOptions, Status, get_method
+from toppbench.methods.integration import KnotCurve
+from toppbench.methods.profile import MAX_PROFILE_KNOTS, thin_curve
+from toppbench.problem_file import problem_from_mapping
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.verify import verify
 
@@ -58,3 +61,40 @@ def test_bang_bang_with_a_determining_joint_change_is_ok_and_exact(engine, masse
     faithful = get_method("switching").solve(problem, MethodOptions())
     assert faithful.status is Status.OK
     assert solution.duration == pytest.approx(faithful.duration, rel=1e-9)
+
+
+def test_thinning_keeps_the_curve_and_its_slope_jumps():
+    # b = 1 + s² + 0.1 sin(3 s) with exact slopes on 40 001 knots, and a jump of db/ds at s = 0.3
+    # (b' + 1 after it): the thinned curve has at most 20 000 knots, keeps the jump knot with both
+    # one-sided values, and its Hermite stays on the analytic curve.
+    s = np.linspace(0.0, 1.0, 40_001)
+    jump = 12_000  # s = 0.3
+
+    def curve_b(x):
+        return 1 + x**2 + 0.1 * np.sin(3 * x) + np.where(x > s[jump], x - s[jump], 0.0)
+
+    def curve_slope(x, after):
+        return 2 * x + 0.3 * np.cos(3 * x) + np.where((x > s[jump]) | ((x == s[jump]) & after), 1.0, 0.0)
+
+    dense = KnotCurve(s, curve_b(s), curve_slope(s[:-1], True), curve_slope(s[1:], False))
+    thinned = thin_curve(dense)
+    assert thinned.s.size <= MAX_PROFILE_KNOTS
+    k = int(np.flatnonzero(thinned.s == s[jump])[0])
+    assert thinned.slope_end[k - 1] == pytest.approx(curve_slope(s[jump], False))
+    assert thinned.slope_start[k] == pytest.approx(curve_slope(s[jump], True))
+    x = np.linspace(0.0, 1.0, 100_003)
+    assert np.max(np.abs(thinned.b_at(x) - curve_b(x))) <= 1e-10
+    assert np.max(np.abs(thinned.slope_at(x[1:-1]) - dense.slope_at(x[1:-1]))) <= 1e-8
+
+
+def test_velocity_capped_profiles_stay_within_the_knot_budget():
+    # A UR5 path whose URDF velocity limits bind on a long slide (sampled densely): thinned to
+    # at most 20 000 knots, still accepted and as tight as before.
+    problem = problem_from_mapping({"robot": {"name": "ur5", "velocity_limit": "urdf"},
+                                    "path": {"random": {"seed": 0, "waypoints": 5, "range_fraction": 0.5}}})
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.OK, solution.message
+    assert solution.details["profile_knots"] <= MAX_PROFILE_KNOTS
+    assert any(p["kind"] == "velocity cap (enter)" for p in solution.details["switching_points"])
+    verdict = verify(problem, solution)
+    assert verdict.success and verdict.max_torque_violation <= 1e-7 and verdict.max_velocity_violation <= 1e-7
