@@ -1,12 +1,16 @@
 """switching-robust's own checks against the verifier: right at s̈ jumps, and its `ok` ⇔ accepted."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from reference import gantry_model
 from toppbench.methods import MethodOptions, Status, get_method
 from toppbench.methods.integration import KnotCurve
-from toppbench.methods.profile import MAX_PROFILE_KNOTS, thin_curve
+from toppbench.methods.phase_plane import PathTable
+from toppbench.methods.profile import MAX_PROFILE_KNOTS, smooth_self_check, thin_curve
+from toppbench.methods.solution import SmoothPhaseProfile
 from toppbench.problem_file import problem_from_mapping
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.verify import verify
@@ -98,3 +102,38 @@ def test_velocity_capped_profiles_stay_within_the_knot_budget():
     assert any(p["kind"] == "velocity cap (enter)" for p in solution.details["switching_points"])
     verdict = verify(problem, solution)
     assert verdict.success and verdict.max_torque_violation <= 1e-7 and verdict.max_velocity_violation <= 1e-7
+
+
+def test_the_self_check_sees_a_violation_between_knots_as_the_verifier_does():
+    # Point mass, 10 N on 2 kg: |s̈| <= 5 on this unit line. One interval with s̈ = 0 at both
+    # knots but b = ṡ² from 1 to 11: the Hermite's s̈ is 7.5 in the middle.
+    problem = problem_from_mapping({"robot": {"name": "point_mass"}, "path": {"waypoints": [[-0.5], [0.5]]}})
+    profile = SmoothPhaseProfile(np.array([0.0, 1.0]), np.sqrt([1.0, 11.0]), np.zeros(1), np.zeros(1))
+    table = PathTable.build(problem)
+    at_knots, _, _ = smooth_self_check(problem, profile, table)
+    between, where, row = smooth_self_check(problem, profile, table, at_midpoints=True)
+    assert at_knots == 0.0
+    assert between == pytest.approx(0.5, rel=1e-9) and where == pytest.approx(0.5) and row == "slider"
+    verdict = verify(problem, profile)
+    assert verdict.max_torque_violation == pytest.approx(0.5, rel=1e-3)
+
+
+@pytest.mark.parametrize("spec", [
+    {"robot": {"name": "pendulum"}, "path": {"waypoints": [[-1.0], [1.0]]}},
+    {"robot": {"name": "planar_2r"}, "path": {"waypoints": [[-1.0, 0.0], [0.0, 2.0], [1.0, 0.0]]}},
+    {"robot": {"name": "planar_2r", "armature": 0.05, "viscous_friction": 0.5}, "path": {"random": {"seed": 1}}},
+])
+def test_no_verdict_on_a_tolerance_edge(spec):
+    # Every torque limit moved by 1e-12 relative, both ways: the same status, the same verdict,
+    # the duration within 1e-9 (the full study: toppbench.experiments.tolerance_edges).
+    problem = problem_from_mapping(spec)
+    outcomes = []
+    for factor in (1.0, 1.0 - 1e-12, 1.0 + 1e-12):
+        robot = dataclasses.replace(problem.robot, torque_limit=problem.robot.torque_limit * factor)
+        moved = dataclasses.replace(problem, robot=robot)
+        solution = get_method("switching-robust").solve(moved, MethodOptions())
+        outcomes.append((solution.status, verify(moved, solution).success, solution.duration))
+    assert outcomes[0][0] is Status.OK and outcomes[0][1]
+    for status, verified, duration in outcomes[1:]:
+        assert (status, verified) == outcomes[0][:2]
+        assert duration == pytest.approx(outcomes[0][2], rel=1e-9)
