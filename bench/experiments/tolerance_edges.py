@@ -7,7 +7,8 @@ or a verifier verdict that changes, or a duration that moves by more than ``dura
 size of each answer (``details["profile_knots"]`` where the method reports it, else the number
 of knots) is recorded too, against the 20 000-knot target of the phase-plane methods.
 
-Run (about 5 minutes of CPU for the default suite with the three methods below)::
+Run (on the default suite: about 4 minutes for switching-robust and toppra N=1000, 8 more for
+casadi N=1000, measured on the project's loaded 2-core machine; results/tolerance_edges/README.md)::
 
     OMP_NUM_THREADS=1 .venv/bin/python -m toppbench.experiments.tolerance_edges \
         [--suite default] [--methods switching-robust,toppra:1000,casadi:1000] [--epsilon 1e-12] \
@@ -26,7 +27,8 @@ import sys
 from dataclasses import dataclass
 
 from toppbench.api import solve
-from toppbench.problem_file import problem_from_mapping
+from toppbench.methods.base import MAX_GRID, method_names
+from toppbench.problem_file import ProblemError, problem_from_mapping
 from toppbench.robots.problem import PathProblem
 from toppbench.suite import load_suite
 
@@ -77,9 +79,14 @@ def changes(base: Outcome, other: Outcome, duration_tolerance: float) -> list[st
 
 
 def parse_methods(text: str) -> list[tuple[str, int | None]]:
+    """``name[:grid],...`` as (name, grid) pairs; ValueError naming the bad item."""
     out = []
     for item in text.split(","):
         name, _, grid = item.strip().partition(":")
+        if name not in method_names():
+            raise ValueError(f"unknown method {name!r} (valid methods: {', '.join(method_names())})")
+        if grid and not (grid.isdigit() and 2 <= int(grid) <= MAX_GRID):
+            raise ValueError(f"grid of {name}: expected an integer from 2 to {MAX_GRID}, got {grid!r}")
         out.append((name, int(grid) if grid else None))
     return out
 
@@ -92,8 +99,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration-tolerance", type=float, default=1e-9)
     parser.add_argument("--only-problem", action="append", default=None)
     args = parser.parse_args(argv)
-    suite = load_suite(args.suite)
-    methods = parse_methods(args.methods)
+    try:
+        methods = parse_methods(args.methods)
+        suite = load_suite(args.suite)
+    except (ValueError, ProblemError) as error:
+        parser.error(f"{error}")
     changed, largest_moves, largest_knots = 0, {}, {}
     for entry in suite.problems:
         if args.only_problem and entry.name not in args.only_problem:
