@@ -397,6 +397,13 @@ def meets_branch(other: Branch):
 
 
 # ----------------------------------------------------------------------------- compiled branches
+JUNCTION_GAP = 1e-9
+"""Where two parts of a profile (segments of a branch, or branches) meet, knots closer than this
+in s are one knot: the ends of two curves that meet agree in ṡ only to round-off, and an interval
+of a few ulps between them would carry s̈ = Δ(ṡ²)/(2 Δs) of that round-off over nothing, a spike
+the time law never spends time on but a check at the knots reads as a huge torque."""
+
+
 @dataclass(frozen=True)
 class KnotCurve:
     """A phase curve b = ṡ² on increasing knots, cubic Hermite with one-sided slopes db/ds.
@@ -452,15 +459,24 @@ class KnotCurve:
         """Curves listed in path order, each starting where the previous ends, as one curve."""
         s, b, start, end = [curves[0].s], [curves[0].b], [curves[0].slope_start], [curves[0].slope_end]
         for curve in curves[1:]:
-            same = curve.s[0] <= s[-1][-1]
-            s.append(curve.s[1:] if same else curve.s)
-            b.append(curve.b[1:] if same else curve.b)
-            if not same:  # a gap between pieces: bridge it linearly in b
-                slope = (curve.b[0] - b[-2][-1]) / (curve.s[0] - s[-2][-1])
+            # Knots within JUNCTION_GAP of the end so far are that end: the previous interval
+            # keeps its end slope (the left s̈), the next its start slope (the right s̈), and no
+            # bridge carries the round-off between the two ends as an s̈ spike.
+            last = s[-1][-1]
+            dropped = int(np.searchsorted(curve.s, last + JUNCTION_GAP, side="right"))
+            if dropped >= curve.s.size:
+                continue  # the whole curve lies within the gap
+            if dropped == 0:  # a gap between pieces: bridge it linearly in b
+                slope = (curve.b[0] - b[-1][-1]) / (curve.s[0] - last)
                 start.append(np.array([slope]))
                 end.append(np.array([slope]))
-            start.append(curve.slope_start)
-            end.append(curve.slope_end)
+                dropped = 1
+                s.append(curve.s[:1])
+                b.append(curve.b[:1])
+            s.append(curve.s[dropped:])
+            b.append(curve.b[dropped:])
+            start.append(curve.slope_start[dropped - 1:])
+            end.append(curve.slope_end[dropped - 1:])
         return KnotCurve(*(np.concatenate(parts) for parts in (s, b, start, end)))
 
     def profile(self) -> SmoothPhaseProfile:

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toppbench.methods.integration import BACKWARD, FORWARD, Branch, KnotCurve, Segment
+from toppbench.methods.integration import BACKWARD, FORWARD, JUNCTION_GAP, Branch, KnotCurve, Segment
 from toppbench.methods.phase_plane import PathTable, RowCoefficients
 from toppbench.methods.solution import ACCEPTED_VIOLATION, PhaseProfile, SmoothPhaseProfile
 from toppbench.robots.problem import PathProblem
@@ -104,13 +104,6 @@ def _branch_samples(
         s_parts.append(samples.s)
         sd_parts.append(samples.path_velocity)
     return s_parts, sd_parts, worst
-
-
-JUNCTION_GAP = 1e-9
-"""Where two parts of a profile (segments of a branch, or branches) meet, knots closer than this
-in s are one knot: the ends of two curves that meet agree in ṡ only to round-off, and an interval
-of a few ulps between them would carry s̈ = Δ(ṡ²)/(2 Δs) of that round-off over nothing, a spike
-the time law never spends time on but a check at the knots reads as a huge torque."""
 
 
 def _join_parts(s_parts: list[np.ndarray], sd_parts: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

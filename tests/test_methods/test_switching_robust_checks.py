@@ -137,3 +137,18 @@ def test_no_verdict_on_a_tolerance_edge(spec):
     for status, verified, duration in outcomes[1:]:
         assert (status, verified) == outcomes[0][:2]
         assert duration == pytest.approx(outcomes[0][2], rel=1e-9)
+
+
+@pytest.mark.parametrize("gap", [0.0, 1e-16, 3e-10, -1e-16])
+def test_a_join_within_round_off_is_one_knot_with_both_one_sided_values(gap):
+    # Accelerating at s̈ = 2 up to s = 0.5, braking at s̈ = −3 after it; the second curve starts
+    # within round-off of where the first ends (its b equal to round-off too).
+    before = KnotCurve(np.array([0.0, 0.25, 0.5]), np.array([0.0, 1.0, 2.0]), np.full(2, 4.0), np.full(2, 4.0))
+    after = KnotCurve(np.array([0.5 + gap, 0.75, 1.0]), np.array([2.0 * (1 + 1e-15), 0.5, 0.0]) + np.array([0, 1e-8, 0]),
+                      np.full(2, -6.0), np.full(2, -6.0))
+    joined = KnotCurve.join([before, after])
+    assert np.all(np.diff(joined.s) > 0.0) and joined.s.size == 5
+    k = int(np.flatnonzero(joined.s == 0.5)[0])
+    assert joined.slope_end[k - 1] == 4.0 and joined.slope_start[k] == -6.0
+    profile = joined.profile()
+    assert np.max(np.abs(np.concatenate((profile.path_acceleration_start, profile.path_acceleration_end)))) <= 3.0
