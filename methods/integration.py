@@ -587,6 +587,7 @@ def warm_up() -> float:
         knot_excess,
         mvc_points,
         switch_values,
+        table_blocks,
         table_points,
     )
 
@@ -600,6 +601,7 @@ def warm_up() -> float:
     arguments = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
                  table.dof)
     table_points(*arguments, np.array([0.5]))
+    table_blocks(*arguments, np.array([0.5]))
     mvc_points(*arguments, limit, np.array([0.5]))
     switch_values(*arguments, limit, np.array([0.5]), 1e-7, np.zeros(0))
     knot_excess(*arguments, limit, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1))

@@ -148,6 +148,20 @@ def table_points(breaks, mid, half, coef, moving_coefficient, rows, dof, s):
     return out
 
 
+@numba.njit(cache=True)
+def table_blocks(breaks, mid, half, coef, moving_coefficient, rows, dof, s):
+    """:func:`table_point` at every s (N,), block first: shape (6, N, rows), so that each block
+    (a, b, c, d, e, dq/ds) is one contiguous (N, rows) array without a copy."""
+    out = np.empty((6, s.size, rows))
+    point = np.empty((6, rows))
+    for i in range(s.size):
+        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
+        for block in range(6):
+            for j in range(rows):
+                out[block, i, j] = point[block, j]
+    return out
+
+
 # ----------------------------------------------------------------------------- compiled engine
 # Everything below runs in numba over ONE table of path coefficients (a per-piece Chebyshev
 # interpolant, see toppbench.methods.phase_plane.PathTable): the point evaluation, the s̈ bounds,

@@ -145,49 +145,96 @@ class ChebyshevDynamics:
 
     Within one piece of a spline path q(s) is a polynomial, so m, n, p, r are analytic in s and
     their Chebyshev interpolants converge exponentially. All Pinocchio calls happen at build time,
-    in one batch (``degree + 1`` nodes per piece); evaluating a point is then a few vector
+    in batches (``degree + 1`` nodes per piece); evaluating a point is then a few vector
     operations instead of three RNEA calls and three spline evaluations. The build checks the
-    interpolant against exact evaluations between the nodes and raises the degree (up to 96)
-    until the largest relative error is below ``accuracy``; ``ValueError`` if it never is.
-    Coulomb friction keeps its exact sign(dq/ds) form, with dq/ds interpolated too (exact, as a
-    cubic is a low-degree polynomial).
+    interpolant against exact evaluations between the nodes (PROBES per piece) until the largest
+    relative error is below ``accuracy``, either by raising the degree of every piece (up to 96)
+    or, with ``split``, by halving the pieces that miss it (at most MAX_SPLITS times, the degree
+    kept): a path is rarely equally hard everywhere, so splitting spends samples only where the
+    interpolant needs them, and keeps the degree, the cost of every later evaluation, low.
+    ``ValueError`` if the accuracy is never reached. Coulomb friction keeps its exact
+    sign(dq/ds) form, with dq/ds interpolated too (exact, as a cubic is a low-degree polynomial).
     """
 
-    def __init__(self, problem: PathProblem, breakpoints: np.ndarray, degree: int = 24, accuracy: float = 1e-12) -> None:
+    PROBES = 7
+    MAX_SPLITS = 12
+
+    def __init__(self, problem: PathProblem, breakpoints: np.ndarray, degree: int = 24, accuracy: float = 1e-12,
+                 split: bool = False) -> None:
         self.problem = problem
-        self.breakpoints = np.asarray(breakpoints, dtype=float)
         self.n = problem.constraint_limit.size  # rows: torques, then kinematic limits
         self.dof = problem.dof
         self.coulomb_coefficient = problem.robot.coulomb_friction
-        pieces = self.breakpoints.size - 1
+        self.samples = 0  # exact evaluations spent on the build
+        self._scale: np.ndarray | None = None
+        breakpoints = np.asarray(breakpoints, dtype=float)
+        if split:
+            self._build_split(breakpoints, degree, accuracy)
+            return
         while True:
-            nodes = np.cos(np.pi * (np.arange(degree + 1) + 0.5) / (degree + 1))
-            mid = (self.breakpoints[:-1] + self.breakpoints[1:]) / 2.0
-            half = (self.breakpoints[1:] - self.breakpoints[:-1]) / 2.0
-            s_nodes = (mid[:, None] + half[:, None] * nodes[None, :]).ravel()
-            values = self._exact(s_nodes).reshape(pieces, degree + 1, -1)
-            # Interpolation at the nodes: coefficients by the discrete Chebyshev transform.
-            basis = np.polynomial.chebyshev.chebvander(nodes, degree)  # (deg+1, deg+1)
-            inverse = np.linalg.inv(basis)
-            self.coefficients = np.einsum("kj,pjm->pkm", inverse, values)  # (pieces, deg+1, 5n)
-            self.mid, self.half, self.degree = mid, half, degree
-            self._orders = np.arange(degree + 1, dtype=float)
-            probe = (mid[:, None] + half[:, None] * np.linspace(-0.97, 0.97, 7)[None, :]).ravel()
-            exact = self._exact(probe)
-            approx = self._values_at(probe)
-            # Relative to each block's size (m, n, p, r, dq/ds over all joints): a column that is
-            # zero throughout, such as the gravity torque of a vertical axis, must not divide.
-            flat = values.reshape(-1, values.shape[-1])
-            block = [np.abs(flat[:, k * self.n:(k + 1) * self.n]).max() for k in range(4)]
-            block.append(np.abs(flat[:, 4 * self.n:]).max())
-            scale = np.concatenate([np.full(self.n, b) for b in block[:4]] + [np.full(self.dof, block[4])])
-            scale = np.maximum(scale, 1e-300)
-            self.error = float(np.max(np.abs(approx - exact) / scale))
+            self._scale = None  # each degree judged on its own samples
+            low, high, coefficients, error = self._fit(breakpoints[:-1], breakpoints[1:], degree)
+            self._store(breakpoints, coefficients, degree)
+            self.error = float(np.max(error / self._scale))
             if self.error <= accuracy:
                 break
             if degree >= 96:
                 raise ValueError(f"Chebyshev interpolation reached only {self.error:.1e} (degree {degree})")
             degree = min(2 * degree, 96)
+
+    def _fit(self, low: np.ndarray, high: np.ndarray, degree: int):
+        """Interpolants of degree ``degree`` on the pieces [low, high] (P,), from one batch of exact
+        evaluations at their nodes and probes: (low, high, coefficients (P, deg+1, columns), the
+        largest absolute probe error of each piece and column (P, columns)). Sets ``_scale``."""
+        nodes = np.cos(np.pi * (np.arange(degree + 1) + 0.5) / (degree + 1))
+        probes = np.linspace(-0.97, 0.97, self.PROBES)
+        mid, half = (low + high) / 2.0, (high - low) / 2.0
+        x = np.concatenate((nodes, probes))
+        values = self._exact((mid[:, None] + half[:, None] * x[None, :]).ravel()).reshape(low.size, x.size, -1)
+        self.samples += values.shape[0] * values.shape[1]
+        at_nodes, at_probes = values[:, : degree + 1], values[:, degree + 1:]
+        # Interpolation at the nodes: coefficients by the discrete Chebyshev transform.
+        inverse = np.linalg.inv(np.polynomial.chebyshev.chebvander(nodes, degree))  # (deg+1, deg+1)
+        coefficients = np.einsum("kj,pjm->pkm", inverse, at_nodes)  # (pieces, deg+1, 5n)
+        approx = np.einsum("ik,pkm->pim", np.polynomial.chebyshev.chebvander(probes, degree), coefficients)
+        # Relative to each block's size (m, n, p, r, dq/ds over all joints): a column that is
+        # zero throughout, such as the gravity torque of a vertical axis, must not divide.
+        flat = at_nodes.reshape(-1, at_nodes.shape[-1])
+        n = self.n
+        block = [np.abs(flat[:, k * n:(k + 1) * n]).max() for k in range(4)] + [np.abs(flat[:, 4 * n:]).max()]
+        scale = np.concatenate([np.full(n, b) for b in block[:4]] + [np.full(self.dof, block[4])])
+        previous = self._scale
+        self._scale = np.maximum(scale if previous is None else np.maximum(previous, scale), 1e-300)
+        return low, high, coefficients, np.max(np.abs(approx - at_probes), axis=1)
+
+    def _build_split(self, breakpoints: np.ndarray, degree: int, accuracy: float) -> None:
+        low, high = breakpoints[:-1], breakpoints[1:]
+        kept: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        for _ in range(self.MAX_SPLITS + 1):
+            low, high, coefficients, error = self._fit(low, high, degree)
+            good = np.max(error / self._scale, axis=1) <= accuracy
+            kept.append((low[good], high[good], coefficients[good], error[good]))
+            if np.all(good):
+                break
+            # Halve each piece that misses the accuracy; the next batch fits the halves.
+            low, high = low[~good], high[~good]
+            middle = (low + high) / 2.0
+            low, high = np.concatenate((low, middle)), np.concatenate((middle, high))
+        else:
+            worst = float(np.max(error / self._scale))
+            raise ValueError(f"Chebyshev interpolation reached only {worst:.1e} (degree {degree}, "
+                             f"{self.MAX_SPLITS} halvings)")
+        low, high, coefficients, error = (np.concatenate(parts) for parts in zip(*kept))
+        order = np.argsort(low)
+        self._store(np.append(low[order], high[order][-1]), coefficients[order], degree)
+        self.error = float(np.max(error / self._scale))  # against the scale of every sample taken
+
+    def _store(self, breakpoints: np.ndarray, coefficients: np.ndarray, degree: int) -> None:
+        self.breakpoints = breakpoints
+        self.mid = (breakpoints[:-1] + breakpoints[1:]) / 2.0
+        self.half = (breakpoints[1:] - breakpoints[:-1]) / 2.0
+        self.coefficients, self.degree = coefficients, degree
+        self._orders = np.arange(degree + 1, dtype=float)
 
     def _exact(self, s: np.ndarray) -> np.ndarray:
         d = self.problem.path_constraints(s)
@@ -335,6 +382,7 @@ def mvc_acceleration(rows: RowCoefficients, limit: np.ndarray, mvc: np.ndarray) 
 
 
 TABLE_SUBDIVISION = 4
+TABLE_DEGREE = 16
 
 
 @dataclass(frozen=True)
@@ -361,10 +409,11 @@ class PathTable:
         waypoints = getattr(problem.path, "waypoints", None)
         if waypoints is None:
             raise ValueError("the compiled engine needs a piecewise-smooth path with waypoints")
-        # Four sub-pieces per path piece: the interpolants reach 1e-12 at a lower degree, and a
-        # point costs (degree + 1) × columns multiply-adds.
+        # Four sub-pieces per path piece, each halved where degree 16 misses 1e-12: a point costs
+        # (degree + 1) × columns multiply-adds, so a low degree on more pieces where the path is
+        # hard beats a high degree everywhere (in Pinocchio calls and in every later evaluation).
         breakpoints = np.linspace(0.0, 1.0, (len(waypoints) - 1) * TABLE_SUBDIVISION + 1)
-        chebyshev = ChebyshevDynamics(problem, breakpoints, degree=16)
+        chebyshev = ChebyshevDynamics(problem, breakpoints, degree=TABLE_DEGREE, split=True)
         rows = chebyshev.n
         moving = np.zeros(rows)
         moving[: problem.dof] = problem.robot.coulomb_friction
@@ -381,12 +430,12 @@ class PathTable:
 
     def row_coefficients(self, s: np.ndarray) -> RowCoefficients:
         """Rows at the samples s (N,) from the table, as :class:`RowCoefficients` (N, R)."""
-        from toppbench.methods.kernels import table_points
+        from toppbench.methods.kernels import table_blocks
 
         s = np.atleast_1d(np.asarray(s, dtype=float))
-        values = table_points(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient,
+        values = table_blocks(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient,
                               self.rows, self.dof, s)
-        return RowCoefficients(s, *(np.ascontiguousarray(values[:, k, :]) for k in range(5)))
+        return RowCoefficients(s, values[0], values[1], values[2], values[3], values[4])
 
     def mvc(self, s: np.ndarray, limit: np.ndarray) -> np.ndarray:
         """The MVC at the samples s (N,) from the table (compiled; see :func:`maximum_velocity_curve`)."""
@@ -405,6 +454,16 @@ class PathTable:
         known = np.zeros(0) if mvc is None else np.ascontiguousarray(mvc, dtype=float)
         return switch_values(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient,
                              self.rows, self.dof, np.ascontiguousarray(limit, dtype=float), s, float(step), known)
+
+    def switch_function_at(self, limit: np.ndarray, step: float = 1e-7):
+        """:meth:`switch_function` at one s, as a function of a float: for root finding, where
+        the call's own overhead is most of its cost."""
+        from toppbench.methods.kernels import switch_values
+
+        arguments = (self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient, self.rows,
+                     self.dof, np.ascontiguousarray(limit, dtype=float))
+        empty, step = np.zeros(0), float(step)
+        return lambda s: float(switch_values(*arguments, np.array([s], dtype=float), step, empty)[0])
 
     def path_constraints(self, s: np.ndarray) -> PathDynamics:
         """The rows of :meth:`toppbench.robots.problem.PathProblem.path_constraints` at the samples

@@ -156,13 +156,60 @@ class MvcAnalysis:
             forward_start=(s_star + step, max(sd + slope * step, 0.0)),
         )
 
+    def _switch_function_at(self):
+        """Δ at one s as a function of a float (for root finding): the compiled kernel called
+        directly on the table, or :meth:`switch_function`."""
+        if self.table is not None:
+            return self.table.switch_function_at(self.limit)
+        return lambda x: float(self.switch_function(np.array([x]))[0])
+
+    def screened_switch_function(self, safety: float = 4.0) -> np.ndarray:
+        """Δ on the grid (N,), NaN where the MVC is infinite, with the sign of :meth:`switch_function`.
+
+        Only the signs of Δ on the grid decide where to look for a switching point. Δ from the
+        grid's own MVC (central differences of spacing h instead of ``step``) differs from the
+        exact one by the central difference's error, about h² |ṡ_mvc⁽³⁾|/6; a bound for it is
+        ``safety`` × the largest |second difference|/h of the MVC at a point and its neighbours
+        (h |ṡ_mvc″| >> h² |ṡ_mvc⁽³⁾| except at an inflection, where a neighbour's curvature
+        takes over; at a kink or a drop the second difference is as large as the slope's jump).
+        Where |Δ| is under that bound, at a sign change of Δ, next to an infinite MVC and at the
+        grid's ends, and at the neighbours of all these, Δ is the exact :meth:`switch_function`;
+        elsewhere the two cannot differ in sign, and the cheap value stands.
+        """
+        s, mvc = self.s, self.mvc
+        finite = np.isfinite(mvc)
+        delta = np.full(s.size, np.nan)
+        if not np.any(finite):
+            return delta
+        exact = np.ones(s.size, dtype=bool)
+        if s.size >= 3:
+            safe = np.where(finite, mvc, 0.0)
+            with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+                slope = np.gradient(safe, s)
+                accel = mvc_acceleration(self.rows(s), self.limit, safe)
+                coarse = accel / safe - slope
+                curvature = np.full(s.size, np.inf)  # one-sided differences at the ends: exact there
+                curvature[1:-1] = np.abs(safe[2:] - 2.0 * safe[1:-1] + safe[:-2]) / np.diff(s)[:-1]
+                bound = safety * np.maximum(curvature, np.maximum(np.roll(curvature, 1), np.roll(curvature, -1)))
+                bound += 1e-6 * (np.abs(accel / safe) + np.abs(slope))  # the exact Δ's own round-off
+                suspect = ~finite | ~np.isfinite(coarse) | ~(np.abs(coarse) > bound)
+            sign = np.sign(np.where(np.isfinite(coarse), coarse, 0.0))
+            change = sign[:-1] != sign[1:]
+            suspect[:-1] |= change
+            suspect[1:] |= change
+            suspect[[0, -1]] = True
+            exact = suspect | np.roll(suspect, 1) | np.roll(suspect, -1)
+            delta = np.where(finite, coarse, np.nan)
+        exact &= finite
+        if np.any(exact):
+            delta[exact] = self.switch_function(s[exact], mvc=mvc[exact])
+        return delta
+
     def switching_points(self) -> list[SwitchingPoint]:
         """Every candidate switching point, in increasing s."""
         s, mvc = self.s, self.mvc
         finite = np.isfinite(mvc)
-        delta = np.full(s.size, np.nan)
-        if np.any(finite):
-            delta[finite] = self.switch_function(s[finite], mvc=mvc[finite])
+        delta = self.screened_switch_function()
         points: list[SwitchingPoint] = []
         if self.problem.robot.velocity_limit is not None:
             points += self._velocity_cap_points()
@@ -188,7 +235,7 @@ class MvcAnalysis:
                 if point is not None:
                     points.append(point)
                 continue
-            function = lambda x: float(self.switch_function(np.array([x]))[0])  # noqa: E731
+            function = self._switch_function_at()
             try:
                 s_c = brentq(function, a, b, xtol=1e-13)
             except ValueError:

@@ -40,3 +40,22 @@ def test_chebyshev_dynamics_match_the_exact_ones(robot):
             scale = problem.torque_limit * limit
             assert np.max(np.abs(getattr(a, name) - getattr(b, name)) / scale) <= 1e-10
         assert np.array_equal(a.moving, b.moving)
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_split_chebyshev_table_halves_only_the_hard_pieces(robot):
+    problem = problem_from_mapping({"robot": {"name": robot}, "path": {"random": {"seed": 0}}})
+    start = np.linspace(0.0, 1.0, 17)
+    split = ChebyshevDynamics(problem, start, degree=16, split=True)
+    raised = ChebyshevDynamics(problem, start, degree=16)
+    assert split.degree == 16 and split.error <= 1e-12
+    assert np.all(np.isin(start, split.breakpoints)) and np.all(np.diff(split.breakpoints) > 0.0)
+    # Pieces are halved, never moved: every piece is a start piece cut into 2^k equal parts.
+    halvings = np.log2((1.0 / 16.0) / np.diff(split.breakpoints))
+    assert np.allclose(halvings, np.round(halvings), atol=1e-9) and np.all(np.round(halvings) >= 0)
+    assert split.samples <= raised.samples
+    exact = PointEvaluator(problem)
+    for s in np.random.default_rng(1).uniform(0.0, 1.0, 40):
+        a, b = split(s), exact(s)
+        for name in ("acceleration", "speed_squared", "speed", "constant"):
+            assert np.max(np.abs(getattr(a, name) - getattr(b, name)) / problem.torque_limit) <= 1e-10
