@@ -443,8 +443,12 @@ class KnotCurve:
         s = np.concatenate(([s_from], self.s[inside], [s_to]))
         b = np.concatenate((self.b_at(s_from), self.b[inside], self.b_at(s_to)))
         k = np.clip(np.searchsorted(self.s, 0.5 * (s[:-1] + s[1:]), side="right") - 1, 0, self.s.size - 2)
-        start = np.where(s[:-1] == self.s[k], self.slope_start[k], self.slope_at(s[:-1]))
-        end = np.where(s[1:] == self.s[k + 1], self.slope_end[k], self.slope_at(s[1:]))
+        start, end = self.slope_start[k], self.slope_end[k]
+        # Only the two new ends can fall inside an interval: the interpolant's slope there.
+        if s[0] != self.s[k[0]]:
+            start[0] = self.slope_at(s[0])[0]
+        if s[-1] != self.s[k[-1] + 1]:
+            end[-1] = self.slope_at(s[-1])[0]
         return KnotCurve(s, b, start, end)
 
     @staticmethod
@@ -585,7 +589,7 @@ def warm_up() -> float:
         hermite_values,
         integrate_branch,
         knot_excess,
-        mvc_points,
+        mvc_of_blocks,
         switch_values,
         table_blocks,
         table_points,
@@ -602,7 +606,8 @@ def warm_up() -> float:
                  table.dof)
     table_points(*arguments, np.array([0.5]))
     table_blocks(*arguments, np.array([0.5]))
-    mvc_points(*arguments, limit, np.array([0.5]))
+    mvc_of_blocks(table_blocks(*arguments, np.array([0.5])), limit)
+    table.mvc(np.linspace(0.0, 1.0, PathTable.GRID_CACHE_SIZE), limit)  # a cached grid's read-only blocks
     switch_values(*arguments, limit, np.array([0.5]), 1e-7, np.zeros(0))
     knot_excess(*arguments, limit, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1))
     return time.process_time() - start

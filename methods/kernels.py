@@ -530,12 +530,15 @@ def mvc_point(point, limit):
 
 
 @numba.njit(cache=True)
-def mvc_points(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s):
-    """The MVC at every s (N,) from the table."""
-    out = np.empty(s.size)
+def mvc_of_blocks(blocks, limit):
+    """The MVC at every sample of table blocks (6, N, rows) (see :func:`table_blocks`)."""
+    count, rows = blocks.shape[1], blocks.shape[2]
+    out = np.empty(count)
     point = np.empty((6, rows))
-    for i in range(s.size):
-        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
+    for i in range(count):
+        for block in range(6):
+            for j in range(rows):
+                point[block, j] = blocks[block, i, j]
         out[i] = mvc_point(point, limit)
     return out
 
@@ -544,7 +547,7 @@ def mvc_points(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s)
 def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, step, known_mvc):
     """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds at every s (N,), the derivative by central differences of
     half-width ``step`` (clipped to [0, 1]); see switching_robust.MvcAnalysis.switch_function.
-    ``known_mvc`` (N,) is the MVC at s where the caller has it already (:func:`mvc_points`), or
+    ``known_mvc`` (N,) is the MVC at s where the caller has it already (:func:`mvc_of_blocks`), or
     empty."""
     out = np.empty(s.size)
     point = np.empty((6, rows))

@@ -17,7 +17,7 @@ has a ṡ coefficient, not a "viscous" one.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -402,6 +402,11 @@ class PathTable:
     rows: int
     dof: int
     error: float
+    _grid: dict = field(default_factory=dict, compare=False, repr=False)
+    """The last large sample grid's blocks (6, N, R), read-only: the presolve, the MVC and the
+    switching-point search all evaluate the table on the same uniform grid."""
+
+    GRID_CACHE_SIZE = 256  # grids of at least this many samples are kept (one at a time)
 
     @classmethod
     def build(cls, problem: PathProblem) -> "PathTable":
@@ -430,20 +435,31 @@ class PathTable:
 
     def row_coefficients(self, s: np.ndarray) -> RowCoefficients:
         """Rows at the samples s (N,) from the table, as :class:`RowCoefficients` (N, R)."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        values = self._blocks(s)
+        return RowCoefficients(s, values[0], values[1], values[2], values[3], values[4])
+
+    def _blocks(self, s: np.ndarray) -> np.ndarray:
+        """The table at s (N,) as blocks (6, N, R); a large grid seen last time is not evaluated again."""
         from toppbench.methods.kernels import table_blocks
 
-        s = np.atleast_1d(np.asarray(s, dtype=float))
+        key = s.tobytes() if s.size >= self.GRID_CACHE_SIZE else None
+        if key is not None and self._grid.get("key") == key:
+            return self._grid["blocks"]
         values = table_blocks(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient,
                               self.rows, self.dof, s)
-        return RowCoefficients(s, values[0], values[1], values[2], values[3], values[4])
+        if key is not None:
+            values.setflags(write=False)  # shared by every caller of this grid
+            self._grid.clear()
+            self._grid.update(key=key, blocks=values)
+        return values
 
     def mvc(self, s: np.ndarray, limit: np.ndarray) -> np.ndarray:
         """The MVC at the samples s (N,) from the table (compiled; see :func:`maximum_velocity_curve`)."""
-        from toppbench.methods.kernels import mvc_points
+        from toppbench.methods.kernels import mvc_of_blocks
 
         s = np.atleast_1d(np.asarray(s, dtype=float))
-        return mvc_points(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient, self.rows,
-                          self.dof, np.ascontiguousarray(limit, dtype=float), s)
+        return mvc_of_blocks(self._blocks(s), np.ascontiguousarray(limit, dtype=float))
 
     def switch_function(self, s: np.ndarray, limit: np.ndarray, step: float, mvc: np.ndarray | None = None) -> np.ndarray:
         """Δ(s) of the switching-point search at the samples s (N,) from the table (compiled);
