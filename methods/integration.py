@@ -154,6 +154,9 @@ class IntegrationSettings:
     max_step: float = 1.0 / 512.0
     """Largest step in s of the compiled integrator: bounds the knot spacing of its profiles."""
     max_knots: int = 20_000
+    profile_tolerance: float = 2e-8
+    """The compiled integrator's bound on the rows' error (relative to their limits) of the cubic
+    Hermite profile between its knots, estimated from every step's half step."""
 
 
 class PhaseIntegrator:
@@ -553,7 +556,7 @@ class CompiledIntegrator:
             table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
             table.dof, self.limit, s0, sd0 * sd0, int(direction), float(start_tolerance), self.coulomb,
             curve.s, curve.b, curve.slope_start, curve.slope_end, settings.rtol, settings.atol, settings.max_step,
-            settings.max_knots, settings.max_segments)
+            settings.max_knots, settings.max_segments, settings.profile_tolerance)
         end_s, end_sd = float(s[-1]), float(math.sqrt(max(b[-1], 0.0)))
         switches = [{"kind": "start", "s": s0, "path_velocity": sd0, "t": 0.0,
                      "joint": int(rows[0]) if rows.size else -1, "sign": float(signs[0]) if signs.size else 0.0}]
@@ -600,7 +603,7 @@ def warm_up() -> float:
     empty = np.zeros(0)
     integrate_branch(table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient,
                      table.rows, table.dof, limit, 0.0, 0.0, FORWARD, 0.0, np.zeros(1, dtype=np.bool_), empty, empty,
-                     empty, empty, 1e-9, 1e-10, 0.1, 1000, 10)
+                     empty, empty, 1e-9, 1e-10, 0.1, 1000, 10, 1e-8)
     hermite_values(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), np.array([0.5]))
     arguments = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
                  table.dof)
@@ -627,12 +630,13 @@ def choose_integrator(problem: PathProblem, engine: str = "compiled", rtol: floa
 
     The compiled engine is the method; the SciPy one (``engine = "numpy"``) is its test oracle,
     also used where the path has no table (not piecewise smooth: it evaluates exactly). The
-    compiled engine's default tolerances are tighter than the oracle's: the cubic Hermite profile
-    between its knots must hold the torques to 1e-7 (its s̈ error falls like the step cubed), and
-    in s the rest points make ṡ = sqrt(b) non-smooth.
+    compiled engine's steps are bounded by two controls: its Dormand–Prince tolerances (1e-10,
+    1e-11: the knots' b and t, to well under the 1e-9 its durations are compared at) and the
+    profile's own error between the knots (``IntegrationSettings.profile_tolerance``, estimated
+    from each step's half step), which is what the verifier measures.
     """
     oracle = engine == "numpy"
-    default_rtol, default_atol = (1e-11, 1e-12) if oracle else (2e-13, 2e-14)
+    default_rtol, default_atol = (1e-11, 1e-12) if oracle else (1e-10, 1e-11)
     settings = IntegrationSettings(rtol=default_rtol if rtol is None else rtol,
                                    atol=default_atol if atol is None else atol)
     try:

@@ -283,8 +283,15 @@ def determining_row(point, limit, b, direction, tolerance):
 
 @numba.njit(cache=True)
 def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, direction, start_tolerance,
-                     coulomb, meet_s, meet_b, meet_ds, meet_de, rtol, atol, max_step, max_knots, max_segments):
+                     coulomb, meet_s, meet_b, meet_ds, meet_de, rtol, atol, max_step, max_knots, max_segments,
+                     profile_tolerance):
     """Integrate one branch from (s0, ṡ² = b0) in ``direction`` until the far end or a stop.
+
+    Steps are accepted when the Dormand–Prince estimate meets ``rtol``/``atol`` AND the profile
+    made of the step's knots holds the rows to ``profile_tolerance`` (relative to their limits):
+    the cubic Hermite over the whole step H misses the half step's b by δ, so b⁽⁴⁾ ≈ 384 δ / H⁴,
+    and the two cubics on the halves (h = H/2) miss s̈ by at most b⁽⁴⁾ h³/(144 √3) ≈ 0.096 δ / h;
+    times max_k |a_k|/limit_k that is the rows' error.
 
     Returns (stop kind, knots s, b, t (K,), interval slopes db/ds at start and end, row and sign
     (K-1,), events (kind, s, b, row, sign) at segment ends (E, 5))."""
@@ -345,6 +352,20 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             up = g0[i] <= 0.0 and g1[i] >= 0.0 and not (g0[i] == 0.0 and g1[i] == 0.0)
             down = g0[i] >= 0.0 and g1[i] <= 0.0 and not (g0[i] == 0.0 and g1[i] == 0.0)
             fired[i] = (up and crossing[i] > 0) or (down and crossing[i] < 0) or ((up or down) and crossing[i] == 0)
+        err_profile, h_tried = 0.0, h
+        if not np.any(fired):
+            # The profile's control, on a step without events (an event cuts the step, and across
+            # a Coulomb kink s̈ jumps: no cubic would fit). The half step's knot is kept below.
+            b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, 0.5 * h, scratch,
+                                          half_b, half_t, False)
+            weight = 0.0
+            for k in range(rows):
+                weight = max(weight, abs(point[0, k]) / limit[k])
+            cubic_mid = 0.5 * (b + b1) + 0.125 * h * (fb - stage_b[6])
+            err_profile = 0.096 * abs(b_mid - cubic_mid) / (0.5 * abs(h)) * weight / profile_tolerance
+            if not err_profile <= 1.0:
+                h *= max(0.2, 0.9 * err_profile ** (-1.0 / 3.0)) if np.isfinite(err_profile) else 0.2
+                continue
         for i in range(count):
             if not fired[i]:
                 continue
@@ -404,9 +425,10 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             # A knot in the middle of every step too, from a half step (its last stage is the
             # exact s̈ there): the cubic Hermite profile's s̈ error falls like the knot spacing
             # cubed, so this cuts it eightfold for 6 more evaluations per step.
-            half_h = 0.5 * (s1 - s)
-            b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, half_h, scratch,
-                                          half_b, half_t, False)
+            half_h = 0.5 * (s1 - s) if first >= 0 else 0.5 * h_tried
+            if first >= 0:  # an event shortened the step: a new half step
+                b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, half_h, scratch,
+                                              half_b, half_t, False)
             if b <= 0.0:
                 t_mid = t + 2.0 * abs(half_h) / math.sqrt(max(b_mid, 1e-300))
             ds0[n - 1], krow[n - 1], ksign[n - 1], ds1[n - 1] = fb, row, sign, half_b[6]
@@ -423,7 +445,10 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             fb, ft = stage_b[6], stage_t[6]
             for i in range(count):
                 g0[i] = g1[i]
-            h *= min(5.0, max(0.2, 0.9 * err ** -0.2)) if err > 0.0 else 5.0
+            grow = min(5.0, max(0.2, 0.9 * err ** -0.2)) if err > 0.0 else 5.0
+            if err_profile > 0.0:
+                grow = min(grow, max(0.2, 0.9 * err_profile ** (-1.0 / 3.0)))
+            h *= grow
             h = direction * min(abs(h), max_step)
             continue
         # An event ends the segment at (s, b).

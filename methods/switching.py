@@ -74,7 +74,7 @@ class SwitchingMethod:
     """Kulakov et al. (2007), faithful: one switch between a forward and a backward branch.
 
     Options (``MethodOptions.extra``): ``engine`` ("compiled", or "numpy" for the SciPy test
-    oracle), ``rtol`` (2e-13; 1e-11 for the oracle), ``atol`` (2e-14; 1e-12), and for the oracle's
+    oracle), ``rtol`` (1e-10; 1e-11 for the oracle), ``atol`` (1e-11; 1e-12), and for the oracle's
     constant-s̈ profile ``profile_tolerance`` (1e-7) and ``max_profile_knots`` (1 000 000).
     ``grid`` is ignored.
     """

@@ -519,7 +519,7 @@ class SwitchingRobustMethod:
     """The switching method with switching points on the MVC (Pham 2014's completion).
 
     Options (``MethodOptions.extra``): ``engine`` ("compiled", or "numpy" for the SciPy test
-    oracle), ``rtol`` (2e-13; 1e-11 for the oracle), ``atol`` (2e-14; 1e-12), ``mvc_grid`` (2000
+    oracle), ``rtol`` (1e-10; 1e-11 for the oracle), ``atol`` (1e-11; 1e-12), ``mvc_grid`` (2000
     intervals to locate switching points), ``singular_step`` (1e-6), and for the oracle's
     constant-s̈ profile ``profile_tolerance`` (1e-7) and ``max_profile_knots`` (1 000 000).
     ``grid`` is ignored.
