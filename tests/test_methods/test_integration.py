@@ -82,3 +82,29 @@ def test_compiled_switching_robust_matches_the_oracle(mapping):
     # The oracle's constant-s̈ profile reaches 7e-6 ... 2e-5 here.
     assert verdict.success and verdict.max_torque_violation <= 1e-6, verdict.max_torque_violation
     assert compiled.profile.s.size <= 20_000
+
+
+@pytest.mark.parametrize("tolerance", [1e-8, 1e-7])
+def test_profile_tolerance_bounds_the_hermite_error_between_knots(tolerance):
+    from toppbench.methods.integration import FORWARD, CompiledIntegrator, IntegrationSettings
+    from toppbench.problem_file import problem_from_mapping
+
+    problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
+    settings = IntegrationSettings(rtol=1e-10, atol=1e-11, profile_tolerance=tolerance)
+    integrator = CompiledIntegrator(problem, settings)
+    branch = integrator.branch((0.0, 0.0), FORWARD)
+    curve, limit = branch.curve, problem.constraint_limit
+    # Where a cubic's slope error peaks: x = h (1/2 ± 1/(2√3)) into each interval.
+    width = np.diff(curve.s)
+    inside = np.concatenate([curve.s[:-1] + width * (0.5 + side / (2.0 * np.sqrt(3.0))) for side in (-1.0, 1.0)])
+    rows, signs = np.tile(branch.rows, 2), np.tile(branch.signs, 2)
+    b, hermite_accel = curve.b_at(inside), curve.slope_at(inside) / 2.0
+    errors = []
+    for s, b_s, accel, row, sign in zip(inside, b, hermite_accel, rows, signs):
+        point = integrator.table.point(s)  # a, b, c, d, e of every row
+        exact = (sign * limit[row] - (point[1, row] * b_s + point[2, row] * np.sqrt(b_s) + point[3, row]
+                                      + point[4, row])) / point[0, row]
+        errors.append(abs(point[0, row] * (accel - exact)) / limit[row])
+    # The determining row held between knots to the tolerance (an estimate: a factor 3 of slack).
+    assert max(errors) <= 3.0 * tolerance
+    assert curve.s.size <= 20_000
