@@ -59,3 +59,23 @@ def test_split_chebyshev_table_halves_only_the_hard_pieces(robot):
         a, b = split(s), exact(s)
         for name in ("acceleration", "speed_squared", "speed", "constant"):
             assert np.max(np.abs(getattr(a, name) - getattr(b, name)) / problem.torque_limit) <= 1e-10
+
+
+@pytest.mark.parametrize("mapping", [
+    {"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}},
+    {"robot": {"name": "panda", "viscous_friction": 0.5, "coulomb_friction": 0.2}, "path": {"random": {"seed": 3}}},
+    {"robot": {"name": "planar_2r"}, "path": {"waypoints": [[-1.0, 0.0], [0.0, 2.0], [1.0, 0.0]]}},
+], ids=["ur5", "panda-friction", "planar_2r-tangent"])
+def test_screened_switch_function_has_the_exact_sign_on_the_grid(mapping):
+    from toppbench.methods.integration import choose_integrator
+    from toppbench.methods.switching_robust import MvcAnalysis
+
+    problem = problem_from_mapping(mapping)
+    integrator, _ = choose_integrator(problem)
+    analysis = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table)
+    finite = np.isfinite(analysis.mvc)
+    exact = np.full(analysis.s.size, np.nan)
+    exact[finite] = analysis.switch_function(analysis.s[finite], mvc=analysis.mvc[finite])
+    screened = analysis.screened_switch_function()
+    assert np.array_equal(screened > 0.0, exact > 0.0) and np.array_equal(screened <= 0.0, exact <= 0.0)
+    assert np.array_equal(np.isnan(screened), np.isnan(exact))
