@@ -358,11 +358,16 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             # a Coulomb kink s̈ jumps: no cubic would fit). The half step's knot is kept below.
             b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, 0.5 * h, scratch,
                                           half_b, half_t, False)
-            weight = 0.0
+            weight, speed_term = 0.0, 0.0
             for k in range(rows):
                 weight = max(weight, abs(point[0, k]) / limit[k])
+                speed_term = max(speed_term, abs(point[1, k]) * max(b, b1) / limit[k])
             cubic_mid = 0.5 * (b + b1) + 0.125 * h * (fb - stage_b[6])
-            err_profile = 0.096 * abs(b_mid - cubic_mid) / (0.5 * abs(h)) * weight / profile_tolerance
+            # No finer than the knots' own b can make it: their round-off leaves δ, and their
+            # rtol the tolerance where the ṡ² term is far beyond the limits (a start at 1e6 1/s).
+            floor = max(profile_tolerance, rtol * speed_term)
+            miss = max(abs(b_mid - cubic_mid) - 16.0 * 2.2e-16 * max(abs(b), abs(b1), abs(b_mid)), 0.0)
+            err_profile = 0.096 * miss / (0.5 * abs(h)) * weight / floor
             if not err_profile <= 1.0:
                 h *= max(0.2, 0.9 * err_profile ** (-1.0 / 3.0)) if np.isfinite(err_profile) else 0.2
                 continue
