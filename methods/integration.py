@@ -156,6 +156,9 @@ class IntegrationSettings:
     max_step: float = 1.0 / 512.0
     """Largest step in s of the compiled integrator: bounds the knot spacing of its profiles."""
     max_knots: int = 20_000
+    profile_tolerance: float = 2e-8
+    """The compiled integrator's bound on the rows' error (relative to their limits) of the cubic
+    Hermite profile between its knots, estimated from every step's half step."""
 
 
 class PhaseIntegrator:
@@ -452,8 +455,12 @@ class KnotCurve:
         s = np.concatenate(([s_from], self.s[inside], [s_to]))
         b = np.concatenate((self.b_at(s_from), self.b[inside], self.b_at(s_to)))
         k = np.clip(np.searchsorted(self.s, 0.5 * (s[:-1] + s[1:]), side="right") - 1, 0, self.s.size - 2)
-        start = np.where(s[:-1] == self.s[k], self.slope_start[k], self.slope_at(s[:-1]))
-        end = np.where(s[1:] == self.s[k + 1], self.slope_end[k], self.slope_at(s[1:]))
+        start, end = self.slope_start[k], self.slope_end[k]
+        # Only the two new ends can fall inside an interval: the interpolant's slope there.
+        if s[0] != self.s[k[0]]:
+            start[0] = self.slope_at(s[0])[0]
+        if s[-1] != self.s[k[-1] + 1]:
+            end[-1] = self.slope_at(s[-1])[0]
         return KnotCurve(s, b, start, end)
 
     @staticmethod
@@ -573,7 +580,8 @@ class CompiledIntegrator:
             table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
             table.dof, self.limit, s0, sd0 * sd0, int(direction), float(start_tolerance), self.coulomb,
             curve.s, curve.b, curve.slope_start, curve.slope_end, settings.rtol, settings.atol, settings.max_step,
-            settings.max_knots, settings.max_segments, path_end if s_end is None else float(s_end))
+            settings.max_knots, settings.max_segments, path_end if s_end is None else float(s_end),
+            settings.profile_tolerance)
         end_s, end_sd = float(s[-1]), float(math.sqrt(max(b[-1], 0.0)))
         switches = [{"kind": "start", "s": s0, "path_velocity": sd0, "t": 0.0,
                      "joint": int(rows[0]) if rows.size else -1, "sign": float(signs[0]) if signs.size else 0.0}]
@@ -612,8 +620,9 @@ def warm_up() -> float:
         hermite_values,
         integrate_branch,
         knot_excess,
-        mvc_points,
+        mvc_of_blocks,
         switch_values,
+        table_blocks,
         table_points,
     )
 
@@ -622,12 +631,14 @@ def warm_up() -> float:
     empty = np.zeros(0)
     integrate_branch(table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient,
                      table.rows, table.dof, limit, 0.0, 0.0, FORWARD, 0.0, np.zeros(1, dtype=np.bool_), empty, empty,
-                     empty, empty, 1e-9, 1e-10, 0.1, 1000, 10, 1.0)
+                     empty, empty, 1e-9, 1e-10, 0.1, 1000, 10, 1.0, 1e-8)
     hermite_values(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), np.array([0.5]))
     arguments = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
                  table.dof)
     table_points(*arguments, np.array([0.5]))
-    mvc_points(*arguments, limit, np.array([0.5]))
+    table_blocks(*arguments, np.array([0.5]))
+    mvc_of_blocks(table_blocks(*arguments, np.array([0.5])), limit)
+    table.mvc(np.linspace(0.0, 1.0, PathTable.GRID_CACHE_SIZE), limit)  # a cached grid's read-only blocks
     switch_values(*arguments, limit, np.array([0.5]), 1e-7, np.zeros(0))
     knot_excess(*arguments, limit, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), False)
     return time.process_time() - start
@@ -647,12 +658,13 @@ def choose_integrator(problem: PathProblem, engine: str = "compiled", rtol: floa
 
     The compiled engine is the method; the SciPy one (``engine = "numpy"``) is its test oracle,
     also used where the path has no table (not piecewise smooth: it evaluates exactly). The
-    compiled engine's default tolerances are tighter than the oracle's: the cubic Hermite profile
-    between its knots must hold the torques to 1e-7 (its s̈ error falls like the step cubed), and
-    in s the rest points make ṡ = sqrt(b) non-smooth.
+    compiled engine's steps are bounded by two controls: its Dormand–Prince tolerances (1e-10,
+    1e-11: the knots' b and t, to well under the 1e-9 its durations are compared at) and the
+    profile's own error between the knots (``IntegrationSettings.profile_tolerance``, estimated
+    from each step's half step), which is what the verifier measures.
     """
     oracle = engine == "numpy"
-    default_rtol, default_atol = (1e-11, 1e-12) if oracle else (2e-13, 2e-14)
+    default_rtol, default_atol = (1e-11, 1e-12) if oracle else (1e-10, 1e-11)
     settings = IntegrationSettings(rtol=default_rtol if rtol is None else rtol,
                                    atol=default_atol if atol is None else atol)
     try:

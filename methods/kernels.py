@@ -148,6 +148,20 @@ def table_points(breaks, mid, half, coef, moving_coefficient, rows, dof, s):
     return out
 
 
+@numba.njit(cache=True)
+def table_blocks(breaks, mid, half, coef, moving_coefficient, rows, dof, s):
+    """:func:`table_point` at every s (N,), block first: shape (6, N, rows), so that each block
+    (a, b, c, d, e, dq/ds) is one contiguous (N, rows) array without a copy."""
+    out = np.empty((6, s.size, rows))
+    point = np.empty((6, rows))
+    for i in range(s.size):
+        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
+        for block in range(6):
+            for j in range(rows):
+                out[block, i, j] = point[block, j]
+    return out
+
+
 # ----------------------------------------------------------------------------- compiled engine
 # Everything below runs in numba over ONE table of path coefficients (a per-piece Chebyshev
 # interpolant, see toppbench.methods.phase_plane.PathTable): the point evaluation, the s̈ bounds,
@@ -270,9 +284,15 @@ def determining_row(point, limit, b, direction, tolerance):
 @numba.njit(cache=True)
 def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, direction, start_tolerance,
                      coulomb, meet_s, meet_b, meet_ds, meet_de, rtol, atol, max_step, max_knots, max_segments,
-                     s_end):
+                     s_end, profile_tolerance):
     """Integrate one branch from (s0, ṡ² = b0) in ``direction`` until its far end ``s_end`` (the
     path's end, or just before a stop of the path, which no branch crosses) or a stop.
+
+    Steps are accepted when the Dormand–Prince estimate meets ``rtol``/``atol`` AND the profile
+    made of the step's knots holds the rows to ``profile_tolerance`` (relative to their limits):
+    the cubic Hermite over the whole step H misses the half step's b by δ, so b⁽⁴⁾ ≈ 384 δ / H⁴,
+    and the two cubics on the halves (h = H/2) miss s̈ by at most b⁽⁴⁾ h³/(144 √3) ≈ 0.096 δ / h;
+    times max_k |a_k|/limit_k that is the rows' error.
 
     Returns (stop kind, knots s, b, t (K,), interval slopes db/ds at start and end, row and sign
     (K-1,), events (kind, s, b, row, sign) at segment ends (E, 5))."""
@@ -332,6 +352,25 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             up = g0[i] <= 0.0 and g1[i] >= 0.0 and not (g0[i] == 0.0 and g1[i] == 0.0)
             down = g0[i] >= 0.0 and g1[i] <= 0.0 and not (g0[i] == 0.0 and g1[i] == 0.0)
             fired[i] = (up and crossing[i] > 0) or (down and crossing[i] < 0) or ((up or down) and crossing[i] == 0)
+        err_profile, h_tried = 0.0, h
+        if not np.any(fired):
+            # The profile's control, on a step without events (an event cuts the step, and across
+            # a Coulomb kink s̈ jumps: no cubic would fit). The half step's knot is kept below.
+            b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, 0.5 * h, scratch,
+                                          half_b, half_t, False)
+            weight, speed_term = 0.0, 0.0
+            for k in range(rows):
+                weight = max(weight, abs(point[0, k]) / limit[k])
+                speed_term = max(speed_term, abs(point[1, k]) * max(b, b1) / limit[k])
+            cubic_mid = 0.5 * (b + b1) + 0.125 * h * (fb - stage_b[6])
+            # No finer than the knots' own b can make it: their round-off leaves δ, and their
+            # rtol the tolerance where the ṡ² term is far beyond the limits (a start at 1e6 1/s).
+            floor = max(profile_tolerance, rtol * speed_term)
+            miss = max(abs(b_mid - cubic_mid) - 16.0 * 2.2e-16 * max(abs(b), abs(b1), abs(b_mid)), 0.0)
+            err_profile = 0.096 * miss / (0.5 * abs(h)) * weight / floor
+            if not err_profile <= 1.0:
+                h *= max(0.2, 0.9 * err_profile ** (-1.0 / 3.0)) if np.isfinite(err_profile) else 0.2
+                continue
         for i in range(count):
             if not fired[i]:
                 continue
@@ -391,9 +430,10 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             # A knot in the middle of every step too, from a half step (its last stage is the
             # exact s̈ there): the cubic Hermite profile's s̈ error falls like the knot spacing
             # cubed, so this cuts it eightfold for 6 more evaluations per step.
-            half_h = 0.5 * (s1 - s)
-            b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, half_h, scratch,
-                                          half_b, half_t, False)
+            half_h = 0.5 * (s1 - s) if first >= 0 else 0.5 * h_tried
+            if first >= 0:  # an event shortened the step: a new half step
+                b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, half_h, scratch,
+                                              half_b, half_t, False)
             if b <= 0.0:
                 t_mid = t + 2.0 * abs(half_h) / math.sqrt(max(b_mid, 1e-300))
             ds0[n - 1], krow[n - 1], ksign[n - 1], ds1[n - 1] = fb, row, sign, half_b[6]
@@ -410,7 +450,10 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             fb, ft = stage_b[6], stage_t[6]
             for i in range(count):
                 g0[i] = g1[i]
-            h *= min(5.0, max(0.2, 0.9 * err ** -0.2)) if err > 0.0 else 5.0
+            grow = min(5.0, max(0.2, 0.9 * err ** -0.2)) if err > 0.0 else 5.0
+            if err_profile > 0.0:
+                grow = min(grow, max(0.2, 0.9 * err_profile ** (-1.0 / 3.0)))
+            h *= grow
             h = direction * min(abs(h), max_step)
             continue
         # An event ends the segment at (s, b).
@@ -517,12 +560,15 @@ def mvc_point(point, limit):
 
 
 @numba.njit(cache=True)
-def mvc_points(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s):
-    """The MVC at every s (N,) from the table."""
-    out = np.empty(s.size)
+def mvc_of_blocks(blocks, limit):
+    """The MVC at every sample of table blocks (6, N, rows) (see :func:`table_blocks`)."""
+    count, rows = blocks.shape[1], blocks.shape[2]
+    out = np.empty(count)
     point = np.empty((6, rows))
-    for i in range(s.size):
-        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
+    for i in range(count):
+        for block in range(6):
+            for j in range(rows):
+                point[block, j] = blocks[block, i, j]
         out[i] = mvc_point(point, limit)
     return out
 
@@ -531,7 +577,7 @@ def mvc_points(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s)
 def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, step, known_mvc):
     """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds at every s (N,), the derivative by central differences of
     half-width ``step`` (clipped to [0, 1]); see switching_robust.MvcAnalysis.switch_function.
-    ``known_mvc`` (N,) is the MVC at s where the caller has it already (:func:`mvc_points`), or
+    ``known_mvc`` (N,) is the MVC at s where the caller has it already (:func:`mvc_of_blocks`), or
     empty."""
     out = np.empty(s.size)
     point = np.empty((6, rows))
