@@ -155,7 +155,11 @@ class IntegrationSettings:
     interpolate: bool = True
     max_step: float = 1.0 / 512.0
     """Largest step in s of the compiled integrator: bounds the knot spacing of its profiles."""
-    max_knots: int = 20_000
+    max_knots: int = 50_000
+    """Most knots of one branch. A branch that diverges next to a stop of the path (dq/ds = 0,
+    where the MVC is finite only at the stop) takes ~4300 knots a decade of distance under the
+    profile control before it ends 1e-6 short of it; the joined profile keeps only its part
+    under the other branches and is thinned to 20 000 knots (methods/profile.py)."""
     profile_tolerance: float = 2e-8
     """The compiled integrator's bound on the rows' error (relative to their limits) of the cubic
     Hermite profile between its knots, estimated from every step's half step."""
