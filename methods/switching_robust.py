@@ -206,9 +206,14 @@ class MvcAnalysis:
         on_cap = np.isfinite(cap) & (cap <= self.mvc * (1.0 + 1e-9))
         margin = required - lower
         out = []
+        def gap(x: float) -> float:
+            _, need, low, _ = cap_accelerations(self.problem, np.array([x]), self.rows)
+            return float(need[0] - low[0])
+
         for k in range(s.size - 1):
             if on_cap[k] and on_cap[k + 1] and margin[k] < 0.0 <= margin[k + 1]:
-                s_v = s[k] + (s[k + 1] - s[k]) * (-margin[k]) / (margin[k + 1] - margin[k])
+                # The braking arc and the slide leave the point with the same s̈ only at the root.
+                s_v = brentq(gap, s[k], s[k + 1], xtol=1e-15) if margin[k + 1] > 0.0 else s[k + 1]
                 sd = float(velocity_cap(self.problem, np.array([s_v]))[0])
                 out.append(SwitchingPoint(float(s_v), sd, "velocity cap", (float(s_v), sd), (float(s_v), sd)))
         return out
@@ -299,7 +304,13 @@ def cap_accelerations(problem: PathProblem, s: np.ndarray, rows=None):
     """On the velocity cap c(s): (c, the s̈ = c c' that riding it needs, and the lower and upper
     s̈ bounds of the torque and acceleration rows at ṡ = c), each of shape (N,). ``rows(s)`` gives
     the row coefficients (default: exact)."""
-    cap = velocity_cap(problem, s)
+    s = np.atleast_1d(np.asarray(s, dtype=float))
+    caps, slopes = _joint_caps(problem, s)
+    joint = np.argmin(caps, axis=1)
+    index = np.arange(s.size)
+    # c' of the joint that sets the cap, exact (a finite difference across a kink of the cap, or
+    # one-sided at the ends of a sample grid, would misplace the points where riding it changes).
+    cap, slope = caps[index, joint], slopes[index, joint]
     count = problem.dof + (problem.dof if problem.robot.acceleration_limit is not None else 0)
     d = rows(s) if rows is not None else RowCoefficients.of(problem.path_constraints(s))
     torque_and_acceleration = RowCoefficients(d.s, *(getattr(d, name)[:, :count] for name in
@@ -307,7 +318,7 @@ def cap_accelerations(problem: PathProblem, s: np.ndarray, rows=None):
     lower, upper, _, _ = active_interval(torque_and_acceleration, problem.constraint_limit[:count],
                                          np.where(np.isfinite(cap), cap, 0.0))
     with np.errstate(invalid="ignore"):
-        required = cap * np.gradient(cap, s)
+        required = np.where(np.isfinite(cap), cap * slope, np.nan)
     return cap, required, lower, upper
 
 
@@ -348,11 +359,8 @@ def _slide(problem: PathProblem, final, s_start: float, rows=None):
     else:
         # Locate the exit between samples: where c c' crosses the bound that ends the slide.
         def margin(x: float) -> float:
-            h = 1e-7
-            grid = np.clip(np.array([x - h, x, x + h]), 0.0, 1.0)
-            cap_x, _, low_x, up_x = cap_accelerations(problem, grid, rows)
-            need = cap_x[1] * (cap_x[2] - cap_x[0]) / (grid[2] - grid[0])
-            return float(up_x[1] - need) if kind == "leave" else float(need - low_x[1])
+            _, need, low_x, up_x = cap_accelerations(problem, np.array([x]), rows)
+            return float(up_x[0] - need[0]) if kind == "leave" else float(need[0] - low_x[0])
         a_s, b_s = s[max(k - 1, 0)], s[k]
         try:
             s_exit = brentq(margin, a_s, b_s, xtol=1e-13) if margin(a_s) > 0.0 > margin(b_s) else a_s
@@ -522,24 +530,32 @@ class SwitchingRobustMethod:
         current = (0.0, problem.start_path_speed)
         start_kind = "start"
         for _ in range(200):
-            forward = integrator.branch(current, FORWARD, meet=final.curve,
-                                        start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE)
-            last = forward.switches[-1] if forward.switches else {}
-            if forward.stop is None and last.get("kind") == "meet":
+            # From a velocity-cap switching point the arm can brake as fast as the cap falls and
+            # accelerate faster: the optimal curve rides the cap from there (a forward branch
+            # would leave it upwards, through the velocity rows).
+            slide = (_slide(problem, final, current[0], table.row_coefficients)
+                     if capped and start_kind == "velocity cap" else None)
+            if slide is not None:
+                s_hit = current[0]
+            else:
+                forward = integrator.branch(current, FORWARD, meet=final.curve,
+                                            start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE)
+                last = forward.switches[-1] if forward.switches else {}
+                if forward.stop is None and last.get("kind") == "meet":
+                    profile.add(_Piece(forward.curve, forward))
+                    profile.add(_Piece(final.curve.cut(last["s"], 1.0), final))
+                    return self._finish_compiled(problem, integrator, profile, points_used)
+                if forward.stop is None or forward.stop.kind not in ("mvc", "stall"):
+                    if forward.stop is None:
+                        unreachable = unreachable_boundary(problem, final.speed_at(0.0) if final.stop is None
+                                                           else math.nan, forward.speed_at(1.0))
+                        if unreachable is not None:
+                            return infeasible_solution(unreachable)
+                    reason = forward.stop or "reached s=1 without meeting the final backward branch"
+                    return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
                 profile.add(_Piece(forward.curve, forward))
-                profile.add(_Piece(final.curve.cut(last["s"], 1.0), final))
-                return self._finish_compiled(problem, integrator, profile, points_used)
-            if forward.stop is None or forward.stop.kind not in ("mvc", "stall"):
-                if forward.stop is None:
-                    unreachable = unreachable_boundary(problem, final.speed_at(0.0) if final.stop is None else math.nan,
-                                                       forward.speed_at(1.0))
-                    if unreachable is not None:
-                        return infeasible_solution(unreachable)
-                reason = forward.stop or "reached s=1 without meeting the final backward branch"
-                return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
-            profile.add(_Piece(forward.curve, forward))
-            s_hit = forward.stop.s
-            slide = _slide(problem, final, s_hit, table.row_coefficients) if capped else None
+                s_hit = forward.stop.s
+                slide = _slide(problem, final, s_hit, table.row_coefficients) if capped else None
             if slide is not None:
                 piece, kind, s_exit = slide
                 profile.add(_Piece(_cap_curve(problem, piece), None, piece.label))
@@ -549,7 +565,7 @@ class SwitchingRobustMethod:
                     profile.add(_Piece(final.curve.cut(s_exit, 1.0), final))
                     return self._finish_compiled(problem, integrator, profile, points_used)
                 if kind == "leave":  # the cap rises faster than the arm can accelerate: leave it below
-                    current, start_kind = (s_exit, float(piece.path_velocity[-1])), "velocity cap"
+                    current, start_kind = (s_exit, float(piece.path_velocity[-1])), "velocity cap (leave)"
                     points_used.append({"s": s_exit, "path_velocity": current[1], "kind": "velocity cap (leave)",
                                         "reached_mvc_at": s_hit})
                     continue
