@@ -201,9 +201,9 @@ class MvcAnalysis:
         """Where the velocity cap bounds the MVC and becomes rideable again: the s̈ = c c' it
         needs rises through the lower bound L. A braking arc can end there on the cap (just
         before, the cap falls faster than the arm can brake)."""
-        s = self.s
+        s = _with_kinks(self.problem, self.s)
         cap, required, lower, _ = cap_accelerations(self.problem, s, self.rows)
-        on_cap = np.isfinite(cap) & (cap <= self.mvc * (1.0 + 1e-9))
+        on_cap = np.isfinite(cap) & (cap <= self.at(s) * (1.0 + 1e-9))
         margin = required - lower
         out = []
         def gap(x: float) -> float:
@@ -331,7 +331,8 @@ def _slide(problem: PathProblem, final, s_start: float, rows=None):
     or 'brake' (it falls faster than the arm can brake, or the torque MVC drops below it), or
     None when the curve that stopped at s_start is not on a rideable velocity cap.
     """
-    s = np.unique(np.append(np.arange(s_start, 1.0, SLIDE_STEP), 1.0))
+    knots = np.unique(np.append(np.arange(s_start, 1.0, SLIDE_STEP), 1.0))
+    s = _with_kinks(problem, knots)
     cap, required, lower, upper = cap_accelerations(problem, s, rows)
     if not np.all(np.isfinite(cap[:2])):
         return None
@@ -366,8 +367,7 @@ def _slide(problem: PathProblem, final, s_start: float, rows=None):
             s_exit = brentq(margin, a_s, b_s, xtol=1e-13) if margin(a_s) > 0.0 > margin(b_s) else a_s
         except ValueError:
             s_exit = a_s
-    keep = s < s_exit
-    grid = np.append(s[keep], s_exit)
+    grid = np.append(knots[knots < s_exit], s_exit)
     if grid.size < 2:
         return None
     piece = CurvePiece(grid, velocity_cap(problem, grid), "velocity cap")
@@ -439,6 +439,36 @@ def _joint_caps(problem: PathProblem, s: np.ndarray) -> tuple[np.ndarray, np.nda
     return caps, slopes
 
 
+def _cap_kinks(problem: PathProblem, s: np.ndarray) -> dict[int, float]:
+    """The cap's kinks between the samples s (N,) increasing: {k: s of the kink in (s_k, s_k+1)}
+    where the joint that sets the cap changes (one per interval)."""
+    caps, _ = _joint_caps(problem, s)
+    joint = np.argmin(caps, axis=1)
+    out = {}
+    for k in (int(k) for k in np.flatnonzero(joint[1:] != joint[:-1])):
+        j, nxt = joint[k], joint[k + 1]
+
+        def gap(x: float) -> float:
+            row = _joint_caps(problem, np.array([x]))[0][0]
+            return float(row[j] - row[nxt])
+        try:
+            out[k] = brentq(gap, s[k], s[k + 1], xtol=1e-15)
+        except ValueError:
+            out[k] = 0.5 * (s[k] + s[k + 1])
+    return out
+
+
+def _with_kinks(problem: PathProblem, s: np.ndarray) -> np.ndarray:
+    """Samples s (N,) with a point just after each kink of the cap added: the margin of a slide
+    jumps down at a kink, and the stretch after it where the cap falls faster than the arm can
+    brake may be narrower than the sample spacing."""
+    kinks = np.array(list(_cap_kinks(problem, s).values()))
+    return np.unique(np.concatenate((s, np.minimum(kinks + KINK_OFFSET, s[-1]))))
+
+
+KINK_OFFSET = 1e-12
+
+
 def _cap_curve(problem: PathProblem, piece: CurvePiece) -> KnotCurve:
     """A cap slide as a knot curve: b = c², b' = 2 c c' of the joint that sets the cap, with an
     exact knot (and one-sided slopes) where that joint changes, the cap's kinks."""
@@ -448,16 +478,11 @@ def _cap_curve(problem: PathProblem, piece: CurvePiece) -> KnotCurve:
     knots, start, end = [s[0]], [], []
     index = np.arange(s.size)
     cap, slope = caps[index, joint], slopes[index, joint]
+    kinks = _cap_kinks(problem, s)
     for k in range(s.size - 1):
         j, nxt = joint[k], joint[k + 1]
         if j != nxt:
-            def gap(x: float) -> float:
-                row = _joint_caps(problem, np.array([x]))[0][0]
-                return float(row[j] - row[nxt])
-            try:
-                kink = brentq(gap, s[k], s[k + 1], xtol=1e-15)
-            except ValueError:
-                kink = 0.5 * (s[k] + s[k + 1])
+            kink = kinks[k]
             if s[k] < kink < s[k + 1]:
                 kink_caps, kink_slopes = _joint_caps(problem, np.array([kink]))
                 value = min(kink_caps[0, j], kink_caps[0, nxt])
