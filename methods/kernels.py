@@ -309,6 +309,15 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
         last = direction * (s + h - s_end) >= 0.0
         if last:
             h = s_end - s
+        else:
+            # Never across a breakpoint of the table (the path's waypoints: the third derivative
+            # of q jumps there, and a Hermite interval across it would hold a kink of ds̈/ds).
+            k = np.searchsorted(breaks, s, side="right") if direction > 0 else np.searchsorted(breaks, s) - 1
+            if 0 < k < breaks.size - 1 and direction * (s + h - breaks[k]) > 0.0:
+                h = breaks[k] - s
+            # The step the knot really takes: s + h rounds, and next to s = 1 a 1e-10 step would
+            # be 1e-6 off, and so would the knot's slope (b1 - b0)/(s1 - s0).
+            h = (s + h) - s
         if abs(h) < 1e-15:
             if abs(s - s_end) <= 1e-15:
                 status = END
@@ -366,7 +375,7 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             if sigma < first_sigma:
                 first, first_sigma = i, sigma
         if first >= 0:
-            h_event = first_sigma * h
+            h_event = (s + first_sigma * h) - s
             if first_sigma > 0.0:
                 b1, t1, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, h_event, point, stage_b,
                                         stage_t)
@@ -390,7 +399,7 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             # A knot in the middle of every step too, from a half step (its last stage is the
             # exact s̈ there): the cubic Hermite profile's s̈ error falls like the knot spacing
             # cubed, so this cuts it eightfold for 6 more evaluations per step.
-            half_h = 0.5 * (s1 - s)
+            half_h = (s + 0.5 * (s1 - s)) - s
             b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, half_h, scratch,
                                           half_b, half_t, False)
             if b <= 0.0:
