@@ -686,25 +686,31 @@ class SwitchingRobustMethod:
         current = (0.0, problem.start_path_speed)
         start_kind = "start"
         for _ in range(200):
-            forward = integrator.branch(current, FORWARD, extra_events=[("meet", meets_branch(final), 1)],
-                                        start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE)
-            last = forward.switches[-1] if forward.switches else {}
-            if forward.stop is None and last.get("kind") == "meet":
+            # From a velocity-cap switching point the motion rides the cap (see _solve_compiled).
+            slide = (_slide(problem, final, current[0])
+                     if problem.robot.velocity_limit is not None and start_kind == "velocity cap" else None)
+            if slide is not None:
+                s_hit = current[0]
+            else:
+                forward = integrator.branch(current, FORWARD, extra_events=[("meet", meets_branch(final), 1)],
+                                            start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE)
+                last = forward.switches[-1] if forward.switches else {}
+                if forward.stop is None and last.get("kind") == "meet":
+                    profile.add(forward, 0.0, forward.end_time)
+                    found = final.time_at(last["s"])
+                    profile.add(final, 0.0, final.end_time if found is None else float(found[1]))
+                    return self._finish(problem, profile.pieces, points_used, options)
+                if forward.stop is None or forward.stop.kind not in ("mvc", "stall"):
+                    if forward.stop is None:
+                        unreachable = unreachable_boundary(problem, final.speed_at(0.0) if final.stop is None
+                                                           else math.nan, forward.speed_at(1.0))
+                        if unreachable is not None:
+                            return infeasible_solution(unreachable)
+                    reason = forward.stop or "reached s=1 without meeting the final backward branch"
+                    return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
                 profile.add(forward, 0.0, forward.end_time)
-                found = final.time_at(last["s"])
-                profile.add(final, 0.0, final.end_time if found is None else float(found[1]))
-                return self._finish(problem, profile.pieces, points_used, options)
-            if forward.stop is None or forward.stop.kind not in ("mvc", "stall"):
-                if forward.stop is None:
-                    unreachable = unreachable_boundary(problem, final.speed_at(0.0) if final.stop is None else math.nan,
-                                                       forward.speed_at(1.0))
-                    if unreachable is not None:
-                        return infeasible_solution(unreachable)
-                reason = forward.stop or "reached s=1 without meeting the final backward branch"
-                return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
-            profile.add(forward, 0.0, forward.end_time)
-            s_hit = forward.stop.s
-            slide = _slide(problem, final, s_hit) if problem.robot.velocity_limit is not None else None
+                s_hit = forward.stop.s
+                slide = _slide(problem, final, s_hit) if problem.robot.velocity_limit is not None else None
             if slide is not None:
                 piece, kind, s_exit = slide
                 profile.add_curve(piece)
@@ -715,7 +721,7 @@ class SwitchingRobustMethod:
                     profile.add(final, 0.0, final.end_time if found is None else float(found[1]))
                     return self._finish(problem, profile.pieces, points_used, options)
                 if kind == "leave":  # the cap rises faster than the arm can accelerate: leave it below
-                    current, start_kind = (s_exit, float(piece.path_velocity[-1])), "velocity cap"
+                    current, start_kind = (s_exit, float(piece.path_velocity[-1])), "velocity cap (leave)"
                     points_used.append({"s": s_exit, "path_velocity": current[1], "kind": "velocity cap (leave)",
                                         "reached_mvc_at": s_hit})
                     continue
