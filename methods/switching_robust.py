@@ -188,6 +188,11 @@ class MvcAnalysis:
                 if point is not None:
                     points.append(point)
                 continue
+            waypoint = self._waypoint_kink(a, b)
+            if waypoint is not None:
+                sd = float(self.at(waypoint)[0])
+                points.append(SwitchingPoint(waypoint, sd, "tangent", (waypoint, sd), (waypoint, sd)))
+                continue
             function = lambda x: float(self.switch_function(np.array([x]))[0])  # noqa: E731
             try:
                 s_c = brentq(function, a, b, xtol=1e-13)
@@ -196,6 +201,24 @@ class MvcAnalysis:
             sd = float(self.at(s_c)[0])
             points.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
         return sorted(points, key=lambda point: point.s)
+
+    def _waypoint_kink(self, a: float, b: float) -> float | None:
+        """A breakpoint of the table in [a, b] across which Δ turns from + to −, else None.
+
+        At a waypoint the third derivative of q jumps, so the MVC of acceleration (and torque)
+        rows has a kink there; Δ from central differences smears it over their step, and its
+        root would sit up to that step beside the waypoint, where the arcs leave on the wrong row.
+        """
+        if self.table is None:
+            return None
+        h = 1e-9
+        for x in self.table.breakpoints[(self.table.breakpoints >= a) & (self.table.breakpoints <= b)]:
+            if not 0.0 < x < 1.0:
+                continue
+            left, right = self.switch_function(np.array([x - 2.0 * h, x + 2.0 * h]), step=h)
+            if left > 0.0 >= right:
+                return float(x)
+        return None
 
     def _velocity_cap_points(self) -> list[SwitchingPoint]:
         """Where the velocity cap bounds the MVC and becomes rideable again: the s̈ = c c' it

@@ -74,3 +74,15 @@ def test_acceleration_limits_on_a_six_dof_arm_are_held_to_1e_7(velocity_limit):
     assert dense.success
     assert dense.max_acceleration_violation <= 1e-7 and dense.max_torque_violation <= 1e-7
     assert dense.max_velocity_violation <= 1e-9
+
+
+@pytest.mark.parametrize("robot, seed", [("ur10", 1), ("z1", 3)])
+def test_a_switching_point_at_a_waypoint_kink_of_the_mvc(robot, seed):
+    # With acceleration limits the MVC has a kink at a waypoint (s = 0.5), where the arcs switch
+    # from braking to accelerating: found 5e-8 beside it, the braking arc held the wrong joint
+    # there (ur10: 2.2e-7 over the limit) or met nothing (z1: failed).
+    problem = problem_from_mapping({"robot": {"name": robot, "acceleration_limit": [5.0] * 6, "velocity_limit": "urdf"},
+                                    "path": {"random": {"seed": seed, "waypoints": 5, "range_fraction": 0.5}}})
+    solution, verdict = _solve_verified(problem)
+    assert any(point["s"] == 0.5 for point in solution.details["switching_points"])
+    assert verdict.max_acceleration_violation <= 1e-7
