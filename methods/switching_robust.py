@@ -243,6 +243,11 @@ class MvcAnalysis:
                 if point is not None:
                     points.append(point)
                 continue
+            waypoint = self._waypoint_kink(a, b)
+            if waypoint is not None:
+                sd = float(self.at(waypoint)[0])
+                points.append(SwitchingPoint(waypoint, sd, "tangent", (waypoint, sd), (waypoint, sd)))
+                continue
             function = self._switch_function_at()
             try:
                 s_c = brentq(function, a, b, xtol=1e-13)
@@ -252,18 +257,41 @@ class MvcAnalysis:
             points.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
         return sorted(points, key=lambda point: point.s)
 
+    def _waypoint_kink(self, a: float, b: float) -> float | None:
+        """A breakpoint of the table in [a, b] across which Δ turns from + to −, else None.
+
+        At a waypoint the third derivative of q jumps, so the MVC of acceleration (and torque)
+        rows has a kink there; Δ from central differences smears it over their step, and its
+        root would sit up to that step beside the waypoint, where the arcs leave on the wrong row.
+        """
+        if self.table is None:
+            return None
+        h = 1e-9
+        for x in self.table.breakpoints[(self.table.breakpoints >= a) & (self.table.breakpoints <= b)]:
+            if not 0.0 < x < 1.0:
+                continue
+            left, right = self.switch_function(np.array([x - 2.0 * h, x + 2.0 * h]), step=h)
+            if left > 0.0 >= right:
+                return float(x)
+        return None
+
     def _velocity_cap_points(self) -> list[SwitchingPoint]:
         """Where the velocity cap bounds the MVC and becomes rideable again: the s̈ = c c' it
         needs rises through the lower bound L. A braking arc can end there on the cap (just
         before, the cap falls faster than the arm can brake)."""
-        s = self.s
+        s = _with_kinks(self.problem, self.s)
         cap, required, lower, _ = cap_accelerations(self.problem, s, self.rows)
-        on_cap = np.isfinite(cap) & (cap <= self.mvc * (1.0 + 1e-9))
+        on_cap = np.isfinite(cap) & (cap <= self.at(s) * (1.0 + 1e-9))
         margin = required - lower
         out = []
+        def gap(x: float) -> float:
+            _, need, low, _ = cap_accelerations(self.problem, np.array([x]), self.rows)
+            return float(need[0] - low[0])
+
         for k in range(s.size - 1):
             if on_cap[k] and on_cap[k + 1] and margin[k] < 0.0 <= margin[k + 1]:
-                s_v = s[k] + (s[k + 1] - s[k]) * (-margin[k]) / (margin[k + 1] - margin[k])
+                # The braking arc and the slide leave the point with the same s̈ only at the root.
+                s_v = brentq(gap, s[k], s[k + 1], xtol=1e-15) if margin[k + 1] > 0.0 else s[k + 1]
                 sd = float(velocity_cap(self.problem, np.array([s_v]))[0])
                 out.append(SwitchingPoint(float(s_v), sd, "velocity cap", (float(s_v), sd), (float(s_v), sd)))
         return out
@@ -499,7 +527,13 @@ def cap_accelerations(problem: PathProblem, s: np.ndarray, rows=None):
     """On the velocity cap c(s): (c, the s̈ = c c' that riding it needs, and the lower and upper
     s̈ bounds of the torque and acceleration rows at ṡ = c), each of shape (N,). ``rows(s)`` gives
     the row coefficients (default: exact)."""
-    cap = velocity_cap(problem, s)
+    s = np.atleast_1d(np.asarray(s, dtype=float))
+    caps, slopes = _joint_caps(problem, s)
+    joint = np.argmin(caps, axis=1)
+    index = np.arange(s.size)
+    # c' of the joint that sets the cap, exact (a finite difference across a kink of the cap, or
+    # one-sided at the ends of a sample grid, would misplace the points where riding it changes).
+    cap, slope = caps[index, joint], slopes[index, joint]
     count = problem.dof + (problem.dof if problem.robot.acceleration_limit is not None else 0)
     d = rows(s) if rows is not None else RowCoefficients.of(problem.path_constraints(s))
     torque_and_acceleration = RowCoefficients(d.s, *(getattr(d, name)[:, :count] for name in
@@ -507,7 +541,7 @@ def cap_accelerations(problem: PathProblem, s: np.ndarray, rows=None):
     lower, upper, _, _ = active_interval(torque_and_acceleration, problem.constraint_limit[:count],
                                          np.where(np.isfinite(cap), cap, 0.0))
     with np.errstate(invalid="ignore"):
-        required = cap * np.gradient(cap, s)
+        required = np.where(np.isfinite(cap), cap * slope, np.nan)
     return cap, required, lower, upper
 
 
@@ -520,7 +554,8 @@ def _slide(problem: PathProblem, final, s_start: float, rows=None):
     or 'brake' (it falls faster than the arm can brake, or the torque MVC drops below it), or
     None when the curve that stopped at s_start is not on a rideable velocity cap.
     """
-    s = np.unique(np.append(np.arange(s_start, 1.0, SLIDE_STEP), 1.0))
+    knots = np.unique(np.append(np.arange(s_start, 1.0, SLIDE_STEP), 1.0))
+    s = _with_kinks(problem, knots)
     cap, required, lower, upper = cap_accelerations(problem, s, rows)
     if not np.all(np.isfinite(cap[:2])):
         return None
@@ -548,18 +583,14 @@ def _slide(problem: PathProblem, final, s_start: float, rows=None):
     else:
         # Locate the exit between samples: where c c' crosses the bound that ends the slide.
         def margin(x: float) -> float:
-            h = 1e-7
-            grid = np.clip(np.array([x - h, x, x + h]), 0.0, 1.0)
-            cap_x, _, low_x, up_x = cap_accelerations(problem, grid, rows)
-            need = cap_x[1] * (cap_x[2] - cap_x[0]) / (grid[2] - grid[0])
-            return float(up_x[1] - need) if kind == "leave" else float(need - low_x[1])
+            _, need, low_x, up_x = cap_accelerations(problem, np.array([x]), rows)
+            return float(up_x[0] - need[0]) if kind == "leave" else float(need[0] - low_x[0])
         a_s, b_s = s[max(k - 1, 0)], s[k]
         try:
             s_exit = brentq(margin, a_s, b_s, xtol=1e-13) if margin(a_s) > 0.0 > margin(b_s) else a_s
         except ValueError:
             s_exit = a_s
-    keep = s < s_exit
-    grid = np.append(s[keep], s_exit)
+    grid = np.append(knots[knots < s_exit], s_exit)
     if grid.size < 2:
         return None
     piece = CurvePiece(grid, velocity_cap(problem, grid), "velocity cap")
@@ -638,6 +669,36 @@ def _joint_caps(problem: PathProblem, s: np.ndarray) -> tuple[np.ndarray, np.nda
     return caps, slopes
 
 
+def _cap_kinks(problem: PathProblem, s: np.ndarray) -> dict[int, float]:
+    """The cap's kinks between the samples s (N,) increasing: {k: s of the kink in (s_k, s_k+1)}
+    where the joint that sets the cap changes (one per interval)."""
+    caps, _ = _joint_caps(problem, s)
+    joint = np.argmin(caps, axis=1)
+    out = {}
+    for k in (int(k) for k in np.flatnonzero(joint[1:] != joint[:-1])):
+        j, nxt = joint[k], joint[k + 1]
+
+        def gap(x: float) -> float:
+            row = _joint_caps(problem, np.array([x]))[0][0]
+            return float(row[j] - row[nxt])
+        try:
+            out[k] = brentq(gap, s[k], s[k + 1], xtol=1e-15)
+        except ValueError:
+            out[k] = 0.5 * (s[k] + s[k + 1])
+    return out
+
+
+def _with_kinks(problem: PathProblem, s: np.ndarray) -> np.ndarray:
+    """Samples s (N,) with a point just after each kink of the cap added: the margin of a slide
+    jumps down at a kink, and the stretch after it where the cap falls faster than the arm can
+    brake may be narrower than the sample spacing."""
+    kinks = np.array(list(_cap_kinks(problem, s).values()))
+    return np.unique(np.concatenate((s, np.minimum(kinks + KINK_OFFSET, s[-1]))))
+
+
+KINK_OFFSET = 1e-12
+
+
 def _cap_curve(problem: PathProblem, piece: CurvePiece) -> KnotCurve:
     """A cap slide as a knot curve: b = c², b' = 2 c c' of the joint that sets the cap, with an
     exact knot (and one-sided slopes) where that joint changes, the cap's kinks."""
@@ -647,16 +708,11 @@ def _cap_curve(problem: PathProblem, piece: CurvePiece) -> KnotCurve:
     knots, start, end = [s[0]], [], []
     index = np.arange(s.size)
     cap, slope = caps[index, joint], slopes[index, joint]
+    kinks = _cap_kinks(problem, s)
     for k in range(s.size - 1):
         j, nxt = joint[k], joint[k + 1]
         if j != nxt:
-            def gap(x: float) -> float:
-                row = _joint_caps(problem, np.array([x]))[0][0]
-                return float(row[j] - row[nxt])
-            try:
-                kink = brentq(gap, s[k], s[k + 1], xtol=1e-15)
-            except ValueError:
-                kink = 0.5 * (s[k] + s[k + 1])
+            kink = kinks[k]
             if s[k] < kink < s[k + 1]:
                 kink_caps, kink_slopes = _joint_caps(problem, np.array([kink]))
                 value = min(kink_caps[0, j], kink_caps[0, nxt])
@@ -745,26 +801,34 @@ class SwitchingRobustMethod:
         current = (0.0, problem.start_path_speed)
         start_kind = "start"
         for _ in range(200):
-            forward = integrator.branch(current, FORWARD, meet=final.curve,
-                                        start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE,
-                                        s_end=branch_end(current[0], FORWARD))
-            last = forward.switches[-1] if forward.switches else {}
-            if forward.stop is None and last.get("kind") == "meet":
+            # From a velocity-cap switching point the arm can brake as fast as the cap falls and
+            # accelerate faster: the optimal curve rides the cap from there (a forward branch
+            # would leave it upwards, through the velocity rows).
+            slide = (_slide(problem, final, current[0], table.row_coefficients)
+                     if capped and start_kind == "velocity cap" else None)
+            if slide is not None:
+                s_hit = current[0]
+            else:
+                forward = integrator.branch(current, FORWARD, meet=final.curve,
+                                            start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE,
+                                            s_end=branch_end(current[0], FORWARD))
+                last = forward.switches[-1] if forward.switches else {}
+                if forward.stop is None and last.get("kind") == "meet":
+                    profile.add(_Piece(forward.curve, forward))
+                    profile.add(_Piece(final.curve.cut(last["s"], 1.0), final))
+                    return self._finish_compiled(problem, integrator, profile, points_used)
+                if forward.stop is None or forward.stop.kind not in ("mvc", "stall", "path stop"):
+                    if forward.stop is None:
+                        unreachable = unreachable_boundary(problem, final.speed_at(0.0) if final.stop is None
+                                                           else math.nan, forward.speed_at(1.0))
+                        if unreachable is not None:
+                            return infeasible_solution(unreachable)
+                    reason = forward.stop or "reached s=1 without meeting the final backward branch"
+                    return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
                 profile.add(_Piece(forward.curve, forward))
-                profile.add(_Piece(final.curve.cut(last["s"], 1.0), final))
-                return self._finish_compiled(problem, integrator, profile, points_used)
-            if forward.stop is None or forward.stop.kind not in ("mvc", "stall", "path stop"):
-                if forward.stop is None:
-                    unreachable = unreachable_boundary(problem, final.speed_at(0.0) if final.stop is None else math.nan,
-                                                       forward.speed_at(1.0))
-                    if unreachable is not None:
-                        return infeasible_solution(unreachable)
-                reason = forward.stop or "reached s=1 without meeting the final backward branch"
-                return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
-            profile.add(_Piece(forward.curve, forward))
-            s_hit = forward.stop.s
-            slide = (_slide(problem, final, s_hit, table.row_coefficients)
-                     if capped and forward.stop.kind != "path stop" else None)
+                s_hit = forward.stop.s
+                slide = (_slide(problem, final, s_hit, table.row_coefficients)
+                         if capped and forward.stop.kind != "path stop" else None)
             if slide is not None:
                 piece, kind, s_exit = slide
                 profile.add(_Piece(_cap_curve(problem, piece), None, piece.label))
@@ -774,7 +838,7 @@ class SwitchingRobustMethod:
                     profile.add(_Piece(final.curve.cut(s_exit, 1.0), final))
                     return self._finish_compiled(problem, integrator, profile, points_used)
                 if kind == "leave":  # the cap rises faster than the arm can accelerate: leave it below
-                    current, start_kind = (s_exit, float(piece.path_velocity[-1])), "velocity cap"
+                    current, start_kind = (s_exit, float(piece.path_velocity[-1])), "velocity cap (leave)"
                     points_used.append({"s": s_exit, "path_velocity": current[1], "kind": "velocity cap (leave)",
                                         "reached_mvc_at": s_hit})
                     continue
@@ -886,25 +950,31 @@ class SwitchingRobustMethod:
         current = (0.0, problem.start_path_speed)
         start_kind = "start"
         for _ in range(200):
-            forward = integrator.branch(current, FORWARD, extra_events=[("meet", meets_branch(final), 1)],
-                                        start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE)
-            last = forward.switches[-1] if forward.switches else {}
-            if forward.stop is None and last.get("kind") == "meet":
+            # From a velocity-cap switching point the motion rides the cap (see _solve_compiled).
+            slide = (_slide(problem, final, current[0])
+                     if problem.robot.velocity_limit is not None and start_kind == "velocity cap" else None)
+            if slide is not None:
+                s_hit = current[0]
+            else:
+                forward = integrator.branch(current, FORWARD, extra_events=[("meet", meets_branch(final), 1)],
+                                            start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE)
+                last = forward.switches[-1] if forward.switches else {}
+                if forward.stop is None and last.get("kind") == "meet":
+                    profile.add(forward, 0.0, forward.end_time)
+                    found = final.time_at(last["s"])
+                    profile.add(final, 0.0, final.end_time if found is None else float(found[1]))
+                    return self._finish(problem, profile.pieces, points_used, options)
+                if forward.stop is None or forward.stop.kind not in ("mvc", "stall"):
+                    if forward.stop is None:
+                        unreachable = unreachable_boundary(problem, final.speed_at(0.0) if final.stop is None
+                                                           else math.nan, forward.speed_at(1.0))
+                        if unreachable is not None:
+                            return infeasible_solution(unreachable)
+                    reason = forward.stop or "reached s=1 without meeting the final backward branch"
+                    return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
                 profile.add(forward, 0.0, forward.end_time)
-                found = final.time_at(last["s"])
-                profile.add(final, 0.0, final.end_time if found is None else float(found[1]))
-                return self._finish(problem, profile.pieces, points_used, options)
-            if forward.stop is None or forward.stop.kind not in ("mvc", "stall"):
-                if forward.stop is None:
-                    unreachable = unreachable_boundary(problem, final.speed_at(0.0) if final.stop is None else math.nan,
-                                                       forward.speed_at(1.0))
-                    if unreachable is not None:
-                        return infeasible_solution(unreachable)
-                reason = forward.stop or "reached s=1 without meeting the final backward branch"
-                return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
-            profile.add(forward, 0.0, forward.end_time)
-            s_hit = forward.stop.s
-            slide = _slide(problem, final, s_hit) if problem.robot.velocity_limit is not None else None
+                s_hit = forward.stop.s
+                slide = _slide(problem, final, s_hit) if problem.robot.velocity_limit is not None else None
             if slide is not None:
                 piece, kind, s_exit = slide
                 profile.add_curve(piece)
@@ -915,7 +985,7 @@ class SwitchingRobustMethod:
                     profile.add(final, 0.0, final.end_time if found is None else float(found[1]))
                     return self._finish(problem, profile.pieces, points_used, options)
                 if kind == "leave":  # the cap rises faster than the arm can accelerate: leave it below
-                    current, start_kind = (s_exit, float(piece.path_velocity[-1])), "velocity cap"
+                    current, start_kind = (s_exit, float(piece.path_velocity[-1])), "velocity cap (leave)"
                     points_used.append({"s": s_exit, "path_velocity": current[1], "kind": "velocity cap (leave)",
                                         "reached_mvc_at": s_hit})
                     continue
