@@ -447,10 +447,13 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                                               half_b, half_t, False)
             if b <= 0.0:
                 t_mid = t + 2.0 * abs(half_h) / math.sqrt(max(b_mid, 1e-300))
-            ds0[n - 1], krow[n - 1], ksign[n - 1], ds1[n - 1] = fb, row, sign, half_b[6]
-            ks[n], kb[n], kt[n] = s + half_h, b_mid, t_mid
-            n += 1
-            ds0[n - 1], krow[n - 1], ksign[n - 1], ds1[n - 1] = half_b[6], row, sign, end_slope
+            if direction * half_h > 0.0 and direction * (s1 - (s + half_h)) > 0.0:
+                ds0[n - 1], krow[n - 1], ksign[n - 1], ds1[n - 1] = fb, row, sign, half_b[6]
+                ks[n], kb[n], kt[n] = s + half_h, b_mid, t_mid
+                n += 1
+                ds0[n - 1], krow[n - 1], ksign[n - 1], ds1[n - 1] = half_b[6], row, sign, end_slope
+            else:  # a step of an ulp or two (up to an event): no double between its ends
+                ds0[n - 1], krow[n - 1], ksign[n - 1], ds1[n - 1] = fb, row, sign, end_slope
             ks[n], kb[n], kt[n] = s1, b1, t1
             n += 1
         s, b, t = s1, b1, t1

@@ -807,7 +807,7 @@ class SwitchingRobustMethod:
             slide = (_slide(problem, final, current[0], table.row_coefficients)
                      if capped and start_kind == "velocity cap" else None)
             if slide is not None:
-                s_hit = current[0]
+                s_hit, hit_kind = current[0], "velocity cap"
             else:
                 forward = integrator.branch(current, FORWARD, meet=final.curve,
                                             start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE,
@@ -826,9 +826,9 @@ class SwitchingRobustMethod:
                     reason = forward.stop or "reached s=1 without meeting the final backward branch"
                     return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
                 profile.add(_Piece(forward.curve, forward))
-                s_hit = forward.stop.s
+                s_hit, hit_kind = forward.stop.s, forward.stop.kind
                 slide = (_slide(problem, final, s_hit, table.row_coefficients)
-                         if capped and forward.stop.kind != "path stop" else None)
+                         if capped and hit_kind != "path stop" else None)
             if slide is not None:
                 piece, kind, s_exit = slide
                 profile.add(_Piece(_cap_curve(problem, piece), None, piece.label))
@@ -869,7 +869,7 @@ class SwitchingRobustMethod:
                         chosen = (point, braking, {"kind": "meet", "s": s_c, "path_velocity": sd_c})
                         break
             if chosen is None:
-                reached = "a stop of the path" if forward.stop.kind == "path stop" else "the maximum-velocity curve"
+                reached = "a stop of the path" if hit_kind == "path stop" else "the maximum-velocity curve"
                 return Solution(Status.FAILED, f"forward branch reached {reached} at s={s_hit:.9g} "
                                 f"and no switching point after it yields a braking arc that meets the profile")
             point, braking, end = chosen
