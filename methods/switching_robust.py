@@ -545,16 +545,19 @@ def cap_accelerations(problem: PathProblem, s: np.ndarray, rows=None):
     return cap, required, lower, upper
 
 
-def _slide(problem: PathProblem, final, s_start: float, rows=None):
+def _slide(problem: PathProblem, final, s_start: float, rows=None, s_limit: float | None = None):
     """Follow the joint-velocity cap ṡ = c(s) from s_start while the other limits allow it.
 
     Riding the cap needs s̈ = c c'(s); it is admissible while that lies in the s̈ interval of the
     torque and acceleration rows at ṡ = c. Returns (piece, kind, s_exit) with kind 'meet' (the
     final braking branch is reached), 'leave' (the cap rises faster than the arm can accelerate)
-    or 'brake' (it falls faster than the arm can brake, or the torque MVC drops below it), or
-    None when the curve that stopped at s_start is not on a rideable velocity cap.
+    or 'brake' (it falls faster than the arm can brake, or the torque MVC drops below it, or the
+    slide reaches ``s_limit``: just short of a stop of the path, where the cap is infinite and
+    the MVC finite at one point only, so no sample sees it), or None when the curve that stopped
+    at s_start is not on a rideable velocity cap.
     """
-    knots = np.unique(np.append(np.arange(s_start, 1.0, SLIDE_STEP), 1.0))
+    end = 1.0 if s_limit is None else float(s_limit)
+    knots = np.unique(np.append(np.arange(s_start, end, SLIDE_STEP), end))
     s = _with_kinks(problem, knots)
     cap, required, lower, upper = cap_accelerations(problem, s, rows)
     if not np.all(np.isfinite(cap[:2])):
@@ -568,6 +571,8 @@ def _slide(problem: PathProblem, final, s_start: float, rows=None):
     if rise[0] or fall[0]:
         return None
     events = [(int(np.argmax(flag)), kind) for flag, kind in ((meet, "meet"), (rise, "leave"), (fall, "brake")) if flag.any()]
+    if not events and s_limit is not None and knots.size >= 2:
+        return CurvePiece(knots, velocity_cap(problem, knots), "velocity cap"), "brake", end
     if not events:
         return None
     k, kind = min(events)
@@ -804,7 +809,7 @@ class SwitchingRobustMethod:
             # From a velocity-cap switching point the arm can brake as fast as the cap falls and
             # accelerate faster: the optimal curve rides the cap from there (a forward branch
             # would leave it upwards, through the velocity rows).
-            slide = (_slide(problem, final, current[0], table.row_coefficients)
+            slide = (_slide(problem, final, current[0], table.row_coefficients, branch_end(current[0], FORWARD))
                      if capped and start_kind == "velocity cap" else None)
             if slide is not None:
                 s_hit, hit_kind = current[0], "velocity cap"
@@ -827,7 +832,7 @@ class SwitchingRobustMethod:
                     return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
                 profile.add(_Piece(forward.curve, forward))
                 s_hit, hit_kind = forward.stop.s, forward.stop.kind
-                slide = (_slide(problem, final, s_hit, table.row_coefficients)
+                slide = (_slide(problem, final, s_hit, table.row_coefficients, branch_end(s_hit, FORWARD))
                          if capped and hit_kind != "path stop" else None)
             if slide is not None:
                 piece, kind, s_exit = slide
