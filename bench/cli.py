@@ -221,7 +221,7 @@ def command_reference(args: argparse.Namespace) -> int:
             print(f"{row['problem']}: {row.get('reference_duration')} confirmed={row.get('confirmed')} "
                   f"{row.get('source') or row.get('note', '')}", flush=True)
 
-        run_tasks(reference_tasks(missing), store, jobs=args.jobs, timeout=args.timeout, on_failure=failure_row)
+        run_tasks(reference_tasks(missing, suite.reference_candidates), store, jobs=args.jobs, timeout=args.timeout, on_failure=failure_row)
     print(f"references: {file} ({len(missing)} computed, {time.monotonic() - start:.1f} s wall)")
     return EXIT_OK
 

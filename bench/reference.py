@@ -5,14 +5,20 @@ Candidates, each computed independently:
 * ``closed_form``: the rest-to-rest point mass on a straight path, T = 2 sqrt(L m_eff / F);
 * ``switching`` and ``switching_robust``: the integrated optima of the switching methods, when
   the verifier accepts them;
-* ``toppra_extrapolated``: toppra (toppra-viscous with viscous friction) at N = 4000, 8000,
-  16000, extrapolated to N → ∞ by Richardson's rule for T(N) = T* + c/N + d/N² (:func:`extrapolate`);
-* ``casadi_extrapolated``: the casadi transcription at N = 1000, 2000, 4000, extrapolated alike.
+* ``toppra_extrapolated``: toppra (toppra-viscous with viscous friction) at N = 2000, 4000,
+  8000, 16000, extrapolated to N → ∞ by Richardson's rule for T(N) = T* + a N + c/N + d/N²
+  (:func:`extrapolate`, :data:`GRID_RULES`: the measured orders);
+* ``casadi_extrapolated``: the casadi transcription (hermite, second order, Ipopt to 1e-12) at
+  N = 1000, 2000, 4000, extrapolated by the rule for T* + c/N² + d/N³.
 
 A reference is accepted only when candidates from at least two different method families
 agree within ``AGREEMENT`` (1e-5 relative); its value is then the closed form, or else the
-mean over the agreeing families, and ``spread`` records how far they lie apart. Otherwise the
-problem has no reference (and no gap), and the row says why.
+mean over the agreeing families, and ``spread`` records how far they lie apart. It is
+confirmed to ``PRECISION`` (1e-6) when two families agree that closely (then only families
+that close make the value); the note says when not. Otherwise the problem has no reference
+(and no gap), and the row says why. A suite may compute only some candidates (its
+``[references]`` table, e.g. to give a sweep two-family references without the costly casadi
+extrapolation).
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import csv
 import io
 import math
 import os
+from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -30,24 +37,83 @@ import pandas as pd
 from toppbench.methods.solution import Status
 
 AGREEMENT = 1e-5
+"""Two families this close (relative) confirm a reference."""
+PRECISION = 1e-6
+"""Two families this close confirm it to the accuracy the switching methods are judged by."""
 COLUMNS = ("problem", "reference_duration", "confirmed", "source", "spread", "closed_form", "switching",
            "switching_robust", "toppra_extrapolated", "casadi_extrapolated", "note")
-TOPPRA_GRIDS = (4000, 8000, 16000)
-CASADI_GRIDS = (1000, 2000, 4000)
 
 
-def extrapolate(grids: Sequence[int], durations: Sequence[float]) -> float | None:
-    """T* from T(N) at N, 2N, 4N by Richardson's rule for T(N) = T* + c/N + d/N².
+@dataclass(frozen=True)
+class GridRule:
+    """How a grid method's durations are extrapolated to N → ∞ (see :func:`extrapolate`).
 
-    Both grid methods converge at first order with a second-order correction (measured: the
-    differences between successive doublings fall by 1.92, 1.97, 2.00 for toppra on
-    planar_2r from N = 1000 to 16000).
+    ``orders`` are the exponents of the measured error expansion T(N) = T* + Σ c_k N^(-p_k);
+    ``method_with_friction`` replaces ``method`` on problems with viscous friction.
     """
-    if not (grids[1] == 2 * grids[0] and grids[2] == 2 * grids[1]):
-        raise ValueError("extrapolation needs grids N, 2N, 4N")
-    t1, t2, t3 = durations
-    first, second = 2 * t2 - t1, 2 * t3 - t2
-    return float((4 * second - first) / 3)
+
+    method: str
+    grids: tuple[int, ...]
+    orders: tuple[int, ...]
+    method_with_friction: str | None = None
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+
+GRID_RULES = {
+    # toppra converges at first order with a second-order correction (successive differences of
+    # T(N) fall by 1.94, 1.95, 1.97, 1.99 on planar_2r_mvc from N = 500 to 16000), plus a term
+    # that GROWS with N: its forward pass lowers every x_{i+1} by TINY = 1e-8, so on the point
+    # mass, where the first-order terms vanish, T(N) − T* doubles with N (ratios 0.507 … 0.503,
+    # 1.7e-6 relative at N = 16000). Removing N¹, N⁻¹ and N⁻² takes four grids.
+    "toppra_extrapolated": GridRule("toppra", (2000, 4000, 8000, 16000), (-1, 1, 2), "toppra-viscous"),
+    # The casadi transcription (scheme hermite) is second order (ratios 4.04, 4.26 on the point
+    # mass, 5.85, 4.37 on ur5-s1-rigid); Ipopt's default acceptable_tol (1e-7) leaves errors
+    # growing with N on the viscous problems (T(4000) > T(2000) by 1e-5 on z1-s1-drives), so the
+    # reference solves run to a 1e-12 tolerance.
+    "casadi_extrapolated": GridRule("casadi", (1000, 2000, 4000), (2, 3), options={"tolerance": 1e-12}),
+}
+
+# Candidates that share code are one family: their agreement confirms nothing.
+FAMILIES = {
+    "closed_form": "closed_form",
+    "switching": "switching",
+    "switching_robust": "switching",
+    "toppra_extrapolated": "toppra",
+    "casadi_extrapolated": "casadi",
+}
+ORDER = ("closed_form", "switching_robust", "switching", "toppra_extrapolated", "casadi_extrapolated")
+CANDIDATES = tuple(FAMILIES)
+"""Every candidate, in the order of the table's columns; a suite's ``[references]`` picks from them."""
+
+
+def extrapolate(grids: Sequence[int], durations: Sequence[float], orders: Sequence[int] = (1, 2)) -> float:
+    """T* from T(N) at N, 2N, 4N, ... by Richardson's rule for T(N) = T* + Σ_k c_k N^(-p_k).
+
+    Parameters
+    ----------
+    grids
+        Shape (K+1,): N, 2N, 4N, ...
+    durations
+        Shape (K+1,): T at those grids.
+    orders
+        Shape (K,): the exponents p_k of the error terms removed, one per doubling, in the order
+        they are eliminated (a negative exponent is a term that GROWS with N, e.g. p = -1 for
+        toppra's round-off, see :data:`TOPPRA`).
+
+    Raises
+    ------
+    ValueError
+        The grids are not successive doublings, or there is not one more grid than orders.
+    """
+    if len(grids) != len(durations) or len(grids) != len(orders) + 1:
+        raise ValueError(f"extrapolation needs {len(orders) + 1} grids and durations for orders {tuple(orders)}")
+    if any(b != 2 * a for a, b in zip(grids, grids[1:])):
+        raise ValueError("extrapolation needs grids N, 2N, 4N, ...")
+    values = [float(d) for d in durations]
+    for order in orders:  # each pass removes c N^-p from every neighbouring pair
+        factor = 2.0 ** order
+        values = [(factor * fine - coarse) / (factor - 1.0) for coarse, fine in zip(values, values[1:])]
+    return values[0]
 
 
 def closed_form(problem) -> float | None:
@@ -68,7 +134,8 @@ def closed_form(problem) -> float | None:
     return 2.0 * math.sqrt(length * mass / float(robot.torque_limit[0]))
 
 
-def _duration(problem, method: str, grid: int | None, verified: bool) -> float | None:
+def _duration(problem, method: str, grid: int | None, verified: bool,
+              options: Mapping[str, Any] | None = None) -> float | None:
     """The duration of a method's answer: only if the verifier accepts it (``verified``), or
     for the inputs of an extrapolation, whenever the method itself reports ok (a coarse grid's
     answer may violate between gridpoints and still converge)."""
@@ -76,73 +143,85 @@ def _duration(problem, method: str, grid: int | None, verified: bool) -> float |
     from toppbench.methods.base import MethodOptions, get_method
     from toppbench.methods.solution import Status
 
-    solution = get_method(method).solve(problem, MethodOptions(grid=grid))
+    solution = get_method(method).solve(problem, MethodOptions(grid=grid, extra=dict(options or {})))
     verdict = verify(problem, solution)
     if verified:
         return verdict.duration if verdict.success else None
     return verdict.duration if solution.status is Status.OK and solution.profile is not None else None
 
 
-def candidates(problem) -> dict[str, float | None]:
-    """Every independent estimate of T* for ``problem``."""
-    out: dict[str, float | None] = {"closed_form": closed_form(problem)}
-    out["switching"] = _duration(problem, "switching", None, verified=True)
-    out["switching_robust"] = _duration(problem, "switching-robust", None, verified=True)
-    grid_method = "toppra-viscous" if problem.robot.has_viscous_friction else "toppra"
-    for name, method, grids in (("toppra_extrapolated", grid_method, TOPPRA_GRIDS),
-                                ("casadi_extrapolated", "casadi", CASADI_GRIDS)):
-        durations = [_duration(problem, method, grid, verified=False) for grid in grids]
-        out[name] = extrapolate(grids, durations) if all(d is not None for d in durations) else None
+def candidates(problem, names: Sequence[str] = CANDIDATES) -> dict[str, float | None]:
+    """The independent estimates of T* for ``problem`` named in ``names`` (the others: None)."""
+    out: dict[str, float | None] = dict.fromkeys(CANDIDATES)
+    if "closed_form" in names:
+        out["closed_form"] = closed_form(problem)
+    for name, method in (("switching", "switching"), ("switching_robust", "switching-robust")):
+        if name in names:
+            out[name] = _duration(problem, method, None, verified=True)
+    for name, rule in GRID_RULES.items():
+        if name not in names:
+            continue
+        method = rule.method_with_friction if rule.method_with_friction and problem.robot.has_viscous_friction \
+            else rule.method
+        durations = []
+        for grid in rule.grids:
+            duration = _duration(problem, method, grid, verified=False, options=rule.options)
+            if duration is None:
+                break  # one grid without an answer: no extrapolation (and no need for finer grids)
+            durations.append(duration)
+        out[name] = extrapolate(rule.grids, durations, rule.orders) if len(durations) == len(rule.grids) else None
     return out
 
 
-# Candidates that share code are one family: their agreement confirms nothing.
-FAMILIES = {
-    "closed_form": "closed_form",
-    "switching": "switching",
-    "switching_robust": "switching",
-    "toppra_extrapolated": "toppra",
-    "casadi_extrapolated": "casadi",
-}
-ORDER = ("closed_form", "switching_robust", "switching", "toppra_extrapolated", "casadi_extrapolated")
+def _agreeing(present: Mapping[str, float], tolerance: float) -> dict[str, float] | None:
+    """The first group (anchors in ``ORDER``) of two or more families within ``tolerance`` of
+    its anchor, one representative per family (the first in ``ORDER``), else None."""
+    for anchor in ORDER:
+        if anchor not in present:
+            continue
+        agreeing: dict[str, float] = {}
+        for name in ORDER:
+            if name in present and FAMILIES[name] not in agreeing \
+                    and abs(present[name] - present[anchor]) <= tolerance * present[anchor]:
+                agreeing[FAMILIES[name]] = present[name]
+        if len(agreeing) >= 2:
+            return agreeing
+    return None
 
 
 def decide(problem_name: str, values: Mapping[str, float | None]) -> dict[str, Any]:
     """The reference row from the candidates.
 
     Confirmed only if candidates of at least two different families (closed form, switching
-    methods, toppra, casadi) agree within AGREEMENT. The value is the closed form where there is
-    one, else the mean over the agreeing families (one candidate each, the first in ``ORDER``),
-    so that no evaluated method is its own reference.
+    methods, toppra, casadi) agree within ``AGREEMENT``. The tightest agreement decides the
+    group: families within ``PRECISION`` of each other if there are two, else within
+    ``AGREEMENT`` (so a loose third family does not move a value two others pin down). The
+    value is the closed form where the group has it, else the group's mean (one candidate per
+    family, the first in ``ORDER``), so that no evaluated method is its own reference;
+    ``spread`` is the group's (max − min) / value, and the note says when it exceeds
+    ``PRECISION``.
     """
     present = {k: float(v) for k, v in values.items() if k in FAMILIES and v is not None and math.isfinite(float(v))}
     row = {"problem": problem_name, **{k: values.get(k) for k in ORDER}}
-    best = None
-    for anchor in ORDER:
-        if anchor not in present:
-            continue
-        agreeing: dict[str, float] = {}
-        for name in ORDER:  # one representative per family, in ORDER
-            if name in present and FAMILIES[name] not in agreeing \
-                    and abs(present[name] - present[anchor]) <= AGREEMENT * present[anchor]:
-                agreeing[FAMILIES[name]] = present[name]
-        if len(agreeing) >= 2:
-            group = list(agreeing.values())
-            value = agreeing.get("closed_form", float(np.mean(group)))
-            best = ("+".join(agreeing), value, (max(group) - min(group)) / value)
-            break
-    if best is None:
+    agreeing = _agreeing(present, PRECISION) or _agreeing(present, AGREEMENT)
+    if agreeing is None:
         spread = (max(present.values()) - min(present.values())) / min(present.values()) if len(present) > 1 else math.nan
         # Kept for the record (and marked): the first candidate in ORDER.
         fallback = next((present[k] for k in ORDER if k in present), math.nan)
         return {**row, "reference_duration": fallback, "confirmed": False, "source": "", "spread": spread,
                 "note": f"unconfirmed: no two method families agree within {AGREEMENT:g} ({len(present)} candidates)"}
-    source, value, spread = best
-    return {**row, "reference_duration": value, "confirmed": True, "source": source, "spread": spread, "note": ""}
+    group = list(agreeing.values())
+    value = agreeing.get("closed_form", float(np.mean(group)))
+    spread = (max(group) - min(group)) / value
+    note = "" if spread <= PRECISION else f"confirmed to {AGREEMENT:g} only: no two families within {PRECISION:g}"
+    return {**row, "reference_duration": value, "confirmed": True, "source": "+".join(agreeing), "spread": spread,
+            "note": note}
 
 
-def reference_tasks(problems: Iterable) -> list[dict]:
-    return [{"kind": "reference", "problem": p.name, "spec": dict(p.spec), "base_dir": p.base_dir} for p in problems]
+def reference_tasks(problems: Iterable, names: Sequence[str] = CANDIDATES) -> list[dict]:
+    """One task per problem; ``names``: the candidates to compute (a suite's ``[references]``)."""
+    return [{"kind": "reference", "problem": p.name, "spec": dict(p.spec), "base_dir": p.base_dir,
+             "candidates": list(names)} for p in problems]
 
 
 def failure_row(task: Mapping[str, Any], status: Status, message: str) -> dict[str, Any]:
@@ -156,7 +235,7 @@ def reference_row(task: Mapping[str, Any]) -> dict[str, Any]:
     from toppbench.case import problem_of
 
     problem = problem_of(task)
-    return decide(task["problem"], candidates(problem))
+    return decide(task["problem"], candidates(problem, task.get("candidates", CANDIDATES)))
 
 
 class ReferenceTable:

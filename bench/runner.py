@@ -373,7 +373,7 @@ def _run_in_folder(
         missing = [p for p in suite.problems if not references.has(p.name)
                    and (only_problem is None or p.name == only_problem)]
         if missing:
-            tasks = reference_tasks(missing)
+            tasks = reference_tasks(missing, suite.reference_candidates)
             bar = Progress(len(tasks)) if progress else None
 
             def store(task: dict, row: dict) -> None:

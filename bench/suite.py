@@ -25,6 +25,8 @@ A suite file::
     name = "toppra"
     grids = [100, 1000]                 # grid methods; integration methods take none
     options = { discretization = "interpolation" }
+    [references]                        # optional: the candidates of the reference optima
+    candidates = ["switching_robust", "toppra_extrapolated"]   # default: all of them
 
 Every problem is validated when the suite is loaded; mistakes raise
 :class:`toppbench.problem_file.ProblemError` naming the suite file and the field.
@@ -39,11 +41,13 @@ from typing import Any, Mapping
 from toppbench.names import check_name
 from toppbench.problem_file import ProblemError, problem_from_mapping, read_problem_file
 from toppbench.methods.base import MAX_GRID, get_method, method_names
+from toppbench.reference import CANDIDATES, FAMILIES
 
 SUITES_DIR = FilePath(__file__).resolve().parent / "suites"
-SUITE_KEYS = ("generate", "methods", "name", "problems", "repeats", "timeout", "variants")
+SUITE_KEYS = ("generate", "methods", "name", "problems", "references", "repeats", "timeout", "variants")
 GENERATE_KEYS = ("paths", "range_fraction", "robots", "seed", "variants", "waypoints")
 METHOD_KEYS = ("grids", "name", "options")
+REFERENCE_KEYS = ("candidates",)
 RIGID = "rigid"
 MAX_TIMEOUT = 86400.0  # seconds per case: a day
 
@@ -97,6 +101,7 @@ class Suite:
     methods: tuple[MethodEntry, ...]
     repeats: int = 1
     timeout: float = 120.0
+    reference_candidates: tuple[str, ...] = CANDIDATES
 
     def cases(self, only_method: str | None = None, only_problem: str | None = None) -> list[Case]:
         """Every case in a stable order: problems as listed, then methods, grids, repeats."""
@@ -150,6 +155,33 @@ def check_timeout(value: Any, field: str) -> float:
     return float(value)
 
 
+def _reference_candidates(spec: Mapping[str, Any], file: FilePath) -> tuple[str, ...]:
+    """The ``[references]`` table: which candidates the reference optima are computed from.
+
+    A reference is confirmed only by two method families, so a choice within one family could
+    never confirm one and is refused.
+    """
+    table = spec.get("references", {})
+    if not isinstance(table, Mapping):
+        raise _fail(file, "references: expected a table (e.g. [references] with candidates = [...])")
+    _keys(table, REFERENCE_KEYS, "references.", file)
+    if "candidates" not in table:
+        return CANDIDATES
+    names = table["candidates"]
+    valid = ", ".join(CANDIDATES)
+    if not isinstance(names, list) or not names:
+        raise _fail(file, f"references.candidates: expected a list of candidate names (valid: {valid})")
+    for name in names:
+        if not isinstance(name, str) or name not in CANDIDATES:
+            raise _fail(file, f"references.candidates: unknown candidate {name!r} (valid: {valid})")
+        if names.count(name) > 1:
+            raise _fail(file, f"references.candidates: {name!r} is listed twice")
+    if len({FAMILIES[name] for name in names}) < 2:
+        raise _fail(file, "references.candidates: a reference needs candidates of two method families to be confirmed "
+                          f"(families: {', '.join(f'{k}={v}' for k, v in FAMILIES.items())}), got {', '.join(names)}")
+    return tuple(name for name in CANDIDATES if name in names)  # in the canonical order
+
+
 def _read(file: FilePath) -> tuple[dict[str, Any], FilePath]:
     try:
         return read_problem_file(file)
@@ -195,6 +227,7 @@ def load_suite(name_or_file: str) -> Suite:
     except ProblemError as error:
         raise _fail(file, str(error)) from None
     repeats = _positive_int(spec.get("repeats", 1), "repeats", file)
+    reference_candidates = _reference_candidates(spec, file)
     variants = spec.get("variants", {})
     if not isinstance(variants, Mapping) or not all(isinstance(v, Mapping) for v in variants.values()):
         raise _fail(file, "variants: expected a table of named robot-field tables (e.g. [variants.drives])")
@@ -278,4 +311,4 @@ def load_suite(name_or_file: str) -> Suite:
         raise _fail(file, "problems: the suite has no problem (give [[problems]] or [[generate]])")
     if not methods:
         raise _fail(file, "methods: the suite has no method (give [[methods]])")
-    return Suite(name, str(file), tuple(problems), tuple(methods), repeats, timeout)
+    return Suite(name, str(file), tuple(problems), tuple(methods), repeats, timeout, reference_candidates)

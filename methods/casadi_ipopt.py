@@ -80,7 +80,7 @@ _CACHE: dict[tuple, _Nlp] = {}
 BUILD_COUNT = {"count": 0}
 
 
-def _build(dof: int, grid: int, scheme: str, verbose: bool) -> _Nlp:
+def _build(dof: int, grid: int, scheme: str, verbose: bool, tolerance: float | None = None) -> _Nlp:
     import casadi as ca
 
     start = time.process_time()
@@ -115,28 +115,33 @@ def _build(dof: int, grid: int, scheme: str, verbose: bool) -> _Nlp:
         ca.reshape(offset, -1, 1),
         inverse_limit.T,
     )
-    solver = ca.nlpsol("topp", "ipopt", {"x": w, "p": parameters, "f": objective, "g": constraints}, ipopt_options(verbose))
+    solver = ca.nlpsol("topp", "ipopt", {"x": w, "p": parameters, "f": objective, "g": constraints},
+                       ipopt_options(verbose, tolerance))
     BUILD_COUNT["count"] += 1
     return _Nlp(solver, n_points, time.process_time() - start)
 
 
-def ipopt_options(verbose: bool) -> dict[str, Any]:
+def ipopt_options(verbose: bool, tolerance: float | None = None) -> dict[str, Any]:
+    """Ipopt's settings; ``tolerance`` (option ``tolerance``) replaces both its ``tol`` and its
+    ``acceptable_tol``, so that it never stops at a looser "acceptable" point (measured with the
+    default 1e-7: on the viscous problems T at N = 4000 lies 1e-5 above the converged value)."""
     return {
         "print_time": False,
         "ipopt.print_level": 5 if verbose else 0,
         "ipopt.sb": "yes",
         "ipopt.max_iter": 3000,
-        "ipopt.tol": 1e-10,
-        "ipopt.acceptable_tol": 1e-7,
+        "ipopt.tol": 1e-10 if tolerance is None else tolerance,
+        "ipopt.acceptable_tol": 1e-7 if tolerance is None else tolerance,
         "ipopt.mu_strategy": "adaptive",
     }
 
 
-def _build_second_order(scheme: str, rows: int, grid: int, viscous: bool, verbose: bool) -> _Nlp:
+def _build_second_order(scheme: str, rows: int, grid: int, viscous: bool, verbose: bool,
+                        tolerance: float | None = None) -> _Nlp:
     import casadi as ca
 
     start = time.process_time()
-    options = ipopt_options(verbose)
+    options = ipopt_options(verbose, tolerance)
     if not viscous:
         # A linear program: Ipopt need not re-evaluate constant derivatives. (Mehrotra's
         # predictor-corrector would save iterations, 22 instead of 27 on the UR5 path at
@@ -147,19 +152,20 @@ def _build_second_order(scheme: str, rows: int, grid: int, viscous: bool, verbos
     return _Nlp(solver, 2 * grid + 1, time.process_time() - start)
 
 
-def nlp_for(dof: int, grid: int, scheme: str, verbose: bool = False, viscous: bool = False) -> tuple[_Nlp, bool]:
-    """The cached NLP for this shape, building it on first use: (nlp, built_now).
+def nlp_for(dof: int, grid: int, scheme: str, verbose: bool = False, viscous: bool = False,
+            tolerance: float | None = None) -> tuple[_Nlp, bool]:
+    """The cached NLP for this shape and Ipopt ``tolerance``, building it on first use: (nlp, built_now).
 
     ``dof`` counts the limit rows per point; ``viscous`` matters for the second-order schemes only.
     """
     second_order = scheme in transcription.SCHEMES
-    key = (dof, grid, scheme, verbose, viscous and second_order)
+    key = (dof, grid, scheme, verbose, viscous and second_order, tolerance)
     if key in _CACHE:
         return _CACHE[key], False
     if second_order:
-        _CACHE[key] = _build_second_order(scheme, dof, grid, viscous, verbose)
+        _CACHE[key] = _build_second_order(scheme, dof, grid, viscous, verbose, tolerance)
     else:
-        _CACHE[key] = _build(dof, grid, scheme, verbose)
+        _CACHE[key] = _build(dof, grid, scheme, verbose, tolerance)
     return _CACHE[key], True
 
 
@@ -182,7 +188,7 @@ def ipopt_solution(return_status: str, iterations: int) -> tuple[Status, str]:
 def _solve_first_order(problem: PathProblem, grid: int, scheme: str, options: MethodOptions, start: float) -> Solution:
     """The ``endpoints`` / ``midpoint`` schemes (w = ṡ at uniform gridpoints)."""
     limit = problem.constraint_limit
-    nlp, built = nlp_for(limit.size, grid, scheme, options.verbose)
+    nlp, built = nlp_for(limit.size, grid, scheme, options.verbose, tolerance=_tolerance(options))
     s_grid = np.linspace(0.0, 1.0, grid + 1)
     d = problem.path_constraints(_collocation_s(grid, scheme))
     parameters = np.concatenate(
@@ -224,11 +230,19 @@ def _solve_first_order(problem: PathProblem, grid: int, scheme: str, options: Me
     return Solution(status, message, profile, setup_s, solve_s, details)
 
 
+def _tolerance(options: MethodOptions) -> float | None:
+    value = options.get("tolerance", None)
+    if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))
+                              or not 0.0 < float(value) < 1.0):
+        raise ValueError(f"tolerance: expected a number in (0, 1) (Ipopt's tol and acceptable_tol), got {value!r}")
+    return None if value is None else float(value)
+
+
 def _solve_second_order(problem: PathProblem, grid: int, scheme: str, options: MethodOptions, start: float) -> Solution:
     warm = options.get("warm_start", None)
     transcribed = transcription.transcribe(problem, grid, scheme, warm)
     _, rows, _, viscous = transcribed.shape
-    nlp, built = nlp_for(rows, grid, scheme, options.verbose, viscous)
+    nlp, built = nlp_for(rows, grid, scheme, options.verbose, viscous, _tolerance(options))
     setup_s = time.process_time() - start
     start = time.process_time()
     result = nlp.solver(x0=transcribed.x0, p=transcribed.p, lbx=transcribed.lbx, ubx=transcribed.ubx,
@@ -262,7 +276,8 @@ class CasadiMethod:
 
     Options: ``grid`` (N, default 100); ``extra``: ``discretization`` (``"hermite"``
     default, ``"quadratic"``, ``"endpoints"`` or ``"midpoint"``), ``warm_start`` (a profile to start Ipopt
-    from, e.g. another method's answer, interpolated onto the grid).
+    from, e.g. another method's answer, interpolated onto the grid), ``tolerance`` (Ipopt's ``tol``
+    and ``acceptable_tol``; default 1e-10 and 1e-7).
     """
 
     name = "casadi"
