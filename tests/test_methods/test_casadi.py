@@ -209,3 +209,17 @@ def test_velocity_and_acceleration_limited_line_matches_the_trapezoid():
     problem, closed_form = _cartesian_line()
     gaps = _gaps(problem, closed_form, (50, 200, 800), "hermite")
     assert 0.0 <= gaps[1] <= 5e-6 and abs(gaps[2]) <= abs(gaps[1]) / 10, gaps
+
+
+def test_the_ipopt_tolerance_is_an_option_with_its_own_nlp():
+    robot = with_drives("pendulum", load_model("pendulum"), armature=[0.05], viscous_friction=[1.5])
+    problem = PathProblem("viscous", robot, SplinePath(np.array([[-1.0], [0.8]])))
+    default = solve(problem, 41)
+    builds = casadi_ipopt.BUILD_COUNT["count"]
+    tight = solve(problem, 41, tolerance=1e-12)
+    assert casadi_ipopt.BUILD_COUNT["count"] == builds + 1 and tight.details["nlp_built"] is True
+    assert tight.status is Status.OK and tight.details["return_status"] == "Solve_Succeeded"
+    assert verify(problem, tight).duration == pytest.approx(verify(problem, default).duration, rel=1e-5)
+    for bad in (0.0, 1.5, "tight", True):
+        with pytest.raises(ValueError, match="tolerance: expected a number in"):
+            solve(problem, 41, tolerance=bad)
