@@ -51,3 +51,10 @@ def kill_all(pids) -> None:
             os.kill(pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
+
+
+def default_interrupt() -> None:
+    """``preexec_fn`` for a child that must take Ctrl-C as a terminal's foreground job does: a
+    shell without job control (a CI script's background job) starts it with SIGINT ignored, the
+    child would inherit that, and Python installs no KeyboardInterrupt handler then."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

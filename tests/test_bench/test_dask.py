@@ -13,7 +13,7 @@ import toy_methods  # noqa: F401  (registers the test-only methods)
 from toppbench.results import load_rows
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
-from processes import children, kill_all, wait_gone
+from processes import children, default_interrupt, kill_all, wait_gone
 from suite_files import write_suite as write_shared
 
 pytest.importorskip("distributed")
@@ -93,7 +93,8 @@ def test_a_busy_dask_case_ends_with_its_driver(tmp_path, how):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]),
            "TOPPBENCH_TEST_MARKS": str(marks)}
     driver = subprocess.Popen(dask_command(suite_file, tmp_path / "r"), env=env, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.PIPE, text=True, start_new_session=True)
+                              stderr=subprocess.PIPE, text=True, start_new_session=True,
+                              preexec_fn=default_interrupt)
     processes: list[int] = []
     try:
         deadline = time.monotonic() + 180

@@ -24,7 +24,7 @@ from toppbench.reference import ReferenceTable
 from toppbench.results import COLUMNS, load_rows
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
-from processes import children, kill_all, wait_for_rows, wait_gone
+from processes import children, default_interrupt, kill_all, wait_for_rows, wait_gone
 from suite_files import PENDULUM, write_suite
 
 TESTS = Path(__file__).resolve().parents[1]
@@ -267,7 +267,8 @@ def test_sigterm_and_ctrl_c_stop_cleanly_and_keep_the_rows(tmp_path, how):
     results = tmp_path / "results"
     csv_file = results / "mini" / "results.csv"
     driver = subprocess.Popen(run_command(suite_file, results), env=ENV, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True, start_new_session=True)
+                              stderr=subprocess.PIPE, text=True, start_new_session=True,
+                              preexec_fn=default_interrupt)
     workers: list[int] = []
     try:
         wait_for_rows(csv_file, 3, driver)
