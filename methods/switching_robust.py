@@ -735,6 +735,19 @@ def _cap_curve(problem: PathProblem, piece: CurvePiece) -> KnotCurve:
     return KnotCurve(knots, velocity_cap(problem, knots) ** 2, np.array(start), np.array(end))
 
 
+def _forward_failure(problem: PathProblem, final, forward, s_from: float) -> Solution:
+    """The answer when a forward branch from ``s_from`` ended neither on the MVC nor by meeting
+    the final branch: infeasible if it reached s = 1 where a boundary speed cannot be reached,
+    else failed with the branch's stop (either engine's branches)."""
+    if forward.stop is None:
+        unreachable = unreachable_boundary(problem, final.speed_at(0.0) if final.stop is None else math.nan,
+                                           forward.speed_at(1.0))
+        if unreachable is not None:
+            return infeasible_solution(unreachable)
+    reason = forward.stop or "reached s=1 without meeting the final backward branch"
+    return Solution(Status.FAILED, f"forward branch from s={s_from:.6g}: {reason}")
+
+
 @register("switching-robust")
 class SwitchingRobustMethod:
     """The switching method with switching points on the MVC (Pham 2014's completion).
@@ -823,13 +836,7 @@ class SwitchingRobustMethod:
                     profile.add(_Piece(final.curve.cut(last["s"], 1.0), final))
                     return self._finish_compiled(problem, integrator, profile, points_used)
                 if forward.stop is None or forward.stop.kind not in ("mvc", "stall", "path stop"):
-                    if forward.stop is None:
-                        unreachable = unreachable_boundary(problem, final.speed_at(0.0) if final.stop is None
-                                                           else math.nan, forward.speed_at(1.0))
-                        if unreachable is not None:
-                            return infeasible_solution(unreachable)
-                    reason = forward.stop or "reached s=1 without meeting the final backward branch"
-                    return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
+                    return _forward_failure(problem, final, forward, current[0])
                 profile.add(_Piece(forward.curve, forward))
                 s_hit, hit_kind = forward.stop.s, forward.stop.kind
                 slide = (_slide(problem, final, s_hit, table.row_coefficients, branch_end(s_hit, FORWARD))
@@ -970,13 +977,7 @@ class SwitchingRobustMethod:
                     profile.add(final, 0.0, final.end_time if found is None else float(found[1]))
                     return self._finish(problem, profile.pieces, points_used, options)
                 if forward.stop is None or forward.stop.kind not in ("mvc", "stall"):
-                    if forward.stop is None:
-                        unreachable = unreachable_boundary(problem, final.speed_at(0.0) if final.stop is None
-                                                           else math.nan, forward.speed_at(1.0))
-                        if unreachable is not None:
-                            return infeasible_solution(unreachable)
-                    reason = forward.stop or "reached s=1 without meeting the final backward branch"
-                    return Solution(Status.FAILED, f"forward branch from s={current[0]:.6g}: {reason}")
+                    return _forward_failure(problem, final, forward, current[0])
                 profile.add(forward, 0.0, forward.end_time)
                 s_hit = forward.stop.s
                 slide = _slide(problem, final, s_hit) if problem.robot.velocity_limit is not None else None
