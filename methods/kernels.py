@@ -414,9 +414,17 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                         break
             if sigma < first_sigma:
                 first, first_sigma = i, sigma
+        singular_end = False
         if first >= 0:
             h_event = (s + first_sigma * h) - s
-            if first_sigma > 0.0:
+            if first == 2 * rows and 0.0 < first_sigma and abs(h_event) <= 1e-6:
+                # The determining row's inertia vanishes at the event: its s̈ there is 0/0 (a
+                # branch through a zero-inertia singular point), so the step's last stages are
+                # noise. Over a step this short the slope at its start carries b and t.
+                b1, t1, s1 = b + h_event * fb, t + h_event * ft, s + h_event
+                table_point(breaks, mid, half, coef, moving, rows, dof, s1, point)
+                singular_end = True
+            elif first_sigma > 0.0:
                 b1, t1, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, h_event, point, stage_b,
                                         stage_t)
                 if b <= 0.0:
@@ -434,6 +442,8 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                 # At a Coulomb kink the interval ends with the friction sign from before it.
                 table_point(breaks, mid, half, coef, moving, rows, dof, s1 - direction * 1e-12, scratch)
                 end_slope = 2.0 * at_bound(scratch, limit, row, sign, b1)
+            elif singular_end:
+                end_slope = fb  # the row's own s̈ at the event is 0/0
             else:
                 end_slope = 2.0 * at_bound(point, limit, row, sign, b1)
             # A knot in the middle of every step too, from a half step (its last stage is the
@@ -484,7 +494,19 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             row, sign = k, bound
             kind = EVENT_ROW
         elif first == 2 * rows:
-            sign = -sign
+            # Past a zero of the row's inertia the row that bounds s̈ may be another one (at a
+            # singular point the row is at its limit with s̈ finite, and the opposite limit
+            # would need s̈ without bound): ask the table just past it.
+            s_after = min(max(s + direction * 1e-12, 0.0), 1.0)
+            table_point(breaks, mid, half, coef, moving, rows, dof, s_after, after)
+            row_after, sign_after, _ = determining_row(after, limit, b, direction, 0.0)
+            if row_after < 0:
+                status = MVC
+                break
+            if row_after == row:
+                sign = -sign
+            else:
+                row, sign = row_after, sign_after
             kind = EVENT_SIGN
         elif first <= 2 * rows + dof:
             s_after = min(max(s + direction * 1e-12, 0.0), 1.0)
