@@ -232,8 +232,14 @@ def _events(point, limit, s, b, row, sign, direction, coulomb, meet_s, meet_b, m
     rows = limit.size
     dof = coulomb.size
     sdd = at_bound(point, limit, row, sign, b)
+    scale = 0.0
     for k in range(rows):
-        if k == row:
+        scale = max(scale, abs(point[0, k]))
+    for k in range(rows):
+        if k == row or 0.0 < abs(point[0, k]) <= ZERO_INERTIA * max(scale, 1e-300):
+            # A row whose inertia passes through zero here bounds no s̈: where it crosses its
+            # limit is judged next to that zero, not on it (a branch passes a singular point
+            # there). Rows that never have inertia (velocity caps) are judged everywhere.
             g[2 * k] = 1.0
             g[2 * k + 1] = 1.0
             continue
@@ -442,9 +448,16 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                 # At a Coulomb kink the interval ends with the friction sign from before it.
                 table_point(breaks, mid, half, coef, moving, rows, dof, s1 - direction * 1e-12, scratch)
                 end_slope = 2.0 * at_bound(scratch, limit, row, sign, b1)
-            elif singular_end:
-                end_slope = fb  # the row's own s̈ at the event is 0/0
             else:
+                scale = 0.0
+                for j in range(rows):
+                    scale = max(scale, abs(point[0, j]))
+                # Next to a zero of the row's inertia its own s̈ is 0/0 (round-off over ~0).
+                singular_end = singular_end or abs(point[0, row]) <= ZERO_INERTIA * scale
+            if singular_end:
+                # The quadratic through the step's ends with its start slope fb.
+                end_slope = 2.0 * (b1 - b) / (s1 - s) - fb
+            elif not kink:
                 end_slope = 2.0 * at_bound(point, limit, row, sign, b1)
             # A knot in the middle of every step too, from a half step (its last stage is the
             # exact s̈ there): the cubic Hermite profile's s̈ error falls like the knot spacing

@@ -21,7 +21,11 @@ def sweep_problem(robot: str, seed: int):
                                 ".", default_name=f"{robot}-s{seed}")
 
 
-@pytest.mark.parametrize(("robot", "seed"), [("panda", 70), ("panda", 143)])
+# panda-s70, panda-s143: the forward branch through the singular point underflowed; ur5-s132:
+# after it the row whose inertia had vanished "crossed its limit" inside the zero-inertia band
+# (its s̈ term ~ 0) and ended the branch as if at the MVC; ur5-s55: the knot at such a point
+# took its slope from that row (0/0) and the self-check rejected a profile the verifier accepts.
+@pytest.mark.parametrize(("robot", "seed"), [("panda", 70), ("panda", 143), ("ur5", 132), ("ur5", 55)])
 def test_branch_through_zero_inertia_point_is_verified(robot, seed):
     problem = sweep_problem(robot, seed)
     solution = get_method("switching-robust").solve(problem, MethodOptions())
