@@ -545,19 +545,39 @@ def cap_accelerations(problem: PathProblem, s: np.ndarray, rows=None):
     return cap, required, lower, upper
 
 
-def _slide(problem: PathProblem, final, s_start: float, rows=None, s_limit: float | None = None):
+SLIDE_RATIO = 1.02
+"""Largest ratio of the distances to a stop of neighbouring slide knots: the cap grows like 1/d
+at a distance d from a stop, and a cubic Hermite of c² over knots d and 1.02 d is within 5e-8
+relative of it (at ratio 2, as the uniform knots have 5e-5 from the stop, it dips below zero
+and a braking arc "meets" it there)."""
+
+
+def _slide_knots(s_start: float, end: float, s_stop: float | None) -> np.ndarray:
+    """The knots of a slide on [s_start, end] (increasing): SLIDE_STEP apart, and where a stop
+    of the path lies at ``s_stop`` beyond ``end``, at distances from it growing by SLIDE_RATIO."""
+    knots = np.append(np.arange(s_start, end, SLIDE_STEP), end)
+    if s_stop is not None and s_stop > end:
+        nearest = s_stop - end
+        count = int(math.ceil(math.log(max(SLIDE_STEP / (SLIDE_RATIO - 1.0), nearest) / nearest) / math.log(SLIDE_RATIO)))
+        near = s_stop - nearest * SLIDE_RATIO ** np.arange(count + 1)
+        knots = np.concatenate((knots, near[near > s_start]))
+    return np.unique(knots)
+
+
+def _slide(problem: PathProblem, final, s_start: float, rows=None, s_limit: float | None = None,
+           s_stop: float | None = None):
     """Follow the joint-velocity cap ṡ = c(s) from s_start while the other limits allow it.
 
     Riding the cap needs s̈ = c c'(s); it is admissible while that lies in the s̈ interval of the
     torque and acceleration rows at ṡ = c. Returns (piece, kind, s_exit) with kind 'meet' (the
     final braking branch is reached), 'leave' (the cap rises faster than the arm can accelerate)
     or 'brake' (it falls faster than the arm can brake, or the torque MVC drops below it, or the
-    slide reaches ``s_limit``: just short of a stop of the path, where the cap is infinite and
-    the MVC finite at one point only, so no sample sees it), or None when the curve that stopped
-    at s_start is not on a rideable velocity cap.
+    slide reaches ``s_limit``: just short of a stop of the path at ``s_stop``, where the cap is
+    infinite and the MVC finite at one point only, so no sample sees it), or None when the curve
+    that stopped at s_start is not on a rideable velocity cap.
     """
     end = 1.0 if s_limit is None else float(s_limit)
-    knots = np.unique(np.append(np.arange(s_start, end, SLIDE_STEP), end))
+    knots = _slide_knots(s_start, end, s_stop)
     s = _with_kinks(problem, knots)
     cap, required, lower, upper = cap_accelerations(problem, s, rows)
     if not np.all(np.isfinite(cap[:2])):
@@ -809,6 +829,11 @@ class SwitchingRobustMethod:
             ahead = [p.s - direction * step for p in stops if direction * (p.s - s0) > 0.5 * step]
             return (min(ahead) if direction == FORWARD else max(ahead)) if ahead else None
 
+        def next_stop(s0: float) -> float | None:
+            """The next stop of the path after s0 (None: there is none)."""
+            end = branch_end(s0, FORWARD)
+            return None if end is None else end + step
+
         candidates = None  # computed only if the forward curve reaches the MVC
         final = integrator.branch((1.0, problem.end_path_speed), BACKWARD, s_end=branch_end(1.0, BACKWARD))
         if final.stop is not None and final.stop.kind not in ("mvc", "path stop"):
@@ -822,7 +847,8 @@ class SwitchingRobustMethod:
             # From a velocity-cap switching point the arm can brake as fast as the cap falls and
             # accelerate faster: the optimal curve rides the cap from there (a forward branch
             # would leave it upwards, through the velocity rows).
-            slide = (_slide(problem, final, current[0], table.row_coefficients, branch_end(current[0], FORWARD))
+            slide = (_slide(problem, final, current[0], table.row_coefficients, branch_end(current[0], FORWARD),
+                            next_stop(current[0]))
                      if capped and start_kind == "velocity cap" else None)
             if slide is not None:
                 s_hit, hit_kind = current[0], "velocity cap"
@@ -839,7 +865,8 @@ class SwitchingRobustMethod:
                     return _forward_failure(problem, final, forward, current[0])
                 profile.add(_Piece(forward.curve, forward))
                 s_hit, hit_kind = forward.stop.s, forward.stop.kind
-                slide = (_slide(problem, final, s_hit, table.row_coefficients, branch_end(s_hit, FORWARD))
+                slide = (_slide(problem, final, s_hit, table.row_coefficients, branch_end(s_hit, FORWARD),
+                                next_stop(s_hit))
                          if capped and hit_kind != "path stop" else None)
             if slide is not None:
                 piece, kind, s_exit = slide
