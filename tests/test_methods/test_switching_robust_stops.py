@@ -183,3 +183,23 @@ def test_the_scipy_engine_fails_on_a_stop_naming_it():
     solution = ROBUST.solve(point_mass([0.0, 0.5, 0.0]), MethodOptions(extra={"engine": "numpy"}))
     assert solution.status is Status.FAILED and solution.details["engine"] == "numpy"
     assert "stops" in solution.message and "s=0.5" in solution.message
+
+
+@pytest.mark.parametrize(("waypoints", "velocity"), [([0.0, 0.4, 0.4, -0.1], 0.8), ([0.0, 0.2, 0.2, -0.4], 0.5)],
+                         ids=["shorter-first", "longer-second"])
+def test_velocity_cap_ridden_into_a_stop_whose_speed_the_far_side_sets(waypoints, velocity):
+    # Both halves reach the cap; the stop's speed comes from the second half (the larger
+    # d²q/ds²), so the braking arc from the stop rises steeply right next to it before it meets
+    # the cap slide. The slide's knots used to be 5e-5 apart up to 1e-6 from the stop, where the
+    # cap grows like 1/d: its Hermite dipped below zero there and the arc "met" it off the
+    # profile ("no switching point … yields a braking arc that meets the profile"); the sweep
+    # with every limit type failed 18 of 50 repeat paths so.
+    problem = problem_from_mapping({"robot": {"name": "point_mass", "acceleration_limit": [ACCELERATION],
+                                              "velocity_limit": [velocity], "torque_limit": [1e3]},
+                                    "path": {"waypoints": [[w] for w in waypoints]}})
+    verdict = accepted(problem, ROBUST.solve(problem, MethodOptions()))
+    lengths = [abs(waypoints[1] - waypoints[0]), abs(waypoints[3] - waypoints[2])]
+    assert min(lengths) > velocity**2 / ACCELERATION  # each half is a trapezoid
+    exact = sum(length / velocity + velocity / ACCELERATION for length in lengths)
+    assert abs(verdict.duration - exact) <= 1e-6 * exact
+    assert verdict.max_acceleration_violation <= 1e-7 and verdict.max_velocity_violation <= 1e-7
