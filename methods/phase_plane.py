@@ -202,6 +202,10 @@ class ChebyshevDynamics:
         flat = at_nodes.reshape(-1, at_nodes.shape[-1])
         n = self.n
         block = [np.abs(flat[:, k * n:(k + 1) * n]).max() for k in range(4)] + [np.abs(flat[:, 4 * n:]).max()]
+        # The inertia and quadratic terms are inverse dynamics less the gravity torque: their
+        # exact values carry the round-off of that torque, and on a small motion (a wrist joint
+        # out and back) they are far smaller than it, so they are judged on its scale.
+        block[0], block[1] = max(block[0], block[3]), max(block[1], block[3])
         scale = np.concatenate([np.full(n, b) for b in block[:4]] + [np.full(self.dof, block[4])])
         previous = self._scale
         self._scale = np.maximum(scale if previous is None else np.maximum(previous, scale), 1e-300)

@@ -203,3 +203,24 @@ def test_velocity_cap_ridden_into_a_stop_whose_speed_the_far_side_sets(waypoints
     exact = sum(length / velocity + velocity / ACCELERATION for length in lengths)
     assert abs(verdict.duration - exact) <= 1e-6 * exact
     assert verdict.max_acceleration_violation <= 1e-7 and verdict.max_velocity_violation <= 1e-7
+
+
+def test_wrist_out_and_back_of_a_few_degrees_runs_on_the_compiled_engine():
+    # panda-s10-out_and_back of results/sweeps/sweep-ur5-panda-50-out_and_back.toml: the last
+    # joint goes 0.186 rad out and back. Its inertia terms (inverse dynamics less gravity) are
+    # ~5e-3 against a gravity torque of ~20 N·m, and their round-off (~1e-14) missed a 1e-12
+    # test relative to their own size: the table was never built, and the SciPy engine, which
+    # cannot pass a stop, answered `failed`.
+    problem = problem_from_mapping({"robot": {"name": "panda"}, "path": {"waypoints": [
+        [1.321174, -0.515299, 0.951603, -2.097228, 0.037099, 1.181208, 0.547695],
+        [1.321174, -0.515299, 0.951603, -2.097228, 0.037099, 1.181208, 0.733891],
+        [1.321174, -0.515299, 0.951603, -2.097228, 0.037099, 1.181208, 0.547695]]}})
+    solution = ROBUST.solve(problem, MethodOptions())
+    verdict = accepted(problem, solution)
+    assert solution.details["engine"] == "compiled"
+    assert verdict.max_torque_violation <= 1e-7
+    assert [p["s"] for p in stops_used(solution)] == [0.5]
+    casadi = get_method("casadi").solve(problem, MethodOptions(grid=2000))
+    assert verify(problem, casadi).success
+    # The feasible transcription is an upper bound, within 1e-6 at N = 2000.
+    assert 0.0 <= casadi.duration - verdict.duration <= 1e-6 * verdict.duration
