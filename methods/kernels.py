@@ -287,6 +287,42 @@ def determining_row(point, limit, b, direction, tolerance):
     return lower_row, -(1.0 if point[0, lower_row] > 0.0 else -1.0), lower
 
 
+HANDOVER_TOLERANCE = 1e-6
+"""Relative agreement of the s̈ of the row that reaches its limit with the branch's s̈ at the
+event, below which the event is a hand-over (it is one to round-off where the branch's s̈ is
+exact)."""
+SINGULAR_REACH = 1e-6
+"""How far past a row's limit event the determining row's inertia may vanish for the event to
+be that zero's (see :func:`_inertia_zero_ahead`): the reach over which a branch is carried onto
+a zero-inertia point by its start slope."""
+
+
+@numba.njit(cache=True)
+def _inertia_zero_ahead(tab, row, s, direction, reach, point):
+    """The zero of row ``row``'s inertia m in [s, s + direction × reach] (clipped to [0, 1]) where
+    m changes sign there, by bisection on the table; NaN if it keeps its sign."""
+    breaks, mid, half, coef, moving, rows, dof = tab
+    far = min(max(s + direction * reach, 0.0), 1.0)
+    table_row(breaks, mid, half, coef, moving, rows, dof, s, row, point)
+    m_near = point[0, row]
+    if m_near == 0.0:
+        return s
+    table_row(breaks, mid, half, coef, moving, rows, dof, far, row, point)
+    if m_near * point[0, row] > 0.0:
+        return np.nan
+    near = s
+    for _ in range(200):
+        middle = 0.5 * (near + far)
+        if middle == near or middle == far:
+            break
+        table_row(breaks, mid, half, coef, moving, rows, dof, middle, row, point)
+        if point[0, row] * m_near > 0.0:
+            near = middle
+        else:
+            far = middle
+    return far
+
+
 @numba.njit(cache=True)
 def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, direction, start_tolerance,
                      coulomb, meet_s, meet_b, meet_ds, meet_de, rtol, atol, max_step, max_knots, max_segments,
@@ -433,9 +469,25 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             elif first_sigma > 0.0:
                 b1, t1, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, h_event, point, stage_b,
                                         stage_t)
+                if first < 2 * rows:
+                    # Another row "reaching its limit" just before a zero of the determining row's
+                    # inertia is judged with that row's s̈, 0/0 noise there (δs̈ ~ δb n/m): where
+                    # the row would take over with another s̈ than the branch has, it is no
+                    # hand-over. The branch goes on to the zero, a singular point, as one.
+                    k_row, k_sign = first // 2, (1.0 if first % 2 == 0 else -1.0)
+                    now = at_bound(point, limit, row, sign, b1)
+                    taking_over = at_bound(point, limit, k_row, k_sign, b1)
+                    if not abs(taking_over - now) <= HANDOVER_TOLERANCE * max(1.0, abs(now), abs(taking_over)):
+                        s_zero = _inertia_zero_ahead(tab, row, s + h_event, direction, SINGULAR_REACH, scratch)
+                        if not math.isnan(s_zero) and 0.0 < direction * (s_zero - s) <= SINGULAR_REACH:
+                            first, h_event = 2 * rows, s_zero - s
+                            b1, t1, s1 = b + h_event * fb, t + h_event * ft, s + h_event
+                            table_point(breaks, mid, half, coef, moving, rows, dof, s1, point)
+                            singular_end = True
                 if b <= 0.0:
                     t1 = t + 2.0 * abs(h_event) / math.sqrt(max(b1, 1e-300))
-                s1 = s + h_event
+                if not singular_end:
+                    s1 = s + h_event
             else:
                 b1, t1, s1 = b, t, s
                 table_point(breaks, mid, half, coef, moving, rows, dof, s, point)

@@ -648,6 +648,16 @@ def _continues(profile: "_KnotProfile", end: dict, tolerance: float = 1e-6) -> b
     return bool(np.isfinite(on_profile) and abs(on_profile - end["path_velocity"]) <= tolerance * max(on_profile, 1e-12))
 
 
+def _on_curve(curve: KnotCurve, stop, tolerance: float = 1e-9) -> bool:
+    """Whether the point where a branch stopped, ``stop`` (its s and path_velocity), lies on
+    ``curve``: ṡ agrees there to ``tolerance`` relative."""
+    low, high = curve.s_range
+    if not low <= stop.s <= high:
+        return False
+    speed = curve.speed_at(stop.s)
+    return bool(np.isfinite(speed) and abs(speed - stop.path_velocity) <= tolerance * max(speed, 1e-12))
+
+
 class _KnotProfile:
     """The profile built so far on the compiled engine: pieces covering [0, s_end] in path order."""
 
@@ -860,6 +870,12 @@ class SwitchingRobustMethod:
                 if forward.stop is None and last.get("kind") == "meet":
                     profile.add(_Piece(forward.curve, forward))
                     profile.add(_Piece(final.curve.cut(last["s"], 1.0), final))
+                    return self._finish_compiled(problem, integrator, profile, points_used)
+                if forward.stop is not None and forward.stop.kind == "mvc" and _on_curve(final.curve, forward.stop):
+                    # The MVC reached where the final branch touches it (both pass a singular
+                    # point of the MVC there): the two meet at that point.
+                    profile.add(_Piece(forward.curve, forward))
+                    profile.add(_Piece(final.curve.cut(forward.stop.s, 1.0), final))
                     return self._finish_compiled(problem, integrator, profile, points_used)
                 if forward.stop is None or forward.stop.kind not in ("mvc", "stall", "path stop"):
                     return _forward_failure(problem, final, forward, current[0])
