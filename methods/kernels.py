@@ -291,6 +291,24 @@ HANDOVER_TOLERANCE = 1e-6
 """Relative agreement of the s̈ of the row that reaches its limit with the branch's s̈ at the
 event, below which the event is a hand-over (it is one to round-off where the branch's s̈ is
 exact)."""
+@numba.njit(cache=True)
+def _profile_error(point, limit, b, b1, b_mid, slope_start, slope_end, h, rtol, profile_tolerance):
+    """The profile control of a step of size h from b to b1 (slopes db/ds at its ends) whose half
+    step gives b_mid, with the table at its end in ``point``: the rows' error of the cubic Hermite
+    on the step's halves relative to ``profile_tolerance`` (<= 1: accepted), see
+    :func:`integrate_branch`."""
+    weight, speed_term = 0.0, 0.0
+    for k in range(limit.size):
+        weight = max(weight, abs(point[0, k]) / limit[k])
+        speed_term = max(speed_term, abs(point[1, k]) * max(b, b1) / limit[k])
+    cubic_mid = 0.5 * (b + b1) + 0.125 * h * (slope_start - slope_end)
+    # No finer than the knots' own b can make it: their round-off leaves δ, and their
+    # rtol the tolerance where the ṡ² term is far beyond the limits (a start at 1e6 1/s).
+    floor = max(profile_tolerance, rtol * speed_term)
+    miss = max(abs(b_mid - cubic_mid) - 16.0 * 2.2e-16 * max(abs(b), abs(b1), abs(b_mid)), 0.0)
+    return 0.096 * miss / (0.5 * abs(h)) * weight / floor
+
+
 SINGULAR_REACH = 1e-6
 """How far past a row's limit event the determining row's inertia may vanish for the event to
 be that zero's (see :func:`_inertia_zero_ahead`): the reach over which a branch is carried onto
@@ -409,16 +427,7 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             # a Coulomb kink s̈ jumps: no cubic would fit). The half step's knot is kept below.
             b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, 0.5 * h, scratch,
                                           half_b, half_t, False)
-            weight, speed_term = 0.0, 0.0
-            for k in range(rows):
-                weight = max(weight, abs(point[0, k]) / limit[k])
-                speed_term = max(speed_term, abs(point[1, k]) * max(b, b1) / limit[k])
-            cubic_mid = 0.5 * (b + b1) + 0.125 * h * (fb - stage_b[6])
-            # No finer than the knots' own b can make it: their round-off leaves δ, and their
-            # rtol the tolerance where the ṡ² term is far beyond the limits (a start at 1e6 1/s).
-            floor = max(profile_tolerance, rtol * speed_term)
-            miss = max(abs(b_mid - cubic_mid) - 16.0 * 2.2e-16 * max(abs(b), abs(b1), abs(b_mid)), 0.0)
-            err_profile = 0.096 * miss / (0.5 * abs(h)) * weight / floor
+            err_profile = _profile_error(point, limit, b, b1, b_mid, fb, stage_b[6], h, rtol, profile_tolerance)
             if not err_profile <= 1.0:
                 h *= max(0.2, 0.9 * err_profile ** (-1.0 / 3.0)) if np.isfinite(err_profile) else 0.2
                 continue
@@ -484,6 +493,17 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                             b1, t1, s1 = b + h_event * fb, t + h_event * ft, s + h_event
                             table_point(breaks, mid, half, coef, moving, rows, dof, s1, point)
                             singular_end = True
+                if not singular_end and h_event != 0.0 and (first < 2 * rows or first == 2 * rows + 2 + dof):
+                    # The step up to a row's limit or a meet is an interval of the profile too: the
+                    # same control (at a Coulomb kink s̈ jumps, at a zero of the row's inertia it is
+                    # 0/0, and coming to rest ends the branch).
+                    b_mid, _, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, 0.5 * h_event, scratch,
+                                              half_b, half_t, False)
+                    err_event = _profile_error(point, limit, b, b1, b_mid, fb, stage_b[6], h_event, rtol,
+                                               profile_tolerance)
+                    if not err_event <= 1.0:
+                        h = h_event * (max(0.2, 0.9 * err_event ** (-1.0 / 3.0)) if np.isfinite(err_event) else 0.2)
+                        continue
                 if b <= 0.0:
                     t1 = t + 2.0 * abs(h_event) / math.sqrt(max(b1, 1e-300))
                 if not singular_end:
