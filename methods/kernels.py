@@ -439,8 +439,12 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             sigma = 0.0 if g_lo == 0.0 else 1.0
             if g_lo != 0.0 and g_hi != 0.0:
                 side = 0
-                for _ in range(100):
-                    sigma = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+                # Bisection after 100 Illinois steps: where g is flat on one side of the root and
+                # steep on the other (a branch 2e-10 under a braking arc it runs along, up to the
+                # steep curve before it) they creep along the flat side, and the event would be
+                # taken where g has not crossed yet.
+                for iteration in range(300):
+                    sigma = (lo * g_hi - hi * g_lo) / (g_hi - g_lo) if iteration < 100 else 0.5 * (lo + hi)
                     if not (lo < sigma < hi):
                         sigma = 0.5 * (lo + hi)
                     bs, ts, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, sigma * h, point,
@@ -460,7 +464,7 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                         if side == 1:
                             g_lo *= 0.5
                         side = 1
-                    if (hi - lo) * abs(h) <= 4e-16 * max(1.0, abs(s)):
+                    if (hi - lo) * abs(h) <= 4e-16 * max(1.0, abs(s)) or iteration == 299:
                         sigma = hi
                         break
             if sigma < first_sigma:
