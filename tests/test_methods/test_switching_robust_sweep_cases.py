@@ -32,3 +32,47 @@ def test_branch_through_zero_inertia_point_is_verified(robot, seed):
     assert solution.status is Status.OK, solution.message
     verdict = verify(problem, solution)
     assert verdict.success, verdict.reason
+
+
+def casadi_bound(problem, solution, spread):
+    """The CasADi transcription at N = 1000, verified feasible: an upper bound on the optimum,
+    above it by at most its discretisation error (``spread`` relative, measured on these paths
+    from N = 1000, 2000, 4000: 1.2e-5 on panda-s383)."""
+    casadi = get_method("casadi").solve(problem, MethodOptions(grid=1000))
+    assert verify(problem, casadi).success
+    assert 0.0 <= casadi.duration - solution.duration <= spread * solution.duration
+
+
+# panda-s383: the forward branch rides joint 6 at its limit into a zero of its inertia on the MVC;
+# just before it, joint 3 "reached its limit" judged with joint 6's s̈ (0/0 noise there) and took
+# over with s̈ = +0.47 instead of -1.77: the profile exceeded joint 1 by 25 %. ur5-s103: the
+# forward branch stops on the MVC exactly where the final branch passes it (a singular point).
+@pytest.mark.parametrize(("robot", "seed"), [("panda", 383), ("ur5", 103)])
+def test_no_hand_over_on_the_noise_next_to_a_zero_inertia_point(robot, seed):
+    problem = sweep_problem(robot, seed)
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.OK, solution.message
+    verdict = verify(problem, solution)
+    assert verdict.success, verdict.reason
+    assert verdict.max_torque_violation <= 1e-7
+    casadi_bound(problem, verdict, 2e-5)
+
+
+# ur5-s409: the step up to an event was accepted on the Dormand-Prince estimate alone, and the
+# cubic on its halves exceeded the torque limit by 1.3e-7 (the profile control holds 2e-8).
+# panda-s77 with drives: a braking arc running 2e-10 under the previous one "met" the profile
+# where it had not (the event location crept along the flat side of g): the junction's b was
+# off the arc's own trajectory, 1.1e-7 over the limit.
+@pytest.mark.parametrize("robot", [{"name": "ur5"}, {"name": "panda", "armature": 0.05, "viscous_friction": 0.5}],
+                         ids=["ur5-s409", "panda-s77-drives"])
+def test_every_interval_holds_the_profile_tolerance(robot):
+    seed = 409 if robot["name"] == "ur5" else 77
+    problem = problem_from_mapping({"robot": robot,
+                                    "path": {"random": {"seed": seed, "waypoints": 5, "range_fraction": 0.5}}},
+                                   ".", default_name=f"{robot['name']}-s{seed}")
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.OK, solution.message
+    verdict = verify(problem, solution)
+    assert verdict.success, verdict.reason
+    assert verdict.max_torque_violation <= 1e-7
+    casadi_bound(problem, verdict, 2e-5)
