@@ -482,7 +482,7 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             elif first_sigma > 0.0:
                 b1, t1, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, h_event, point, stage_b,
                                         stage_t)
-                if first < 2 * rows:
+                if first < 2 * rows and point[0, first // 2] != 0.0 and point[0, row] != 0.0:
                     # Another row "reaching its limit" just before a zero of the determining row's
                     # inertia is judged with that row's s̈, 0/0 noise there (δs̈ ~ δb n/m): where
                     # the row would take over with another s̈ than the branch has, it is no

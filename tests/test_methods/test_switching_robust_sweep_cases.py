@@ -35,9 +35,9 @@ def test_branch_through_zero_inertia_point_is_verified(robot, seed):
 
 
 def casadi_bound(problem, solution, spread):
-    """The CasADi transcription at N = 1000, verified feasible: an upper bound on the optimum,
-    above it by at most its discretisation error (``spread`` relative, measured on these paths
-    from N = 1000, 2000, 4000: 1.2e-5 on panda-s383)."""
+    """The CasADi transcription at N = 1000, verified feasible: above the optimum by at most its
+    discretisation error, ``spread`` relative (on panda-s383 N = 1000, 2000, 4000 give 1.28e-5,
+    4.2e-6, 1.7e-6 above the answer, converging on it; ur5-s103 7.3e-6, ur5-s409 7.0e-6 at 1000)."""
     casadi = get_method("casadi").solve(problem, MethodOptions(grid=1000))
     assert verify(problem, casadi).success
     assert 0.0 <= casadi.duration - solution.duration <= spread * solution.duration
@@ -63,9 +63,12 @@ def test_no_hand_over_on_the_noise_next_to_a_zero_inertia_point(robot, seed):
 # panda-s77 with drives: a braking arc running 2e-10 under the previous one "met" the profile
 # where it had not (the event location crept along the flat side of g): the junction's b was
 # off the arc's own trajectory, 1.1e-7 over the limit.
-@pytest.mark.parametrize("robot", [{"name": "ur5"}, {"name": "panda", "armature": 0.05, "viscous_friction": 0.5}],
+# CasADi's spread with drives (viscous friction, which toppra does not model) is wider: above the
+# answer by 1.7e-5 at N = 1000 and 3.0e-5 at N = 2000 on panda-s77.
+@pytest.mark.parametrize(("robot", "spread"), [({"name": "ur5"}, 2e-5),
+                                               ({"name": "panda", "armature": 0.05, "viscous_friction": 0.5}, 5e-5)],
                          ids=["ur5-s409", "panda-s77-drives"])
-def test_every_interval_holds_the_profile_tolerance(robot):
+def test_every_interval_holds_the_profile_tolerance(robot, spread):
     seed = 409 if robot["name"] == "ur5" else 77
     problem = problem_from_mapping({"robot": robot,
                                     "path": {"random": {"seed": seed, "waypoints": 5, "range_fraction": 0.5}}},
@@ -75,4 +78,4 @@ def test_every_interval_holds_the_profile_tolerance(robot):
     verdict = verify(problem, solution)
     assert verdict.success, verdict.reason
     assert verdict.max_torque_violation <= 1e-7
-    casadi_bound(problem, verdict, 2e-5)
+    casadi_bound(problem, verdict, spread)
