@@ -115,16 +115,13 @@ class PathProblem:
         q = self.path.q(s)
         tangent = self.path.dq_ds(s)
         curvature = self.path.d2q_ds2(s)
-        n = self.dof
-        zero = np.zeros(n)
-        inertia = np.empty((s.size, n))
-        quadratic = np.empty((s.size, n))
-        gravity = np.empty((s.size, n))
         robot = self.robot
-        for i in range(s.size):
-            gravity[i] = robot.gravity(q[i])
-            inertia[i] = robot.rnea(q[i], zero, tangent[i]) - gravity[i]
-            quadratic[i] = robot.rnea(q[i], tangent[i], curvature[i]) - gravity[i]
+        # One batch: gravity = RNEA(q, 0, 0), then m + r = RNEA(q, 0, q') and n + r = RNEA(q, q', q'').
+        zero = np.zeros_like(q)
+        torques = robot.rnea_batch(np.concatenate((q, q, q)), np.concatenate((zero, zero, tangent)),
+                                   np.concatenate((zero, tangent, curvature)))
+        gravity, inertia, quadratic = np.split(torques, 3)
+        inertia, quadratic = inertia - gravity, quadratic - gravity
         viscous = robot.viscous_friction * tangent
         coulomb = robot.coulomb_friction * np.sign(tangent)
         return PathDynamics(s, inertia, quadratic, viscous, gravity, coulomb)

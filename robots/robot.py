@@ -50,6 +50,9 @@ class Robot:
     velocity_limit: np.ndarray | None = None
     acceleration_limit: np.ndarray | None = None
     _data: pin.Data = field(init=False, repr=False, compare=False)
+    _pool: object = field(init=False, repr=False, compare=False, default=None)
+    """Pinocchio's ModelPool for :meth:`rnea_batch`, built on first use; it does not pickle, so
+    :meth:`__getstate__` leaves it out and an unpickled robot builds its own."""
 
     def __post_init__(self) -> None:
         n = self.model.nv
@@ -70,6 +73,11 @@ class Robot:
                     raise ValueError(f"robot {self.name!r}: {label} must have {n} values > 0")
                 object.__setattr__(self, label, value)
         object.__setattr__(self, "_data", self.model.createData())
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state["_pool"] = None
+        return state
 
     # ------------------------------------------------------------------ description
     @property
@@ -109,6 +117,28 @@ class Robot:
     def rnea(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Rigid-body inverse dynamics with armature (Pinocchio RNEA) for ONE state. Shape (n,)."""
         return pin.rnea(self.model, self._data, q, qd, qdd).copy()
+
+    def rnea_batch(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """:meth:`rnea` for N states in one Pinocchio call, bitwise the same values. Shape (N, n).
+
+        Parameters
+        ----------
+        q, qd, qdd
+            Shape (N, n).
+
+        Pinocchio's ``rneaInParallel`` on one thread (the benchmark pins every method to one);
+        a Pinocchio without it gets the loop over :meth:`rnea`.
+        """
+        q, qd, qdd = (np.ascontiguousarray(a, dtype=float) for a in (q, qd, qdd))
+        batch = getattr(pin, "rneaInParallel", None)
+        if batch is None or q.shape[0] == 0:
+            return np.array([self.rnea(*state) for state in zip(q, qd, qdd)]).reshape(q.shape)
+        if self._pool is None:
+            object.__setattr__(self, "_pool", pin.ModelPool(self.model, 1))
+        tau = np.empty(q.shape)
+        # The transposes are the (n, N) column-major batches Pinocchio takes, without a copy.
+        batch(1, self._pool, q.T, qd.T, qdd.T, tau.T)
+        return tau
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia M(q), armature included, for one configuration. Shape (n, n)."""

@@ -92,3 +92,43 @@ def test_friction_terms():
     # At rest Coulomb friction is set-valued: zero unless a motion direction is given.
     assert robot.inverse_dynamics(q, np.array([0.0]), np.array([0.0]))[0] == 0.0
     assert robot.inverse_dynamics(q, np.array([0.0]), np.array([0.0]), motion_direction=np.array([-1.0]))[0] == -0.2
+
+
+@pytest.mark.parametrize("name", robot_names())
+def test_rnea_batch_is_the_loop_bitwise(name):
+    """One batch call gives bitwise the values of one RNEA call per state."""
+    problem = _problem_with_drives(name, seed=5)
+    rng = np.random.default_rng(13)
+    robot, count = problem.robot, 40
+    q = problem.path.q(rng.uniform(0.0, 1.0, count))
+    qd, qdd = rng.normal(size=(2, count, robot.dof))
+    looped = np.array([robot.rnea(*state) for state in zip(q, qd, qdd)])
+    assert np.array_equal(robot.rnea_batch(q, qd, qdd), looped)
+    assert robot.rnea_batch(q[:0], qd[:0], qdd[:0]).shape == (0, robot.dof)
+
+
+@pytest.mark.parametrize("name", robot_names())
+def test_path_dynamics_batch_is_the_former_loop_bitwise(name):
+    """path_dynamics (one batch) equals the per-sample gravity and RNEA calls it replaced."""
+    problem = _problem_with_drives(name, seed=9)
+    s = np.linspace(0.0, 1.0, 33)
+    dynamics = problem.path_dynamics(s)
+    robot, path = problem.robot, problem.path
+    zero = np.zeros(robot.dof)
+    for i, (q, tangent, curvature) in enumerate(zip(path.q(s), path.dq_ds(s), path.d2q_ds2(s))):
+        gravity = robot.gravity(q)
+        assert np.array_equal(dynamics.gravity[i], gravity)
+        assert np.array_equal(dynamics.inertia[i], robot.rnea(q, zero, tangent) - gravity)
+        assert np.array_equal(dynamics.quadratic[i], robot.rnea(q, tangent, curvature) - gravity)
+
+
+def test_robot_with_a_batch_pool_pickles():
+    """The batch's Pinocchio pool does not pickle: a robot that used it still does, and the copy batches."""
+    import pickle
+
+    problem = _problem_with_drives("ur5", seed=1)
+    s = np.linspace(0.0, 1.0, 5)
+    before = problem.path_dynamics(s)
+    copy = pickle.loads(pickle.dumps(problem))
+    after = copy.path_dynamics(s)
+    assert np.array_equal(before.inertia, after.inertia) and np.array_equal(before.quadratic, after.quadratic)
