@@ -21,30 +21,34 @@ from toppbench.methods.phase_plane import ZERO_INERTIA
 
 @numba.njit(cache=True)
 def table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s, out):
-    """Rows at s into ``out`` (6, rows): a, b, c, d, e (see RowCoefficients), then dq/ds."""
+    """Rows at s into ``out`` (6, rows), C-contiguous: a, b, c, d, e (see RowCoefficients), then dq/ds."""
     pieces = mid.size
     p = np.searchsorted(breaks, s, side="right") - 1
     p = min(max(p, 0), pieces - 1)
     x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
     degree = coef.shape[1] - 1
-    # Degree outer, columns inner: T_k(x) once per degree and the coefficients read in memory
-    # order; each column is summed in the same order as before (bitwise the same values).
-    tangent = 4 * rows
-    for block in range(4):
-        for j in range(rows):
-            m = block * rows + j
-            out[block, j] = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
-    for j in range(dof):
-        m = tangent + j
-        out[5, j] = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
+    # The columns a, b, c, d (4 rows) and dq/ds (dof) are summed in one flat pass over the
+    # piece's coefficients (degree outer, column inner, in memory order, which the compiler
+    # vectorizes), each column in the order k = 0, 1, ..., degree; dq/ds is summed in the place
+    # of block 4 and moved to block 5 after.
+    flat = out.reshape(6 * rows)
+    series = coef[p]
+    columns = 4 * rows + dof
+    if degree >= 1:
+        for m in range(columns):
+            flat[m] = series[0, m] + x * series[1, m]
+    else:
+        for m in range(columns):
+            flat[m] = series[0, m]
     t_prev, t_cur = 1.0, x
     for k in range(2, degree + 1):
         t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
-        for block in range(4):
-            for j in range(rows):
-                out[block, j] += t_cur * coef[p, k, block * rows + j]
-        for j in range(dof):
-            out[5, j] += t_cur * coef[p, k, tangent + j]
+        term = series[k]
+        for m in range(columns):
+            flat[m] += t_cur * term[m]
+    tangent = 4 * rows
+    for j in range(dof):
+        out[5, j] = flat[tangent + j]
     for j in range(rows):
         out[4, j] = 0.0
     for j in range(dof):
