@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from toppbench.methods.phase_plane import ZERO_INERTIA, RowCoefficients, acceleration_bounds
+from toppbench.methods.phase_plane import ZERO_INERTIA, PathTable, RowCoefficients, acceleration_bounds
 from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathDynamics, PathProblem, path_torque
 
@@ -214,12 +214,13 @@ def _closed_for_every_speed(point: PointDynamics, limit: np.ndarray) -> tuple[bo
 
 
 def _inertia_zero_crossings(constraints: Callable[[np.ndarray], PathDynamics], d: PathDynamics,
-                            iterations: int = 50) -> tuple[PathDynamics, ...]:
+                            iterations: int = 50, table: PathTable | None = None) -> tuple[PathDynamics, ...]:
     """Every (s, row) where m_row(s) changes sign between samples, refined by bisection, with m_row = 0.
 
     Returned twice, with Coulomb friction as just before and as just after the crossing: where a
     joint reverses there its friction is set-valued, and either sign may be the one that fits.
-    Empty if no m_row changes sign.
+    Empty if no m_row changes sign. With the engine's ``table`` (which ``constraints`` reads)
+    the bisection runs compiled on it, to the same brackets.
     """
     i, j = np.nonzero(d.inertia[:-1] * d.inertia[1:] < 0.0)
     if i.size == 0:
@@ -227,10 +228,13 @@ def _inertia_zero_crossings(constraints: Callable[[np.ndarray], PathDynamics], d
     rows = np.arange(i.size)
     low, high = d.s[i].copy(), d.s[i + 1].copy()
     sign_low = np.sign(d.inertia[i, j])
-    for _ in range(iterations):
-        mid = (low + high) / 2.0
-        same = np.sign(constraints(mid).inertia[rows, j]) == sign_low
-        low, high = np.where(same, mid, low), np.where(same, high, mid)
+    if table is not None:
+        low, high = table.inertia_sign_bisection(low, high, j, sign_low > 0.0, iterations)
+    else:
+        for _ in range(iterations):
+            mid = (low + high) / 2.0
+            same = np.sign(constraints(mid).inertia[rows, j]) == sign_low
+            low, high = np.where(same, mid, low), np.where(same, high, mid)
     crossing = constraints((low + high) / 2.0)
     inertia = crossing.inertia.copy()
     inertia[rows, j] = 0.0
@@ -275,7 +279,8 @@ def _boundary(problem: PathProblem, point: PointDynamics, speed: float, where: O
 
 
 def check_feasibility(problem: PathProblem, samples: int = SAMPLES,
-                      constraints: Callable[[np.ndarray], PathDynamics] | None = None) -> Feasibility:
+                      constraints: Callable[[np.ndarray], PathDynamics] | None = None,
+                      table: PathTable | None = None) -> Feasibility:
     """Whether a parameterization can exist; if not, where and which limits (see the module doc).
 
     Parameters
@@ -289,9 +294,12 @@ def check_feasibility(problem: PathProblem, samples: int = SAMPLES,
         them; a method that already holds them in a table (the compiled engine's
         :meth:`toppbench.methods.phase_plane.PathTable.path_constraints`) passes it instead of
         a second batch of Pinocchio calls.
+    table
+        The compiled engine's table, instead of ``constraints``: its rows, and the compiled
+        refinement of the zero crossings of m_j on it.
     """
     limit = problem.constraint_limit
-    constraints = constraints or problem.path_constraints
+    constraints = table.path_constraints if table is not None else (constraints or problem.path_constraints)
     d = _zero_small_inertia(constraints(np.linspace(0.0, 1.0, samples)))
     start = _boundary(problem, _point(d, 0), problem.start_path_speed, Obstruction.START)
     if start is not None:
@@ -302,7 +310,7 @@ def check_feasibility(problem: PathProblem, samples: int = SAMPLES,
     suspects = []
     # Each group: the same points in variants that differ in Coulomb friction only (a joint that
     # reverses there); a point counts as closed only if it is closed in every variant.
-    for variants in (_friction_variants(problem, d), _inertia_zero_crossings(constraints, d)):
+    for variants in (_friction_variants(problem, d), _inertia_zero_crossings(constraints, d, table=table)):
         if not variants:
             continue
         # One admissible crawl speed proves a point passable; only the others need a closer look.

@@ -645,6 +645,7 @@ def warm_up() -> float:
     table.mvc(np.linspace(0.0, 1.0, PathTable.GRID_CACHE_SIZE), limit)  # a cached grid's read-only blocks
     switch_values(*arguments, limit, np.array([0.5]), 1e-7, np.zeros(0))
     knot_excess(*arguments, limit, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), False)
+    table.inertia_sign_bisection(np.array([0.0]), np.array([1.0]), np.array([0]), np.array([True]), 1)
     return time.process_time() - start
 
 
@@ -684,4 +685,4 @@ def engine_for(problem: PathProblem, options) -> "tuple[PhaseIntegrator | Compil
 
     integrator, oracle = choose_integrator(problem, options.get("engine", "compiled"), options.get("rtol", None),
                                            options.get("atol", None))
-    return integrator, oracle, check_feasibility(problem, constraints=None if oracle else integrator.table.path_constraints)
+    return integrator, oracle, check_feasibility(problem, table=None if oracle else integrator.table)

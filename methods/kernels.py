@@ -81,6 +81,40 @@ def table_row(breaks, mid, half, coef, moving_coefficient, rows, dof, s, row, ou
 
 
 @numba.njit(cache=True)
+def table_column(breaks, mid, half, coef, s, column):
+    """One column of the table at s, bitwise as :func:`table_point` sums it."""
+    pieces = mid.size
+    p = np.searchsorted(breaks, s, side="right") - 1
+    p = min(max(p, 0), pieces - 1)
+    x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
+    degree = coef.shape[1] - 1
+    value = coef[p, 0, column] + x * coef[p, 1, column] if degree >= 1 else coef[p, 0, column]
+    t_prev, t_cur = 1.0, x
+    for k in range(2, degree + 1):
+        t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
+        value += t_cur * coef[p, k, column]
+    return value
+
+
+@numba.njit(cache=True)
+def column_sign_bisection(breaks, mid, half, coef, columns, low, high, positive, iterations):
+    """Bisection of [low_i, high_i] (N,) on the sign of table column ``columns[i]``: each
+    midpoint where the column has the sign of low_i (> 0 where ``positive[i]``, else < 0)
+    replaces low_i, any other (the opposite sign, 0 or NaN) replaces high_i. Returns the final
+    (low, high)."""
+    low, high = low.copy(), high.copy()
+    for i in range(low.size):
+        for _ in range(iterations):
+            middle = (low[i] + high[i]) / 2.0
+            value = table_column(breaks, mid, half, coef, middle, columns[i])
+            if (value > 0.0) if positive[i] else (value < 0.0):
+                low[i] = middle
+            else:
+                high[i] = middle
+    return low, high
+
+
+@numba.njit(cache=True)
 def row_value(point, j, sdd, b):
     """Row j at (s̈, ṡ² = b). The moving term counts at rest too: a branch at rest is about to
     leave (or has just reached) it along the path, and the one-sided limit there carries the

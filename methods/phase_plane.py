@@ -496,6 +496,19 @@ class PathTable:
         rows = self.row_coefficients(s)
         return PathDynamics(rows.s, rows.acceleration, rows.speed_squared, rows.speed, rows.constant, rows.moving)
 
+    def inertia_sign_bisection(self, low: np.ndarray, high: np.ndarray, rows: np.ndarray, positive: np.ndarray,
+                               iterations: int) -> tuple[np.ndarray, np.ndarray]:
+        """Bisection (compiled) of the brackets [low_i, high_i] (N,) on the sign of row
+        ``rows[i]``'s s̈ coefficient a, which is > 0 at low_i where ``positive[i]`` (else < 0):
+        a midpoint with that sign replaces low_i, any other high_i; ``iterations`` halvings.
+        Returns (low, high), shape (N,) each."""
+        from toppbench.methods.kernels import column_sign_bisection
+
+        return column_sign_bisection(self.breakpoints, self.mid, self.half, self.coefficients,
+                                     np.ascontiguousarray(rows, dtype=np.int64), np.ascontiguousarray(low, dtype=float),
+                                     np.ascontiguousarray(high, dtype=float), np.ascontiguousarray(positive, dtype=np.bool_),
+                                     int(iterations))
+
     def tangent(self, s: np.ndarray) -> np.ndarray:
         """dq/ds from the table, shape (N, dof)."""
         from toppbench.methods.kernels import table_points

@@ -79,3 +79,24 @@ def test_screened_switch_function_has_the_exact_sign_on_the_grid(mapping):
     screened = analysis.screened_switch_function()
     assert np.array_equal(screened > 0.0, exact > 0.0) and np.array_equal(screened <= 0.0, exact <= 0.0)
     assert np.array_equal(np.isnan(screened), np.isnan(exact))
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_compiled_inertia_bisection_is_the_numpy_one_bitwise(robot):
+    """PathTable.inertia_sign_bisection gives the brackets of bisection on the table's own rows."""
+    from toppbench.methods.phase_plane import PathTable
+
+    problem = problem_from_mapping({"robot": {"name": robot}, "path": {"random": {"seed": 4}}})
+    table = PathTable.build(problem)
+    s = np.linspace(0.0, 1.0, 801)
+    inertia = table.row_coefficients(s).acceleration
+    i, j = np.nonzero(inertia[:-1] * inertia[1:] < 0.0)
+    assert i.size > 0
+    low, high, sign = s[i].copy(), s[i + 1].copy(), np.sign(inertia[i, j])
+    compiled = table.inertia_sign_bisection(low, high, j, sign > 0.0, 40)
+    for _ in range(40):
+        middle = (low + high) / 2.0
+        same = np.sign(table.row_coefficients(middle).acceleration[np.arange(i.size), j]) == sign
+        low, high = np.where(same, middle, low), np.where(same, high, middle)
+    assert np.array_equal(compiled[0], low) and np.array_equal(compiled[1], high)
+    assert np.all(compiled[1] - compiled[0] <= 2.0**-40 * np.diff(s)[0] + 4.0 * np.spacing(compiled[1]))
