@@ -646,6 +646,7 @@ def warm_up() -> float:
     switch_values(*arguments, limit, np.array([0.5]), 1e-7, np.zeros(0))
     knot_excess(*arguments, limit, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), False)
     table.inertia_sign_bisection(np.array([0.0]), np.array([1.0]), np.array([0]), np.array([True]), 1)
+    table.acceleration_coefficient_at(0)(0.5)
     return time.process_time() - start
 
 

@@ -626,23 +626,31 @@ def mvc_point(point, limit):
     for j in range(rows):
         scale = max(scale, abs(point[0, j]))
     best = np.inf
+    # Per row with a ≠ 0: both ends of its s̈ interval at ṡ = 0 and its c/a, b/a, each divided
+    # once (not once per pair; -x/a is -(x/a) exactly, so the pairs' values are unchanged).
+    active = np.empty(rows, dtype=np.bool_)
+    up0, low0, c_over_a, b_over_a = np.empty(rows), np.empty(rows), np.empty(rows), np.empty(rows)
     for j in range(rows):
         a_j = point[0, j]
-        if not abs(a_j) > ZERO_INERTIA * max(scale, 1e-300):
+        active[j] = abs(a_j) > ZERO_INERTIA * max(scale, 1e-300)
+        if not active[j]:
             offset = point[3, j] + point[4, j]
             for side in (1.0, -1.0):
                 best = min(best, first_negative_root(limit[j] - side * offset, -side * point[2, j], -side * point[1, j]))
             continue
         sign_j = 1.0 if a_j > 0.0 else -1.0
-        up0 = (sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
+        up0[j] = (sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
+        low0[j] = (-sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
+        c_over_a[j] = point[2, j] / a_j
+        b_over_a[j] = point[1, j] / a_j
+    for j in range(rows):
+        if not active[j]:
+            continue
         for k in range(rows):
-            a_k = point[0, k]
-            if k == j or not abs(a_k) > ZERO_INERTIA * max(scale, 1e-300):
+            if k == j or not active[k]:
                 continue
-            sign_k = 1.0 if a_k > 0.0 else -1.0
-            low0 = (-sign_k * limit[k] - point[3, k] - point[4, k]) / a_k
-            best = min(best, first_negative_root(up0 - low0, -point[2, j] / a_j + point[2, k] / a_k,
-                                                 -point[1, j] / a_j + point[1, k] / a_k))
+            best = min(best, first_negative_root(up0[j] - low0[k], -c_over_a[j] + c_over_a[k],
+                                                 -b_over_a[j] + b_over_a[k]))
     return best
 
 

@@ -490,6 +490,14 @@ class PathTable:
         empty, step = np.zeros(0), float(step)
         return lambda s: float(switch_values(*arguments, np.array([s], dtype=float), step, empty)[0])
 
+    def acceleration_coefficient_at(self, row: int):
+        """Row ``row``'s s̈ coefficient a (bitwise as :meth:`row_coefficients` gives it) as a
+        function of a float s: for root finding, where the call's own overhead is most of its cost."""
+        from toppbench.methods.kernels import table_column
+
+        arguments = (self.breakpoints, self.mid, self.half, self.coefficients)
+        return lambda s: table_column(*arguments, float(s), row)
+
     def path_constraints(self, s: np.ndarray) -> PathDynamics:
         """The rows of :meth:`toppbench.robots.problem.PathProblem.path_constraints` at the samples
         s (N,) from the table (to its checked ``error``, no Pinocchio call), arrays (N, R)."""

@@ -44,8 +44,10 @@ runs the previous SciPy engine with its dense constant-s̈ profile: the test ora
 
 from __future__ import annotations
 
+import heapq
 import math
 import time
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -133,7 +135,10 @@ class MvcAnalysis:
         """A joint whose m_j changes sign in [a, b] and bounds the MVC there, else None."""
         d = self.rows(np.array([a, b]))
         for j in np.flatnonzero(np.sign(d.acceleration[0]) != np.sign(d.acceleration[1])):
-            s_star = brentq(lambda s: self.rows(np.array([s])).acceleration[0, j], a, b, xtol=1e-15)
+            # m_j(s) from the table's compiled point evaluation (bitwise its row coefficients).
+            inertia = (self.table.acceleration_coefficient_at(int(j)) if self.table is not None
+                       else lambda s: self.rows(np.array([s])).acceleration[0, j])
+            s_star = brentq(inertia, a, b, xtol=1e-15)
             point = self.rows(np.array([s_star]))
             alone = self._mvc(np.array([s_star]))[0]
             if math.isfinite(alone):
@@ -215,6 +220,11 @@ class MvcAnalysis:
 
     def switching_points(self) -> list[SwitchingPoint]:
         """Every candidate switching point, in increasing s."""
+        return list(self.iter_switching_points())
+
+    def iter_switching_points(self) -> Iterator[SwitchingPoint]:
+        """The candidate switching points in increasing s, each grid interval refined only when
+        the points before it are taken: a solve seldom needs them all (see :class:`LazyList`)."""
         s, mvc = self.s, self.mvc
         finite = np.isfinite(mvc)
         delta = self.screened_switch_function()
@@ -231,6 +241,12 @@ class MvcAnalysis:
             turn = both & ~drop & (delta[:-1] > 0.0) & (delta[1:] <= 0.0)
         for k in (int(k) for k in np.flatnonzero(drop | turn)):
             a, b = s[k], s[k + 1]
+            # The points of this interval and of every later one lie at s >= a: those found so far
+            # up to a come first (in the order a stable sort of all of them gives).
+            ready = [point for point in points if point.s <= a]
+            if ready:
+                points = [point for point in points if point.s > a]
+                yield from sorted(ready, key=lambda point: point.s)
             if drop[k]:
                 # The lower side of the drop is where the motion must pass.
                 lower_s = b if jump[k] < 0 else a
@@ -255,7 +271,7 @@ class MvcAnalysis:
                 s_c = a if abs(delta[k]) < abs(delta[k + 1]) else b
             sd = float(self.at(s_c)[0])
             points.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
-        return sorted(points, key=lambda point: point.s)
+        yield from sorted(points, key=lambda point: point.s)
 
     def _waypoint_kink(self, a: float, b: float) -> float | None:
         """A breakpoint of the table in [a, b] across which Δ turns from + to −, else None.
@@ -431,15 +447,36 @@ def stop_point(table: PathTable, limit: np.ndarray, s_star: float, step: float) 
     return SwitchingPoint(s_star, sd_star, "stop", backward_start=starts[-1.0], forward_start=starts[1.0])
 
 
-def with_stops(points: list[SwitchingPoint], stops: list[SwitchingPoint], grid: np.ndarray) -> list[SwitchingPoint]:
-    """The switching points of the MVC grid with the path's stops in their place: the grid's
-    points within two grid intervals of a stop are artefacts of it (every m_j, and the MVC
-    with them, degenerate there) and are dropped. In increasing s."""
+def with_stops(points: Iterable[SwitchingPoint], stops: list[SwitchingPoint], grid: np.ndarray) -> Iterator[SwitchingPoint]:
+    """The switching points of the MVC grid (in increasing s) with the path's stops in their
+    place: the grid's points within two grid intervals of a stop are artefacts of it (every
+    m_j, and the MVC with them, degenerate there) and are dropped. In increasing s (a grid
+    point before a stop at the same s), read from ``points`` only as far as needed."""
     if not stops:
-        return points
+        return iter(points)
     spacing = 2.0 * float(np.max(np.diff(grid)))
-    kept = [p for p in points if all(abs(p.s - stop.s) > spacing for stop in stops)]
-    return sorted(kept + list(stops), key=lambda point: point.s)
+    kept = (p for p in points if all(abs(p.s - stop.s) > spacing for stop in stops))
+    return heapq.merge(kept, sorted(stops, key=lambda point: point.s), key=lambda point: point.s)
+
+
+class LazyList:
+    """A sequence read from an iterator only as far as it is iterated, and kept: every loop
+    over it sees the same items, and the iterator's work for items no loop reaches is never done."""
+
+    def __init__(self, items: Iterable) -> None:
+        self._source = iter(items)
+        self._items: list = []
+
+    def __iter__(self) -> Iterator:
+        index = 0
+        while True:
+            if index == len(self._items):
+                try:
+                    self._items.append(next(self._source))
+                except StopIteration:
+                    return
+            yield self._items[index]
+            index += 1
 
 
 class _Profile:
@@ -856,7 +893,7 @@ class SwitchingRobustMethod:
                     continue
                 s_hit = s_exit  # the cap falls too fast, or the torque MVC drops below it: brake before
             if candidates is None:
-                candidates = with_stops(analysis.switching_points(), stops, analysis.s)
+                candidates = LazyList(with_stops(analysis.iter_switching_points(), stops, analysis.s))
             chosen = None
             so_far = profile.curve()
             for point in candidates:
