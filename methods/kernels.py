@@ -761,3 +761,30 @@ def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s
             if excess > worst:
                 worst, where, which = excess, s[i] + 0.5 * h, j
     return worst, where, which
+
+
+# ----------------------------------------------------------------------------- the Hermite time law
+@numba.njit(cache=True)
+def hermite_half_times(coefficients, interval_length, alpha, beta, k, v, from_end, nodes, weights):
+    """The time of each half interval from its end to v (see solution.HermiteTimeLaw): Gauss
+    quadrature in v of h |dx/dv| / sqrt(b(x)), with x = ξ(v) = α v² + β v (capped at 1/2) from
+    the start, or 1 − ξ(v) from the end; inf where b <= 0 at a node, 0 where v <= 0. Arrays
+    (K,) but ``coefficients`` (intervals, 4), ``nodes`` and ``weights`` (G,) on [0, 1]."""
+    out = np.empty(v.size)
+    for i in range(v.size):
+        if not v[i] > 0.0:
+            out[i] = 0.0
+            continue
+        j = k[i]
+        a, b_, h = alpha[j], beta[j], interval_length[j]
+        c0, c1, c2, c3 = coefficients[j, 0], coefficients[j, 1], coefficients[j, 2], coefficients[j, 3]
+        total = 0.0
+        for g in range(nodes.size):
+            w = v[i] * nodes[g]
+            xi = min(w * (a * w + b_), 0.5)
+            rate = 2.0 * a * w + b_
+            x = 1.0 - xi if from_end else xi
+            b = c0 + x * (c1 + x * (c2 + x * c3))
+            total += (h * abs(rate) / math.sqrt(b) if b > 0.0 else np.inf) * weights[g]
+        out[i] = v[i] * total
+    return out

@@ -314,7 +314,15 @@ class HermiteTimeLaw(TimeLaw):
         return np.where(b > 0.0, value, np.inf)
 
     def _half_time(self, half: int, k: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Time from the half's end to v, by Gauss–Legendre in v. Shape of k."""
+        """Time from the half's end to v, by Gauss–Legendre in v (compiled). Shape of k."""
+        from toppbench.methods.kernels import hermite_half_times
+
+        return hermite_half_times(self.coefficients, self.interval_length, self._alpha[half], self._beta[half],
+                                  np.ascontiguousarray(k, dtype=np.int64), np.ascontiguousarray(v, dtype=float),
+                                  half == 1, _GAUSS_X, _GAUSS_W)
+
+    def _half_time_numpy(self, half: int, k: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """:meth:`_half_time` in NumPy, the test oracle of the compiled one."""
         nodes = v[:, None] * _GAUSS_X[None, :]
         with np.errstate(invalid="ignore"):
             return np.where(v > 0.0, v * (self._integrand(half, k, nodes) @ _GAUSS_W), 0.0)

@@ -103,6 +103,22 @@ def test_hermite_time_law_keeps_an_acceleration_jump():
     assert np.allclose(sdd, [2.0, 2.0, 2.0, -2.0, -2.0])
 
 
+def test_compiled_half_times_match_the_numpy_oracle():
+    """The compiled quadrature of the half intervals against its NumPy form, rest ends included."""
+    rng = np.random.default_rng(3)
+    s = np.sort(np.concatenate(([0.0, 1.0], rng.uniform(0.0, 1.0, 60))))
+    b = lambda x: x * (1.0 - x) * (2.0 + np.sin(7.0 * x))  # noqa: E731  at rest at both ends
+    db = lambda x: (1.0 - 2.0 * x) * (2.0 + np.sin(7.0 * x)) + 7.0 * x * (1.0 - x) * np.cos(7.0 * x)  # noqa: E731
+    law = _smooth(s, b, db).time_law()
+    k = np.arange(s.size - 1)
+    for half in (0, 1):
+        for fraction in (1.0, 0.3, 0.0):
+            v = law._extent[half] * fraction
+            compiled, oracle = law._half_time(half, k, v), law._half_time_numpy(half, k, v)
+            assert np.all(np.isfinite(compiled))
+            assert np.max(np.abs(compiled - oracle) / np.maximum(np.abs(oracle), 1e-300)) <= 1e-14
+
+
 def test_hermite_time_law_rejects_a_motion_that_never_leaves_rest():
     s = np.array([0.0, 1.0])
     with pytest.raises(ValueError, match="at rest"):
