@@ -64,20 +64,30 @@ def table_row(breaks, mid, half, coef, moving_coefficient, rows, dof, s, row, ou
     p = min(max(p, 0), pieces - 1)
     x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
     degree = coef.shape[1] - 1
-    count = 5 if row < dof else 4
-    # As in table_point: T_k(x) once for all of the row's columns, each summed in column order.
-    for block in range(count):
-        m = block * rows + row
-        out[block if block < 4 else 5, row] = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
+    # As in table_point: T_k(x) once for all of the row's columns, each summed in the order
+    # k = 0, 1, ..., degree (in local sums, not through ``out``).
+    a, b, c, d = coef[p, 0, row], coef[p, 0, rows + row], coef[p, 0, 2 * rows + row], coef[p, 0, 3 * rows + row]
+    tangent_column = 4 * rows + row if row < dof else 0
+    tangent = coef[p, 0, tangent_column]
+    if degree >= 1:
+        a += x * coef[p, 1, row]
+        b += x * coef[p, 1, rows + row]
+        c += x * coef[p, 1, 2 * rows + row]
+        d += x * coef[p, 1, 3 * rows + row]
+        tangent += x * coef[p, 1, tangent_column]
     t_prev, t_cur = 1.0, x
     for k in range(2, degree + 1):
         t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
-        for block in range(count):
-            out[block if block < 4 else 5, row] += t_cur * coef[p, k, block * rows + row]
+        a += t_cur * coef[p, k, row]
+        b += t_cur * coef[p, k, rows + row]
+        c += t_cur * coef[p, k, 2 * rows + row]
+        d += t_cur * coef[p, k, 3 * rows + row]
+        tangent += t_cur * coef[p, k, tangent_column]
+    out[0, row], out[1, row], out[2, row], out[3, row] = a, b, c, d
     out[4, row] = 0.0
     if row < dof:
-        t = out[5, row]
-        out[4, row] = moving_coefficient[row] * (1.0 if t > 0.0 else (-1.0 if t < 0.0 else 0.0))
+        out[5, row] = tangent
+        out[4, row] = moving_coefficient[row] * (1.0 if tangent > 0.0 else (-1.0 if tangent < 0.0 else 0.0))
 
 
 @numba.njit(cache=True)

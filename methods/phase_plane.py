@@ -16,6 +16,7 @@ has a ṡ coefficient, not a "viscous" one.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -140,6 +141,18 @@ def acceleration_at_bound(rows: RowCoefficients, row: int, sign: float, limit: n
     return float((sign * limit[row] - rest) / rows.acceleration[row])
 
 
+@functools.lru_cache(maxsize=8)
+def _chebyshev_matrices(degree: int, probes: int) -> tuple[np.ndarray, np.ndarray]:
+    """For :class:`ChebyshevDynamics`: the inverse of the Chebyshev Vandermonde matrix at the
+    degree's nodes (deg+1, deg+1), and the basis at the probes (probes, deg+1); read-only."""
+    nodes = np.cos(np.pi * (np.arange(degree + 1) + 0.5) / (degree + 1))
+    inverse = np.linalg.inv(np.polynomial.chebyshev.chebvander(nodes, degree))
+    basis = np.polynomial.chebyshev.chebvander(np.linspace(-0.97, 0.97, probes), degree)
+    for matrix in (inverse, basis):
+        matrix.setflags(write=False)
+    return inverse, basis
+
+
 class ChebyshevDynamics:
     """Path dynamics interpolated on each smooth piece of the path by Chebyshev polynomials.
 
@@ -194,9 +207,9 @@ class ChebyshevDynamics:
         self.samples += values.shape[0] * values.shape[1]
         at_nodes, at_probes = values[:, : degree + 1], values[:, degree + 1:]
         # Interpolation at the nodes: coefficients by the discrete Chebyshev transform.
-        inverse = np.linalg.inv(np.polynomial.chebyshev.chebvander(nodes, degree))  # (deg+1, deg+1)
+        inverse, probe_basis = _chebyshev_matrices(degree, self.PROBES)
         coefficients = np.einsum("kj,pjm->pkm", inverse, at_nodes)  # (pieces, deg+1, 5n)
-        approx = np.einsum("ik,pkm->pim", np.polynomial.chebyshev.chebvander(probes, degree), coefficients)
+        approx = np.einsum("ik,pkm->pim", probe_basis, coefficients)
         # Relative to each block's size (m, n, p, r, dq/ds over all joints): a column that is
         # zero throughout, such as the gravity torque of a vertical axis, must not divide.
         flat = at_nodes.reshape(-1, at_nodes.shape[-1])
