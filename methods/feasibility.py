@@ -164,6 +164,17 @@ def _margins(point: PointDynamics | PathDynamics, limit: np.ndarray,
     return np.where(broken, np.inf, gap), low_row, high_row  # inf: the torques overflow
 
 
+def _crawl_gaps(d: PathDynamics, limit: np.ndarray, speeds: np.ndarray, table: PathTable | None) -> np.ndarray:
+    """:func:`_margins`'s gap at N points, one speed each (N,); compiled where the engine's
+    ``table`` is in use (its kernels are loaded), else in NumPy."""
+    if table is None:
+        return _margins(d, limit, speeds)[0]
+    from toppbench.methods.kernels import crawl_gaps
+
+    arrays = (np.ascontiguousarray(a, dtype=float) for a in (d.inertia, d.quadratic, d.viscous, d.gravity, d.coulomb))
+    return crawl_gaps(*arrays, np.ascontiguousarray(limit, dtype=float), np.ascontiguousarray(speeds, dtype=float))
+
+
 def _positive_roots(c0: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> np.ndarray:
     """Every real root ṡ > 0 of c0 + c1 ṡ + c2 ṡ² (arrays of one shape), flattened."""
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -315,7 +326,7 @@ def check_feasibility(problem: PathProblem, samples: int = SAMPLES,
             continue
         # One admissible crawl speed proves a point passable; only the others need a closer look.
         crawl = np.full(variants[0].s.size, CRAWL_SPEED)
-        closed = np.logical_and.reduce([_margins(v, limit, crawl)[0] > RELATIVE_TOLERANCE for v in variants])
+        closed = np.logical_and.reduce([_crawl_gaps(v, limit, crawl, table) > RELATIVE_TOLERANCE for v in variants])
         suspects += [(float(variants[0].s[i]), variants, int(i)) for i in np.flatnonzero(closed)]
     for s, variants, i in sorted(suspects, key=lambda item: item[0]):
         verdicts = [_closed_for_every_speed(_point(v, i), limit) for v in variants]

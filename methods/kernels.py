@@ -773,6 +773,36 @@ def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s
     return worst, where, which
 
 
+# ----------------------------------------------------------------------------- the feasibility presolve
+@numba.njit(cache=True)
+def crawl_gaps(inertia, quadratic, viscous, gravity, coulomb, limit, speeds):
+    """The first value of feasibility._margins for C points (arrays (C, rows)) at one speed each
+    (speeds (C,)): how far the s̈ interval is closed, relative, inf where a row is not finite."""
+    count, rows = inertia.shape
+    out = np.empty(count)
+    for i in range(count):
+        sd = speeds[i]
+        moving = 1.0 if sd > 0.0 else 0.0
+        low, high, zero_gap, broken = -np.inf, np.inf, -np.inf, False
+        for j in range(rows):
+            rest = inertia[i, j] * 0.0 + quadratic[i, j] * (sd * sd) + viscous[i, j] * sd + gravity[i, j] + coulomb[i, j] * moving
+            if not np.isfinite(rest):
+                broken = True
+            m = inertia[i, j]
+            if m != 0.0:
+                a, b = (limit[j] - rest) / m, (-limit[j] - rest) / m
+                low, high = max(low, min(a, b)), min(high, max(a, b))
+            else:
+                zero_gap = max(zero_gap, (abs(rest) - limit[j]) / limit[j])
+        gap = -np.inf
+        if np.isfinite(low) and np.isfinite(high):
+            gap = (low - high) / max(max(abs(low), abs(high)), 1e-300)
+        if zero_gap > gap:
+            gap = zero_gap
+        out[i] = np.inf if broken else gap
+    return out
+
+
 # ----------------------------------------------------------------------------- the Hermite time law
 @numba.njit(cache=True)
 def hermite_half_times(coefficients, interval_length, alpha, beta, k, v, from_end, nodes, weights):

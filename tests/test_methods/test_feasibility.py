@@ -148,3 +148,28 @@ def test_the_presolve_on_the_engine_table_agrees_with_the_exact_one(waypoints, l
     table = check_feasibility(problem, constraints=PathTable.build(problem).path_constraints)
     assert (table.feasible, table.obstruction, table.limits) == (exact.feasible, exact.obstruction, exact.limits)
     assert table.s == pytest.approx(exact.s, abs=1e-9, nan_ok=True)
+    # The compiled presolve on the table (bisection and crawl test in numba) is the NumPy one on it.
+    compiled = check_feasibility(problem, table=PathTable.build(problem))
+    assert compiled == table
+
+
+@pytest.mark.parametrize("mapping", [
+    {"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}},
+    {"robot": {"name": "panda", "coulomb_friction": 0.3, "viscous_friction": 0.5, "velocity_limit": 1.0},
+     "path": {"random": {"seed": 2}}},
+    {"robot": {"name": "planar_2r", "torque_limit": [3.0, 1.0]}, "path": {"waypoints": [[-1.0, 0.5], [1.0, -0.5]]}},
+], ids=["ur5", "panda-friction-velocity", "planar_2r"])
+def test_compiled_crawl_gaps_are_the_numpy_margins(mapping):
+    """kernels.crawl_gaps against feasibility._margins on the engine's rows, at several speeds."""
+    from toppbench.methods.feasibility import _margins
+    from toppbench.methods.kernels import crawl_gaps
+    from toppbench.methods.phase_plane import PathTable
+
+    problem = problem_from_mapping(mapping)
+    rows = PathTable.build(problem).path_constraints(np.linspace(0.0, 1.0, 301))
+    limit = problem.constraint_limit
+    for speed in (0.0, 1e-6, 0.3, 3.0, 1e200):
+        speeds = np.full(rows.s.size, speed)
+        expected = _margins(rows, limit, speeds)[0]
+        got = crawl_gaps(rows.inertia, rows.quadratic, rows.viscous, rows.gravity, rows.coulomb, limit, speeds)
+        assert np.array_equal(got, expected)
