@@ -647,6 +647,7 @@ def warm_up() -> float:
     knot_excess(*arguments, limit, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), False)
     table.inertia_sign_bisection(np.array([0.0]), np.array([1.0]), np.array([0]), np.array([True]), 1)
     table.acceleration_coefficient_at(0)(0.5)
+    table.mvc_acceleration(np.array([0.5]), limit, np.ones(1))
     from toppbench.methods.kernels import crawl_gaps
 
     crawl_gaps(*np.ones((5, 1, 1)), limit, np.ones(1))

@@ -679,6 +679,32 @@ def mvc_of_blocks(blocks, limit):
 
 
 @numba.njit(cache=True)
+def upper_of_blocks(blocks, limit, path_velocity):
+    """The tightest upper s̈ bound of the rows with a ≠ 0 at ṡ = path_velocity (N,) on table
+    blocks (6, N, rows), inf where no row has a ≠ 0: phase_plane.active_interval's upper, the
+    same arithmetic in the same order (bitwise its values)."""
+    count, rows = blocks.shape[1], blocks.shape[2]
+    out = np.empty(count)
+    for i in range(count):
+        sd = path_velocity[i]
+        moving = 1.0 if sd > 0.0 else 0.0
+        scale = 0.0
+        for j in range(rows):
+            scale = max(scale, abs(blocks[0, i, j]))
+        best = np.inf
+        for j in range(rows):
+            a = blocks[0, i, j]
+            if not abs(a) > ZERO_INERTIA * max(scale, 1e-300):
+                continue
+            sign = 1.0 if a > 0.0 else -1.0
+            offset = blocks[3, i, j] + blocks[4, i, j] * moving
+            value = (sign * limit[j] - offset) / a + (-blocks[2, i, j] / a) * sd + (-blocks[1, i, j] / a) * (sd * sd)
+            best = min(best, value)
+        out[i] = best
+    return out
+
+
+@numba.njit(cache=True)
 def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, step, known_mvc):
     """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds at every s (N,), the derivative by central differences of
     half-width ``step`` (clipped to [0, 1]); see switching_robust.MvcAnalysis.switch_function.

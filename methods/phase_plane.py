@@ -483,6 +483,15 @@ class PathTable:
         s = np.atleast_1d(np.asarray(s, dtype=float))
         return mvc_of_blocks(self._blocks(s), np.ascontiguousarray(limit, dtype=float))
 
+    def mvc_acceleration(self, s: np.ndarray, limit: np.ndarray, mvc: np.ndarray) -> np.ndarray:
+        """:func:`mvc_acceleration` at the samples s (N,) from the table (compiled, bitwise its
+        values), with ``mvc`` (N,) the path speeds there. Shape (N,)."""
+        from toppbench.methods.kernels import upper_of_blocks
+
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        return upper_of_blocks(self._blocks(s), np.ascontiguousarray(limit, dtype=float),
+                               np.ascontiguousarray(mvc, dtype=float))
+
     def switch_function(self, s: np.ndarray, limit: np.ndarray, step: float, mvc: np.ndarray | None = None) -> np.ndarray:
         """Δ(s) of the switching-point search at the samples s (N,) from the table (compiled);
         ``mvc`` (N,), if given, is :meth:`mvc` at s (not computed again)."""

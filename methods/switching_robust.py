@@ -199,7 +199,8 @@ class MvcAnalysis:
             safe = np.where(finite, mvc, 0.0)
             with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
                 slope = np.gradient(safe, s)
-                accel = mvc_acceleration(self.rows(s), self.limit, safe)
+                accel = (self.table.mvc_acceleration(s, self.limit, safe) if self.table is not None
+                         else mvc_acceleration(self.rows(s), self.limit, safe))
                 coarse = accel / safe - slope
                 curvature = np.full(s.size, np.inf)  # one-sided differences at the ends: exact there
                 curvature[1:-1] = np.abs(safe[2:] - 2.0 * safe[1:-1] + safe[:-2]) / np.diff(s)[:-1]

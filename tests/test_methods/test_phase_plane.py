@@ -100,3 +100,22 @@ def test_compiled_inertia_bisection_is_the_numpy_one_bitwise(robot):
         low, high = np.where(same, middle, low), np.where(same, high, middle)
     assert np.array_equal(compiled[0], low) and np.array_equal(compiled[1], high)
     assert np.all(compiled[1] - compiled[0] <= 2.0**-40 * np.diff(s)[0] + 4.0 * np.spacing(compiled[1]))
+
+
+@pytest.mark.parametrize("mapping", [
+    {"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}},
+    {"robot": {"name": "panda", "coulomb_friction": 0.3, "viscous_friction": 0.5, "velocity_limit": 1.0},
+     "path": {"random": {"seed": 2}}},
+], ids=["ur5", "panda-friction-velocity"])
+def test_compiled_mvc_acceleration_is_the_numpy_one_bitwise(mapping):
+    """PathTable.mvc_acceleration against mvc_acceleration on the table's own rows, on and off the MVC."""
+    from toppbench.methods.phase_plane import PathTable, mvc_acceleration
+
+    problem = problem_from_mapping(mapping)
+    table = PathTable.build(problem)
+    s = np.linspace(0.0, 1.0, 401)
+    limit = problem.constraint_limit
+    mvc = table.mvc(s, limit)
+    for speed in (np.where(np.isfinite(mvc), mvc, 0.0), np.zeros_like(s), np.full_like(s, 0.7)):
+        expected = mvc_acceleration(table.row_coefficients(s), limit, speed)
+        assert np.array_equal(table.mvc_acceleration(s, limit, speed), expected)
