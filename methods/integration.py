@@ -441,7 +441,14 @@ class KnotCurve:
 
     def speed_at(self, s: float) -> float:
         """ṡ at s (NaN outside the curve)."""
-        return float(np.sqrt(max(self.b_at(s)[0], 0.0))) if self.s[0] <= s <= self.s[-1] else math.nan
+        if not self.s[0] <= s <= self.s[-1]:
+            return math.nan
+        if self.s.size < 2:
+            return math.sqrt(max(float(self.b[0]), 0.0))
+        from toppbench.methods.kernels import hermite
+
+        # The compiled Hermite at one point (what b_at evaluates at each of its points).
+        return math.sqrt(max(hermite(self.s, self.b, self.slope_start, self.slope_end, float(s)), 0.0))
 
     def slope_at(self, s) -> np.ndarray:
         """db/ds of the Hermite interpolant at s (inside the curve). Shape like ``np.atleast_1d(s)``."""
@@ -455,7 +462,8 @@ class KnotCurve:
     def cut(self, s_from: float, s_to: float) -> "KnotCurve":
         """The part on [s_from, s_to]; an end inside an interval gets the interpolant's b and slope."""
         s_from, s_to = max(s_from, float(self.s[0])), min(s_to, float(self.s[-1]))
-        inside = np.flatnonzero((self.s > s_from) & (self.s < s_to))
+        # The knots strictly inside (s_from, s_to), the knots being increasing.
+        inside = slice(int(np.searchsorted(self.s, s_from, side="right")), int(np.searchsorted(self.s, s_to, side="left")))
         s = np.concatenate(([s_from], self.s[inside], [s_to]))
         b = np.concatenate((self.b_at(s_from), self.b[inside], self.b_at(s_to)))
         k = np.clip(np.searchsorted(self.s, 0.5 * (s[:-1] + s[1:]), side="right") - 1, 0, self.s.size - 2)
@@ -528,7 +536,7 @@ class CompiledBranch:
         s_k, t_k, b_k = self.curve.s, self.times, self.curve.b
         if s_k.size < 2:
             return 0.0
-        k = int(np.clip(np.searchsorted(s_k, s, side="right") - 1, 0, s_k.size - 2))
+        k = min(max(int(np.searchsorted(s_k, s, side="right")) - 1, 0), s_k.size - 2)
         h = s_k[k + 1] - s_k[k]
         x = min(max((s - s_k[k]) / h, 0.0), 1.0)
         if b_k[k] <= 0.0 or b_k[k + 1] <= 0.0:
@@ -637,6 +645,7 @@ def warm_up() -> float:
                      table.rows, table.dof, limit, 0.0, 0.0, FORWARD, 0.0, np.zeros(1, dtype=np.bool_), empty, empty,
                      empty, empty, 1e-9, 1e-10, 0.1, 1000, 10, 1.0, 1e-8)
     hermite_values(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), np.array([0.5]))
+    KnotCurve(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1)).speed_at(0.5)  # kernels.hermite
     arguments = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
                  table.dof)
     table_points(*arguments, np.array([0.5]))
