@@ -459,20 +459,38 @@ class KnotCurve:
         return ((6 * x * x - 6 * x) * self.b[k] / h + (3 * x * x - 4 * x + 1) * self.slope_start[k]
                 + (6 * x - 6 * x * x) * self.b[k + 1] / h + (3 * x * x - 2 * x) * self.slope_end[k])
 
+    def _slope_at_point(self, s: float) -> float:
+        """:meth:`slope_at` at one s, in the same arithmetic (the same value)."""
+        k = min(max(int(np.searchsorted(self.s, s, side="right")) - 1, 0), self.s.size - 2)
+        s0, h = float(self.s[k]), float(self.s[k + 1] - self.s[k])
+        x = (s - s0) / h
+        return ((6 * x * x - 6 * x) * float(self.b[k]) / h + (3 * x * x - 4 * x + 1) * float(self.slope_start[k])
+                + (6 * x - 6 * x * x) * float(self.b[k + 1]) / h + (3 * x * x - 2 * x) * float(self.slope_end[k]))
+
     def cut(self, s_from: float, s_to: float) -> "KnotCurve":
         """The part on [s_from, s_to]; an end inside an interval gets the interpolant's b and slope."""
         s_from, s_to = max(s_from, float(self.s[0])), min(s_to, float(self.s[-1]))
         # The knots strictly inside (s_from, s_to), the knots being increasing.
-        inside = slice(int(np.searchsorted(self.s, s_from, side="right")), int(np.searchsorted(self.s, s_to, side="left")))
+        first, last = int(np.searchsorted(self.s, s_from, side="right")), int(np.searchsorted(self.s, s_to, side="left"))
+        inside = slice(first, last)
         s = np.concatenate(([s_from], self.s[inside], [s_to]))
-        b = np.concatenate((self.b_at(s_from), self.b[inside], self.b_at(s_to)))
-        k = np.clip(np.searchsorted(self.s, 0.5 * (s[:-1] + s[1:]), side="right") - 1, 0, self.s.size - 2)
+        from toppbench.methods.kernels import hermite
+
+        ends = [hermite(self.s, self.b, self.slope_start, self.slope_end, x) for x in (s_from, s_to)]  # as b_at
+        b = np.concatenate(([ends[0]], self.b[inside], [ends[1]]))
+        # The interval of the curve each new interval's middle lies in: the knots' own, one by
+        # one, unless rounding puts a middle on a knot (knots an ulp apart): then search.
+        middle = 0.5 * (s[:-1] + s[1:])
+        k = np.arange(first - 1, first - 1 + middle.size)
+        if k[0] < 0 or k[-1] > self.s.size - 2 or not np.all((self.s[k] <= middle) & (middle < self.s[k + 1])):
+            k = np.searchsorted(self.s, middle, side="right") - 1
+        k = np.clip(k, 0, self.s.size - 2)
         start, end = self.slope_start[k], self.slope_end[k]
         # Only the two new ends can fall inside an interval: the interpolant's slope there.
         if s[0] != self.s[k[0]]:
-            start[0] = self.slope_at(s[0])[0]
+            start[0] = self._slope_at_point(float(s[0]))
         if s[-1] != self.s[k[-1] + 1]:
-            end[-1] = self.slope_at(s[-1])[0]
+            end[-1] = self._slope_at_point(float(s[-1]))
         return KnotCurve(s, b, start, end)
 
     @staticmethod
