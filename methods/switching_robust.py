@@ -131,14 +131,18 @@ class MvcAnalysis:
         accel = mvc_acceleration(self.rows(s), self.limit, mvc)
         return accel / mvc - slope
 
+    def _inertia_of(self, joint: int):
+        """m_joint(s) as a function of a float (for root finding): the table's compiled column
+        (bitwise its row coefficients) or the exact rows."""
+        if self.table is not None:
+            return self.table.acceleration_coefficient_at(joint)
+        return lambda s: self.rows(np.array([s])).acceleration[0, joint]
+
     def singular_joint(self, a: float, b: float) -> int | None:
         """A joint whose m_j changes sign in [a, b] and bounds the MVC there, else None."""
         d = self.rows(np.array([a, b]))
         for j in np.flatnonzero(np.sign(d.acceleration[0]) != np.sign(d.acceleration[1])):
-            # m_j(s) from the table's compiled point evaluation (bitwise its row coefficients).
-            inertia = (self.table.acceleration_coefficient_at(int(j)) if self.table is not None
-                       else lambda s: self.rows(np.array([s])).acceleration[0, j])
-            s_star = brentq(inertia, a, b, xtol=1e-15)
+            s_star = brentq(self._inertia_of(int(j)), a, b, xtol=1e-15)
             point = self.rows(np.array([s_star]))
             alone = self._mvc(np.array([s_star]))[0]
             if math.isfinite(alone):
@@ -150,7 +154,7 @@ class MvcAnalysis:
 
     def singular_point(self, joint: int, a: float, b: float) -> SwitchingPoint | None:
         problem, j = self.problem, joint
-        s_star = brentq(lambda s: self.rows(np.array([s])).acceleration[0, j], a, b, xtol=1e-15)
+        s_star = brentq(self._inertia_of(j), a, b, xtol=1e-15)
         sd = float(self.at(s_star)[0])
         h = 1e-6
         d = self.rows(np.array([s_star - h, s_star, s_star + h]))
