@@ -119,3 +119,27 @@ def test_coulomb_friction_kinks_are_judged_one_sided(robot):
     verdict = accepted(problem, solution)
     assert verdict.max_torque_violation <= 1e-7
     assert solution.details["self_check_excess"] <= 1e-7
+
+
+def test_switching_points_are_refined_lazily_and_in_order():
+    """The solve's candidates: the full list's points in its order, each grid interval refined
+    only when the points before it have been read, and once however often they are read."""
+    from toppbench.methods.integration import choose_integrator
+    from toppbench.methods.switching_robust import LazyList, MvcAnalysis
+
+    problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
+    integrator, _ = choose_integrator(problem)
+    analysis = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table)
+    every = analysis.switching_points()
+    assert len(every) >= 3 and [p.s for p in every] == sorted(p.s for p in every)
+    refined = []
+    singular_joint = analysis.singular_joint
+    analysis.singular_joint = lambda a, b: refined.append(a) or singular_joint(a, b)
+    lazy = LazyList(analysis.iter_switching_points())
+    assert next(iter(lazy)) == every[0]
+    assert 1 <= len(refined) <= 2  # the first point's interval, and the next one's
+    assert list(lazy) == every and list(lazy) == every
+    lazily = len(refined)
+    refined.clear()
+    analysis.switching_points()
+    assert lazily == len(refined)  # read to the end twice, every interval refined once
