@@ -675,9 +675,10 @@ def warm_up() -> float:
     table.inertia_sign_bisection(np.array([0.0]), np.array([1.0]), np.array([0]), np.array([True]), 1)
     table.acceleration_coefficient_at(0)(0.5)
     table.mvc_acceleration(np.array([0.5]), limit, np.ones(1))
-    from toppbench.methods.kernels import crawl_gaps
+    from toppbench.methods.kernels import chebyshev_apply, crawl_gaps
 
     crawl_gaps(*np.ones((5, 1, 1)), limit, np.ones(1))
+    chebyshev_apply(np.ones((1, 1)), np.ones((1, 1, 1)))  # the table build's transforms
     KnotCurve(np.array([0.0, 1.0]), np.array([1.0, 1.0]), np.zeros(1), np.zeros(1)).profile().time_law()
     return time.process_time() - start
 

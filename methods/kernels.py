@@ -799,6 +799,22 @@ def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s
     return worst, where, which
 
 
+# ----------------------------------------------------------------------------- the table build
+@numba.njit(cache=True)
+def chebyshev_apply(matrix, values):
+    """``einsum("kj,pjm->pkm", matrix, values)`` summed as NumPy's einsum sums it (j in order,
+    from 0): matrix (K, J), values (P, J, M) → (P, K, M)."""
+    pieces, count, columns = values.shape
+    out = np.zeros((pieces, matrix.shape[0], columns))
+    for p in range(pieces):
+        for k in range(matrix.shape[0]):
+            for j in range(count):
+                weight = matrix[k, j]
+                for m in range(columns):
+                    out[p, k, m] += weight * values[p, j, m]
+    return out
+
+
 # ----------------------------------------------------------------------------- the feasibility presolve
 @numba.njit(cache=True)
 def crawl_gaps(inertia, quadratic, viscous, gravity, coulomb, limit, speeds):

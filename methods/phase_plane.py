@@ -173,8 +173,9 @@ class ChebyshevDynamics:
     MAX_SPLITS = 12
 
     def __init__(self, problem: PathProblem, breakpoints: np.ndarray, degree: int = 24, accuracy: float = 1e-12,
-                 split: bool = False) -> None:
+                 split: bool = False, compiled: bool = False) -> None:
         self.problem = problem
+        self.compiled = compiled  # the transforms by the engine's compiled kernel (the same values)
         self.n = problem.constraint_limit.size  # rows: torques, then kinematic limits
         self.dof = problem.dof
         self.coulomb_coefficient = problem.robot.coulomb_friction
@@ -208,8 +209,14 @@ class ChebyshevDynamics:
         at_nodes, at_probes = values[:, : degree + 1], values[:, degree + 1:]
         # Interpolation at the nodes: coefficients by the discrete Chebyshev transform.
         inverse, probe_basis = _chebyshev_matrices(degree, self.PROBES)
-        coefficients = np.einsum("kj,pjm->pkm", inverse, at_nodes)  # (pieces, deg+1, 5n)
-        approx = np.einsum("ik,pkm->pim", probe_basis, coefficients)
+        if self.compiled:  # the engine's kernels: the same sums, compiled
+            from toppbench.methods.kernels import chebyshev_apply
+
+            coefficients = chebyshev_apply(inverse, np.ascontiguousarray(at_nodes))  # (pieces, deg+1, 5n)
+            approx = chebyshev_apply(probe_basis, coefficients)
+        else:
+            coefficients = np.einsum("kj,pjm->pkm", inverse, at_nodes)  # (pieces, deg+1, 5n)
+            approx = np.einsum("ik,pkm->pim", probe_basis, coefficients)
         # Relative to each block's size (m, n, p, r, dq/ds over all joints): a column that is
         # zero throughout, such as the gravity torque of a vertical axis, must not divide.
         flat = at_nodes.reshape(-1, at_nodes.shape[-1])
@@ -440,7 +447,7 @@ class PathTable:
         # columns multiply-adds, so a low degree on more pieces where the path is hard beats a
         # high degree everywhere (in Pinocchio calls and in every later evaluation).
         breakpoints = np.linspace(0.0, 1.0, (path_pieces(problem.path) - 1) * TABLE_SUBDIVISION + 1)
-        chebyshev = ChebyshevDynamics(problem, breakpoints, degree=TABLE_DEGREE, split=True)
+        chebyshev = ChebyshevDynamics(problem, breakpoints, degree=TABLE_DEGREE, split=True, compiled=True)
         rows = chebyshev.n
         moving = np.zeros(rows)
         moving[: problem.dof] = problem.robot.coulomb_friction

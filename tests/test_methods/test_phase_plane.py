@@ -119,3 +119,14 @@ def test_compiled_mvc_acceleration_is_the_numpy_one_bitwise(mapping):
     for speed in (np.where(np.isfinite(mvc), mvc, 0.0), np.zeros_like(s), np.full_like(s, 0.7)):
         expected = mvc_acceleration(table.row_coefficients(s), limit, speed)
         assert np.array_equal(table.mvc_acceleration(s, limit, speed), expected)
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_compiled_chebyshev_transforms_are_numpys_bitwise(robot):
+    """The table build's transforms by the engine's kernel give the einsum's coefficients exactly."""
+    problem = problem_from_mapping({"robot": {"name": robot}, "path": {"random": {"seed": 5}}})
+    start = np.linspace(0.0, 1.0, 9)
+    compiled = ChebyshevDynamics(problem, start, degree=16, split=True, compiled=True)
+    numpy = ChebyshevDynamics(problem, start, degree=16, split=True)
+    assert np.array_equal(compiled.coefficients, numpy.coefficients)
+    assert np.array_equal(compiled.breakpoints, numpy.breakpoints) and compiled.error == numpy.error
