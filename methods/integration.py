@@ -441,7 +441,14 @@ class KnotCurve:
 
     def speed_at(self, s: float) -> float:
         """ṡ at s (NaN outside the curve)."""
-        return float(np.sqrt(max(self.b_at(s)[0], 0.0))) if self.s[0] <= s <= self.s[-1] else math.nan
+        if not self.s[0] <= s <= self.s[-1]:
+            return math.nan
+        if self.s.size < 2:
+            return math.sqrt(max(float(self.b[0]), 0.0))
+        from toppbench.methods.kernels import hermite
+
+        # The compiled Hermite at one point (what b_at evaluates at each of its points).
+        return math.sqrt(max(hermite(self.s, self.b, self.slope_start, self.slope_end, float(s)), 0.0))
 
     def slope_at(self, s) -> np.ndarray:
         """db/ds of the Hermite interpolant at s (inside the curve). Shape like ``np.atleast_1d(s)``."""
@@ -452,19 +459,38 @@ class KnotCurve:
         return ((6 * x * x - 6 * x) * self.b[k] / h + (3 * x * x - 4 * x + 1) * self.slope_start[k]
                 + (6 * x - 6 * x * x) * self.b[k + 1] / h + (3 * x * x - 2 * x) * self.slope_end[k])
 
+    def _slope_at_point(self, s: float) -> float:
+        """:meth:`slope_at` at one s, in the same arithmetic (the same value)."""
+        k = min(max(int(np.searchsorted(self.s, s, side="right")) - 1, 0), self.s.size - 2)
+        s0, h = float(self.s[k]), float(self.s[k + 1] - self.s[k])
+        x = (s - s0) / h
+        return ((6 * x * x - 6 * x) * float(self.b[k]) / h + (3 * x * x - 4 * x + 1) * float(self.slope_start[k])
+                + (6 * x - 6 * x * x) * float(self.b[k + 1]) / h + (3 * x * x - 2 * x) * float(self.slope_end[k]))
+
     def cut(self, s_from: float, s_to: float) -> "KnotCurve":
         """The part on [s_from, s_to]; an end inside an interval gets the interpolant's b and slope."""
         s_from, s_to = max(s_from, float(self.s[0])), min(s_to, float(self.s[-1]))
-        inside = np.flatnonzero((self.s > s_from) & (self.s < s_to))
+        # The knots strictly inside (s_from, s_to), the knots being increasing.
+        first, last = int(np.searchsorted(self.s, s_from, side="right")), int(np.searchsorted(self.s, s_to, side="left"))
+        inside = slice(first, last)
         s = np.concatenate(([s_from], self.s[inside], [s_to]))
-        b = np.concatenate((self.b_at(s_from), self.b[inside], self.b_at(s_to)))
-        k = np.clip(np.searchsorted(self.s, 0.5 * (s[:-1] + s[1:]), side="right") - 1, 0, self.s.size - 2)
+        from toppbench.methods.kernels import hermite
+
+        ends = [hermite(self.s, self.b, self.slope_start, self.slope_end, x) for x in (s_from, s_to)]  # as b_at
+        b = np.concatenate(([ends[0]], self.b[inside], [ends[1]]))
+        # The interval of the curve each new interval's middle lies in: the knots' own, one by
+        # one, unless rounding puts a middle on a knot (knots an ulp apart): then search.
+        middle = 0.5 * (s[:-1] + s[1:])
+        k = np.arange(first - 1, first - 1 + middle.size)
+        if k[0] < 0 or k[-1] > self.s.size - 2 or not np.all((self.s[k] <= middle) & (middle < self.s[k + 1])):
+            k = np.searchsorted(self.s, middle, side="right") - 1
+        k = np.clip(k, 0, self.s.size - 2)
         start, end = self.slope_start[k], self.slope_end[k]
         # Only the two new ends can fall inside an interval: the interpolant's slope there.
         if s[0] != self.s[k[0]]:
-            start[0] = self.slope_at(s[0])[0]
+            start[0] = self._slope_at_point(float(s[0]))
         if s[-1] != self.s[k[-1] + 1]:
-            end[-1] = self.slope_at(s[-1])[0]
+            end[-1] = self._slope_at_point(float(s[-1]))
         return KnotCurve(s, b, start, end)
 
     @staticmethod
@@ -528,7 +554,7 @@ class CompiledBranch:
         s_k, t_k, b_k = self.curve.s, self.times, self.curve.b
         if s_k.size < 2:
             return 0.0
-        k = int(np.clip(np.searchsorted(s_k, s, side="right") - 1, 0, s_k.size - 2))
+        k = min(max(int(np.searchsorted(s_k, s, side="right")) - 1, 0), s_k.size - 2)
         h = s_k[k + 1] - s_k[k]
         x = min(max((s - s_k[k]) / h, 0.0), 1.0)
         if b_k[k] <= 0.0 or b_k[k + 1] <= 0.0:
@@ -637,6 +663,7 @@ def warm_up() -> float:
                      table.rows, table.dof, limit, 0.0, 0.0, FORWARD, 0.0, np.zeros(1, dtype=np.bool_), empty, empty,
                      empty, empty, 1e-9, 1e-10, 0.1, 1000, 10, 1.0, 1e-8)
     hermite_values(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), np.array([0.5]))
+    KnotCurve(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1)).speed_at(0.5)  # kernels.hermite
     arguments = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
                  table.dof)
     table_points(*arguments, np.array([0.5]))
@@ -645,6 +672,14 @@ def warm_up() -> float:
     table.mvc(np.linspace(0.0, 1.0, PathTable.GRID_CACHE_SIZE), limit)  # a cached grid's read-only blocks
     switch_values(*arguments, limit, np.array([0.5]), 1e-7, np.zeros(0))
     knot_excess(*arguments, limit, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), False)
+    table.inertia_sign_bisection(np.array([0.0]), np.array([1.0]), np.array([0]), np.array([True]), 1)
+    table.acceleration_coefficient_at(0)(0.5)
+    table.mvc_acceleration(np.array([0.5]), limit, np.ones(1))
+    from toppbench.methods.kernels import chebyshev_apply, crawl_gaps
+
+    crawl_gaps(*np.ones((5, 1, 1)), limit, np.ones(1))
+    chebyshev_apply(np.ones((1, 1)), np.ones((1, 1, 1)))  # the table build's transforms
+    KnotCurve(np.array([0.0, 1.0]), np.array([1.0, 1.0]), np.zeros(1), np.zeros(1)).profile().time_law()
     return time.process_time() - start
 
 
@@ -684,4 +719,4 @@ def engine_for(problem: PathProblem, options) -> "tuple[PhaseIntegrator | Compil
 
     integrator, oracle = choose_integrator(problem, options.get("engine", "compiled"), options.get("rtol", None),
                                            options.get("atol", None))
-    return integrator, oracle, check_feasibility(problem, constraints=None if oracle else integrator.table.path_constraints)
+    return integrator, oracle, check_feasibility(problem, table=None if oracle else integrator.table)

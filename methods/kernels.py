@@ -21,30 +21,34 @@ from toppbench.methods.phase_plane import ZERO_INERTIA
 
 @numba.njit(cache=True)
 def table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s, out):
-    """Rows at s into ``out`` (6, rows): a, b, c, d, e (see RowCoefficients), then dq/ds."""
+    """Rows at s into ``out`` (6, rows), C-contiguous: a, b, c, d, e (see RowCoefficients), then dq/ds."""
     pieces = mid.size
     p = np.searchsorted(breaks, s, side="right") - 1
     p = min(max(p, 0), pieces - 1)
     x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
     degree = coef.shape[1] - 1
-    # Degree outer, columns inner: T_k(x) once per degree and the coefficients read in memory
-    # order; each column is summed in the same order as before (bitwise the same values).
-    tangent = 4 * rows
-    for block in range(4):
-        for j in range(rows):
-            m = block * rows + j
-            out[block, j] = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
-    for j in range(dof):
-        m = tangent + j
-        out[5, j] = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
+    # The columns a, b, c, d (4 rows) and dq/ds (dof) are summed in one flat pass over the
+    # piece's coefficients (degree outer, column inner, in memory order, which the compiler
+    # vectorizes), each column in the order k = 0, 1, ..., degree; dq/ds is summed in the place
+    # of block 4 and moved to block 5 after.
+    flat = out.reshape(6 * rows)
+    series = coef[p]
+    columns = 4 * rows + dof
+    if degree >= 1:
+        for m in range(columns):
+            flat[m] = series[0, m] + x * series[1, m]
+    else:
+        for m in range(columns):
+            flat[m] = series[0, m]
     t_prev, t_cur = 1.0, x
     for k in range(2, degree + 1):
         t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
-        for block in range(4):
-            for j in range(rows):
-                out[block, j] += t_cur * coef[p, k, block * rows + j]
-        for j in range(dof):
-            out[5, j] += t_cur * coef[p, k, tangent + j]
+        term = series[k]
+        for m in range(columns):
+            flat[m] += t_cur * term[m]
+    tangent = 4 * rows
+    for j in range(dof):
+        out[5, j] = flat[tangent + j]
     for j in range(rows):
         out[4, j] = 0.0
     for j in range(dof):
@@ -60,20 +64,64 @@ def table_row(breaks, mid, half, coef, moving_coefficient, rows, dof, s, row, ou
     p = min(max(p, 0), pieces - 1)
     x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
     degree = coef.shape[1] - 1
-    count = 5 if row < dof else 4
-    # As in table_point: T_k(x) once for all of the row's columns, each summed in column order.
-    for block in range(count):
-        m = block * rows + row
-        out[block if block < 4 else 5, row] = coef[p, 0, m] + x * coef[p, 1, m] if degree >= 1 else coef[p, 0, m]
+    # As in table_point: T_k(x) once for all of the row's columns, each summed in the order
+    # k = 0, 1, ..., degree (in local sums, not through ``out``).
+    a, b, c, d = coef[p, 0, row], coef[p, 0, rows + row], coef[p, 0, 2 * rows + row], coef[p, 0, 3 * rows + row]
+    tangent_column = 4 * rows + row if row < dof else 0
+    tangent = coef[p, 0, tangent_column]
+    if degree >= 1:
+        a += x * coef[p, 1, row]
+        b += x * coef[p, 1, rows + row]
+        c += x * coef[p, 1, 2 * rows + row]
+        d += x * coef[p, 1, 3 * rows + row]
+        tangent += x * coef[p, 1, tangent_column]
     t_prev, t_cur = 1.0, x
     for k in range(2, degree + 1):
         t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
-        for block in range(count):
-            out[block if block < 4 else 5, row] += t_cur * coef[p, k, block * rows + row]
+        a += t_cur * coef[p, k, row]
+        b += t_cur * coef[p, k, rows + row]
+        c += t_cur * coef[p, k, 2 * rows + row]
+        d += t_cur * coef[p, k, 3 * rows + row]
+        tangent += t_cur * coef[p, k, tangent_column]
+    out[0, row], out[1, row], out[2, row], out[3, row] = a, b, c, d
     out[4, row] = 0.0
     if row < dof:
-        t = out[5, row]
-        out[4, row] = moving_coefficient[row] * (1.0 if t > 0.0 else (-1.0 if t < 0.0 else 0.0))
+        out[5, row] = tangent
+        out[4, row] = moving_coefficient[row] * (1.0 if tangent > 0.0 else (-1.0 if tangent < 0.0 else 0.0))
+
+
+@numba.njit(cache=True)
+def table_column(breaks, mid, half, coef, s, column):
+    """One column of the table at s, bitwise as :func:`table_point` sums it."""
+    pieces = mid.size
+    p = np.searchsorted(breaks, s, side="right") - 1
+    p = min(max(p, 0), pieces - 1)
+    x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
+    degree = coef.shape[1] - 1
+    value = coef[p, 0, column] + x * coef[p, 1, column] if degree >= 1 else coef[p, 0, column]
+    t_prev, t_cur = 1.0, x
+    for k in range(2, degree + 1):
+        t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
+        value += t_cur * coef[p, k, column]
+    return value
+
+
+@numba.njit(cache=True)
+def column_sign_bisection(breaks, mid, half, coef, columns, low, high, positive, iterations):
+    """Bisection of [low_i, high_i] (N,) on the sign of table column ``columns[i]``: each
+    midpoint where the column has the sign of low_i (> 0 where ``positive[i]``, else < 0)
+    replaces low_i, any other (the opposite sign, 0 or NaN) replaces high_i. Returns the final
+    (low, high)."""
+    low, high = low.copy(), high.copy()
+    for i in range(low.size):
+        for _ in range(iterations):
+            middle = (low[i] + high[i]) / 2.0
+            value = table_column(breaks, mid, half, coef, middle, columns[i])
+            if (value > 0.0) if positive[i] else (value < 0.0):
+                low[i] = middle
+            else:
+                high[i] = middle
+    return low, high
 
 
 @numba.njit(cache=True)
@@ -664,23 +712,31 @@ def mvc_point(point, limit):
     for j in range(rows):
         scale = max(scale, abs(point[0, j]))
     best = np.inf
+    # Per row with a ≠ 0: both ends of its s̈ interval at ṡ = 0 and its c/a, b/a, each divided
+    # once (not once per pair; -x/a is -(x/a) exactly, so the pairs' values are unchanged).
+    active = np.empty(rows, dtype=np.bool_)
+    up0, low0, c_over_a, b_over_a = np.empty(rows), np.empty(rows), np.empty(rows), np.empty(rows)
     for j in range(rows):
         a_j = point[0, j]
-        if not abs(a_j) > ZERO_INERTIA * max(scale, 1e-300):
+        active[j] = abs(a_j) > ZERO_INERTIA * max(scale, 1e-300)
+        if not active[j]:
             offset = point[3, j] + point[4, j]
             for side in (1.0, -1.0):
                 best = min(best, first_negative_root(limit[j] - side * offset, -side * point[2, j], -side * point[1, j]))
             continue
         sign_j = 1.0 if a_j > 0.0 else -1.0
-        up0 = (sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
+        up0[j] = (sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
+        low0[j] = (-sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
+        c_over_a[j] = point[2, j] / a_j
+        b_over_a[j] = point[1, j] / a_j
+    for j in range(rows):
+        if not active[j]:
+            continue
         for k in range(rows):
-            a_k = point[0, k]
-            if k == j or not abs(a_k) > ZERO_INERTIA * max(scale, 1e-300):
+            if k == j or not active[k]:
                 continue
-            sign_k = 1.0 if a_k > 0.0 else -1.0
-            low0 = (-sign_k * limit[k] - point[3, k] - point[4, k]) / a_k
-            best = min(best, first_negative_root(up0 - low0, -point[2, j] / a_j + point[2, k] / a_k,
-                                                 -point[1, j] / a_j + point[1, k] / a_k))
+            best = min(best, first_negative_root(up0[j] - low0[k], -c_over_a[j] + c_over_a[k],
+                                                 -b_over_a[j] + b_over_a[k]))
     return best
 
 
@@ -695,6 +751,32 @@ def mvc_of_blocks(blocks, limit):
             for j in range(rows):
                 point[block, j] = blocks[block, i, j]
         out[i] = mvc_point(point, limit)
+    return out
+
+
+@numba.njit(cache=True)
+def upper_of_blocks(blocks, limit, path_velocity):
+    """The tightest upper s̈ bound of the rows with a ≠ 0 at ṡ = path_velocity (N,) on table
+    blocks (6, N, rows), inf where no row has a ≠ 0: phase_plane.active_interval's upper, the
+    same arithmetic in the same order (bitwise its values)."""
+    count, rows = blocks.shape[1], blocks.shape[2]
+    out = np.empty(count)
+    for i in range(count):
+        sd = path_velocity[i]
+        moving = 1.0 if sd > 0.0 else 0.0
+        scale = 0.0
+        for j in range(rows):
+            scale = max(scale, abs(blocks[0, i, j]))
+        best = np.inf
+        for j in range(rows):
+            a = blocks[0, i, j]
+            if not abs(a) > ZERO_INERTIA * max(scale, 1e-300):
+                continue
+            sign = 1.0 if a > 0.0 else -1.0
+            offset = blocks[3, i, j] + blocks[4, i, j] * moving
+            value = (sign * limit[j] - offset) / a + (-blocks[2, i, j] / a) * sd + (-blocks[1, i, j] / a) * (sd * sd)
+            best = min(best, value)
+        out[i] = best
     return out
 
 
@@ -791,3 +873,76 @@ def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s
             if excess > worst:
                 worst, where, which = excess, s[i] + 0.5 * h, j
     return worst, where, which
+
+
+# ----------------------------------------------------------------------------- the table build
+@numba.njit(cache=True)
+def chebyshev_apply(matrix, values):
+    """``einsum("kj,pjm->pkm", matrix, values)`` summed as NumPy's einsum sums it (j in order,
+    from 0): matrix (K, J), values (P, J, M) → (P, K, M)."""
+    pieces, count, columns = values.shape
+    out = np.zeros((pieces, matrix.shape[0], columns))
+    for p in range(pieces):
+        for k in range(matrix.shape[0]):
+            for j in range(count):
+                weight = matrix[k, j]
+                for m in range(columns):
+                    out[p, k, m] += weight * values[p, j, m]
+    return out
+
+
+# ----------------------------------------------------------------------------- the feasibility presolve
+@numba.njit(cache=True)
+def crawl_gaps(inertia, quadratic, viscous, gravity, coulomb, limit, speeds):
+    """The first value of feasibility._margins for C points (arrays (C, rows)) at one speed each
+    (speeds (C,)): how far the s̈ interval is closed, relative, inf where a row is not finite."""
+    count, rows = inertia.shape
+    out = np.empty(count)
+    for i in range(count):
+        sd = speeds[i]
+        moving = 1.0 if sd > 0.0 else 0.0
+        low, high, zero_gap, broken = -np.inf, np.inf, -np.inf, False
+        for j in range(rows):
+            rest = inertia[i, j] * 0.0 + quadratic[i, j] * (sd * sd) + viscous[i, j] * sd + gravity[i, j] + coulomb[i, j] * moving
+            if not np.isfinite(rest):
+                broken = True
+            m = inertia[i, j]
+            if m != 0.0:
+                a, b = (limit[j] - rest) / m, (-limit[j] - rest) / m
+                low, high = max(low, min(a, b)), min(high, max(a, b))
+            else:
+                zero_gap = max(zero_gap, (abs(rest) - limit[j]) / limit[j])
+        gap = -np.inf
+        if np.isfinite(low) and np.isfinite(high):
+            gap = (low - high) / max(max(abs(low), abs(high)), 1e-300)
+        if zero_gap > gap:
+            gap = zero_gap
+        out[i] = np.inf if broken else gap
+    return out
+
+
+# ----------------------------------------------------------------------------- the Hermite time law
+@numba.njit(cache=True)
+def hermite_half_times(coefficients, interval_length, alpha, beta, k, v, from_end, nodes, weights):
+    """The time of each half interval from its end to v (see solution.HermiteTimeLaw): Gauss
+    quadrature in v of h |dx/dv| / sqrt(b(x)), with x = ξ(v) = α v² + β v (capped at 1/2) from
+    the start, or 1 − ξ(v) from the end; inf where b <= 0 at a node, 0 where v <= 0. Arrays
+    (K,) but ``coefficients`` (intervals, 4), ``nodes`` and ``weights`` (G,) on [0, 1]."""
+    out = np.empty(v.size)
+    for i in range(v.size):
+        if not v[i] > 0.0:
+            out[i] = 0.0
+            continue
+        j = k[i]
+        a, b_, h = alpha[j], beta[j], interval_length[j]
+        c0, c1, c2, c3 = coefficients[j, 0], coefficients[j, 1], coefficients[j, 2], coefficients[j, 3]
+        total = 0.0
+        for g in range(nodes.size):
+            w = v[i] * nodes[g]
+            xi = min(w * (a * w + b_), 0.5)
+            rate = 2.0 * a * w + b_
+            x = 1.0 - xi if from_end else xi
+            b = c0 + x * (c1 + x * (c2 + x * c3))
+            total += (h * abs(rate) / math.sqrt(b) if b > 0.0 else np.inf) * weights[g]
+        out[i] = v[i] * total
+    return out

@@ -16,6 +16,7 @@ has a ṡ coefficient, not a "viscous" one.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -140,6 +141,18 @@ def acceleration_at_bound(rows: RowCoefficients, row: int, sign: float, limit: n
     return float((sign * limit[row] - rest) / rows.acceleration[row])
 
 
+@functools.lru_cache(maxsize=8)
+def _chebyshev_matrices(degree: int, probes: int) -> tuple[np.ndarray, np.ndarray]:
+    """For :class:`ChebyshevDynamics`: the inverse of the Chebyshev Vandermonde matrix at the
+    degree's nodes (deg+1, deg+1), and the basis at the probes (probes, deg+1); read-only."""
+    nodes = np.cos(np.pi * (np.arange(degree + 1) + 0.5) / (degree + 1))
+    inverse = np.linalg.inv(np.polynomial.chebyshev.chebvander(nodes, degree))
+    basis = np.polynomial.chebyshev.chebvander(np.linspace(-0.97, 0.97, probes), degree)
+    for matrix in (inverse, basis):
+        matrix.setflags(write=False)
+    return inverse, basis
+
+
 class ChebyshevDynamics:
     """Path dynamics interpolated on each smooth piece of the path by Chebyshev polynomials.
 
@@ -160,8 +173,9 @@ class ChebyshevDynamics:
     MAX_SPLITS = 12
 
     def __init__(self, problem: PathProblem, breakpoints: np.ndarray, degree: int = 24, accuracy: float = 1e-12,
-                 split: bool = False) -> None:
+                 split: bool = False, compiled: bool = False) -> None:
         self.problem = problem
+        self.compiled = compiled  # the transforms by the engine's compiled kernel (the same values)
         self.n = problem.constraint_limit.size  # rows: torques, then kinematic limits
         self.dof = problem.dof
         self.coulomb_coefficient = problem.robot.coulomb_friction
@@ -194,9 +208,15 @@ class ChebyshevDynamics:
         self.samples += values.shape[0] * values.shape[1]
         at_nodes, at_probes = values[:, : degree + 1], values[:, degree + 1:]
         # Interpolation at the nodes: coefficients by the discrete Chebyshev transform.
-        inverse = np.linalg.inv(np.polynomial.chebyshev.chebvander(nodes, degree))  # (deg+1, deg+1)
-        coefficients = np.einsum("kj,pjm->pkm", inverse, at_nodes)  # (pieces, deg+1, 5n)
-        approx = np.einsum("ik,pkm->pim", np.polynomial.chebyshev.chebvander(probes, degree), coefficients)
+        inverse, probe_basis = _chebyshev_matrices(degree, self.PROBES)
+        if self.compiled:  # the engine's kernels: the same sums, compiled
+            from toppbench.methods.kernels import chebyshev_apply
+
+            coefficients = chebyshev_apply(inverse, np.ascontiguousarray(at_nodes))  # (pieces, deg+1, 5n)
+            approx = chebyshev_apply(probe_basis, coefficients)
+        else:
+            coefficients = np.einsum("kj,pjm->pkm", inverse, at_nodes)  # (pieces, deg+1, 5n)
+            approx = np.einsum("ik,pkm->pim", probe_basis, coefficients)
         # Relative to each block's size (m, n, p, r, dq/ds over all joints): a column that is
         # zero throughout, such as the gravity torque of a vertical axis, must not divide.
         flat = at_nodes.reshape(-1, at_nodes.shape[-1])
@@ -431,7 +451,7 @@ class PathTable:
         # columns multiply-adds, so a low degree on more pieces where the path is hard beats a
         # high degree everywhere (in Pinocchio calls and in every later evaluation).
         breakpoints = np.linspace(0.0, 1.0, (path_pieces(problem.path) - 1) * TABLE_SUBDIVISION + 1)
-        chebyshev = ChebyshevDynamics(problem, breakpoints, degree=TABLE_DEGREE, split=True)
+        chebyshev = ChebyshevDynamics(problem, breakpoints, degree=TABLE_DEGREE, split=True, compiled=True)
         rows = chebyshev.n
         moving = np.zeros(rows)
         moving[: problem.dof] = problem.robot.coulomb_friction
@@ -474,6 +494,15 @@ class PathTable:
         s = np.atleast_1d(np.asarray(s, dtype=float))
         return mvc_of_blocks(self._blocks(s), np.ascontiguousarray(limit, dtype=float))
 
+    def mvc_acceleration(self, s: np.ndarray, limit: np.ndarray, mvc: np.ndarray) -> np.ndarray:
+        """:func:`mvc_acceleration` at the samples s (N,) from the table (compiled, bitwise its
+        values), with ``mvc`` (N,) the path speeds there. Shape (N,)."""
+        from toppbench.methods.kernels import upper_of_blocks
+
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        return upper_of_blocks(self._blocks(s), np.ascontiguousarray(limit, dtype=float),
+                               np.ascontiguousarray(mvc, dtype=float))
+
     def switch_function(self, s: np.ndarray, limit: np.ndarray, step: float, mvc: np.ndarray | None = None) -> np.ndarray:
         """Δ(s) of the switching-point search at the samples s (N,) from the table (compiled);
         ``mvc`` (N,), if given, is :meth:`mvc` at s (not computed again)."""
@@ -494,11 +523,32 @@ class PathTable:
         empty, step = np.zeros(0), float(step)
         return lambda s: float(switch_values(*arguments, np.array([s], dtype=float), step, empty)[0])
 
+    def acceleration_coefficient_at(self, row: int):
+        """Row ``row``'s s̈ coefficient a (bitwise as :meth:`row_coefficients` gives it) as a
+        function of a float s: for root finding, where the call's own overhead is most of its cost."""
+        from toppbench.methods.kernels import table_column
+
+        arguments = (self.breakpoints, self.mid, self.half, self.coefficients)
+        return lambda s: table_column(*arguments, float(s), row)
+
     def path_constraints(self, s: np.ndarray) -> PathDynamics:
         """The rows of :meth:`toppbench.robots.problem.PathProblem.path_constraints` at the samples
         s (N,) from the table (to its checked ``error``, no Pinocchio call), arrays (N, R)."""
         rows = self.row_coefficients(s)
         return PathDynamics(rows.s, rows.acceleration, rows.speed_squared, rows.speed, rows.constant, rows.moving)
+
+    def inertia_sign_bisection(self, low: np.ndarray, high: np.ndarray, rows: np.ndarray, positive: np.ndarray,
+                               iterations: int) -> tuple[np.ndarray, np.ndarray]:
+        """Bisection (compiled) of the brackets [low_i, high_i] (N,) on the sign of row
+        ``rows[i]``'s s̈ coefficient a, which is > 0 at low_i where ``positive[i]`` (else < 0):
+        a midpoint with that sign replaces low_i, any other high_i; ``iterations`` halvings.
+        Returns (low, high), shape (N,) each."""
+        from toppbench.methods.kernels import column_sign_bisection
+
+        return column_sign_bisection(self.breakpoints, self.mid, self.half, self.coefficients,
+                                     np.ascontiguousarray(rows, dtype=np.int64), np.ascontiguousarray(low, dtype=float),
+                                     np.ascontiguousarray(high, dtype=float), np.ascontiguousarray(positive, dtype=np.bool_),
+                                     int(iterations))
 
     def tangent(self, s: np.ndarray) -> np.ndarray:
         """dq/ds from the table, shape (N, dof)."""

@@ -79,3 +79,54 @@ def test_screened_switch_function_has_the_exact_sign_on_the_grid(mapping):
     screened = analysis.screened_switch_function()
     assert np.array_equal(screened > 0.0, exact > 0.0) and np.array_equal(screened <= 0.0, exact <= 0.0)
     assert np.array_equal(np.isnan(screened), np.isnan(exact))
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_compiled_inertia_bisection_is_the_numpy_one_bitwise(robot):
+    """PathTable.inertia_sign_bisection gives the brackets of bisection on the table's own rows."""
+    from toppbench.methods.phase_plane import PathTable
+
+    problem = problem_from_mapping({"robot": {"name": robot}, "path": {"random": {"seed": 4}}})
+    table = PathTable.build(problem)
+    s = np.linspace(0.0, 1.0, 801)
+    inertia = table.row_coefficients(s).acceleration
+    i, j = np.nonzero(inertia[:-1] * inertia[1:] < 0.0)
+    assert i.size > 0
+    low, high, sign = s[i].copy(), s[i + 1].copy(), np.sign(inertia[i, j])
+    compiled = table.inertia_sign_bisection(low, high, j, sign > 0.0, 40)
+    for _ in range(40):
+        middle = (low + high) / 2.0
+        same = np.sign(table.row_coefficients(middle).acceleration[np.arange(i.size), j]) == sign
+        low, high = np.where(same, middle, low), np.where(same, high, middle)
+    assert np.array_equal(compiled[0], low) and np.array_equal(compiled[1], high)
+    assert np.all(compiled[1] - compiled[0] <= 2.0**-40 * np.diff(s)[0] + 4.0 * np.spacing(compiled[1]))
+
+
+@pytest.mark.parametrize("mapping", [
+    {"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}},
+    {"robot": {"name": "panda", "coulomb_friction": 0.3, "viscous_friction": 0.5, "velocity_limit": 1.0},
+     "path": {"random": {"seed": 2}}},
+], ids=["ur5", "panda-friction-velocity"])
+def test_compiled_mvc_acceleration_is_the_numpy_one_bitwise(mapping):
+    """PathTable.mvc_acceleration against mvc_acceleration on the table's own rows, on and off the MVC."""
+    from toppbench.methods.phase_plane import PathTable, mvc_acceleration
+
+    problem = problem_from_mapping(mapping)
+    table = PathTable.build(problem)
+    s = np.linspace(0.0, 1.0, 401)
+    limit = problem.constraint_limit
+    mvc = table.mvc(s, limit)
+    for speed in (np.where(np.isfinite(mvc), mvc, 0.0), np.zeros_like(s), np.full_like(s, 0.7)):
+        expected = mvc_acceleration(table.row_coefficients(s), limit, speed)
+        assert np.array_equal(table.mvc_acceleration(s, limit, speed), expected)
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_compiled_chebyshev_transforms_are_numpys_bitwise(robot):
+    """The table build's transforms by the engine's kernel give the einsum's coefficients exactly."""
+    problem = problem_from_mapping({"robot": {"name": robot}, "path": {"random": {"seed": 5}}})
+    start = np.linspace(0.0, 1.0, 9)
+    compiled = ChebyshevDynamics(problem, start, degree=16, split=True, compiled=True)
+    numpy = ChebyshevDynamics(problem, start, degree=16, split=True)
+    assert np.array_equal(compiled.coefficients, numpy.coefficients)
+    assert np.array_equal(compiled.breakpoints, numpy.breakpoints) and compiled.error == numpy.error
