@@ -242,6 +242,10 @@ class MvcAnalysis:
                 point = self.singular_point(joint, a, b)
                 if point is not None:
                     points.append(point)
+                    # Δ jumps at s* (the MVC has a kink there) and may keep its sign across it:
+                    # the turn of Δ that the grid saw is then a tangent point beside s*, in the
+                    # same grid interval, and the arcs must leave from there.
+                    points += self._tangent_points_beside(point.s, a, b)
                 continue
             waypoint = self._waypoint_kink(a, b)
             if waypoint is not None:
@@ -256,6 +260,24 @@ class MvcAnalysis:
             sd = float(self.at(s_c)[0])
             points.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
         return sorted(points, key=lambda point: point.s)
+
+    def _tangent_points_beside(self, s_star: float, a: float, b: float) -> list[SwitchingPoint]:
+        """The tangent points in [a, b] on either side of the singular point s*: where Δ turns
+        from + to − on [a, s* − ε] or on [s* + ε, b], ε = 2 × ``singular_step`` (beyond the arcs'
+        starts, so that Δ's central differences do not straddle the kink of the MVC at s*)."""
+        function = self._switch_function_at()
+        margin = 2.0 * self.singular_step
+        out = []
+        for low, high in ((a, s_star - margin), (s_star + margin, b)):
+            if not high > low:
+                continue
+            at_low, at_high = function(low), function(high)
+            if not (at_low > 0.0 >= at_high):
+                continue
+            s_c = brentq(function, low, high, xtol=1e-13) if at_high < 0.0 else high
+            sd = float(self.at(s_c)[0])
+            out.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
+        return out
 
     def _waypoint_kink(self, a: float, b: float) -> float | None:
         """A breakpoint of the table in [a, b] across which Δ turns from + to −, else None.
