@@ -643,6 +643,15 @@ class _Piece:
         return abs(self.branch.time_at(high) - self.branch.time_at(low))
 
 
+def _same_mvc_point(first, second, step: float, tolerance: float = 1e-7) -> bool:
+    """Whether two branches that stopped on the MVC (their :class:`BranchStop` s) stopped at one
+    point, reached from its two sides: ṡ agrees to ``tolerance`` relative (the profile's) and s
+    to ``step``, the singular step (the scale below which the method takes a point of the phase
+    plane as one). The profile's self-check judges the junction."""
+    return bool(abs(first.s - second.s) <= step and abs(first.path_velocity - second.path_velocity)
+                <= tolerance * max(first.path_velocity, second.path_velocity, 1e-12))
+
+
 def _continues(profile: "_KnotProfile", end: dict, tolerance: float = 1e-6) -> bool:
     """Whether a braking arc's meet ``end`` (s, path_velocity) is on the profile: ṡ agrees
     there to ``tolerance`` relative."""
@@ -846,6 +855,7 @@ class SwitchingRobustMethod:
             # would leave it upwards, through the velocity rows).
             slide = (_slide(problem, final, current[0], table.row_coefficients, branch_end(current[0], FORWARD))
                      if capped and start_kind == "velocity cap" else None)
+            mvc_end = None  # the forward branch's stop on the MVC where the profile ends there
             if slide is not None:
                 s_hit, hit_kind = current[0], "velocity cap"
             else:
@@ -861,11 +871,18 @@ class SwitchingRobustMethod:
                     return _forward_failure(problem, final, forward, current[0])
                 profile.add(_Piece(forward.curve, forward))
                 s_hit, hit_kind = forward.stop.s, forward.stop.kind
+                mvc_end = forward.stop if hit_kind == "mvc" else None
+                if mvc_end is not None and final.stop is not None and _same_mvc_point(mvc_end, final.stop, step):
+                    # The final branch reached the MVC where this one did, from the other side (a
+                    # trough of the MVC, e.g. at a singular point): the two meet there.
+                    profile.add(_Piece(final.curve.cut(s_hit, 1.0), final))
+                    return self._finish_compiled(problem, integrator, profile, points_used)
                 slide = (_slide(problem, final, s_hit, table.row_coefficients, branch_end(s_hit, FORWARD))
                          if capped and hit_kind != "path stop" else None)
             if slide is not None:
                 piece, kind, s_exit = slide
                 profile.add(_Piece(_cap_curve(problem, piece), None, piece.label))
+                mvc_end = None
                 points_used.append({"s": float(piece.s[0]), "path_velocity": float(piece.path_velocity[0]),
                                     "kind": "velocity cap (enter)", "reached_mvc_at": s_hit})
                 if kind == "meet":
@@ -901,6 +918,10 @@ class SwitchingRobustMethod:
                     on_profile = profile.speed(s_c) if s_c <= profile.s_end else math.nan
                     if np.isfinite(on_profile) and abs(on_profile - sd_c) <= 1e-7 * max(sd_c, 1e-12):
                         chosen = (point, braking, {"kind": "meet", "s": s_c, "path_velocity": sd_c})
+                        break
+                    # So is reaching it where the forward branch did, from the other side.
+                    if mvc_end is not None and _same_mvc_point(mvc_end, braking.stop, step):
+                        chosen = (point, braking, {"kind": "meet", "s": min(s_c, s_hit), "path_velocity": sd_c})
                         break
             if chosen is None:
                 reached = "a stop of the path" if hit_kind == "path stop" else "the maximum-velocity curve"
