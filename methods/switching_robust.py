@@ -131,7 +131,14 @@ class MvcAnalysis:
 
     def singular_joint(self, a: float, b: float) -> int | None:
         """A joint whose m_j changes sign in [a, b] and bounds the MVC there, else None."""
+        joints = self.singular_joints(a, b)
+        return joints[0] if joints else None
+
+    def singular_joints(self, a: float, b: float) -> list[int]:
+        """Every joint whose m_j changes sign in [a, b] and bounds the MVC there (a grid
+        interval may hold the singular points of several), in increasing joint index."""
         d = self.rows(np.array([a, b]))
+        joints = []
         for j in np.flatnonzero(np.sign(d.acceleration[0]) != np.sign(d.acceleration[1])):
             s_star = brentq(lambda s: self.rows(np.array([s])).acceleration[0, j], a, b, xtol=1e-15)
             point = self.rows(np.array([s_star]))
@@ -140,8 +147,8 @@ class MvcAnalysis:
                 # Does row j's velocity-only bound (a_j = 0) define the MVC here?
                 rest = point.rows(np.zeros(1), np.array([alone]))[0, j]
                 if abs(abs(rest) - self.limit[j]) <= 1e-6 * self.limit[j]:
-                    return int(j)
-        return None
+                    joints.append(int(j))
+        return joints
 
     def singular_point(self, joint: int, a: float, b: float) -> SwitchingPoint | None:
         problem, j = self.problem, joint
@@ -237,15 +244,15 @@ class MvcAnalysis:
                 sd = float(min(mvc[k], mvc[k + 1]))
                 points.append(SwitchingPoint(lower_s, sd, "discontinuity", (lower_s, sd), (lower_s, sd)))
                 continue
-            joint = self.singular_joint(a, b)
-            if joint is not None:
-                point = self.singular_point(joint, a, b)
-                if point is not None:
-                    points.append(point)
+            joints = self.singular_joints(a, b)
+            if joints:
+                singular = [point for point in (self.singular_point(j, a, b) for j in joints) if point is not None]
+                points += singular
+                if singular:
                     # Δ jumps at s* (the MVC has a kink there) and may keep its sign across it:
                     # the turn of Δ that the grid saw is then a tangent point beside s*, in the
                     # same grid interval, and the arcs must leave from there.
-                    points += self._tangent_points_beside(point.s, a, b)
+                    points += self._tangent_points_beside([point.s for point in singular], a, b)
                 continue
             waypoint = self._waypoint_kink(a, b)
             if waypoint is not None:
@@ -261,14 +268,16 @@ class MvcAnalysis:
             points.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
         return sorted(points, key=lambda point: point.s)
 
-    def _tangent_points_beside(self, s_star: float, a: float, b: float) -> list[SwitchingPoint]:
-        """The tangent points in [a, b] on either side of the singular point s*: where Δ turns
-        from + to − on [a, s* − ε] or on [s* + ε, b], ε = 2 × ``singular_step`` (beyond the arcs'
-        starts, so that Δ's central differences do not straddle the kink of the MVC at s*)."""
+    def _tangent_points_beside(self, singular: list[float], a: float, b: float) -> list[SwitchingPoint]:
+        """The tangent points in [a, b] beside its singular points s*: where Δ turns from + to −
+        on a stretch between them (and the interval's ends) that keeps ε = 2 × ``singular_step``
+        from each (beyond the arcs' starts, so that Δ's central differences do not straddle the
+        kink of the MVC at s*)."""
         function = self._switch_function_at()
         margin = 2.0 * self.singular_step
+        cuts = sorted(singular)
         out = []
-        for low, high in ((a, s_star - margin), (s_star + margin, b)):
+        for low, high in zip([a] + [x + margin for x in cuts], [x - margin for x in cuts] + [b]):
             if not high > low:
                 continue
             at_low, at_high = function(low), function(high)
