@@ -501,6 +501,13 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                 scale = max(scale, abs(point[0, j]))
             m = point[0, k]
             zero_length = abs(s - segment_start) <= 1e-12
+            if n >= 2 and ks[n - 1] == s and abs(m) > ZERO_INERTIA * scale and (
+                    abs(m) / limit[k] > abs(point[0, row]) / limit[row]):
+                # At the event both rows are at their limits with one s̈; an error δb of the
+                # event's b moves each row's own s̈ by n δb / m, so the row with the larger inertia
+                # (per limit) gives the interval's end s̈ (next to a zero of the determining row's
+                # inertia, e.g. where the branch meets the MVC at a singular point, its own is noise).
+                ds1[n - 2] = 2.0 * at_bound(point, limit, k, bound, b)
             if zero_length or abs(m) <= ZERO_INERTIA * scale or bound * m * direction < 0.0:
                 status = MVC
                 break
