@@ -14,9 +14,10 @@ from toppbench.problem_file import problem_from_mapping
 from toppbench.verify import verify
 
 
-def sweep_problem(robot: str, seed: int):
-    """The sweep's entry ``{robot}-s{seed}`` (see the sweep file's [[problems]])."""
-    return problem_from_mapping({"robot": {"name": robot},
+def sweep_problem(robot: str, seed: int, **robot_options):
+    """The sweep's entry ``{robot}-s{seed}`` (see the sweep file's [[problems]]); ``robot_options``
+    as the drives sweep's (armature, viscous_friction)."""
+    return problem_from_mapping({"robot": {"name": robot, **robot_options},
                                  "path": {"random": {"seed": seed, "waypoints": 5, "range_fraction": 0.5}}},
                                 ".", default_name=f"{robot}-s{seed}")
 
@@ -32,3 +33,54 @@ def test_branch_through_zero_inertia_point_is_verified(robot, seed):
     assert solution.status is Status.OK, solution.message
     verdict = verify(problem, solution)
     assert verdict.success, verdict.reason
+
+
+DRIVES = {"armature": 0.05, "viscous_friction": 0.5}
+# ur5-s47 of results/sweeps/sweep-ur5-panda-50-repeat.toml: the fourth waypoint repeated (the path stops there).
+REPEAT_WAYPOINTS = [[1.519287, 1.593848, -0.109389, -2.489869, 2.933317, -1.126259],
+                    [-1.882872, 2.247867, 0.0413, -2.015394, 1.573715, 1.840836],
+                    [0.338217, 2.021541, 0.348305, -0.416641, -1.191733, 1.347283],
+                    [2.526938, -1.925049, 0.346193, -2.755175, 0.320872, -2.435157],
+                    [2.526938, -1.925049, 0.346193, -2.755175, 0.320872, -2.435157],
+                    [1.605904, 2.854166, 1.398382, 1.386675, 1.45182, 1.238119]]
+
+
+def _repeat_problem():
+    return problem_from_mapping({"robot": {"name": "ur5"}, "path": {"waypoints": REPEAT_WAYPOINTS}}, ".",
+                                default_name="ur5-s47-repeat")
+
+
+# Each once ended "no switching point after it yields a braking arc that meets the profile":
+# - ur5-s5, ur5-s90, ur5-s47-repeat: the grid interval that held the turn of Δ also held a
+#   singular point, and only the singular point was tried; Δ jumps there but keeps its sign, the
+#   turn is a tangent point beside it (before it on ur5-s5 and ur5-s47-repeat, after it on ur5-s90);
+# - panda-s118: two joints' inertia vanish in one grid interval, only the first was a candidate;
+# - ur5-s103 (with the final branch), ur5-s401 (with a braking arc): the forward branch and one
+#   from the other side reach the MVC at one point, a trough of the MVC at a singular point;
+# - panda-s166, ur5-s55 with drives: as above, and the interval that ends at the event next to
+#   the zero of the determining row's inertia took its end s̈ from that row (noise there), which
+#   the self-check rejected.
+CASES = [("ur5-s5", lambda: sweep_problem("ur5", 5)), ("ur5-s90", lambda: sweep_problem("ur5", 90)),
+         ("ur5-s47-repeat", _repeat_problem), ("panda-s118", lambda: sweep_problem("panda", 118)),
+         ("ur5-s103", lambda: sweep_problem("ur5", 103)), ("ur5-s401", lambda: sweep_problem("ur5", 401)),
+         ("panda-s166", lambda: sweep_problem("panda", 166)),
+         ("ur5-s55-drives", lambda: sweep_problem("ur5", 55, **DRIVES))]
+
+
+@pytest.mark.parametrize("build", [build for _, build in CASES], ids=[name for name, _ in CASES])
+def test_switching_point_beside_or_at_a_singular_point_is_verified_and_optimal(build):
+    problem = build()
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.OK, solution.message
+    verdict = verify(problem, solution)
+    assert verdict.success, verdict.reason
+    # toppra at N = 1000 and 2000 converges like c/N here (toppra-viscous with viscous friction,
+    # whose bound on it is conservative): its grid error at N = 1000 is about T(1000) − T(2000)
+    # twice over, and the exact optimum is at its extrapolation 2 T(2000) − T(1000). Measured:
+    # within 0.1 × (T(1000) − T(2000)) of it on every case here.
+    reference = get_method("toppra-viscous" if problem.robot.has_viscous_friction else "toppra")
+    coarse, fine = (reference.solve(problem, MethodOptions(grid=n)).duration for n in (1000, 2000))
+    grid_error = coarse - fine
+    assert grid_error > 0.0
+    assert verdict.duration <= coarse  # the grid error of N = 1000, or better
+    assert abs(verdict.duration - (2.0 * fine - coarse)) <= 0.25 * grid_error, (verdict.duration, coarse, fine)
