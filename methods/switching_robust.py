@@ -266,7 +266,29 @@ class MvcAnalysis:
                 s_c = a if abs(delta[k]) < abs(delta[k + 1]) else b
             sd = float(self.at(s_c)[0])
             points.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
+        points += self._hidden_singular_points(both & ~drop & ~turn)
         return sorted(points, key=lambda point: point.s)
+
+    def _hidden_singular_points(self, screened: np.ndarray) -> list[SwitchingPoint]:
+        """The singular points whose turn of Δ the grid cannot see, in the grid intervals where
+        ``screened`` (N,) is True: Δ jumps at s*, and it may turn from + to − there and be + again
+        at the interval's far node (the MVC dips in a V narrower than the grid's spacing). They
+        are found by the sign change of m_j, which the grid does see, and kept where Δ turns
+        from + to − across s* (at ``2 × singular_step`` from it, beyond the arcs' starts)."""
+        inertia = self.rows(self.s).acceleration  # (N + 1, rows)
+        flips = screened & np.any(np.sign(inertia[:-1]) != np.sign(inertia[1:]), axis=1)
+        if not np.any(flips):
+            return []
+        function = self._switch_function_at()
+        margin = 2.0 * self.singular_step
+        out = []
+        for k in (int(k) for k in np.flatnonzero(flips)):
+            a, b = self.s[k], self.s[k + 1]
+            for joint in self.singular_joints(a, b):
+                point = self.singular_point(joint, a, b)
+                if point is not None and function(point.s - margin) > 0.0 >= function(point.s + margin):
+                    out.append(point)
+        return out
 
     def _tangent_points_beside(self, singular: list[float], a: float, b: float) -> list[SwitchingPoint]:
         """The tangent points in [a, b] beside its singular points s*: where Δ turns from + to −

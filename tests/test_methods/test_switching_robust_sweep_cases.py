@@ -59,12 +59,18 @@ def _repeat_problem():
 #   from the other side reach the MVC at one point, a trough of the MVC at a singular point;
 # - panda-s166, ur5-s55 with drives: as above, and the interval that ends at the event next to
 #   the zero of the determining row's inertia took its end s̈ from that row (noise there), which
-#   the self-check rejected.
+#   the self-check rejected;
+# - panda-s6 with URDF velocity and 0.7 × acceleration limits: the MVC dips in a V at a singular
+#   point narrower than the grid's spacing, Δ turns from + to − there and is + again at the next
+#   grid node, so no grid interval showed a turn.
+VELOCITY_ACCELERATION = {"velocity_limit": "urdf",
+                         "acceleration_limit": [41.86, 21.82, 42.96, 60.88, 234.7, 158.4, 1257.0]}
 CASES = [("ur5-s5", lambda: sweep_problem("ur5", 5)), ("ur5-s90", lambda: sweep_problem("ur5", 90)),
          ("ur5-s47-repeat", _repeat_problem), ("panda-s118", lambda: sweep_problem("panda", 118)),
          ("ur5-s103", lambda: sweep_problem("ur5", 103)), ("ur5-s401", lambda: sweep_problem("ur5", 401)),
          ("panda-s166", lambda: sweep_problem("panda", 166)),
-         ("ur5-s55-drives", lambda: sweep_problem("ur5", 55, **DRIVES))]
+         ("ur5-s55-drives", lambda: sweep_problem("ur5", 55, **DRIVES)),
+         ("panda-s6-urdf_velocity-acceleration0.7", lambda: sweep_problem("panda", 6, **VELOCITY_ACCELERATION))]
 
 
 @pytest.mark.parametrize("build", [build for _, build in CASES], ids=[name for name, _ in CASES])
