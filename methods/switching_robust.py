@@ -24,7 +24,13 @@ Switching points on the MVC (found on a grid, refined by root finding):
   differentiating ``m_j s̈ + n_j ṡ² + p_j ṡ + r_j = ±τ_j`` in s at m_j = 0 gives the limiting
   acceleration (Pham 2014) ``s̈* = −(n_j' ṡ² + p_j' ṡ + r_j' + c_j') / (m_j' + 2 n_j + p_j/ṡ)``.
   The branches leave the singular point along that slope, a path step of ``singular_step``
-  (1e-6) on each side, since the equation itself cannot be integrated through 0/0.
+  (1e-6) on each side, since the equation itself cannot be integrated through 0/0. Δ jumps at
+  s* (the MVC has a kink there): the turn of Δ that the grid sees in the interval of s* may be
+  a tangent point beside s* (Δ keeping its sign across it), which is a candidate too; and a
+  turn across s* may be invisible to the grid (the MVC dips in a V narrower than its spacing),
+  so every sign change of an m_j that bounds the MVC is looked at. A forward branch and one from
+  the other side that reach the MVC at one point (a trough of the MVC, at a singular point)
+  meet there.
 * stops: where the path stops (dq/ds = 0 on every joint, :func:`path_stops`, from the roots of
   the tangent polynomials) every m_j vanishes at once and each row bounds ṡ alone; ṡ* is the
   MVC there (the velocity-only bounds of both one-sided limits, as d²q/ds² may jump), and the
