@@ -135,11 +135,6 @@ class MvcAnalysis:
         accel = mvc_acceleration(self.rows(s), self.limit, mvc)
         return accel / mvc - slope
 
-    def singular_joint(self, a: float, b: float) -> int | None:
-        """A joint whose m_j changes sign in [a, b] and bounds the MVC there, else None."""
-        joints = self.singular_joints(a, b)
-        return joints[0] if joints else None
-
     def singular_joints(self, a: float, b: float) -> list[int]:
         """Every joint whose m_j changes sign in [a, b] and bounds the MVC there (a grid
         interval may hold the singular points of several), in increasing joint index."""
