@@ -288,6 +288,15 @@ def determining_row(point, limit, b, direction, tolerance):
 
 
 @numba.njit(cache=True)
+def _holds_except(point, limit, sdd, b, row):
+    """Whether every row but ``row`` holds its limit at (s̈, ṡ² = b), to round-off (1e-9 relative)."""
+    for j in range(limit.size):
+        if j != row and abs(row_value(point, j, sdd, b)) > limit[j] * (1.0 + 1e-9):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
 def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, direction, start_tolerance,
                      coulomb, meet_s, meet_b, meet_ds, meet_de, rtol, atol, max_step, max_knots, max_segments,
                      s_end, profile_tolerance):
@@ -507,7 +516,12 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                 # event's b moves each row's own s̈ by n δb / m, so the row with the larger inertia
                 # (per limit) gives the interval's end s̈ (next to a zero of the determining row's
                 # inertia, e.g. where the branch meets the MVC at a singular point, its own is noise).
-                ds1[n - 2] = 2.0 * at_bound(point, limit, k, bound, b)
+                # Where that noise set off the event itself, row k's s̈ breaks another row: the
+                # interval's start s̈ (a step of this size barely changes it) stands in, if it holds.
+                for candidate in (at_bound(point, limit, k, bound, b), 0.5 * ds0[n - 2]):
+                    if _holds_except(point, limit, candidate, b, row):
+                        ds1[n - 2] = 2.0 * candidate
+                        break
             if zero_length or abs(m) <= ZERO_INERTIA * scale or bound * m * direction < 0.0:
                 status = MVC
                 break
