@@ -59,7 +59,8 @@ def _repeat_problem():
 #   from the other side reach the MVC at one point, a trough of the MVC at a singular point;
 # - panda-s166, ur5-s55 with drives: as above, and the interval that ends at the event next to
 #   the zero of the determining row's inertia took its end s̈ from that row (noise there), which
-#   the self-check rejected;
+#   the self-check rejected; on ur5-s507 (of the 2000-path sweep, sweep-ur5-panda-1000.toml) that
+#   noise set off the event itself, and the other row's s̈ there broke a third row;
 # - panda-s6 with URDF velocity and 0.7 × acceleration limits: the MVC dips in a V at a singular
 #   point narrower than the grid's spacing, Δ turns from + to − there and is + again at the next
 #   grid node, so no grid interval showed a turn.
@@ -69,7 +70,7 @@ CASES = [("ur5-s5", lambda: sweep_problem("ur5", 5)), ("ur5-s90", lambda: sweep_
          ("ur5-s47-repeat", _repeat_problem), ("panda-s118", lambda: sweep_problem("panda", 118)),
          ("ur5-s103", lambda: sweep_problem("ur5", 103)), ("ur5-s401", lambda: sweep_problem("ur5", 401)),
          ("panda-s166", lambda: sweep_problem("panda", 166)),
-         ("ur5-s55-drives", lambda: sweep_problem("ur5", 55, **DRIVES)),
+         ("ur5-s55-drives", lambda: sweep_problem("ur5", 55, **DRIVES)), ("ur5-s507", lambda: sweep_problem("ur5", 507)),
          ("panda-s6-urdf_velocity-acceleration0.7", lambda: sweep_problem("panda", 6, **VELOCITY_ACCELERATION))]
 
 
