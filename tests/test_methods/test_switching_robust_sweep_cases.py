@@ -1,9 +1,9 @@
 """switching-robust on paths of the UR5 + panda sweeps (rigid, drives, velocity + acceleration
 limits, repeated waypoints) that it once failed, each next to a singular point.
 
-In the first test both forward branches run into a zero-inertia point of the determining joint (its coefficient of
-s̈ changes sign) with that joint at its limit and s̈ finite: a singular point the branch passes
-through. The step onto the event used to integrate s̈ = 0/0 there, land far off, hold the joint at
+In the first test both forward branches run into a zero-inertia point of the determining joint
+(its coefficient of s̈ changes sign) with that joint at its limit and s̈ finite: a singular point
+the branch passes through. The step onto the event used to integrate s̈ = 0/0 there, land far off, hold the joint at
 the opposite limit and shrink the step to nothing ("step size underflow"). The problems are the
 sweeps' own entries (results/sweeps/*.toml); the verifier judges the answer.
 """
