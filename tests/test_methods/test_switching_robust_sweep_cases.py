@@ -71,7 +71,8 @@ CASES = [("ur5-s5", lambda: sweep_problem("ur5", 5)), ("ur5-s90", lambda: sweep_
          ("ur5-s47-repeat", _repeat_problem), ("panda-s118", lambda: sweep_problem("panda", 118)),
          ("ur5-s103", lambda: sweep_problem("ur5", 103)), ("ur5-s401", lambda: sweep_problem("ur5", 401)),
          ("panda-s166", lambda: sweep_problem("panda", 166)),
-         ("ur5-s55-drives", lambda: sweep_problem("ur5", 55, **DRIVES)), ("ur5-s507", lambda: sweep_problem("ur5", 507)),
+         ("ur5-s55-drives", lambda: sweep_problem("ur5", 55, **DRIVES)),
+         ("ur5-s507", lambda: sweep_problem("ur5", 507)),
          ("panda-s6-urdf_velocity-acceleration0.7", lambda: sweep_problem("panda", 6, **VELOCITY_ACCELERATION))]
 
 
