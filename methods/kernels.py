@@ -390,6 +390,15 @@ def _inertia_zero_ahead(tab, row, s, direction, reach, point):
 
 
 @numba.njit(cache=True)
+def _holds_except(point, limit, sdd, b, row):
+    """Whether every row but ``row`` holds its limit at (s̈, ṡ² = b), to round-off (1e-9 relative)."""
+    for j in range(limit.size):
+        if j != row and abs(row_value(point, j, sdd, b)) > limit[j] * (1.0 + 1e-9):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
 def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, direction, start_tolerance,
                      coulomb, meet_s, meet_b, meet_ds, meet_de, rtol, atol, max_step, max_knots, max_segments,
                      s_end, profile_tolerance):
@@ -594,7 +603,10 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                                               half_b, half_t, False)
             if b <= 0.0:
                 t_mid = t + 2.0 * abs(half_h) / math.sqrt(max(b_mid, 1e-300))
-            if direction * half_h > 0.0 and direction * (s1 - (s + half_h)) > 0.0:
+            # A short step carried onto a zero of the row's inertia (at most SINGULAR_REACH): its
+            # half step's s̈ is the same 0/0 noise as the end's; the quadratic above, no middle knot.
+            carried = singular_end and abs(s1 - s) <= SINGULAR_REACH
+            if not carried and direction * half_h > 0.0 and direction * (s1 - (s + half_h)) > 0.0:
                 ds0[n - 1], krow[n - 1], ksign[n - 1], ds1[n - 1] = fb, row, sign, half_b[6]
                 ks[n], kb[n], kt[n] = s + half_h, b_mid, t_mid
                 n += 1
@@ -625,6 +637,18 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                 scale = max(scale, abs(point[0, j]))
             m = point[0, k]
             zero_length = abs(s - segment_start) <= 1e-12
+            if n >= 2 and ks[n - 1] == s and abs(m) > ZERO_INERTIA * scale and (
+                    abs(m) / limit[k] > abs(point[0, row]) / limit[row]):
+                # At the event both rows are at their limits with one s̈; an error δb of the
+                # event's b moves each row's own s̈ by n δb / m, so the row with the larger inertia
+                # (per limit) gives the interval's end s̈ (next to a zero of the determining row's
+                # inertia, e.g. where the branch meets the MVC at a singular point, its own is noise).
+                # Where that noise set off the event itself, row k's s̈ breaks another row: the
+                # interval's start s̈ (a step of this size barely changes it) stands in, if it holds.
+                for candidate in (at_bound(point, limit, k, bound, b), 0.5 * ds0[n - 2]):
+                    if _holds_except(point, limit, candidate, b, row):
+                        ds1[n - 2] = 2.0 * candidate
+                        break
             if zero_length or abs(m) <= ZERO_INERTIA * scale or bound * m * direction < 0.0:
                 status = MVC
                 break

@@ -24,7 +24,13 @@ Switching points on the MVC (found on a grid, refined by root finding):
   differentiating ``m_j s̈ + n_j ṡ² + p_j ṡ + r_j = ±τ_j`` in s at m_j = 0 gives the limiting
   acceleration (Pham 2014) ``s̈* = −(n_j' ṡ² + p_j' ṡ + r_j' + c_j') / (m_j' + 2 n_j + p_j/ṡ)``.
   The branches leave the singular point along that slope, a path step of ``singular_step``
-  (1e-6) on each side, since the equation itself cannot be integrated through 0/0.
+  (1e-6) on each side, since the equation itself cannot be integrated through 0/0. Δ jumps at
+  s* (the MVC has a kink there): the turn of Δ that the grid sees in the interval of s* may be
+  a tangent point beside s* (Δ keeping its sign across it), which is a candidate too; and a
+  turn across s* may be invisible to the grid (the MVC dips in a V narrower than its spacing),
+  so every sign change of an m_j that bounds the MVC is looked at. A forward branch and one from
+  the other side that reach the MVC at one point (a trough of the MVC, at a singular point)
+  meet there.
 * stops: where the path stops (dq/ds = 0 on every joint, :func:`path_stops`, from the roots of
   the tangent polynomials) every m_j vanishes at once and each row bounds ṡ alone; ṡ* is the
   MVC there (the velocity-only bounds of both one-sided limits, as d²q/ds² may jump), and the
@@ -138,9 +144,11 @@ class MvcAnalysis:
             return self.table.acceleration_coefficient_at(joint)
         return lambda s: self.rows(np.array([s])).acceleration[0, joint]
 
-    def singular_joint(self, a: float, b: float) -> int | None:
-        """A joint whose m_j changes sign in [a, b] and bounds the MVC there, else None."""
+    def singular_joints(self, a: float, b: float) -> list[int]:
+        """Every joint whose m_j changes sign in [a, b] and bounds the MVC there (a grid
+        interval may hold the singular points of several), in increasing joint index."""
         d = self.rows(np.array([a, b]))
+        joints = []
         for j in np.flatnonzero(np.sign(d.acceleration[0]) != np.sign(d.acceleration[1])):
             s_star = brentq(self._inertia_of(int(j)), a, b, xtol=1e-15)
             point = self.rows(np.array([s_star]))
@@ -149,8 +157,8 @@ class MvcAnalysis:
                 # Does row j's velocity-only bound (a_j = 0) define the MVC here?
                 rest = point.rows(np.zeros(1), np.array([alone]))[0, j]
                 if abs(abs(rest) - self.limit[j]) <= 1e-6 * self.limit[j]:
-                    return int(j)
-        return None
+                    joints.append(int(j))
+        return joints
 
     def singular_point(self, joint: int, a: float, b: float) -> SwitchingPoint | None:
         problem, j = self.problem, joint
@@ -244,7 +252,8 @@ class MvcAnalysis:
             # A drop of the MVC, or Δ turning from > 0 to <= 0.
             drop = both & (np.abs(jump) > 0.05 * np.maximum(mvc[:-1], mvc[1:])) & (np.abs(jump) > 10 * before)
             turn = both & ~drop & (delta[:-1] > 0.0) & (delta[1:] <= 0.0)
-        for k in (int(k) for k in np.flatnonzero(drop | turn)):
+        hidden = self._hidden_singular_intervals(both & ~drop & ~turn)
+        for k in (int(k) for k in np.flatnonzero(drop | turn | hidden)):
             a, b = s[k], s[k + 1]
             # The points of this interval and of every later one lie at s >= a: those found so far
             # up to a come first (in the order a stable sort of all of them gives).
@@ -252,17 +261,24 @@ class MvcAnalysis:
             if ready:
                 points = [point for point in points if point.s > a]
                 yield from sorted(ready, key=lambda point: point.s)
+            if hidden[k]:
+                points += self._hidden_singular_points(a, b)
+                continue
             if drop[k]:
                 # The lower side of the drop is where the motion must pass.
                 lower_s = b if jump[k] < 0 else a
                 sd = float(min(mvc[k], mvc[k + 1]))
                 points.append(SwitchingPoint(lower_s, sd, "discontinuity", (lower_s, sd), (lower_s, sd)))
                 continue
-            joint = self.singular_joint(a, b)
-            if joint is not None:
-                point = self.singular_point(joint, a, b)
-                if point is not None:
-                    points.append(point)
+            joints = self.singular_joints(a, b)
+            if joints:
+                singular = [point for point in (self.singular_point(j, a, b) for j in joints) if point is not None]
+                points += singular
+                if singular:
+                    # Δ jumps at s* (the MVC has a kink there) and may keep its sign across it:
+                    # the turn of Δ that the grid saw is then a tangent point beside s*, in the
+                    # same grid interval, and the arcs must leave from there.
+                    points += self._tangent_points_beside([point.s for point in singular], a, b)
                 continue
             waypoint = self._waypoint_kink(a, b)
             if waypoint is not None:
@@ -277,6 +293,48 @@ class MvcAnalysis:
             sd = float(self.at(s_c)[0])
             points.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
         yield from sorted(points, key=lambda point: point.s)
+
+    def _hidden_singular_intervals(self, screened: np.ndarray) -> np.ndarray:
+        """The grid intervals (mask, shape (N,)) among ``screened`` where some m_j changes sign:
+        they may hold a singular point whose turn of Δ the grid cannot see (see
+        :meth:`_hidden_singular_points`)."""
+        inertia = self.rows(self.s).acceleration  # (N + 1, rows)
+        return screened & np.any(np.sign(inertia[:-1]) != np.sign(inertia[1:]), axis=1)
+
+    def _hidden_singular_points(self, a: float, b: float) -> list[SwitchingPoint]:
+        """The singular points in the grid interval [a, b] whose turn of Δ the grid cannot see:
+        Δ jumps at s*, and it may turn from + to − there and be + again at the interval's far
+        node (the MVC dips in a V narrower than the grid's spacing). They are found by the sign
+        change of m_j, which the grid does see, and kept where Δ turns from + to − across s* (at
+        ``2 × singular_step`` from it, beyond the arcs' starts)."""
+        function = self._switch_function_at()
+        margin = 2.0 * self.singular_step
+        out = []
+        for joint in self.singular_joints(a, b):
+            point = self.singular_point(joint, a, b)
+            if point is not None and function(point.s - margin) > 0.0 >= function(point.s + margin):
+                out.append(point)
+        return out
+
+    def _tangent_points_beside(self, singular: list[float], a: float, b: float) -> list[SwitchingPoint]:
+        """The tangent points in [a, b] beside its singular points s*: where Δ turns from + to −
+        on a stretch between them (and the interval's ends) that keeps ε = 2 × ``singular_step``
+        from each (beyond the arcs' starts, so that Δ's central differences do not straddle the
+        kink of the MVC at s*)."""
+        function = self._switch_function_at()
+        margin = 2.0 * self.singular_step
+        cuts = sorted(singular)
+        out = []
+        for low, high in zip([a] + [x + margin for x in cuts], [x - margin for x in cuts] + [b]):
+            if not high > low:
+                continue
+            at_low, at_high = function(low), function(high)
+            if not (at_low > 0.0 >= at_high):
+                continue
+            s_c = brentq(function, low, high, xtol=1e-13) if at_high < 0.0 else high
+            sd = float(self.at(s_c)[0])
+            out.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
+        return out
 
     def _waypoint_kink(self, a: float, b: float) -> float | None:
         """A breakpoint of the table in [a, b] across which Δ turns from + to −, else None.
@@ -683,6 +741,15 @@ class _Piece:
         return abs(self.branch.time_at(high) - self.branch.time_at(low))
 
 
+def _same_mvc_point(first, second, step: float, tolerance: float = 1e-7) -> bool:
+    """Whether two branches that stopped on the MVC (their :class:`BranchStop` s) stopped at one
+    point, reached from its two sides: ṡ agrees to ``tolerance`` relative (the profile's) and s
+    to ``step``, the singular step (the scale below which the method takes a point of the phase
+    plane as one). The profile's self-check judges the junction."""
+    return bool(abs(first.s - second.s) <= step and abs(first.path_velocity - second.path_velocity)
+                <= tolerance * max(first.path_velocity, second.path_velocity, 1e-12))
+
+
 def _continues(profile: "_KnotProfile", end: dict, tolerance: float = 1e-6) -> bool:
     """Whether a braking arc's meet ``end`` (s, path_velocity) is on the profile: ṡ agrees
     there to ``tolerance`` relative."""
@@ -902,6 +969,7 @@ class SwitchingRobustMethod:
             slide = (_slide(problem, final, current[0], table.row_coefficients, branch_end(current[0], FORWARD),
                             next_stop(current[0]))
                      if capped and start_kind == "velocity cap" else None)
+            mvc_end = None  # the forward branch's stop on the MVC where the profile ends there
             if slide is not None:
                 s_hit, hit_kind = current[0], "velocity cap"
             else:
@@ -923,12 +991,19 @@ class SwitchingRobustMethod:
                     return _forward_failure(problem, final, forward, current[0])
                 profile.add(_Piece(forward.curve, forward))
                 s_hit, hit_kind = forward.stop.s, forward.stop.kind
+                mvc_end = forward.stop if hit_kind == "mvc" else None
+                if mvc_end is not None and final.stop is not None and _same_mvc_point(mvc_end, final.stop, step):
+                    # The final branch reached the MVC where this one did, from the other side (a
+                    # trough of the MVC, e.g. at a singular point): the two meet there.
+                    profile.add(_Piece(final.curve.cut(s_hit, 1.0), final))
+                    return self._finish_compiled(problem, integrator, profile, points_used)
                 slide = (_slide(problem, final, s_hit, table.row_coefficients, branch_end(s_hit, FORWARD),
                                 next_stop(s_hit))
                          if capped and hit_kind != "path stop" else None)
             if slide is not None:
                 piece, kind, s_exit = slide
                 profile.add(_Piece(_cap_curve(problem, piece), None, piece.label))
+                mvc_end = None
                 points_used.append({"s": float(piece.s[0]), "path_velocity": float(piece.path_velocity[0]),
                                     "kind": "velocity cap (enter)", "reached_mvc_at": s_hit})
                 if kind == "meet":
@@ -964,6 +1039,10 @@ class SwitchingRobustMethod:
                     on_profile = profile.speed(s_c) if s_c <= profile.s_end else math.nan
                     if np.isfinite(on_profile) and abs(on_profile - sd_c) <= 1e-7 * max(sd_c, 1e-12):
                         chosen = (point, braking, {"kind": "meet", "s": s_c, "path_velocity": sd_c})
+                        break
+                    # So is reaching it where the forward branch did, from the other side.
+                    if mvc_end is not None and _same_mvc_point(mvc_end, braking.stop, step):
+                        chosen = (point, braking, {"kind": "meet", "s": min(s_c, s_hit), "path_velocity": sd_c})
                         break
             if chosen is None:
                 reached = "a stop of the path" if hit_kind == "path stop" else "the maximum-velocity curve"
