@@ -133,8 +133,8 @@ def test_switching_points_are_refined_lazily_and_in_order():
     every = analysis.switching_points()
     assert len(every) >= 3 and [p.s for p in every] == sorted(p.s for p in every)
     refined = []
-    singular_joint = analysis.singular_joint
-    analysis.singular_joint = lambda a, b: refined.append(a) or singular_joint(a, b)
+    singular_joints = analysis.singular_joints
+    analysis.singular_joints = lambda a, b: refined.append(a) or singular_joints(a, b)
     lazy = LazyList(analysis.iter_switching_points())
     assert next(iter(lazy)) == every[0]
     assert 1 <= len(refined) <= 2  # the first point's interval, and the next one's
