@@ -20,6 +20,7 @@ from toppbench.sweep import MAX_PATHS as MAX_SWEEP_PATHS, PathKind, VelocityLimi
 from toppbench.trajectory import TooManyRows
 from toppbench.verify import DEFAULT_TOLERANCES, Tolerances
 from toppbench.methods.base import MAX_GRID, get_method, method_names
+from toppbench.reference import CANDIDATES
 from toppbench.methods.solution import Solution
 
 EXIT_OK, EXIT_NOT_ACCEPTED, EXIT_BAD_INPUT = 0, 1, 2
@@ -222,13 +223,25 @@ def command_reference(args: argparse.Namespace) -> int:
     from toppbench.reference import ReferenceTable, failure_row, reference_tasks
     from toppbench.runner import results_dir, run_tasks
 
+    from toppbench.suite import check_reference_candidates
+
     suite = _suite(args)
+    names = suite.reference_candidates
+    if args.candidates is not None:
+        names = check_reference_candidates([name.strip() for name in args.candidates.split(",") if name.strip()],
+                                           "--candidates")
+    problems = suite.problems
+    if args.sample is not None:
+        if args.sample > len(problems):
+            raise InputError(f"--sample: expected at most {len(problems)} (the problems of suite {suite.name}), "
+                             f"got {args.sample}")
+        problems = problems[:args.sample]  # the suite's order: a sweep interleaves its robots
     with locked_folder(results_dir(suite, args.results)) as directory:
         file = directory / "reference.csv"
         if args.rerun and file.exists():
             file.unlink()
         table = ReferenceTable(file)
-        missing = [p for p in suite.problems if not table.has(p.name)]
+        missing = [p for p in problems if not table.has(p.name)]
         start = time.monotonic()
 
         def store(task: dict, row: dict) -> None:
@@ -236,7 +249,7 @@ def command_reference(args: argparse.Namespace) -> int:
             print(f"{row['problem']}: {row.get('reference_duration')} confirmed={row.get('confirmed')} "
                   f"{row.get('source') or row.get('note', '')}", flush=True)
 
-        run_tasks(reference_tasks(missing, suite.reference_candidates), store, jobs=args.jobs, timeout=args.timeout, on_failure=failure_row)
+        run_tasks(reference_tasks(missing, names), store, jobs=args.jobs, timeout=args.timeout, on_failure=failure_row)
     print(f"references: {file} ({len(missing)} computed, {time.monotonic() - start:.1f} s wall)")
     return EXIT_OK
 
@@ -359,6 +372,11 @@ def build_parser() -> argparse.ArgumentParser:
     reference = commands.add_parser("reference", help="compute the reference optima of a suite's problems")
     suite_options(reference, 900.0)
     reference.add_argument("--rerun", action="store_true", help="recompute every reference")
+    reference.add_argument("--sample", type=_positive_int, metavar="K",
+                           help="only the first K problems of the suite (a sweep's prefix is balanced over its robots)")
+    reference.add_argument("--candidates", metavar="NAMES",
+                           help="comma-separated candidates to compute, of two families or more (default: the suite's "
+                                "[references] candidates, else all: " + ", ".join(CANDIDATES) + ")")
     reference.set_defaults(handler=command_reference)
 
     report = commands.add_parser("report", help="write results/<suite>/README.md from the result rows")

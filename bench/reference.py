@@ -238,6 +238,21 @@ def reference_row(task: Mapping[str, Any]) -> dict[str, Any]:
     return decide(task["problem"], candidates(problem, task.get("candidates", CANDIDATES)))
 
 
+def read_rows(file: FilePath) -> dict[str, dict]:
+    """The complete rows of a ``reference.csv`` by problem, without changing the file (a torn
+    last line, still being written, is skipped)."""
+    file = FilePath(file)
+    if not file.exists() or file.stat().st_size == 0:
+        return {}
+    text = file.read_text()
+    if not text.endswith("\n"):
+        text = text[:text.rfind("\n") + 1]
+    # Names and labels as text: a problem "01" must stay "01" to be found again.
+    frame = pd.read_csv(io.StringIO(text), keep_default_na=False, na_values={"reference_duration": [""]},
+                        dtype={"problem": str, "confirmed": str, "source": str, "note": str})
+    return {row["problem"]: dict(row) for _, row in frame.iterrows()}
+
+
 class ReferenceTable:
     """``reference.csv``: one row per problem, appended and flushed as computed.
 
@@ -254,12 +269,7 @@ class ReferenceTable:
         self.rows: dict[str, dict] = {}
         check_table(self.file, COLUMNS)
         repair(self.file)
-        if self.file.exists() and self.file.stat().st_size:
-            # Names and labels as text: a problem "01" must stay "01" to be found again.
-            frame = pd.read_csv(self.file, keep_default_na=False, na_values={"reference_duration": [""]},
-                                dtype={"problem": str, "confirmed": str, "source": str, "note": str})
-            for _, row in frame.iterrows():
-                self.rows[row["problem"]] = dict(row)
+        self.rows = read_rows(self.file)
 
     def has(self, problem: str) -> bool:
         return problem in self.rows
@@ -285,3 +295,117 @@ class ReferenceTable:
             handle.flush()
             os.fsync(handle.fileno())
         self.rows[str(row["problem"])] = dict(row)
+
+
+def _number(value: Any) -> float:
+    """A table cell as a float (NaN for an empty cell)."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+@dataclass(frozen=True)
+class GapCheck:
+    """One referenced problem against one method's answer.
+
+    ``gap`` is (T − T*)/T* of the method's verified answer against a confirmed reference (NaN
+    otherwise); ``independent_gap`` is the largest |T − T_f|/T* over the reference's families
+    other than the switching methods', whose candidates did not come from the method's family
+    (NaN if the source has none). When the source includes the switching family, the
+    reference holds the switching method's own earlier value, and |gap| ≤ spread then says
+    only that its answer has not moved further than the families' disagreement; the
+    independent gap is the comparison with the other family.
+    """
+
+    problem: str
+    confirmed: bool
+    spread: float
+    source: str
+    verified: bool
+    gap: float
+    independent_gap: float
+
+    @property
+    def precise(self) -> bool:
+        """Confirmed to :data:`PRECISION`."""
+        return self.confirmed and self.spread <= PRECISION
+
+    @property
+    def within(self) -> bool:
+        """|gap| ≤ spread against a confirmed reference: a pass (never against an unconfirmed one)."""
+        return self.confirmed and self.verified and math.isfinite(self.gap) and abs(self.gap) <= self.spread
+
+
+@dataclass(frozen=True)
+class GapSummary:
+    """:func:`gap_checks` of one suite, counted; maxima over the counted rows (NaN if none)."""
+
+    referenced: int
+    """Problems with a reference row."""
+    confirmed: int
+    """... whose reference is confirmed (two families within AGREEMENT)."""
+    precise: int
+    """... confirmed to PRECISION."""
+    with_switching: int
+    """Confirmed references whose source includes the switching family."""
+    verified: int
+    """Confirmed references where the method's answer is verified."""
+    within: int
+    """... with |gap| ≤ spread."""
+    max_gap: float
+    """Largest |gap| over the verified answers against confirmed references."""
+    max_spread: float
+    """Largest spread of the confirmed references."""
+    max_independent_gap: float
+    """Largest independent gap over the verified answers."""
+
+
+def gap_checks(results: pd.DataFrame, references: Mapping[str, Mapping[str, Any]], method: str) -> list[GapCheck]:
+    """Every referenced problem (in the table's order) against ``method``'s result row.
+
+    Parameters
+    ----------
+    results
+        Result rows (``results.csv``): columns problem, method, repeat, verified, duration.
+    references
+        Reference rows by problem (:func:`read_rows`).
+    method
+        The method judged; its first repeat counts. A problem without its row is not verified.
+    """
+    from toppbench.feasible import relative_gap
+
+    rows = results[(results["method"] == method) & (results["repeat"].astype(int) == 0)]
+    answers = {str(row["problem"]): row for _, row in rows.iterrows()}
+    checks = []
+    for problem, reference in references.items():
+        confirmed = str(reference.get("confirmed")) == "True"
+        value = _number(reference.get("reference_duration"))
+        source = str(reference.get("source") or "")
+        answer = answers.get(problem)
+        verified = answer is not None and str(answer["verified"]) == "True"
+        duration = _number(answer["duration"]) if verified else math.nan
+        gap = relative_gap(duration, value) if confirmed else math.nan
+        others = []
+        for family in source.split("+") if confirmed else ():
+            if family and family != FAMILIES["switching"]:
+                name = next(n for n in ORDER if FAMILIES[n] == family)
+                others.append(abs(duration - _number(reference.get(name))) / value)
+        independent = max(others) if others and all(math.isfinite(o) for o in others) else math.nan
+        checks.append(GapCheck(problem, confirmed, _number(reference.get("spread")), source, verified, gap, independent))
+    return checks
+
+
+def summarize(checks: Sequence[GapCheck]) -> GapSummary:
+    """The counts and maxima of :func:`gap_checks`."""
+    confirmed = [c for c in checks if c.confirmed]
+    verified = [c for c in confirmed if c.verified and math.isfinite(c.gap)]
+
+    def largest(values: Iterable[float]) -> float:
+        values = [v for v in values if math.isfinite(v)]
+        return max(values) if values else math.nan
+
+    return GapSummary(len(checks), len(confirmed), sum(c.precise for c in confirmed),
+                      sum(FAMILIES["switching"] in c.source.split("+") for c in confirmed), len(verified),
+                      sum(c.within for c in verified), largest(abs(c.gap) for c in verified),
+                      largest(c.spread for c in confirmed), largest(c.independent_gap for c in verified))

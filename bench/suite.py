@@ -167,31 +167,44 @@ def check_timeout(value: Any, field: str) -> float:
     return float(value)
 
 
-def _reference_candidates(spec: Mapping[str, Any], file: FilePath) -> tuple[str, ...]:
-    """The ``[references]`` table: which candidates the reference optima are computed from.
+def check_reference_candidates(names: Any, field: str) -> tuple[str, ...]:
+    """Validated reference candidates (a suite's ``references.candidates``, or ``--candidates``),
+    in the canonical order of :data:`toppbench.reference.CANDIDATES`.
 
     A reference is confirmed only by two method families, so a choice within one family could
     never confirm one and is refused.
+
+    Raises
+    ------
+    ProblemError
+        ``field`` and what is wrong, in one line.
     """
+    valid = ", ".join(CANDIDATES)
+    if not isinstance(names, list) or not names:
+        raise ProblemError(f"{field}: expected a list of candidate names (valid: {valid})")
+    for name in names:
+        if not isinstance(name, str) or name not in CANDIDATES:
+            raise ProblemError(f"{field}: unknown candidate {name!r} (valid: {valid})")
+        if names.count(name) > 1:
+            raise ProblemError(f"{field}: {name!r} is listed twice")
+    if len({FAMILIES[name] for name in names}) < 2:
+        raise ProblemError(f"{field}: a reference needs candidates of two method families to be confirmed "
+                           f"(families: {', '.join(f'{k}={v}' for k, v in FAMILIES.items())}), got {', '.join(names)}")
+    return tuple(name for name in CANDIDATES if name in names)
+
+
+def _reference_candidates(spec: Mapping[str, Any], file: FilePath) -> tuple[str, ...]:
+    """The ``[references]`` table: which candidates the reference optima are computed from."""
     table = spec.get("references", {})
     if not isinstance(table, Mapping):
         raise _fail(file, "references: expected a table (e.g. [references] with candidates = [...])")
     _keys(table, REFERENCE_KEYS, "references.", file)
     if "candidates" not in table:
         return CANDIDATES
-    names = table["candidates"]
-    valid = ", ".join(CANDIDATES)
-    if not isinstance(names, list) or not names:
-        raise _fail(file, f"references.candidates: expected a list of candidate names (valid: {valid})")
-    for name in names:
-        if not isinstance(name, str) or name not in CANDIDATES:
-            raise _fail(file, f"references.candidates: unknown candidate {name!r} (valid: {valid})")
-        if names.count(name) > 1:
-            raise _fail(file, f"references.candidates: {name!r} is listed twice")
-    if len({FAMILIES[name] for name in names}) < 2:
-        raise _fail(file, "references.candidates: a reference needs candidates of two method families to be confirmed "
-                          f"(families: {', '.join(f'{k}={v}' for k, v in FAMILIES.items())}), got {', '.join(names)}")
-    return tuple(name for name in CANDIDATES if name in names)  # in the canonical order
+    try:
+        return check_reference_candidates(table["candidates"], "references.candidates")
+    except ProblemError as error:
+        raise _fail(file, str(error)) from None
 
 
 def _read(file: FilePath) -> tuple[dict[str, Any], FilePath]:

@@ -102,3 +102,98 @@ def test_malformed_references_table_is_one_line_naming_the_field(tmp_path, capsy
     assert main(["reference", "--suite", str(file), "--results", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(file) in err[0] and expected in err[0], err
+
+
+TWO_LINES = POINT_MASS + POINT_MASS.replace('"line"', '"line2"').replace("0.5]]", "0.25]]")
+CHEAP = "closed_form,switching_robust"
+
+
+def test_reference_sample_takes_the_first_problems_and_candidates_override_the_suite(tmp_path, capsys):
+    file = tmp_path / "lines.toml"
+    file.write_text('name = "lines"\n' + TWO_LINES + METHODS)
+    results = tmp_path / "r"
+    assert main(["reference", "--suite", str(file), "--results", str(results), "--jobs", "1", "--sample", "1",
+                 "--candidates", CHEAP]) == 0
+    table = ReferenceTable(results / "lines" / "reference.csv")
+    assert list(table.rows) == ["line"]  # only the first problem
+    row = table.rows["line"]
+    assert row["source"] == "closed_form+switching" and str(row["toppra_extrapolated"]) == ""  # not computed
+    assert "1 computed" in capsys.readouterr().out
+    # A larger sample resumes: only the new problem is computed.
+    assert main(["reference", "--suite", str(file), "--results", str(results), "--jobs", "1", "--sample", "2",
+                 "--candidates", CHEAP]) == 0
+    assert "1 computed" in capsys.readouterr().out
+    assert list(ReferenceTable(results / "lines" / "reference.csv").rows) == ["line", "line2"]
+
+
+@pytest.mark.parametrize(
+    "arguments, expected",
+    [
+        (["--sample", "0"], "--sample: expected an integer >= 1, got '0'"),
+        (["--sample", "two"], "--sample: expected an integer >= 1, got 'two'"),
+        (["--sample", "3"], "--sample: expected at most 2 (the problems of suite lines), got 3"),
+        (["--candidates", "toppra"], "--candidates: unknown candidate 'toppra' (valid: " + ", ".join(CANDIDATES)),
+        (["--candidates", ","], "--candidates: expected a list of candidate names"),
+        (["--candidates", "switching,switching_robust"],
+         "--candidates: a reference needs candidates of two method families"),
+        (["--candidates", "closed_form,closed_form"], "--candidates: 'closed_form' is listed twice"),
+    ],
+)
+def test_bad_sample_or_candidates_is_one_line_and_exit_2(tmp_path, capsys, arguments, expected):
+    file = tmp_path / "lines.toml"
+    file.write_text('name = "lines"\n' + TWO_LINES + METHODS)
+    assert main(["reference", "--suite", str(file), "--results", str(tmp_path / "r"), *arguments]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and expected in err[0], err
+    assert not (tmp_path / "r" / "lines" / "reference.csv").exists()  # nothing computed
+
+
+def _reference(value, confirmed, source, spread, **candidates):
+    return {"reference_duration": value, "confirmed": str(confirmed), "source": source, "spread": spread,
+            **{name: candidates.get(name, "") for name in CANDIDATES}}
+
+
+def test_gap_checks_count_a_pass_only_against_a_confirmed_reference():
+    import pandas as pd
+
+    from toppbench.reference import gap_checks, summarize
+
+    references = {
+        # switching + casadi 4e-7 apart: the answer at the old switching value passes (|gap| = spread/2).
+        "a": _reference(1.0 + 2e-7, True, "switching+casadi", 4e-7, switching_robust=1.0, casadi_extrapolated=1.0 + 4e-7),
+        # the answer moved 1e-6 below the reference: |gap| > spread 4e-7, no pass.
+        "b": _reference(2.0, True, "switching+casadi", 4e-7, switching_robust=2.0 - 4e-7, casadi_extrapolated=2.0 + 4e-7),
+        # unconfirmed: the answer equals the recorded value, and still no pass.
+        "c": _reference(3.0, False, "", 0.5, switching_robust=3.0),
+        # toppra + casadi confirm it (to 1e-5 only); the answer lies at the reference but is rejected: no pass.
+        "d": _reference(4.0, True, "toppra+casadi", 5e-6, toppra_extrapolated=4.0 - 1e-5, casadi_extrapolated=4.0 + 1e-5),
+        # confirmed without the switching family: the answer 2e-6 above it passes; its independent gap is to the
+        # farther of the two families.
+        "e": _reference(5.0, True, "toppra+casadi", 6e-6, toppra_extrapolated=5.0 - 1.5e-5, casadi_extrapolated=5.0 + 1.5e-5),
+        # no result row for the method: not verified.
+        "f": _reference(6.0, True, "switching+casadi", 1e-7, switching_robust=6.0, casadi_extrapolated=6.0 + 6e-7),
+    }
+    results = pd.DataFrame([
+        {"problem": "a", "method": "switching-robust", "repeat": 0, "verified": True, "duration": 1.0},
+        {"problem": "b", "method": "switching-robust", "repeat": 0, "verified": True, "duration": 2.0 * (1 - 1e-6)},
+        {"problem": "c", "method": "switching-robust", "repeat": 0, "verified": True, "duration": 3.0},
+        {"problem": "d", "method": "switching-robust", "repeat": 0, "verified": False, "duration": 4.0},
+        {"problem": "e", "method": "switching-robust", "repeat": 0, "verified": True, "duration": 5.0 + 1e-5},
+        {"problem": "f", "method": "toppra", "repeat": 0, "verified": True, "duration": 6.0},
+    ])
+    checks = {c.problem: c for c in gap_checks(results, references, "switching-robust")}
+    assert list(checks) == list("abcdef")
+    assert checks["a"].within and checks["a"].gap == pytest.approx(-2e-7, rel=1e-6)
+    assert checks["a"].independent_gap == pytest.approx(4e-7, rel=1e-6)  # to casadi, the other family
+    assert not checks["b"].within and checks["b"].gap == pytest.approx(-1e-6, rel=1e-6)
+    assert not checks["c"].within and math.isnan(checks["c"].gap)
+    assert not checks["d"].within and not checks["d"].verified
+    assert checks["e"].within and checks["e"].gap == pytest.approx(2e-6, rel=1e-6)  # 2e-6 <= spread 6e-6
+    assert checks["e"].independent_gap == pytest.approx(2.5e-5 / 5.0, rel=1e-6)  # to toppra, the farther family
+    assert not checks["f"].verified and not checks["f"].within
+    summary = summarize(list(checks.values()))
+    assert (summary.referenced, summary.confirmed, summary.precise, summary.with_switching) == (6, 5, 3, 3)
+    assert (summary.verified, summary.within) == (3, 2)
+    assert summary.max_gap == pytest.approx(2e-6, rel=1e-6)
+    assert summary.max_spread == pytest.approx(6e-6)
+    assert summary.max_independent_gap == pytest.approx(5e-6, rel=1e-6)
