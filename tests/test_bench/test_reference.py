@@ -197,3 +197,31 @@ def test_gap_checks_count_a_pass_only_against_a_confirmed_reference():
     assert summary.max_gap == pytest.approx(2e-6, rel=1e-6)
     assert summary.max_spread == pytest.approx(6e-6)
     assert summary.max_independent_gap == pytest.approx(5e-6, rel=1e-6)
+
+
+def test_the_sweep_summary_script_counts_a_folder(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import pandas as pd
+
+    from toppbench.reference import COLUMNS as REFERENCE_COLUMNS
+    from toppbench.results import COLUMNS
+
+    folder = tmp_path / "sweep-x"
+    folder.mkdir()
+    rows = [{"problem": p, "method": "switching-robust", "grid": "", "repeat": 0, "verified": True, "duration": d}
+            for p, d in (("a", 1.0), ("b", 2.0 * (1 - 1e-6)))]
+    pd.DataFrame(rows, columns=list(COLUMNS)).to_csv(folder / "results.csv", index=False)
+    references = [{"problem": "a", **_reference(1.0 + 2e-7, True, "switching+casadi", 4e-7, switching_robust=1.0,
+                                                casadi_extrapolated=1.0 + 4e-7)},
+                  {"problem": "b", **_reference(2.0, True, "switching+casadi", 4e-7, switching_robust=2.0 - 4e-7,
+                                                casadi_extrapolated=2.0 + 4e-7)}]
+    pd.DataFrame(references, columns=list(REFERENCE_COLUMNS)).to_csv(folder / "reference.csv", index=False)
+    script = Path(__file__).resolve().parents[2] / "results" / "sweeps" / "reference_summary.py"
+    out = subprocess.run([sys.executable, str(script), "--folder", str(tmp_path), "--details"], capture_output=True,
+                         text=True, check=True).stdout
+    # referenced, confirmed, to 1e-6, incl. switching, verified, within; max |gap|, spread, independent gap
+    assert "| `sweep-x` | 2 | 2 | 2 | 2 | 2 | 1 | 1.0e-06 | 4.0e-07 | 1.2e-06 |" in out, out
+    assert "`sweep-x` b: |gap| 1.00e-06 > spread 4.00e-07" in out
