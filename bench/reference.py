@@ -8,8 +8,9 @@ Candidates, each computed independently:
 * ``toppra_extrapolated``: toppra (toppra-viscous with viscous friction) at N = 2000, 4000,
   8000, 16000, extrapolated to N → ∞ by Richardson's rule for T(N) = T* + a N + c/N + d/N²
   (:func:`extrapolate`, :data:`GRID_RULES`: the measured orders);
-* ``casadi_extrapolated``: the casadi transcription (hermite, second order, Ipopt to 1e-12) at
-  N = 1000, 2000, 4000, extrapolated by the rule for T* + c/N² + d/N³.
+* ``casadi_extrapolated``: the casadi transcription (hermite, second order, Ipopt to 1e-12;
+  with viscous friction knots graded towards a rest end with power 1) at N = 1000, 2000, 4000,
+  extrapolated by the rule for T* + c/N² + d/N³.
 
 A reference is accepted only when candidates from at least two different method families
 agree within ``AGREEMENT`` (1e-5 relative); its value is then the closed form, or else the
@@ -69,8 +70,13 @@ GRID_RULES = {
     # The casadi transcription (scheme hermite) is second order (ratios 4.04, 4.26 on the point
     # mass, 5.85, 4.37 on ur5-s1-rigid); Ipopt's default acceptable_tol (1e-7) leaves errors
     # growing with N on the viscous problems (T(4000) > T(2000) by 1e-5 on z1-s1-drives), so the
-    # reference solves run to a 1e-12 tolerance.
-    "casadi_extrapolated": GridRule("casadi", (1000, 2000, 4000), (2, 3), options={"tolerance": 1e-12}),
+    # reference solves run to a 1e-12 tolerance. With viscous friction the knots are graded
+    # towards a rest end with power 1 (s ~ u², so √b is smooth in u): with the method's default
+    # power 2, T(N) rose again beyond N = 2000 on planar_2r-s0-drives and the extrapolation
+    # stayed 4e-6 … 6e-6 from switching-robust on planar_2r-s0-drives and ur5-s0-drives; with
+    # power 1 it lies 7e-8 and 3.4e-7 from it.
+    "casadi_extrapolated": GridRule("casadi", (1000, 2000, 4000), (2, 3),
+                                    options={"tolerance": 1e-12, "rest_grading": 1.0}),
 }
 
 # Candidates that share code are one family: their agreement confirms nothing.

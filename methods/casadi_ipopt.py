@@ -238,9 +238,22 @@ def _tolerance(options: MethodOptions) -> float | None:
     return None if value is None else float(value)
 
 
+MAX_REST_GRADING = 4.0
+
+
+def _rest_grading(options: MethodOptions) -> float:
+    """Option ``rest_grading``: the power of the knot spacing towards an end at rest under
+    viscous friction (:func:`transcription.knots`; 0 is uniform), default 2."""
+    value = options.get("rest_grading", 2.0)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= float(value) <= MAX_REST_GRADING:
+        raise ValueError(f"rest_grading: expected a number from 0 to {MAX_REST_GRADING:g} (the knot spacing's power "
+                         f"towards an end at rest; 0 is uniform), got {value!r}")
+    return float(value)
+
+
 def _solve_second_order(problem: PathProblem, grid: int, scheme: str, options: MethodOptions, start: float) -> Solution:
     warm = options.get("warm_start", None)
-    transcribed = transcription.transcribe(problem, grid, scheme, warm)
+    transcribed = transcription.transcribe(problem, grid, scheme, warm, _rest_grading(options))
     _, rows, _, viscous = transcribed.shape
     nlp, built = nlp_for(rows, grid, scheme, options.verbose, viscous, _tolerance(options))
     setup_s = time.process_time() - start
@@ -277,7 +290,9 @@ class CasadiMethod:
     Options: ``grid`` (N, default 100); ``extra``: ``discretization`` (``"hermite"``
     default, ``"quadratic"``, ``"endpoints"`` or ``"midpoint"``), ``warm_start`` (a profile to start Ipopt
     from, e.g. another method's answer, interpolated onto the grid), ``tolerance`` (Ipopt's ``tol``
-    and ``acceptable_tol``; default 1e-10 and 1e-7).
+    and ``acceptable_tol``; default 1e-10 and 1e-7), ``rest_grading`` (second-order schemes with
+    viscous friction: the knot spacing's power towards an end at rest, default 2; 1 for the
+    reference extrapolation, see :func:`transcription.knots`).
     """
 
     name = "casadi"

@@ -86,6 +86,14 @@ def knots(problem: PathProblem, grid: int, end_fraction: float = 0.3, power: flo
     ``end_fraction`` of the intervals (s ~ u³ for power 2) restores second order: measured on
     the viscous pendulum with the ``quadratic`` scheme, gaps 1.2e-3, 8.3e-5, 4.3e-6 at N = 50,
     200, 800 against 1.4e-2, 3.4e-3, 8.8e-4 on the uniform grid. Shape (N+1,).
+
+    Power 1 (s ~ u² near the end) makes √b, and b's s^3/2 term, smooth functions of u, so
+    T(N) has the clean expansion c/N² + d/N³ that the reference extrapolation assumes; with
+    power 2 (√b ~ u^3/2, first interval ~7/N³) the hermite T(N) of planar_2r-s0-drives at Ipopt
+    tol 1e-12 rises again beyond N = 2000 (1.583147, 1.583149, 1.583158 at N = 2000, 4000,
+    8000), with power 1 it falls monotonically to within 3e-7 of switching-robust's optimum.
+    Power 1 is coarser at the end, though: verified violations 2.5e-4 at N = 500 against
+    1.7e-8 for power 2, so the method keeps power 2 by default (option ``rest_grading``).
     """
     u = np.linspace(0.0, 1.0, grid + 1)
     if not problem.robot.has_viscous_friction:
@@ -289,15 +297,16 @@ class Transcription:
         return SmoothPhaseProfile.from_knots(self.rows.s, speed, accel)
 
 
-def transcribe(problem: PathProblem, grid: int, scheme: str = "hermite", warm_start=None) -> Transcription:
+def transcribe(problem: PathProblem, grid: int, scheme: str = "hermite", warm_start=None,
+               rest_grading: float = 2.0) -> Transcription:
     """Rows, bounds, parameters and a start point for ``problem`` on N = ``grid`` intervals.
 
     ``warm_start``: any profile with ``s`` and ``path_velocity`` (interpolated onto the grid);
-    default a slow bang-bang guess.
+    default a slow bang-bang guess. ``rest_grading``: the ``power`` of :func:`knots`.
     """
     if scheme not in SCHEMES:
         raise ValueError(f"discretization: unknown scheme {scheme!r} (valid: {', '.join(SCHEMES)})")
-    s = knots(problem, grid)
+    s = knots(problem, grid, power=rest_grading)
     rows = scheme_rows(problem, s, scheme)
     speeds = None if warm_start is None else np.interp(s, warm_start.s, warm_start.path_velocity)
     x0 = initial_guess(problem, s, speeds)

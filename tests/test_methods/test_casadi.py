@@ -223,3 +223,26 @@ def test_the_ipopt_tolerance_is_an_option_with_its_own_nlp():
     for bad in (0.0, 1.5, "tight", True):
         with pytest.raises(ValueError, match="tolerance: expected a number in"):
             solve(problem, 41, tolerance=bad)
+
+
+def test_rest_grading_one_gives_the_clean_second_order_the_reference_extrapolation_needs():
+    """Knots graded towards the rest ends with power 1 (s ~ u², √b smooth in u): the hermite gap
+    falls by 4 per doubling of N (measured 3.98, 4.04 at N = 200 … 800; with the default power 2
+    the ratios are 5.5, 5.9, then 2.2 at 1600), so the 1/N², 1/N³ extrapolation lands within 1e-7."""
+    from toppbench.reference import extrapolate
+
+    robot = with_drives("pendulum", load_model("pendulum"), armature=[0.05], viscous_friction=[1.5])
+    problem = PathProblem("viscous", robot, SplinePath(np.array([[-1.0], [0.8]])))
+    reference = phase_plane_reference(problem)
+    grids = (200, 400, 800)
+    durations = []
+    for grid in grids:
+        solution = solve(problem, grid, tolerance=1e-12, rest_grading=1)
+        assert solution.status is Status.OK, solution.message
+        durations.append(verify(problem, solution).duration)
+    gaps = [(d - reference) / reference for d in durations]
+    assert all(3.5 <= a / b <= 4.5 for a, b in zip(gaps, gaps[1:])), gaps
+    assert abs(extrapolate(grids, durations, (2, 3)) - reference) <= 1e-7 * reference
+    for bad in (-1.0, 4.5, "u²", True):
+        with pytest.raises(ValueError, match="rest_grading: expected a number from 0 to 4"):
+            solve(problem, 41, rest_grading=bad)
