@@ -49,7 +49,7 @@ def main() -> None:
         print("\nNot passing:\n")
         for name, c in misses:
             why = ("reference unconfirmed" if not c.confirmed else "not verified" if not c.verified
-                   else f"|gap| {abs(c.gap):.2e} > spread {c.spread:.2e}")
+                   else f"gap {c.gap:+.2e}, |gap| > spread {c.spread:.2e}")
             print(f"- `{name}` {c.problem}: {why}")
 
 

@@ -224,4 +224,4 @@ def test_the_sweep_summary_script_counts_a_folder(tmp_path):
                          text=True, check=True).stdout
     # referenced, confirmed, to 1e-6, incl. switching, verified, within; max |gap|, spread, independent gap
     assert "| `sweep-x` | 2 | 2 | 2 | 2 | 2 | 1 | 1.0e-06 | 4.0e-07 | 1.2e-06 |" in out, out
-    assert "`sweep-x` b: |gap| 1.00e-06 > spread 4.00e-07" in out
+    assert "`sweep-x` b: gap -1.00e-06, |gap| > spread 4.00e-07" in out
