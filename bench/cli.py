@@ -236,11 +236,19 @@ def command_reference(args: argparse.Namespace) -> int:
             raise InputError(f"--sample: expected at most {len(problems)} (the problems of suite {suite.name}), "
                              f"got {args.sample}")
         problems = problems[:args.sample]  # the suite's order: a sweep interleaves its robots
+    only = frozenset(args.only_problem or [])
+    for name in sorted(only):
+        if name not in {p.name for p in suite.problems}:
+            raise InputError(f"--only-problem: {name!r} is not in suite {suite.name}")
+    if only:
+        problems = [p for p in problems if p.name in only]
     with locked_folder(results_dir(suite, args.results)) as directory:
         file = directory / "reference.csv"
-        if args.rerun and file.exists():
+        if args.rerun and file.exists() and not only:
             file.unlink()
         table = ReferenceTable(file)
+        if args.rerun and only:
+            table.drop(only)  # the other problems' references stay
         missing = [p for p in problems if not table.has(p.name)]
         start = time.monotonic()
 
@@ -371,9 +379,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     reference = commands.add_parser("reference", help="compute the reference optima of a suite's problems")
     suite_options(reference, 900.0)
-    reference.add_argument("--rerun", action="store_true", help="recompute every reference")
+    reference.add_argument("--rerun", action="store_true", help="recompute every reference (of --only-problem's, if given)")
     reference.add_argument("--sample", type=_positive_int, metavar="K",
                            help="only the first K problems of the suite (a sweep's prefix is balanced over its robots)")
+    reference.add_argument("--only-problem", action="append",
+                           help="only this problem (repeat the option for several); with --rerun only these are "
+                                "recomputed")
     reference.add_argument("--candidates", metavar="NAMES",
                            help="comma-separated candidates to compute, of two families or more (default: the suite's "
                                 "[references] candidates, else all: " + ", ".join(CANDIDATES) + ")")

@@ -287,6 +287,23 @@ class ReferenceTable:
         value = float(row["reference_duration"])
         return value if math.isfinite(value) else None
 
+    def drop(self, problems: frozenset[str]) -> None:
+        """Remove the rows of ``problems`` (to recompute them), rewriting the file atomically:
+        the other rows, in their order, stay as they are."""
+        if not self.file.exists() or not any(name in self.rows for name in problems):
+            return
+        with self.file.open(newline="") as handle:
+            lines = list(csv.reader(handle))
+        buffer = io.StringIO()
+        csv.writer(buffer).writerows([lines[0]] + [line for line in lines[1:] if line and line[0] not in problems])
+        partial = self.file.with_name(self.file.name + ".partial")
+        with partial.open("w", newline="") as handle:
+            handle.write(buffer.getvalue())
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(partial, self.file)
+        self.rows = {name: row for name, row in self.rows.items() if name not in problems}
+
     def append(self, row: Mapping[str, Any]) -> None:
         self.file.parent.mkdir(parents=True, exist_ok=True)
         new = not self.file.exists() or self.file.stat().st_size == 0

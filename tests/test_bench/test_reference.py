@@ -126,9 +126,28 @@ def test_reference_sample_takes_the_first_problems_and_candidates_override_the_s
     assert list(ReferenceTable(results / "lines" / "reference.csv").rows) == ["line", "line2"]
 
 
+def test_reference_rerun_of_one_problem_keeps_the_others(tmp_path, capsys):
+    file = tmp_path / "lines.toml"
+    file.write_text('name = "lines"\n' + TWO_LINES + METHODS)
+    results = tmp_path / "r"
+    assert main(["reference", "--suite", str(file), "--results", str(results), "--jobs", "1", "--candidates", CHEAP]) == 0
+    csv_file = results / "lines" / "reference.csv"
+    before = ReferenceTable(csv_file).rows
+    first_line = csv_file.read_text().splitlines()[1]
+    capsys.readouterr()
+    assert main(["reference", "--suite", str(file), "--results", str(results), "--jobs", "1", "--candidates", CHEAP,
+                 "--rerun", "--only-problem", "line2"]) == 0
+    assert "1 computed" in capsys.readouterr().out
+    after = ReferenceTable(csv_file).rows
+    assert list(after) == ["line", "line2"] and csv_file.read_text().splitlines()[1] == first_line  # untouched
+    assert after["line2"]["reference_duration"] == before["line2"]["reference_duration"]  # the same rule again
+    assert not (results / "lines" / "reference.csv.partial").exists()
+
+
 @pytest.mark.parametrize(
     "arguments, expected",
     [
+        (["--only-problem", "nope"], "--only-problem: 'nope' is not in suite lines"),
         (["--sample", "0"], "--sample: expected an integer >= 1, got '0'"),
         (["--sample", "two"], "--sample: expected an integer >= 1, got 'two'"),
         (["--sample", "3"], "--sample: expected at most 2 (the problems of suite lines), got 3"),
