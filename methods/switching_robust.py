@@ -173,13 +173,44 @@ class MvcAnalysis:
         if denominator == 0.0:
             return None
         accel = -numerator / denominator
-        slope = accel / sd  # dṡ/ds along the curve through the singular point
+        # The arcs start on the curve to second order, b = ṡ² = b0 + b1 x + b2 x² (x = s − s*,
+        # b1 = 2 s̈*): on the limiting-slope line alone the start's ṡ is off by ~b2 x²/(2ṡ*),
+        # which the row's 0/0 s̈ there (m_j ~ m_j' x) turns into an s̈ off by ~b2 x, and the
+        # bridge between the starts (s̈ ≈ s̈* on it) leaves another row that is nearly active.
+        curvature = self._singular_curvature(j, s_star, sd, accel, d)
         step = self.singular_step
-        return SwitchingPoint(
-            s_star, sd, "singular",
-            backward_start=(s_star - step, max(sd - slope * step, 0.0)),
-            forward_start=(s_star + step, max(sd + slope * step, 0.0)),
-        )
+
+        def start(x: float) -> float:
+            return math.sqrt(max(sd**2 + 2.0 * accel * x + curvature * x * x, 0.0))
+        return SwitchingPoint(s_star, sd, "singular", backward_start=(s_star - step, start(-step)),
+                              forward_start=(s_star + step, start(step)))
+
+    def _singular_curvature(self, j: int, s_star: float, sd: float, accel: float, d: RowCoefficients) -> float:
+        """b2 = ds̈/ds at the singular point s* of joint j along the curve that keeps it at its
+        bound: the x² term of ``m_j b'/2 + n_j b + p_j √b + r_j + c_j = ±τ_j`` with b = ṡ*² +
+        2 s̈* x + b2 x² and m_j(s*) = 0; 0 where its coefficient vanishes (first order only).
+        ``d`` holds the rows at s* ∓ 1e-6 and s* (first derivatives)."""
+        h1, h2 = 1e-6, 1e-4  # first derivatives as in singular_point; second ones need the wider step
+        wide = self.rows(np.array([s_star - h2, s_star + h2]))
+
+        def taylor(name: str) -> tuple[float, float, float]:
+            """(f, f', f''/2) of one row coefficient of joint j at s*."""
+            mid = getattr(d, name)
+            f1 = (mid[2, j] - mid[0, j]) / (2 * h1)
+            f2 = (getattr(wide, name)[1, j] - 2.0 * mid[1, j] + getattr(wide, name)[0, j]) / (2 * h2**2)
+            return float(mid[1, j]), float(f1), float(f2)
+        _, m1, m2 = taylor("acceleration")
+        n0, n1, n2 = taylor("speed_squared")
+        p0, p1, p2 = taylor("speed")
+        _, r1, r2 = taylor("constant")
+        _, c1, c2 = taylor("moving")
+        b1 = 2.0 * accel
+        coefficient = m1 + n0 + p0 / (2.0 * sd)
+        if coefficient == 0.0:
+            return 0.0
+        rest = (0.5 * m2 * b1 + n1 * b1 + n2 * sd**2 - p0 * b1**2 / (8.0 * sd**3) + p1 * b1 / (2.0 * sd)
+                + p2 * sd + r2 + c2)
+        return -rest / coefficient
 
     def _switch_function_at(self):
         """Δ at one s as a function of a float (for root finding): the compiled kernel called
