@@ -505,13 +505,10 @@ class KnotCurve:
             dropped = int(np.searchsorted(curve.s, last + JUNCTION_GAP, side="right"))
             if dropped >= curve.s.size:
                 continue  # the whole curve lies within the gap
-            if dropped == 0:
-                # A gap between pieces (the two arcs' starts at a singular point or a stop): the
-                # bridge's s̈ at each end is that arc's own (a cubic Hermite in b), so that both
-                # knots hold the arcs' rows; with starts on the curve to second order the ends
-                # agree with the chord and the cubic is the curve's own quadratic b.
-                start.append(np.array([end[-1][-1]]))
-                end.append(np.array([curve.slope_start[0]]))
+            if dropped == 0:  # a gap between pieces: bridge it linearly in b
+                slope = (curve.b[0] - b[-1][-1]) / (curve.s[0] - last)
+                start.append(np.array([slope]))
+                end.append(np.array([slope]))
                 dropped = 1
                 s.append(curve.s[:1])
                 b.append(curve.b[:1])

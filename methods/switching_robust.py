@@ -94,7 +94,8 @@ class SwitchingPoint:
     """A point on the MVC from which braking (backward) and accelerating (forward) arcs leave.
 
     ``backward_start`` and ``forward_start`` are (s, ṡ); they differ only at singular points,
-    where the arcs start one small step away along the limiting slope.
+    where the arcs start one small step away along the limiting slope, and ``bridge`` (at a
+    singular point) is the profile between them: knots at the two starts and at the point.
     """
 
     s: float
@@ -102,6 +103,7 @@ class SwitchingPoint:
     kind: str
     backward_start: tuple[float, float]
     forward_start: tuple[float, float]
+    bridge: KnotCurve | None = None
 
 
 class MvcAnalysis:
@@ -179,11 +181,40 @@ class MvcAnalysis:
         # bridge between the starts (s̈ ≈ s̈* on it) leaves another row that is nearly active.
         curvature = self._singular_curvature(j, s_star, sd, accel, d)
         step = self.singular_step
+        (b_left, accel_left), (b_right, accel_right) = (self._singular_start(s_star, sd, accel, curvature, side * step)
+                                                        for side in (-1.0, 1.0))
+        bridge = KnotCurve(np.array([s_star - step, s_star, s_star + step]), np.array([b_left, sd**2, b_right]),
+                           2.0 * np.array([accel_left, accel]), 2.0 * np.array([accel, accel_right]))
+        return SwitchingPoint(s_star, sd, "singular", backward_start=(s_star - step, math.sqrt(b_left)),
+                              forward_start=(s_star + step, math.sqrt(b_right)), bridge=bridge)
 
-        def start(x: float) -> float:
-            return math.sqrt(max(sd**2 + 2.0 * accel * x + curvature * x * x, 0.0))
-        return SwitchingPoint(s_star, sd, "singular", backward_start=(s_star - step, start(-step)),
-                              forward_start=(s_star + step, start(step)))
+    def _singular_start(self, s_star: float, sd: float, accel: float, curvature: float,
+                        x: float) -> tuple[float, float]:
+        """(b, s̈) of an arc's start at s* + x: the b that s̈ going linearly from s̈* at the
+        singular point to the arc's own s̈ there (the lower bound of the admissible interval for
+        the braking arc, x < 0; the upper one for the accelerating arc) reaches,
+        ``b = ṡ*² + x (s̈* + s̈(b))``. Near s* another row may bound s̈ before the singular
+        joint's curve does; the start is then on that row's curve, not on the joint's second-order
+        curve ``ṡ*² + 2 s̈* x + b2 x²`` (the first guess, and the answer where no root is bracketed)."""
+        s = np.array([s_star + x])
+        rows = self.rows(s)
+        b0, guess = sd**2, sd**2 + 2.0 * accel * x + curvature * x * x
+
+        def own(b: float) -> float:
+            lower, upper, _, _ = active_interval(rows, self.limit, np.array([math.sqrt(max(b, 0.0))]))
+            return float((lower if x < 0.0 else upper)[0])
+
+        def mismatch(b: float) -> float:
+            return b - b0 - x * (accel + own(b))
+        width = max(abs(curvature) * x * x, 1e-14 * b0)
+        for _ in range(12):  # widen the bracket around the guess (the arc's s̈ is 0/0-sensitive to b)
+            low, high = guess - width, guess + width
+            f_low, f_high = mismatch(low), mismatch(high)
+            if np.isfinite(f_low) and np.isfinite(f_high) and f_low * f_high <= 0.0 and low > 0.0:
+                b = brentq(mismatch, low, high, xtol=1e-18, rtol=1e-15)
+                return b, own(b)
+            width *= 4.0
+        return guess, own(guess)
 
     def _singular_curvature(self, j: int, s_star: float, sd: float, accel: float, d: RowCoefficients) -> float:
         """b2 = ds̈/ds at the singular point s* of joint j along the curve that keeps it at its
@@ -760,9 +791,10 @@ class _Piece:
     curve: KnotCurve
     branch: CompiledBranch | None
     label: str = ""
+    kind: str = "slide"  # of a piece without a branch: a cap slide or a singular point's bridge
 
     def cut(self, s_from: float, s_to: float) -> "_Piece":
-        return _Piece(self.curve.cut(s_from, s_to), self.branch, self.label)
+        return _Piece(self.curve.cut(s_from, s_to), self.branch, self.label, self.kind)
 
     @property
     def duration(self) -> float:
@@ -1084,6 +1116,8 @@ class SwitchingRobustMethod:
             # Switching points the new braking arc passed under are no longer on the profile.
             points_used = [p for p in points_used if p["s"] < end["s"]]
             profile.add(_Piece(braking.curve, braking))
+            if point.bridge is not None:  # through the singular point, from one arc's start to the other's
+                profile.add(_Piece(point.bridge, None, "singular point", kind="bridge"))
             points_used.append({"s": point.s, "path_velocity": point.path_velocity, "kind": point.kind,
                                 "reached_mvc_at": s_hit})
             current, start_kind = point.forward_start, point.kind
@@ -1119,7 +1153,7 @@ class SwitchingRobustMethod:
             low, high = piece.curve.s_range
             if piece.branch is None:
                 determining.append({"s_from": low, "s_to": high, "joint": piece.label, "joint_index": -1, "sign": 0.0,
-                                    "branch": "slide"})
+                                    "branch": piece.kind})
             else:
                 determining += piece.branch.determining(names, low, high)
         details = {

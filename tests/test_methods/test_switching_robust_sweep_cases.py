@@ -45,6 +45,20 @@ def casadi_bound(problem, solution, spread):
     assert 0.0 <= casadi.duration - solution.duration <= spread * solution.duration
 
 
+# ur5-s201: at the singular point s* = 0.3198 of joint 0, joint 1 is within 4.4e-6 of its limit.
+# The arcs started on the limiting-slope line (first order), where joint 0's own s̈ (0/0 in x) is
+# off the curve's by ~ds̈/ds·x, and the straight bridge between the starts (s̈ = s̈* on it) broke
+# joint 1 by 3.4e-6 at the braking arc's start; the accelerating arc is bounded by joint 1 there.
+def test_singular_point_next_to_a_nearly_active_row_holds_every_limit():
+    problem = sweep_problem("ur5", 201)
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.OK, solution.message
+    for max_step in (None, 1e-5):
+        verdict = verify(problem, solution) if max_step is None else verify(problem, solution, max_step=max_step)
+        assert verdict.success, verdict.reason
+        assert verdict.max_torque_violation <= 1e-7
+
+
 # panda-s383: the forward branch rides joint 6 at its limit into a zero of its inertia on the MVC;
 # just before it, joint 3 "reached its limit" judged with joint 6's s̈ (0/0 noise there) and took
 # over with s̈ = +0.47 instead of -1.77: the profile exceeded joint 1 by 25 %. ur5-s103: the
