@@ -54,7 +54,7 @@ import heapq
 import math
 import time
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import brentq
@@ -103,7 +103,7 @@ class SwitchingPoint:
     kind: str
     backward_start: tuple[float, float]
     forward_start: tuple[float, float]
-    bridge: KnotCurve | None = None
+    bridge: KnotCurve | None = field(default=None, compare=False)  # derived from the point (arrays)
 
 
 class MvcAnalysis:
@@ -1158,7 +1158,8 @@ class SwitchingRobustMethod:
                 determining += piece.branch.determining(names, low, high)
         details = {
             "switching_points": points_used,
-            "integrated_duration": float(sum(piece.duration for piece in profile.pieces)),
+            # The branches and cap slides (the singular points' bridges are not integrated, as on the oracle).
+            "integrated_duration": float(sum(piece.duration for piece in profile.pieces if piece.kind != "bridge")),
             "time_law_duration": smooth.time_law().duration,
             "profile_knots": int(smooth.s.size),
             "self_check_excess": excess,
