@@ -23,8 +23,10 @@ Switching points on the MVC (found on a grid, refined by root finding):
   There s̈ = (±τ − n ṡ² − p ṡ − r)/m_j is 0/0; along a curve that keeps joint j at its bound,
   differentiating ``m_j s̈ + n_j ṡ² + p_j ṡ + r_j = ±τ_j`` in s at m_j = 0 gives the limiting
   acceleration (Pham 2014) ``s̈* = −(n_j' ṡ² + p_j' ṡ + r_j' + c_j') / (m_j' + 2 n_j + p_j/ṡ)``.
-  The branches leave the singular point along that slope, a path step of ``singular_step``
-  (1e-6) on each side, since the equation itself cannot be integrated through 0/0. Δ jumps at
+  The branches leave the singular point a path step of ``singular_step`` (1e-6) on each side,
+  since the equation itself cannot be integrated through 0/0: each start is where s̈ going
+  linearly from s̈* reaches that arc's own s̈ (another row may bound it there, not joint j), and
+  a bridge through (s*, ṡ*) with s̈* there joins the two starts in the profile. Δ jumps at
   s* (the MVC has a kink there): the turn of Δ that the grid sees in the interval of s* may be
   a tangent point beside s* (Δ keeping its sign across it), which is a candidate too; and a
   turn across s* may be invisible to the grid (the MVC dips in a V narrower than its spacing),
@@ -94,7 +96,7 @@ class SwitchingPoint:
     """A point on the MVC from which braking (backward) and accelerating (forward) arcs leave.
 
     ``backward_start`` and ``forward_start`` are (s, ṡ); they differ only at singular points,
-    where the arcs start one small step away along the limiting slope, and ``bridge`` (at a
+    where the arcs start one small step away on either side, and ``bridge`` (at a
     singular point) is the profile between them: knots at the two starts and at the point.
     """
 
