@@ -23,8 +23,10 @@ Switching points on the MVC (found on a grid, refined by root finding):
   There s̈ = (±τ − n ṡ² − p ṡ − r)/m_j is 0/0; along a curve that keeps joint j at its bound,
   differentiating ``m_j s̈ + n_j ṡ² + p_j ṡ + r_j = ±τ_j`` in s at m_j = 0 gives the limiting
   acceleration (Pham 2014) ``s̈* = −(n_j' ṡ² + p_j' ṡ + r_j' + c_j') / (m_j' + 2 n_j + p_j/ṡ)``.
-  The branches leave the singular point along that slope, a path step of ``singular_step``
-  (1e-6) on each side, since the equation itself cannot be integrated through 0/0. Δ jumps at
+  The branches leave the singular point a path step of ``singular_step`` (1e-6) on each side,
+  since the equation itself cannot be integrated through 0/0: each start is where s̈ going
+  linearly from s̈* reaches that arc's own s̈ (another row may bound it there, not joint j), and
+  a bridge through (s*, ṡ*) with s̈* there joins the two starts in the profile. Δ jumps at
   s* (the MVC has a kink there): the turn of Δ that the grid sees in the interval of s* may be
   a tangent point beside s* (Δ keeping its sign across it), which is a candidate too; and a
   turn across s* may be invisible to the grid (the MVC dips in a V narrower than its spacing),
@@ -54,7 +56,7 @@ import heapq
 import math
 import time
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import brentq
@@ -94,7 +96,8 @@ class SwitchingPoint:
     """A point on the MVC from which braking (backward) and accelerating (forward) arcs leave.
 
     ``backward_start`` and ``forward_start`` are (s, ṡ); they differ only at singular points,
-    where the arcs start one small step away along the limiting slope.
+    where the arcs start one small step away on either side, and ``bridge`` (at a
+    singular point) is the profile between them: knots at the two starts and at the point.
     """
 
     s: float
@@ -102,6 +105,7 @@ class SwitchingPoint:
     kind: str
     backward_start: tuple[float, float]
     forward_start: tuple[float, float]
+    bridge: KnotCurve | None = field(default=None, compare=False)  # derived from the point (arrays)
 
 
 class MvcAnalysis:
@@ -173,13 +177,73 @@ class MvcAnalysis:
         if denominator == 0.0:
             return None
         accel = -numerator / denominator
-        slope = accel / sd  # dṡ/ds along the curve through the singular point
+        # The arcs start on the curve to second order, b = ṡ² = b0 + b1 x + b2 x² (x = s − s*,
+        # b1 = 2 s̈*): on the limiting-slope line alone the start's ṡ is off by ~b2 x²/(2ṡ*),
+        # which the row's 0/0 s̈ there (m_j ~ m_j' x) turns into an s̈ off by ~b2 x, and the
+        # bridge between the starts (s̈ ≈ s̈* on it) leaves another row that is nearly active.
+        curvature = self._singular_curvature(j, s_star, sd, accel, d)
         step = self.singular_step
-        return SwitchingPoint(
-            s_star, sd, "singular",
-            backward_start=(s_star - step, max(sd - slope * step, 0.0)),
-            forward_start=(s_star + step, max(sd + slope * step, 0.0)),
-        )
+        (b_left, accel_left), (b_right, accel_right) = (self._singular_start(s_star, sd, accel, curvature, side * step)
+                                                        for side in (-1.0, 1.0))
+        bridge = KnotCurve(np.array([s_star - step, s_star, s_star + step]), np.array([b_left, sd**2, b_right]),
+                           2.0 * np.array([accel_left, accel]), 2.0 * np.array([accel, accel_right]))
+        return SwitchingPoint(s_star, sd, "singular", backward_start=(s_star - step, math.sqrt(b_left)),
+                              forward_start=(s_star + step, math.sqrt(b_right)), bridge=bridge)
+
+    def _singular_start(self, s_star: float, sd: float, accel: float, curvature: float,
+                        x: float) -> tuple[float, float]:
+        """(b, s̈) of an arc's start at s* + x: the b that s̈ going linearly from s̈* at the
+        singular point to the arc's own s̈ there (the lower bound of the admissible interval for
+        the braking arc, x < 0; the upper one for the accelerating arc) reaches,
+        ``b = ṡ*² + x (s̈* + s̈(b))``. Near s* another row may bound s̈ before the singular
+        joint's curve does; the start is then on that row's curve, not on the joint's second-order
+        curve ``ṡ*² + 2 s̈* x + b2 x²`` (the first guess, and the answer where no root is bracketed)."""
+        s = np.array([s_star + x])
+        rows = self.rows(s)
+        b0, guess = sd**2, sd**2 + 2.0 * accel * x + curvature * x * x
+
+        def own(b: float) -> float:
+            lower, upper, _, _ = active_interval(rows, self.limit, np.array([math.sqrt(max(b, 0.0))]))
+            return float((lower if x < 0.0 else upper)[0])
+
+        def mismatch(b: float) -> float:
+            return b - b0 - x * (accel + own(b))
+        width = max(abs(curvature) * x * x, 1e-14 * b0)
+        for _ in range(12):  # widen the bracket around the guess (the arc's s̈ is 0/0-sensitive to b)
+            low, high = guess - width, guess + width
+            f_low, f_high = mismatch(low), mismatch(high)
+            if np.isfinite(f_low) and np.isfinite(f_high) and f_low * f_high <= 0.0 and low > 0.0:
+                b = brentq(mismatch, low, high, xtol=1e-18, rtol=1e-15)
+                return b, own(b)
+            width *= 4.0
+        return guess, own(guess)
+
+    def _singular_curvature(self, j: int, s_star: float, sd: float, accel: float, d: RowCoefficients) -> float:
+        """b2 = ds̈/ds at the singular point s* of joint j along the curve that keeps it at its
+        bound: the x² term of ``m_j b'/2 + n_j b + p_j √b + r_j + c_j = ±τ_j`` with b = ṡ*² +
+        2 s̈* x + b2 x² and m_j(s*) = 0; 0 where its coefficient vanishes (first order only).
+        ``d`` holds the rows at s* ∓ 1e-6 and s* (first derivatives)."""
+        h1, h2 = 1e-6, 1e-4  # first derivatives as in singular_point; second ones need the wider step
+        wide = self.rows(np.array([s_star - h2, s_star + h2]))
+
+        def taylor(name: str) -> tuple[float, float, float]:
+            """(f, f', f''/2) of one row coefficient of joint j at s*."""
+            mid = getattr(d, name)
+            f1 = (mid[2, j] - mid[0, j]) / (2 * h1)
+            f2 = (getattr(wide, name)[1, j] - 2.0 * mid[1, j] + getattr(wide, name)[0, j]) / (2 * h2**2)
+            return float(mid[1, j]), float(f1), float(f2)
+        _, m1, m2 = taylor("acceleration")
+        n0, n1, n2 = taylor("speed_squared")
+        p0, p1, p2 = taylor("speed")
+        _, r1, r2 = taylor("constant")
+        _, c1, c2 = taylor("moving")
+        b1 = 2.0 * accel
+        coefficient = m1 + n0 + p0 / (2.0 * sd)
+        if coefficient == 0.0:
+            return 0.0
+        rest = (0.5 * m2 * b1 + n1 * b1 + n2 * sd**2 - p0 * b1**2 / (8.0 * sd**3) + p1 * b1 / (2.0 * sd)
+                + p2 * sd + r2 + c2)
+        return -rest / coefficient
 
     def _switch_function_at(self):
         """Δ at one s as a function of a float (for root finding): the compiled kernel called
@@ -729,9 +793,10 @@ class _Piece:
     curve: KnotCurve
     branch: CompiledBranch | None
     label: str = ""
+    kind: str = "slide"  # of a piece without a branch: a cap slide or a singular point's bridge
 
     def cut(self, s_from: float, s_to: float) -> "_Piece":
-        return _Piece(self.curve.cut(s_from, s_to), self.branch, self.label)
+        return _Piece(self.curve.cut(s_from, s_to), self.branch, self.label, self.kind)
 
     @property
     def duration(self) -> float:
@@ -1053,6 +1118,8 @@ class SwitchingRobustMethod:
             # Switching points the new braking arc passed under are no longer on the profile.
             points_used = [p for p in points_used if p["s"] < end["s"]]
             profile.add(_Piece(braking.curve, braking))
+            if point.bridge is not None:  # through the singular point, from one arc's start to the other's
+                profile.add(_Piece(point.bridge, None, "singular point", kind="bridge"))
             points_used.append({"s": point.s, "path_velocity": point.path_velocity, "kind": point.kind,
                                 "reached_mvc_at": s_hit})
             current, start_kind = point.forward_start, point.kind
@@ -1088,12 +1155,13 @@ class SwitchingRobustMethod:
             low, high = piece.curve.s_range
             if piece.branch is None:
                 determining.append({"s_from": low, "s_to": high, "joint": piece.label, "joint_index": -1, "sign": 0.0,
-                                    "branch": "slide"})
+                                    "branch": piece.kind})
             else:
                 determining += piece.branch.determining(names, low, high)
         details = {
             "switching_points": points_used,
-            "integrated_duration": float(sum(piece.duration for piece in profile.pieces)),
+            # The branches and cap slides (the singular points' bridges are not integrated, as on the oracle).
+            "integrated_duration": float(sum(piece.duration for piece in profile.pieces if piece.kind != "bridge")),
             "time_law_duration": smooth.time_law().duration,
             "profile_knots": int(smooth.s.size),
             "self_check_excess": excess,
