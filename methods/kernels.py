@@ -243,6 +243,64 @@ def _slope(point, limit, row, sign, b, direction):
 
 
 @numba.njit(cache=True)
+def _row_pair(breaks, mid, half, coef, moving_coefficient, rows, dof, s_first, s_second, row):
+    """Row ``row`` at two values of s, bitwise as :func:`table_row` sums each: (a, b, c, d, e,
+    dq/ds) at s_first, then at s_second (dq/ds 0 for a row past the dof).
+
+    The Chebyshev recurrence of one point is a chain of dependent multiply-adds; two chains side
+    by side overlap their latencies (a Runge–Kutta step knows its stages' s before their slopes)."""
+    pieces = mid.size
+    degree = coef.shape[1] - 1
+    column = 4 * rows + row if row < dof else 0
+    p = min(max(np.searchsorted(breaks, s_first, side="right") - 1, 0), pieces - 1)
+    q = min(max(np.searchsorted(breaks, s_second, side="right") - 1, 0), pieces - 1)
+    x = min(max((s_first - mid[p]) / half[p], -1.0), 1.0)
+    y = min(max((s_second - mid[q]) / half[q], -1.0), 1.0)
+    a, b, c, d, tangent = coef[p, 0, row], coef[p, 0, rows + row], coef[p, 0, 2 * rows + row], coef[p, 0, 3 * rows + row], coef[p, 0, column]
+    a2, b2, c2, d2, tangent2 = coef[q, 0, row], coef[q, 0, rows + row], coef[q, 0, 2 * rows + row], coef[q, 0, 3 * rows + row], coef[q, 0, column]
+    if degree >= 1:
+        a += x * coef[p, 1, row]
+        b += x * coef[p, 1, rows + row]
+        c += x * coef[p, 1, 2 * rows + row]
+        d += x * coef[p, 1, 3 * rows + row]
+        tangent += x * coef[p, 1, column]
+        a2 += y * coef[q, 1, row]
+        b2 += y * coef[q, 1, rows + row]
+        c2 += y * coef[q, 1, 2 * rows + row]
+        d2 += y * coef[q, 1, 3 * rows + row]
+        tangent2 += y * coef[q, 1, column]
+    t_prev, t_cur, u_prev, u_cur = 1.0, x, 1.0, y
+    for k in range(2, degree + 1):
+        t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
+        u_prev, u_cur = u_cur, 2.0 * y * u_cur - u_prev
+        a += t_cur * coef[p, k, row]
+        b += t_cur * coef[p, k, rows + row]
+        c += t_cur * coef[p, k, 2 * rows + row]
+        d += t_cur * coef[p, k, 3 * rows + row]
+        tangent += t_cur * coef[p, k, column]
+        a2 += u_cur * coef[q, k, row]
+        b2 += u_cur * coef[q, k, rows + row]
+        c2 += u_cur * coef[q, k, 2 * rows + row]
+        d2 += u_cur * coef[q, k, 3 * rows + row]
+        tangent2 += u_cur * coef[q, k, column]
+    e, e2 = 0.0, 0.0
+    if row < dof:
+        e = moving_coefficient[row] * (1.0 if tangent > 0.0 else (-1.0 if tangent < 0.0 else 0.0))
+        e2 = moving_coefficient[row] * (1.0 if tangent2 > 0.0 else (-1.0 if tangent2 < 0.0 else 0.0))
+    else:
+        tangent, tangent2 = 0.0, 0.0
+    return a, b, c, d, e, tangent, a2, b2, c2, d2, e2, tangent2
+
+
+@numba.njit(cache=True)
+def _slope_of(a, b, c, d, e, limit, sign, speed_squared, direction):
+    """:func:`_slope` from one row's coefficients, bitwise as at_bound and row_value compute it."""
+    sd = math.sqrt(max(speed_squared, 0.0))
+    sdd = (sign * limit - (a * 0.0 + b * speed_squared + c * sd + d + e)) / a
+    return 2.0 * sdd, direction / math.sqrt(max(speed_squared, 1e-300))
+
+
+@numba.njit(cache=True)
 def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, stage_b, stage_t, full_end=True):
     """One Dormand–Prince step of size h from (s0, b0, t0) with first stage (f0b, f0t).
 
@@ -250,14 +308,30 @@ def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, s
     ``point`` holds the table at s0 + h (every row if ``full_end``, else the determining one)."""
     breaks, mid, half, coef, moving, rows, dof = tab
     stage_b[0], stage_t[0] = f0b, f0t
+    # The stages need the determining row only (a sixth or less of a full point), and their s
+    # are known before their slopes: the rows in pairs (stages 1-2, 3-4, then 5 with the end).
+    a1, b1_, c1, d1, e1, _, a2, b2, c2, d2, e2, _ = _row_pair(breaks, mid, half, coef, moving, rows, dof,
+                                                             s0 + _C[1] * h, s0 + _C[2] * h, row)
+    a3, b3, c3, d3, e3, _, a4, b4, c4, d4, e4, _ = _row_pair(breaks, mid, half, coef, moving, rows, dof,
+                                                            s0 + _C[3] * h, s0 + _C[4] * h, row)
+    a5, b5, c5, d5, e5, _, a6, b6, c6, d6, e6, g6 = _row_pair(breaks, mid, half, coef, moving, rows, dof,
+                                                             s0 + _C[5] * h, s0 + h, row)
+    lim = limit[row]
     for i in range(1, 6):
         yb, yt = b0, t0
         for j in range(i):
             yb += h * _A[i, j] * stage_b[j]
             yt += h * _A[i, j] * stage_t[j]
-        # The stages need the determining row only: a sixth (or less) of a full point.
-        table_row(breaks, mid, half, coef, moving, rows, dof, s0 + _C[i] * h, row, point)
-        stage_b[i], stage_t[i] = _slope(point, limit, row, sign, yb, direction)
+        if i == 1:
+            stage_b[i], stage_t[i] = _slope_of(a1, b1_, c1, d1, e1, lim, sign, yb, direction)
+        elif i == 2:
+            stage_b[i], stage_t[i] = _slope_of(a2, b2, c2, d2, e2, lim, sign, yb, direction)
+        elif i == 3:
+            stage_b[i], stage_t[i] = _slope_of(a3, b3, c3, d3, e3, lim, sign, yb, direction)
+        elif i == 4:
+            stage_b[i], stage_t[i] = _slope_of(a4, b4, c4, d4, e4, lim, sign, yb, direction)
+        else:
+            stage_b[i], stage_t[i] = _slope_of(a5, b5, c5, d5, e5, lim, sign, yb, direction)
     b1, t1 = b0, t0
     for j in range(6):
         b1 += h * _B[j] * stage_b[j]
@@ -265,7 +339,9 @@ def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, s
     if full_end:
         table_point(breaks, mid, half, coef, moving, rows, dof, s0 + h, point)
     else:
-        table_row(breaks, mid, half, coef, moving, rows, dof, s0 + h, row, point)
+        point[0, row], point[1, row], point[2, row], point[3, row], point[4, row] = a6, b6, c6, d6, e6
+        if row < dof:
+            point[5, row] = g6
     stage_b[6], stage_t[6] = _slope(point, limit, row, sign, b1, direction)
     eb, et = 0.0, 0.0
     for j in range(7):
