@@ -243,53 +243,58 @@ def _slope(point, limit, row, sign, b, direction):
 
 
 @numba.njit(cache=True)
-def _row_pair(breaks, mid, half, coef, moving_coefficient, rows, dof, s_first, s_second, row):
-    """Row ``row`` at two values of s, bitwise as :func:`table_row` sums each: (a, b, c, d, e,
-    dq/ds) at s_first, then at s_second (dq/ds 0 for a row past the dof).
+def _row_triple(breaks, mid, half, coef, moving_coefficient, rows, dof, s_first, s_second, s_third, row):
+    """Row ``row`` at three values of s, bitwise as :func:`table_row` sums each: (a, b, c, d, e,
+    dq/ds) at s_first, then at s_second, then at s_third (dq/ds 0 for a row past the dof).
 
-    The Chebyshev recurrence of one point is a chain of dependent multiply-adds; two chains side
-    by side overlap their latencies (a Runge–Kutta step knows its stages' s before their slopes)."""
+    The Chebyshev recurrence of one point is a chain of dependent multiply-adds; three chains
+    side by side overlap their latencies (a Runge–Kutta step knows its stages' s before their
+    slopes). Three measured faster than two on ur5-s0-rigid; more run out of registers."""
     pieces = mid.size
     degree = coef.shape[1] - 1
     column = 4 * rows + row if row < dof else 0
     p = min(max(np.searchsorted(breaks, s_first, side="right") - 1, 0), pieces - 1)
     q = min(max(np.searchsorted(breaks, s_second, side="right") - 1, 0), pieces - 1)
+    r = min(max(np.searchsorted(breaks, s_third, side="right") - 1, 0), pieces - 1)
     x = min(max((s_first - mid[p]) / half[p], -1.0), 1.0)
     y = min(max((s_second - mid[q]) / half[q], -1.0), 1.0)
-    a, b, c, d, tangent = coef[p, 0, row], coef[p, 0, rows + row], coef[p, 0, 2 * rows + row], coef[p, 0, 3 * rows + row], coef[p, 0, column]
-    a2, b2, c2, d2, tangent2 = coef[q, 0, row], coef[q, 0, rows + row], coef[q, 0, 2 * rows + row], coef[q, 0, 3 * rows + row], coef[q, 0, column]
-    if degree >= 1:
-        a += x * coef[p, 1, row]
-        b += x * coef[p, 1, rows + row]
-        c += x * coef[p, 1, 2 * rows + row]
-        d += x * coef[p, 1, 3 * rows + row]
-        tangent += x * coef[p, 1, column]
-        a2 += y * coef[q, 1, row]
-        b2 += y * coef[q, 1, rows + row]
-        c2 += y * coef[q, 1, 2 * rows + row]
-        d2 += y * coef[q, 1, 3 * rows + row]
-        tangent2 += y * coef[q, 1, column]
-    t_prev, t_cur, u_prev, u_cur = 1.0, x, 1.0, y
-    for k in range(2, degree + 1):
-        t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
-        u_prev, u_cur = u_cur, 2.0 * y * u_cur - u_prev
-        a += t_cur * coef[p, k, row]
-        b += t_cur * coef[p, k, rows + row]
-        c += t_cur * coef[p, k, 2 * rows + row]
-        d += t_cur * coef[p, k, 3 * rows + row]
-        tangent += t_cur * coef[p, k, column]
-        a2 += u_cur * coef[q, k, row]
-        b2 += u_cur * coef[q, k, rows + row]
-        c2 += u_cur * coef[q, k, 2 * rows + row]
-        d2 += u_cur * coef[q, k, 3 * rows + row]
-        tangent2 += u_cur * coef[q, k, column]
-    e, e2 = 0.0, 0.0
+    z = min(max((s_third - mid[r]) / half[r], -1.0), 1.0)
+    a1, b1, c1 = coef[p, 0, row], coef[p, 0, rows + row], coef[p, 0, 2 * rows + row]
+    d1, g1 = coef[p, 0, 3 * rows + row], coef[p, 0, column]
+    a2, b2, c2 = coef[q, 0, row], coef[q, 0, rows + row], coef[q, 0, 2 * rows + row]
+    d2, g2 = coef[q, 0, 3 * rows + row], coef[q, 0, column]
+    a3, b3, c3 = coef[r, 0, row], coef[r, 0, rows + row], coef[r, 0, 2 * rows + row]
+    d3, g3 = coef[r, 0, 3 * rows + row], coef[r, 0, column]
+    tx_prev, tx, ty_prev, ty, tz_prev, tz = 1.0, x, 1.0, y, 1.0, z
+    for k in range(1, degree + 1):
+        if k >= 2:
+            tx_prev, tx = tx, 2.0 * x * tx - tx_prev
+            ty_prev, ty = ty, 2.0 * y * ty - ty_prev
+            tz_prev, tz = tz, 2.0 * z * tz - tz_prev
+        a1 += tx * coef[p, k, row]
+        b1 += tx * coef[p, k, rows + row]
+        c1 += tx * coef[p, k, 2 * rows + row]
+        d1 += tx * coef[p, k, 3 * rows + row]
+        g1 += tx * coef[p, k, column]
+        a2 += ty * coef[q, k, row]
+        b2 += ty * coef[q, k, rows + row]
+        c2 += ty * coef[q, k, 2 * rows + row]
+        d2 += ty * coef[q, k, 3 * rows + row]
+        g2 += ty * coef[q, k, column]
+        a3 += tz * coef[r, k, row]
+        b3 += tz * coef[r, k, rows + row]
+        c3 += tz * coef[r, k, 2 * rows + row]
+        d3 += tz * coef[r, k, 3 * rows + row]
+        g3 += tz * coef[r, k, column]
+    e1, e2, e3 = 0.0, 0.0, 0.0
     if row < dof:
-        e = moving_coefficient[row] * (1.0 if tangent > 0.0 else (-1.0 if tangent < 0.0 else 0.0))
-        e2 = moving_coefficient[row] * (1.0 if tangent2 > 0.0 else (-1.0 if tangent2 < 0.0 else 0.0))
+        moving = moving_coefficient[row]
+        e1 = moving * (1.0 if g1 > 0.0 else (-1.0 if g1 < 0.0 else 0.0))
+        e2 = moving * (1.0 if g2 > 0.0 else (-1.0 if g2 < 0.0 else 0.0))
+        e3 = moving * (1.0 if g3 > 0.0 else (-1.0 if g3 < 0.0 else 0.0))
     else:
-        tangent, tangent2 = 0.0, 0.0
-    return a, b, c, d, e, tangent, a2, b2, c2, d2, e2, tangent2
+        g1, g2, g3 = 0.0, 0.0, 0.0
+    return a1, b1, c1, d1, e1, g1, a2, b2, c2, d2, e2, g2, a3, b3, c3, d3, e3, g3
 
 
 @numba.njit(cache=True)
@@ -309,13 +314,11 @@ def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, s
     breaks, mid, half, coef, moving, rows, dof = tab
     stage_b[0], stage_t[0] = f0b, f0t
     # The stages need the determining row only (a sixth or less of a full point), and their s
-    # are known before their slopes: the rows in pairs (stages 1-2, 3-4, then 5 with the end).
-    a1, b1_, c1, d1, e1, _, a2, b2, c2, d2, e2, _ = _row_pair(breaks, mid, half, coef, moving, rows, dof,
-                                                             s0 + _C[1] * h, s0 + _C[2] * h, row)
-    a3, b3, c3, d3, e3, _, a4, b4, c4, d4, e4, _ = _row_pair(breaks, mid, half, coef, moving, rows, dof,
-                                                            s0 + _C[3] * h, s0 + _C[4] * h, row)
-    a5, b5, c5, d5, e5, _, a6, b6, c6, d6, e6, g6 = _row_pair(breaks, mid, half, coef, moving, rows, dof,
-                                                             s0 + _C[5] * h, s0 + h, row)
+    # are known before their slopes: the rows three at a time (stages 1-3, then 4, 5 and the end).
+    a1, b1_, c1, d1, e1, _, a2, b2, c2, d2, e2, _, a3, b3, c3, d3, e3, _ = _row_triple(
+        breaks, mid, half, coef, moving, rows, dof, s0 + _C[1] * h, s0 + _C[2] * h, s0 + _C[3] * h, row)
+    a4, b4, c4, d4, e4, _, a5, b5, c5, d5, e5, _, a6, b6, c6, d6, e6, g6 = _row_triple(
+        breaks, mid, half, coef, moving, rows, dof, s0 + _C[4] * h, s0 + _C[5] * h, s0 + h, row)
     lim = limit[row]
     for i in range(1, 6):
         yb, yt = b0, t0
