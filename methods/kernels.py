@@ -243,7 +243,7 @@ def _slope(point, limit, row, sign, b, direction):
 
 
 @numba.njit(cache=True)
-def _row_triple(breaks, mid, half, coef, moving_coefficient, rows, dof, s_first, s_second, s_third, row):
+def table_row_triple(breaks, mid, half, coef, moving_coefficient, rows, dof, s_first, s_second, s_third, row):
     """Row ``row`` at three values of s, bitwise as :func:`table_row` sums each: (a, b, c, d, e,
     dq/ds) at s_first, then at s_second, then at s_third (dq/ds 0 for a row past the dof).
 
@@ -315,9 +315,9 @@ def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, s
     stage_b[0], stage_t[0] = f0b, f0t
     # The stages need the determining row only (a sixth or less of a full point), and their s
     # are known before their slopes: the rows three at a time (stages 1-3, then 4, 5 and the end).
-    a1, b1_, c1, d1, e1, _, a2, b2, c2, d2, e2, _, a3, b3, c3, d3, e3, _ = _row_triple(
+    a1, b1_, c1, d1, e1, _, a2, b2, c2, d2, e2, _, a3, b3, c3, d3, e3, _ = table_row_triple(
         breaks, mid, half, coef, moving, rows, dof, s0 + _C[1] * h, s0 + _C[2] * h, s0 + _C[3] * h, row)
-    a4, b4, c4, d4, e4, _, a5, b5, c5, d5, e5, _, a6, b6, c6, d6, e6, g6 = _row_triple(
+    a4, b4, c4, d4, e4, _, a5, b5, c5, d5, e5, _, a6, b6, c6, d6, e6, g6 = table_row_triple(
         breaks, mid, half, coef, moving, rows, dof, s0 + _C[4] * h, s0 + _C[5] * h, s0 + h, row)
     lim = limit[row]
     for i in range(1, 6):

@@ -108,3 +108,26 @@ def test_profile_tolerance_bounds_the_hermite_error_between_knots(tolerance):
     # The determining row held between knots to the tolerance (an estimate: a factor 3 of slack).
     assert max(errors) <= 3.0 * tolerance
     assert curve.s.size <= 20_000
+
+
+@pytest.mark.parametrize("name", ["coulomb", "gantry"])
+def test_table_row_triple_is_table_row_bitwise(name):
+    """The integrator's stages evaluate their row three points at a time; each must be the very
+    table_row value (the branches may not move by a bit), on breakpoints and between them."""
+    from toppbench.methods.kernels import table_row, table_row_triple
+    from toppbench.methods.phase_plane import PathTable
+
+    table = PathTable.build(problems()[name])
+    tab = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
+           table.dof)
+    rng = np.random.default_rng(7)
+    s = np.concatenate([rng.uniform(0.0, 1.0, 60), table.breakpoints, [0.0, 1.0]])
+    point = np.zeros((6, table.rows))
+    for row in range(table.rows):
+        for first in range(0, s.size - 2, 3):
+            values = table_row_triple(*tab, s[first], s[first + 1], s[first + 2], row)
+            for i in range(3):
+                table_row(*tab, s[first + i], row, point)
+                expected = [point[0, row], point[1, row], point[2, row], point[3, row], point[4, row],
+                            point[5, row] if row < table.dof else 0.0]
+                assert list(values[6 * i:6 * i + 6]) == expected
