@@ -243,6 +243,69 @@ def _slope(point, limit, row, sign, b, direction):
 
 
 @numba.njit(cache=True)
+def table_row_triple(breaks, mid, half, coef, moving_coefficient, rows, dof, s_first, s_second, s_third, row):
+    """Row ``row`` at three values of s, bitwise as :func:`table_row` sums each: (a, b, c, d, e,
+    dq/ds) at s_first, then at s_second, then at s_third (dq/ds 0 for a row past the dof).
+
+    The Chebyshev recurrence of one point is a chain of dependent multiply-adds; three chains
+    side by side overlap their latencies (a Runge–Kutta step knows its stages' s before their
+    slopes). Three measured faster than two on ur5-s0-rigid; more run out of registers."""
+    pieces = mid.size
+    degree = coef.shape[1] - 1
+    column = 4 * rows + row if row < dof else 0
+    p = min(max(np.searchsorted(breaks, s_first, side="right") - 1, 0), pieces - 1)
+    q = min(max(np.searchsorted(breaks, s_second, side="right") - 1, 0), pieces - 1)
+    r = min(max(np.searchsorted(breaks, s_third, side="right") - 1, 0), pieces - 1)
+    x = min(max((s_first - mid[p]) / half[p], -1.0), 1.0)
+    y = min(max((s_second - mid[q]) / half[q], -1.0), 1.0)
+    z = min(max((s_third - mid[r]) / half[r], -1.0), 1.0)
+    a1, b1, c1 = coef[p, 0, row], coef[p, 0, rows + row], coef[p, 0, 2 * rows + row]
+    d1, g1 = coef[p, 0, 3 * rows + row], coef[p, 0, column]
+    a2, b2, c2 = coef[q, 0, row], coef[q, 0, rows + row], coef[q, 0, 2 * rows + row]
+    d2, g2 = coef[q, 0, 3 * rows + row], coef[q, 0, column]
+    a3, b3, c3 = coef[r, 0, row], coef[r, 0, rows + row], coef[r, 0, 2 * rows + row]
+    d3, g3 = coef[r, 0, 3 * rows + row], coef[r, 0, column]
+    tx_prev, tx, ty_prev, ty, tz_prev, tz = 1.0, x, 1.0, y, 1.0, z
+    for k in range(1, degree + 1):
+        if k >= 2:
+            tx_prev, tx = tx, 2.0 * x * tx - tx_prev
+            ty_prev, ty = ty, 2.0 * y * ty - ty_prev
+            tz_prev, tz = tz, 2.0 * z * tz - tz_prev
+        a1 += tx * coef[p, k, row]
+        b1 += tx * coef[p, k, rows + row]
+        c1 += tx * coef[p, k, 2 * rows + row]
+        d1 += tx * coef[p, k, 3 * rows + row]
+        g1 += tx * coef[p, k, column]
+        a2 += ty * coef[q, k, row]
+        b2 += ty * coef[q, k, rows + row]
+        c2 += ty * coef[q, k, 2 * rows + row]
+        d2 += ty * coef[q, k, 3 * rows + row]
+        g2 += ty * coef[q, k, column]
+        a3 += tz * coef[r, k, row]
+        b3 += tz * coef[r, k, rows + row]
+        c3 += tz * coef[r, k, 2 * rows + row]
+        d3 += tz * coef[r, k, 3 * rows + row]
+        g3 += tz * coef[r, k, column]
+    e1, e2, e3 = 0.0, 0.0, 0.0
+    if row < dof:
+        moving = moving_coefficient[row]
+        e1 = moving * (1.0 if g1 > 0.0 else (-1.0 if g1 < 0.0 else 0.0))
+        e2 = moving * (1.0 if g2 > 0.0 else (-1.0 if g2 < 0.0 else 0.0))
+        e3 = moving * (1.0 if g3 > 0.0 else (-1.0 if g3 < 0.0 else 0.0))
+    else:
+        g1, g2, g3 = 0.0, 0.0, 0.0
+    return a1, b1, c1, d1, e1, g1, a2, b2, c2, d2, e2, g2, a3, b3, c3, d3, e3, g3
+
+
+@numba.njit(cache=True)
+def _slope_of(a, b, c, d, e, limit, sign, speed_squared, direction):
+    """:func:`_slope` from one row's coefficients, bitwise as at_bound and row_value compute it."""
+    sd = math.sqrt(max(speed_squared, 0.0))
+    sdd = (sign * limit - (a * 0.0 + b * speed_squared + c * sd + d + e)) / a
+    return 2.0 * sdd, direction / math.sqrt(max(speed_squared, 1e-300))
+
+
+@numba.njit(cache=True)
 def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, stage_b, stage_t, full_end=True):
     """One Dormand–Prince step of size h from (s0, b0, t0) with first stage (f0b, f0t).
 
@@ -250,14 +313,28 @@ def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, s
     ``point`` holds the table at s0 + h (every row if ``full_end``, else the determining one)."""
     breaks, mid, half, coef, moving, rows, dof = tab
     stage_b[0], stage_t[0] = f0b, f0t
+    # The stages need the determining row only (a sixth or less of a full point), and their s
+    # are known before their slopes: the rows three at a time (stages 1-3, then 4, 5 and the end).
+    a1, b1_, c1, d1, e1, _, a2, b2, c2, d2, e2, _, a3, b3, c3, d3, e3, _ = table_row_triple(
+        breaks, mid, half, coef, moving, rows, dof, s0 + _C[1] * h, s0 + _C[2] * h, s0 + _C[3] * h, row)
+    a4, b4, c4, d4, e4, _, a5, b5, c5, d5, e5, _, a6, b6, c6, d6, e6, g6 = table_row_triple(
+        breaks, mid, half, coef, moving, rows, dof, s0 + _C[4] * h, s0 + _C[5] * h, s0 + h, row)
+    lim = limit[row]
     for i in range(1, 6):
         yb, yt = b0, t0
         for j in range(i):
             yb += h * _A[i, j] * stage_b[j]
             yt += h * _A[i, j] * stage_t[j]
-        # The stages need the determining row only: a sixth (or less) of a full point.
-        table_row(breaks, mid, half, coef, moving, rows, dof, s0 + _C[i] * h, row, point)
-        stage_b[i], stage_t[i] = _slope(point, limit, row, sign, yb, direction)
+        if i == 1:
+            stage_b[i], stage_t[i] = _slope_of(a1, b1_, c1, d1, e1, lim, sign, yb, direction)
+        elif i == 2:
+            stage_b[i], stage_t[i] = _slope_of(a2, b2, c2, d2, e2, lim, sign, yb, direction)
+        elif i == 3:
+            stage_b[i], stage_t[i] = _slope_of(a3, b3, c3, d3, e3, lim, sign, yb, direction)
+        elif i == 4:
+            stage_b[i], stage_t[i] = _slope_of(a4, b4, c4, d4, e4, lim, sign, yb, direction)
+        else:
+            stage_b[i], stage_t[i] = _slope_of(a5, b5, c5, d5, e5, lim, sign, yb, direction)
     b1, t1 = b0, t0
     for j in range(6):
         b1 += h * _B[j] * stage_b[j]
@@ -265,7 +342,9 @@ def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, s
     if full_end:
         table_point(breaks, mid, half, coef, moving, rows, dof, s0 + h, point)
     else:
-        table_row(breaks, mid, half, coef, moving, rows, dof, s0 + h, row, point)
+        point[0, row], point[1, row], point[2, row], point[3, row], point[4, row] = a6, b6, c6, d6, e6
+        if row < dof:
+            point[5, row] = g6
     stage_b[6], stage_t[6] = _slope(point, limit, row, sign, b1, direction)
     eb, et = 0.0, 0.0
     for j in range(7):
