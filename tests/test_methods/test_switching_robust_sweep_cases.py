@@ -23,6 +23,15 @@ def sweep_problem(robot: str, seed: int, **robot_options):
                                 ".", default_name=f"{robot}-s{seed}")
 
 
+def solved_and_verified(problem):
+    """switching-robust's answer to ``problem``: ``ok`` and accepted by the verifier (its verdict)."""
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.OK, solution.message
+    verdict = verify(problem, solution)
+    assert verdict.success, verdict.reason
+    return verdict
+
+
 # panda-s70, panda-s143: the forward branch through the singular point underflowed; ur5-s132:
 # after it the row whose inertia had vanished "crossed its limit" inside the zero-inertia band
 # (its s̈ term ~ 0) and ended the branch as if at the MVC; ur5-s55: the knot at such a point
@@ -30,10 +39,7 @@ def sweep_problem(robot: str, seed: int, **robot_options):
 @pytest.mark.parametrize(("robot", "seed"), [("panda", 70), ("panda", 143), ("ur5", 132), ("ur5", 55)])
 def test_branch_through_zero_inertia_point_is_verified(robot, seed):
     problem = sweep_problem(robot, seed)
-    solution = get_method("switching-robust").solve(problem, MethodOptions())
-    assert solution.status is Status.OK, solution.message
-    verdict = verify(problem, solution)
-    assert verdict.success, verdict.reason
+    solved_and_verified(problem)
 
 
 def casadi_bound(problem, solution, spread):
@@ -67,10 +73,7 @@ def test_singular_point_next_to_a_nearly_active_row_holds_every_limit():
 @pytest.mark.parametrize(("robot", "seed"), [("panda", 383)])
 def test_no_hand_over_on_the_noise_next_to_a_zero_inertia_point(robot, seed):
     problem = sweep_problem(robot, seed)
-    solution = get_method("switching-robust").solve(problem, MethodOptions())
-    assert solution.status is Status.OK, solution.message
-    verdict = verify(problem, solution)
-    assert verdict.success, verdict.reason
+    verdict = solved_and_verified(problem)
     assert verdict.max_torque_violation <= 1e-7
     casadi_bound(problem, verdict, 2e-5)
 
@@ -90,10 +93,7 @@ def test_every_interval_holds_the_profile_tolerance(robot, spread):
     problem = problem_from_mapping({"robot": robot,
                                     "path": {"random": {"seed": seed, "waypoints": 5, "range_fraction": 0.5}}},
                                    ".", default_name=f"{robot['name']}-s{seed}")
-    solution = get_method("switching-robust").solve(problem, MethodOptions())
-    assert solution.status is Status.OK, solution.message
-    verdict = verify(problem, solution)
-    assert verdict.success, verdict.reason
+    verdict = solved_and_verified(problem)
     assert verdict.max_torque_violation <= 1e-7
     casadi_bound(problem, verdict, spread)
 
@@ -141,10 +141,7 @@ CASES = [("ur5-s5", lambda: sweep_problem("ur5", 5)), ("ur5-s90", lambda: sweep_
 @pytest.mark.parametrize("build", [build for _, build in CASES], ids=[name for name, _ in CASES])
 def test_switching_point_beside_or_at_a_singular_point_is_verified_and_optimal(build):
     problem = build()
-    solution = get_method("switching-robust").solve(problem, MethodOptions())
-    assert solution.status is Status.OK, solution.message
-    verdict = verify(problem, solution)
-    assert verdict.success, verdict.reason
+    verdict = solved_and_verified(problem)
     # toppra at N = 1000 and 2000 converges like c/N here (toppra-viscous with viscous friction,
     # whose bound on it is conservative): its grid error at N = 1000 is about T(1000) − T(2000)
     # twice over, and the exact optimum is at its extrapolation 2 T(2000) − T(1000). Measured:
