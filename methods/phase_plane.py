@@ -96,6 +96,14 @@ def _evaluate(quadratic: tuple[np.ndarray, np.ndarray, np.ndarray], sd) -> np.nd
     return quadratic[0] + quadratic[1] * sd + quadratic[2] * sd**2
 
 
+def row_bounds(quadratics: BoundQuadratics, path_velocity) -> tuple[np.ndarray, np.ndarray]:
+    """Each row's lower and upper s̈ bound at ``path_velocity`` (broadcast against the rows'
+    shape), -inf and +inf for a row whose s̈ coefficient is zero."""
+    upper_rows = np.where(quadratics.active, _evaluate(quadratics.upper, path_velocity), np.inf)
+    lower_rows = np.where(quadratics.active, _evaluate(quadratics.lower, path_velocity), -np.inf)
+    return lower_rows, upper_rows
+
+
 def active_interval(rows: RowCoefficients, limit: np.ndarray, path_velocity):
     """The s̈ interval of the rows with a ≠ 0 alone at (s, ṡ): (lower, upper, row of lower, row of
     upper), from :func:`bound_quadratics`. One point (scalars out) or a table with ṡ of shape (N,)
@@ -103,8 +111,7 @@ def active_interval(rows: RowCoefficients, limit: np.ndarray, path_velocity):
     sd = np.asarray(path_velocity, dtype=float)
     quadratics = bound_quadratics(rows, limit, sd > 0.0)
     column = sd[..., None] if rows.acceleration.ndim == 2 else sd
-    upper_rows = np.where(quadratics.active, _evaluate(quadratics.upper, column), np.inf)
-    lower_rows = np.where(quadratics.active, _evaluate(quadratics.lower, column), -np.inf)
+    lower_rows, upper_rows = row_bounds(quadratics, column)
     upper_row = np.argmin(upper_rows, axis=-1)
     lower_row = np.argmax(lower_rows, axis=-1)
     upper = np.take_along_axis(upper_rows, np.expand_dims(upper_row, -1), -1)[..., 0]

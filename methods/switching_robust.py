@@ -75,7 +75,8 @@ from toppbench.methods.integration import (
     meets_branch,
     warm_up,
 )
-from toppbench.methods.phase_plane import PathTable, RowCoefficients, active_interval, maximum_velocity_curve, mvc_acceleration
+from toppbench.methods.phase_plane import (PathTable, RowCoefficients, active_interval, bound_quadratics, maximum_velocity_curve,
+                                           mvc_acceleration, row_bounds)
 from toppbench.methods.profile import (
     SELF_CHECK_TOLERANCE,
     CurvePiece,
@@ -201,10 +202,13 @@ class MvcAnalysis:
         s = np.array([s_star + x])
         rows = self.rows(s)
         b0, guess = sd**2, sd**2 + 2.0 * accel * x + curvature * x * x
+        # active_interval's bounds with the rows' quadratics built once (moving, and at rest).
+        quadratics = {moving: bound_quadratics(rows, self.limit, np.array([moving])) for moving in (True, False)}
 
         def own(b: float) -> float:
-            lower, upper, _, _ = active_interval(rows, self.limit, np.array([math.sqrt(max(b, 0.0))]))
-            return float((lower if x < 0.0 else upper)[0])
+            speed = math.sqrt(max(b, 0.0))
+            lower, upper = row_bounds(quadratics[speed > 0.0], np.array([[speed]]))
+            return float(np.max(lower, axis=-1)[0] if x < 0.0 else np.min(upper, axis=-1)[0])
 
         def mismatch(b: float) -> float:
             return b - b0 - x * (accel + own(b))
@@ -375,8 +379,13 @@ class MvcAnalysis:
         margin = 2.0 * self.singular_step
         out = []
         for joint in self.singular_joints(a, b):
+            # Where s* is (the root singular_point finds too) decides; the arcs' starts, which
+            # cost root findings of their own, only for the points kept.
+            s_star = brentq(self._inertia_of(joint), a, b, xtol=1e-15)
+            if not function(s_star - margin) > 0.0 >= function(s_star + margin):
+                continue
             point = self.singular_point(joint, a, b)
-            if point is not None and function(point.s - margin) > 0.0 >= function(point.s + margin):
+            if point is not None:
                 out.append(point)
         return out
 
