@@ -13,8 +13,9 @@ from pathlib import Path
 
 def main(path: str) -> None:
     data = json.loads(Path(path).read_text())
-    rows = {}
+    rows, rounds = {}, set()
     for bench in data["benchmarks"]:
+        rounds.add(int(bench["stats"]["rounds"]))
         info = bench["extra_info"]
         label = info["method"] + (f" N={info['grid']}" if info["grid"] else "")
         rows[(info["problem"], label)] = bench["stats"]["median"]
@@ -27,7 +28,8 @@ def main(path: str) -> None:
             ratios.append(f"{value / base:.2f}" if base else "–")
         lines.append(f"| {problem} | {label} | {value:.4f} | {ratios[0]} | {ratios[1]} |")
     machine = data.get("machine_info", {})
-    text = (f"CPU time (`time.process_time`, median of 3 rounds) from `make bench-cpu` on {machine.get('cpu', {}).get('brand_raw', '?')},"
+    counts = "/".join(str(r) for r in sorted(rounds))
+    text = (f"CPU time (`time.process_time`, median of {counts} rounds) from `make bench-cpu` on {machine.get('cpu', {}).get('brand_raw', '?')},"
             f" {data.get('datetime', '?')}.\n\n" + "\n".join(lines) + "\n")
     (Path(path).parent / "ratios.md").write_text(text)
     print(text)

@@ -16,6 +16,9 @@ CASES = [("toppra", 100), ("toppra", 1000), ("toppra-viscous", 1000), ("casadi",
 # The paper's method on a problem it solves (no MVC contact), against toppra-viscous.
 SWITCHING_PROBLEMS = ("two_link_urdf", "pendulum_viscous")
 SWITCHING_CASES = [("toppra-viscous", 1000), ("switching", None), ("switching-robust", None)]
+# Rounds per case: the median of 7 stays put when one or two rounds are slowed by the machine
+# (with 3, two slow rounds of ur5-s0-rigid moved its median by 60 %).
+ROUNDS = 7
 _SUITE = {p.name: p for p in load_suite("default").problems}
 
 
@@ -45,7 +48,7 @@ def _measure(benchmark, problem_name, method, grid):
     solver.solve(problem, options)  # warm: NLP built, libraries loaded
     benchmark.extra_info.update({"problem": problem_name, "method": method, "grid": grid, "compile_s": compile_s})
     # Setup + solve, as the targets compare them (the runner reports them apart).
-    solution = benchmark.pedantic(solver.solve, args=(problem, options), rounds=3, iterations=1)
+    solution = benchmark.pedantic(solver.solve, args=(problem, options), rounds=ROUNDS, iterations=1)
     assert solution.profile is not None
 
 
@@ -73,5 +76,5 @@ def test_casadi_solve_cpu_with_kinematic_limits(benchmark, method, grid):
     options = MethodOptions(grid=grid)
     solver.solve(problem, options)  # warm: NLP built, libraries loaded
     benchmark.extra_info.update({"problem": "panda-random0-velocity+acceleration", "method": method, "grid": grid})
-    solution = benchmark.pedantic(solver.solve, args=(problem, options), rounds=3, iterations=1)
+    solution = benchmark.pedantic(solver.solve, args=(problem, options), rounds=ROUNDS, iterations=1)
     assert solution.profile is not None
