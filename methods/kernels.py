@@ -443,25 +443,22 @@ a zero-inertia point by its start slope."""
 
 
 @numba.njit(cache=True)
-def _inertia_zero_ahead(tab, row, s, direction, reach, point):
+def _inertia_zero_ahead(tab, row, s, direction, reach):
     """The zero of row ``row``'s inertia m in [s, s + direction × reach] (clipped to [0, 1]) where
-    m changes sign there, by bisection on the table; NaN if it keeps its sign."""
-    breaks, mid, half, coef, moving, rows, dof = tab
+    m changes sign there, by bisection on the table's column of m; NaN if it keeps its sign."""
+    breaks, mid, half, coef = tab[0], tab[1], tab[2], tab[3]
     far = min(max(s + direction * reach, 0.0), 1.0)
-    table_row(breaks, mid, half, coef, moving, rows, dof, s, row, point)
-    m_near = point[0, row]
+    m_near = table_column(breaks, mid, half, coef, s, row)
     if m_near == 0.0:
         return s
-    table_row(breaks, mid, half, coef, moving, rows, dof, far, row, point)
-    if m_near * point[0, row] > 0.0:
+    if m_near * table_column(breaks, mid, half, coef, far, row) > 0.0:
         return np.nan
     near = s
     for _ in range(200):
         middle = 0.5 * (near + far)
         if middle == near or middle == far:
             break
-        table_row(breaks, mid, half, coef, moving, rows, dof, middle, row, point)
-        if point[0, row] * m_near > 0.0:
+        if table_column(breaks, mid, half, coef, middle, row) * m_near > 0.0:
             near = middle
         else:
             far = middle
@@ -627,7 +624,7 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                     now = at_bound(point, limit, row, sign, b1)
                     taking_over = at_bound(point, limit, k_row, k_sign, b1)
                     if not abs(taking_over - now) <= HANDOVER_TOLERANCE * max(1.0, abs(now), abs(taking_over)):
-                        s_zero = _inertia_zero_ahead(tab, row, s + h_event, direction, SINGULAR_REACH, scratch)
+                        s_zero = _inertia_zero_ahead(tab, row, s + h_event, direction, SINGULAR_REACH)
                         if not math.isnan(s_zero) and 0.0 < direction * (s_zero - s) <= SINGULAR_REACH:
                             first, h_event = 2 * rows, s_zero - s
                             b1, t1, s1 = b + h_event * fb, t + h_event * ft, s + h_event
