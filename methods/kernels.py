@@ -554,11 +554,14 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             up = g0[i] <= 0.0 and g1[i] >= 0.0 and not (g0[i] == 0.0 and g1[i] == 0.0)
             down = g0[i] >= 0.0 and g1[i] <= 0.0 and not (g0[i] == 0.0 and g1[i] == 0.0)
             fired[i] = (up and crossing[i] > 0) or (down and crossing[i] < 0) or ((up or down) and crossing[i] == 0)
-        err_profile, h_tried = 0.0, h
+        err_profile, half_tried = 0.0, np.nan
         if not np.any(fired):
             # The profile's control, on a step without events (an event cuts the step, and across
-            # a Coulomb kink s̈ jumps: no cubic would fit). The half step's knot is kept below.
-            b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, 0.5 * h, scratch,
+            # a Coulomb kink s̈ jumps: no cubic would fit). The half step's knot is kept below: it
+            # is the representable half step the knot gets (s + h/2 rounded, less s), not h/2,
+            # which half the time is not representable and would cost the knot a half step of its own.
+            half_tried = (s + 0.5 * (s1 - s)) - s
+            b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, half_tried, scratch,
                                           half_b, half_t, False)
             err_profile = _profile_error(point, limit, b, b1, b_mid, fb, stage_b[6], h, rtol, profile_tolerance)
             if not err_profile <= 1.0:
@@ -674,7 +677,7 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             # The half step the knots get is the representable one (s + (s1 - s)/2 rounded, less
             # s); the profile control's half step is reused when it is that same step.
             half_h = (s + 0.5 * (s1 - s)) - s
-            if first >= 0 or half_h != 0.5 * h_tried:
+            if first >= 0 or half_h != half_tried:
                 b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, half_h, scratch,
                                               half_b, half_t, False)
             if b <= 0.0:
