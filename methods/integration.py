@@ -162,7 +162,7 @@ class IntegrationSettings:
     under the other branches and is thinned to 20 000 knots (methods/profile.py)."""
     profile_tolerance: float = 2e-8
     """The compiled integrator's bound on the rows' error (relative to their limits) of the cubic
-    Hermite profile between its knots, estimated from every step's half step."""
+    Hermite profile between its knots, estimated at every step's middle."""
 
 
 class PhaseIntegrator:
@@ -700,7 +700,7 @@ def choose_integrator(problem: PathProblem, engine: str = "compiled", rtol: floa
     compiled engine's steps are bounded by two controls: its Dormand–Prince tolerances (1e-10,
     1e-11: the knots' b and t, to well under the 1e-9 its durations are compared at) and the
     profile's own error between the knots (``IntegrationSettings.profile_tolerance``, estimated
-    from each step's half step), which is what the verifier measures.
+    at each step's middle), which is what the verifier measures.
     """
     oracle = engine == "numpy"
     default_rtol, default_atol = (1e-11, 1e-12) if oracle else (1e-10, 1e-11)

@@ -233,6 +233,12 @@ _A = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
 _B = np.array([35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0])
 # 5th minus 4th order weights (the error estimate), the 7th weight on the FSAL stage.
 _E = np.array([71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0])
+# The step's value at its middle from its own seven stages (a continuous extension): weights that
+# satisfy every order condition up to order 4 at θ = 1/2 with the second weight 0 (the conditions
+# leave one weight free), the free one making the order-5 conditions' residual least (at most
+# 4e-4): exact rationals of the tableau, checked by tests/test_methods/test_kernels_midpoint.py.
+MIDPOINT_WEIGHTS = np.array([4065621663.0 / 40671770624.0, 0.0, 654639025.0 / 1668178092.0, -2135356325.0 / 61007655936.0,
+                      2686504239.0 / 40671770624.0, -1357103891.0 / 26690849472.0, 8707619.0 / 317748208.0])
 
 
 @numba.njit(cache=True)
@@ -351,6 +357,17 @@ def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, s
         eb += h * _E[j] * stage_b[j]
         et += h * _E[j] * stage_t[j]
     return b1, t1, eb, et
+
+
+@numba.njit(cache=True)
+def _midpoint(b0, t0, h, stage_b, stage_t):
+    """(b, t) at the middle of a step of size h from (b0, t0), from the step's seven stage slopes
+    (``MIDPOINT_WEIGHTS``): fourth order, at the cost of a few multiply-adds instead of a half step."""
+    b_mid, t_mid = b0, t0
+    for j in range(7):
+        b_mid += h * MIDPOINT_WEIGHTS[j] * stage_b[j]
+        t_mid += h * MIDPOINT_WEIGHTS[j] * stage_t[j]
+    return b_mid, t_mid
 
 
 @numba.njit(cache=True)
@@ -483,7 +500,8 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
 
     Steps are accepted when the Dormand–Prince estimate meets ``rtol``/``atol`` AND the profile
     made of the step's knots holds the rows to ``profile_tolerance`` (relative to their limits):
-    the cubic Hermite over the whole step H misses the half step's b by δ, so b⁽⁴⁾ ≈ 384 δ / H⁴,
+    the cubic Hermite over the whole step H misses the step's own b at its middle (its continuous
+    extension, :func:`_midpoint`) by δ, so b⁽⁴⁾ ≈ 384 δ / H⁴,
     and the two cubics on the halves (h = H/2) miss s̈ by at most b⁽⁴⁾ h³/(144 √3) ≈ 0.096 δ / h;
     times max_k |a_k|/limit_k that is the rows' error.
 
@@ -557,12 +575,15 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
         err_profile, half_tried = 0.0, np.nan
         if not np.any(fired):
             # The profile's control, on a step without events (an event cuts the step, and across
-            # a Coulomb kink s̈ jumps: no cubic would fit). The half step's knot is kept below: it
-            # is the representable half step the knot gets (s + h/2 rounded, less s), not h/2,
-            # which half the time is not representable and would cost the knot a half step of its own.
+            # a Coulomb kink s̈ jumps: no cubic would fit). The middle's b and t come from the step's
+            # own stages (fourth order: its error ~h⁵ is far below the cubic's ~h⁴ that the control
+            # measures), and are kept below as the middle knot, at the representable middle
+            # (s + h/2 rounded: b moves by ~ulp(s) × |db/ds| there, round-off).
             half_tried = (s + 0.5 * (s1 - s)) - s
-            b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, half_tried, scratch,
-                                          half_b, half_t, False)
+            b_mid, t_mid = _midpoint(b, t, h, stage_b, stage_t)
+            # The exact s̈ there (the row at its bound at the middle's b): the knot's slope.
+            table_row(breaks, mid, half, coef, moving, rows, dof, s + half_tried, row, scratch)
+            half_b[6] = 2.0 * at_bound(scratch, limit, row, sign, b_mid)
             err_profile = _profile_error(point, limit, b, b1, b_mid, fb, stage_b[6], h, rtol, profile_tolerance)
             if not err_profile <= 1.0:
                 h *= max(0.2, 0.9 * err_profile ** (-1.0 / 3.0)) if np.isfinite(err_profile) else 0.2
@@ -671,11 +692,10 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                 end_slope = 2.0 * (b1 - b) / (s1 - s) - fb
             elif not kink:
                 end_slope = 2.0 * at_bound(point, limit, row, sign, b1)
-            # A knot in the middle of every step too, from a half step (its last stage is the
-            # exact s̈ there): the cubic Hermite profile's s̈ error falls like the knot spacing
-            # cubed, so this cuts it eightfold for 6 more evaluations per step.
-            # The half step the knots get is the representable one (s + (s1 - s)/2 rounded, less
-            # s); the profile control's half step is reused when it is that same step.
+            # A knot in the middle of every step too, with the exact s̈ there: the cubic Hermite
+            # profile's s̈ error falls like the knot spacing cubed, so this cuts it eightfold for
+            # one more row evaluation per step (the profile control's middle, above). A step cut
+            # short by an event gets a half step of its own (its stages are the full step's).
             half_h = (s + 0.5 * (s1 - s)) - s
             if first >= 0 or half_h != half_tried:
                 b_mid, t_mid, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, half_h, scratch,
