@@ -491,6 +491,18 @@ def _holds_except(point, limit, sdd, b, row):
     return True
 
 
+KNOT_CAPACITY = 1024
+"""Knots a branch's arrays hold at first (they double as needed, up to ``max_knots``)."""
+
+
+@numba.njit(cache=True)
+def _grown(values, used, capacity):
+    """A copy of ``values`` with room for ``capacity`` items, its first ``used`` kept."""
+    out = np.empty(capacity, dtype=values.dtype)
+    out[:used] = values[:used]
+    return out
+
+
 @numba.njit(cache=True)
 def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, direction, start_tolerance,
                      coulomb, meet_s, meet_b, meet_ds, meet_de, rtol, atol, max_step, max_knots, max_segments,
@@ -511,9 +523,12 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
     point = np.empty((6, rows))
     stage_b, stage_t = np.empty(7), np.empty(7)
     half_b, half_t, scratch = np.empty(7), np.empty(7), np.empty((6, rows))
-    ks, kb, kt = np.empty(max_knots), np.empty(max_knots), np.empty(max_knots)
-    ds0, ds1 = np.empty(max_knots), np.empty(max_knots)
-    krow, ksign = np.empty(max_knots, dtype=np.int64), np.empty(max_knots)
+    # The knots' arrays grow as needed: most branches take a few hundred knots, and arrays of
+    # max_knots (50 000) each would be fresh memory maps, costing more than such a branch.
+    capacity = min(max_knots, KNOT_CAPACITY)
+    ks, kb, kt = np.empty(capacity), np.empty(capacity), np.empty(capacity)
+    ds0, ds1 = np.empty(capacity), np.empty(capacity)
+    krow, ksign = np.empty(capacity, dtype=np.int64), np.empty(capacity)
     events = np.empty((max_segments + 2, 5))
     n_events = 0
     count = 2 * rows + 3 + dof
@@ -577,17 +592,23 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             # The profile's control, on a step without events (an event cuts the step, and across
             # a Coulomb kink s̈ jumps: no cubic would fit). The middle's b and t come from the step's
             # own stages (fourth order: its error ~h⁵ is far below the cubic's ~h⁴ that the control
-            # measures), and are kept below as the middle knot, at the representable middle
-            # (s + h/2 rounded: b moves by ~ulp(s) × |db/ds| there, round-off).
-            half_tried = (s + 0.5 * (s1 - s)) - s
+            # measures), and are kept below as the middle knot.
             b_mid, t_mid = _midpoint(b, t, h, stage_b, stage_t)
-            # The exact s̈ there (the row at its bound at the middle's b): the knot's slope.
-            table_row(breaks, mid, half, coef, moving, rows, dof, s + half_tried, row, scratch)
-            half_b[6] = 2.0 * at_bound(scratch, limit, row, sign, b_mid)
             err_profile = _profile_error(point, limit, b, b1, b_mid, fb, stage_b[6], h, rtol, profile_tolerance)
             if not err_profile <= 1.0:
                 h *= max(0.2, 0.9 * err_profile ** (-1.0 / 3.0)) if np.isfinite(err_profile) else 0.2
                 continue
+            # The knot is at the representable middle s + h/2 rounded: up to half an ulp of s off
+            # the middle, which on a step of 1e-10 (leaving rest) is 1e-6 of the step. Carried
+            # there along the slope (the exact s̈ there: the row at its bound), the knot's b keeps
+            # to its slopes; its s̈ is then that of the corrected b.
+            half_tried = (s + 0.5 * (s1 - s)) - s
+            table_row(breaks, mid, half, coef, moving, rows, dof, s + half_tried, row, scratch)
+            offset = half_tried - 0.5 * h
+            if offset != 0.0:
+                b_mid += offset * 2.0 * at_bound(scratch, limit, row, sign, b_mid)
+                t_mid += offset * direction / math.sqrt(max(b_mid, 1e-300))
+            half_b[6] = 2.0 * at_bound(scratch, limit, row, sign, b_mid)
         for i in range(count):
             if not fired[i]:
                 continue
@@ -676,6 +697,11 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             if n + 1 >= max_knots:
                 status = KNOTS
                 break
+            if n + 1 >= capacity:
+                capacity = min(2 * capacity, max_knots)
+                ks, kb, kt = _grown(ks, n, capacity), _grown(kb, n, capacity), _grown(kt, n, capacity)
+                ds0, ds1 = _grown(ds0, n, capacity), _grown(ds1, n, capacity)
+                krow, ksign = _grown(krow, n, capacity), _grown(ksign, n, capacity)
             kink = 2 * rows < first <= 2 * rows + dof
             if kink:
                 # At a Coulomb kink the interval ends with the friction sign from before it.

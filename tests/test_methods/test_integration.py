@@ -131,3 +131,42 @@ def test_table_row_triple_is_table_row_bitwise(name):
                 expected = [point[0, row], point[1, row], point[2, row], point[3, row], point[4, row],
                             point[5, row] if row < table.dof else 0.0]
                 assert list(values[6 * i:6 * i + 6]) == expected
+
+
+def test_knot_arrays_grow_without_changing_the_branch():
+    """A branch's knot arrays start at KNOT_CAPACITY and double: a branch cut off by max_knots
+    past that capacity is, knot for knot, the start of the same branch without the cut."""
+    from toppbench.methods.integration import FORWARD, CompiledIntegrator, IntegrationSettings
+    from toppbench.methods.kernels import KNOT_CAPACITY
+
+    problem = problems()["pendulum"]
+    # Short steps make a long branch (the cap on the step, not the tolerances, sets its knots).
+    whole = CompiledIntegrator(problem, IntegrationSettings(rtol=1e-10, atol=1e-11, max_step=1e-4))
+    branch = whole.branch((0.0, 0.0), FORWARD)
+    assert branch.curve.s.size > 3 * KNOT_CAPACITY
+    cap = 2 * KNOT_CAPACITY + 100
+    cut = CompiledIntegrator(problem, IntegrationSettings(rtol=1e-10, atol=1e-11, max_step=1e-4, max_knots=cap),
+                             table=whole.table).branch((0.0, 0.0), FORWARD)
+    assert cut.stop is not None and cut.stop.kind == "knots"
+    k = cut.curve.s.size
+    assert cap - 2 <= k < cap
+    for name in ("s", "b"):
+        assert np.array_equal(getattr(cut.curve, name), getattr(branch.curve, name)[:k])
+    assert np.array_equal(cut.curve.slope_start, branch.curve.slope_start[:k - 1])
+
+
+def test_middle_knots_on_a_closed_form():
+    """A unit mass pushed by a constant force from rest: b = ṡ² = 2 a s exactly, t = sqrt(2 s / a).
+    Every knot (the middle ones from the step's continuous extension) is on it to round-off."""
+    from toppbench.methods.integration import FORWARD, CompiledIntegrator, IntegrationSettings
+
+    problem = problems()["point_mass"]
+    integrator = CompiledIntegrator(problem, IntegrationSettings(rtol=1e-10, atol=1e-11))
+    branch = integrator.branch((0.0, 0.0), FORWARD)
+    s, b = branch.curve.s, branch.curve.b
+    # s̈ at the start from the table (the path is a straight line: dq/ds constant, a the same everywhere).
+    acceleration = 0.5 * branch.curve.slope_start[0]
+    assert acceleration > 0.0 and s.size > 10
+    np.testing.assert_allclose(b, 2.0 * acceleration * s, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(branch.curve.slope_start, 2.0 * acceleration, rtol=1e-12)
+    np.testing.assert_allclose(branch.curve.slope_end, 2.0 * acceleration, rtol=1e-12)
