@@ -680,6 +680,12 @@ def warm_up() -> float:
     crawl_gaps(*np.ones((5, 1, 1)), limit, np.ones(1))
     chebyshev_apply(np.ones((1, 1)), np.ones((1, 1, 1)))  # the table build's transforms
     KnotCurve(np.array([0.0, 1.0]), np.array([1.0, 1.0]), np.zeros(1), np.zeros(1)).profile().time_law()
+    from toppbench.methods import singular_kernels as singular
+
+    singular.column_root(table.breakpoints, table.mid, table.half, table.coefficients, 0, 0.0, 1.0, 1e-15, 1e-15, 100)
+    singular.switch_root(*arguments, limit, 1e-7, 0.0, 1.0, 1e-13, 1e-15, 100)
+    singular.singular_joints(*arguments, limit, 0.0, 1.0, 1e-15, 1e-15, 100)
+    singular.singular_arcs(*arguments, limit, 0, 0.5, 1e-6, 1e-18, 1e-15, singular.EXPONENTS)
     return time.process_time() - start
 
 

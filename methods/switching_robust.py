@@ -52,6 +52,7 @@ runs the previous SciPy engine with its dense constant-s̈ profile: the test ora
 
 from __future__ import annotations
 
+import functools
 import heapq
 import math
 import time
@@ -90,6 +91,10 @@ from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathProblem
 
 START_TOLERANCE = 1e-7  # on the MVC the s̈ interval is a point; accept its round-off closure
+SWITCH_STEP = 1e-7  # the half-width of Δ's central differences in the switching-point search
+ROOT_XTOL = 1e-15  # the absolute tolerance of a singular point's s* (the zero of an inertia term)
+TANGENT_XTOL = 1e-13  # the same of a tangent point's s (the zero of Δ)
+START_XTOL, START_RTOL = 1e-18, 1e-15  # the tolerances of b = ṡ² at an arc's start beside a singular point
 
 
 @dataclass(frozen=True)
@@ -129,7 +134,7 @@ class MvcAnalysis:
         s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, 1.0)
         return self._mvc(s)
 
-    def switch_function(self, s: np.ndarray, step: float = 1e-7, mvc: np.ndarray | None = None) -> np.ndarray:
+    def switch_function(self, s: np.ndarray, step: float = SWITCH_STEP, mvc: np.ndarray | None = None) -> np.ndarray:
         """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds, with the derivative by central differences; ``mvc``
         (shape of s), if given, is the MVC at s already known (the compiled engine reuses it)."""
         s = np.atleast_1d(s)
@@ -151,11 +156,23 @@ class MvcAnalysis:
 
     def singular_joints(self, a: float, b: float) -> list[int]:
         """Every joint whose m_j changes sign in [a, b] and bounds the MVC there (a grid
-        interval may hold the singular points of several), in increasing joint index."""
+        interval may hold the singular points of several), in increasing joint index. With a
+        table the search is compiled (the same decisions; each s* is kept for the interval's
+        other callers)."""
+        if self.table is not None:
+            from toppbench.methods import singular_kernels
+
+            code, roots, kept = singular_kernels.singular_joints(
+                *self._compiled_table, float(a), float(b), ROOT_XTOL, singular_kernels.BRENT_RTOL_DEFAULT,
+                singular_kernels.BRENT_MAXITER_DEFAULT)
+            singular_kernels.raise_for(code, f"the zero of an inertia term in [{a}, {b}]")
+            for j in np.flatnonzero(np.isfinite(roots)):
+                self._singular_roots[(int(j), float(a), float(b))] = float(roots[j])
+            return [int(j) for j in np.flatnonzero(kept)]
         d = self.rows(np.array([a, b]))
         joints = []
         for j in np.flatnonzero(np.sign(d.acceleration[0]) != np.sign(d.acceleration[1])):
-            s_star = brentq(self._inertia_of(int(j)), a, b, xtol=1e-15)
+            s_star = self._singular_root(int(j), a, b)
             point = self.rows(np.array([s_star]))
             alone = self._mvc(np.array([s_star]))[0]
             if math.isfinite(alone):
@@ -166,30 +183,90 @@ class MvcAnalysis:
         return joints
 
     def singular_point(self, joint: int, a: float, b: float) -> SwitchingPoint | None:
+        """The singular point of ``joint`` in [a, b] (None where its limiting acceleration is
+        0/0 too); with a table computed by one compiled kernel in the arithmetic of the exact
+        path's steps (the same point bitwise)."""
         problem, j = self.problem, joint
-        s_star = brentq(self._inertia_of(j), a, b, xtol=1e-15)
-        sd = float(self.at(s_star)[0])
-        h = 1e-6
-        d = self.rows(np.array([s_star - h, s_star, s_star + h]))
-        derivative = lambda values: (values[2, j] - values[0, j]) / (2 * h)  # noqa: E731
-        numerator = (derivative(d.speed_squared) * sd**2 + derivative(d.speed) * sd + derivative(d.constant)
-                     + derivative(d.moving))
-        denominator = derivative(d.acceleration) + 2.0 * d.speed_squared[1, j] + d.speed[1, j] / sd
-        if denominator == 0.0:
-            return None
-        accel = -numerator / denominator
-        # The arcs start on the curve to second order, b = ṡ² = b0 + b1 x + b2 x² (x = s − s*,
-        # b1 = 2 s̈*): on the limiting-slope line alone the start's ṡ is off by ~b2 x²/(2ṡ*),
-        # which the row's 0/0 s̈ there (m_j ~ m_j' x) turns into an s̈ off by ~b2 x, and the
-        # bridge between the starts (s̈ ≈ s̈* on it) leaves another row that is nearly active.
-        curvature = self._singular_curvature(j, s_star, sd, accel, d)
+        s_star = self._singular_root(j, a, b)
         step = self.singular_step
-        (b_left, accel_left), (b_right, accel_right) = (self._singular_start(s_star, sd, accel, curvature, side * step)
-                                                        for side in (-1.0, 1.0))
+        if self.table is not None:
+            from toppbench.methods import singular_kernels
+
+            code, values = singular_kernels.singular_arcs(*self._compiled_table, j, s_star, step, START_XTOL,
+                                                          START_RTOL, singular_kernels.EXPONENTS)
+            if code == singular_kernels.SINGULAR_DEGENERATE:
+                return None
+            singular_kernels.raise_for(code, f"the arcs' starts at the singular point s={s_star}")
+            sd, accel, _, b_left, accel_left, b_right, accel_right = (float(value) for value in values)
+        else:
+            sd = float(self.at(s_star)[0])
+            h = 1e-6
+            d = self.rows(np.array([s_star - h, s_star, s_star + h]))
+            derivative = lambda values: (values[2, j] - values[0, j]) / (2 * h)  # noqa: E731
+            numerator = (derivative(d.speed_squared) * sd**2 + derivative(d.speed) * sd + derivative(d.constant)
+                         + derivative(d.moving))
+            denominator = derivative(d.acceleration) + 2.0 * d.speed_squared[1, j] + d.speed[1, j] / sd
+            if denominator == 0.0:
+                return None
+            accel = -numerator / denominator
+            # The arcs start on the curve to second order, b = ṡ² = b0 + b1 x + b2 x² (x = s − s*,
+            # b1 = 2 s̈*): on the limiting-slope line alone the start's ṡ is off by ~b2 x²/(2ṡ*),
+            # which the row's 0/0 s̈ there (m_j ~ m_j' x) turns into an s̈ off by ~b2 x, and the
+            # bridge between the starts (s̈ ≈ s̈* on it) leaves another row that is nearly active.
+            curvature = self._singular_curvature(j, s_star, sd, accel, d)
+            (b_left, accel_left), (b_right, accel_right) = (
+                self._singular_start(s_star, sd, accel, curvature, side * step) for side in (-1.0, 1.0))
         bridge = KnotCurve(np.array([s_star - step, s_star, s_star + step]), np.array([b_left, sd**2, b_right]),
                            2.0 * np.array([accel_left, accel]), 2.0 * np.array([accel, accel_right]))
         return SwitchingPoint(s_star, sd, "singular", backward_start=(s_star - step, math.sqrt(b_left)),
                               forward_start=(s_star + step, math.sqrt(b_right)), bridge=bridge)
+
+    @functools.cached_property
+    def _singular_roots(self) -> dict[tuple[int, float, float], float]:
+        """s* of (joint, a, b): the zero of m_joint in the grid interval [a, b], kept once found
+        (singular_joints, _hidden_singular_points and singular_point all ask for it)."""
+        return {}
+
+    @functools.cached_property
+    def _compiled_table(self) -> tuple:
+        """The table's arrays and sizes and the limits (R,), as the compiled kernels take them."""
+        table = self.table
+        return (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
+                table.dof, np.ascontiguousarray(self.limit, dtype=float))
+
+    def _singular_root(self, joint: int, a: float, b: float) -> float:
+        """s*: the zero of m_joint in [a, b] by Brent's method to ROOT_XTOL, found once per
+        interval: compiled on the table (scipy's brentq iterates, bitwise), else brentq on the
+        exact rows. Raises as brentq does."""
+        key = (joint, float(a), float(b))
+        if key not in self._singular_roots:
+            if self.table is not None:
+                from toppbench.methods import singular_kernels
+
+                table = self.table
+                code, root = singular_kernels.column_root(table.breakpoints, table.mid, table.half, table.coefficients,
+                                                          joint, float(a), float(b), ROOT_XTOL,
+                                                          singular_kernels.BRENT_RTOL_DEFAULT,
+                                                          singular_kernels.BRENT_MAXITER_DEFAULT)
+                singular_kernels.raise_for(code, f"the zero of inertia term {joint} in [{a}, {b}]")
+            else:
+                root = brentq(self._inertia_of(joint), a, b, xtol=ROOT_XTOL)
+            self._singular_roots[key] = float(root)
+        return self._singular_roots[key]
+
+    def _switch_root(self, a: float, b: float) -> float:
+        """The zero of Δ in [a, b] by Brent's method to TANGENT_XTOL: compiled on the table
+        (scipy's brentq iterates on :meth:`_switch_function_at`, bitwise), else brentq. Raises
+        as brentq does (ValueError where Δ keeps its sign or is NaN)."""
+        if self.table is None:
+            return brentq(self._switch_function_at(), a, b, xtol=TANGENT_XTOL)
+        from toppbench.methods import singular_kernels
+
+        code, root = singular_kernels.switch_root(*self._compiled_table, SWITCH_STEP, float(a), float(b), TANGENT_XTOL,
+                                                  singular_kernels.BRENT_RTOL_DEFAULT,
+                                                  singular_kernels.BRENT_MAXITER_DEFAULT)
+        singular_kernels.raise_for(code, f"the zero of the switch function in [{a}, {b}]")
+        return root
 
     def _singular_start(self, s_star: float, sd: float, accel: float, curvature: float,
                         x: float) -> tuple[float, float]:
@@ -217,7 +294,7 @@ class MvcAnalysis:
             low, high = guess - width, guess + width
             f_low, f_high = mismatch(low), mismatch(high)
             if np.isfinite(f_low) and np.isfinite(f_high) and f_low * f_high <= 0.0 and low > 0.0:
-                b = brentq(mismatch, low, high, xtol=1e-18, rtol=1e-15)
+                b = brentq(mismatch, low, high, xtol=START_XTOL, rtol=START_RTOL)
                 return b, own(b)
             width *= 4.0
         return guess, own(guess)
@@ -253,7 +330,7 @@ class MvcAnalysis:
         """Δ at one s as a function of a float (for root finding): the compiled kernel called
         directly on the table, or :meth:`switch_function`."""
         if self.table is not None:
-            return self.table.switch_function_at(self.limit)
+            return self.table.switch_function_at(self.limit, SWITCH_STEP)
         return lambda x: float(self.switch_function(np.array([x]))[0])
 
     def screened_switch_function(self, safety: float = 4.0) -> np.ndarray:
@@ -353,9 +430,8 @@ class MvcAnalysis:
                 sd = float(self.at(waypoint)[0])
                 points.append(SwitchingPoint(waypoint, sd, "tangent", (waypoint, sd), (waypoint, sd)))
                 continue
-            function = self._switch_function_at()
             try:
-                s_c = brentq(function, a, b, xtol=1e-13)
+                s_c = self._switch_root(a, b)
             except ValueError:
                 s_c = a if abs(delta[k]) < abs(delta[k + 1]) else b
             sd = float(self.at(s_c)[0])
@@ -381,7 +457,7 @@ class MvcAnalysis:
         for joint in self.singular_joints(a, b):
             # Where s* is (the root singular_point finds too) decides; the arcs' starts, which
             # cost root findings of their own, only for the points kept.
-            s_star = brentq(self._inertia_of(joint), a, b, xtol=1e-15)
+            s_star = self._singular_root(joint, a, b)
             if not function(s_star - margin) > 0.0 >= function(s_star + margin):
                 continue
             point = self.singular_point(joint, a, b)
@@ -404,7 +480,7 @@ class MvcAnalysis:
             at_low, at_high = function(low), function(high)
             if not (at_low > 0.0 >= at_high):
                 continue
-            s_c = brentq(function, low, high, xtol=1e-13) if at_high < 0.0 else high
+            s_c = self._switch_root(low, high) if at_high < 0.0 else high
             sd = float(self.at(s_c)[0])
             out.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
         return out
