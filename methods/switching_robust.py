@@ -165,10 +165,13 @@ class MvcAnalysis:
             code, roots, kept = singular_kernels.singular_joints(
                 *self._compiled_table, float(a), float(b), ROOT_XTOL, singular_kernels.BRENT_RTOL_DEFAULT,
                 singular_kernels.BRENT_MAXITER_DEFAULT)
-            singular_kernels.raise_for(code, f"the zero of an inertia term in [{a}, {b}]")
-            for j in np.flatnonzero(np.isfinite(roots)):
-                self._singular_roots[(int(j), float(a), float(b))] = float(roots[j])
-            return [int(j) for j in np.flatnonzero(kept)]
+            if code != singular_kernels.BRENT_CONVERGED:
+                singular_kernels.raise_for(code, f"the zero of an inertia term in [{a}, {b}]")
+            a, b = float(a), float(b)
+            for j, root in enumerate(roots.tolist()):
+                if not math.isnan(root):  # m_j changes sign in [a, b]
+                    self._singular_roots[(j, a, b)] = root
+            return [j for j, bounds in enumerate(kept.tolist()) if bounds]
         d = self.rows(np.array([a, b]))
         joints = []
         for j in np.flatnonzero(np.sign(d.acceleration[0]) != np.sign(d.acceleration[1])):
@@ -196,8 +199,9 @@ class MvcAnalysis:
                                                           START_RTOL, singular_kernels.EXPONENTS)
             if code == singular_kernels.SINGULAR_DEGENERATE:
                 return None
-            singular_kernels.raise_for(code, f"the arcs' starts at the singular point s={s_star}")
-            sd, accel, _, b_left, accel_left, b_right, accel_right = (float(value) for value in values)
+            if code != singular_kernels.BRENT_CONVERGED:
+                singular_kernels.raise_for(code, f"the arcs' starts at the singular point s={s_star}")
+            sd, accel, _, b_left, accel_left, b_right, accel_right = values.tolist()
         else:
             sd = float(self.at(s_star)[0])
             h = 1e-6
@@ -248,7 +252,8 @@ class MvcAnalysis:
                                                           joint, float(a), float(b), ROOT_XTOL,
                                                           singular_kernels.BRENT_RTOL_DEFAULT,
                                                           singular_kernels.BRENT_MAXITER_DEFAULT)
-                singular_kernels.raise_for(code, f"the zero of inertia term {joint} in [{a}, {b}]")
+                if code != singular_kernels.BRENT_CONVERGED:
+                    singular_kernels.raise_for(code, f"the zero of inertia term {joint} in [{a}, {b}]")
             else:
                 root = brentq(self._inertia_of(joint), a, b, xtol=ROOT_XTOL)
             self._singular_roots[key] = float(root)
@@ -265,7 +270,8 @@ class MvcAnalysis:
         code, root = singular_kernels.switch_root(*self._compiled_table, SWITCH_STEP, float(a), float(b), TANGENT_XTOL,
                                                   singular_kernels.BRENT_RTOL_DEFAULT,
                                                   singular_kernels.BRENT_MAXITER_DEFAULT)
-        singular_kernels.raise_for(code, f"the zero of the switch function in [{a}, {b}]")
+        if code != singular_kernels.BRENT_CONVERGED:
+            singular_kernels.raise_for(code, f"the zero of the switch function in [{a}, {b}]")
         return root
 
     def _singular_start(self, s_star: float, sd: float, accel: float, curvature: float,
