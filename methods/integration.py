@@ -684,7 +684,8 @@ def warm_up() -> float:
 
     singular.column_root(table.breakpoints, table.mid, table.half, table.coefficients, 0, 0.0, 1.0, 1e-15, 1e-15, 100)
     singular.switch_root(*arguments, limit, 1e-7, 0.0, 1.0, 1e-13, 1e-15, 100)
-    singular.singular_joints(*arguments, limit, 0.0, 1.0, 1e-15, 1e-15, 100)
+    singular.singular_joints_on(*arguments, limit, np.zeros(1), np.ones(1), 1e-15, 1e-15, 100)
+    singular.switch_turns(*arguments, limit, 1e-7, np.array([0.5]), 2e-6)
     singular.singular_arcs(*arguments, limit, 0, 0.5, 1e-6, 1e-18, 1e-15, singular.EXPONENTS)
     return time.process_time() - start
 

@@ -227,6 +227,32 @@ def singular_joints(breaks, mid, half, coef, moving_coefficient, rows, dof, limi
 
 
 @numba.njit(cache=True)
+def singular_joints_on(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, lows, highs, xtol, rtol,
+                       maxiter):
+    """:func:`singular_joints` on each interval [lows_i, highs_i] (K,): outcomes (K,), roots
+    (K, rows) and masks (K, rows), row i as :func:`singular_joints` gives them for interval i."""
+    codes = np.empty(lows.size, dtype=np.int64)
+    roots = np.empty((lows.size, rows))
+    kept = np.empty((lows.size, rows), dtype=np.bool_)
+    for i in range(lows.size):
+        codes[i], roots[i], kept[i] = singular_joints(breaks, mid, half, coef, moving_coefficient, rows, dof, limit,
+                                                      lows[i], highs[i], xtol, rtol, maxiter)
+    return codes, roots, kept
+
+
+@numba.njit(cache=True)
+def switch_turns(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, step, s, margin):
+    """Whether Δ turns from + to − across each s (K,): Δ(s − margin) > 0 >= Δ(s + margin)
+    (False where either is NaN), Δ as :func:`switch_value`. Shape (K,)."""
+    out = np.zeros(s.size, dtype=np.bool_)
+    for i in range(s.size):
+        if switch_value(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s[i] - margin, step) > 0.0:
+            out[i] = 0.0 >= switch_value(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s[i] + margin,
+                                         step)
+    return out
+
+
+@numba.njit(cache=True)
 def _start_quadratics(point, limit):
     """phase_plane.bound_quadratics of one point, moving and at rest, in its arithmetic: an
     array (7, rows) of upper and lower constants (moving), the same at rest, the linear and the

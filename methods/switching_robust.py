@@ -162,16 +162,17 @@ class MvcAnalysis:
         if self.table is not None:
             from toppbench.methods import singular_kernels
 
-            code, roots, kept = singular_kernels.singular_joints(
-                *self._compiled_table, float(a), float(b), ROOT_XTOL, singular_kernels.BRENT_RTOL_DEFAULT,
-                singular_kernels.BRENT_MAXITER_DEFAULT)
+            a, b = float(a), float(b)
+            found = self._grid_singular_joints.get((a, b))
+            if found is None:  # not a grid interval with a sign change of some m_j
+                codes, roots, kept = singular_kernels.singular_joints_on(
+                    *self._compiled_table, np.array([a]), np.array([b]), ROOT_XTOL,
+                    singular_kernels.BRENT_RTOL_DEFAULT, singular_kernels.BRENT_MAXITER_DEFAULT)
+                found = self._keep_singular_roots(a, b, int(codes[0]), roots[0].tolist(), kept[0].tolist())
+            code, joints = found
             if code != singular_kernels.BRENT_CONVERGED:
                 singular_kernels.raise_for(code, f"the zero of an inertia term in [{a}, {b}]")
-            a, b = float(a), float(b)
-            for j, root in enumerate(roots.tolist()):
-                if not math.isnan(root):  # m_j changes sign in [a, b]
-                    self._singular_roots[(j, a, b)] = root
-            return [j for j, bounds in enumerate(kept.tolist()) if bounds]
+            return list(joints)
         d = self.rows(np.array([a, b]))
         joints = []
         for j in np.flatnonzero(np.sign(d.acceleration[0]) != np.sign(d.acceleration[1])):
@@ -230,6 +231,36 @@ class MvcAnalysis:
         """s* of (joint, a, b): the zero of m_joint in the grid interval [a, b], kept once found
         (singular_joints, _hidden_singular_points and singular_point all ask for it)."""
         return {}
+
+    @functools.cached_property
+    def _inertia_sign_changes(self) -> np.ndarray:
+        """The grid intervals (mask, shape (N,)) where some m_j changes sign."""
+        inertia = self.rows(self.s).acceleration  # (N + 1, rows)
+        return np.any(np.sign(inertia[:-1]) != np.sign(inertia[1:]), axis=1)
+
+    @functools.cached_property
+    def _grid_singular_joints(self) -> dict[tuple[float, float], tuple[int, list[int]]]:
+        """With a table: :meth:`singular_joints` of every grid interval (a, b) where some m_j
+        changes sign, all in one compiled call the first time one is asked for (each costs less
+        than the call), as (outcome of its root findings, joints); their s* go to _singular_roots."""
+        from toppbench.methods import singular_kernels
+
+        intervals = np.flatnonzero(self._inertia_sign_changes)
+        lows, highs = self.s[intervals], self.s[intervals + 1]
+        codes, roots, kept = singular_kernels.singular_joints_on(
+            *self._compiled_table, lows, highs, ROOT_XTOL, singular_kernels.BRENT_RTOL_DEFAULT,
+            singular_kernels.BRENT_MAXITER_DEFAULT)
+        return {(a, b): self._keep_singular_roots(a, b, code, interval_roots, interval_kept)
+                for a, b, code, interval_roots, interval_kept in zip(lows.tolist(), highs.tolist(), codes.tolist(),
+                                                                    roots.tolist(), kept.tolist())}
+
+    def _keep_singular_roots(self, a: float, b: float, code: int, roots: list[float],
+                             kept: list[bool]) -> tuple[int, list[int]]:
+        """Keep the s* (NaN: m_j keeps its sign) of one interval's compiled search; (code, joints kept)."""
+        for j, root in enumerate(roots):
+            if not math.isnan(root):
+                self._singular_roots[(j, a, b)] = root
+        return code, [j for j, bounds in enumerate(kept) if bounds]
 
     @functools.cached_property
     def _compiled_table(self) -> tuple:
@@ -448,8 +479,7 @@ class MvcAnalysis:
         """The grid intervals (mask, shape (N,)) among ``screened`` where some m_j changes sign:
         they may hold a singular point whose turn of Δ the grid cannot see (see
         :meth:`_hidden_singular_points`)."""
-        inertia = self.rows(self.s).acceleration  # (N + 1, rows)
-        return screened & np.any(np.sign(inertia[:-1]) != np.sign(inertia[1:]), axis=1)
+        return screened & self._inertia_sign_changes
 
     def _hidden_singular_points(self, a: float, b: float) -> list[SwitchingPoint]:
         """The singular points in the grid interval [a, b] whose turn of Δ the grid cannot see:
@@ -457,14 +487,23 @@ class MvcAnalysis:
         node (the MVC dips in a V narrower than the grid's spacing). They are found by the sign
         change of m_j, which the grid does see, and kept where Δ turns from + to − across s* (at
         ``2 × singular_step`` from it, beyond the arcs' starts)."""
-        function = self._switch_function_at()
         margin = 2.0 * self.singular_step
+        joints = self.singular_joints(a, b)
+        # Where s* is (the root singular_point finds too) decides; the arcs' starts, which cost
+        # root findings of their own, only for the points kept.
+        roots = [self._singular_root(joint, a, b) for joint in joints]
+        if not joints:
+            turns = []
+        elif self.table is not None:
+            from toppbench.methods import singular_kernels
+
+            turns = singular_kernels.switch_turns(*self._compiled_table, SWITCH_STEP, np.array(roots), margin).tolist()
+        else:
+            function = self._switch_function_at()
+            turns = [function(s_star - margin) > 0.0 >= function(s_star + margin) for s_star in roots]
         out = []
-        for joint in self.singular_joints(a, b):
-            # Where s* is (the root singular_point finds too) decides; the arcs' starts, which
-            # cost root findings of their own, only for the points kept.
-            s_star = self._singular_root(joint, a, b)
-            if not function(s_star - margin) > 0.0 >= function(s_star + margin):
+        for joint, turn in zip(joints, turns):
+            if not turn:
                 continue
             point = self.singular_point(joint, a, b)
             if point is not None:
