@@ -115,7 +115,13 @@ class SwitchingPoint:
 
 
 class MvcAnalysis:
-    """The MVC on a grid and its switching points."""
+    """The MVC on a grid and its switching points.
+
+    With a table the root findings and the singular points' starts run in compiled code
+    (:mod:`toppbench.methods.singular_kernels`), in the arithmetic of the exact-rows path's steps
+    (scipy's brentq iterates included): on the table's rows the two give the same points bitwise
+    (tests/test_methods/test_singular_kernels.py holds them together).
+    """
 
     def __init__(self, problem: PathProblem, grid: int, singular_step: float, table: PathTable | None = None) -> None:
         self.problem = problem

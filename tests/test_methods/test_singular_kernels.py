@@ -130,6 +130,9 @@ def test_singular_search_on_the_table_is_the_python_form_bitwise(robot, seed):
             assert code == sk.BRENT_CONVERGED and root == expected
         kept = compiled.singular_joints(a, b)
         assert kept == python.singular_joints(a, b)
+        # Off the grid (found by its own compiled call, not with the grid's intervals) too.
+        wider = a - (b - a) / 3.0
+        assert compiled.singular_joints(wider, b) == python.singular_joints(wider, b)
         for j in joints:
             point, expected = compiled.singular_point(j, a, b), python.singular_point(j, a, b)
             assert (point is None) == (expected is None)
@@ -150,8 +153,14 @@ def test_zero_of_the_switch_function_is_brentq_on_the_table_bitwise(robot, seed)
     turns = np.flatnonzero((delta[:-1] > 0.0) & (delta[1:] < 0.0))
     assert turns.size
     function = table.switch_function_at(compiled.limit, 1e-7)
-    for k in turns:
-        assert compiled._switch_root(s[k], s[k + 1]) == brentq(function, s[k], s[k + 1], xtol=1e-13)
+    roots = [compiled._switch_root(s[k], s[k + 1]) for k in turns]
+    assert roots == [brentq(function, s[k], s[k + 1], xtol=1e-13) for k in turns]
+    # Δ turning across points (as the hidden singular points are judged), in one compiled call.
+    x = np.concatenate((roots, s[:50]))
+    margin = 2e-6
+    turned = sk.switch_turns(*compiled._compiled_table, 1e-7, x, margin)
+    assert list(turned) == [function(value - margin) > 0.0 >= function(value + margin) for value in x]
+    assert turned.any() and not turned.all()
     # Where Δ keeps its sign both raise brentq's ValueError.
     same = int(np.flatnonzero((delta[:-1] > 0.0) & (delta[1:] > 0.0))[0])
     for analysis in (compiled, python):
