@@ -86,7 +86,20 @@ def brent_begin(state, a, b, f_a, f_b, xtol, rtol, maxiter):
 
 @numba.njit(cache=True)
 def brent_next(state, f_x):
-    """Continue Brent's method with f at the x last returned (``f_x``); returns as :func:`brent_begin`."""
+    """Continue Brent's method.
+
+    Parameters
+    ----------
+    state
+        Shape (BRENT_STATE_SIZE,), from :func:`brent_begin`; updated.
+    f_x
+        f at the x last returned (with BRENT_CONTINUE).
+
+    Returns
+    -------
+    (int, float)
+        As :func:`brent_begin`.
+    """
     if math.isnan(f_x):
         return BRENT_NAN, state[_CUR]
     state[_F_CUR] = f_x
@@ -148,6 +161,15 @@ def _brent_step(state):
 def column_root(breaks, mid, half, coef, column, a, b, xtol, rtol, maxiter):
     """Brent's method on table column ``column`` (:func:`kernels.table_column`) in [a, b].
 
+    Parameters
+    ----------
+    breaks, mid, half, coef
+        The table (:class:`toppbench.methods.phase_plane.PathTable`): (P + 1,), (P,), (P,),
+        (P, degree + 1, columns).
+    column, a, b, xtol, rtol, maxiter
+        The column (a row's s̈ coefficient a_j is column j), the bracket, the tolerances and
+        the bound on evaluations, as :func:`brent_begin`'s.
+
     Returns
     -------
     (int, float)
@@ -163,7 +185,9 @@ def column_root(breaks, mid, half, coef, column, a, b, xtol, rtol, maxiter):
 
 @numba.njit(cache=True)
 def switch_value(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, step):
-    """Δ at one s (:func:`kernels.switch_values` of one sample, bitwise)."""
+    """Δ at one s (:func:`kernels.switch_values` of one sample, bitwise): the table as
+    :func:`kernels.table_point` takes it, ``limit`` (rows,), the central differences' half-width
+    ``step``. A float."""
     return switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, np.array([s]), step,
                          np.zeros(0))[0]
 
@@ -171,7 +195,8 @@ def switch_value(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, 
 @numba.njit(cache=True)
 def switch_root(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, step, a, b, xtol, rtol, maxiter):
     """Brent's method on Δ (:func:`switch_value`, central differences of half-width ``step``) in
-    [a, b]; returns (outcome, root) as :func:`column_root`."""
+    [a, b]: the table as :func:`kernels.table_point` takes it, ``limit`` (rows,), the rest as
+    :func:`brent_begin`'s. Returns (outcome, root) as :func:`column_root`."""
     state = np.empty(BRENT_STATE_SIZE)
     f_a = switch_value(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, a, step)
     f_b = switch_value(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, b, step)
@@ -229,8 +254,14 @@ def singular_joints(breaks, mid, half, coef, moving_coefficient, rows, dof, limi
 @numba.njit(cache=True)
 def singular_joints_on(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, lows, highs, xtol, rtol,
                        maxiter):
-    """:func:`singular_joints` on each interval [lows_i, highs_i] (K,): outcomes (K,), roots
-    (K, rows) and masks (K, rows), row i as :func:`singular_joints` gives them for interval i."""
+    """:func:`singular_joints` on each interval [lows_i, highs_i], ``lows`` and ``highs`` (K,).
+
+    Returns
+    -------
+    (np.ndarray, np.ndarray, np.ndarray)
+        Outcomes (K,) int, roots (K, rows) and masks (K, rows) bool: row i is what
+        :func:`singular_joints` gives for interval i.
+    """
     codes = np.empty(lows.size, dtype=np.int64)
     roots = np.empty((lows.size, rows))
     kept = np.empty((lows.size, rows), dtype=np.bool_)
@@ -242,8 +273,8 @@ def singular_joints_on(breaks, mid, half, coef, moving_coefficient, rows, dof, l
 
 @numba.njit(cache=True)
 def switch_turns(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, step, s, margin):
-    """Whether Δ turns from + to − across each s (K,): Δ(s − margin) > 0 >= Δ(s + margin)
-    (False where either is NaN), Δ as :func:`switch_value`. Shape (K,)."""
+    """Whether Δ turns from + to − across each s, ``s`` (K,): Δ(s − margin) > 0 >= Δ(s + margin)
+    (False where either is NaN), Δ as :func:`switch_value` with half-width ``step``. Bool, shape (K,)."""
     out = np.zeros(s.size, dtype=np.bool_)
     for i in range(s.size):
         if switch_value(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s[i] - margin, step) > 0.0:
@@ -305,9 +336,24 @@ def _start_mismatch(quadratics, b, b0, x, accel):
 @numba.njit(cache=True)
 def singular_start(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s_star, sd_squared, accel,
                    curvature, x, xtol, rtol):
-    """(outcome, b, s̈) of an arc's start at s* + x: MvcAnalysis._singular_start on the table,
-    in its arithmetic (``sd_squared`` is ṡ*² as Python's power gives it; ``xtol``, ``rtol`` the
-    tolerances of b)."""
+    """An arc's start at s* + x: MvcAnalysis._singular_start on the table, in its arithmetic.
+
+    Parameters
+    ----------
+    limit
+        Shape (rows,).
+    s_star, sd_squared, accel, curvature, x
+        The singular point, ṡ*² (as Python's power gives it), s̈*, b2 and the offset of the
+        start (x < 0: the braking arc's).
+    xtol, rtol
+        The tolerances of b (Brent's method).
+
+    Returns
+    -------
+    (int, float, float)
+        The outcome of the root finding (BRENT_CONVERGED also where no root is bracketed: the
+        start is then the second-order guess), b = ṡ² and the arc's own s̈ there.
+    """
     point = np.empty((6, rows))
     table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s_star + x, point)
     quadratics = _start_quadratics(point, limit)
