@@ -544,6 +544,7 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
         return MVC, ks[:1], kb[:1], kt[:1], ds0[:0], ds1[:0], krow[:0], ksign[:0], events[:0]
     s, b, t = s0, b0, 0.0
     segment_start = s0
+    left = -1  # the row the last hand-over left
     segments = 1
     fb, ft = _slope(point, limit, row, sign, b, direction)
     _events(point, limit, s, b, row, sign, direction, coulomb, meet_s, meet_b, meet_ds, meet_de, g0)
@@ -614,7 +615,24 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                 continue
             # Illinois regula falsi on σ ∈ [0, 1], each value from a fresh step of size σh.
             lo, hi, g_lo, g_hi = 0.0, 1.0, g0[i], g1[i]
-            sigma = 0.0 if g_lo == 0.0 else 1.0
+            if g_lo == 0.0 and g_hi != 0.0 and i < 2 * rows:
+                # A row at its limit where the step starts (the row a hand-over just left) and
+                # past it at the step's end: it may have gone inside first and crossed later
+                # (the rows' bounds cross twice within the step). A value inside, nearer the
+                # start, brackets that later crossing; none down to 2⁻⁴⁰ of the step: it
+                # crossed at once.
+                for k in range(1, 41):
+                    sigma = 0.5**k
+                    bs, ts, _, _ = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, sigma * h, point,
+                                            stage_b, stage_t)
+                    _events(point, limit, s + sigma * h, bs, row, sign, direction, coulomb, meet_s, meet_b, meet_ds,
+                            meet_de, g2)
+                    if g2[i] != 0.0 and (g2[i] > 0.0) != (g_hi > 0.0):
+                        lo, g_lo = sigma, g2[i]
+                        break
+                    if g2[i] != 0.0:
+                        hi, g_hi = sigma, g2[i]
+            sigma = 0.0 if g_lo == 0.0 else hi
             if g_lo != 0.0 and g_hi != 0.0:
                 side = 0
                 # Bisection after 100 Illinois steps: where g is flat on one side of the root and
@@ -777,6 +795,7 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
             if zero_length or abs(m) <= ZERO_INERTIA * scale or bound * m * direction < 0.0:
                 status = MVC
                 break
+            left = row
             row, sign = k, bound
             kind = EVENT_ROW
         elif first == 2 * rows:
@@ -821,6 +840,11 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                     min(max(s + direction * 1e-12, 0.0), 1.0) if kind == EVENT_COULOMB else s, point)
         fb, ft = _slope(point, limit, row, sign, b, direction)
         _events(point, limit, s, b, row, sign, direction, coulomb, meet_s, meet_b, meet_ds, meet_de, g0)
+        if kind == EVENT_ROW:
+            # The row just left is at its limit here, and round-off may put it a hair past:
+            # from there no crossing would ever be seen. It starts the segment at (or inside) it.
+            g0[2 * left] = max(g0[2 * left], 0.0)
+            g0[2 * left + 1] = max(g0[2 * left + 1], 0.0)
         if first > 2 * rows and first <= 2 * rows + dof:
             # Past a Coulomb kink its dq/ds has its new sign; compare from there.
             table_point(breaks, mid, half, coef, moving, rows, dof, min(max(s + direction * 1e-12, 0.0), 1.0), after)

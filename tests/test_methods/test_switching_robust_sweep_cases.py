@@ -152,3 +152,23 @@ def test_switching_point_beside_or_at_a_singular_point_is_verified_and_optimal(b
     assert grid_error > 0.0
     assert verdict.duration <= coarse  # the grid error of N = 1000, or better
     assert abs(verdict.duration - (2.0 * fine - coarse)) <= 0.25 * grid_error, (verdict.duration, coarse, fine)
+
+
+# ur5-s963 (held-out sweep, sweep-ur5-panda-1000): the braking arc from the singular point at
+# s = 0.5796 runs on joint 1; joint 0's bound crosses it at s = 0.456861 and crosses back 0.00195
+# further on, inside the next step. The row just left started that step exactly at its limit
+# (g = 0), so its crossing back was placed at the step's start, a zero-length segment, and the
+# arc stopped as if on the MVC (ṡ 0.548, the MVC is 0.95 there): no switching point met the profile.
+def test_bounds_crossing_twice_in_one_step_hand_over_twice():
+    problem = sweep_problem("ur5", 963)
+    verdict = solved_and_verified(problem)
+    assert verdict.max_torque_violation <= 1e-7
+    from toppbench.methods.integration import BACKWARD, engine_for
+    from toppbench.methods.switching_robust import MvcAnalysis
+
+    integrator, _, _ = engine_for(problem, MethodOptions())
+    analysis = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table)
+    point = next(p for p in analysis.switching_points() if abs(p.s - 0.5796) < 1e-3)
+    arc = integrator.branch(point.backward_start, BACKWARD, start_tolerance=1e-7)
+    hand_overs = [(w["joint"], round(w["s"], 3)) for w in arc.switches if w["kind"] == "constraint"]
+    assert hand_overs[:2] == [(0, 0.457), (1, 0.455)]
