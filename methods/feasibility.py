@@ -106,8 +106,10 @@ def _zero_small_inertia(d: PathDynamics) -> PathDynamics:
 def _friction_variants(problem: PathProblem, d: PathDynamics) -> tuple[PathDynamics, ...]:
     """``d``, plus, where a joint's dq/ds is zero to round-off (it reverses there and its Coulomb
     friction is set-valued in [-F_c, F_c]), ``d`` with that friction at +F_c and at -F_c."""
-    tangent = np.abs(problem.path.dq_ds(d.s))
     friction = problem.robot.coulomb_friction
+    if not np.any(friction > 0.0):  # no Coulomb friction: no variant, and no tangent to evaluate
+        return (d,)
+    tangent = np.abs(problem.path.dq_ds(d.s))
     reversing = (tangent <= ZERO_INERTIA * max(float(np.max(tangent)), 1e-300)) & (friction > 0.0)
     if not np.any(reversing):
         return (d,)
@@ -246,10 +248,18 @@ def _inertia_zero_crossings(constraints: Callable[[np.ndarray], PathDynamics], d
             mid = (low + high) / 2.0
             same = np.sign(constraints(mid).inertia[rows, j]) == sign_low
             low, high = np.where(same, mid, low), np.where(same, high, mid)
-    crossing = constraints((low + high) / 2.0)
+    # One call for the crossings and both sides of them (each sample is evaluated on its own).
+    count = low.size
+    both = constraints(np.concatenate(((low + high) / 2.0, low, high)))
+    crossing = PathDynamics(both.s[:count], *(getattr(both, name)[:count] for name in _COEFFICIENTS))
     inertia = crossing.inertia.copy()
     inertia[rows, j] = 0.0
-    return tuple(replace(crossing, inertia=inertia, coulomb=constraints(side).coulomb) for side in (low, high))
+    return tuple(replace(crossing, inertia=inertia, coulomb=both.coulomb[side * count:(side + 1) * count])
+                 for side in (1, 2))
+
+
+_COEFFICIENTS = ("inertia", "quadratic", "viscous", "gravity", "coulomb")
+"""The (N, rows) arrays of a :class:`PathDynamics`, in its order."""
 
 
 def _names(problem: PathProblem, rows: tuple[int, int]) -> tuple[str, ...]:
@@ -289,6 +299,32 @@ def _boundary(problem: PathProblem, point: PointDynamics, speed: float, where: O
     return None
 
 
+def _boundary_admissible(point: PointDynamics, limit: np.ndarray, speed: float, where: Obstruction) -> bool:
+    """Whether :func:`_boundary` finds this start or end state admissible (returns None), by the
+    engine's compiled kernels in the same arithmetic (:func:`toppbench.methods.kernels.crawl_gaps`
+    is :func:`_margins`'s gap, :func:`toppbench.methods.kernels.point_bounds` the s̈ interval of
+    :func:`toppbench.methods.phase_plane.acceleration_bounds`): the common case without NumPy's
+    per-call overhead. False sends the state to :func:`_boundary` for the reason."""
+    from toppbench.methods.kernels import crawl_gaps, point_bounds
+
+    if speed > 0.0:
+        arrays = (point.inertia, point.quadratic, point.viscous, point.gravity, point.coulomb)
+    else:  # at rest: the one-sided limit of _at_rest, Coulomb friction already acting
+        arrays = (point.inertia, point.quadratic, point.viscous, point.gravity + point.coulomb,
+                  np.zeros_like(point.coulomb))
+    rows = [np.ascontiguousarray(a, dtype=float).reshape(1, -1) for a in arrays]
+    gap = crawl_gaps(*rows, limit, np.array([float(speed)]))[0]
+    if speed > 0.0 or gap > RELATIVE_TOLERANCE:
+        return bool(gap <= RELATIVE_TOLERANCE)
+    table_point = np.zeros((6, limit.size))  # a, b, c, d, e rows as the engine's table holds them
+    table_point[:5] = np.concatenate(rows)
+    lower, upper, _, _ = point_bounds(table_point, limit, 0.0)
+    size = max(abs(lower), abs(upper), 1e-300) if np.isfinite(lower) and np.isfinite(upper) else 1.0
+    if where is Obstruction.START:
+        return not upper < -RELATIVE_TOLERANCE * size
+    return not lower > RELATIVE_TOLERANCE * size
+
+
 def check_feasibility(problem: PathProblem, samples: int = SAMPLES,
                       constraints: Callable[[np.ndarray], PathDynamics] | None = None,
                       table: PathTable | None = None) -> Feasibility:
@@ -312,12 +348,14 @@ def check_feasibility(problem: PathProblem, samples: int = SAMPLES,
     limit = problem.constraint_limit
     constraints = table.path_constraints if table is not None else (constraints or problem.path_constraints)
     d = _zero_small_inertia(constraints(np.linspace(0.0, 1.0, samples)))
-    start = _boundary(problem, _point(d, 0), problem.start_path_speed, Obstruction.START)
-    if start is not None:
-        return start
-    end = _boundary(problem, _point(d, d.s.size - 1), problem.end_path_speed, Obstruction.END)
-    if end is not None:
-        return end
+    for point, speed, where in ((_point(d, 0), problem.start_path_speed, Obstruction.START),
+                                (_point(d, d.s.size - 1), problem.end_path_speed, Obstruction.END)):
+        # With the engine's table its kernels (loaded already) screen the state; NumPy gives the reason.
+        if table is not None and _boundary_admissible(point, limit, speed, where):
+            continue
+        verdict = _boundary(problem, point, speed, where)
+        if verdict is not None:
+            return verdict
     suspects = []
     # Each group: the same points in variants that differ in Coulomb friction only (a joint that
     # reverses there); a point counts as closed only if it is closed in every variant.

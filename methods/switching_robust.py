@@ -846,6 +846,10 @@ class _KnotProfile:
 
     def __init__(self) -> None:
         self.pieces: list[_Piece] = []
+        # _joined[i] is the curve of pieces[: i + 1] (KnotCurve.join looks at the previous
+        # pieces only through the curve joined so far, so each one extends the one before):
+        # kept for the pieces a cut leaves as they were, extended on demand.
+        self._joined: list[KnotCurve] = []
 
     @property
     def s_end(self) -> float:
@@ -856,7 +860,10 @@ class _KnotProfile:
             self.pieces.append(piece)
 
     def curve(self) -> KnotCurve:
-        return KnotCurve.join([piece.curve for piece in self.pieces])
+        """The pieces as one curve, :meth:`KnotCurve.join` of them (bitwise)."""
+        for piece in self.pieces[len(self._joined):]:
+            self._joined.append(KnotCurve.join([self._joined[-1], piece.curve] if self._joined else [piece.curve]))
+        return self._joined[-1]
 
     def speed(self, s: float) -> float:
         for piece in self.pieces:
@@ -874,6 +881,8 @@ class _KnotProfile:
                 kept.append(piece)
             elif low < s:
                 kept.append(piece.cut(low, s))
+        unchanged = next((i for i, (old, new) in enumerate(zip(self.pieces, kept)) if old is not new), len(kept))
+        del self._joined[unchanged:]
         self.pieces = kept
 
 

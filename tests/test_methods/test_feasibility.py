@@ -173,3 +173,31 @@ def test_compiled_crawl_gaps_are_the_numpy_margins(mapping):
         expected = _margins(rows, limit, speeds)[0]
         got = crawl_gaps(rows.inertia, rows.quadratic, rows.viscous, rows.gravity, rows.coulomb, limit, speeds)
         assert np.array_equal(got, expected)
+
+
+@pytest.mark.parametrize("mapping", [
+    {"robot": {"name": "ur5", "torque_limit": [20.0, 20.0, 20.0, 5.0, 5.0, 5.0]}, "path": {"random": {"seed": 0}}},
+    {"robot": {"name": "panda", "coulomb_friction": 0.3, "viscous_friction": 0.5, "velocity_limit": 1.0},
+     "path": {"random": {"seed": 2}}},
+    {"robot": {"name": "planar_2r", "torque_limit": [3.0, 1.0]}, "path": {"waypoints": [[-1.0, 0.5], [1.0, -0.5]]}},
+    {"robot": {"name": "pendulum", "torque_limit": [2.0]}, "path": {"waypoints": [[2.5], [HORIZONTAL], [2.5]]}},
+], ids=["ur5-tight", "panda-friction-velocity", "planar_2r", "pendulum"])
+def test_the_compiled_boundary_screen_is_the_numpy_boundary_check(mapping):
+    """feasibility._boundary_admissible (the compiled screen the engine's presolve runs first)
+    says admissible exactly where _boundary returns no reason, at every point of a grid taken as
+    a start and as an end, at rest and moving; both verdicts occur."""
+    from toppbench.methods.feasibility import _boundary, _boundary_admissible, _point, _zero_small_inertia
+    from toppbench.methods.phase_plane import PathTable
+
+    problem = problem_from_mapping(mapping)
+    d = _zero_small_inertia(PathTable.build(problem).path_constraints(np.linspace(0.0, 1.0, 201)))
+    limit = problem.constraint_limit
+    seen = set()
+    for i in range(d.s.size):
+        point = _point(d, i)
+        for speed in (0.0, 1e-6, 0.5, 3.0, 1e200):
+            for where in (Obstruction.START, Obstruction.END):
+                expected = _boundary(problem, point, speed, where) is None
+                assert _boundary_admissible(point, limit, speed, where) == expected, (i, speed, where)
+                seen.add(expected)
+    assert seen == {True, False}
