@@ -143,3 +143,26 @@ def test_switching_points_are_refined_lazily_and_in_order():
     refined.clear()
     analysis.switching_points()
     assert lazily == len(refined)  # read to the end twice, every interval refined once
+
+
+def test_the_profile_built_piece_by_piece_is_the_join_of_its_pieces(monkeypatch):
+    """_KnotProfile.curve() extends its joined curve as pieces come and cuts go: at every call of
+    a solve with several braking arcs it is bitwise KnotCurve.join of the pieces."""
+    from toppbench.methods import switching_robust
+    from toppbench.methods.integration import KnotCurve
+
+    incremental = switching_robust._KnotProfile.curve
+    calls = []
+
+    def checked(profile):
+        got = incremental(profile)
+        expected = KnotCurve.join([piece.curve for piece in profile.pieces])
+        for name in ("s", "b", "slope_start", "slope_end"):
+            assert np.array_equal(getattr(got, name), getattr(expected, name)), name
+        calls.append(len(profile.pieces))
+        return got
+
+    monkeypatch.setattr(switching_robust._KnotProfile, "curve", checked)
+    problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
+    accepted(problem, ROBUST.solve(problem, MethodOptions(grid=None)))
+    assert len(calls) >= 5 and max(calls) >= 5  # several arcs, each cutting the profile built so far
