@@ -680,6 +680,9 @@ def warm_up() -> float:
     crawl_gaps(*np.ones((5, 1, 1)), limit, np.ones(1))
     chebyshev_apply(np.ones((1, 1)), np.ones((1, 1, 1)))  # the table build's transforms
     KnotCurve(np.array([0.0, 1.0]), np.array([1.0, 1.0]), np.zeros(1), np.zeros(1)).profile().time_law()
+    from toppbench.methods.kernels import point_bounds
+
+    point_bounds(np.zeros((6, 1)), limit, 0.0)  # the presolve's screen of the boundary states
     return time.process_time() - start
 
 

@@ -804,39 +804,100 @@ def first_negative_root(constant, linear, quadratic):
     return best
 
 
+ROOT_MARGIN = 1e-9
+"""How far above its rounding error a quadratic must stay positive for :func:`_no_root_below` to
+skip it: far above the few ulps that evaluating it costs."""
+
+
+@numba.njit(cache=True)
+def _no_root_below(constant, linear, quadratic, bound):
+    """True only where :func:`first_negative_root` of q(ṡ) = constant + linear ṡ + quadratic ṡ²
+    cannot be below ``bound`` (finite, > 0): q stays above ROOT_MARGIN × its size on all of
+    [0, X], X = bound (1 + 1e-9) + 1e-300, the farthest point its root check looks at for a root
+    below ``bound``, so no check there can see q < 0 (nor can a linear q's root be below X).
+    Then min(bound, root) is bound without the root: the MVC skips the pair, bitwise the same.
+    No square root and no division; False wherever a value is not finite."""
+    x = bound * (1.0 + 1e-9) + 1e-300
+    size = abs(constant) + abs(linear) * x + abs(quadratic) * (x * x)
+    floor = ROOT_MARGIN * size
+    if not (constant >= floor and constant + linear * x + quadratic * (x * x) >= floor):
+        return False
+    if quadratic > 0.0 and linear < 0.0 and -linear < 2.0 * quadratic * x:  # the minimum inside (0, X)
+        return 4.0 * constant * quadratic - linear * linear >= 4.0 * quadratic * floor
+    return True  # concave, or increasing on [0, X]: the smallest value is at an end
+
+
 @numba.njit(cache=True)
 def mvc_point(point, limit):
     """The MVC at one point of the table (see phase_plane.maximum_velocity_curve)."""
     rows = limit.size
+    return _mvc_at(point, limit, np.empty((4, rows)), np.empty(rows, dtype=np.bool_), np.full(2, -1))
+
+
+@numba.njit(cache=True)
+def _pair_quadratic(point, limit, values, j, k):
+    """The quadratic in ṡ of pair (j, k) of :func:`_mvc_at`: upper_j − lower_k of two rows with
+    a ≠ 0, or for k = -1 / -2 the bound ±(b ṡ² + c ṡ + d + e) <= limit of a row j with a = 0."""
+    if k < 0:
+        side = 1.0 if k == -1 else -1.0
+        offset = point[3, j] + point[4, j]
+        return limit[j] - side * offset, -side * point[2, j], -side * point[1, j]
+    return values[0, j] - values[1, k], -values[2, j] + values[2, k], -values[3, j] + values[3, k]
+
+
+@numba.njit(cache=True)
+def _mvc_at(point, limit, values, active, hint):
+    """:func:`mvc_point` with scratch arrays ``values`` (4, rows) and ``active`` (rows,), and
+    ``hint`` (2,): the pair (j, k) that gave the MVC at the previous point (-1: none), updated to
+    this point's. The hint's root, where the pair applies here, only bounds which pairs need
+    their root (:func:`_no_root_below`): the pairs are taken in the same order and the result is
+    the same min, bitwise, whatever the hint."""
+    rows = limit.size
     scale = 0.0
     for j in range(rows):
         scale = max(scale, abs(point[0, j]))
-    best = np.inf
     # Per row with a ≠ 0: both ends of its s̈ interval at ṡ = 0 and its c/a, b/a, each divided
     # once (not once per pair; -x/a is -(x/a) exactly, so the pairs' values are unchanged).
-    active = np.empty(rows, dtype=np.bool_)
-    up0, low0, c_over_a, b_over_a = np.empty(rows), np.empty(rows), np.empty(rows), np.empty(rows)
     for j in range(rows):
         a_j = point[0, j]
         active[j] = abs(a_j) > ZERO_INERTIA * max(scale, 1e-300)
-        if not active[j]:
-            offset = point[3, j] + point[4, j]
-            for side in (1.0, -1.0):
-                best = min(best, first_negative_root(limit[j] - side * offset, -side * point[2, j], -side * point[1, j]))
+        if active[j]:
+            sign_j = 1.0 if a_j > 0.0 else -1.0
+            values[0, j] = (sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
+            values[1, j] = (-sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
+            values[2, j] = point[2, j] / a_j
+            values[3, j] = point[1, j] / a_j
+    bound = np.inf
+    j, k = hint[0], hint[1]
+    if 0 <= j < rows and ((k < 0 and not active[j]) or (0 <= k < rows and k != j and active[j] and active[k])):
+        bound = first_negative_root(*_pair_quadratic(point, limit, values, j, k))
+    best = np.inf
+    # The rows with a = 0 first, then the pairs, in the order of the vectorized form.
+    for j in range(rows):
+        if active[j]:
             continue
-        sign_j = 1.0 if a_j > 0.0 else -1.0
-        up0[j] = (sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
-        low0[j] = (-sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
-        c_over_a[j] = point[2, j] / a_j
-        b_over_a[j] = point[1, j] / a_j
+        for k in (-1, -2):
+            constant, linear, quadratic = _pair_quadratic(point, limit, values, j, k)
+            cap = min(best, bound)
+            # A pair whose quadratic stays clear of zero up to the best root known cannot lower the min.
+            if 0.0 < cap < np.inf and _no_root_below(constant, linear, quadratic, cap):
+                continue
+            root = first_negative_root(constant, linear, quadratic)
+            if root < best:
+                best, hint[0], hint[1] = root, j, k
     for j in range(rows):
         if not active[j]:
             continue
         for k in range(rows):
             if k == j or not active[k]:
                 continue
-            best = min(best, first_negative_root(up0[j] - low0[k], -c_over_a[j] + c_over_a[k],
-                                                 -b_over_a[j] + b_over_a[k]))
+            constant, linear, quadratic = _pair_quadratic(point, limit, values, j, k)
+            cap = min(best, bound)
+            if 0.0 < cap < np.inf and _no_root_below(constant, linear, quadratic, cap):
+                continue
+            root = first_negative_root(constant, linear, quadratic)
+            if root < best:
+                best, hint[0], hint[1] = root, j, k
     return best
 
 
@@ -846,11 +907,12 @@ def mvc_of_blocks(blocks, limit):
     count, rows = blocks.shape[1], blocks.shape[2]
     out = np.empty(count)
     point = np.empty((6, rows))
+    values, active, hint = np.empty((4, rows)), np.empty(rows, dtype=np.bool_), np.full(2, -1)
     for i in range(count):
         for block in range(6):
             for j in range(rows):
                 point[block, j] = blocks[block, i, j]
-        out[i] = mvc_point(point, limit)
+        out[i] = _mvc_at(point, limit, values, active, hint)
     return out
 
 
@@ -888,14 +950,15 @@ def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit,
     empty."""
     out = np.empty(s.size)
     point = np.empty((6, rows))
+    values, active, hint = np.empty((4, rows)), np.empty(rows, dtype=np.bool_), np.full(2, -1)  # mvc_point's
     for i in range(s.size):
         left, right = min(max(s[i] - step, 0.0), 1.0), min(max(s[i] + step, 0.0), 1.0)
         table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, left, point)
-        mvc_left = mvc_point(point, limit)
+        mvc_left = _mvc_at(point, limit, values, active, hint)
         table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, right, point)
-        mvc_right = mvc_point(point, limit)
+        mvc_right = _mvc_at(point, limit, values, active, hint)
         table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
-        mvc = known_mvc[i] if known_mvc.size == s.size else mvc_point(point, limit)
+        mvc = known_mvc[i] if known_mvc.size == s.size else _mvc_at(point, limit, values, active, hint)
         scale = 0.0
         for j in range(rows):
             scale = max(scale, abs(point[0, j]))

@@ -149,15 +149,18 @@ def acceleration_at_bound(rows: RowCoefficients, row: int, sign: float, limit: n
 
 
 @functools.lru_cache(maxsize=8)
-def _chebyshev_matrices(degree: int, probes: int) -> tuple[np.ndarray, np.ndarray]:
+def _chebyshev_matrices(degree: int, probes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For :class:`ChebyshevDynamics`: the inverse of the Chebyshev Vandermonde matrix at the
-    degree's nodes (deg+1, deg+1), and the basis at the probes (probes, deg+1); read-only."""
+    degree's nodes (deg+1, deg+1), the basis at the probes (probes, deg+1), and the sample
+    positions on [-1, 1], the nodes then the probes (deg+1+probes,); read-only."""
     nodes = np.cos(np.pi * (np.arange(degree + 1) + 0.5) / (degree + 1))
+    probe_x = np.linspace(-0.97, 0.97, probes)
     inverse = np.linalg.inv(np.polynomial.chebyshev.chebvander(nodes, degree))
-    basis = np.polynomial.chebyshev.chebvander(np.linspace(-0.97, 0.97, probes), degree)
-    for matrix in (inverse, basis):
+    basis = np.polynomial.chebyshev.chebvander(probe_x, degree)
+    x = np.concatenate((nodes, probe_x))
+    for matrix in (inverse, basis, x):
         matrix.setflags(write=False)
-    return inverse, basis
+    return inverse, basis, x
 
 
 class ChebyshevDynamics:
@@ -207,15 +210,12 @@ class ChebyshevDynamics:
         """Interpolants of degree ``degree`` on the pieces [low, high] (P,), from one batch of exact
         evaluations at their nodes and probes: (low, high, coefficients (P, deg+1, columns), the
         largest absolute probe error of each piece and column (P, columns)). Sets ``_scale``."""
-        nodes = np.cos(np.pi * (np.arange(degree + 1) + 0.5) / (degree + 1))
-        probes = np.linspace(-0.97, 0.97, self.PROBES)
+        inverse, probe_basis, x = _chebyshev_matrices(degree, self.PROBES)
         mid, half = (low + high) / 2.0, (high - low) / 2.0
-        x = np.concatenate((nodes, probes))
         values = self._exact((mid[:, None] + half[:, None] * x[None, :]).ravel()).reshape(low.size, x.size, -1)
         self.samples += values.shape[0] * values.shape[1]
         at_nodes, at_probes = values[:, : degree + 1], values[:, degree + 1:]
         # Interpolation at the nodes: coefficients by the discrete Chebyshev transform.
-        inverse, probe_basis = _chebyshev_matrices(degree, self.PROBES)
         if self.compiled:  # the engine's kernels: the same sums, compiled
             from toppbench.methods.kernels import chebyshev_apply
 
@@ -226,14 +226,14 @@ class ChebyshevDynamics:
             approx = np.einsum("ik,pkm->pim", probe_basis, coefficients)
         # Relative to each block's size (m, n, p, r, dq/ds over all joints): a column that is
         # zero throughout, such as the gravity torque of a vertical axis, must not divide.
-        flat = at_nodes.reshape(-1, at_nodes.shape[-1])
         n = self.n
-        block = [np.abs(flat[:, k * n:(k + 1) * n]).max() for k in range(4)] + [np.abs(flat[:, 4 * n:]).max()]
+        column = np.abs(at_nodes).max(axis=(0, 1))  # the largest |value| of each column (a max is exact)
+        block = column[: 4 * n].reshape(4, n).max(axis=1).tolist() + [float(column[4 * n:].max())]
         # The inertia and quadratic terms are inverse dynamics less the gravity torque: their
         # exact values carry the round-off of that torque, and on a small motion (a wrist joint
         # out and back) they are far smaller than it, so they are judged on its scale.
         block[0], block[1] = max(block[0], block[3]), max(block[1], block[3])
-        scale = np.concatenate([np.full(n, b) for b in block[:4]] + [np.full(self.dof, block[4])])
+        scale = np.repeat(block, [n, n, n, n, self.dof])
         previous = self._scale
         self._scale = np.maximum(scale if previous is None else np.maximum(previous, scale), 1e-300)
         return low, high, coefficients, np.max(np.abs(approx - at_probes), axis=1)

@@ -130,3 +130,65 @@ def test_compiled_chebyshev_transforms_are_numpys_bitwise(robot):
     numpy = ChebyshevDynamics(problem, start, degree=16, split=True)
     assert np.array_equal(compiled.coefficients, numpy.coefficients)
     assert np.array_equal(compiled.breakpoints, numpy.breakpoints) and compiled.error == numpy.error
+
+
+@pytest.mark.parametrize("mapping", [
+    {"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}},
+    {"robot": {"name": "panda", "coulomb_friction": 0.3, "viscous_friction": 0.5, "velocity_limit": 1.0,
+               "acceleration_limit": 3.0}, "path": {"random": {"seed": 2}}},
+    {"robot": {"name": "planar_2r"}, "path": {"waypoints": [[-1.0, 0.0], [0.0, 2.0], [1.0, 0.0]]}},
+    {"robot": {"name": "ur5", "velocity_limit": 0.8}, "path": {"waypoints": [[0.0] * 6, [0.5] * 6, [0.5] * 6, [1.0] * 6]}},
+], ids=["ur5", "panda-friction-limits", "planar_2r-tangent", "ur5-stop-velocity"])
+def test_compiled_mvc_is_the_numpy_one_bitwise(mapping):
+    """The compiled MVC (pairs skipped where they cannot lower it, the previous point's pair as
+    the first bound) against the vectorized closed form on the table's own rows, and on the
+    switching function's off-grid points."""
+    from toppbench.methods.phase_plane import PathTable
+
+    problem = problem_from_mapping(mapping)
+    table = PathTable.build(problem)
+    limit = problem.constraint_limit
+    s = np.linspace(0.0, 1.0, 3001)
+    assert np.array_equal(table.mvc(s, limit), maximum_velocity_curve(table.row_coefficients(s), limit))
+    # Δ = s̈_mvc/ṡ_mvc − (mvc(s + h) − mvc(s − h))/(2h) of kernels.switch_values, in its arithmetic
+    # (the tightest upper bound at ṡ² = mvc²), with the MVC from the closed form.
+    off = np.concatenate(([0.0], np.sort(np.random.default_rng(3).uniform(0.0, 1.0, 200)), [1.0]))
+    step = 1e-7
+    left, right = np.clip(off - step, 0.0, 1.0), np.clip(off + step, 0.0, 1.0)
+    mvc_left, mvc_right, mvc = (maximum_velocity_curve(table.row_coefficients(x), limit) for x in (left, right, off))
+    rows = table.row_coefficients(off)
+    expected = []
+    for i in range(off.size):
+        a, b = rows.acceleration[i], mvc[i] * mvc[i]
+        active = np.abs(a) > 1e-10 * max(np.max(np.abs(a)), 1e-300)
+        row = (a * 0.0 + rows.speed_squared[i] * b + rows.speed[i] * np.sqrt(b) + rows.constant[i] + rows.moving[i])
+        upper = np.min(np.where(active, (np.sign(a) * limit - row) / np.where(active, a, 1.0), np.inf))
+        expected.append(upper / mvc[i] - (mvc_right[i] - mvc_left[i]) / max(right[i] - left[i], 1e-300))
+    assert np.array_equal(table.switch_function(off, limit, step), expected, equal_nan=True)
+
+
+def test_the_mvc_hint_never_changes_the_mvc():
+    """kernels._mvc_at with every possible hint pair (and none) on random rows, some with a = 0,
+    convex and concave pairs: always the vectorized closed form's value, bitwise (without the
+    moving term e, which the two forms add to d in different orders)."""
+    from toppbench.methods.kernels import _mvc_at
+    from toppbench.methods.phase_plane import RowCoefficients
+
+    rng = np.random.default_rng(7)
+    rows = 5
+    limit = rng.uniform(0.5, 2.0, rows)
+    count = 400
+    coefficients = rng.normal(size=(5, count, rows)) * rng.choice([1e-3, 1.0, 1e3], size=(5, count, 1))
+    coefficients[0][rng.uniform(size=(count, rows)) < 0.2] = 0.0  # rows that bound ṡ only
+    coefficients[3] *= 0.3  # mostly admissible at rest
+    coefficients[4] = 0.0
+    expected = maximum_velocity_curve(RowCoefficients(np.zeros(count), *coefficients), limit)
+    assert np.isfinite(expected).sum() > count // 2 and (expected == 0.0).sum() > 0
+    hints = [(-1, -1)] + [(j, k) for j in range(rows) for k in list(range(rows)) + [-1, -2]]
+    values, active = np.empty((4, rows)), np.empty(rows, dtype=np.bool_)
+    for i in range(count):
+        point = np.zeros((6, rows))
+        point[:5] = coefficients[:, i]
+        for hint in hints:
+            got = _mvc_at(point, limit, values, active, np.array(hint, dtype=np.int64))
+            assert got == expected[i] or (np.isnan(got) and np.isnan(expected[i])), (i, hint)
