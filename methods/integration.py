@@ -683,6 +683,8 @@ def warm_up() -> float:
     from toppbench.methods.kernels import point_bounds
 
     point_bounds(np.zeros((6, 1)), limit, 0.0)  # the presolve's screen of the boundary states
+    grid = np.linspace(0.0, 1.0, PathTable.GRID_CACHE_SIZE)  # the switching-point search's screened Δ
+    table.screened_switch_function(grid, limit, table.mvc(grid, limit), 4.0)
     return time.process_time() - start
 
 

@@ -943,6 +943,72 @@ def upper_of_blocks(blocks, limit, path_velocity):
 
 
 @numba.njit(cache=True)
+def _gradient(f, s):
+    """``np.gradient(f, s)`` in its arithmetic (second-order central differences inside, the
+    uniform form where every spacing of s is the same, one-sided first differences at the ends)."""
+    count = f.size
+    out = np.empty(count)
+    dx = np.empty(count - 1)
+    for i in range(count - 1):
+        dx[i] = s[i + 1] - s[i]
+    uniform = True
+    for i in range(count - 1):
+        uniform = uniform and dx[i] == dx[0]
+    for i in range(1, count - 1):
+        if uniform:
+            out[i] = (f[i + 1] - f[i - 1]) / (2.0 * dx[0])
+        else:
+            dx1, dx2 = dx[i - 1], dx[i]
+            a = -dx2 / (dx1 * (dx1 + dx2))
+            b = (dx2 - dx1) / (dx1 * dx2)
+            c = dx1 / (dx2 * (dx1 + dx2))
+            out[i] = a * f[i - 1] + b * f[i] + c * f[i + 1]
+    out[0] = (f[1] - f[0]) / dx[0]
+    out[count - 1] = (f[count - 1] - f[count - 2]) / dx[count - 2]
+    return out
+
+
+@numba.njit(cache=True, error_model="numpy")  # x/0 is ±inf or NaN, as in NumPy
+def screened_delta(s, mvc, blocks, limit, safety):
+    """The grid part of switching_robust.MvcAnalysis.screened_switch_function in its arithmetic,
+    for a grid s (N >= 3) with its MVC and table blocks (6, N, rows): (Δ from the grid's own MVC,
+    NaN where the MVC is infinite; the mask of the points whose Δ must be the exact one)."""
+    count = s.size
+    finite = np.empty(count, dtype=np.bool_)
+    safe = np.empty(count)
+    for i in range(count):
+        finite[i] = np.isfinite(mvc[i])
+        safe[i] = mvc[i] if finite[i] else 0.0
+    slope = _gradient(safe, s)
+    accel = upper_of_blocks(blocks, limit, safe)
+    curvature = np.empty(count)
+    curvature[0] = curvature[count - 1] = np.inf  # one-sided differences at the ends: exact there
+    for i in range(1, count - 1):
+        curvature[i] = abs(safe[i + 1] - 2.0 * safe[i] + safe[i - 1]) / (s[i] - s[i - 1])
+    coarse = np.empty(count)
+    suspect = np.empty(count, dtype=np.bool_)
+    sign = np.empty(count)
+    for i in range(count):
+        coarse[i] = accel[i] / safe[i] - slope[i]
+        before, after = curvature[i - 1], curvature[(i + 1) % count]  # np.roll wraps around
+        bound = safety * max(curvature[i], max(before, after))
+        bound += 1e-6 * (abs(accel[i] / safe[i]) + abs(slope[i]))  # the exact Δ's own round-off
+        suspect[i] = not finite[i] or not np.isfinite(coarse[i]) or not abs(coarse[i]) > bound
+        value = coarse[i] if np.isfinite(coarse[i]) else 0.0
+        sign[i] = 1.0 if value > 0.0 else (-1.0 if value < 0.0 else 0.0)
+    for i in range(count - 1):
+        if sign[i] != sign[i + 1]:
+            suspect[i] = suspect[i + 1] = True
+    suspect[0] = suspect[count - 1] = True
+    delta = np.empty(count)
+    exact = np.empty(count, dtype=np.bool_)
+    for i in range(count):
+        exact[i] = finite[i] and (suspect[i] or suspect[i - 1] or suspect[(i + 1) % count])
+        delta[i] = coarse[i] if finite[i] else np.nan
+    return delta, exact
+
+
+@numba.njit(cache=True)
 def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, step, known_mvc):
     """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds at every s (N,), the derivative by central differences of
     half-width ``step`` (clipped to [0, 1]); see switching_robust.MvcAnalysis.switch_function.

@@ -510,6 +510,17 @@ class PathTable:
         return upper_of_blocks(self._blocks(s), np.ascontiguousarray(limit, dtype=float),
                                np.ascontiguousarray(mvc, dtype=float))
 
+    def screened_switch_function(self, s: np.ndarray, limit: np.ndarray, mvc: np.ndarray,
+                                 safety: float) -> tuple[np.ndarray, np.ndarray]:
+        """The grid part of :meth:`toppbench.methods.switching_robust.MvcAnalysis.screened_switch_function`
+        (compiled, bitwise its NumPy form) on a grid s (N >= 3) with its MVC (N,): (Δ from the
+        grid's own MVC, NaN where it is infinite; the points whose Δ must be the exact one)."""
+        from toppbench.methods.kernels import screened_delta
+
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        return screened_delta(s, np.ascontiguousarray(mvc, dtype=float), self._blocks(s),
+                              np.ascontiguousarray(limit, dtype=float), float(safety))
+
     def switch_function(self, s: np.ndarray, limit: np.ndarray, step: float, mvc: np.ndarray | None = None) -> np.ndarray:
         """Δ(s) of the switching-point search at the samples s (N,) from the table (compiled);
         ``mvc`` (N,), if given, is :meth:`mvc` at s (not computed again)."""

@@ -270,10 +270,22 @@ class MvcAnalysis:
         elsewhere the two cannot differ in sign, and the cheap value stands.
         """
         s, mvc = self.s, self.mvc
+        if not np.any(np.isfinite(mvc)):
+            return np.full(s.size, np.nan)
+        if self.table is not None and s.size >= 3:  # the engine's kernel, in the arithmetic below
+            delta, exact = self.table.screened_switch_function(s, self.limit, mvc, safety)
+        else:
+            delta, exact = self._screened_grid(safety)
+        if np.any(exact):
+            delta[exact] = self.switch_function(s[exact], mvc=mvc[exact])
+        return delta
+
+    def _screened_grid(self, safety: float) -> tuple[np.ndarray, np.ndarray]:
+        """The grid part of :meth:`screened_switch_function` in NumPy: (Δ from the grid's own
+        MVC, NaN where it is infinite; the points whose Δ must be the exact one). Shapes (N,)."""
+        s, mvc = self.s, self.mvc
         finite = np.isfinite(mvc)
         delta = np.full(s.size, np.nan)
-        if not np.any(finite):
-            return delta
         exact = np.ones(s.size, dtype=bool)
         if s.size >= 3:
             safe = np.where(finite, mvc, 0.0)
@@ -294,10 +306,7 @@ class MvcAnalysis:
             suspect[[0, -1]] = True
             exact = suspect | np.roll(suspect, 1) | np.roll(suspect, -1)
             delta = np.where(finite, coarse, np.nan)
-        exact &= finite
-        if np.any(exact):
-            delta[exact] = self.switch_function(s[exact], mvc=mvc[exact])
-        return delta
+        return delta, exact & finite
 
     def switching_points(self) -> list[SwitchingPoint]:
         """Every candidate switching point, in increasing s."""

@@ -192,3 +192,27 @@ def test_the_mvc_hint_never_changes_the_mvc():
         for hint in hints:
             got = _mvc_at(point, limit, values, active, np.array(hint, dtype=np.int64))
             assert got == expected[i] or (np.isnan(got) and np.isnan(expected[i])), (i, hint)
+
+
+@pytest.mark.parametrize("mapping", [
+    {"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}},
+    {"robot": {"name": "panda", "viscous_friction": 0.5, "coulomb_friction": 0.2, "velocity_limit": 1.0},
+     "path": {"random": {"seed": 3}}},
+    {"robot": {"name": "planar_2r"}, "path": {"waypoints": [[-1.0, 0.0], [0.0, 2.0], [1.0, 0.0]]}},
+], ids=["ur5", "panda-friction-velocity", "planar_2r-tangent"])
+@pytest.mark.parametrize("grid", [4, 97, 2000])  # 4: a grid of equal spacings, np.gradient's uniform form
+def test_compiled_screened_switch_function_is_the_numpy_one_bitwise(mapping, grid):
+    """kernels.screened_delta (Δ from the grid's MVC and which points need the exact Δ) against
+    MvcAnalysis's NumPy form on the same table, and the screened Δ it gives."""
+    from toppbench.methods.integration import choose_integrator
+    from toppbench.methods.switching_robust import MvcAnalysis
+
+    problem = problem_from_mapping(mapping)
+    integrator, _ = choose_integrator(problem)
+    analysis = MvcAnalysis(problem, grid, 1e-6, table=integrator.table)
+    expected_delta, expected_exact = analysis._screened_grid(4.0)
+    delta, exact = integrator.table.screened_switch_function(analysis.s, analysis.limit, analysis.mvc, 4.0)
+    assert np.array_equal(delta, expected_delta, equal_nan=True) and np.array_equal(exact, expected_exact)
+    assert 0 < exact.sum() < exact.size or grid == 4
+    expected_delta[expected_exact] = analysis.switch_function(analysis.s[expected_exact], mvc=analysis.mvc[expected_exact])
+    assert np.array_equal(analysis.screened_switch_function(), expected_delta, equal_nan=True)
