@@ -1060,6 +1060,42 @@ read the rounding of s itself (ulp(s)/h > 1e-9)."""
 
 
 @numba.njit(cache=True)
+def _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, s, friction, out):
+    """:func:`table_point` (bitwise its values), but without Coulomb friction (``friction``
+    False) dq/ds is not summed and e is left as ``out`` holds it (zero): e = ±0 adds nothing to a
+    row's value but the sign of a zero, which |row| drops."""
+    pieces = mid.size
+    p = np.searchsorted(breaks, s, side="right") - 1
+    p = min(max(p, 0), pieces - 1)
+    x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
+    degree = coef.shape[1] - 1
+    flat = out.reshape(6 * rows)
+    series = coef[p]
+    columns = 4 * rows + dof if friction else 4 * rows
+    if degree >= 1:
+        for m in range(columns):
+            flat[m] = series[0, m] + x * series[1, m]
+    else:
+        for m in range(columns):
+            flat[m] = series[0, m]
+    t_prev, t_cur = 1.0, x
+    for k in range(2, degree + 1):
+        t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
+        term = series[k]
+        for m in range(columns):
+            flat[m] += t_cur * term[m]
+    if friction:
+        tangent = 4 * rows
+        for j in range(dof):
+            out[5, j] = flat[tangent + j]
+        for j in range(rows):
+            out[4, j] = 0.0
+        for j in range(dof):
+            t = out[5, j]
+            out[4, j] = moving_coefficient[j] * (1.0 if t > 0.0 else (-1.0 if t < 0.0 else 0.0))
+
+
+@numba.njit(cache=True)
 def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, sd, accel_start, accel_end,
                 at_midpoints=False):
     """Largest relative excess of any row over its limit on a smooth profile: at every knot with
@@ -1068,11 +1104,15 @@ def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s
     and s̈ of the cubic Hermite there): (excess, s of the worst point, row).
 
     Each side takes its Coulomb sign from inside its interval, so that a knot on a friction kink
-    (dq_j/ds = 0 there) is judged by the two one-sided limits."""
-    point = np.empty((6, rows))
+    (dq_j/ds = 0 there) is judged by the two one-sided limits. Without Coulomb friction dq/ds is
+    not needed (:func:`_table_point_rows`)."""
+    point = np.zeros((6, rows))
+    friction = False
+    for j in range(dof):
+        friction = friction or moving_coefficient[j] != 0.0
     worst, where, which = -np.inf, s[0], 0
     for i in range(0 if at_midpoints else s.size):
-        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
+        _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], friction, point)
         b = sd[i] * sd[i]
         for side in range(2):
             if (side == 0 and i == s.size - 1) or (side == 1 and i == 0):
@@ -1096,7 +1136,7 @@ def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s
         m0, m1 = 2.0 * accel_start[i], 2.0 * accel_end[i]
         b = 0.5 * (b0 + b1) + h * (m0 - m1) / 8.0
         sdd = 0.5 * (1.5 * (b1 - b0) / h - 0.25 * (m0 + m1))
-        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i] + 0.5 * h, point)
+        _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i] + 0.5 * h, friction, point)
         for j in range(rows):
             excess = abs(row_value(point, j, sdd, b)) / limit[j] - 1.0
             if excess > worst:

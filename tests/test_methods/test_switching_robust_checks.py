@@ -152,3 +152,65 @@ def test_a_join_within_round_off_is_one_knot_with_both_one_sided_values(gap):
     assert joined.slope_end[k - 1] == 4.0 and joined.slope_start[k] == -6.0
     profile = joined.profile()
     assert np.max(np.abs(np.concatenate((profile.path_acceleration_start, profile.path_acceleration_end)))) <= 3.0
+
+
+def _excess_numpy(table, limit, profile, at_midpoints):
+    """kernels.knot_excess in NumPy on the table's points (kernels.table_points): the largest
+    relative excess, where, which row, first in the kernel's order (point, side, row)."""
+    from toppbench.methods.kernels import table_points
+
+    s, sd = profile.s, profile.path_velocity
+    start, end = profile.path_acceleration_start, profile.path_acceleration_end
+    dof, moving = table.dof, table.moving_coefficient
+    arguments = (table.breakpoints, table.mid, table.half, table.coefficients, moving, table.rows, dof)
+    if at_midpoints:
+        h = np.diff(s)
+        b0, b1, m0, m1 = sd[:-1] ** 2, sd[1:] ** 2, 2.0 * start, 2.0 * end
+        b = 0.5 * (b0 + b1) + h * (m0 - m1) / 8.0
+        sdd = 0.5 * (1.5 * (b1 - b0) / h - 0.25 * (m0 + m1))
+        where = s[:-1] + 0.5 * h
+        point = table_points(*arguments, where)
+        value = (point[:, 0] * sdd[:, None] + point[:, 1] * b[:, None] + point[:, 2] * np.sqrt(b)[:, None]
+                 + point[:, 3] + point[:, 4])
+        excess = np.where((h >= 1e-7)[:, None], np.abs(value) / limit - 1.0, -np.inf)
+        i, j = np.unravel_index(np.argmax(excess), excess.shape)
+        return excess[i, j], where[i], j
+    point = table_points(*arguments, s)
+    b = sd * sd
+    values = []
+    for side, sdd, inside in ((0, np.append(start, np.nan), np.append(0.5 * (s[:-1] + s[1:]), np.nan)),
+                              (1, np.insert(end, 0, np.nan), np.insert(0.5 * (s[:-1] + s[1:]), 0, np.nan))):
+        value = (point[:, 0] * sdd[:, None] + point[:, 1] * b[:, None] + point[:, 2] * np.sqrt(b)[:, None]
+                 + point[:, 3] + point[:, 4])
+        sign = np.sign(table_points(*arguments, np.nan_to_num(inside))[:, 5, :dof])
+        friction = np.zeros_like(value, dtype=bool)
+        friction[:, :dof] = moving[:dof] != 0.0
+        value[:, :dof] = np.where(friction[:, :dof], value[:, :dof] + moving[:dof] * sign - point[:, 4, :dof],
+                                  value[:, :dof])
+        excess = np.abs(value) / limit - 1.0
+        excess[-1 if side == 0 else 0] = -np.inf  # the ends have one side only
+        values.append(excess)
+    excess = np.stack(values, axis=1)  # (points, side, row): the kernel's order
+    i, side, j = np.unravel_index(np.argmax(excess), excess.shape)
+    return excess[i, side, j], s[i], j
+
+
+@pytest.mark.parametrize("mapping", [
+    {"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}},
+    {"robot": {"name": "panda", "coulomb_friction": 0.3, "viscous_friction": 0.5}, "path": {"random": {"seed": 2}}},
+], ids=["ur5-rigid", "panda-friction"])
+def test_the_compiled_self_check_is_its_numpy_form_bitwise(mapping):
+    """kernels.knot_excess (which sums dq/ds only where Coulomb friction needs its sign) against
+    the same check in NumPy on kernels.table_points, at the knots and at the midpoints."""
+    from toppbench.methods.kernels import knot_excess
+
+    problem = problem_from_mapping(mapping)
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.OK, solution.message
+    table = PathTable.build(problem)
+    profile, limit = solution.profile, problem.constraint_limit
+    for at_midpoints in (False, True):
+        got = knot_excess(table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient,
+                          table.rows, table.dof, limit, profile.s, profile.path_velocity,
+                          profile.path_acceleration_start, profile.path_acceleration_end, at_midpoints)
+        assert got == _excess_numpy(table, limit, profile, at_midpoints), at_midpoints
