@@ -493,29 +493,39 @@ class KnotCurve:
             end[-1] = self._slope_at_point(float(s[-1]))
         return KnotCurve(s, b, start, end)
 
+    def parts_after(self, last_s: float, last_b: float) -> tuple[list[np.ndarray], ...] | None:
+        """What :meth:`join` appends for this curve after curves that end at (last_s, last_b): lists
+        of s, b, slope_start and slope_end parts; None where the whole curve lies within
+        JUNCTION_GAP of that end (it adds nothing)."""
+        # Knots within JUNCTION_GAP of the end so far are that end: the previous interval
+        # keeps its end slope (the left s̈), the next its start slope (the right s̈), and no
+        # bridge carries the round-off between the two ends as an s̈ spike.
+        dropped = int(np.searchsorted(self.s, last_s + JUNCTION_GAP, side="right"))
+        if dropped >= self.s.size:
+            return None
+        s, b, start, end = [], [], [], []
+        if dropped == 0:  # a gap between pieces: bridge it linearly in b
+            slope = (self.b[0] - last_b) / (self.s[0] - last_s)
+            start.append(np.array([slope]))
+            end.append(np.array([slope]))
+            dropped = 1
+            s.append(self.s[:1])
+            b.append(self.b[:1])
+        s.append(self.s[dropped:])
+        b.append(self.b[dropped:])
+        start.append(self.slope_start[dropped - 1:])
+        end.append(self.slope_end[dropped - 1:])
+        return s, b, start, end
+
     @staticmethod
     def join(curves: list["KnotCurve"]) -> "KnotCurve":
         """Curves listed in path order, each starting where the previous ends, as one curve."""
         s, b, start, end = [curves[0].s], [curves[0].b], [curves[0].slope_start], [curves[0].slope_end]
         for curve in curves[1:]:
-            # Knots within JUNCTION_GAP of the end so far are that end: the previous interval
-            # keeps its end slope (the left s̈), the next its start slope (the right s̈), and no
-            # bridge carries the round-off between the two ends as an s̈ spike.
-            last = s[-1][-1]
-            dropped = int(np.searchsorted(curve.s, last + JUNCTION_GAP, side="right"))
-            if dropped >= curve.s.size:
-                continue  # the whole curve lies within the gap
-            if dropped == 0:  # a gap between pieces: bridge it linearly in b
-                slope = (curve.b[0] - b[-1][-1]) / (curve.s[0] - last)
-                start.append(np.array([slope]))
-                end.append(np.array([slope]))
-                dropped = 1
-                s.append(curve.s[:1])
-                b.append(curve.b[:1])
-            s.append(curve.s[dropped:])
-            b.append(curve.b[dropped:])
-            start.append(curve.slope_start[dropped - 1:])
-            end.append(curve.slope_end[dropped - 1:])
+            parts = curve.parts_after(s[-1][-1], b[-1][-1])
+            if parts is not None:
+                for whole, part in zip((s, b, start, end), parts):
+                    whole += part
         return KnotCurve(*(np.concatenate(parts) for parts in (s, b, start, end)))
 
     def profile(self) -> SmoothPhaseProfile:

@@ -855,10 +855,11 @@ class _KnotProfile:
 
     def __init__(self) -> None:
         self.pieces: list[_Piece] = []
-        # _joined[i] is the curve of pieces[: i + 1] (KnotCurve.join looks at the previous
-        # pieces only through the curve joined so far, so each one extends the one before):
-        # kept for the pieces a cut leaves as they were, extended on demand.
-        self._joined: list[KnotCurve] = []
+        # What KnotCurve.join appends for each piece (it looks at the pieces before only through
+        # the end of the curve so far): kept for the pieces a cut leaves as they were, extended
+        # on demand, concatenated once per new curve.
+        self._parts: list[tuple[list[np.ndarray], ...] | None] = []
+        self._curve: KnotCurve | None = None
 
     @property
     def s_end(self) -> float:
@@ -870,9 +871,18 @@ class _KnotProfile:
 
     def curve(self) -> KnotCurve:
         """The pieces as one curve, :meth:`KnotCurve.join` of them (bitwise)."""
-        for piece in self.pieces[len(self._joined):]:
-            self._joined.append(KnotCurve.join([self._joined[-1], piece.curve] if self._joined else [piece.curve]))
-        return self._joined[-1]
+        if self._curve is not None and len(self._parts) == len(self.pieces):
+            return self._curve
+        for piece in self.pieces[len(self._parts):]:
+            curve = piece.curve
+            if not self._parts:
+                self._parts.append(([curve.s], [curve.b], [curve.slope_start], [curve.slope_end]))
+                continue
+            last = next(parts for parts in reversed(self._parts) if parts is not None)
+            self._parts.append(curve.parts_after(last[0][-1][-1], last[1][-1][-1]))
+        fields = zip(*(parts for parts in self._parts if parts is not None))
+        self._curve = KnotCurve(*(np.concatenate([part for parts in field for part in parts]) for field in fields))
+        return self._curve
 
     def speed(self, s: float) -> float:
         for piece in self.pieces:
@@ -891,7 +901,8 @@ class _KnotProfile:
             elif low < s:
                 kept.append(piece.cut(low, s))
         unchanged = next((i for i, (old, new) in enumerate(zip(self.pieces, kept)) if old is not new), len(kept))
-        del self._joined[unchanged:]
+        del self._parts[unchanged:]
+        self._curve = None
         self.pieces = kept
 
 
