@@ -1215,3 +1215,40 @@ def hermite_half_times(coefficients, interval_length, alpha, beta, k, v, from_en
             total += (h * abs(rate) / math.sqrt(b) if b > 0.0 else np.inf) * weights[g]
         out[i] = v[i] * total
     return out
+
+
+@numba.njit(cache=True)
+def hermite_time_law_setup(s, sd, accel_start, accel_end, nodes, weights):
+    """The set-up of solution.HermiteTimeLaw in its arithmetic (see there): (h (K-1,),
+    coefficients (K-1, 4), α, β and V per half (2, K-1) each, the time of each half from its end
+    (K-1,) twice, the first interval at rest with no s̈ to leave or reach it, or -1). With such
+    an interval the arrays are not computed (empty)."""
+    count = s.size - 1
+    h = np.empty(count)
+    coefficients = np.empty((count, 4))
+    for k in range(count):
+        h[k] = s[k + 1] - s[k]
+        b0, b1 = sd[k] * sd[k], sd[k + 1] * sd[k + 1]
+        # Slopes of b in the local coordinate x: db/dx = h db/ds = 2 h s̈.
+        m0, m1 = 2.0 * h[k] * accel_start[k], 2.0 * h[k] * accel_end[k]
+        if (b0 == 0.0 and m0 <= 0.0) or (b1 == 0.0 and m1 >= 0.0):
+            empty = np.empty(0)
+            return empty, np.empty((0, 4)), np.empty((2, 0)), np.empty((2, 0)), np.empty((2, 0)), empty, empty, k
+        coefficients[k, 0], coefficients[k, 1] = b0, m0
+        coefficients[k, 2] = 3.0 * (b1 - b0) - 2.0 * m0 - m1
+        coefficients[k, 3] = 2.0 * (b0 - b1) + m0 + m1
+    alpha, beta, extent = np.zeros((2, count)), np.ones((2, count)), np.full((2, count), 0.5)
+    for k in range(count):
+        for half in range(2):
+            # From the start: b0 and its slope m0; from the end: b1 and -m1.
+            b_end = coefficients[k, 0] if half == 0 else sd[k + 1] * sd[k + 1]
+            slope = coefficients[k, 1] if half == 0 else -(2.0 * h[k] * accel_end[k])
+            if 0.5 * slope > b_end:
+                root = math.sqrt(b_end)
+                alpha[half, k] = 1.0 / slope
+                beta[half, k] = 2.0 * root / slope
+                extent[half, k] = 0.5 * slope / (math.sqrt(b_end + 0.5 * slope) + root)
+    intervals = np.arange(count)
+    left = hermite_half_times(coefficients, h, alpha[0], beta[0], intervals, extent[0], False, nodes, weights)
+    right = hermite_half_times(coefficients, h, alpha[1], beta[1], intervals, extent[1], True, nodes, weights)
+    return h, coefficients, alpha, beta, extent, left, right, -1

@@ -249,6 +249,35 @@ class HermiteTimeLaw(TimeLaw):
     """
 
     def __init__(self, profile: SmoothPhaseProfile) -> None:
+        from toppbench.methods.kernels import hermite_time_law_setup
+
+        s, sd = profile.s, profile.path_velocity
+        # The set-up below (_setup_numpy, the test oracle), compiled in one pass.
+        h, coefficients, alpha, beta, extent, left, right, stuck = hermite_time_law_setup(
+            s, sd, profile.path_acceleration_start, profile.path_acceleration_end, _GAUSS_X, _GAUSS_W)
+        if stuck >= 0:
+            raise ValueError(f"profile at rest with no path acceleration to leave or reach it on "
+                             f"s=[{s[stuck]:.6g}, {s[stuck + 1]:.6g}]")
+        self.s = s
+        self.path_velocity = sd
+        self.interval_length = h
+        """h_k = s_k+1 − s_k. Shape (K-1,)."""
+        self.coefficients = coefficients
+        """c0..c3 of b(x) on each interval. Shape (K-1, 4)."""
+        # Per half (0: from the start, 1: from the end): ξ(v) = α v² + β v on v ∈ [0, V].
+        self._alpha, self._beta, self._extent = alpha, beta, extent
+        if not (np.all(np.isfinite(left)) and np.all(np.isfinite(right))):
+            k = int(np.argmax(~(np.isfinite(left) & np.isfinite(right))))
+            raise ValueError(f"profile speed squared is not positive inside s=[{s[k]:.6g}, {s[k + 1]:.6g}]")
+        self.midpoint_times = np.concatenate(([0.0], np.cumsum(left + right)[:-1])) + left
+        """Time at each interval's midpoint. Shape (K-1,)."""
+        self.knot_times = np.concatenate(([0.0], np.cumsum(left + right)))
+
+    @staticmethod
+    def _setup_numpy(profile: SmoothPhaseProfile) -> tuple:
+        """The set-up of ``__init__`` in NumPy (the half times by their kernel), the test oracle
+        of the compiled one: (h, coefficients, α, β, V, the half times from the start and from
+        the end), or ValueError."""
         s, sd = profile.s, profile.path_velocity
         h = np.diff(s)
         b0, b1 = sd[:-1] ** 2, sd[1:] ** 2
@@ -259,32 +288,21 @@ class HermiteTimeLaw(TimeLaw):
         if np.any(stuck):
             k = int(np.argmax(stuck))
             raise ValueError(f"profile at rest with no path acceleration to leave or reach it on s=[{s[k]:.6g}, {s[k + 1]:.6g}]")
-        self.s = s
-        self.path_velocity = sd
-        self.interval_length = h
-        """h_k = s_k+1 − s_k. Shape (K-1,)."""
-        self.coefficients = np.stack((b0, m0, 3.0 * (b1 - b0) - 2.0 * m0 - m1, 2.0 * (b0 - b1) + m0 + m1), axis=1)
-        """c0..c3 of b(x) on each interval. Shape (K-1, 4)."""
-        # Per half (0: from the start, 1: from the end): ξ(v) = α v² + β v on v ∈ [0, V].
-        self._alpha = np.zeros((2, h.size))
-        self._beta = np.ones((2, h.size))
-        self._extent = np.full((2, h.size), 0.5)
+        coefficients = np.stack((b0, m0, 3.0 * (b1 - b0) - 2.0 * m0 - m1, 2.0 * (b0 - b1) + m0 + m1), axis=1)
+        alpha, beta, extent = np.zeros((2, h.size)), np.ones((2, h.size)), np.full((2, h.size), 0.5)
         for half, (b_end, slope) in enumerate(((b0, m0), (b1, -m1))):
             graded = 0.5 * slope > b_end
             root = np.sqrt(b_end[graded])
             mu = slope[graded]
-            self._alpha[half, graded] = 1.0 / mu
-            self._beta[half, graded] = 2.0 * root / mu
-            self._extent[half, graded] = 0.5 * mu / (np.sqrt(b_end[graded] + 0.5 * mu) + root)
+            alpha[half, graded] = 1.0 / mu
+            beta[half, graded] = 2.0 * root / mu
+            extent[half, graded] = 0.5 * mu / (np.sqrt(b_end[graded] + 0.5 * mu) + root)
+        from toppbench.methods.kernels import hermite_half_times
+
         intervals = np.arange(h.size)
-        left = self._half_time(0, intervals, self._extent[0])
-        right = self._half_time(1, intervals, self._extent[1])
-        if not (np.all(np.isfinite(left)) and np.all(np.isfinite(right))):
-            k = int(np.argmax(~(np.isfinite(left) & np.isfinite(right))))
-            raise ValueError(f"profile speed squared is not positive inside s=[{s[k]:.6g}, {s[k + 1]:.6g}]")
-        self.midpoint_times = np.concatenate(([0.0], np.cumsum(left + right)[:-1])) + left
-        """Time at each interval's midpoint. Shape (K-1,)."""
-        self.knot_times = np.concatenate(([0.0], np.cumsum(left + right)))
+        halves = [hermite_half_times(coefficients, h, alpha[half], beta[half], intervals, extent[half], half == 1,
+                                     _GAUSS_X, _GAUSS_W) for half in range(2)]
+        return h, coefficients, alpha, beta, extent, halves[0], halves[1]
 
     def _position(self, half: int, k: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """x ∈ [0, 1] and dx/dv at v on the given half of intervals k (v of shape (M,) or (M, G))."""

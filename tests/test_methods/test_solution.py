@@ -134,3 +134,36 @@ def test_constant_and_smooth_profiles_agree_as_knots_are_refined():
     gaps = [abs(PhaseProfile(np.linspace(0, 1, n), np.sqrt(1 + np.linspace(0, 1, n) ** 2)).time_law().duration - smooth)
             for n in (11, 101, 1001)]
     assert gaps[2] < gaps[1] < gaps[0] and gaps[2] <= 1e-6
+
+
+def test_the_compiled_hermite_set_up_is_its_numpy_form_bitwise():
+    """HermiteTimeLaw's set-up (kernels.hermite_time_law_setup) against its NumPy form on
+    profiles with rest ends, graded and plain halves, s̈ jumps, and a solve's profile; the same
+    error where a rest point cannot be left."""
+    from toppbench.methods import MethodOptions, get_method
+    from toppbench.methods.solution import HermiteTimeLaw
+    from toppbench.problem_file import problem_from_mapping
+
+    rng = np.random.default_rng(11)
+    s = np.sort(np.concatenate(([0.0, 1.0], rng.uniform(0.0, 1.0, 300))))
+    profiles = [_smooth(s, lambda x: x * (1.0 - x), lambda x: 1.0 - 2.0 * x),
+                _smooth(s, lambda x: 1.0 + x**2, lambda x: 2.0 * x),
+                SmoothPhaseProfile(s, rng.uniform(0.1, 2.0, s.size), rng.normal(size=s.size - 1),
+                                   rng.normal(size=s.size - 1))]
+    problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
+    profiles.append(get_method("switching-robust").solve(problem, MethodOptions()).profile)
+    names = ("interval_length", "coefficients", "_alpha", "_beta", "_extent")
+    for profile in profiles:
+        law = HermiteTimeLaw(profile)
+        h, coefficients, alpha, beta, extent, left, right = HermiteTimeLaw._setup_numpy(profile)
+        for name, expected in zip(names, (h, coefficients, alpha, beta, extent)):
+            assert np.array_equal(getattr(law, name), expected), name
+        assert np.array_equal(law.knot_times, np.concatenate(([0.0], np.cumsum(left + right))))
+        assert np.any(alpha != 0.0) or profile is not profiles[0]  # the rest ends are graded halves
+    stuck = SmoothPhaseProfile(np.array([0.0, 0.5, 1.0]), np.array([1.0, 0.0, 1.0]), np.array([-1.0, -1.0]),
+                               np.array([-1.0, 1.0]))
+    with pytest.raises(ValueError) as compiled:
+        HermiteTimeLaw(stuck)
+    with pytest.raises(ValueError) as numpy:
+        HermiteTimeLaw._setup_numpy(stuck)
+    assert str(compiled.value) == str(numpy.value)
