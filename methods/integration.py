@@ -576,17 +576,22 @@ class CompiledBranch:
     def determining(self, names: list[str], s_from: float, s_to: float) -> list[dict]:
         """The determining row along [s_from, s_to] as s intervals, in increasing s."""
         s = self.curve.s
+        # Only the intervals from the one holding s_from to the one before the first knot at or
+        # after s_to can reach into [s_from, s_to] (the knots increase; the others have high <= low).
+        first = max(int(np.searchsorted(s, s_from, side="right")) - 1, 0)
+        s = s[first: int(np.searchsorted(s, s_to, side="left")) + 1]
         low, high = np.maximum(s[:-1], s_from), np.minimum(s[1:], s_to)
         used = np.flatnonzero(high > low)
         if not used.size:
             return []
-        rows, signs = self.rows[used], self.signs[used]
+        rows, signs = self.rows[first + used], self.signs[first + used]
         # A new run wherever the row or its sign changes.
         starts = np.flatnonzero(np.concatenate(([True], (rows[1:] != rows[:-1]) | (signs[1:] != signs[:-1]))))
         ends = np.concatenate((starts[1:], [used.size])) - 1
         branch = "forward" if self.direction == FORWARD else "backward"
-        return [{"s_from": float(low[used[a]]), "s_to": float(high[used[b]]), "joint": names[int(rows[a])],
-                 "joint_index": int(rows[a]), "sign": float(signs[a]), "branch": branch} for a, b in zip(starts, ends)]
+        runs = zip(low[used[starts]].tolist(), high[used[ends]].tolist(), rows[starts].tolist(), signs[starts].tolist())
+        return [{"s_from": a, "s_to": b, "joint": names[row], "joint_index": row, "sign": sign, "branch": branch}
+                for a, b, row, sign in runs]
 
 
 class CompiledIntegrator:

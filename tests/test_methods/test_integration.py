@@ -131,3 +131,32 @@ def test_table_row_triple_is_table_row_bitwise(name):
                 expected = [point[0, row], point[1, row], point[2, row], point[3, row], point[4, row],
                             point[5, row] if row < table.dof else 0.0]
                 assert list(values[6 * i:6 * i + 6]) == expected
+
+
+def test_the_determining_rows_of_a_branch_are_read_off_every_interval_in_the_window():
+    """CompiledBranch.determining (which looks only at the intervals that can reach into the
+    window) against the runs of the row and sign over every interval's overlap with it."""
+    from toppbench.methods.integration import BACKWARD, FORWARD, CompiledIntegrator, IntegrationSettings
+    from toppbench.problem_file import problem_from_mapping
+
+    problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
+    integrator = CompiledIntegrator(problem, IntegrationSettings(rtol=1e-10, atol=1e-11))
+    names = problem.constraint_names
+    rng = np.random.default_rng(5)
+    for branch in (integrator.branch((0.0, 0.0), FORWARD), integrator.branch((1.0, 0.0), BACKWARD)):
+        s = branch.curve.s
+        windows = [(s[0], s[-1]), (s[3], s[3]), (s[-1], 2.0), (-1.0, s[0]), (s[2], s[7])]
+        windows += [tuple(np.sort(rng.uniform(s[0] - 0.01, s[-1] + 0.01, 2))) for _ in range(20)]
+        for s_from, s_to in windows:
+            low, high = np.maximum(s[:-1], s_from), np.minimum(s[1:], s_to)
+            expected = []
+            for k in np.flatnonzero(high > low):
+                run = (names[int(branch.rows[k])], int(branch.rows[k]), float(branch.signs[k]))
+                if expected and tuple(expected[-1][2:]) == run:
+                    expected[-1][1] = float(high[k])
+                else:
+                    expected.append([float(low[k]), float(high[k]), *run])
+            got = [[r["s_from"], r["s_to"], r["joint"], r["joint_index"], r["sign"]] for r in
+                   branch.determining(names, s_from, s_to)]
+            assert got == expected, (s_from, s_to)
+            assert len(got) > 0 or s_to <= s[0] or s_from >= s[-1] or s_from == s_to
