@@ -481,15 +481,19 @@ class KnotCurve:
         # The interval of the curve each new interval's middle lies in: the knots' own, one by
         # one, unless rounding puts a middle on a knot (knots an ulp apart): then search.
         middle = 0.5 * (s[:-1] + s[1:])
-        k = np.arange(first - 1, first - 1 + middle.size)
-        if k[0] < 0 or k[-1] > self.s.size - 2 or not np.all((self.s[k] <= middle) & (middle < self.s[k + 1])):
-            k = np.searchsorted(self.s, middle, side="right") - 1
-        k = np.clip(k, 0, self.s.size - 2)
-        start, end = self.slope_start[k], self.slope_end[k]
+        low, count = first - 1, middle.size
+        knots = self.s[low: low + count + 1] if low >= 0 and low + count <= self.s.size - 1 else None
+        if knots is not None and np.all((knots[:-1] <= middle) & (middle < knots[1:])):
+            k_first, k_last = low, low + count - 1  # intervals low, low + 1, ...: slices, no gather
+            start, end = self.slope_start[low: low + count].copy(), self.slope_end[low: low + count].copy()
+        else:
+            k = np.clip(np.searchsorted(self.s, middle, side="right") - 1, 0, self.s.size - 2)
+            k_first, k_last = int(k[0]), int(k[-1])
+            start, end = self.slope_start[k], self.slope_end[k]
         # Only the two new ends can fall inside an interval: the interpolant's slope there.
-        if s[0] != self.s[k[0]]:
+        if s[0] != self.s[k_first]:
             start[0] = self._slope_at_point(float(s[0]))
-        if s[-1] != self.s[k[-1] + 1]:
+        if s[-1] != self.s[k_last + 1]:
             end[-1] = self._slope_at_point(float(s[-1]))
         return KnotCurve(s, b, start, end)
 

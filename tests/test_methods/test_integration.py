@@ -160,3 +160,31 @@ def test_the_determining_rows_of_a_branch_are_read_off_every_interval_in_the_win
                    branch.determining(names, s_from, s_to)]
             assert got == expected, (s_from, s_to)
             assert len(got) > 0 or s_to <= s[0] or s_from >= s[-1] or s_from == s_to
+
+
+def test_a_cut_curve_keeps_the_slopes_of_the_intervals_its_middles_lie_in():
+    """KnotCurve.cut (the knots' own intervals taken as slices where the middles lie in them)
+    against the interval of every middle found by search, on random windows of a branch's
+    curve, with knots an ulp apart and windows ending on knots."""
+    from toppbench.methods.integration import FORWARD, CompiledIntegrator, IntegrationSettings, KnotCurve
+    from toppbench.problem_file import problem_from_mapping
+
+    problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
+    curve = CompiledIntegrator(problem, IntegrationSettings(rtol=1e-10, atol=1e-11)).branch((0.0, 0.0), FORWARD).curve
+    s = curve.s.copy()
+    s[5] = np.nextafter(s[4], 1.0)  # two knots an ulp apart
+    curve = KnotCurve(s, curve.b, curve.slope_start, curve.slope_end)
+    rng = np.random.default_rng(2)
+    windows = [(s[0], s[-1]), (s[4], s[5]), (s[3], s[9]), (0.5 * (s[4] + s[5]), s[20]), (-1.0, 2.0)]
+    windows += [tuple(np.sort(rng.uniform(s[0], s[-1], 2))) for _ in range(30)]
+    for s_from, s_to in windows:
+        cut = curve.cut(s_from, s_to)
+        middle = 0.5 * (cut.s[:-1] + cut.s[1:])
+        k = np.clip(np.searchsorted(s, middle, side="right") - 1, 0, s.size - 2)
+        start, end = curve.slope_start[k], curve.slope_end[k]
+        if cut.s[0] != s[k[0]]:
+            start[0] = curve.slope_at(cut.s[0])[0]
+        if cut.s[-1] != s[k[-1] + 1]:
+            end[-1] = curve.slope_at(cut.s[-1])[0]
+        assert np.array_equal(cut.slope_start, start) and np.array_equal(cut.slope_end, end), (s_from, s_to)
+        assert np.array_equal(cut.b[1:-1], curve.b[(s > cut.s[0]) & (s < cut.s[-1])])
