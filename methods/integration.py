@@ -162,7 +162,7 @@ class IntegrationSettings:
     under the other branches and is thinned to 20 000 knots (methods/profile.py)."""
     profile_tolerance: float = 2e-8
     """The compiled integrator's bound on the rows' error (relative to their limits) of the cubic
-    Hermite profile between its knots, estimated from every step's half step."""
+    Hermite profile between its knots, estimated at every step's middle."""
 
 
 class PhaseIntegrator:
@@ -704,6 +704,13 @@ def warm_up() -> float:
     point_bounds(np.zeros((6, 1)), limit, 0.0)  # the presolve's screen of the boundary states
     grid = np.linspace(0.0, 1.0, PathTable.GRID_CACHE_SIZE)  # the switching-point search's screened Δ
     table.screened_switch_function(grid, limit, table.mvc(grid, limit), 4.0)
+    from toppbench.methods import singular_kernels as singular
+
+    singular.column_root(table.breakpoints, table.mid, table.half, table.coefficients, 0, 0.0, 1.0, 1e-15, 1e-15, 100)
+    singular.switch_root(*arguments, limit, 1e-7, 0.0, 1.0, 1e-13, 1e-15, 100)
+    singular.singular_joints_on(*arguments, limit, np.zeros(1), np.ones(1), 1e-15, 1e-15, 100)
+    singular.switch_turns(*arguments, limit, 1e-7, np.array([0.5]), 2e-6)
+    singular.singular_arcs(*arguments, limit, 0, 0.5, 1e-6, 1e-18, 1e-15, singular.EXPONENTS)
     return time.process_time() - start
 
 
@@ -724,7 +731,7 @@ def choose_integrator(problem: PathProblem, engine: str = "compiled", rtol: floa
     compiled engine's steps are bounded by two controls: its Dormand–Prince tolerances (1e-10,
     1e-11: the knots' b and t, to well under the 1e-9 its durations are compared at) and the
     profile's own error between the knots (``IntegrationSettings.profile_tolerance``, estimated
-    from each step's half step), which is what the verifier measures.
+    at each step's middle), which is what the verifier measures.
     """
     oracle = engine == "numpy"
     default_rtol, default_atol = (1e-11, 1e-12) if oracle else (1e-10, 1e-11)
