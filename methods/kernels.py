@@ -1109,13 +1109,19 @@ read the rounding of s itself (ulp(s)/h > 1e-9)."""
 
 
 @numba.njit(cache=True)
-def _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, s, friction, out):
-    """:func:`table_point` (bitwise its values), but without Coulomb friction (``friction``
-    False) dq/ds is not summed and e is left as ``out`` holds it (zero): e = ±0 adds nothing to a
-    row's value but the sign of a zero, which |row| drops."""
-    pieces = mid.size
-    p = np.searchsorted(breaks, s, side="right") - 1
-    p = min(max(p, 0), pieces - 1)
+def _piece_from(breaks, p, s):
+    """The piece of s as table_point finds it (the last break <= s, clipped to the pieces),
+    searched forward from piece p: for increasing s, a walk instead of a search per point."""
+    while p < breaks.size - 2 and breaks[p + 1] <= s:
+        p += 1
+    return p
+
+
+@numba.njit(cache=True)
+def _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, p, s, friction, out):
+    """:func:`table_point` on piece p (:func:`_piece_from`) (bitwise its values), but without
+    Coulomb friction (``friction`` False) dq/ds is not summed and e is left as ``out`` holds it
+    (zero): e = ±0 adds nothing to a row's value but the sign of a zero, which |row| drops."""
     x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
     degree = coef.shape[1] - 1
     flat = out.reshape(6 * rows)
@@ -1160,8 +1166,10 @@ def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s
     for j in range(dof):
         friction = friction or moving_coefficient[j] != 0.0
     worst, where, which = -np.inf, s[0], 0
+    p = 0  # the knots and the midpoints increase: their pieces are walked to
     for i in range(0 if at_midpoints else s.size):
-        _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], friction, point)
+        p = _piece_from(breaks, p, s[i])
+        _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, p, s[i], friction, point)
         b = sd[i] * sd[i]
         for side in range(2):
             if (side == 0 and i == s.size - 1) or (side == 1 and i == 0):
@@ -1185,7 +1193,8 @@ def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s
         m0, m1 = 2.0 * accel_start[i], 2.0 * accel_end[i]
         b = 0.5 * (b0 + b1) + h * (m0 - m1) / 8.0
         sdd = 0.5 * (1.5 * (b1 - b0) / h - 0.25 * (m0 + m1))
-        _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i] + 0.5 * h, friction, point)
+        p = _piece_from(breaks, p, s[i] + 0.5 * h)
+        _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, p, s[i] + 0.5 * h, friction, point)
         for j in range(rows):
             excess = abs(row_value(point, j, sdd, b)) / limit[j] - 1.0
             if excess > worst:
