@@ -216,3 +216,23 @@ def test_compiled_screened_switch_function_is_the_numpy_one_bitwise(mapping, gri
     assert 0 < exact.sum() < exact.size or grid == 4
     expected_delta[expected_exact] = analysis.switch_function(analysis.s[expected_exact], mvc=analysis.mvc[expected_exact])
     assert np.array_equal(analysis.screened_switch_function(), expected_delta, equal_nan=True)
+
+
+@pytest.mark.parametrize("mapping", [
+    {"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}},
+    {"robot": {"name": "panda", "coulomb_friction": 0.3, "velocity_limit": 1.0}, "path": {"random": {"seed": 2}}},
+], ids=["ur5", "panda-friction-velocity"])
+def test_table_blocks_are_table_point_at_every_sample(mapping):
+    """kernels.table_blocks (pieces walked to along increasing s, searched otherwise) against
+    table_point at each sample (kernels.table_points), on a grid, shuffled, and beyond [0, 1]."""
+    from toppbench.methods.kernels import table_blocks, table_points
+    from toppbench.methods.phase_plane import PathTable
+
+    table = PathTable.build(problem_from_mapping(mapping))
+    arguments = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient,
+                 table.rows, table.dof)
+    grid = np.concatenate(([-0.1], np.linspace(0.0, 1.0, 1001), table.breakpoints, [1.1]))
+    for s in (np.sort(grid), np.random.default_rng(1).permutation(grid)):
+        blocks, points = table_blocks(*arguments, s), table_points(*arguments, s)
+        assert np.array_equal(blocks[:5], points[:, :5].transpose(1, 0, 2))
+        assert np.array_equal(blocks[5, :, : table.dof], points[:, 5, : table.dof])
