@@ -604,6 +604,12 @@ def path_stops(table: PathTable, path) -> np.ndarray:
     if scale == 0.0:
         return np.zeros(0)
     tolerance = STOP_TOLERANCE * scale
+    # |c_0| − Σ_k>0 |c_k| bounds a joint's |dq/ds| from below on a piece (|T_k| <= 1): a piece where
+    # some joint stays above twice the tolerance holds no point at rest (the interpolant is exact
+    # to round-off far below the tolerance), and where every piece has one there is no stop.
+    floor = np.abs(tangent[:, 0, :]) - np.abs(tangent[:, 1:, :]).sum(axis=1)  # (pieces, dof)
+    if np.all(np.max(floor, axis=1) > 2.0 * tolerance):
+        return np.zeros(0)
     series = tangent.transpose(0, 2, 1).reshape(-1, tangent.shape[1])  # (pieces × dof, degree + 1)
     piece = np.repeat(np.arange(tangent.shape[0]), table.dof)
     significant = np.abs(series) > 1e-3 * tolerance
