@@ -880,7 +880,16 @@ def _no_root_below(constant, linear, quadratic, bound):
 def mvc_point(point, limit):
     """The MVC at one point of the table (see phase_plane.maximum_velocity_curve)."""
     rows = limit.size
-    return _mvc_at(point, limit, np.empty((4, rows)), np.empty(rows, dtype=np.bool_), np.full(2, -1))
+    return _mvc_at(point, limit, np.empty((8, rows)), np.empty(rows, dtype=np.bool_), np.full(2, -1))
+
+
+@numba.njit(cache=True)
+def _smallest_on(constant, linear, quadratic, x):
+    """The smallest value of constant + linear ṡ + quadratic ṡ² on [0, x] (x finite, > 0)."""
+    value = min(constant, constant + linear * x + quadratic * (x * x))
+    if quadratic > 0.0 and linear < 0.0 and -linear < 2.0 * quadratic * x:  # the minimum inside
+        value = min(value, constant - linear * linear / (4.0 * quadratic))
+    return value
 
 
 @numba.njit(cache=True)
@@ -896,11 +905,13 @@ def _pair_quadratic(point, limit, values, j, k):
 
 @numba.njit(cache=True)
 def _mvc_at(point, limit, values, active, hint):
-    """:func:`mvc_point` with scratch arrays ``values`` (4, rows) and ``active`` (rows,), and
+    """:func:`mvc_point` with scratch arrays ``values`` (8, rows) and ``active`` (rows,), and
     ``hint`` (2,): the pair (j, k) that gave the MVC at the previous point (-1: none), updated to
     this point's. The hint's root, where the pair applies here, only bounds which pairs need
     their root (:func:`_no_root_below`): the pairs are taken in the same order and the result is
-    the same min, bitwise, whatever the hint."""
+    the same min, bitwise, whatever the hint. With that bound X, each row's smallest upper and
+    largest lower s̈ bound on [0, X] first rule out, one comparison per pair, the pairs whose
+    upper_j − lower_k stays above ROOT_MARGIN × its size there (its rounding included)."""
     rows = limit.size
     scale = 0.0
     for j in range(rows):
@@ -920,6 +931,16 @@ def _mvc_at(point, limit, values, active, hint):
     j, k = hint[0], hint[1]
     if 0 <= j < rows and ((k < 0 and not active[j]) or (0 <= k < rows and k != j and active[j] and active[k])):
         bound = first_negative_root(*_pair_quadratic(point, limit, values, j, k))
+    by_rows = 0.0 < bound < np.inf
+    if by_rows:  # per row on [0, X]: the smallest upper bound, the largest lower one, their sizes
+        x = bound * (1.0 + 1e-9) + 1e-300
+        for j in range(rows):
+            if active[j]:
+                c, b = values[2, j], values[3, j]
+                values[4, j] = _smallest_on(values[0, j], -c, -b, x)
+                values[5, j] = -_smallest_on(-values[1, j], c, b, x)
+                spread = abs(c) * x + abs(b) * (x * x)
+                values[6, j], values[7, j] = abs(values[0, j]) + spread, abs(values[1, j]) + spread
     best = np.inf
     # The rows with a = 0 first, then the pairs, in the order of the vectorized form.
     for j in range(rows):
@@ -940,6 +961,8 @@ def _mvc_at(point, limit, values, active, hint):
         for k in range(rows):
             if k == j or not active[k]:
                 continue
+            if by_rows and values[4, j] - values[5, k] > ROOT_MARGIN * (values[6, j] + values[7, k]):
+                continue  # no root below the bound, whose pair is among these: the min is not here
             constant, linear, quadratic = _pair_quadratic(point, limit, values, j, k)
             cap = min(best, bound)
             if 0.0 < cap < np.inf and _no_root_below(constant, linear, quadratic, cap):
@@ -956,7 +979,7 @@ def mvc_of_blocks(blocks, limit):
     count, rows = blocks.shape[1], blocks.shape[2]
     out = np.empty(count)
     point = np.empty((6, rows))
-    values, active, hint = np.empty((4, rows)), np.empty(rows, dtype=np.bool_), np.full(2, -1)
+    values, active, hint = np.empty((8, rows)), np.empty(rows, dtype=np.bool_), np.full(2, -1)
     for i in range(count):
         for block in range(6):
             for j in range(rows):
@@ -1065,7 +1088,7 @@ def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit,
     empty."""
     out = np.empty(s.size)
     point = np.empty((6, rows))
-    values, active, hint = np.empty((4, rows)), np.empty(rows, dtype=np.bool_), np.full(2, -1)  # mvc_point's
+    values, active, hint = np.empty((8, rows)), np.empty(rows, dtype=np.bool_), np.full(2, -1)  # mvc_point's
     for i in range(s.size):
         left, right = min(max(s[i] - step, 0.0), 1.0), min(max(s[i] + step, 0.0), 1.0)
         table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, left, point)

@@ -185,7 +185,7 @@ def test_the_mvc_hint_never_changes_the_mvc():
     expected = maximum_velocity_curve(RowCoefficients(np.zeros(count), *coefficients), limit)
     assert np.isfinite(expected).sum() > count // 2 and (expected == 0.0).sum() > 0
     hints = [(-1, -1)] + [(j, k) for j in range(rows) for k in list(range(rows)) + [-1, -2]]
-    values, active = np.empty((4, rows)), np.empty(rows, dtype=np.bool_)
+    values, active = np.empty((8, rows)), np.empty(rows, dtype=np.bool_)
     for i in range(count):
         point = np.zeros((6, rows))
         point[:5] = coefficients[:, i]
