@@ -459,43 +459,13 @@ class KnotCurve:
         return ((6 * x * x - 6 * x) * self.b[k] / h + (3 * x * x - 4 * x + 1) * self.slope_start[k]
                 + (6 * x - 6 * x * x) * self.b[k + 1] / h + (3 * x * x - 2 * x) * self.slope_end[k])
 
-    def _slope_at_point(self, s: float) -> float:
-        """:meth:`slope_at` at one s, in the same arithmetic (the same value)."""
-        k = min(max(int(np.searchsorted(self.s, s, side="right")) - 1, 0), self.s.size - 2)
-        s0, h = float(self.s[k]), float(self.s[k + 1] - self.s[k])
-        x = (s - s0) / h
-        return ((6 * x * x - 6 * x) * float(self.b[k]) / h + (3 * x * x - 4 * x + 1) * float(self.slope_start[k])
-                + (6 * x - 6 * x * x) * float(self.b[k + 1]) / h + (3 * x * x - 2 * x) * float(self.slope_end[k]))
-
     def cut(self, s_from: float, s_to: float) -> "KnotCurve":
-        """The part on [s_from, s_to]; an end inside an interval gets the interpolant's b and slope."""
-        s_from, s_to = max(s_from, float(self.s[0])), min(s_to, float(self.s[-1]))
-        # The knots strictly inside (s_from, s_to), the knots being increasing.
-        first, last = int(np.searchsorted(self.s, s_from, side="right")), int(np.searchsorted(self.s, s_to, side="left"))
-        inside = slice(first, last)
-        s = np.concatenate(([s_from], self.s[inside], [s_to]))
-        from toppbench.methods.kernels import hermite
+        """The part on [s_from, s_to]; an end inside an interval gets the interpolant's b and slope
+        (compiled: :func:`toppbench.methods.kernels.knot_curve_cut`)."""
+        from toppbench.methods.kernels import knot_curve_cut
 
-        ends = [hermite(self.s, self.b, self.slope_start, self.slope_end, x) for x in (s_from, s_to)]  # as b_at
-        b = np.concatenate(([ends[0]], self.b[inside], [ends[1]]))
-        # The interval of the curve each new interval's middle lies in: the knots' own, one by
-        # one, unless rounding puts a middle on a knot (knots an ulp apart): then search.
-        middle = 0.5 * (s[:-1] + s[1:])
-        low, count = first - 1, middle.size
-        knots = self.s[low: low + count + 1] if low >= 0 and low + count <= self.s.size - 1 else None
-        if knots is not None and np.all((knots[:-1] <= middle) & (middle < knots[1:])):
-            k_first, k_last = low, low + count - 1  # intervals low, low + 1, ...: slices, no gather
-            start, end = self.slope_start[low: low + count].copy(), self.slope_end[low: low + count].copy()
-        else:
-            k = np.clip(np.searchsorted(self.s, middle, side="right") - 1, 0, self.s.size - 2)
-            k_first, k_last = int(k[0]), int(k[-1])
-            start, end = self.slope_start[k], self.slope_end[k]
-        # Only the two new ends can fall inside an interval: the interpolant's slope there.
-        if s[0] != self.s[k_first]:
-            start[0] = self._slope_at_point(float(s[0]))
-        if s[-1] != self.s[k_last + 1]:
-            end[-1] = self._slope_at_point(float(s[-1]))
-        return KnotCurve(s, b, start, end)
+        arrays = (np.ascontiguousarray(a) for a in (self.s, self.b, self.slope_start, self.slope_end))
+        return KnotCurve(*knot_curve_cut(*arrays, float(s_from), float(s_to)))
 
     def parts_after(self, last_s: float, last_b: float) -> tuple[list[np.ndarray], ...] | None:
         """What :meth:`join` appends for this curve after curves that end at (last_s, last_b): lists
@@ -704,6 +674,7 @@ def warm_up() -> float:
     point_bounds(np.zeros((6, 1)), limit, 0.0)  # the presolve's screen of the boundary states
     grid = np.linspace(0.0, 1.0, PathTable.GRID_CACHE_SIZE)  # the switching-point search's screened Δ
     table.screened_switch_function(grid, limit, table.mvc(grid, limit), 4.0)
+    KnotCurve(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1)).cut(0.25, 0.75)  # knot_curve_cut
     from toppbench.methods import singular_kernels as singular
 
     singular.column_root(table.breakpoints, table.mid, table.half, table.coefficients, 0, 0.0, 1.0, 1e-15, 1e-15, 100)

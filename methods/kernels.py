@@ -178,6 +178,52 @@ def hermite(s_knots, b_knots, db_start, db_end, s):
 
 
 @numba.njit(cache=True)
+def hermite_slope(s_knots, b_knots, db_start, db_end, s):
+    """db/ds at s on a knot curve (the interval of s, clipped to the curve's), as
+    integration.KnotCurve.slope_at computes it."""
+    k = np.searchsorted(s_knots, s, side="right") - 1
+    k = min(max(k, 0), s_knots.size - 2)
+    s0, h = s_knots[k], s_knots[k + 1] - s_knots[k]
+    x = (s - s0) / h
+    return ((6 * x * x - 6 * x) * b_knots[k] / h + (3 * x * x - 4 * x + 1) * db_start[k]
+            + (6 * x - 6 * x * x) * b_knots[k + 1] / h + (3 * x * x - 2 * x) * db_end[k])
+
+
+@numba.njit(cache=True)
+def knot_curve_cut(s_knots, b_knots, db_start, db_end, s_from, s_to):
+    """integration.KnotCurve.cut in one pass: the curve on [s_from, s_to] (clipped to it), the
+    knots strictly inside kept, the new ends with the interpolant's b and, where they fall
+    inside an interval, its slope; each new interval keeps the slopes of the interval its middle
+    lies in. Returns (s, b, slope_start, slope_end)."""
+    s_from, s_to = max(s_from, s_knots[0]), min(s_to, s_knots[-1])
+    first = np.searchsorted(s_knots, s_from, side="right")
+    last = np.searchsorted(s_knots, s_to, side="left")
+    inside = max(last - first, 0)
+    s = np.empty(inside + 2)
+    b = np.empty(inside + 2)
+    s[0], s[-1] = s_from, s_to
+    b[0] = hermite(s_knots, b_knots, db_start, db_end, s_from)
+    b[-1] = hermite(s_knots, b_knots, db_start, db_end, s_to)
+    for i in range(inside):
+        s[i + 1], b[i + 1] = s_knots[first + i], b_knots[first + i]
+    start, end = np.empty(inside + 1), np.empty(inside + 1)
+    k_first, k_last = 0, 0
+    for i in range(inside + 1):
+        k = np.searchsorted(s_knots, 0.5 * (s[i] + s[i + 1]), side="right") - 1
+        k = min(max(k, 0), s_knots.size - 2)
+        start[i], end[i] = db_start[k], db_end[k]
+        if i == 0:
+            k_first = k
+        k_last = k
+    # Only the two new ends can fall inside an interval: the interpolant's slope there.
+    if s[0] != s_knots[k_first]:
+        start[0] = hermite_slope(s_knots, b_knots, db_start, db_end, s[0])
+    if s[-1] != s_knots[k_last + 1]:
+        end[-1] = hermite_slope(s_knots, b_knots, db_start, db_end, s[-1])
+    return s, b, start, end
+
+
+@numba.njit(cache=True)
 def hermite_values(s_knots, b_knots, db_start, db_end, s):
     out = np.empty(s.size)
     for i in range(s.size):
