@@ -459,63 +459,47 @@ class KnotCurve:
         return ((6 * x * x - 6 * x) * self.b[k] / h + (3 * x * x - 4 * x + 1) * self.slope_start[k]
                 + (6 * x - 6 * x * x) * self.b[k + 1] / h + (3 * x * x - 2 * x) * self.slope_end[k])
 
-    def _slope_at_point(self, s: float) -> float:
-        """:meth:`slope_at` at one s, in the same arithmetic (the same value)."""
-        k = min(max(int(np.searchsorted(self.s, s, side="right")) - 1, 0), self.s.size - 2)
-        s0, h = float(self.s[k]), float(self.s[k + 1] - self.s[k])
-        x = (s - s0) / h
-        return ((6 * x * x - 6 * x) * float(self.b[k]) / h + (3 * x * x - 4 * x + 1) * float(self.slope_start[k])
-                + (6 * x - 6 * x * x) * float(self.b[k + 1]) / h + (3 * x * x - 2 * x) * float(self.slope_end[k]))
-
     def cut(self, s_from: float, s_to: float) -> "KnotCurve":
-        """The part on [s_from, s_to]; an end inside an interval gets the interpolant's b and slope."""
-        s_from, s_to = max(s_from, float(self.s[0])), min(s_to, float(self.s[-1]))
-        # The knots strictly inside (s_from, s_to), the knots being increasing.
-        first, last = int(np.searchsorted(self.s, s_from, side="right")), int(np.searchsorted(self.s, s_to, side="left"))
-        inside = slice(first, last)
-        s = np.concatenate(([s_from], self.s[inside], [s_to]))
-        from toppbench.methods.kernels import hermite
+        """The part on [s_from, s_to]; an end inside an interval gets the interpolant's b and slope
+        (compiled: :func:`toppbench.methods.kernels.knot_curve_cut`)."""
+        from toppbench.methods.kernels import knot_curve_cut
 
-        ends = [hermite(self.s, self.b, self.slope_start, self.slope_end, x) for x in (s_from, s_to)]  # as b_at
-        b = np.concatenate(([ends[0]], self.b[inside], [ends[1]]))
-        # The interval of the curve each new interval's middle lies in: the knots' own, one by
-        # one, unless rounding puts a middle on a knot (knots an ulp apart): then search.
-        middle = 0.5 * (s[:-1] + s[1:])
-        k = np.arange(first - 1, first - 1 + middle.size)
-        if k[0] < 0 or k[-1] > self.s.size - 2 or not np.all((self.s[k] <= middle) & (middle < self.s[k + 1])):
-            k = np.searchsorted(self.s, middle, side="right") - 1
-        k = np.clip(k, 0, self.s.size - 2)
-        start, end = self.slope_start[k], self.slope_end[k]
-        # Only the two new ends can fall inside an interval: the interpolant's slope there.
-        if s[0] != self.s[k[0]]:
-            start[0] = self._slope_at_point(float(s[0]))
-        if s[-1] != self.s[k[-1] + 1]:
-            end[-1] = self._slope_at_point(float(s[-1]))
-        return KnotCurve(s, b, start, end)
+        arrays = (np.ascontiguousarray(a) for a in (self.s, self.b, self.slope_start, self.slope_end))
+        return KnotCurve(*knot_curve_cut(*arrays, float(s_from), float(s_to)))
+
+    def parts_after(self, last_s: float, last_b: float) -> tuple[list[np.ndarray], ...] | None:
+        """What :meth:`join` appends for this curve after curves that end at (last_s, last_b): lists
+        of s, b, slope_start and slope_end parts; None where the whole curve lies within
+        JUNCTION_GAP of that end (it adds nothing)."""
+        # Knots within JUNCTION_GAP of the end so far are that end: the previous interval
+        # keeps its end slope (the left s̈), the next its start slope (the right s̈), and no
+        # bridge carries the round-off between the two ends as an s̈ spike.
+        dropped = int(np.searchsorted(self.s, last_s + JUNCTION_GAP, side="right"))
+        if dropped >= self.s.size:
+            return None
+        s, b, start, end = [], [], [], []
+        if dropped == 0:  # a gap between pieces: bridge it linearly in b
+            slope = (self.b[0] - last_b) / (self.s[0] - last_s)
+            start.append(np.array([slope]))
+            end.append(np.array([slope]))
+            dropped = 1
+            s.append(self.s[:1])
+            b.append(self.b[:1])
+        s.append(self.s[dropped:])
+        b.append(self.b[dropped:])
+        start.append(self.slope_start[dropped - 1:])
+        end.append(self.slope_end[dropped - 1:])
+        return s, b, start, end
 
     @staticmethod
     def join(curves: list["KnotCurve"]) -> "KnotCurve":
         """Curves listed in path order, each starting where the previous ends, as one curve."""
         s, b, start, end = [curves[0].s], [curves[0].b], [curves[0].slope_start], [curves[0].slope_end]
         for curve in curves[1:]:
-            # Knots within JUNCTION_GAP of the end so far are that end: the previous interval
-            # keeps its end slope (the left s̈), the next its start slope (the right s̈), and no
-            # bridge carries the round-off between the two ends as an s̈ spike.
-            last = s[-1][-1]
-            dropped = int(np.searchsorted(curve.s, last + JUNCTION_GAP, side="right"))
-            if dropped >= curve.s.size:
-                continue  # the whole curve lies within the gap
-            if dropped == 0:  # a gap between pieces: bridge it linearly in b
-                slope = (curve.b[0] - b[-1][-1]) / (curve.s[0] - last)
-                start.append(np.array([slope]))
-                end.append(np.array([slope]))
-                dropped = 1
-                s.append(curve.s[:1])
-                b.append(curve.b[:1])
-            s.append(curve.s[dropped:])
-            b.append(curve.b[dropped:])
-            start.append(curve.slope_start[dropped - 1:])
-            end.append(curve.slope_end[dropped - 1:])
+            parts = curve.parts_after(s[-1][-1], b[-1][-1])
+            if parts is not None:
+                for whole, part in zip((s, b, start, end), parts):
+                    whole += part
         return KnotCurve(*(np.concatenate(parts) for parts in (s, b, start, end)))
 
     def profile(self) -> SmoothPhaseProfile:
@@ -566,17 +550,22 @@ class CompiledBranch:
     def determining(self, names: list[str], s_from: float, s_to: float) -> list[dict]:
         """The determining row along [s_from, s_to] as s intervals, in increasing s."""
         s = self.curve.s
+        # Only the intervals from the one holding s_from to the one before the first knot at or
+        # after s_to can reach into [s_from, s_to] (the knots increase; the others have high <= low).
+        first = max(int(np.searchsorted(s, s_from, side="right")) - 1, 0)
+        s = s[first: int(np.searchsorted(s, s_to, side="left")) + 1]
         low, high = np.maximum(s[:-1], s_from), np.minimum(s[1:], s_to)
         used = np.flatnonzero(high > low)
         if not used.size:
             return []
-        rows, signs = self.rows[used], self.signs[used]
+        rows, signs = self.rows[first + used], self.signs[first + used]
         # A new run wherever the row or its sign changes.
         starts = np.flatnonzero(np.concatenate(([True], (rows[1:] != rows[:-1]) | (signs[1:] != signs[:-1]))))
         ends = np.concatenate((starts[1:], [used.size])) - 1
         branch = "forward" if self.direction == FORWARD else "backward"
-        return [{"s_from": float(low[used[a]]), "s_to": float(high[used[b]]), "joint": names[int(rows[a])],
-                 "joint_index": int(rows[a]), "sign": float(signs[a]), "branch": branch} for a, b in zip(starts, ends)]
+        runs = zip(low[used[starts]].tolist(), high[used[ends]].tolist(), rows[starts].tolist(), signs[starts].tolist())
+        return [{"s_from": a, "s_to": b, "joint": names[row], "joint_index": row, "sign": sign, "branch": branch}
+                for a, b, row, sign in runs]
 
 
 class CompiledIntegrator:
@@ -680,6 +669,12 @@ def warm_up() -> float:
     crawl_gaps(*np.ones((5, 1, 1)), limit, np.ones(1))
     chebyshev_apply(np.ones((1, 1)), np.ones((1, 1, 1)))  # the table build's transforms
     KnotCurve(np.array([0.0, 1.0]), np.array([1.0, 1.0]), np.zeros(1), np.zeros(1)).profile().time_law()
+    from toppbench.methods.kernels import point_bounds
+
+    point_bounds(np.zeros((6, 1)), limit, 0.0)  # the presolve's screen of the boundary states
+    grid = np.linspace(0.0, 1.0, PathTable.GRID_CACHE_SIZE)  # the switching-point search's screened Δ
+    table.screened_switch_function(grid, limit, table.mvc(grid, limit), 4.0)
+    KnotCurve(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1)).cut(0.25, 0.75)  # knot_curve_cut
     from toppbench.methods import singular_kernels as singular
 
     singular.column_root(table.breakpoints, table.mid, table.half, table.coefficients, 0, 0.0, 1.0, 1e-15, 1e-15, 100)

@@ -178,6 +178,52 @@ def hermite(s_knots, b_knots, db_start, db_end, s):
 
 
 @numba.njit(cache=True)
+def hermite_slope(s_knots, b_knots, db_start, db_end, s):
+    """db/ds at s on a knot curve (the interval of s, clipped to the curve's), as
+    integration.KnotCurve.slope_at computes it."""
+    k = np.searchsorted(s_knots, s, side="right") - 1
+    k = min(max(k, 0), s_knots.size - 2)
+    s0, h = s_knots[k], s_knots[k + 1] - s_knots[k]
+    x = (s - s0) / h
+    return ((6 * x * x - 6 * x) * b_knots[k] / h + (3 * x * x - 4 * x + 1) * db_start[k]
+            + (6 * x - 6 * x * x) * b_knots[k + 1] / h + (3 * x * x - 2 * x) * db_end[k])
+
+
+@numba.njit(cache=True)
+def knot_curve_cut(s_knots, b_knots, db_start, db_end, s_from, s_to):
+    """integration.KnotCurve.cut in one pass: the curve on [s_from, s_to] (clipped to it), the
+    knots strictly inside kept, the new ends with the interpolant's b and, where they fall
+    inside an interval, its slope; each new interval keeps the slopes of the interval its middle
+    lies in. Returns (s, b, slope_start, slope_end)."""
+    s_from, s_to = max(s_from, s_knots[0]), min(s_to, s_knots[-1])
+    first = np.searchsorted(s_knots, s_from, side="right")
+    last = np.searchsorted(s_knots, s_to, side="left")
+    inside = max(last - first, 0)
+    s = np.empty(inside + 2)
+    b = np.empty(inside + 2)
+    s[0], s[-1] = s_from, s_to
+    b[0] = hermite(s_knots, b_knots, db_start, db_end, s_from)
+    b[-1] = hermite(s_knots, b_knots, db_start, db_end, s_to)
+    for i in range(inside):
+        s[i + 1], b[i + 1] = s_knots[first + i], b_knots[first + i]
+    start, end = np.empty(inside + 1), np.empty(inside + 1)
+    k_first, k_last = 0, 0
+    for i in range(inside + 1):
+        k = np.searchsorted(s_knots, 0.5 * (s[i] + s[i + 1]), side="right") - 1
+        k = min(max(k, 0), s_knots.size - 2)
+        start[i], end[i] = db_start[k], db_end[k]
+        if i == 0:
+            k_first = k
+        k_last = k
+    # Only the two new ends can fall inside an interval: the interpolant's slope there.
+    if s[0] != s_knots[k_first]:
+        start[0] = hermite_slope(s_knots, b_knots, db_start, db_end, s[0])
+    if s[-1] != s_knots[k_last + 1]:
+        end[-1] = hermite_slope(s_knots, b_knots, db_start, db_end, s[-1])
+    return s, b, start, end
+
+
+@numba.njit(cache=True)
 def hermite_values(s_knots, b_knots, db_start, db_end, s):
     out = np.empty(s.size)
     for i in range(s.size):
@@ -877,39 +923,123 @@ def first_negative_root(constant, linear, quadratic):
     return best
 
 
+ROOT_MARGIN = 1e-9
+"""How far above its rounding error a quadratic must stay positive for :func:`_no_root_below` to
+skip it: far above the few ulps that evaluating it costs."""
+
+
+@numba.njit(cache=True)
+def _no_root_below(constant, linear, quadratic, bound):
+    """True only where :func:`first_negative_root` of q(ṡ) = constant + linear ṡ + quadratic ṡ²
+    cannot be below ``bound`` (finite, > 0): q stays above ROOT_MARGIN × its size on all of
+    [0, X], X = bound (1 + 1e-9) + 1e-300, the farthest point its root check looks at for a root
+    below ``bound``, so no check there can see q < 0 (nor can a linear q's root be below X).
+    Then min(bound, root) is bound without the root: the MVC skips the pair, bitwise the same.
+    No square root and no division; False wherever a value is not finite."""
+    x = bound * (1.0 + 1e-9) + 1e-300
+    size = abs(constant) + abs(linear) * x + abs(quadratic) * (x * x)
+    floor = ROOT_MARGIN * size
+    if not (constant >= floor and constant + linear * x + quadratic * (x * x) >= floor):
+        return False
+    if quadratic > 0.0 and linear < 0.0 and -linear < 2.0 * quadratic * x:  # the minimum inside (0, X)
+        return 4.0 * constant * quadratic - linear * linear >= 4.0 * quadratic * floor
+    return True  # concave, or increasing on [0, X]: the smallest value is at an end
+
+
 @numba.njit(cache=True)
 def mvc_point(point, limit):
     """The MVC at one point of the table (see phase_plane.maximum_velocity_curve)."""
     rows = limit.size
+    return _mvc_at(point, limit, np.empty((8, rows)), np.empty(rows, dtype=np.bool_), np.full(2, -1))
+
+
+@numba.njit(cache=True)
+def _smallest_on(constant, linear, quadratic, x):
+    """The smallest value of constant + linear ṡ + quadratic ṡ² on [0, x] (x finite, > 0)."""
+    value = min(constant, constant + linear * x + quadratic * (x * x))
+    if quadratic > 0.0 and linear < 0.0 and -linear < 2.0 * quadratic * x:  # the minimum inside
+        value = min(value, constant - linear * linear / (4.0 * quadratic))
+    return value
+
+
+@numba.njit(cache=True)
+def _pair_quadratic(point, limit, values, j, k):
+    """The quadratic in ṡ of pair (j, k) of :func:`_mvc_at`: upper_j − lower_k of two rows with
+    a ≠ 0, or for k = -1 / -2 the bound ±(b ṡ² + c ṡ + d + e) <= limit of a row j with a = 0."""
+    if k < 0:
+        side = 1.0 if k == -1 else -1.0
+        offset = point[3, j] + point[4, j]
+        return limit[j] - side * offset, -side * point[2, j], -side * point[1, j]
+    return values[0, j] - values[1, k], -values[2, j] + values[2, k], -values[3, j] + values[3, k]
+
+
+@numba.njit(cache=True)
+def _mvc_at(point, limit, values, active, hint):
+    """:func:`mvc_point` with scratch arrays ``values`` (8, rows) and ``active`` (rows,), and
+    ``hint`` (2,): the pair (j, k) that gave the MVC at the previous point (-1: none), updated to
+    this point's. The hint's root, where the pair applies here, only bounds which pairs need
+    their root (:func:`_no_root_below`): the pairs are taken in the same order and the result is
+    the same min, bitwise, whatever the hint. With that bound X, each row's smallest upper and
+    largest lower s̈ bound on [0, X] first rule out, one comparison per pair, the pairs whose
+    upper_j − lower_k stays above ROOT_MARGIN × its size there (its rounding included)."""
+    rows = limit.size
     scale = 0.0
     for j in range(rows):
         scale = max(scale, abs(point[0, j]))
-    best = np.inf
     # Per row with a ≠ 0: both ends of its s̈ interval at ṡ = 0 and its c/a, b/a, each divided
     # once (not once per pair; -x/a is -(x/a) exactly, so the pairs' values are unchanged).
-    active = np.empty(rows, dtype=np.bool_)
-    up0, low0, c_over_a, b_over_a = np.empty(rows), np.empty(rows), np.empty(rows), np.empty(rows)
     for j in range(rows):
         a_j = point[0, j]
         active[j] = abs(a_j) > ZERO_INERTIA * max(scale, 1e-300)
-        if not active[j]:
-            offset = point[3, j] + point[4, j]
-            for side in (1.0, -1.0):
-                best = min(best, first_negative_root(limit[j] - side * offset, -side * point[2, j], -side * point[1, j]))
+        if active[j]:
+            sign_j = 1.0 if a_j > 0.0 else -1.0
+            values[0, j] = (sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
+            values[1, j] = (-sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
+            values[2, j] = point[2, j] / a_j
+            values[3, j] = point[1, j] / a_j
+    bound = np.inf
+    j, k = hint[0], hint[1]
+    if 0 <= j < rows and ((k < 0 and not active[j]) or (0 <= k < rows and k != j and active[j] and active[k])):
+        bound = first_negative_root(*_pair_quadratic(point, limit, values, j, k))
+    by_rows = 0.0 < bound < np.inf
+    if by_rows:  # per row on [0, X]: the smallest upper bound, the largest lower one, their sizes
+        x = bound * (1.0 + 1e-9) + 1e-300
+        for j in range(rows):
+            if active[j]:
+                c, b = values[2, j], values[3, j]
+                values[4, j] = _smallest_on(values[0, j], -c, -b, x)
+                values[5, j] = -_smallest_on(-values[1, j], c, b, x)
+                spread = abs(c) * x + abs(b) * (x * x)
+                values[6, j], values[7, j] = abs(values[0, j]) + spread, abs(values[1, j]) + spread
+    best = np.inf
+    # The rows with a = 0 first, then the pairs, in the order of the vectorized form.
+    for j in range(rows):
+        if active[j]:
             continue
-        sign_j = 1.0 if a_j > 0.0 else -1.0
-        up0[j] = (sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
-        low0[j] = (-sign_j * limit[j] - point[3, j] - point[4, j]) / a_j
-        c_over_a[j] = point[2, j] / a_j
-        b_over_a[j] = point[1, j] / a_j
+        for k in (-1, -2):
+            constant, linear, quadratic = _pair_quadratic(point, limit, values, j, k)
+            cap = min(best, bound)
+            # A pair whose quadratic stays clear of zero up to the best root known cannot lower the min.
+            if 0.0 < cap < np.inf and _no_root_below(constant, linear, quadratic, cap):
+                continue
+            root = first_negative_root(constant, linear, quadratic)
+            if root < best:
+                best, hint[0], hint[1] = root, j, k
     for j in range(rows):
         if not active[j]:
             continue
         for k in range(rows):
             if k == j or not active[k]:
                 continue
-            best = min(best, first_negative_root(up0[j] - low0[k], -c_over_a[j] + c_over_a[k],
-                                                 -b_over_a[j] + b_over_a[k]))
+            if by_rows and values[4, j] - values[5, k] > ROOT_MARGIN * (values[6, j] + values[7, k]):
+                continue  # no root below the bound, whose pair is among these: the min is not here
+            constant, linear, quadratic = _pair_quadratic(point, limit, values, j, k)
+            cap = min(best, bound)
+            if 0.0 < cap < np.inf and _no_root_below(constant, linear, quadratic, cap):
+                continue
+            root = first_negative_root(constant, linear, quadratic)
+            if root < best:
+                best, hint[0], hint[1] = root, j, k
     return best
 
 
@@ -919,11 +1049,12 @@ def mvc_of_blocks(blocks, limit):
     count, rows = blocks.shape[1], blocks.shape[2]
     out = np.empty(count)
     point = np.empty((6, rows))
+    values, active, hint = np.empty((8, rows)), np.empty(rows, dtype=np.bool_), np.full(2, -1)
     for i in range(count):
         for block in range(6):
             for j in range(rows):
                 point[block, j] = blocks[block, i, j]
-        out[i] = mvc_point(point, limit)
+        out[i] = _mvc_at(point, limit, values, active, hint)
     return out
 
 
@@ -954,6 +1085,72 @@ def upper_of_blocks(blocks, limit, path_velocity):
 
 
 @numba.njit(cache=True)
+def _gradient(f, s):
+    """``np.gradient(f, s)`` in its arithmetic (second-order central differences inside, the
+    uniform form where every spacing of s is the same, one-sided first differences at the ends)."""
+    count = f.size
+    out = np.empty(count)
+    dx = np.empty(count - 1)
+    for i in range(count - 1):
+        dx[i] = s[i + 1] - s[i]
+    uniform = True
+    for i in range(count - 1):
+        uniform = uniform and dx[i] == dx[0]
+    for i in range(1, count - 1):
+        if uniform:
+            out[i] = (f[i + 1] - f[i - 1]) / (2.0 * dx[0])
+        else:
+            dx1, dx2 = dx[i - 1], dx[i]
+            a = -dx2 / (dx1 * (dx1 + dx2))
+            b = (dx2 - dx1) / (dx1 * dx2)
+            c = dx1 / (dx2 * (dx1 + dx2))
+            out[i] = a * f[i - 1] + b * f[i] + c * f[i + 1]
+    out[0] = (f[1] - f[0]) / dx[0]
+    out[count - 1] = (f[count - 1] - f[count - 2]) / dx[count - 2]
+    return out
+
+
+@numba.njit(cache=True, error_model="numpy")  # x/0 is ±inf or NaN, as in NumPy
+def screened_delta(s, mvc, blocks, limit, safety):
+    """The grid part of switching_robust.MvcAnalysis.screened_switch_function in its arithmetic,
+    for a grid s (N >= 3) with its MVC and table blocks (6, N, rows): (Δ from the grid's own MVC,
+    NaN where the MVC is infinite; the mask of the points whose Δ must be the exact one)."""
+    count = s.size
+    finite = np.empty(count, dtype=np.bool_)
+    safe = np.empty(count)
+    for i in range(count):
+        finite[i] = np.isfinite(mvc[i])
+        safe[i] = mvc[i] if finite[i] else 0.0
+    slope = _gradient(safe, s)
+    accel = upper_of_blocks(blocks, limit, safe)
+    curvature = np.empty(count)
+    curvature[0] = curvature[count - 1] = np.inf  # one-sided differences at the ends: exact there
+    for i in range(1, count - 1):
+        curvature[i] = abs(safe[i + 1] - 2.0 * safe[i] + safe[i - 1]) / (s[i] - s[i - 1])
+    coarse = np.empty(count)
+    suspect = np.empty(count, dtype=np.bool_)
+    sign = np.empty(count)
+    for i in range(count):
+        coarse[i] = accel[i] / safe[i] - slope[i]
+        before, after = curvature[i - 1], curvature[(i + 1) % count]  # np.roll wraps around
+        bound = safety * max(curvature[i], max(before, after))
+        bound += 1e-6 * (abs(accel[i] / safe[i]) + abs(slope[i]))  # the exact Δ's own round-off
+        suspect[i] = not finite[i] or not np.isfinite(coarse[i]) or not abs(coarse[i]) > bound
+        value = coarse[i] if np.isfinite(coarse[i]) else 0.0
+        sign[i] = 1.0 if value > 0.0 else (-1.0 if value < 0.0 else 0.0)
+    for i in range(count - 1):
+        if sign[i] != sign[i + 1]:
+            suspect[i] = suspect[i + 1] = True
+    suspect[0] = suspect[count - 1] = True
+    delta = np.empty(count)
+    exact = np.empty(count, dtype=np.bool_)
+    for i in range(count):
+        exact[i] = finite[i] and (suspect[i] or suspect[i - 1] or suspect[(i + 1) % count])
+        delta[i] = coarse[i] if finite[i] else np.nan
+    return delta, exact
+
+
+@numba.njit(cache=True)
 def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, step, known_mvc):
     """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds at every s (N,), the derivative by central differences of
     half-width ``step`` (clipped to [0, 1]); see switching_robust.MvcAnalysis.switch_function.
@@ -961,14 +1158,15 @@ def switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit,
     empty."""
     out = np.empty(s.size)
     point = np.empty((6, rows))
+    values, active, hint = np.empty((8, rows)), np.empty(rows, dtype=np.bool_), np.full(2, -1)  # mvc_point's
     for i in range(s.size):
         left, right = min(max(s[i] - step, 0.0), 1.0), min(max(s[i] + step, 0.0), 1.0)
         table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, left, point)
-        mvc_left = mvc_point(point, limit)
+        mvc_left = _mvc_at(point, limit, values, active, hint)
         table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, right, point)
-        mvc_right = mvc_point(point, limit)
+        mvc_right = _mvc_at(point, limit, values, active, hint)
         table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
-        mvc = known_mvc[i] if known_mvc.size == s.size else mvc_point(point, limit)
+        mvc = known_mvc[i] if known_mvc.size == s.size else _mvc_at(point, limit, values, active, hint)
         scale = 0.0
         for j in range(rows):
             scale = max(scale, abs(point[0, j]))
@@ -1004,6 +1202,48 @@ read the rounding of s itself (ulp(s)/h > 1e-9)."""
 
 
 @numba.njit(cache=True)
+def _piece_from(breaks, p, s):
+    """The piece of s as table_point finds it (the last break <= s, clipped to the pieces),
+    searched forward from piece p: for increasing s, a walk instead of a search per point."""
+    while p < breaks.size - 2 and breaks[p + 1] <= s:
+        p += 1
+    return p
+
+
+@numba.njit(cache=True)
+def _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, p, s, friction, out):
+    """:func:`table_point` on piece p (:func:`_piece_from`) (bitwise its values), but without
+    Coulomb friction (``friction`` False) dq/ds is not summed and e is left as ``out`` holds it
+    (zero): e = ±0 adds nothing to a row's value but the sign of a zero, which |row| drops."""
+    x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
+    degree = coef.shape[1] - 1
+    flat = out.reshape(6 * rows)
+    series = coef[p]
+    columns = 4 * rows + dof if friction else 4 * rows
+    if degree >= 1:
+        for m in range(columns):
+            flat[m] = series[0, m] + x * series[1, m]
+    else:
+        for m in range(columns):
+            flat[m] = series[0, m]
+    t_prev, t_cur = 1.0, x
+    for k in range(2, degree + 1):
+        t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
+        term = series[k]
+        for m in range(columns):
+            flat[m] += t_cur * term[m]
+    if friction:
+        tangent = 4 * rows
+        for j in range(dof):
+            out[5, j] = flat[tangent + j]
+        for j in range(rows):
+            out[4, j] = 0.0
+        for j in range(dof):
+            t = out[5, j]
+            out[4, j] = moving_coefficient[j] * (1.0 if t > 0.0 else (-1.0 if t < 0.0 else 0.0))
+
+
+@numba.njit(cache=True)
 def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, sd, accel_start, accel_end,
                 at_midpoints=False):
     """Largest relative excess of any row over its limit on a smooth profile: at every knot with
@@ -1012,11 +1252,17 @@ def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s
     and s̈ of the cubic Hermite there): (excess, s of the worst point, row).
 
     Each side takes its Coulomb sign from inside its interval, so that a knot on a friction kink
-    (dq_j/ds = 0 there) is judged by the two one-sided limits."""
-    point = np.empty((6, rows))
+    (dq_j/ds = 0 there) is judged by the two one-sided limits. Without Coulomb friction dq/ds is
+    not needed (:func:`_table_point_rows`)."""
+    point = np.zeros((6, rows))
+    friction = False
+    for j in range(dof):
+        friction = friction or moving_coefficient[j] != 0.0
     worst, where, which = -np.inf, s[0], 0
+    p = 0  # the knots and the midpoints increase: their pieces are walked to
     for i in range(0 if at_midpoints else s.size):
-        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i], point)
+        p = _piece_from(breaks, p, s[i])
+        _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, p, s[i], friction, point)
         b = sd[i] * sd[i]
         for side in range(2):
             if (side == 0 and i == s.size - 1) or (side == 1 and i == 0):
@@ -1040,7 +1286,8 @@ def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s
         m0, m1 = 2.0 * accel_start[i], 2.0 * accel_end[i]
         b = 0.5 * (b0 + b1) + h * (m0 - m1) / 8.0
         sdd = 0.5 * (1.5 * (b1 - b0) / h - 0.25 * (m0 + m1))
-        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s[i] + 0.5 * h, point)
+        p = _piece_from(breaks, p, s[i] + 0.5 * h)
+        _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, p, s[i] + 0.5 * h, friction, point)
         for j in range(rows):
             excess = abs(row_value(point, j, sdd, b)) / limit[j] - 1.0
             if excess > worst:
@@ -1119,3 +1366,40 @@ def hermite_half_times(coefficients, interval_length, alpha, beta, k, v, from_en
             total += (h * abs(rate) / math.sqrt(b) if b > 0.0 else np.inf) * weights[g]
         out[i] = v[i] * total
     return out
+
+
+@numba.njit(cache=True)
+def hermite_time_law_setup(s, sd, accel_start, accel_end, nodes, weights):
+    """The set-up of solution.HermiteTimeLaw in its arithmetic (see there): (h (K-1,),
+    coefficients (K-1, 4), α, β and V per half (2, K-1) each, the time of each half from its end
+    (K-1,) twice, the first interval at rest with no s̈ to leave or reach it, or -1). With such
+    an interval the arrays are not computed (empty)."""
+    count = s.size - 1
+    h = np.empty(count)
+    coefficients = np.empty((count, 4))
+    for k in range(count):
+        h[k] = s[k + 1] - s[k]
+        b0, b1 = sd[k] * sd[k], sd[k + 1] * sd[k + 1]
+        # Slopes of b in the local coordinate x: db/dx = h db/ds = 2 h s̈.
+        m0, m1 = 2.0 * h[k] * accel_start[k], 2.0 * h[k] * accel_end[k]
+        if (b0 == 0.0 and m0 <= 0.0) or (b1 == 0.0 and m1 >= 0.0):
+            empty = np.empty(0)
+            return empty, np.empty((0, 4)), np.empty((2, 0)), np.empty((2, 0)), np.empty((2, 0)), empty, empty, k
+        coefficients[k, 0], coefficients[k, 1] = b0, m0
+        coefficients[k, 2] = 3.0 * (b1 - b0) - 2.0 * m0 - m1
+        coefficients[k, 3] = 2.0 * (b0 - b1) + m0 + m1
+    alpha, beta, extent = np.zeros((2, count)), np.ones((2, count)), np.full((2, count), 0.5)
+    for k in range(count):
+        for half in range(2):
+            # From the start: b0 and its slope m0; from the end: b1 and -m1.
+            b_end = coefficients[k, 0] if half == 0 else sd[k + 1] * sd[k + 1]
+            slope = coefficients[k, 1] if half == 0 else -(2.0 * h[k] * accel_end[k])
+            if 0.5 * slope > b_end:
+                root = math.sqrt(b_end)
+                alpha[half, k] = 1.0 / slope
+                beta[half, k] = 2.0 * root / slope
+                extent[half, k] = 0.5 * slope / (math.sqrt(b_end + 0.5 * slope) + root)
+    intervals = np.arange(count)
+    left = hermite_half_times(coefficients, h, alpha[0], beta[0], intervals, extent[0], False, nodes, weights)
+    right = hermite_half_times(coefficients, h, alpha[1], beta[1], intervals, extent[1], True, nodes, weights)
+    return h, coefficients, alpha, beta, extent, left, right, -1

@@ -390,10 +390,22 @@ class MvcAnalysis:
         elsewhere the two cannot differ in sign, and the cheap value stands.
         """
         s, mvc = self.s, self.mvc
+        if not np.any(np.isfinite(mvc)):
+            return np.full(s.size, np.nan)
+        if self.table is not None and s.size >= 3:  # the engine's kernel, in the arithmetic below
+            delta, exact = self.table.screened_switch_function(s, self.limit, mvc, safety)
+        else:
+            delta, exact = self._screened_grid(safety)
+        if np.any(exact):
+            delta[exact] = self.switch_function(s[exact], mvc=mvc[exact])
+        return delta
+
+    def _screened_grid(self, safety: float) -> tuple[np.ndarray, np.ndarray]:
+        """The grid part of :meth:`screened_switch_function` in NumPy: (Δ from the grid's own
+        MVC, NaN where it is infinite; the points whose Δ must be the exact one). Shapes (N,)."""
+        s, mvc = self.s, self.mvc
         finite = np.isfinite(mvc)
         delta = np.full(s.size, np.nan)
-        if not np.any(finite):
-            return delta
         exact = np.ones(s.size, dtype=bool)
         if s.size >= 3:
             safe = np.where(finite, mvc, 0.0)
@@ -414,10 +426,7 @@ class MvcAnalysis:
             suspect[[0, -1]] = True
             exact = suspect | np.roll(suspect, 1) | np.roll(suspect, -1)
             delta = np.where(finite, coarse, np.nan)
-        exact &= finite
-        if np.any(exact):
-            delta[exact] = self.switch_function(s[exact], mvc=mvc[exact])
-        return delta
+        return delta, exact & finite
 
     def switching_points(self) -> list[SwitchingPoint]:
         """Every candidate switching point, in increasing s."""
@@ -595,6 +604,12 @@ def path_stops(table: PathTable, path) -> np.ndarray:
     if scale == 0.0:
         return np.zeros(0)
     tolerance = STOP_TOLERANCE * scale
+    # |c_0| − Σ_k>0 |c_k| bounds a joint's |dq/ds| from below on a piece (|T_k| <= 1): a piece where
+    # some joint stays above twice the tolerance holds no point at rest (the interpolant is exact
+    # to round-off far below the tolerance), and where every piece has one there is no stop.
+    floor = np.abs(tangent[:, 0, :]) - np.abs(tangent[:, 1:, :]).sum(axis=1)  # (pieces, dof)
+    if np.all(np.max(floor, axis=1) > 2.0 * tolerance):
+        return np.zeros(0)
     series = tangent.transpose(0, 2, 1).reshape(-1, tangent.shape[1])  # (pieces × dof, degree + 1)
     piece = np.repeat(np.arange(tangent.shape[0]), table.dof)
     significant = np.abs(series) > 1e-3 * tolerance
@@ -973,6 +988,11 @@ class _KnotProfile:
 
     def __init__(self) -> None:
         self.pieces: list[_Piece] = []
+        # What KnotCurve.join appends for each piece (it looks at the pieces before only through
+        # the end of the curve so far): kept for the pieces a cut leaves as they were, extended
+        # on demand, concatenated once per new curve.
+        self._parts: list[tuple[list[np.ndarray], ...] | None] = []
+        self._curve: KnotCurve | None = None
 
     @property
     def s_end(self) -> float:
@@ -983,7 +1003,19 @@ class _KnotProfile:
             self.pieces.append(piece)
 
     def curve(self) -> KnotCurve:
-        return KnotCurve.join([piece.curve for piece in self.pieces])
+        """The pieces as one curve, :meth:`KnotCurve.join` of them (bitwise)."""
+        if self._curve is not None and len(self._parts) == len(self.pieces):
+            return self._curve
+        for piece in self.pieces[len(self._parts):]:
+            curve = piece.curve
+            if not self._parts:
+                self._parts.append(([curve.s], [curve.b], [curve.slope_start], [curve.slope_end]))
+                continue
+            last = next(parts for parts in reversed(self._parts) if parts is not None)
+            self._parts.append(curve.parts_after(last[0][-1][-1], last[1][-1][-1]))
+        fields = zip(*(parts for parts in self._parts if parts is not None))
+        self._curve = KnotCurve(*(np.concatenate([part for parts in field for part in parts]) for field in fields))
+        return self._curve
 
     def speed(self, s: float) -> float:
         for piece in self.pieces:
@@ -1001,6 +1033,9 @@ class _KnotProfile:
                 kept.append(piece)
             elif low < s:
                 kept.append(piece.cut(low, s))
+        unchanged = next((i for i, (old, new) in enumerate(zip(self.pieces, kept)) if old is not new), len(kept))
+        del self._parts[unchanged:]
+        self._curve = None
         self.pieces = kept
 
 

@@ -133,6 +133,61 @@ def test_table_row_triple_is_table_row_bitwise(name):
                 assert list(values[6 * i:6 * i + 6]) == expected
 
 
+def test_the_determining_rows_of_a_branch_are_read_off_every_interval_in_the_window():
+    """CompiledBranch.determining (which looks only at the intervals that can reach into the
+    window) against the runs of the row and sign over every interval's overlap with it."""
+    from toppbench.methods.integration import BACKWARD, FORWARD, CompiledIntegrator, IntegrationSettings
+    from toppbench.problem_file import problem_from_mapping
+
+    problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
+    integrator = CompiledIntegrator(problem, IntegrationSettings(rtol=1e-10, atol=1e-11))
+    names = problem.constraint_names
+    rng = np.random.default_rng(5)
+    for branch in (integrator.branch((0.0, 0.0), FORWARD), integrator.branch((1.0, 0.0), BACKWARD)):
+        s = branch.curve.s
+        windows = [(s[0], s[-1]), (s[3], s[3]), (s[-1], 2.0), (-1.0, s[0]), (s[2], s[7])]
+        windows += [tuple(np.sort(rng.uniform(s[0] - 0.01, s[-1] + 0.01, 2))) for _ in range(20)]
+        for s_from, s_to in windows:
+            low, high = np.maximum(s[:-1], s_from), np.minimum(s[1:], s_to)
+            expected = []
+            for k in np.flatnonzero(high > low):
+                run = (names[int(branch.rows[k])], int(branch.rows[k]), float(branch.signs[k]))
+                if expected and tuple(expected[-1][2:]) == run:
+                    expected[-1][1] = float(high[k])
+                else:
+                    expected.append([float(low[k]), float(high[k]), *run])
+            got = [[r["s_from"], r["s_to"], r["joint"], r["joint_index"], r["sign"]] for r in
+                   branch.determining(names, s_from, s_to)]
+            assert got == expected, (s_from, s_to)
+            assert len(got) > 0 or s_to <= s[0] or s_from >= s[-1] or s_from == s_to
+
+
+def test_a_cut_curve_keeps_the_slopes_of_the_intervals_its_middles_lie_in():
+    """KnotCurve.cut (the knots' own intervals taken as slices where the middles lie in them)
+    against the interval of every middle found by search, on random windows of a branch's
+    curve, with knots an ulp apart and windows ending on knots."""
+    from toppbench.methods.integration import FORWARD, CompiledIntegrator, IntegrationSettings, KnotCurve
+    from toppbench.problem_file import problem_from_mapping
+
+    problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
+    curve = CompiledIntegrator(problem, IntegrationSettings(rtol=1e-10, atol=1e-11)).branch((0.0, 0.0), FORWARD).curve
+    s = curve.s.copy()
+    s[5] = np.nextafter(s[4], 1.0)  # two knots an ulp apart
+    curve = KnotCurve(s, curve.b, curve.slope_start, curve.slope_end)
+    rng = np.random.default_rng(2)
+    windows = [(s[0], s[-1]), (s[4], s[5]), (s[3], s[9]), (0.5 * (s[4] + s[5]), s[20]), (-1.0, 2.0)]
+    windows += [tuple(np.sort(rng.uniform(s[0], s[-1], 2))) for _ in range(30)]
+    for s_from, s_to in windows:
+        cut = curve.cut(s_from, s_to)
+        middle = 0.5 * (cut.s[:-1] + cut.s[1:])
+        k = np.clip(np.searchsorted(s, middle, side="right") - 1, 0, s.size - 2)
+        start, end = curve.slope_start[k], curve.slope_end[k]
+        if cut.s[0] != s[k[0]]:
+            start[0] = curve.slope_at(cut.s[0])[0]
+        if cut.s[-1] != s[k[-1] + 1]:
+            end[-1] = curve.slope_at(cut.s[-1])[0]
+        assert np.array_equal(cut.slope_start, start) and np.array_equal(cut.slope_end, end), (s_from, s_to)
+        assert np.array_equal(cut.b[1:-1], curve.b[(s > cut.s[0]) & (s < cut.s[-1])])
 def test_knot_arrays_grow_without_changing_the_branch():
     """A branch's knot arrays start at KNOT_CAPACITY and double: a branch cut off by max_knots
     past that capacity is, knot for knot, the start of the same branch without the cut."""

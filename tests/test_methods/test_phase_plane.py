@@ -130,3 +130,109 @@ def test_compiled_chebyshev_transforms_are_numpys_bitwise(robot):
     numpy = ChebyshevDynamics(problem, start, degree=16, split=True)
     assert np.array_equal(compiled.coefficients, numpy.coefficients)
     assert np.array_equal(compiled.breakpoints, numpy.breakpoints) and compiled.error == numpy.error
+
+
+@pytest.mark.parametrize("mapping", [
+    {"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}},
+    {"robot": {"name": "panda", "coulomb_friction": 0.3, "viscous_friction": 0.5, "velocity_limit": 1.0,
+               "acceleration_limit": 3.0}, "path": {"random": {"seed": 2}}},
+    {"robot": {"name": "planar_2r"}, "path": {"waypoints": [[-1.0, 0.0], [0.0, 2.0], [1.0, 0.0]]}},
+    {"robot": {"name": "ur5", "velocity_limit": 0.8}, "path": {"waypoints": [[0.0] * 6, [0.5] * 6, [0.5] * 6, [1.0] * 6]}},
+], ids=["ur5", "panda-friction-limits", "planar_2r-tangent", "ur5-stop-velocity"])
+def test_compiled_mvc_is_the_numpy_one_bitwise(mapping):
+    """The compiled MVC (pairs skipped where they cannot lower it, the previous point's pair as
+    the first bound) against the vectorized closed form on the table's own rows, and on the
+    switching function's off-grid points."""
+    from toppbench.methods.phase_plane import PathTable
+
+    problem = problem_from_mapping(mapping)
+    table = PathTable.build(problem)
+    limit = problem.constraint_limit
+    s = np.linspace(0.0, 1.0, 3001)
+    assert np.array_equal(table.mvc(s, limit), maximum_velocity_curve(table.row_coefficients(s), limit))
+    # Δ = s̈_mvc/ṡ_mvc − (mvc(s + h) − mvc(s − h))/(2h) of kernels.switch_values, in its arithmetic
+    # (the tightest upper bound at ṡ² = mvc²), with the MVC from the closed form.
+    off = np.concatenate(([0.0], np.sort(np.random.default_rng(3).uniform(0.0, 1.0, 200)), [1.0]))
+    step = 1e-7
+    left, right = np.clip(off - step, 0.0, 1.0), np.clip(off + step, 0.0, 1.0)
+    mvc_left, mvc_right, mvc = (maximum_velocity_curve(table.row_coefficients(x), limit) for x in (left, right, off))
+    rows = table.row_coefficients(off)
+    expected = []
+    for i in range(off.size):
+        a, b = rows.acceleration[i], mvc[i] * mvc[i]
+        active = np.abs(a) > 1e-10 * max(np.max(np.abs(a)), 1e-300)
+        row = (a * 0.0 + rows.speed_squared[i] * b + rows.speed[i] * np.sqrt(b) + rows.constant[i] + rows.moving[i])
+        upper = np.min(np.where(active, (np.sign(a) * limit - row) / np.where(active, a, 1.0), np.inf))
+        expected.append(upper / mvc[i] - (mvc_right[i] - mvc_left[i]) / max(right[i] - left[i], 1e-300))
+    assert np.array_equal(table.switch_function(off, limit, step), expected, equal_nan=True)
+
+
+def test_the_mvc_hint_never_changes_the_mvc():
+    """kernels._mvc_at with every possible hint pair (and none) on random rows, some with a = 0,
+    convex and concave pairs: always the vectorized closed form's value, bitwise (without the
+    moving term e, which the two forms add to d in different orders)."""
+    from toppbench.methods.kernels import _mvc_at
+    from toppbench.methods.phase_plane import RowCoefficients
+
+    rng = np.random.default_rng(7)
+    rows = 5
+    limit = rng.uniform(0.5, 2.0, rows)
+    count = 400
+    coefficients = rng.normal(size=(5, count, rows)) * rng.choice([1e-3, 1.0, 1e3], size=(5, count, 1))
+    coefficients[0][rng.uniform(size=(count, rows)) < 0.2] = 0.0  # rows that bound ṡ only
+    coefficients[3] *= 0.3  # mostly admissible at rest
+    coefficients[4] = 0.0
+    expected = maximum_velocity_curve(RowCoefficients(np.zeros(count), *coefficients), limit)
+    assert np.isfinite(expected).sum() > count // 2 and (expected == 0.0).sum() > 0
+    hints = [(-1, -1)] + [(j, k) for j in range(rows) for k in list(range(rows)) + [-1, -2]]
+    values, active = np.empty((8, rows)), np.empty(rows, dtype=np.bool_)
+    for i in range(count):
+        point = np.zeros((6, rows))
+        point[:5] = coefficients[:, i]
+        for hint in hints:
+            got = _mvc_at(point, limit, values, active, np.array(hint, dtype=np.int64))
+            assert got == expected[i] or (np.isnan(got) and np.isnan(expected[i])), (i, hint)
+
+
+@pytest.mark.parametrize("mapping", [
+    {"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}},
+    {"robot": {"name": "panda", "viscous_friction": 0.5, "coulomb_friction": 0.2, "velocity_limit": 1.0},
+     "path": {"random": {"seed": 3}}},
+    {"robot": {"name": "planar_2r"}, "path": {"waypoints": [[-1.0, 0.0], [0.0, 2.0], [1.0, 0.0]]}},
+], ids=["ur5", "panda-friction-velocity", "planar_2r-tangent"])
+@pytest.mark.parametrize("grid", [4, 97, 2000])  # 4: a grid of equal spacings, np.gradient's uniform form
+def test_compiled_screened_switch_function_is_the_numpy_one_bitwise(mapping, grid):
+    """kernels.screened_delta (Δ from the grid's MVC and which points need the exact Δ) against
+    MvcAnalysis's NumPy form on the same table, and the screened Δ it gives."""
+    from toppbench.methods.integration import choose_integrator
+    from toppbench.methods.switching_robust import MvcAnalysis
+
+    problem = problem_from_mapping(mapping)
+    integrator, _ = choose_integrator(problem)
+    analysis = MvcAnalysis(problem, grid, 1e-6, table=integrator.table)
+    expected_delta, expected_exact = analysis._screened_grid(4.0)
+    delta, exact = integrator.table.screened_switch_function(analysis.s, analysis.limit, analysis.mvc, 4.0)
+    assert np.array_equal(delta, expected_delta, equal_nan=True) and np.array_equal(exact, expected_exact)
+    assert 0 < exact.sum() < exact.size or grid == 4
+    expected_delta[expected_exact] = analysis.switch_function(analysis.s[expected_exact], mvc=analysis.mvc[expected_exact])
+    assert np.array_equal(analysis.screened_switch_function(), expected_delta, equal_nan=True)
+
+
+@pytest.mark.parametrize("mapping", [
+    {"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}},
+    {"robot": {"name": "panda", "coulomb_friction": 0.3, "velocity_limit": 1.0}, "path": {"random": {"seed": 2}}},
+], ids=["ur5", "panda-friction-velocity"])
+def test_table_blocks_are_table_point_at_every_sample(mapping):
+    """kernels.table_blocks (pieces walked to along increasing s, searched otherwise) against
+    table_point at each sample (kernels.table_points), on a grid, shuffled, and beyond [0, 1]."""
+    from toppbench.methods.kernels import table_blocks, table_points
+    from toppbench.methods.phase_plane import PathTable
+
+    table = PathTable.build(problem_from_mapping(mapping))
+    arguments = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient,
+                 table.rows, table.dof)
+    grid = np.concatenate(([-0.1], np.linspace(0.0, 1.0, 1001), table.breakpoints, [1.1]))
+    for s in (np.sort(grid), np.random.default_rng(1).permutation(grid)):
+        blocks, points = table_blocks(*arguments, s), table_points(*arguments, s)
+        assert np.array_equal(blocks[:5], points[:, :5].transpose(1, 0, 2))
+        assert np.array_equal(blocks[5, :, : table.dof], points[:, 5, : table.dof])
