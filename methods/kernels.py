@@ -363,7 +363,7 @@ def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, s
 
     Returns (b1, t1, error b, error t); stage slopes are left in stage_b/stage_t (7 each), and
     ``point`` holds the table at s0 + h (every row if ``full_end``, else the determining one)."""
-    breaks, mid, half, coef, moving, rows, dof = tab
+    breaks, mid, half, coef, moving, rows, dof, friction = tab
     stage_b[0], stage_t[0] = f0b, f0t
     # The stages need the determining row only (a sixth or less of a full point), and their s
     # are known before their slopes: the rows three at a time (stages 1-3, then 4, 5 and the end).
@@ -391,8 +391,12 @@ def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, s
     for j in range(6):
         b1 += h * _B[j] * stage_b[j]
         t1 += h * _B[j] * stage_t[j]
-    if full_end:
+    if full_end and friction:
         table_point(breaks, mid, half, coef, moving, rows, dof, s0 + h, point)
+    elif full_end:
+        # Without Coulomb friction the end's events need no dq/ds (and e stays 0 in ``point``).
+        p = min(max(np.searchsorted(breaks, s0 + h, side="right") - 1, 0), mid.size - 1)
+        _table_point_rows(breaks, mid, half, coef, moving, rows, dof, p, s0 + h, False, point)
     else:
         point[0, row], point[1, row], point[2, row], point[3, row], point[4, row] = a6, b6, c6, d6, e6
         if row < dof:
@@ -565,8 +569,8 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
 
     Returns (stop kind, knots s, b, t (K,), interval slopes db/ds at start and end, row and sign
     (K-1,), events (kind, s, b, row, sign) at segment ends (E, 5))."""
-    tab = (breaks, mid, half, coef, moving, rows, dof)
-    point = np.empty((6, rows))
+    tab = (breaks, mid, half, coef, moving, rows, dof, np.any(coulomb))
+    point = np.zeros((6, rows))  # e (row 4) stays 0 where the steps leave it (no Coulomb friction)
     stage_b, stage_t = np.empty(7), np.empty(7)
     half_b, half_t, scratch = np.empty(7), np.empty(7), np.empty((6, rows))
     # The knots' arrays grow as needed: most branches take a few hundred knots, and arrays of
