@@ -22,38 +22,9 @@ from toppbench.methods.phase_plane import ZERO_INERTIA
 @numba.njit(cache=True)
 def table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s, out):
     """Rows at s into ``out`` (6, rows), C-contiguous: a, b, c, d, e (see RowCoefficients), then dq/ds."""
-    pieces = mid.size
     p = np.searchsorted(breaks, s, side="right") - 1
-    p = min(max(p, 0), pieces - 1)
-    x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
-    degree = coef.shape[1] - 1
-    # The columns a, b, c, d (4 rows) and dq/ds (dof) are summed in one flat pass over the
-    # piece's coefficients (degree outer, column inner, in memory order, which the compiler
-    # vectorizes), each column in the order k = 0, 1, ..., degree; dq/ds is summed in the place
-    # of block 4 and moved to block 5 after.
-    flat = out.reshape(6 * rows)
-    series = coef[p]
-    columns = 4 * rows + dof
-    if degree >= 1:
-        for m in range(columns):
-            flat[m] = series[0, m] + x * series[1, m]
-    else:
-        for m in range(columns):
-            flat[m] = series[0, m]
-    t_prev, t_cur = 1.0, x
-    for k in range(2, degree + 1):
-        t_prev, t_cur = t_cur, 2.0 * x * t_cur - t_prev
-        term = series[k]
-        for m in range(columns):
-            flat[m] += t_cur * term[m]
-    tangent = 4 * rows
-    for j in range(dof):
-        out[5, j] = flat[tangent + j]
-    for j in range(rows):
-        out[4, j] = 0.0
-    for j in range(dof):
-        t = out[5, j]
-        out[4, j] = moving_coefficient[j] * (1.0 if t > 0.0 else (-1.0 if t < 0.0 else 0.0))
+    p = min(max(p, 0), mid.size - 1)
+    _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, p, s, True, out)
 
 
 @numba.njit(cache=True)
@@ -1216,11 +1187,15 @@ def _piece_from(breaks, p, s):
 
 @numba.njit(cache=True)
 def _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, p, s, friction, out):
-    """:func:`table_point` on piece p (:func:`_piece_from`) (bitwise its values), but without
-    Coulomb friction (``friction`` False) dq/ds is not summed and e is left as ``out`` holds it
-    (zero): e = ±0 adds nothing to a row's value but the sign of a zero, which |row| drops."""
+    """:func:`table_point` (which calls it with ``friction`` True) on piece p (:func:`_piece_from`);
+    without Coulomb friction (``friction`` False) dq/ds is not summed and e is left as ``out``
+    holds it (zero): e = ±0 adds nothing to a row's value but the sign of a zero, which |row| drops."""
     x = min(max((s - mid[p]) / half[p], -1.0), 1.0)
     degree = coef.shape[1] - 1
+    # The columns a, b, c, d (4 rows) and dq/ds (dof) are summed in one flat pass over the
+    # piece's coefficients (degree outer, column inner, in memory order, which the compiler
+    # vectorizes), each column in the order k = 0, 1, ..., degree; dq/ds is summed in the place
+    # of block 4 and moved to block 5 after.
     flat = out.reshape(6 * rows)
     series = coef[p]
     columns = 4 * rows + dof if friction else 4 * rows
