@@ -992,14 +992,7 @@ def _mvc_at(point, limit, values, active, hint):
         if active[j]:
             continue
         for k in (-1, -2):
-            constant, linear, quadratic = _pair_quadratic(point, limit, values, j, k)
-            cap = min(best, bound)
-            # A pair whose quadratic stays clear of zero up to the best root known cannot lower the min.
-            if 0.0 < cap < np.inf and _no_root_below(constant, linear, quadratic, cap):
-                continue
-            root = first_negative_root(constant, linear, quadratic)
-            if root < best:
-                best, hint[0], hint[1] = root, j, k
+            best = _lower_by_pair(point, limit, values, j, k, best, bound, hint)
     for j in range(rows):
         if not active[j]:
             continue
@@ -1008,13 +1001,22 @@ def _mvc_at(point, limit, values, active, hint):
                 continue
             if by_rows and values[4, j] - values[5, k] > ROOT_MARGIN * (values[6, j] + values[7, k]):
                 continue  # no root below the bound, whose pair is among these: the min is not here
-            constant, linear, quadratic = _pair_quadratic(point, limit, values, j, k)
-            cap = min(best, bound)
-            if 0.0 < cap < np.inf and _no_root_below(constant, linear, quadratic, cap):
-                continue
-            root = first_negative_root(constant, linear, quadratic)
-            if root < best:
-                best, hint[0], hint[1] = root, j, k
+            best = _lower_by_pair(point, limit, values, j, k, best, bound, hint)
+    return best
+
+
+@numba.njit(cache=True)
+def _lower_by_pair(point, limit, values, j, k, best, bound, hint):
+    """``best``, or the pair (j, k)'s first root where it is lower (``hint`` is then (j, k))."""
+    constant, linear, quadratic = _pair_quadratic(point, limit, values, j, k)
+    cap = min(best, bound)
+    # A pair whose quadratic stays clear of zero up to the best root known cannot lower the min.
+    if 0.0 < cap < np.inf and _no_root_below(constant, linear, quadratic, cap):
+        return best
+    root = first_negative_root(constant, linear, quadratic)
+    if root < best:
+        hint[0], hint[1] = j, k
+        return root
     return best
 
 
