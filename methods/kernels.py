@@ -1005,7 +1005,7 @@ def _mvc_at(point, limit, values, active, hint):
     return best
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # inlined into its callers' loops (one source, no call)
 def _lower_by_pair(point, limit, values, j, k, best, bound, hint):
     """``best``, or the pair (j, k)'s first root where it is lower (``hint`` is then (j, k))."""
     constant, linear, quadratic = _pair_quadratic(point, limit, values, j, k)
@@ -1187,7 +1187,7 @@ def _piece_from(breaks, p, s):
     return p
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # inlined into its callers' loops (one source, no call)
 def _table_point_rows(breaks, mid, half, coef, moving_coefficient, rows, dof, p, s, friction, out):
     """:func:`table_point` (which calls it with ``friction`` True) on piece p (:func:`_piece_from`);
     without Coulomb friction (``friction`` False) dq/ds is not summed and e is left as ``out``
