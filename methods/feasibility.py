@@ -171,10 +171,10 @@ def _crawl_gaps(d: PathDynamics, limit: np.ndarray, speeds: np.ndarray, table: P
     ``table`` is in use (its kernels are loaded), else in NumPy."""
     if table is None:
         return _margins(d, limit, speeds)[0]
-    from toppbench.methods.kernels import crawl_gaps
+    from toppbench.methods.kernels import crawl_gaps, read_only
 
-    arrays = (np.ascontiguousarray(a, dtype=float) for a in (d.inertia, d.quadratic, d.viscous, d.gravity, d.coulomb))
-    return crawl_gaps(*arrays, np.ascontiguousarray(limit, dtype=float), np.ascontiguousarray(speeds, dtype=float))
+    arrays = (read_only(a) for a in (d.inertia, d.quadratic, d.viscous, d.gravity, d.coulomb, limit, speeds))
+    return crawl_gaps(*arrays)
 
 
 def _positive_roots(c0: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> np.ndarray:
@@ -305,15 +305,15 @@ def _boundary_admissible(point: PointDynamics, limit: np.ndarray, speed: float, 
     is :func:`_margins`'s gap, :func:`toppbench.methods.kernels.point_bounds` the s̈ interval of
     :func:`toppbench.methods.phase_plane.acceleration_bounds`): the common case without NumPy's
     per-call overhead. False sends the state to :func:`_boundary` for the reason."""
-    from toppbench.methods.kernels import crawl_gaps, point_bounds
+    from toppbench.methods.kernels import crawl_gaps, point_bounds, read_only
 
     if speed > 0.0:
         arrays = (point.inertia, point.quadratic, point.viscous, point.gravity, point.coulomb)
     else:  # at rest: the one-sided limit of _at_rest, Coulomb friction already acting
         arrays = (point.inertia, point.quadratic, point.viscous, point.gravity + point.coulomb,
                   np.zeros_like(point.coulomb))
-    rows = [np.ascontiguousarray(a, dtype=float).reshape(1, -1) for a in arrays]
-    gap = crawl_gaps(*rows, limit, np.array([float(speed)]))[0]
+    rows = [read_only(np.reshape(a, (1, -1))) for a in arrays]
+    gap = crawl_gaps(*rows, read_only(limit), read_only([float(speed)]))[0]
     if speed > 0.0 or gap > RELATIVE_TOLERANCE:
         return bool(gap <= RELATIVE_TOLERANCE)
     table_point = np.zeros((6, limit.size))  # a, b, c, d, e rows as the engine's table holds them

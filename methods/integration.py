@@ -24,12 +24,14 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from toppbench.methods.phase_plane import (
+    TABLE_DEGREE,
     ZERO_INERTIA,
     ChebyshevDynamics,
     PathTable,
     PointEvaluator,
     acceleration_at_bound,
     acceleration_bounds,
+    chebyshev_matrices,
     path_pieces,
 )
 from toppbench.methods.solution import SmoothPhaseProfile
@@ -640,6 +642,7 @@ def warm_up() -> float:
         integrate_branch,
         knot_excess,
         mvc_of_blocks,
+        read_only,
         switch_values,
         table_blocks,
         table_points,
@@ -661,13 +664,20 @@ def warm_up() -> float:
     table.mvc(np.linspace(0.0, 1.0, PathTable.GRID_CACHE_SIZE), limit)  # a cached grid's read-only blocks
     switch_values(*arguments, limit, np.array([0.5]), 1e-7, np.zeros(0))
     knot_excess(*arguments, limit, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), False)
+    # numba compiles one version per read-only flag and memory order of its arguments: the solves
+    # pass read-only arrays in places (a profile's knots, the cached grid's blocks, the table
+    # build's cached matrices), which must be compiled here too, not in a case's timed solve.
+    knot_excess(*arguments, limit, *(read_only(v) for v in ([0.0, 1.0], [0.0, 1.0], [1.0], [1.0])), False)
     table.inertia_sign_bisection(np.array([0.0]), np.array([1.0]), np.array([0]), np.array([True]), 1)
     table.acceleration_coefficient_at(0)(0.5)
     table.mvc_acceleration(np.array([0.5]), limit, np.ones(1))
     from toppbench.methods.kernels import chebyshev_apply, crawl_gaps
 
-    crawl_gaps(*np.ones((5, 1, 1)), limit, np.ones(1))
+    crawl_gaps(*(read_only(v) for v in (*np.ones((5, 1, 1)), limit, np.ones(1))))  # as the presolve calls it
     chebyshev_apply(np.ones((1, 1)), np.ones((1, 1, 1)))  # the table build's transforms
+    inverse, basis, _ = chebyshev_matrices(TABLE_DEGREE, ChebyshevDynamics.PROBES)  # read-only, as made
+    for matrix in (inverse, basis):
+        chebyshev_apply(matrix, np.ones((1, matrix.shape[1], 1)))
     KnotCurve(np.array([0.0, 1.0]), np.array([1.0, 1.0]), np.zeros(1), np.zeros(1)).profile().time_law()
     from toppbench.methods.kernels import point_bounds
 

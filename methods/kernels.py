@@ -19,6 +19,17 @@ import numpy as np
 
 from toppbench.methods.phase_plane import ZERO_INERTIA
 
+
+def read_only(values) -> np.ndarray:
+    """``values`` as a read-only C-contiguous float array (a view; a copy only where it is not one).
+
+    numba compiles a kernel once per read-only flag and memory order of its arguments: where
+    callers mix writable arrays with read-only ones (the table's cached grid blocks), passing every
+    argument through this keeps to the one version compiled by the engine's warm-up."""
+    out = np.ascontiguousarray(values, dtype=float).view()
+    out.setflags(write=False)
+    return out
+
 @numba.njit(cache=True)
 def table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s, out):
     """Rows at s into ``out`` (6, rows), C-contiguous: a, b, c, d, e (see RowCoefficients), then dq/ds."""

@@ -149,7 +149,7 @@ def acceleration_at_bound(rows: RowCoefficients, row: int, sign: float, limit: n
 
 
 @functools.lru_cache(maxsize=8)
-def _chebyshev_matrices(degree: int, probes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def chebyshev_matrices(degree: int, probes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For :class:`ChebyshevDynamics`: the inverse of the Chebyshev Vandermonde matrix at the
     degree's nodes (deg+1, deg+1), the basis at the probes (probes, deg+1), and the sample
     positions on [-1, 1], the nodes then the probes (deg+1+probes,); read-only."""
@@ -210,7 +210,7 @@ class ChebyshevDynamics:
         """Interpolants of degree ``degree`` on the pieces [low, high] (P,), from one batch of exact
         evaluations at their nodes and probes: (low, high, coefficients (P, deg+1, columns), the
         largest absolute probe error of each piece and column (P, columns)). Sets ``_scale``."""
-        inverse, probe_basis, x = _chebyshev_matrices(degree, self.PROBES)
+        inverse, probe_basis, x = chebyshev_matrices(degree, self.PROBES)
         mid, half = (low + high) / 2.0, (high - low) / 2.0
         values = self._exact((mid[:, None] + half[:, None] * x[None, :]).ravel()).reshape(low.size, x.size, -1)
         self.samples += values.shape[0] * values.shape[1]

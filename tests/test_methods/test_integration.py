@@ -225,3 +225,31 @@ def test_middle_knots_on_a_closed_form():
     np.testing.assert_allclose(b, 2.0 * acceleration * s, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(branch.curve.slope_start, 2.0 * acceleration, rtol=1e-12)
     np.testing.assert_allclose(branch.curve.slope_end, 2.0 * acceleration, rtol=1e-12)
+
+
+def _kernel_signatures() -> dict:
+    import numba
+
+    from toppbench.methods import kernels, singular_kernels
+
+    return {f"{module.__name__}.{name}": set(getattr(module, name).signatures)
+            for module in (kernels, singular_kernels) for name in dir(module)
+            if isinstance(getattr(module, name), numba.core.registry.CPUDispatcher)}
+
+
+@pytest.mark.parametrize("name", ["coulomb", "viscous"])
+def test_warm_up_compiles_every_version_a_solve_calls(name):
+    """numba compiles one version of a kernel per read-only flag and memory order of its
+    arguments; a version first met inside a solve would be compiled inside a case's timed setup or
+    solve. After warm_up, solving (a catalog arm, and a problem with friction) adds none."""
+    from toppbench.problem_file import problem_from_mapping
+
+    warm_up()
+    before = _kernel_signatures()
+    arm = problem_from_mapping({"robot": {"name": "ur5", "velocity_limit": "urdf"}, "path": {"random": {"seed": 3}}})
+    for problem in (arm, problems()[name]):
+        for method in ("switching-robust", "switching"):
+            get_method(method).solve(problem, MethodOptions())
+    after = _kernel_signatures()
+    assert {kernel: after[kernel] - before.get(kernel, set()) for kernel in after
+            if after[kernel] - before.get(kernel, set())} == {}
