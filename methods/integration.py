@@ -453,7 +453,8 @@ class KnotCurve:
         return math.sqrt(max(hermite(self.s, self.b, self.slope_start, self.slope_end, float(s)), 0.0))
 
     def slope_at(self, s) -> np.ndarray:
-        """db/ds of the Hermite interpolant at s (inside the curve). Shape like ``np.atleast_1d(s)``."""
+        """db/ds of the Hermite interpolant at s (inside the curve). Shape like ``np.atleast_1d(s)``.
+        The NumPy form of :func:`toppbench.methods.kernels.hermite_slope` (its test oracle)."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
         k = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, self.s.size - 2)
         h = self.s[k + 1] - self.s[k]
@@ -663,10 +664,9 @@ def warm_up() -> float:
     mvc_of_blocks(table_blocks(*arguments, np.array([0.5])), limit)
     table.mvc(np.linspace(0.0, 1.0, PathTable.GRID_CACHE_SIZE), limit)  # a cached grid's read-only blocks
     switch_values(*arguments, limit, np.array([0.5]), 1e-7, np.zeros(0))
-    knot_excess(*arguments, limit, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), False)
-    # numba compiles one version per read-only flag and memory order of its arguments: the solves
-    # pass read-only arrays in places (a profile's knots, the cached grid's blocks, the table
-    # build's cached matrices), which must be compiled here too, not in a case's timed solve.
+    # numba compiles one version per read-only flag and memory order of its arguments: each kernel
+    # below is called as the solves call it (read-only arrays where they pass them: a profile's
+    # knots, the presolve's rows, the table build's cached matrices), not first in a timed solve.
     knot_excess(*arguments, limit, *(read_only(v) for v in ([0.0, 1.0], [0.0, 1.0], [1.0], [1.0])), False)
     table.inertia_sign_bisection(np.array([0.0]), np.array([1.0]), np.array([0]), np.array([True]), 1)
     table.acceleration_coefficient_at(0)(0.5)
@@ -674,8 +674,8 @@ def warm_up() -> float:
     from toppbench.methods.kernels import chebyshev_apply, crawl_gaps
 
     crawl_gaps(*(read_only(v) for v in (*np.ones((5, 1, 1)), limit, np.ones(1))))  # as the presolve calls it
-    chebyshev_apply(np.ones((1, 1)), np.ones((1, 1, 1)))  # the table build's transforms
-    inverse, basis, _ = chebyshev_matrices(TABLE_DEGREE, ChebyshevDynamics.PROBES)  # read-only, as made
+    # The table build's transforms, with its cached read-only matrices (their memory order as made).
+    inverse, basis, _ = chebyshev_matrices(TABLE_DEGREE, ChebyshevDynamics.PROBES)
     for matrix in (inverse, basis):
         chebyshev_apply(matrix, np.ones((1, matrix.shape[1], 1)))
     KnotCurve(np.array([0.0, 1.0]), np.array([1.0, 1.0]), np.zeros(1), np.zeros(1)).profile().time_law()

@@ -30,6 +30,7 @@ def read_only(values) -> np.ndarray:
     out.setflags(write=False)
     return out
 
+
 @numba.njit(cache=True)
 def table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s, out):
     """Rows at s into ``out`` (6, rows), C-contiguous: a, b, c, d, e (see RowCoefficients), then dq/ds."""
@@ -161,8 +162,8 @@ def hermite(s_knots, b_knots, db_start, db_end, s):
 
 @numba.njit(cache=True)
 def hermite_slope(s_knots, b_knots, db_start, db_end, s):
-    """db/ds at s on a knot curve (the interval of s, clipped to the curve's), as
-    integration.KnotCurve.slope_at computes it."""
+    """db/ds at s on a knot curve (the interval of s, clipped to the curve's), bitwise
+    integration.KnotCurve.slope_at (its NumPy form, kept as the test oracle)."""
     k = np.searchsorted(s_knots, s, side="right") - 1
     k = min(max(k, 0), s_knots.size - 2)
     s0, h = s_knots[k], s_knots[k + 1] - s_knots[k]
@@ -265,8 +266,9 @@ _E = np.array([71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 3
 # satisfy every order condition up to order 4 at θ = 1/2 with the second weight 0 (the conditions
 # leave one weight free), the free one making the order-5 conditions' residual least (at most
 # 4e-4): exact rationals of the tableau, checked by tests/test_methods/test_kernels_midpoint.py.
-MIDPOINT_WEIGHTS = np.array([4065621663.0 / 40671770624.0, 0.0, 654639025.0 / 1668178092.0, -2135356325.0 / 61007655936.0,
-                      2686504239.0 / 40671770624.0, -1357103891.0 / 26690849472.0, 8707619.0 / 317748208.0])
+MIDPOINT_WEIGHTS = np.array([4065621663.0 / 40671770624.0, 0.0, 654639025.0 / 1668178092.0,
+                             -2135356325.0 / 61007655936.0, 2686504239.0 / 40671770624.0,
+                             -1357103891.0 / 26690849472.0, 8707619.0 / 317748208.0])
 
 
 @numba.njit(cache=True)
@@ -373,12 +375,10 @@ def _rk_step(tab, limit, row, sign, direction, s0, b0, t0, f0b, f0t, h, point, s
     for j in range(6):
         b1 += h * _B[j] * stage_b[j]
         t1 += h * _B[j] * stage_t[j]
-    if full_end and friction:
-        table_point(breaks, mid, half, coef, moving, rows, dof, s0 + h, point)
-    elif full_end:
-        # Without Coulomb friction the end's events need no dq/ds (and e stays 0 in ``point``).
+    if full_end:
+        # table_point; without Coulomb friction the end's events need no dq/ds (e stays 0 in ``point``).
         p = min(max(np.searchsorted(breaks, s0 + h, side="right") - 1, 0), mid.size - 1)
-        _table_point_rows(breaks, mid, half, coef, moving, rows, dof, p, s0 + h, False, point)
+        _table_point_rows(breaks, mid, half, coef, moving, rows, dof, p, s0 + h, friction, point)
     else:
         point[0, row], point[1, row], point[2, row], point[3, row], point[4, row] = a6, b6, c6, d6, e6
         if row < dof:

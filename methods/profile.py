@@ -226,13 +226,14 @@ def smooth_self_check(problem: PathProblem, profile: SmoothPhaseProfile, table: 
     :data:`toppbench.methods.kernels.MIDPOINT_MIN_LENGTH` are left to their knots), with the
     engine's ``table`` of row coefficients (compiled). Returns (excess, s, row name); the excess
     is clipped at 0 from below."""
-    from toppbench.methods.kernels import knot_excess
+    from toppbench.methods.kernels import knot_excess, read_only
 
+    # Read-only views, whether the profile's arrays are or not: the one version warm-up compiles.
+    knots = (read_only(v) for v in (profile.s, profile.path_velocity, profile.path_acceleration_start,
+                                    profile.path_acceleration_end))
     excess, where, row = knot_excess(table.breakpoints, table.mid, table.half, table.coefficients,
                                      table.moving_coefficient, table.rows, table.dof,
-                                     np.ascontiguousarray(problem.constraint_limit, dtype=float), profile.s,
-                                     profile.path_velocity, profile.path_acceleration_start,
-                                     profile.path_acceleration_end, at_midpoints)
+                                     np.ascontiguousarray(problem.constraint_limit, dtype=float), *knots, at_midpoints)
     return max(float(excess), 0.0), float(where), problem.constraint_names[int(row)]
 
 
