@@ -49,6 +49,7 @@ integrator (in time, DOP853) and its dense constant-s̈ profile instead: the tes
 
 from __future__ import annotations
 
+import math
 import time
 
 from toppbench.methods.base import MethodOptions, register

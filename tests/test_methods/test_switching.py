@@ -1,5 +1,8 @@
 """The faithful switching method against independent references."""
 
+import dataclasses
+import math
+
 import numpy as np
 import pytest
 
@@ -8,6 +11,8 @@ from toppbench.methods import MethodOptions, Status, get_method
 from reference import acceleration_bounds, gantry_model, phase_plane_reference
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
+from toppbench.api import load_problem
+from toppbench.methods.switching import SwitchingMethod
 
 SWITCHING = get_method("switching")
 # The constant-s̈ time law errs by O(knot spacing); the 1e-6 torque target needs a knot
@@ -114,3 +119,51 @@ def test_profile_error_estimate_is_honest_and_first_order():
         assert verdict.max_torque_violation >= 0.5 * estimate  # and not a loose bound either
         violations.append(verdict.max_torque_violation)
     assert violations[1] == pytest.approx(violations[0] / 4, rel=0.2)  # four times the knots
+
+
+class _StandInBranch:
+    """The few attributes of a branch result the method reads after integrating (test double)."""
+
+    def __init__(self, stop, s_range, switches, speed_at_end):
+        self.stop, self.s_range, self.switches = stop, s_range, switches
+        self._speed_at_end = speed_at_end
+        self.segments = [object()]
+        self.curve = None
+
+    def speed_at(self, s):
+        return self._speed_at_end
+
+
+class _StandInStop:
+    kind = "mvc"
+
+    def __str__(self):
+        return "reached the maximum-velocity curve at s=0.5"
+
+
+class _StandInIntegrator:
+    """Backward branch stopped on the MVC; forward branch ran to s = 1 without meeting it."""
+
+    def __init__(self, fastest_speed_at_end):
+        self.fastest_speed_at_end = fastest_speed_at_end
+
+    def branch(self, start, direction, **_):
+        if start[0] == 1.0:
+            return _StandInBranch(_StandInStop(), (0.5, 1.0), [], math.nan)
+        return _StandInBranch(None, (0.0, 1.0), [{"kind": "end"}], self.fastest_speed_at_end)
+
+
+@pytest.mark.parametrize("solve_name", ["_solve_compiled", "_solve"])
+def test_backward_branch_stopped_and_forward_not_meeting_is_a_status(solve_name):
+    # The branch where the backward curve stopped on the MVC and the forward one reached s = 1
+    # without meeting it once raised NameError (math was not imported); it is a status.
+    problem = dataclasses.replace(load_problem({"name": "stand-in", "robot": {"name": "planar_2r"},
+                                                "path": {"waypoints": [[0.0, 0.0], [0.3, 0.2]]}}),
+                                  end_path_speed=2.0)
+    method = SwitchingMethod()
+    args = (problem, _StandInIntegrator(1.0)) + ((MethodOptions(),) if solve_name == "_solve" else ())
+    unreachable = getattr(method, solve_name)(*args)
+    assert unreachable.status is Status.INFEASIBLE and "end path speed 2" in unreachable.message
+    args = (problem, _StandInIntegrator(3.0)) + ((MethodOptions(),) if solve_name == "_solve" else ())
+    stopped = getattr(method, solve_name)(*args)
+    assert stopped.status is Status.FAILED and "without meeting" in stopped.message
