@@ -4,19 +4,29 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install test bench bench-cpu clean
+.PHONY: install test lint bench bench-cpu clean
 
 install: $(STAMP)
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m pip install --quiet -e '.[test,lint]'
 	touch $(STAMP)
 
 # pytest exits 5 when it collected no test; make treats any non-zero exit as failure.
 test: $(STAMP)
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 $(PY) -m pytest -q
+
+# Static checks: ruff on the sources, mypy on a non-editable installed copy (the package-dir
+# mapping hides the package from static tools in a checkout).
+LINT_SITE := build/lint-site
+lint: $(STAMP)
+	$(VENV)/bin/ruff check bench methods robots tests
+	rm -rf $(LINT_SITE)
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation --no-compile --target $(LINT_SITE) .
+	rm -rf build/lib build/bdist.* *.egg-info
+	cd $(LINT_SITE) && $(CURDIR)/$(VENV)/bin/mypy --config-file $(CURDIR)/pyproject.toml toppbench
 
 # The default suite on two worker processes, then its report and figures under results/default/.
 bench: $(STAMP)
