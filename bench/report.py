@@ -53,11 +53,11 @@ def markdown_table(frame: pd.DataFrame) -> str:
     return "\n".join([header, rule, *body])
 
 
-def shifted_geometric_mean(values: Sequence[float], shift: float = TIME_SHIFT) -> float:
-    values = np.asarray(values, dtype=float)
-    if values.size == 0:
+def shifted_geometric_mean(values: Sequence[float] | np.ndarray | pd.Series, shift: float = TIME_SHIFT) -> float:
+    array = np.asarray(values, dtype=float)
+    if array.size == 0:
         return math.nan
-    return float(np.exp(np.mean(np.log(values + shift))) - shift)
+    return float(np.exp(np.mean(np.log(array + shift))) - shift)
 
 
 def method_label(method: str, grid: str) -> str:
@@ -72,9 +72,9 @@ def _fmt(value: float, digits: int = 3) -> str:
 
 
 def _median(values: Iterable[float]) -> float:
-    values = np.asarray(list(values), dtype=float)
-    values = values[np.isfinite(values)]
-    return float(np.median(values)) if values.size else math.nan
+    array = np.asarray(list(values), dtype=float)
+    array = array[np.isfinite(array)]
+    return float(np.median(array)) if array.size else math.nan
 
 
 def _commit_note(git: dict | None) -> str:

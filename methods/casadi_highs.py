@@ -91,9 +91,9 @@ class LpMethod:
     solver = "highs"
     label = "HiGHS"
     statuses = HIGHS_STATUS
-    cost_scale = None
+    cost_scale: float | None = None
     """If set, the objective is scaled so that its largest coefficient is this (see casadi-ipqp)."""
-    fallback = None
+    fallback: str | None = None
     """If set, a conic solver that takes over (same LP, its CPU added to the solve) when this one fails."""
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:

@@ -97,9 +97,13 @@ class SwitchingMethod:
             return infeasible_solution(feasibility, time.process_time() - setup_start)
         setup_s = time.process_time() - setup_start
         start = time.process_time()
-        solution = self._solve(problem, integrator, options) if oracle else self._solve_compiled(problem, integrator)
+        evaluations = None
+        if isinstance(integrator, PhaseIntegrator):
+            solution = self._solve(problem, integrator, options)
+            evaluations = integrator.evaluate.evaluations
+        else:
+            solution = self._solve_compiled(problem, integrator)
         solve_s = time.process_time() - start
-        evaluations = integrator.evaluate.evaluations if oracle else None
         return Solution(
             solution.status,
             solution.message,

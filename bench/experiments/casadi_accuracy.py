@@ -42,6 +42,8 @@ def main(names: list[str]) -> None:
         entry = entries[name]
         problem = problem_of({"problem": name, "spec": entry.spec, "base_dir": entry.base_dir})
         reference = references.duration(name)
+        if reference is None:
+            raise SystemExit(f"{name}: no reference duration in results/default/reference.csv")
         for method, ladder in LADDERS.items():
             rows = []
             for grid in ladder:

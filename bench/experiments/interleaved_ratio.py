@@ -14,6 +14,7 @@ import argparse
 import statistics
 import sys
 import time
+from typing import Any
 
 from toppbench.case import problem_of
 from toppbench.methods.base import MethodOptions, get_method, warm_up
@@ -28,7 +29,7 @@ def measure(name: str, rounds: int) -> dict[str, list[float]]:
     """CPU seconds of every round of each method on the default suite's problem ``name``."""
     entry = {p.name: p for p in load_suite("default").problems}[name]
     problem = problem_of({"problem": name, "spec": dict(entry.spec), "base_dir": entry.base_dir})
-    runs = {}
+    runs: dict[str, tuple[Any, MethodOptions, list[float]]] = {}
     for method, grid in METHODS:
         solver = get_method(method)
         warm_up(solver)

@@ -104,7 +104,9 @@ def main(argv: list[str] | None = None) -> int:
         suite = load_suite(args.suite)
     except (ValueError, ProblemError) as error:
         parser.error(f"{error}")
-    changed, largest_moves, largest_knots = 0, {}, {}
+    changed = 0
+    largest_moves: dict[str, tuple[float, str]] = {}
+    largest_knots: dict[str, tuple[int, str]] = {}
     for entry in suite.problems:
         if args.only_problem and entry.name not in args.only_problem:
             continue
