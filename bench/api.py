@@ -31,7 +31,6 @@ from toppbench.methods.base import MethodOptions, get_method, method_names
 from toppbench.methods.solution import PhaseProfile, Profile, Solution, Status
 from toppbench.robots.problem import PathProblem
 
-PROBLEMS_DIR = FilePath(__file__).resolve().parent / "problems"
 DEFAULT_GRID = 1000
 """Grid intervals for grid methods unless told otherwise (see the README: at N = 100 the grid
 methods are verified on 2 % of the sweep's random paths, at N = 1000 on 98 %)."""
@@ -40,16 +39,14 @@ methods are verified on 2 % of the sweep's random paths, at N = 1000 on 98 %).""
 def example_problem(name: str) -> FilePath:
     """The file of a problem shipped with toppbench (``pendulum``, ``two_link``, ...).
 
+    :func:`load_problem` takes the name itself too: ``load_problem("pendulum")``.
+
     Raises
     ------
     ValueError
         Naming the shipped problems, if there is none called ``name``.
     """
-    file = PROBLEMS_DIR / f"{name}.toml"
-    if not file.is_file():
-        known = ", ".join(sorted(p.stem for p in PROBLEMS_DIR.glob("*.toml")))
-        raise ValueError(f"example problem: unknown {name!r} (shipped problems: {known})")
-    return file
+    return problem_file.builtin_problem_file(name)
 
 
 def load_problem(source: str | PathLike[str] | Mapping[str, Any], base_dir: str | PathLike[str] = ".",
@@ -59,7 +56,8 @@ def load_problem(source: str | PathLike[str] | Mapping[str, Any], base_dir: str 
     Parameters
     ----------
     source
-        A problem file path, or a mapping like the parsed file (``robot``, ``path``,
+        A problem file path, the name of a built-in problem (``"pendulum"``; see
+        ``toppbench list problems``), or a mapping like the parsed file (``robot``, ``path``,
         optionally ``boundary`` and ``name``).
     base_dir
         For a mapping: where a relative ``robot.urdf`` is looked up.

@@ -55,6 +55,17 @@ def import_plugins(specs: Sequence[str]) -> list[str]:
     return [str(Path(spec).resolve()) if is_file_spec(spec) else spec for spec in specs]
 
 
+def print_json(record: dict) -> None:
+    """One JSON object on stdout, with its text as it is (s̈, N·m), not escaped to ASCII."""
+    text = json.dumps(record, ensure_ascii=False)
+    encoding = getattr(sys.stdout, "encoding", None) or "utf-8"
+    try:
+        text.encode(encoding)
+    except (UnicodeEncodeError, LookupError):  # a stdout that cannot show it: escaped, still valid JSON
+        text = json.dumps(record)
+    print(text)
+
+
 def _positive_float(text: str) -> float:
     try:
         value = float(text)
@@ -120,19 +131,24 @@ def command_solve(args: argparse.Namespace) -> int:
         try:
             record["trajectory_rows"] = trajectory.to_csv(args.out, dt=args.dt)
         except TooManyRows as error:
-            print(json.dumps(record))  # the result is kept; only the trajectory is refused
+            print_json(record)  # the result is kept; only the trajectory is refused
             raise InputError(f"--dt: {error}; trajectory not written") from None
         except OSError as error:  # a folder, a missing folder, no permission: the record is still printed
             unwritable = f"--out: cannot write {args.out}: {error.strerror or error}"
             record["trajectory_error"] = unwritable
     elif args.out and result.solution.profile is not None:
         record["verifier"] = f"{record['verifier']}; trajectory not written: the profile has no time law".lstrip("; ")
+        print(f"toppbench: --out: {args.out} not written: the profile of {result.method} has no time law",
+              file=sys.stderr)
+    elif args.out:  # the method gave no answer to write
+        print(f"toppbench: --out: {args.out} not written: {result.method} says {result.status.value} and gave no "
+              "profile", file=sys.stderr)
     for note in (velocity_limit_note(result, args.tolerance), verdict_note(result)):
         if note:
             print(f"toppbench: {note}", file=sys.stderr)
     if args.plot:
         record["plot"] = _solve_plot(problem, result.method, result.grid, result.solution, result.verified, args.plot)
-    print(json.dumps(record))
+    print_json(record)
     if unwritable:
         raise InputError(unwritable)
     return EXIT_OK if result.verified else EXIT_NOT_ACCEPTED
@@ -161,7 +177,7 @@ def command_check(args: argparse.Namespace) -> int:
     feasibility = check_feasibility(problem)
     record = {"problem": problem.name, "robot": problem.robot.name, "dof": problem.dof, "valid": True,
               **feasibility.as_record()}
-    print(json.dumps(record))
+    print_json(record)
     return EXIT_OK if feasibility.feasible else EXIT_NOT_ACCEPTED
 
 
@@ -175,6 +191,13 @@ def command_list(args: argparse.Namespace) -> int:
         for row in rows:
             limits = ", ".join(f"{value:g}" for value in row["torque_limit"])
             print(f"{row['name']:<{width}}  {row['dof']:>3}  [{limits}]  {row['description']}")
+    elif args.what == "problems":
+        from toppbench.problem_file import builtin_problem_description, builtin_problem_names
+
+        names = builtin_problem_names()
+        width = max(len(name) for name in names)
+        for name in names:
+            print(f"{name:<{width}}  {builtin_problem_description(name)}")
     else:
         for name in method_names():
             method = get_method(name)
@@ -340,7 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     solve = commands.add_parser("solve", help="solve one problem file with one method and verify the answer")
-    solve.add_argument("file", help="problem file (TOML)")
+    solve.add_argument("file", help="problem file (TOML), or a built-in problem's name (see 'toppbench list problems')")
     solve.add_argument("--method", required=True, help="method name (see 'toppbench list methods')")
     solve.add_argument("--grid", type=_grid, default=DEFAULT_GRID,
                        help=f"grid intervals for grid methods (default {DEFAULT_GRID})")
@@ -355,7 +378,7 @@ def build_parser() -> argparse.ArgumentParser:
     solve.set_defaults(handler=command_solve)
 
     check = commands.add_parser("check", help="validate a problem file and check that a parameterization can exist")
-    check.add_argument("file", help="problem file (TOML)")
+    check.add_argument("file", help="problem file (TOML), or a built-in problem's name (see 'toppbench list problems')")
     check.set_defaults(handler=command_check)
 
     def suite_options(command, timeout_default):
@@ -426,8 +449,8 @@ def build_parser() -> argparse.ArgumentParser:
     guard_command.add_argument("--jobs", type=_positive_int, default=2)
     guard_command.set_defaults(handler=command_guard)
 
-    listing = commands.add_parser("list", help="list catalog robots or methods")
-    listing.add_argument("what", choices=("robots", "methods"))
+    listing = commands.add_parser("list", help="list catalog robots, methods or built-in problems")
+    listing.add_argument("what", choices=("robots", "methods", "problems"))
     listing.set_defaults(handler=command_list)
     return parser
 

@@ -8,6 +8,7 @@ and optionally ``boundary``; see the README for the format. Every mistake raises
 from __future__ import annotations
 
 import math
+import re
 import sys
 from pathlib import Path as FilePath
 from typing import Any, Mapping
@@ -50,6 +51,9 @@ PATH_CHECK_SAMPLES = 2001
 MAX_WAYPOINTS = 1000
 """Most waypoints a path may have (listed or random): every method's cost grows with the spline's pieces."""
 MASS_CHECK_SAMPLES = 11
+PROBLEMS_DIR = FilePath(__file__).resolve().parent / "problems"
+"""The built-in example problems (package data): ``<name>.toml``, loadable by name."""
+_PROBLEM_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
 
 
 def _check_keys(table: Mapping[str, Any], allowed: tuple[str, ...], where: str) -> None:
@@ -286,15 +290,70 @@ def read_problem_file(file: str | FilePath) -> tuple[dict[str, Any], FilePath]:
     return spec, file.resolve().parent
 
 
+def builtin_problem_names() -> list[str]:
+    """The names of the built-in example problems, sorted (``toppbench list problems``)."""
+    return sorted(file.stem for file in PROBLEMS_DIR.glob("*.toml"))
+
+
+def _builtin_file(name: str) -> FilePath | None:
+    file = PROBLEMS_DIR / f"{name}.toml"
+    return file if isinstance(name, str) and _PROBLEM_NAME.fullmatch(name) and file.is_file() else None
+
+
+def builtin_problem_file(name: str) -> FilePath:
+    """The file of the built-in example problem ``name``.
+
+    Raises
+    ------
+    ProblemError
+        Naming the built-in problems, if there is none called ``name``.
+    """
+    file = _builtin_file(name)
+    if file is None:
+        raise ProblemError(f"{name}: unknown built-in problem (built-in problems: {', '.join(builtin_problem_names())})")
+    return file
+
+
+def builtin_problem_description(name: str) -> str:
+    """The comment that opens a built-in problem's file, on one line."""
+    lines = []
+    for line in builtin_problem_file(name).read_text(encoding="utf-8").splitlines():
+        if not line.startswith("#"):
+            break
+        lines.append(line.lstrip("#").strip())
+    return " ".join(lines)
+
+
+def problem_source(source: str | FilePath) -> FilePath:
+    """A problem file: ``source`` itself when it is a file, else the built-in problem of that name.
+
+    Raises
+    ------
+    ProblemError
+        One line naming the built-in problems, when ``source`` is neither.
+    """
+    file = FilePath(source)
+    if file.is_file():
+        return file
+    builtin = _builtin_file(str(source))
+    if builtin is not None:
+        return builtin
+    raise ProblemError(f"{source}: no such problem file, nor a built-in problem (built-in problems: "
+                       f"{', '.join(builtin_problem_names())})")
+
+
 def load_problem(file: str | FilePath) -> PathProblem:
-    """Read, validate and build the problem in a TOML file (name defaults to the file stem).
+    """Read, validate and build the problem in a TOML file, or a built-in problem by name.
+
+    The name defaults to the file stem. A ``file`` that does not exist but is the name of a
+    built-in example problem (:func:`builtin_problem_names`) loads that one.
 
     Raises
     ------
     ProblemError
         ``"<file>: <field>: <what was expected>"``, one line.
     """
-    file = FilePath(file)
+    file = problem_source(file)
     spec, base_dir = read_problem_file(file)
     try:
         return problem_from_mapping(spec, base_dir, default_name=file.stem)
