@@ -317,6 +317,26 @@ def results_dir(suite: Suite, root: FilePath | str | None = None) -> FilePath:
     return FilePath(root if root is not None else RESULTS_ROOT) / suite.name
 
 
+def shipped_references(suite: Suite) -> FilePath | None:
+    """The reference optima a built-in suite ships as package data, ``suites/<stem>/reference.csv``, if any."""
+    file = FilePath(suite.file)
+    if file.resolve().parent != SUITES_DIR.resolve():
+        return None
+    shipped = SUITES_DIR / file.stem / "reference.csv"
+    return shipped if shipped.is_file() else None
+
+
+def _seed_references(directory: FilePath, suite: Suite) -> None:
+    """A results folder without references starts from the suite's shipped ones (optima do not
+    depend on the machine; computing them is most of a small suite's run)."""
+    shipped = shipped_references(suite)
+    target = directory / "reference.csv"
+    if shipped is not None and not target.exists():
+        staged = directory / ".reference.csv.tmp"
+        staged.write_bytes(shipped.read_bytes())
+        os.replace(staged, target)  # never a half-copied table
+
+
 def run_suite(
     suite: Suite,
     results: FilePath | str | None = None,
@@ -368,6 +388,7 @@ def _run_in_folder(
     # Resume only rows of this machine and environment; others are moved aside (run_identity).
     claim_results_folder(directory, run_record(suite.name, portable_suite_file(suite.file, SUITES_DIR), jobs, executor))
     store_file = ResultsFile(directory / "results.csv")  # a corrupt file stops the run before any work
+    _seed_references(directory, suite)
     references = ReferenceTable(directory / "reference.csv")
     limit = suite.timeout if timeout is None else timeout
     if compute_references:
