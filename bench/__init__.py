@@ -1,6 +1,6 @@
 """toppbench: time-optimal path parameterization methods on the same problems, judged by one verifier.
 
-The public API (see the README, "Python API"): :func:`load_problem`, :func:`solve`, the
+The public API (see docs/api.md): :func:`load_problem`, :func:`solve`, the
 :class:`Result` it returns and its :class:`Trajectory`, :func:`verify`, and :func:`register`
 with :class:`MethodOptions`, :class:`Solution`, :class:`PhaseProfile` and :class:`Status` for
 writing a method of your own.

@@ -32,7 +32,7 @@ from toppbench.methods.solution import PhaseProfile, Profile, Solution, Status
 from toppbench.robots.problem import PathProblem
 
 DEFAULT_GRID = 1000
-"""Grid intervals for grid methods unless told otherwise (see the README: at N = 100 the grid
+"""Grid intervals for grid methods unless told otherwise (see docs/cli.md: at N = 100 the grid
 methods are verified on 2 % of the sweep's random paths, at N = 1000 on 98 %)."""
 
 

@@ -1,7 +1,7 @@
 """Problem files (TOML) and their validation.
 
 A problem is a mapping (from a file, or inline in a suite) with the tables ``robot``, ``path``
-and optionally ``boundary``; see the README for the format. Every mistake raises
+and optionally ``boundary``; see docs/problems.md for the format. Every mistake raises
 :class:`ProblemError` with one line naming the field and what was expected.
 """
 

@@ -1,4 +1,4 @@
-"""The public API (toppbench.load_problem, solve, Result, Trajectory), --plugin and the README examples."""
+"""The public API (toppbench.load_problem, solve, Result, Trajectory), --plugin and the examples of docs/api.md."""
 
 import json
 import re
@@ -13,7 +13,7 @@ from toppbench.api import declared_velocity_note, velocity_limit_note
 from toppbench.cli import main
 from toppbench.plugins import import_plugin
 from toppbench.results import COLUMNS
-from readme import README, readme_block
+from readme import doc_block, doc_text
 from suite_files import write_suite
 
 
@@ -33,9 +33,9 @@ def pendulum_toppra(pendulum):
     return toppbench.solve(pendulum, "toppra", grid=200)
 
 
-def test_readme_api_example_runs(tmp_path, monkeypatch, capsys):
+def test_docs_api_example_runs(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    exec(compile(readme_block("api"), "README.md (example: api)", "exec"), {})
+    exec(compile(doc_block("api", "api.md"), "docs/api.md (example: api)", "exec"), {})
     printed = capsys.readouterr().out.splitlines()
     assert printed[0].startswith("ok True ")
     frame = pd.read_csv(tmp_path / "ur5_line.csv")
@@ -102,11 +102,11 @@ def test_a_crashing_method_is_an_error_result(pendulum):
 
 def _write_plugin(tmp_path):
     file = tmp_path / "my_methods.py"
-    file.write_text(readme_block("plugin"))
+    file.write_text(doc_block("plugin", "api.md"))
     return file
 
 
-def test_readme_plugin_from_a_file_with_solve(tmp_path, capsys, pendulum):
+def test_docs_plugin_from_a_file_with_solve(tmp_path, capsys, pendulum):
     file = _write_plugin(tmp_path)
     code, stdout, _ = run(capsys, "solve", str(toppbench.example_problem("pendulum")), "--method", "toppra-slowed",
                           "--grid", "200", "--plugin", str(file))
@@ -116,7 +116,7 @@ def test_readme_plugin_from_a_file_with_solve(tmp_path, capsys, pendulum):
     assert record["duration"] == pytest.approx(toppra.duration / 0.9, rel=1e-9)
 
 
-def test_readme_plugin_as_a_module_name_and_in_the_runner(tmp_path, monkeypatch):
+def test_docs_plugin_as_a_module_name_and_in_the_runner(tmp_path, monkeypatch):
     file = _write_plugin(tmp_path)
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.delitem(sys.modules, "my_methods", raising=False)  # an earlier test imported its own copy
@@ -186,18 +186,18 @@ def test_solve_json_reports_the_velocity_and_acceleration_violations(tmp_path, c
     assert "velocity violation" in record["verifier"] and "acceleration violation" in record["verifier"]
 
 
-def test_readme_solve_fields_are_the_records_keys(pendulum_toppra):
-    text = README.read_text(encoding="utf-8")
+def test_docs_solve_fields_are_the_records_keys(pendulum_toppra):
+    text = doc_text("cli.md")
     match = re.search(r"`solve` prints one JSON object — `([^`]*)` —", text)
-    assert match, "README: the solve JSON field list"
+    assert match, "docs/cli.md: the solve JSON field list"
     fields = [name.strip() for name in match.group(1).replace("\n", " ").split(",")]
     assert fields == list(pendulum_toppra.record())
 
 
-def test_readme_result_schema_is_the_csv_schema():
-    text = README.read_text(encoding="utf-8")
+def test_docs_result_schema_is_the_csv_schema():
+    text = doc_text("benchmark.md")
     match = re.search(r"Result rows have a fixed schema: `([^`]*)`", text)
-    assert match, "README: the result schema"
+    assert match, "docs/benchmark.md: the result schema"
     assert [name.strip() for name in match.group(1).replace("\n", " ").split(",")] == list(COLUMNS)
 
 
