@@ -2,7 +2,8 @@
 
 Limits live in ``bench/suites/guard/thresholds.toml`` (package data, next to the guard's
 reference optima ``reference.csv``) and are WRITTEN by ``toppbench guard --update``
-from a measured run, with the headroom below; never by hand. A case fails the guard when its
+from a measured run, with the headroom below (relative to the measured value, with a floor);
+never by hand. A case fails the guard when its
 status or verdict changes, when its |gap| to the reference exceeds its limit, or when its
 verified torque violation does.
 """
@@ -34,8 +35,22 @@ else:  # pragma: no cover
 GUARD_DIR = SUITES_DIR / "guard"
 THRESHOLDS = GUARD_DIR / "thresholds.toml"
 REFERENCES = GUARD_DIR / "reference.csv"
-GAP_HEADROOM = (0.25, 2e-6)  # limit = |gap| (1 + 0.25) + 2e-6
-VIOLATION_HEADROOM = (0.5, 1e-6)  # limit = violation (1 + 0.5) + 1e-6
+RELATIVE_HEADROOM = 0.5
+"""A limit is the measured value times (1 + this), plus :data:`FLOOR`."""
+FLOOR = 1e-8
+"""The floor of every |gap| and torque-violation limit, near the verifier's own resolution.
+
+The same answer verified on other time grids (``python -m toppbench.experiments.verifier_resolution``)
+moves its violation by up to 9 % (switching-robust on ur10-s0-drives: 2.1e-9 of 2.3e-8): the
+relative headroom is five times that, the floor five times that 2.1e-9, the largest such change of a
+violation below 1e-7. Both are far above round-off (violations of 1e-14 ... 2e-11 for answers exact to
+it), so last bits that differ between CPUs cannot cross a limit.
+"""
+
+
+def limit_of(measured: float) -> float:
+    """The limit of a measured |gap| or torque violation: relative to it, with the floor."""
+    return abs(measured) * (1.0 + RELATIVE_HEADROOM) + FLOOR
 
 
 def case_name(row: Mapping[str, Any]) -> str:
@@ -65,9 +80,9 @@ def limits_from(rows: pd.DataFrame) -> dict[str, dict[str, Any]]:
     for _, row in rows.iterrows():
         entry: dict[str, Any] = {"status": str(row["status"]), "verified": bool(row["verified"])}
         if row["verified"] and math.isfinite(row["gap"]):
-            entry["max_abs_gap"] = abs(row["gap"]) * (1 + GAP_HEADROOM[0]) + GAP_HEADROOM[1]
+            entry["max_abs_gap"] = limit_of(row["gap"])
         if row["verified"] and math.isfinite(row["max_torque_violation"]):
-            entry["max_violation"] = row["max_torque_violation"] * (1 + VIOLATION_HEADROOM[0]) + VIOLATION_HEADROOM[1]
+            entry["max_violation"] = limit_of(row["max_torque_violation"])
         limits[case_name(row)] = entry
     return limits
 
@@ -79,8 +94,7 @@ def read_limits(file: FilePath = THRESHOLDS) -> dict[str, dict[str, Any]]:
 
 def write_limits(limits: Mapping[str, Mapping[str, Any]], file: FilePath = THRESHOLDS) -> None:
     lines = ["# Written by `toppbench guard --update` from a measured run of the guard suite; do not edit.",
-             f"# Headroom: |gap| x {1 + GAP_HEADROOM[0]:g} + {GAP_HEADROOM[1]:g}; "
-             f"violation x {1 + VIOLATION_HEADROOM[0]:g} + {VIOLATION_HEADROOM[1]:g}.", ""]
+             f"# Headroom: |gap| and violation x {1 + RELATIVE_HEADROOM:g} + {FLOOR:g}.", ""]
     for name in sorted(limits):
         lines.append(f'[cases."{name}"]')
         for key, value in limits[name].items():
