@@ -21,6 +21,25 @@ def test_guard_suite_within_its_limits(rows):
     assert not failures, "guard cases outside their limits:\n" + guard.failure_table(failures)
 
 
+def test_committed_limits_are_not_looser_than_ten_times_the_measured_value(rows):
+    """A limit far above what the code measures lets a regression through (the run of the test above)."""
+    limits = guard.read_limits()
+    loose = []
+    for _, row in rows.iterrows():
+        limit = limits[guard.case_name(row)]
+        for key, measured in (("max_abs_gap", abs(row["gap"])), ("max_violation", row["max_torque_violation"])):
+            if key in limit and not limit[key] <= 10.0 * measured + 1e-7:
+                loose.append(f"{guard.case_name(row)} {key}: limit {limit[key]:.3g}, measured {measured:.3g}")
+    assert not loose, "limits looser than 10 x measured + 1e-7 (run `toppbench guard --update`):\n" + "\n".join(loose)
+
+
+def test_limits_are_relative_to_the_measured_value_with_the_floor():
+    assert guard.limit_of(0.0) == guard.FLOOR and guard.limit_of(-2e-3) == pytest.approx(2e-3 * 1.5 + guard.FLOOR)
+    # Not looser than the test above allows, for any measured value; not tighter than the floor.
+    for measured in (0.0, 1e-12, 1e-9, 1e-8, 1e-6, 1e-3):
+        assert guard.FLOOR <= guard.limit_of(measured) <= 10.0 * measured + 1e-7
+
+
 @pytest.mark.parametrize("problem", ["pendulum_swing", "planar_2r_mvc"])
 def test_committed_reference_is_reproduced_from_scratch(problem):
     committed = ReferenceTable(guard.REFERENCES).rows[problem]
