@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from readme import readme_block
+from readme import doc_block, readme_block, shell_commands
 
 pytestmark = pytest.mark.slow
 
@@ -24,7 +24,12 @@ SOURCE_IGNORE = shutil.ignore_patterns(".git", ".venv", "results", "build", "dis
                                        ".pytest_cache", ".benchmarks", "out")
 
 
-def _run(command, cwd, env=None, timeout=300):
+# Generous: the fresh venv has no numba disk cache, so its first switching-robust solve compiles
+# (tens of CPU-s), and make test often runs on 2 cores loaded by other work. A hang still ends.
+PROCESS_TIMEOUT = 1200
+
+
+def _run(command, cwd, env=None, timeout=PROCESS_TIMEOUT):
     done = subprocess.run(command, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
     assert done.returncode == 0, f"{command} exit {done.returncode}\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
     return done
@@ -89,6 +94,7 @@ def test_only_toppbench_lands_in_site_packages(installed):
     assert tops == installed["new"]
     for data in ("toppbench/suites/default.toml", "toppbench/suites/quick.toml", "toppbench/suites/guard.toml",
                  "toppbench/suites/guard/thresholds.toml", "toppbench/suites/guard/reference.csv",
+                 "toppbench/suites/quick/reference.csv",
                  "toppbench/problems/two_link.urdf", "toppbench/problems/planar_2r_mvc.toml"):
         assert data in files, data
 
@@ -109,7 +115,8 @@ def test_the_installed_package_runs_a_built_in_case_from_outside_the_repository(
     results = tmp_path / "results"
     # A default-suite case from a problem file with a URDF: both are package data.
     _run([toppbench, "run", "--suite", "default", "--only-problem", "two_link_urdf", "--only-method", "switching-robust",
-          "--results", str(results), "--jobs", "1", "--no-references"], cwd=installed["outside"], env=env)
+          "--results", str(results), "--jobs", "1", "--no-references", "--timeout", str(PROCESS_TIMEOUT)],
+         cwd=installed["outside"], env=env)
     rows = (results / "default" / "results.csv").read_text().splitlines()
     assert len(rows) == 2 and ",ok,True," in rows[1], rows
     run = json.loads((results / "default" / "run.json").read_text())
@@ -123,9 +130,36 @@ def test_the_installed_package_runs_a_built_in_case_from_outside_the_repository(
         ["default", "guard", "quick"]
 
 
-def test_the_readme_api_example_runs_on_the_installed_package(installed):
+def test_the_docs_api_example_runs_on_the_installed_package(installed):
     script = installed["outside"] / "api_example.py"
-    script.write_text(readme_block("api"))
+    script.write_text(doc_block("api", "api.md"))
     done = _run([str(installed["python"]), str(script)], cwd=installed["outside"], env=installed["env"])
     assert done.stdout.startswith("ok True ")
     assert (installed["outside"] / "ur5_line.csv").is_file()
+
+
+def test_the_readme_quick_start_runs_on_the_installed_package(installed, tmp_path):
+    """The README's quick start, as a user types it after ``pip install``, from outside the repository."""
+    commands = shell_commands(readme_block("quickstart"))
+    assert commands[0].startswith("pip install ")  # the fixture installed the wheel instead
+    commands = commands[1:]
+    assert commands and all(command.startswith("toppbench ") for command in commands)
+    env = {**installed["env"], "PATH": f"{installed['venv'] / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}",
+           "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+    work = tmp_path / "user"
+    work.mkdir()
+    printed = {}
+    for command in commands:  # each must succeed: 0 means the verifier accepted the answer
+        printed[command] = _run(["bash", "-c", command], cwd=work, env=env).stdout
+    listing = printed["toppbench list problems"].split()
+    assert "pendulum" in listing and "ur5_random" in listing
+    assert json.loads(printed["toppbench check pendulum"])["feasible"] is True
+    solves = [json.loads(out) for command, out in printed.items() if command.startswith("toppbench solve")]
+    assert solves and all(record["verified"] for record in solves)
+    written = [words[i + 1] for words in map(str.split, commands) for i, word in enumerate(words[:-1])
+               if word in ("--plot", "--out")]
+    assert written and all((work / name).stat().st_size > 0 for name in written), written
+    script = work / "quick_start.py"
+    script.write_text(readme_block("quickstart-api"))
+    done = _run([str(installed["python"]), str(script)], cwd=work, env=env)
+    assert done.stdout.startswith("ok True ")
