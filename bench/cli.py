@@ -16,7 +16,7 @@ from toppbench.api import DEFAULT_GRID, declared_velocity_note, solve, velocity_
 from toppbench.plugins import import_plugin, is_file_spec
 from toppbench.folder import FolderError
 from toppbench.problem_file import ProblemError, load_problem
-from toppbench.sweep import MAX_PATHS as MAX_SWEEP_PATHS, PathKind, VelocityLimit
+from toppbench.sweep import MAX_PATHS as MAX_SWEEP_PATHS, MAX_WAYPOINTS as MAX_SWEEP_WAYPOINTS, PathKind, VelocityLimit
 from toppbench.trajectory import TooManyRows
 from toppbench.verify import DEFAULT_TOLERANCES, Tolerances
 from toppbench.methods.base import MAX_GRID, get_method, method_names
@@ -287,7 +287,7 @@ def command_sweep(args: argparse.Namespace) -> int:
 
     robots = tuple(name.strip() for name in args.robots.split(",") if name.strip())
     options = SweepOptions(robots, args.paths, args.seed, args.drives, VelocityLimit(args.velocity_limit),
-                           args.acceleration_limit, PathKind(args.path))
+                           args.acceleration_limit, PathKind(args.path), args.waypoints)
     try:
         file = write_sweep(options, args.out)
     except OSError as error:  # --out is a folder, or in a folder that cannot be created
@@ -417,6 +417,8 @@ def build_parser() -> argparse.ArgumentParser:
                        default=PathKind.RANDOM.value,
                        help="kind of path: random (5 waypoints, default), repeat (one listed twice: a stop), "
                             "out-and-back (one joint a→b→a, the others fixed), out-and-back-moving (the others move)")
+    sweep.add_argument("--waypoints", type=_integer_at_least(2, MAX_SWEEP_WAYPOINTS), default=5,
+                       help=f"random waypoints per path, random and repeat paths (default 5, at most {MAX_SWEEP_WAYPOINTS})")
     sweep.add_argument("--out", help="suite file to write (default: results/sweeps/<name>.toml)")
     sweep.set_defaults(handler=command_sweep)
 

@@ -12,6 +12,8 @@ balanced sample). The options say which limits and which kind of path:
 - ``--path``: the kind of path (:class:`PathKind`): 5 random waypoints; the same with one
   interior waypoint listed twice in a row (a stop in the middle); or one joint going out and
   back (waypoints a, b, a) while the others stay fixed or move.
+- ``--waypoints W``: W random waypoints instead of 5 (random and repeat paths; 2 … :data:`MAX_WAYPOINTS`):
+  a path with many tight turns, as a planner may give, has many switching points.
 
 Waypoints are drawn uniformly in the central half of each joint's range (``RANGE_FRACTION``)
 with ``numpy.random.default_rng``. A seed whose path is invalid (the spline leaves the joint
@@ -40,6 +42,9 @@ DRIVES = {"armature": 0.05, "viscous_friction": 0.5}
 # (measured with 1000 paths each), and skipping them would bias the sample to small motions.
 RANGE_FRACTION = 0.5
 RANDOM_WAYPOINTS = 5
+MAX_WAYPOINTS = 100
+"""Most random waypoints per path: every method's cost grows with the spline's pieces, and at 100
+waypoints in the central half of the ranges most splines already leave the joint limits."""
 GRIDS = (100, 1000)
 MAX_PATHS = 5000
 """Most paths per robot: a sweep of this size already takes hours per method."""
@@ -92,6 +97,9 @@ class SweepOptions:
         None for no acceleration limit.
     path_kind
         The kind of path.
+    waypoints
+        Random waypoints per path, 2 … :data:`MAX_WAYPOINTS` (3 or more for a repeat path, whose
+        stop is at an interior waypoint); only random and repeat paths have this choice.
     """
 
     robots: tuple[str, ...]
@@ -101,6 +109,7 @@ class SweepOptions:
     velocity_limit: VelocityLimit = VelocityLimit.NONE
     acceleration_fraction: float | None = None
     path_kind: PathKind = PathKind.RANDOM
+    waypoints: int = RANDOM_WAYPOINTS
 
     def __post_init__(self) -> None:
         valid = robot_names()
@@ -119,11 +128,20 @@ class SweepOptions:
         if fraction is not None and not (math.isfinite(fraction) and 0.0 < fraction <= 1.0):
             raise ProblemError(f"--acceleration-limit: expected a fraction in (0, 1] of the torque-limited "
                                f"acceleration, got {fraction:g}")
+        fewest = 3 if self.path_kind is PathKind.REPEAT else 2
+        if not fewest <= self.waypoints <= MAX_WAYPOINTS:
+            raise ProblemError(f"--waypoints: expected {fewest} to {MAX_WAYPOINTS} waypoints for "
+                               f"{self.path_kind.value} paths, got {self.waypoints}")
+        if self.path_kind in (PathKind.OUT_AND_BACK, PathKind.OUT_AND_BACK_MOVING) and self.waypoints != RANDOM_WAYPOINTS:
+            raise ProblemError(f"--waypoints: {self.path_kind.value} paths have 3 waypoints; "
+                               f"--waypoints is for --path random or repeat")
 
     @property
     def tag(self) -> str:
         """The options as a name suffix ('' for rigid random paths with torque limits only)."""
         parts = []
+        if self.waypoints != RANDOM_WAYPOINTS:
+            parts.append(f"{self.waypoints}waypoints")
         if self.drives:
             parts.append("drives")
         if self.velocity_limit is VelocityLimit.URDF:
@@ -151,6 +169,8 @@ class SweepOptions:
             words.append(f"--acceleration-limit {self.acceleration_fraction:g}")
         if self.path_kind is not PathKind.RANDOM:
             words.append(f"--path {self.path_kind.value}")
+        if self.waypoints != RANDOM_WAYPOINTS:
+            words.append(f"--waypoints {self.waypoints}")
         return " ".join(words)
 
 
@@ -185,22 +205,24 @@ def robot_table(robot: str, options: SweepOptions) -> dict[str, Any]:
     return table
 
 
-def path_waypoints(lower: np.ndarray, upper: np.ndarray, seed: int, kind: PathKind) -> np.ndarray:
+def path_waypoints(lower: np.ndarray, upper: np.ndarray, seed: int, kind: PathKind,
+                   count: int = RANDOM_WAYPOINTS) -> np.ndarray:
     """The listed waypoints of a ``kind`` path for one seed (not for :attr:`PathKind.RANDOM`).
 
     The random draws come from ``numpy.random.default_rng((seed, 1))`` for the choices (which
     waypoint repeats, which joint goes out and back) and the waypoints of
-    :func:`~toppbench.robots.path.random_waypoints` with ``seed``.
+    :func:`~toppbench.robots.path.random_waypoints` with ``seed``; ``count`` random waypoints for
+    REPEAT.
 
     Returns
     -------
     np.ndarray
-        Shape (k, n): 6 waypoints for REPEAT, 3 for the out-and-back kinds.
+        Shape (k, n): ``count + 1`` waypoints for REPEAT, 3 for the out-and-back kinds.
     """
     choice = np.random.default_rng((seed, 1))
     if kind is PathKind.REPEAT:
-        waypoints = random_waypoints(lower, upper, seed, RANDOM_WAYPOINTS, RANGE_FRACTION)
-        repeated = int(choice.integers(1, RANDOM_WAYPOINTS - 1))  # an interior waypoint: the stop is inside
+        waypoints = random_waypoints(lower, upper, seed, count, RANGE_FRACTION)
+        repeated = int(choice.integers(1, count - 1))  # an interior waypoint: the stop is inside
         return np.insert(waypoints, repeated, waypoints[repeated], axis=0)
     if kind in (PathKind.OUT_AND_BACK, PathKind.OUT_AND_BACK_MOVING):
         waypoints = random_waypoints(lower, upper, seed, 3, RANGE_FRACTION)
@@ -213,10 +235,11 @@ def path_waypoints(lower: np.ndarray, upper: np.ndarray, seed: int, kind: PathKi
     raise ValueError(f"path kind {kind.value!r} has no listed waypoints")
 
 
-def _path_table(robot_limits: tuple[np.ndarray, np.ndarray], seed: int, kind: PathKind) -> dict[str, Any]:
+def _path_table(robot_limits: tuple[np.ndarray, np.ndarray], seed: int, kind: PathKind,
+                count: int) -> dict[str, Any]:
     if kind is PathKind.RANDOM:
-        return {"random": {"seed": seed, "waypoints": RANDOM_WAYPOINTS, "range_fraction": RANGE_FRACTION}}
-    waypoints = np.round(path_waypoints(*robot_limits, seed, kind), DECIMALS)
+        return {"random": {"seed": seed, "waypoints": count, "range_fraction": RANGE_FRACTION}}
+    waypoints = np.round(path_waypoints(*robot_limits, seed, kind, count), DECIMALS)
     return {"waypoints": [[float(value) for value in row] for row in waypoints]}
 
 
@@ -256,7 +279,7 @@ def sweep_suite(options: SweepOptions) -> tuple[str, str, dict[str, int]]:
                 raise ProblemError(f"--path: only {len(entries[robot])} of {options.paths} {options.path_kind.value} "
                                    f"paths of {robot} are valid after {k - options.seed} seeds")
             name = f"{robot}-s{k}{options.tag}"
-            spec = {"name": name, "robot": table, "path": _path_table(limits, k, options.path_kind)}
+            spec = {"name": name, "robot": table, "path": _path_table(limits, k, options.path_kind, options.waypoints)}
             try:
                 problem_from_mapping(spec)
             except ProblemError:

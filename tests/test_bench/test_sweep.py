@@ -18,7 +18,7 @@ from toppbench.report import with_references, write_report
 from toppbench.results import load_rows
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
-from toppbench.sweep import (MAX_PATHS, PathKind, SweepOptions, VelocityLimit, path_waypoints,
+from toppbench.sweep import (MAX_PATHS, MAX_WAYPOINTS, PathKind, SweepOptions, VelocityLimit, path_waypoints,
                              reference_acceleration, sweep_suite)
 
 
@@ -108,6 +108,10 @@ def test_out_and_back_moves_one_joint_out_and_back(kind):
     (["--acceleration-limit", "1.5"], "argument --acceleration-limit: expected a fraction in (0, 1], got '1.5'"),
     (["--acceleration-limit", "nan"], "argument --acceleration-limit: expected a fraction in (0, 1]"),
     (["--robots", "ur5,ur5"], "--robots: a robot is listed twice"),
+    (["--waypoints", str(MAX_WAYPOINTS + 1)], f"argument --waypoints: expected an integer from 2 to {MAX_WAYPOINTS}"),
+    (["--waypoints", "1"], "argument --waypoints: expected an integer from 2 to"),
+    (["--waypoints", "2", "--path", "repeat"], "--waypoints: expected 3 to"),
+    (["--waypoints", "7", "--path", "out-and-back"], "--waypoints: out-and-back paths have 3 waypoints"),
     (["--robots", "ur6"], "--robots: unknown robot 'ur6' (valid names: "),
 ])
 def test_bad_options_are_one_line_naming_the_option_exit_2(tmp_path, capsys, arguments, message):
@@ -152,3 +156,22 @@ def test_a_robot_whose_paths_keep_failing_is_an_error_not_an_endless_loop(monkey
     monkeypatch.setattr(sweep, "problem_from_mapping", no_path_fits)
     with pytest.raises(ProblemError, match=r"--path: only 0 of 2 out-and-back paths of ur5 are valid after 41 seeds"):
         sweep_suite(SweepOptions(("ur5",), 2, path_kind=PathKind.OUT_AND_BACK))
+
+
+def test_waypoints_option_draws_that_many_and_names_and_rewrites_the_sweep(tmp_path):
+    options = SweepOptions(("ur5",), 2, seed=200, waypoints=20)
+    name, text, _ = sweep_suite(options)
+    assert name == "sweep-ur5-2-20waypoints"
+    first = text.splitlines()[0]
+    assert first == "# Written by `toppbench sweep --robots ur5 --paths 2 --seed 200 --waypoints 20`."
+    problems = _problems(text)
+    assert [p["path"]["random"]["waypoints"] for p in problems] == [20, 20]
+    assert all(p["name"].endswith("-20waypoints") for p in problems)
+    out = tmp_path / "again.toml"
+    assert main(["sweep", *first.split("`")[1].split()[2:], "--out", str(out)]) == 0
+    assert out.read_text() == text
+    assert load_suite(str(out)).problems[0].spec["path"]["random"]["waypoints"] == 20
+    repeat = _problems(sweep_suite(SweepOptions(("ur5",), 1, waypoints=8, path_kind=PathKind.REPEAT))[1])
+    assert len(repeat[0]["path"]["waypoints"]) == 9
+    default = SweepOptions(("ur5",), 1)  # the default writes the same file as before the option
+    assert "waypoints" not in default.tag and "--waypoints" not in default.command
