@@ -461,21 +461,24 @@ class MvcAnalysis:
             if hidden[k]:
                 points += self._hidden_singular_points(a, b)
                 continue
+            if drop[k] and self._inertia_sign_changes[k]:
+                # The steep side of a V of the MVC at a singular point looks like a drop on the
+                # grid (the MVC changes by more than 5 % within one interval): where a singular
+                # point is there, it is the switching point, and the grid node is none (arcs
+                # leaving it cross the MVC).
+                singular = self._singular_candidates(a, b)
+                if singular:
+                    points += singular
+                    continue
             if drop[k]:
                 # The lower side of the drop is where the motion must pass.
                 lower_s = b if jump[k] < 0 else a
                 sd = float(min(mvc[k], mvc[k + 1]))
                 points.append(SwitchingPoint(lower_s, sd, "discontinuity", (lower_s, sd), (lower_s, sd)))
                 continue
-            joints = self.singular_joints(a, b)
-            if joints:
-                singular = [point for point in (self.singular_point(j, a, b) for j in joints) if point is not None]
+            singular = self._singular_candidates(a, b)
+            if singular is not None:
                 points += singular
-                if singular:
-                    # Δ jumps at s* (the MVC has a kink there) and may keep its sign across it:
-                    # the turn of Δ that the grid saw is then a tangent point beside s*, in the
-                    # same grid interval, and the arcs must leave from there.
-                    points += self._tangent_points_beside([point.s for point in singular], a, b)
                 continue
             waypoint = self._waypoint_kink(a, b)
             if waypoint is not None:
@@ -489,6 +492,20 @@ class MvcAnalysis:
             sd = float(self.at(s_c)[0])
             points.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
         yield from sorted(points, key=lambda point: point.s)
+
+    def _singular_candidates(self, a: float, b: float) -> list[SwitchingPoint] | None:
+        """The singular points in the grid interval [a, b] and the tangent points beside them;
+        None where no m_j that bounds the MVC changes sign there."""
+        joints = self.singular_joints(a, b)
+        if not joints:
+            return None
+        singular = [point for point in (self.singular_point(j, a, b) for j in joints) if point is not None]
+        if not singular:
+            return []
+        # Δ jumps at s* (the MVC has a kink there) and may keep its sign across it: the turn of Δ
+        # that the grid saw is then a tangent point beside s*, in the same grid interval, and the
+        # arcs must leave from there.
+        return singular + self._tangent_points_beside([point.s for point in singular], a, b)
 
     def _hidden_singular_intervals(self, screened: np.ndarray) -> np.ndarray:
         """The grid intervals (mask, shape (N,)) among ``screened`` where some m_j changes sign:
