@@ -446,8 +446,11 @@ class MvcAnalysis:
         with np.errstate(invalid="ignore"):
             jump = mvc[1:] - mvc[:-1]
             before = np.abs(mvc[:-1] - mvc[np.maximum(np.arange(s.size - 1) - 1, 0)])
-            # A drop of the MVC, or Δ turning from > 0 to <= 0.
-            drop = both & (np.abs(jump) > 0.05 * np.maximum(mvc[:-1], mvc[1:])) & (np.abs(jump) > 10 * before)
+            # A drop of the MVC, or Δ turning from > 0 to <= 0. The MVC can jump only where
+            # Coulomb friction changes sign: elsewhere a steep stretch is no drop (it is a V at a
+            # singular point or a narrow peak), and its grid node no switching point.
+            drop = (both & self._coulomb_reversals & (np.abs(jump) > 0.05 * np.maximum(mvc[:-1], mvc[1:]))
+                    & (np.abs(jump) > 10 * before))
             turn = both & ~drop & (delta[:-1] > 0.0) & (delta[1:] <= 0.0)
         hidden = self._hidden_singular_intervals(both & ~drop & ~turn)
         for k in (int(k) for k in np.flatnonzero(drop | turn | hidden)):
@@ -507,6 +510,16 @@ class MvcAnalysis:
         # arcs must leave from there.
         return singular + self._tangent_points_beside([point.s for point in singular], a, b)
 
+    @functools.cached_property
+    def _coulomb_reversals(self) -> np.ndarray:
+        """The grid intervals (mask, shape (N,)) where a joint with Coulomb friction may reverse
+        (its dq/ds changes sign, or vanishes at an end): the only places the MVC can jump."""
+        joints = np.flatnonzero(self.problem.robot.coulomb_friction != 0.0)
+        if joints.size == 0:
+            return np.zeros(self.s.size - 1, dtype=bool)
+        sign = np.sign(self.problem.path.dq_ds(self.s)[:, joints])
+        return np.any(sign[:-1] != sign[1:], axis=1)
+
     def _hidden_singular_intervals(self, screened: np.ndarray) -> np.ndarray:
         """The grid intervals (mask, shape (N,)) among ``screened`` where some m_j changes sign:
         they may hold a singular point whose turn of Δ the grid cannot see (see
@@ -544,7 +557,7 @@ class MvcAnalysis:
 
     def _tangent_points_beside(self, singular: list[float], a: float, b: float) -> list[SwitchingPoint]:
         """The tangent points in [a, b] beside its singular points s*: where Δ turns from + to −
-        on a stretch between them (and the interval's ends) that keeps ε = 2 × ``singular_step``
+        (at a waypoint if one is there) on a stretch between them (and the interval's ends) that keeps ε = 2 × ``singular_step``
         from each (beyond the arcs' starts, so that Δ's central differences do not straddle the
         kink of the MVC at s*)."""
         function = self._switch_function_at()
@@ -557,7 +570,12 @@ class MvcAnalysis:
             at_low, at_high = function(low), function(high)
             if not (at_low > 0.0 >= at_high):
                 continue
-            s_c = self._switch_root(low, high) if at_high < 0.0 else high
+            # A waypoint beside s* is where Δ turns (see _waypoint_kink); Δ's root, smeared by its
+            # central differences, would be up to their step before it, where the arcs leave on
+            # the wrong row.
+            s_c = self._waypoint_kink(low, high)
+            if s_c is None:
+                s_c = self._switch_root(low, high) if at_high < 0.0 else high
             sd = float(self.at(s_c)[0])
             out.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
         return out

@@ -41,3 +41,35 @@ def test_the_steep_side_of_a_singular_v_is_its_singular_point_not_a_drop(robot, 
     assert [p.kind for p in points if p.kind == "discontinuity"] == []  # rigid: the MVC is continuous
     assert any(p.kind == "singular" and abs(p.s - s_v) < 5e-4 for p in points)
     solved_and_verified(problem)
+
+
+def switching_points(problem):
+    integrator, _, _ = engine_for(problem, MethodOptions())
+    return integrator.table, MvcAnalysis(problem, 2000, 1e-6, table=integrator.table).switching_points()
+
+
+# ur5-s210 with 40 waypoints: the grid interval [0.3585, 0.359] holds a singular point (s* =
+# 0.358535) and, beside it, the waypoint 14/39 where Δ turns from + to −. The tangent search
+# beside s* took Δ's root, 9e-8 before the waypoint (Δ's central differences smear its kink);
+# the forward arc from there hit the MVC at once and no later point yielded a braking arc.
+def test_a_waypoint_beside_a_singular_point_is_the_tangent_point():
+    problem = sweep_problem("ur5", 210, waypoints=40)
+    table, points = switching_points(problem)
+    waypoint = float(table.breakpoints[np.argmin(np.abs(table.breakpoints - 14 / 39))])
+    assert any(p.kind == "singular" and waypoint - 5e-4 < p.s < waypoint for p in points)
+    assert any(p.kind == "tangent" and p.s == waypoint for p in points)
+    solved_and_verified(problem)
+
+
+# ur5-s205 with 40 waypoints: between 0.5550 and 0.5565 the MVC falls from a narrow peak by 40 %
+# within a grid interval; the drop test took it for a discontinuity (which only Coulomb friction
+# changing sign makes) and its grid node for a switching point. The forward arc from that node
+# ran outside joint 0's limit from its first step (L > U all along, the row already past its
+# limit at the start, so no crossing was seen) and ended far above the MVC, where no switching
+# point yields a braking arc; on ur5-s204 with 20 waypoints such an arc broke a limit by 190 %.
+@pytest.mark.parametrize(("seed", "waypoints"), [(205, 40), (204, 20)])
+def test_without_coulomb_friction_no_steep_stretch_of_the_mvc_is_a_discontinuity(seed, waypoints):
+    problem = sweep_problem("ur5", seed, waypoints=waypoints)
+    _, points = switching_points(problem)
+    assert [p.s for p in points if p.kind == "discontinuity"] == []
+    solved_and_verified(problem)
