@@ -94,7 +94,8 @@ START_TOLERANCE = 1e-7  # on the MVC the s̈ interval is a point; accept its rou
 SWITCH_STEP = 1e-7  # the half-width of Δ's central differences in the switching-point search
 ROOT_XTOL = 1e-15  # the absolute tolerance of a singular point's s* (the zero of an inertia term)
 TANGENT_XTOL = 1e-13  # the same of a tangent point's s (the zero of Δ)
-START_XTOL, START_RTOL = 1e-18, 1e-15  # the tolerances of b = ṡ² at an arc's start beside a singular point
+START_XTOL, START_RTOL = 1e-18, 1e-15
+FINE_INTERVALS, FINE_SAMPLES = 4, 400  # the finer scan of Δ after a forward branch's stop on the MVC  # the tolerances of b = ṡ² at an arc's start beside a singular point
 
 
 @dataclass(frozen=True)
@@ -519,6 +520,33 @@ class MvcAnalysis:
             return np.zeros(self.s.size - 1, dtype=bool)
         sign = np.sign(self.problem.path.dq_ds(self.s)[:, joints])
         return np.any(sign[:-1] != sign[1:], axis=1)
+
+    def turns_after(self, s_from: float, intervals: int = FINE_INTERVALS,
+                    samples: int = FINE_SAMPLES) -> list[SwitchingPoint]:
+        """The tangent points on (s_from, s_from + ``intervals`` grid intervals], in increasing s:
+        where Δ, sampled ``samples`` times there, turns from + to − (at a waypoint if one is
+        there, else at Δ's root). A grid interval with three sign changes of Δ shows the grid one
+        (and its root finding finds one of them): a forward branch that reaches the MVC at the
+        first turns here needs the third."""
+        s_to = min(s_from + intervals * (self.s[1] - self.s[0]), 1.0)
+        if not s_to > s_from:
+            return []
+        s = np.linspace(s_from, s_to, samples + 1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            delta = self.switch_function(s)
+        out = []
+        for k in np.flatnonzero((delta[:-1] > 0.0) & (delta[1:] <= 0.0)):
+            a, b = float(s[k]), float(s[k + 1])
+            s_c = self._waypoint_kink(a, b)
+            if s_c is None:
+                try:
+                    s_c = self._switch_root(a, b) if delta[k + 1] < 0.0 else b
+                except ValueError:
+                    s_c = b
+            sd = float(self.at(s_c)[0])
+            if math.isfinite(sd):
+                out.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
+        return out
 
     def _hidden_singular_intervals(self, screened: np.ndarray) -> np.ndarray:
         """The grid intervals (mask, shape (N,)) among ``screened`` where some m_j changes sign:
@@ -1288,33 +1316,41 @@ class SwitchingRobustMethod:
                 s_hit = s_exit  # the cap falls too fast, or the torque MVC drops below it: brake before
             if candidates is None:
                 candidates = LazyList(with_stops(analysis.iter_switching_points(), stops, analysis.s))
-            chosen = None
             so_far = profile.curve()
-            for point in candidates:
-                if point.s <= s_hit + 1e-12:
-                    continue
-                # The braking arc must meet the profile built so far; where it does, the
-                # profile beyond is replaced (it may pass under several earlier pieces).
-                braking = integrator.branch(point.backward_start, BACKWARD, meet=so_far, start_tolerance=START_TOLERANCE,
-                                            s_end=branch_end(point.backward_start[0], BACKWARD))
-                end = braking.switches[-1] if braking.switches else {}
-                # A meet is where the arc crosses the profile, not where it enters the profile's
-                # s-range above it (the end of a branch stopped below the arc).
-                if braking.stop is None and end.get("kind") == "meet" and _continues(profile, end):
-                    chosen = (point, braking, end)
-                    break
-                if braking.stop is not None and braking.stop.kind == "mvc":
-                    # Reaching the MVC exactly where the profile rides it (a slide along a
-                    # velocity cap) is meeting the profile there.
-                    s_c, sd_c = braking.stop.s, braking.stop.path_velocity
-                    on_profile = profile.speed(s_c) if s_c <= profile.s_end else math.nan
-                    if np.isfinite(on_profile) and abs(on_profile - sd_c) <= 1e-7 * max(sd_c, 1e-12):
-                        chosen = (point, braking, {"kind": "meet", "s": s_c, "path_velocity": sd_c})
-                        break
-                    # So is reaching it where the forward branch did, from the other side.
-                    if mvc_end is not None and _same_mvc_point(mvc_end, braking.stop, step):
-                        chosen = (point, braking, {"kind": "meet", "s": min(s_c, s_hit), "path_velocity": sd_c})
-                        break
+
+            def braking_arc(points):
+                """The first of ``points`` after s_hit whose braking arc meets the profile: (point,
+                arc, meet), or None."""
+                for point in points:
+                    if point.s <= s_hit + 1e-12:
+                        continue
+                    # The braking arc must meet the profile built so far; where it does, the
+                    # profile beyond is replaced (it may pass under several earlier pieces).
+                    braking = integrator.branch(point.backward_start, BACKWARD, meet=so_far,
+                                                start_tolerance=START_TOLERANCE,
+                                                s_end=branch_end(point.backward_start[0], BACKWARD))
+                    end = braking.switches[-1] if braking.switches else {}
+                    # A meet is where the arc crosses the profile, not where it enters the profile's
+                    # s-range above it (the end of a branch stopped below the arc).
+                    if braking.stop is None and end.get("kind") == "meet" and _continues(profile, end):
+                        return point, braking, end
+                    if braking.stop is not None and braking.stop.kind == "mvc":
+                        # Reaching the MVC exactly where the profile rides it (a slide along a
+                        # velocity cap) is meeting the profile there.
+                        s_c, sd_c = braking.stop.s, braking.stop.path_velocity
+                        on_profile = profile.speed(s_c) if s_c <= profile.s_end else math.nan
+                        if np.isfinite(on_profile) and abs(on_profile - sd_c) <= 1e-7 * max(sd_c, 1e-12):
+                            return point, braking, {"kind": "meet", "s": s_c, "path_velocity": sd_c}
+                        # So is reaching it where the forward branch did, from the other side.
+                        if mvc_end is not None and _same_mvc_point(mvc_end, braking.stop, step):
+                            return point, braking, {"kind": "meet", "s": min(s_c, s_hit), "path_velocity": sd_c}
+                return None
+
+            chosen = braking_arc(candidates)
+            if chosen is None and hit_kind == "mvc":
+                # A grid interval may hold several turns of Δ (its root finding sees one): the
+                # turns just after s_hit on a finer scan are the candidates the grid missed.
+                chosen = braking_arc(analysis.turns_after(s_hit))
             if chosen is None:
                 reached = "a stop of the path" if hit_kind == "path stop" else "the maximum-velocity curve"
                 return Solution(Status.FAILED, f"forward branch reached {reached} at s={s_hit:.9g} "

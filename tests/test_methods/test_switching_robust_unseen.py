@@ -73,3 +73,17 @@ def test_without_coulomb_friction_no_steep_stretch_of_the_mvc_is_a_discontinuity
     _, points = switching_points(problem)
     assert [p.s for p in points if p.kind == "discontinuity"] == []
     solved_and_verified(problem)
+
+
+# ur5-s95089: in the grid interval [0.968, 0.9685] Δ turns + → − at 0.96803, jumps back to +
+# at 0.96809 (the MVC's bounding pair of rows changes, a kink of the MVC) and turns again at
+# 0.96831. The grid sees one turn and its root finding finds the first; the forward arc from it
+# reached the MVC at the kink, and the switching point it needs, the third, was no candidate.
+def test_the_turn_the_grid_misses_after_a_forward_stop_is_found_on_a_finer_scan():
+    problem = sweep_problem("ur5", 95089)
+    _, points = switching_points(problem)
+    tangents = [p.s for p in points if p.kind == "tangent" and 0.968 <= p.s <= 0.9685]
+    assert len(tangents) == 1 and tangents[0] < 0.96809
+    solution = solved_and_verified(problem)
+    used = solution.details["switching_points"][-1]
+    assert used["kind"] == "tangent" and 0.96805 < used["reached_mvc_at"] < used["s"] < 0.9684
