@@ -249,6 +249,9 @@ def table_blocks(breaks, mid, half, coef, moving_coefficient, rows, dof, s):
 
 # Stop kinds of a compiled branch.
 END, MEET, MVC, STALL, SEGMENTS, KNOTS, UNDERFLOW = 0, 1, 2, 3, 4, 5, 6
+REST_FRACTION = 1e-9
+"""b = ṡ² below this fraction of a branch's largest, where its steps underflow while it still slows along
+its bound, is coming to rest (:func:`integrate_branch`)."""
 # Event kinds recorded at the knots where a segment ends.
 EVENT_ROW, EVENT_SIGN, EVENT_COULOMB = 10, 11, 12
 
@@ -603,6 +606,12 @@ def integrate_branch(breaks, mid, half, coef, moving, rows, dof, limit, s0, b0, 
                 status = END
                 break
             status = UNDERFLOW
+            # Coming to rest: t' = 1/ṡ grows without bound, so the steps shrink to nothing before
+            # one carries b below 0 (where the coming-to-rest event would fire). b a vanishing
+            # fraction of the branch's largest, still falling along the bound, is that stop.
+            table_point(breaks, mid, half, coef, moving, rows, dof, s, scratch)
+            if b <= REST_FRACTION * np.max(kb[:n]) and direction * at_bound(scratch, limit, row, sign, b) < 0.0:
+                status = STALL
             break
         b1, t1, eb, et = _rk_step(tab, limit, row, sign, direction, s, b, t, fb, ft, h, point, stage_b, stage_t)
         if b <= 0.0:

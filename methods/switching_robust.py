@@ -63,7 +63,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from toppbench.methods.base import MethodOptions, register
-from toppbench.methods.feasibility import infeasible_solution, unreachable_boundary
+from toppbench.methods.feasibility import Feasibility, Obstruction, infeasible_solution, unreachable_boundary
 from toppbench.methods.integration import (
     BACKWARD,
     FORWARD,
@@ -1186,6 +1186,22 @@ def _forward_failure(problem: PathProblem, final, forward, s_from: float) -> Sol
     return Solution(Status.FAILED, f"forward branch from s={s_from:.6g}: {reason}")
 
 
+def _came_to_rest(problem: PathProblem, branch: CompiledBranch, which: str, start: tuple[float, float]) -> Solution:
+    """``infeasible`` where a forward branch from the start or from a point on the MVC (or the
+    final braking branch) comes to rest before the path's end.
+
+    Every motion passes the branch's start at most as fast (the MVC bounds ṡ; the start and end
+    speeds are given), so it stays under the branch beyond (the branch's s̈ is the extreme one,
+    and two phase curves of one equation do not cross): it is at rest where the branch is, and
+    there the determining row leaves only s̈ pointing back (the branch was still slowing down).
+    """
+    row = int(branch.rows[-1]) if branch.rows.size else -1
+    limits = (problem.constraint_names[row],) if row >= 0 else ()
+    bound = f": {limits[0]} leaves no s̈ that moves on" if limits else ""
+    detail = f"{which} (s={start[0]:.6g}, path speed {start[1]:.6g}) comes to rest here, and no motion is faster{bound}"
+    return infeasible_solution(Feasibility(False, Obstruction.PATH, branch.stop.s, limits, detail))
+
+
 @register("switching-robust")
 class SwitchingRobustMethod:
     """The switching method with switching points on the MVC (Pham 2014's completion).
@@ -1254,6 +1270,8 @@ class SwitchingRobustMethod:
 
         candidates = None  # computed only if the forward curve reaches the MVC
         final = integrator.branch((1.0, problem.end_path_speed), BACKWARD, s_end=branch_end(1.0, BACKWARD))
+        if final.stop is not None and final.stop.kind == "stall":
+            return _came_to_rest(problem, final, "the latest braking into the end", (1.0, problem.end_path_speed))
         if final.stop is not None and final.stop.kind not in ("mvc", "path stop"):
             return Solution(Status.FAILED, f"final backward branch {final.stop}")
         points_used: list[dict] = []
@@ -1286,7 +1304,9 @@ class SwitchingRobustMethod:
                     profile.add(_Piece(forward.curve, forward))
                     profile.add(_Piece(final.curve.cut(forward.stop.s, 1.0), final))
                     return self._finish_compiled(problem, integrator, profile, points_used)
-                if forward.stop is None or forward.stop.kind not in ("mvc", "stall", "path stop"):
+                if forward.stop is not None and forward.stop.kind == "stall":
+                    return _came_to_rest(problem, forward, "the fastest motion through", current)
+                if forward.stop is None or forward.stop.kind not in ("mvc", "path stop"):
                     return _forward_failure(problem, final, forward, current[0])
                 profile.add(_Piece(forward.curve, forward))
                 s_hit, hit_kind = forward.stop.s, forward.stop.kind

@@ -87,3 +87,28 @@ def test_the_turn_the_grid_misses_after_a_forward_stop_is_found_on_a_finer_scan(
     solution = solved_and_verified(problem)
     used = solution.details["switching_points"][-1]
     assert used["kind"] == "tangent" and 0.96805 < used["reached_mvc_at"] < used["s"] < 0.9684
+
+
+# talos_arm (example-robot-data, URDF torque limits), 5 random waypoints of seed 5001: the presolve
+# passes it (the MVC stays above 0.38), but the fastest motion through the singular point s* =
+# 0.1445 on the MVC slows down along arm_left_2_joint's bound (s̈ < 0 at every speed below 0.5
+# there) and comes to rest at s = 0.42985. Next to rest t' = 1/ṡ grows without bound; the steps
+# shrank to nothing before one carried ṡ² below 0, and the method said `failed: step size
+# underflow`. No motion is faster than that branch: the problem is infeasible there (casadi at
+# N = 1000 and 2000 and toppra at N = 8000 say so too, issue 30).
+def test_a_fastest_branch_that_comes_to_rest_is_infeasible_with_where():
+    import example_robot_data
+
+    urdf = example_robot_data.load("talos_arm").urdf
+    problem = problem_from_mapping({"robot": {"urdf": urdf},
+                                    "path": {"random": {"seed": 5001, "waypoints": 5, "range_fraction": 0.5}}}, "/")
+    integrator, _, feasibility = engine_for(problem, MethodOptions())
+    assert feasibility.feasible  # the method's own finding, not the presolve's
+    branch = integrator.branch((0.144491, float(MvcAnalysis(problem, 2000, 1e-6, table=integrator.table).at(0.144491)[0])),
+                               1, start_tolerance=1e-7)
+    assert branch.stop.kind == "stall" and abs(branch.stop.s - 0.42985) < 1e-4, branch.stop
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.INFEASIBLE, solution.message
+    record = solution.details["infeasible"]
+    assert record["obstruction"] == "path" and abs(record["s"] - 0.42985) < 1e-4
+    assert record["limits"] == ["arm_left_2_joint"]
