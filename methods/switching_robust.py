@@ -63,7 +63,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from toppbench.methods.base import MethodOptions, register
-from toppbench.methods.feasibility import infeasible_solution, unreachable_boundary
+from toppbench.methods.feasibility import Feasibility, Obstruction, infeasible_solution, unreachable_boundary
 from toppbench.methods.integration import (
     BACKWARD,
     FORWARD,
@@ -94,7 +94,8 @@ START_TOLERANCE = 1e-7  # on the MVC the s̈ interval is a point; accept its rou
 SWITCH_STEP = 1e-7  # the half-width of Δ's central differences in the switching-point search
 ROOT_XTOL = 1e-15  # the absolute tolerance of a singular point's s* (the zero of an inertia term)
 TANGENT_XTOL = 1e-13  # the same of a tangent point's s (the zero of Δ)
-START_XTOL, START_RTOL = 1e-18, 1e-15  # the tolerances of b = ṡ² at an arc's start beside a singular point
+START_XTOL, START_RTOL = 1e-18, 1e-15
+FINE_INTERVALS, FINE_SAMPLES = 4, 400  # the finer scan of Δ after a forward branch's stop on the MVC  # the tolerances of b = ṡ² at an arc's start beside a singular point
 
 
 @dataclass(frozen=True)
@@ -446,8 +447,11 @@ class MvcAnalysis:
         with np.errstate(invalid="ignore"):
             jump = mvc[1:] - mvc[:-1]
             before = np.abs(mvc[:-1] - mvc[np.maximum(np.arange(s.size - 1) - 1, 0)])
-            # A drop of the MVC, or Δ turning from > 0 to <= 0.
-            drop = both & (np.abs(jump) > 0.05 * np.maximum(mvc[:-1], mvc[1:])) & (np.abs(jump) > 10 * before)
+            # A drop of the MVC, or Δ turning from > 0 to <= 0. The MVC can jump only where
+            # Coulomb friction changes sign: elsewhere a steep stretch is no drop (it is a V at a
+            # singular point or a narrow peak), and its grid node no switching point.
+            drop = (both & self._coulomb_reversals & (np.abs(jump) > 0.05 * np.maximum(mvc[:-1], mvc[1:]))
+                    & (np.abs(jump) > 10 * before))
             turn = both & ~drop & (delta[:-1] > 0.0) & (delta[1:] <= 0.0)
         hidden = self._hidden_singular_intervals(both & ~drop & ~turn)
         for k in (int(k) for k in np.flatnonzero(drop | turn | hidden)):
@@ -461,21 +465,24 @@ class MvcAnalysis:
             if hidden[k]:
                 points += self._hidden_singular_points(a, b)
                 continue
+            if drop[k] and self._inertia_sign_changes[k]:
+                # The steep side of a V of the MVC at a singular point looks like a drop on the
+                # grid (the MVC changes by more than 5 % within one interval): where a singular
+                # point is there, it is the switching point, and the grid node is none (arcs
+                # leaving it cross the MVC).
+                singular = self._singular_candidates(a, b)
+                if singular:
+                    points += singular
+                    continue
             if drop[k]:
                 # The lower side of the drop is where the motion must pass.
                 lower_s = b if jump[k] < 0 else a
                 sd = float(min(mvc[k], mvc[k + 1]))
                 points.append(SwitchingPoint(lower_s, sd, "discontinuity", (lower_s, sd), (lower_s, sd)))
                 continue
-            joints = self.singular_joints(a, b)
-            if joints:
-                singular = [point for point in (self.singular_point(j, a, b) for j in joints) if point is not None]
+            singular = self._singular_candidates(a, b)
+            if singular is not None:
                 points += singular
-                if singular:
-                    # Δ jumps at s* (the MVC has a kink there) and may keep its sign across it:
-                    # the turn of Δ that the grid saw is then a tangent point beside s*, in the
-                    # same grid interval, and the arcs must leave from there.
-                    points += self._tangent_points_beside([point.s for point in singular], a, b)
                 continue
             waypoint = self._waypoint_kink(a, b)
             if waypoint is not None:
@@ -489,6 +496,57 @@ class MvcAnalysis:
             sd = float(self.at(s_c)[0])
             points.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
         yield from sorted(points, key=lambda point: point.s)
+
+    def _singular_candidates(self, a: float, b: float) -> list[SwitchingPoint] | None:
+        """The singular points in the grid interval [a, b] and the tangent points beside them;
+        None where no m_j that bounds the MVC changes sign there."""
+        joints = self.singular_joints(a, b)
+        if not joints:
+            return None
+        singular = [point for point in (self.singular_point(j, a, b) for j in joints) if point is not None]
+        if not singular:
+            return []
+        # Δ jumps at s* (the MVC has a kink there) and may keep its sign across it: the turn of Δ
+        # that the grid saw is then a tangent point beside s*, in the same grid interval, and the
+        # arcs must leave from there.
+        return singular + self._tangent_points_beside([point.s for point in singular], a, b)
+
+    @functools.cached_property
+    def _coulomb_reversals(self) -> np.ndarray:
+        """The grid intervals (mask, shape (N,)) where a joint with Coulomb friction may reverse
+        (its dq/ds changes sign, or vanishes at an end): the only places the MVC can jump."""
+        joints = np.flatnonzero(self.problem.robot.coulomb_friction != 0.0)
+        if joints.size == 0:
+            return np.zeros(self.s.size - 1, dtype=bool)
+        sign = np.sign(self.problem.path.dq_ds(self.s)[:, joints])
+        return np.any(sign[:-1] != sign[1:], axis=1)
+
+    def turns_after(self, s_from: float, intervals: int = FINE_INTERVALS,
+                    samples: int = FINE_SAMPLES) -> list[SwitchingPoint]:
+        """The tangent points on (s_from, s_from + ``intervals`` grid intervals], in increasing s:
+        where Δ, sampled ``samples`` times there, turns from + to − (at a waypoint if one is
+        there, else at Δ's root). A grid interval with three sign changes of Δ shows the grid one
+        (and its root finding finds one of them): a forward branch that reaches the MVC at the
+        first turns here needs the third."""
+        s_to = min(s_from + intervals * (self.s[1] - self.s[0]), 1.0)
+        if not s_to > s_from:
+            return []
+        s = np.linspace(s_from, s_to, samples + 1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            delta = self.switch_function(s)
+        out = []
+        for k in np.flatnonzero((delta[:-1] > 0.0) & (delta[1:] <= 0.0)):
+            a, b = float(s[k]), float(s[k + 1])
+            s_c = self._waypoint_kink(a, b)
+            if s_c is None:
+                try:
+                    s_c = self._switch_root(a, b) if delta[k + 1] < 0.0 else b
+                except ValueError:
+                    s_c = b
+            sd = float(self.at(s_c)[0])
+            if math.isfinite(sd):
+                out.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
+        return out
 
     def _hidden_singular_intervals(self, screened: np.ndarray) -> np.ndarray:
         """The grid intervals (mask, shape (N,)) among ``screened`` where some m_j changes sign:
@@ -527,7 +585,7 @@ class MvcAnalysis:
 
     def _tangent_points_beside(self, singular: list[float], a: float, b: float) -> list[SwitchingPoint]:
         """The tangent points in [a, b] beside its singular points s*: where Δ turns from + to −
-        on a stretch between them (and the interval's ends) that keeps ε = 2 × ``singular_step``
+        (at a waypoint if one is there) on a stretch between them (and the interval's ends) that keeps ε = 2 × ``singular_step``
         from each (beyond the arcs' starts, so that Δ's central differences do not straddle the
         kink of the MVC at s*)."""
         function = self._switch_function_at()
@@ -540,7 +598,12 @@ class MvcAnalysis:
             at_low, at_high = function(low), function(high)
             if not (at_low > 0.0 >= at_high):
                 continue
-            s_c = self._switch_root(low, high) if at_high < 0.0 else high
+            # A waypoint beside s* is where Δ turns (see _waypoint_kink); Δ's root, smeared by its
+            # central differences, would be up to their step before it, where the arcs leave on
+            # the wrong row.
+            s_c = self._waypoint_kink(low, high)
+            if s_c is None:
+                s_c = self._switch_root(low, high) if at_high < 0.0 else high
             sd = float(self.at(s_c)[0])
             out.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
         return out
@@ -1123,6 +1186,22 @@ def _forward_failure(problem: PathProblem, final, forward, s_from: float) -> Sol
     return Solution(Status.FAILED, f"forward branch from s={s_from:.6g}: {reason}")
 
 
+def _came_to_rest(problem: PathProblem, branch: CompiledBranch, which: str, start: tuple[float, float]) -> Solution:
+    """``infeasible`` where a forward branch from the start or from a point on the MVC (or the
+    final braking branch) comes to rest before the path's end.
+
+    Every motion passes the branch's start at most as fast (the MVC bounds ṡ; the start and end
+    speeds are given), so it stays under the branch beyond (the branch's s̈ is the extreme one,
+    and two phase curves of one equation do not cross): it is at rest where the branch is, and
+    there the determining row leaves only s̈ pointing back (the branch was still slowing down).
+    """
+    row = int(branch.rows[-1]) if branch.rows.size else -1
+    limits = (problem.constraint_names[row],) if row >= 0 else ()
+    bound = f": {limits[0]} leaves no s̈ that moves on" if limits else ""
+    detail = f"{which} (s={start[0]:.6g}, path speed {start[1]:.6g}) comes to rest here, and no motion is faster{bound}"
+    return infeasible_solution(Feasibility(False, Obstruction.PATH, branch.stop.s, limits, detail))
+
+
 @register("switching-robust")
 class SwitchingRobustMethod:
     """The switching method with switching points on the MVC (Pham 2014's completion).
@@ -1191,6 +1270,8 @@ class SwitchingRobustMethod:
 
         candidates = None  # computed only if the forward curve reaches the MVC
         final = integrator.branch((1.0, problem.end_path_speed), BACKWARD, s_end=branch_end(1.0, BACKWARD))
+        if final.stop is not None and final.stop.kind == "stall":
+            return _came_to_rest(problem, final, "the latest braking into the end", (1.0, problem.end_path_speed))
         if final.stop is not None and final.stop.kind not in ("mvc", "path stop"):
             return Solution(Status.FAILED, f"final backward branch {final.stop}")
         points_used: list[dict] = []
@@ -1223,7 +1304,9 @@ class SwitchingRobustMethod:
                     profile.add(_Piece(forward.curve, forward))
                     profile.add(_Piece(final.curve.cut(forward.stop.s, 1.0), final))
                     return self._finish_compiled(problem, integrator, profile, points_used)
-                if forward.stop is None or forward.stop.kind not in ("mvc", "stall", "path stop"):
+                if forward.stop is not None and forward.stop.kind == "stall":
+                    return _came_to_rest(problem, forward, "the fastest motion through", current)
+                if forward.stop is None or forward.stop.kind not in ("mvc", "path stop"):
                     return _forward_failure(problem, final, forward, current[0])
                 profile.add(_Piece(forward.curve, forward))
                 s_hit, hit_kind = forward.stop.s, forward.stop.kind
@@ -1253,33 +1336,41 @@ class SwitchingRobustMethod:
                 s_hit = s_exit  # the cap falls too fast, or the torque MVC drops below it: brake before
             if candidates is None:
                 candidates = LazyList(with_stops(analysis.iter_switching_points(), stops, analysis.s))
-            chosen = None
             so_far = profile.curve()
-            for point in candidates:
-                if point.s <= s_hit + 1e-12:
-                    continue
-                # The braking arc must meet the profile built so far; where it does, the
-                # profile beyond is replaced (it may pass under several earlier pieces).
-                braking = integrator.branch(point.backward_start, BACKWARD, meet=so_far, start_tolerance=START_TOLERANCE,
-                                            s_end=branch_end(point.backward_start[0], BACKWARD))
-                end = braking.switches[-1] if braking.switches else {}
-                # A meet is where the arc crosses the profile, not where it enters the profile's
-                # s-range above it (the end of a branch stopped below the arc).
-                if braking.stop is None and end.get("kind") == "meet" and _continues(profile, end):
-                    chosen = (point, braking, end)
-                    break
-                if braking.stop is not None and braking.stop.kind == "mvc":
-                    # Reaching the MVC exactly where the profile rides it (a slide along a
-                    # velocity cap) is meeting the profile there.
-                    s_c, sd_c = braking.stop.s, braking.stop.path_velocity
-                    on_profile = profile.speed(s_c) if s_c <= profile.s_end else math.nan
-                    if np.isfinite(on_profile) and abs(on_profile - sd_c) <= 1e-7 * max(sd_c, 1e-12):
-                        chosen = (point, braking, {"kind": "meet", "s": s_c, "path_velocity": sd_c})
-                        break
-                    # So is reaching it where the forward branch did, from the other side.
-                    if mvc_end is not None and _same_mvc_point(mvc_end, braking.stop, step):
-                        chosen = (point, braking, {"kind": "meet", "s": min(s_c, s_hit), "path_velocity": sd_c})
-                        break
+
+            def braking_arc(points):
+                """The first of ``points`` after s_hit whose braking arc meets the profile: (point,
+                arc, meet), or None."""
+                for point in points:
+                    if point.s <= s_hit + 1e-12:
+                        continue
+                    # The braking arc must meet the profile built so far; where it does, the
+                    # profile beyond is replaced (it may pass under several earlier pieces).
+                    braking = integrator.branch(point.backward_start, BACKWARD, meet=so_far,
+                                                start_tolerance=START_TOLERANCE,
+                                                s_end=branch_end(point.backward_start[0], BACKWARD))
+                    end = braking.switches[-1] if braking.switches else {}
+                    # A meet is where the arc crosses the profile, not where it enters the profile's
+                    # s-range above it (the end of a branch stopped below the arc).
+                    if braking.stop is None and end.get("kind") == "meet" and _continues(profile, end):
+                        return point, braking, end
+                    if braking.stop is not None and braking.stop.kind == "mvc":
+                        # Reaching the MVC exactly where the profile rides it (a slide along a
+                        # velocity cap) is meeting the profile there.
+                        s_c, sd_c = braking.stop.s, braking.stop.path_velocity
+                        on_profile = profile.speed(s_c) if s_c <= profile.s_end else math.nan
+                        if np.isfinite(on_profile) and abs(on_profile - sd_c) <= 1e-7 * max(sd_c, 1e-12):
+                            return point, braking, {"kind": "meet", "s": s_c, "path_velocity": sd_c}
+                        # So is reaching it where the forward branch did, from the other side.
+                        if mvc_end is not None and _same_mvc_point(mvc_end, braking.stop, step):
+                            return point, braking, {"kind": "meet", "s": min(s_c, s_hit), "path_velocity": sd_c}
+                return None
+
+            chosen = braking_arc(candidates)
+            if chosen is None and hit_kind == "mvc":
+                # A grid interval may hold several turns of Δ (its root finding sees one): the
+                # turns just after s_hit on a finer scan are the candidates the grid missed.
+                chosen = braking_arc(analysis.turns_after(s_hit))
             if chosen is None:
                 reached = "a stop of the path" if hit_kind == "path stop" else "the maximum-velocity curve"
                 return Solution(Status.FAILED, f"forward branch reached {reached} at s={s_hit:.9g} "
