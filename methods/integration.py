@@ -222,6 +222,33 @@ class PhaseIntegrator:
         sign = -float(np.sign(point.acceleration[joint]))
         return joint, sign, lower
 
+    # ----------------------------------------------------------------- sign-change events
+    def _tangent(self, s: float, k: int) -> float:
+        """dq_k/ds at s: where it changes sign, joint k reverses and its Coulomb friction flips."""
+        return float(self.problem.path.dq_ds(np.array([s]))[0, k])
+
+    def _event_sides(self, s: float, joint: int, direction: int,
+                     crossed: dict[tuple[str, int], float]) -> dict[tuple[str, int], float]:
+        """The sign of every sign-change event function on a segment starting at s: each joint's
+        dq/ds (Coulomb joints) and ``joint``'s inertia m. ``crossed`` holds the side entered by the
+        function whose zero ended the previous segment (its value at s may still have the old sign,
+        or be 0); another function's sign at s, or 1e-12 past s where it is 0 there (as the
+        compiled engine compares past a kink); 0 where that is 0 too."""
+        functions: dict[tuple[str, int], Callable[[float], float]] = {
+            ("coulomb", k): (lambda k: lambda x: self._tangent(x, k))(k) for k in self.coulomb_joints}
+        functions[("inertia", joint)] = lambda x: float(self.evaluate(x).acceleration[joint])
+        s = min(max(s, 0.0), 1.0)
+        sides = {}
+        for key, function in functions.items():
+            if crossed.get(key, 0.0) != 0.0:
+                sides[key] = crossed[key]
+                continue
+            value = function(s)
+            if value == 0.0:
+                value = function(min(max(s + direction * 1e-12, 0.0), 1.0))
+            sides[key] = float(np.sign(value))
+        return sides
+
     # ----------------------------------------------------------------- one segment
     def _segment(
         self,
@@ -231,11 +258,14 @@ class PhaseIntegrator:
         joint: int,
         sign: float,
         extra_events: list[tuple[str, Callable[[float, float], float], int]],
+        sides: dict[tuple[str, int], float],
     ):
         """Integrate with ``joint`` held at ``sign`` × its limit until the first event.
 
         The state is (distance from the branch's origin, ṡ); d distance/dt = ṡ and
-        dṡ/dt = direction × s̈ in the branch's own time.
+        dṡ/dt = direction × s̈ in the branch's own time. ``sides`` (from :meth:`_event_sides`)
+        is the sign each sign-change event (("coulomb", k), ("inertia", joint)) has on this
+        segment; such an event fires only where it leaves that side (0: either way).
         """
         evaluate, limit, direction = self.evaluate, self.limit, branch.direction
         origin = branch.origin
@@ -275,13 +305,16 @@ class PhaseIntegrator:
                     ("torque", k, bound_sign),
                     -1,
                 )
-        add(lambda t, y: evaluate(state(y)[0]).acceleration[joint], ("inertia", joint, 0.0), 0)
+        # A segment starts where the previous one's event was located: on the zero of its function,
+        # or an ulp before it. Armed both ways, that event would fire again in the first step, at
+        # the start (a segment of no length, again and again): each fires only on leaving its side.
+        def add_sign_change(function: Callable, key: tuple[str, int]) -> None:
+            side = sides.get(key, 0.0)
+            add(function if side == 0.0 else (lambda t, y: side * function(t, y)), (*key, 0.0), -1 if side else 0)
+
+        add_sign_change(lambda t, y: evaluate(state(y)[0]).acceleration[joint], ("inertia", joint))
         for k in self.coulomb_joints:
-            add(
-                (lambda k: lambda t, y: float(self.problem.path.dq_ds(np.array([state(y)[0]]))[0, k]))(k),
-                ("coulomb", k, 0.0),
-                0,
-            )
+            add_sign_change((lambda k: lambda t, y: self._tangent(state(y)[0], k))(k), ("coulomb", k))
         span = 1.0 - origin if direction == FORWARD else origin
         add(lambda t, y: y[0] - span, ("end", -1, 0.0), 1)
         if direction == FORWARD:
@@ -337,11 +370,16 @@ class PhaseIntegrator:
         try:
             joint, sign, _ = self.determining_joint(s0, sd0, direction, start_tolerance)
             branch.switches.append({"kind": "start", "s": s0, "path_velocity": sd0, "t": 0.0, "joint": joint, "sign": sign})
+            crossed: dict[tuple[str, int], float] = {}
             while True:
                 if len(branch.segments) >= self.settings.max_segments:
                     s = float(branch.to_s(y[0]))
                     raise BranchStop("segments", s, float(y[1]), f"more than {self.settings.max_segments} segments")
-                sol, t_event, y_event, (kind, k, bound_sign) = self._segment(branch, t, y, joint, sign, extra_events)
+                sides = self._event_sides(float(branch.to_s(y[0])), joint, direction, crossed)
+                sol, t_event, y_event, (kind, k, bound_sign) = self._segment(branch, t, y, joint, sign, extra_events,
+                                                                             sides)
+                # The function whose zero ended this segment has the other sign on the next one.
+                crossed = {(kind, k): -sides[(kind, k)]} if (kind, k) in sides else {}
                 branch.segments.append(Segment(sol, t, t_event, joint, sign))
                 s, sd = float(branch.to_s(y_event[0])), float(y_event[1])
                 zero_length = t_event - t <= 1e-12 * max(1.0, abs(t))

@@ -253,3 +253,50 @@ def test_warm_up_compiles_every_version_a_solve_calls(name):
     after = _kernel_signatures()
     assert {kernel: after[kernel] - before.get(kernel, set()) for kernel in after
             if after[kernel] - before.get(kernel, set())} == {}
+
+
+@pytest.mark.parametrize("direction", [1, -1], ids=["forward", "backward"])
+@pytest.mark.parametrize("landing", ["on", "before", "after"])
+def test_the_oracle_passes_a_coulomb_kink_wherever_its_root_lands(direction, landing):
+    """The lift of the coulomb problem reverses at s = 0.5, where its dq/ds is exactly 0.0. SciPy
+    locates the friction kink to round-off: exactly on it (this CPU), an ulp before it, or one
+    after. Each next segment starts there and must not find the same zero again at its start
+    (before the fix, segments of no length up to max_segments: the issue's 'more than 500
+    segments' on CPUs without AVX-512)."""
+    from toppbench.methods.integration import PhaseIntegrator, IntegrationSettings
+
+    problem = problems()["coulomb"]
+    kink, origin = 0.5, (0.0 if direction == 1 else 1.0)
+    assert problem.path.dq_ds(np.array([kink]))[0, 0] == 0.0
+    # The state is the distance from the branch's origin: the nearest of its doubles either side
+    # of the kink where dq/ds has a sign (it is 0.0 on a few doubles next to it).
+    tangent = lambda s: problem.path.dq_ds(np.array([s]))[0, 0]  # noqa: E731
+
+    def nearest_signed(side):
+        distance = direction * (kink - origin)
+        for _ in range(20):
+            distance = np.nextafter(distance, side)
+            if tangent(origin + direction * distance) != 0.0:
+                return origin + direction * distance
+        raise AssertionError("no signed dq/ds within 20 ulps")
+
+    before, after = nearest_signed(-1.0), nearest_signed(2.0)
+    target = {"on": kink, "before": before, "after": after}[landing]
+    assert np.sign(tangent(before)) == -np.sign(tangent(after))  # either side of the zero
+
+    class LandingAt(PhaseIntegrator):
+        def _segment(self, branch, *args, **kwargs):
+            solution, t_event, y_event, label = super()._segment(branch, *args, **kwargs)
+            if label[0] == "coulomb" and label[1] == 0:
+                y_event = y_event.copy()
+                y_event[0] = branch.to_distance(target)
+                assert branch.to_s(y_event[0]) == target
+            return solution, t_event, y_event, label
+
+    integrator = LandingAt(problem, IntegrationSettings(rtol=1e-11, atol=1e-12, max_segments=20))
+    branch = integrator.branch((origin, 0.0), direction)
+    assert branch.stop is None or branch.stop.kind == "mvc", branch.stop
+    kinks = [w for w in branch.switches if w["kind"] == "coulomb"]
+    assert len(kinks) == 1 and kinks[0]["s"] == target, branch.switches
+    assert all(seg.t_end > seg.t_start for seg in branch.segments)  # every segment makes progress
+    assert direction * (branch.end_s - kink) > 0.1  # well past the kink
