@@ -51,6 +51,60 @@ class Obstruction(str, enum.Enum):
 
 
 @dataclass(frozen=True)
+class TorqueShortfall:
+    """Where a path problem is infeasible, the least torque (a force, for a prismatic joint) one
+    joint needs there against its limit: the rows in conflict said in physical terms.
+
+    ``needed`` is a lower bound over every motion still open at that point: at rest the least
+    |τ_j| over the path accelerations s̈ the other limits (and leaving or arriving at rest) allow;
+    on the path the least |τ_j| over every path speed ṡ > 0 and the s̈ the other limits allow
+    there (any s̈ where the joint's inertia term vanishes and τ_j does not depend on it).
+    """
+
+    joint: str
+    needed: float
+    limit: float
+    unit: str
+    """'N·m' (revolute joint) or 'N' (prismatic)."""
+    gravity: float
+    """The joint's gravity torque there."""
+    friction: float
+    """Its Coulomb friction there, in the direction of the motion (0 if none)."""
+    path_velocity: float = 0.0
+    """ṡ where ``needed`` holds (0: at rest, or the limit ṡ → 0+)."""
+    path_acceleration: float = 0.0
+    """s̈ of the least torque (0: holding still against gravity and friction)."""
+    within: tuple[str, ...] = ()
+    """Other rows whose limits bound that s̈."""
+
+    def describe(self, s: float) -> str:
+        """One clause, e.g. 'shoulder needs ≥ 6.2 N·m to hold against gravity (6.2 N·m) at s = 1, limit 2 N·m'."""
+        unit = self.unit
+        terms = [(name, f"{abs(value):.3g} {unit}") for name, value in
+                 (("gravity", self.gravity), ("Coulomb friction", self.friction)) if value != 0.0]
+        text = f"{self.joint} needs ≥ {self.needed:.3g} {unit}"
+        holding = self.path_velocity == 0.0 and self.path_acceleration == 0.0
+        if terms and holding:
+            # At rest gravity is held; Coulomb friction must be overcome to start or stop moving.
+            verbs = {"gravity": "hold against", "Coulomb friction": "overcome"}
+            text += " to " + " and ".join(f"{verbs[name]} {name} ({value})" for name, value in terms)
+        text += f" at s = {s:.6g}"
+        if self.path_velocity > 0.0:
+            text += f", ṡ = {self.path_velocity:.3g}"
+        if self.path_acceleration != 0.0:
+            text += f" with s̈ = {self.path_acceleration:.3g}"
+            if self.within:
+                text += f", the bound of {', '.join(self.within)}"
+        if terms and not holding:
+            text += " (" + ", ".join(f"{name} {value}" for name, value in terms) + ")"
+        return text + f", limit {self.limit:.3g} {unit}"
+
+    def as_record(self) -> dict:
+        return {"joint": self.joint, "needed": self.needed, "limit": self.limit, "unit": self.unit,
+                "path_velocity": self.path_velocity}
+
+
+@dataclass(frozen=True)
 class Feasibility:
     """The presolve's verdict: feasible, or where (``obstruction``, ``s``) and by which limits."""
 
@@ -60,6 +114,8 @@ class Feasibility:
     limits: tuple[str, ...] = ()
     """Names of the constraint rows in conflict there (``PathProblem.constraint_names``)."""
     detail: str = ""
+    shortfall: TorqueShortfall | None = None
+    """The torque a joint lacks there, where a torque row is in conflict and it can be said."""
 
     def reason(self) -> str:
         """One line: which obstruction, where, and which limits."""
@@ -75,6 +131,7 @@ class Feasibility:
             "obstruction": None if self.obstruction is None else self.obstruction.value,
             "s": None if self.feasible else self.s,
             "limits": list(self.limits),
+            "torque_needed": None if self.shortfall is None else self.shortfall.as_record(),
             "message": self.reason(),
         }
 
@@ -267,6 +324,158 @@ def _names(problem: PathProblem, rows: tuple[int, int]) -> tuple[str, ...]:
     return tuple(dict.fromkeys(names[r] for r in rows))
 
 
+def _force_unit(problem: PathProblem, joint: int) -> str:
+    """The unit of joint ``joint``'s torque row: N for a prismatic joint, N·m for a revolute one."""
+    return "N" if problem.robot.model.joints[joint + 1].shortname().startswith("JointModelP") else "N·m"
+
+
+def _others_window(rest_point: PointDynamics, limit: np.ndarray, skip: int) -> tuple[float, float, int, int]:
+    """The s̈ interval every row but ``skip`` with inertia allows at rest (``rest_point`` as
+    :func:`_at_rest` makes it): (lower, upper, row of lower, row of upper), rows -1 where unbounded."""
+    rest, m = path_torque(rest_point, 0.0, 0.0), rest_point.inertia
+    active = (m != 0.0) & (np.arange(m.size) != skip)
+    if not np.any(active):
+        return -np.inf, np.inf, -1, -1
+    safe = np.where(active, m, 1.0)
+    a, b = (limit - rest) / safe, (-limit - rest) / safe
+    lower = np.where(active, np.minimum(a, b), -np.inf)
+    upper = np.where(active, np.maximum(a, b), np.inf)
+    low_row, high_row = int(np.argmax(lower)), int(np.argmin(upper))
+    return float(lower[low_row]), float(upper[high_row]), low_row, high_row
+
+
+def _least_torque_at_rest(problem: PathProblem, point: PointDynamics, friction: float, joint: int,
+                          low: float, high: float, rows: tuple[int, int]) -> TorqueShortfall | None:
+    """The least |τ_joint| at rest over s̈ in [low, high] (bounded by ``rows``, -1: by no row), if
+    above the joint's limit; ``point`` as :func:`_at_rest` makes it (gravity and Coulomb friction
+    summed), ``friction`` the Coulomb part."""
+    limit = problem.constraint_limit
+    if not low <= high:
+        return None  # the other rows alone leave no s̈: no torque would do
+    m, rest = float(point.inertia[joint]), float(path_torque(point, 0.0, 0.0)[joint])
+    if m == 0.0:
+        sdd = 0.0
+    else:
+        sdd = min(max(-rest / m, low), high)  # nearest to the s̈ where the torque would be zero
+    needed = abs(m * sdd + rest)
+    if not needed > limit[joint] * (1.0 + RELATIVE_TOLERANCE):
+        return None
+    names = problem.constraint_names
+    within = tuple(dict.fromkeys(names[row] for bound, row in zip((low, high), rows) if row >= 0 and sdd == bound))
+    return TorqueShortfall(names[joint], needed, float(limit[joint]), _force_unit(problem, joint),
+                           float(point.gravity[joint]) - friction, friction, 0.0, float(sdd), within)
+
+
+def _rest_shortfall(problem: PathProblem, point: PointDynamics, where: Obstruction,
+                    rows: tuple[int, ...]) -> TorqueShortfall | None:
+    """At a start or end at rest: the least torque a torque row in ``rows`` needs with every other
+    limit held and s̈ >= 0 (leaving rest) or s̈ <= 0 (arriving); None if none lacks one."""
+    rest, limit = _at_rest(point), problem.constraint_limit
+    found = []
+    for joint in sorted({r for r in rows if r < problem.dof}):
+        low, high, low_row, high_row = _others_window(rest, limit, joint)
+        if where is Obstruction.START and low < 0.0:
+            low, low_row = 0.0, -1
+        if where is Obstruction.END and high > 0.0:
+            high, high_row = 0.0, -1
+        shortfall = _least_torque_at_rest(problem, rest, float(point.coulomb[joint]), joint, low, high,
+                                          (low_row, high_row))
+        if shortfall is not None:
+            found.append(shortfall)
+    return max(found, key=lambda f: f.needed / f.limit) if found else None
+
+
+def _least_passing_torque(problem: PathProblem, point: PointDynamics, joint: int) -> TorqueShortfall | None:
+    """The least |τ_joint| over every path speed ṡ > 0 and every s̈ the other rows allow there, if
+    above the joint's limit (None otherwise, or where the other rows alone leave no motion).
+
+    With R(ṡ) = n ṡ² + p ṡ + r + c, each other row k with inertia bounds s̈ by a quadratic in ṡ
+    (its lower and upper bounds l_k, u_k), and τ_joint = m (s̈ − s̈₀) with s̈₀ = −R_joint/m. The least
+    |τ_joint| is |m| max(0, max_k (l_k − s̈₀), max_k (s̈₀ − u_k)): a maximum of quadratics, least at
+    ṡ → 0+, at a root or vertex of one or where two cross (between those it is one monotone
+    quadratic, and past the last it cannot fall). Those speeds are tried where the other rows
+    hold together (l_k <= u_k', zero-inertia rows within their limits)."""
+    limit, m = problem.constraint_limit, point.inertia
+    coefficients = np.stack([point.gravity + point.coulomb, point.viscous, point.quadratic], axis=1)  # R, (rows, 3)
+    others = [k for k in range(m.size) if k != joint]
+    active = [k for k in others if m[k] != 0.0]
+    zero = [k for k in others if m[k] == 0.0]
+    if m[joint] == 0.0:
+        return None
+    lower = {k: -(np.sign(m[k]) * limit[k] * np.array([1.0, 0.0, 0.0]) + coefficients[k]) / m[k] for k in active}
+    upper = {k: (np.sign(m[k]) * limit[k] * np.array([1.0, 0.0, 0.0]) - coefficients[k]) / m[k] for k in active}
+    zero_torque = -coefficients[joint] / m[joint]
+    pieces = [lower[k] - zero_torque for k in active] + [zero_torque - upper[k] for k in active]
+    if not pieces:
+        return None
+    # Differences that bound the speeds where the other rows hold together.
+    holding = [upper[k] - lower[q] for k in active for q in active]
+    holding += [side * limit[k] * np.array([1.0, 0.0, 0.0]) - side * coefficients[k] for k in zero for side in (1.0, -1.0)]
+    quadratics = pieces + [a - b for i, a in enumerate(pieces) for b in pieces[i + 1:]] + holding
+    c = np.array(quadratics)
+    speeds = [np.array([0.0]), _positive_roots(c[:, 0], c[:, 1], c[:, 2])]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vertex = -c[:, 1] / (2.0 * c[:, 2])
+    speeds.append(vertex[np.isfinite(vertex) & (vertex > 0.0)])
+    x = np.unique(np.concatenate(speeds))
+    powers = np.stack([np.ones_like(x), x, x * x])  # (3, X)
+    held = np.all(np.array(holding) @ powers >= 0.0, axis=0) if holding else np.ones(x.size, dtype=bool)
+    if not np.any(held):
+        return None
+    gap = np.maximum(0.0, np.max(np.array(pieces) @ powers, axis=0))
+    best = int(np.argmin(np.where(held, gap, np.inf)))
+    needed = abs(m[joint]) * float(gap[best])
+    if not needed > limit[joint] * (1.0 + RELATIVE_TOLERANCE):
+        return None
+    speed = float(x[best])
+    low = max((float(lower[k] @ powers[:, best]), k) for k in active)
+    high = min((float(upper[k] @ powers[:, best]), k) for k in active)
+    s0 = float(zero_torque @ powers[:, best])
+    bound, row = low if s0 < low[0] else high
+    names = problem.constraint_names
+    return TorqueShortfall(names[joint], needed, float(limit[joint]), _force_unit(problem, joint),
+                           float(point.gravity[joint]), float(point.coulomb[joint]), speed, bound, (names[row],))
+
+
+def _passing_shortfall(problem: PathProblem, points: list[PointDynamics],
+                       conflicts: list[tuple[int, int]]) -> TorqueShortfall | None:
+    """At a path point no ṡ > 0 can pass, in every friction variant (``points``, with the rows in
+    conflict of :func:`_closed_for_every_speed` in ``conflicts``): the least torque the torque row
+    in conflict needs, the smallest over the variants (the friction there is set-valued)."""
+    limit, found = problem.constraint_limit, []
+    for point, (low_row, high_row) in zip(points, conflicts):
+        joints = {r for r in (low_row, high_row) if r < problem.dof}
+        if not joints:
+            return None  # a kinematic row in conflict in this variant: no torque says it
+        shortfalls = []
+        for joint in sorted(joints):
+            if low_row == high_row and point.inertia[joint] == 0.0:
+                # τ = n ṡ² + p ṡ + (r + c), whatever s̈: its least |τ| over ṡ > 0 (none if it has a root there).
+                n, p, c0 = float(point.quadratic[joint]), float(point.viscous[joint]), float(point.gravity[joint]
+                                                                                           + point.coulomb[joint])
+                if _positive_roots(np.array([c0]), np.array([p]), np.array([n])).size:
+                    continue
+                vertex = -p / (2.0 * n) if n != 0.0 else 0.0
+                at = vertex if vertex > 0.0 and abs(n * vertex**2 + p * vertex + c0) < abs(c0) else 0.0
+                needed = abs(n * at**2 + p * at + c0)
+                if needed > limit[joint] * (1.0 + RELATIVE_TOLERANCE):
+                    shortfalls.append(TorqueShortfall(problem.constraint_names[joint], needed, float(limit[joint]),
+                                                      _force_unit(problem, joint), float(point.gravity[joint]),
+                                                      float(point.coulomb[joint]), at))
+                continue
+            shortfall = _least_passing_torque(problem, point, joint)
+            if shortfall is not None:
+                shortfalls.append(shortfall)
+        if not shortfalls:
+            return None
+        found.append(max(shortfalls, key=lambda f: f.needed / f.limit))
+    return min(found, key=lambda f: f.needed / f.limit) if found else None
+
+
+def _with_shortfall(detail: str, shortfall: TorqueShortfall | None, s: float) -> str:
+    return detail if shortfall is None else f"{shortfall.describe(s)}; {detail}"
+
+
 def _boundary(problem: PathProblem, point: PointDynamics, speed: float, where: Obstruction) -> Feasibility | None:
     """The start or end state: admissible, or the reason it is not."""
     limit = problem.constraint_limit
@@ -284,18 +493,25 @@ def _boundary(problem: PathProblem, point: PointDynamics, speed: float, where: O
     rest = _at_rest(point)
     gap, low_row, high_row = _margins(rest, limit, np.array([0.0]))
     if gap[0] > RELATIVE_TOLERANCE:
-        rows = _names(problem, (int(low_row[0]), int(high_row[0])))
-        return Feasibility(False, where, s, rows, f"at rest no path acceleration satisfies every limit "
-                           f"(limits in conflict: {', '.join(rows)})")
+        conflict = (int(low_row[0]), int(high_row[0]))
+        rows = _names(problem, conflict)
+        shortfall = _rest_shortfall(problem, point, where, conflict)
+        return Feasibility(False, where, s, rows, _with_shortfall(
+            f"at rest no path acceleration satisfies every limit (limits in conflict: {', '.join(rows)})", shortfall, s),
+            shortfall)
     # Leaving rest needs s̈ >= 0, arriving at rest s̈ <= 0: the side the interval must reach.
     lower, upper, lower_joint, upper_joint = rest.acceleration_bounds(limit, 0.0)
     size = max(abs(lower), abs(upper), 1e-300) if np.isfinite(lower) and np.isfinite(upper) else 1.0
     if where is Obstruction.START and upper < -RELATIVE_TOLERANCE * size:
         rows = _names(problem, (upper_joint,))
-        return Feasibility(False, where, s, rows, f"cannot leave rest: {rows[0]} allows only s̈ <= {upper:.6g} < 0")
+        shortfall = _rest_shortfall(problem, point, where, (upper_joint,))
+        return Feasibility(False, where, s, rows, "cannot leave rest: " + _with_shortfall(
+            f"{rows[0]} allows only s̈ <= {upper:.6g} < 0", shortfall, s), shortfall)
     if where is Obstruction.END and lower > RELATIVE_TOLERANCE * size:
         rows = _names(problem, (lower_joint,))
-        return Feasibility(False, where, s, rows, f"cannot arrive at rest: {rows[0]} needs s̈ >= {lower:.6g} > 0")
+        shortfall = _rest_shortfall(problem, point, where, (lower_joint,))
+        return Feasibility(False, where, s, rows, "cannot arrive at rest: " + _with_shortfall(
+            f"{rows[0]} needs s̈ >= {lower:.6g} > 0", shortfall, s), shortfall)
     return None
 
 
@@ -367,11 +583,14 @@ def check_feasibility(problem: PathProblem, samples: int = SAMPLES,
         closed = np.logical_and.reduce([_crawl_gaps(v, limit, crawl, table) > RELATIVE_TOLERANCE for v in variants])
         suspects += [(float(variants[0].s[i]), variants, int(i)) for i in np.flatnonzero(closed)]
     for s, variants, i in sorted(suspects, key=lambda item: item[0]):
-        verdicts = [_closed_for_every_speed(_point(v, i), limit) for v in variants]
-        if all(closed for closed, _, _ in verdicts):
+        points = [_point(v, i) for v in variants]
+        verdicts = [_closed_for_every_speed(point, limit) for point in points]
+        if all(verdict[0] for verdict in verdicts):
             rows = _names(problem, verdicts[0][1:])
-            return Feasibility(False, Obstruction.PATH, s, rows, "no path speed ṡ > 0 admits a path acceleration "
-                               f"there (limits in conflict: {', '.join(rows)})")
+            shortfall = _passing_shortfall(problem, points, [verdict[1:] for verdict in verdicts])
+            return Feasibility(False, Obstruction.PATH, s, rows, _with_shortfall(
+                f"no path speed ṡ > 0 admits a path acceleration there (limits in conflict: {', '.join(rows)})",
+                shortfall, s), shortfall)
     return Feasibility(True)
 
 

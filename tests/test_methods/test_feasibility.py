@@ -201,3 +201,67 @@ def test_the_compiled_boundary_screen_is_the_numpy_boundary_check(mapping):
                 assert _boundary_admissible(point, limit, speed, where) == expected, (i, speed, where)
                 seen.add(expected)
     assert seen == {True, False}
+
+
+def _least_torque_by_search(problem, s, joint, speeds, rows_held):
+    """min |τ_joint| over a grid of ṡ and every s̈ that keeps the rows ``rows_held`` within their limits."""
+    d = problem.path_constraints(np.array([s]))
+    limit = problem.constraint_limit
+    best = np.inf
+    sdd = np.linspace(-400.0, 400.0, 400_001)[:, None]
+    for speed in speeds:
+        rows = d.inertia * sdd + d.quadratic * speed**2 + d.viscous * speed + d.gravity + d.coulomb  # (S, rows)
+        held = np.all(np.abs(rows[:, rows_held]) <= limit[rows_held], axis=1)
+        if np.any(held):
+            best = min(best, float(np.min(np.abs(rows[held, joint]))))
+    return best
+
+
+def test_the_infeasibility_message_names_the_torque_the_joint_lacks():
+    """Issue 29: the message says which joint lacks how much torque, against which load, and its
+    limit, in N·m (N for a prismatic joint); the figure is Pinocchio's gravity torque there."""
+    turn = pendulum([2.5, HORIZONTAL, 2.5], torque_limit=[2.0])
+    result = check_feasibility(turn)
+    gravity = abs(float(turn.robot.gravity(turn.path.q(np.array([0.5]))[0])[0]))
+    assert gravity > 2.0
+    assert result.shortfall is not None and result.shortfall.needed == pytest.approx(gravity, rel=1e-9)
+    assert result.shortfall.limit == 2.0 and result.shortfall.unit == "N·m"
+    clause = f"hinge needs ≥ {gravity:.3g} N·m to hold against gravity ({gravity:.3g} N·m) at s = 0.5, limit 2 N·m"
+    assert clause in result.reason()
+    assert result.as_record()["torque_needed"]["needed"] == pytest.approx(gravity, rel=1e-9)
+    for name in PRESOLVING:
+        solution = get_method(name).solve(turn, MethodOptions(grid=50))
+        assert solution.status is Status.INFEASIBLE and clause in solution.message, (name, solution.message)
+        assert solution.details["infeasible"]["torque_needed"]["joint"] == "hinge"
+    # Leaving rest at horizontal, upwards: the same gravity torque, at the start.
+    leave = check_feasibility(pendulum([HORIZONTAL, 2.5], torque_limit=[2.0]))
+    assert f"cannot leave rest: hinge needs ≥ {gravity:.3g} N·m to hold against gravity" in leave.reason()
+    assert "at s = 0, limit 2 N·m" in leave.reason()
+    # A prismatic joint held by Coulomb friction: a force, overcome.
+    slider = problem_from_mapping({"robot": {"name": "point_mass", "coulomb_friction": [20.0]},
+                                   "path": {"waypoints": [[0.0], [0.5]]}})
+    assert "slider needs ≥ 20 N to overcome Coulomb friction (20 N) at s = 0, limit 10 N" in check_feasibility(slider).reason()
+
+
+def test_the_torque_named_is_the_least_any_admissible_motion_needs():
+    """Where another limit bounds s̈ (a joint acceleration limit at rest; the other joint on the
+    path) the figure is the least |τ| over every s̈ (and ṡ) the other limits leave: a search over
+    a fine grid of them finds nothing below it and comes within 1e-3 of it."""
+    at_rest = pendulum([HORIZONTAL, 0.0], torque_limit=[2.0], acceleration_limit=[0.1])
+    result = check_feasibility(at_rest)
+    shortfall = result.shortfall
+    assert shortfall is not None and shortfall.within == ("hinge (acceleration)",) and shortfall.path_velocity == 0.0
+    assert "with s̈ = " in result.reason() and "the bound of hinge (acceleration)" in result.reason()
+    found = _least_torque_by_search(at_rest, 0.0, 0, [0.0], [1])
+    assert shortfall.needed <= found * (1 + 1e-12) and found == pytest.approx(shortfall.needed, rel=1e-3)
+
+    pair = problem_from_mapping({"robot": {"name": "planar_2r", "torque_limit": [7.58, 0.747]}, "path": {
+        "waypoints": [[-1.111, 2.063], [0.076, -0.982], [-1.628, -0.074], [-0.619, 0.615]]}})
+    result = check_feasibility(pair)
+    assert result.obstruction is Obstruction.PATH and set(result.limits) == {"joint1", "joint2"}
+    shortfall = result.shortfall
+    assert shortfall is not None and shortfall.joint == "joint1" and shortfall.within == ("joint2",)
+    speeds = np.concatenate(([0.0], np.geomspace(1e-3, 30.0, 60)))
+    found = _least_torque_by_search(pair, result.s, 0, speeds, [1])
+    assert shortfall.needed <= found * (1 + 1e-9) and found == pytest.approx(shortfall.needed, rel=1e-3)
+    assert shortfall.needed > 7.58
