@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install test bench bench-cpu clean
+.PHONY: install test test-baseline-cpu bench bench-cpu clean
 
 install: $(STAMP)
 
@@ -17,6 +17,16 @@ $(STAMP): pyproject.toml
 # pytest exits 5 when it collected no test; make treats any non-zero exit as failure.
 test: $(STAMP)
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 $(PY) -m pytest -q
+
+# tests/test_methods again on an emulated baseline x86-64 CPU, where last bits differ from the
+# host's: numpy's SIMD dispatch at its X86_V2 baseline (no AVX2/FMA, no AVX-512), OpenBLAS's
+# Nehalem kernels, numba's generic target. numba keys its cache by CPU target: its own directory.
+BASELINE_CPU := NPY_DISABLE_CPU_FEATURES="X86_V3 X86_V4 AVX512_ICL AVX512_SPR" OPENBLAS_CORETYPE=Nehalem \
+	NUMBA_CPU_NAME=generic NUMBA_CACHE_DIR=$(abspath $(VENV))/numba-cache-baseline-cpu
+test-baseline-cpu: $(STAMP)
+	@start=$$(date +%s); \
+	$(BASELINE_CPU) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 $(PY) -m pytest -q tests/test_methods && \
+	echo "make test-baseline-cpu: $$(( $$(date +%s) - start )) s"
 
 # The default suite on two worker processes, then its report and figures under results/default/.
 bench: $(STAMP)
