@@ -24,6 +24,9 @@ test: $(STAMP)
 BASELINE_CPU := NPY_DISABLE_CPU_FEATURES="X86_V3 X86_V4 AVX512_ICL AVX512_SPR" OPENBLAS_CORETYPE=Nehalem \
 	NUMBA_CPU_NAME=generic NUMBA_CACHE_DIR=$(abspath $(VENV))/numba-cache-baseline-cpu
 test-baseline-cpu: $(STAMP)
+	@$(BASELINE_CPU) $(PY) -c "import sys, numba; from numpy._core._multiarray_umath import __cpu_features__ as f; \
+	print('baseline CPU: numpy X86_V3', f['X86_V3'], '| numba target', numba.config.CPU_NAME); \
+	sys.exit(f['X86_V3'] or numba.config.CPU_NAME != 'generic')"
 	@start=$$(date +%s); \
 	$(BASELINE_CPU) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 $(PY) -m pytest -q tests/test_methods && \
 	echo "make test-baseline-cpu: $$(( $$(date +%s) - start )) s"
