@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install test lint bench bench-cpu clean
+.PHONY: install test test-baseline-cpu lint bench bench-cpu clean
 
 install: $(STAMP)
 
@@ -27,6 +27,19 @@ lint: $(STAMP)
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation --no-compile --target $(LINT_SITE) .
 	rm -rf build/lib build/bdist.* *.egg-info
 	cd $(LINT_SITE) && $(CURDIR)/$(VENV)/bin/mypy --config-file $(CURDIR)/pyproject.toml toppbench
+
+# tests/test_methods again on an emulated baseline x86-64 CPU, where last bits differ from the
+# host's: numpy's SIMD dispatch at its X86_V2 baseline (no AVX2/FMA, no AVX-512), OpenBLAS's
+# Nehalem kernels, numba's generic target. numba keys its cache by CPU target: its own directory.
+BASELINE_CPU := NPY_DISABLE_CPU_FEATURES="X86_V3 X86_V4 AVX512_ICL AVX512_SPR" OPENBLAS_CORETYPE=Nehalem \
+	NUMBA_CPU_NAME=generic NUMBA_CACHE_DIR=$(abspath $(VENV))/numba-cache-baseline-cpu
+test-baseline-cpu: $(STAMP)
+	@$(BASELINE_CPU) $(PY) -c "import sys, numba; from numpy._core._multiarray_umath import __cpu_features__ as f; \
+	print('baseline CPU: numpy X86_V3', f['X86_V3'], '| numba target', numba.config.CPU_NAME); \
+	sys.exit(f['X86_V3'] or numba.config.CPU_NAME != 'generic')"
+	@start=$$(date +%s); \
+	$(BASELINE_CPU) OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 $(PY) -m pytest -q tests/test_methods && \
+	echo "make test-baseline-cpu: $$(( $$(date +%s) - start )) s"
 
 # The default suite on two worker processes, then its report and figures under results/default/.
 bench: $(STAMP)
