@@ -25,6 +25,7 @@ import pandas as pd
 
 from toppbench import problem_file
 from toppbench.failures import crash_solution
+from toppbench.returns import checked_solution
 from toppbench.trajectory import sample_trajectory, trajectory_frame, write_trajectory_csv
 from toppbench.verify import DEFAULT_TOLERANCES, JointTrajectory, Tolerances, Verification, joint_trajectory, sample_count, verify
 from toppbench.methods.base import MethodOptions, get_method, method_names
@@ -293,7 +294,8 @@ def solve(problem: PathProblem, method: str = "switching-robust", grid: int | No
         raise ValueError(f"grid: expected an integer >= 2 for the grid method {method}, got {grid!r}")
     used_grid = grid if solver.uses_grid else None
     try:
-        solution = solver.solve(problem, MethodOptions(grid=used_grid, verbose=verbose, extra=dict(options or {})))
+        solution = checked_solution(solver.solve(problem, MethodOptions(grid=used_grid, verbose=verbose,
+                                                                        extra=dict(options or {}))))
     except Exception as error:  # a crashing method costs its own answer, not the caller's program
         solution = crash_solution(error)
     return Result(problem, method, used_grid, solution, verify(problem, solution, tolerances))

@@ -12,6 +12,7 @@ from typing import Any, Mapping
 from toppbench.feasible import feasible_duration, relative_gap
 from toppbench.failures import crash_solution
 from toppbench.problem_file import problem_from_mapping
+from toppbench.returns import checked_solution
 from toppbench.profile_store import PROFILE_KEY, profile_record
 from toppbench.suite import Case, grid_label
 from toppbench.verify import DEFAULT_TOLERANCES, verify
@@ -76,7 +77,7 @@ def solve_case(task: Mapping[str, Any]) -> dict[str, Any]:
     method = get_method(task["method"])
     options = MethodOptions(grid=task["grid"], extra=task["options"])
     try:
-        solution = method.solve(problem, options)
+        solution = checked_solution(method.solve(problem, options))
     except Exception as error:  # one row, not the run
         solution = crash_solution(error)
     verdict = verify(problem, solution, DEFAULT_TOLERANCES)

@@ -11,11 +11,13 @@ from __future__ import annotations
 import csv
 import io
 import math
+import numbers
 import os
 import tempfile
 from pathlib import Path as FilePath
 from typing import Any, Iterable, Mapping
 
+import numpy as np
 import pandas as pd
 
 from toppbench.folder import FolderError
@@ -56,14 +58,53 @@ TEXT_COLUMNS = ("problem", "robot", "path", "variant", "method", "grid", "status
                 "verifier_message", "feasible_message")
 
 
-def _cell(value: Any) -> str:
+NUMBER_COLUMNS = tuple(column for column in COLUMNS if column not in TEXT_COLUMNS)
+
+MAX_TEXT = 2000
+"""Characters kept of a text cell (the rest is cut, with an ellipsis)."""
+
+
+def one_line(text: str, limit: int = MAX_TEXT) -> str:
+    """``text`` as one printable line: every character that is not printable (line and
+    paragraph breaks, carriage returns, tabs, NUL, other control characters) written as its
+    Python escape (``\\r``, ``\\x00``, ``\\u2028``), at most ``limit`` characters.
+
+    Idempotent, so a row's text is written and read back as the same string: each row is one
+    line of the file (the torn-line repair relies on it), and quotes and commas are quoted by
+    the CSV writer.
+    """
+    line = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    return line if len(line) <= limit else line[: limit - 1] + "…"
+
+
+def _cell(value: Any, column: str) -> str:
+    """The CSV text of one cell of ``column``, one way for appended and rewritten rows alike.
+
+    Raises
+    ------
+    ValueError
+        A value the column cannot hold (text or a list in a number column, a list anywhere):
+        a bad row is refused, never written in a form that cannot be read back.
+    """
     if value is None:
         return ""
-    if isinstance(value, bool):
+    if isinstance(value, (bool, np.bool_)):
         return "True" if value else "False"
-    if isinstance(value, float):
-        return "" if not math.isfinite(value) else repr(value)
-    return str(value).replace("\n", " ")
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    if isinstance(value, numbers.Real):
+        number = float(value)
+        return repr(number) if math.isfinite(number) else ""
+    if isinstance(value, str) and column in TEXT_COLUMNS:
+        return one_line(value)
+    raise ValueError(f"results row: {column}: expected {'text' if column in TEXT_COLUMNS else 'a number'}, "
+                     f"got {type(value).__name__} {one_line(repr(value), 60)}")
+
+
+def _line(row: Mapping[str, Any]) -> str:
+    buffer = io.StringIO()
+    csv.writer(buffer).writerow([_cell(row.get(column), column) for column in COLUMNS])
+    return buffer.getvalue()
 
 
 def check_table(file: FilePath, columns: tuple[str, ...], older: bool = False) -> None:
@@ -129,6 +170,16 @@ def load_rows(file: FilePath) -> pd.DataFrame:
     except (ValueError, TypeError) as error:  # a number column holding text
         raise FolderError(f"{file}: not a readable results file ({error}); move it away "
                           f"(e.g. mv {file} {file}.old) and run again") from None
+    for column in NUMBER_COLUMNS:
+        if column in frame.columns and not pd.api.types.is_numeric_dtype(frame[column]):
+            numbers_read = pd.to_numeric(frame[column], errors="coerce")
+            bad = numbers_read.isna() & frame[column].notna()
+            if bad.any():
+                line = int(np.argmax(bad.to_numpy())) + 2
+                raise FolderError(f"{file}: line {line}: {column} is not a number "
+                                  f"({one_line(str(frame[column][bad].iloc[0]), 60)!r}); move it away "
+                                  f"(e.g. mv {file} {file}.old) and run again")
+            frame[column] = numbers_read.astype(float)
     frame = _with_all_columns(frame)
     frame["verified"] = frame["verified"] == "True"
     return frame
@@ -151,8 +202,20 @@ def _upgrade_schema(file: FilePath) -> None:
         return
     frame = load_rows(file)
     temporary = file.with_suffix(".tmp")
-    frame.to_csv(temporary, index=False, columns=list(COLUMNS))
+    with temporary.open("w", newline="") as handle:
+        _write_frame(handle, frame)
     os.replace(temporary, file)
+
+
+def _write_frame(handle, frame: pd.DataFrame) -> None:
+    """The header and every row of ``frame``, each written as :meth:`ResultsFile.append` writes it."""
+    csv.writer(handle).writerow(COLUMNS)
+    for row in frame.to_dict("records"):
+        handle.write(_line({column: (None if _missing(value) else value) for column, value in row.items()}))
+
+
+def _missing(value: Any) -> bool:
+    return value is None or (isinstance(value, float) and math.isnan(value))
 
 
 def row_key(row: Mapping[str, Any]) -> tuple[str, str, str, int]:
@@ -213,7 +276,7 @@ class ResultsFile:
         descriptor, temporary = tempfile.mkstemp(dir=self.file.parent, prefix=f".{self.file.name}.", suffix=".tmp")
         try:
             with os.fdopen(descriptor, "w", newline="") as handle:
-                frame.to_csv(handle, index=False, columns=list(COLUMNS))
+                _write_frame(handle, frame)
                 handle.flush()
                 os.fsync(handle.fileno())
             os.replace(temporary, self.file)
@@ -222,10 +285,16 @@ class ResultsFile:
             raise
 
     def append(self, row: Mapping[str, Any]) -> None:
-        buffer = io.StringIO()
-        csv.writer(buffer).writerow([_cell(row.get(column)) for column in COLUMNS])
+        """Write ``row`` as one line, flushed and synced.
+
+        Raises
+        ------
+        ValueError
+            Before writing anything, for a value its column cannot hold (see :func:`_cell`).
+        """
+        line = _line(row)
         with self.file.open("a", newline="") as handle:
-            handle.write(buffer.getvalue())
+            handle.write(line)
             handle.flush()
             os.fsync(handle.fileno())
         self.keys.add(row_key(row))

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toppbench.methods.solution import ACCEPTED_VIOLATION, Profile, Solution, TimeLaw
+from toppbench.methods.solution import ACCEPTED_VIOLATION, PhaseProfile, Profile, SmoothPhaseProfile, Solution, TimeLaw
 from toppbench.robots.problem import PathProblem
 
 
@@ -103,6 +103,53 @@ def sample_count(duration: float, min_samples: int = 4000, max_step: float = 1e-
     return min(max(min_samples, int(math.ceil(wanted))), max_samples)
 
 
+def own_profile(profile: object) -> Profile:
+    """A fresh profile of one of the two kinds, built from copies of ``profile``'s arrays.
+
+    What the verifier judges is then its own: its own time law (a subclass's or a look-alike's
+    ``time_law`` is never called), arrays nobody else holds (a method cannot change them after
+    they were judged), checked now by the constructor (not when the method built its profile:
+    a method can make its arrays writable again and change them).
+
+    Raises
+    ------
+    ValueError
+        One line: not a profile of either kind, or arrays that no profile can have.
+    """
+    kinds = ((SmoothPhaseProfile, ("s", "path_velocity", "path_acceleration_start", "path_acceleration_end")),
+             (PhaseProfile, ("s", "path_velocity")))
+    for kind, fields in kinds:
+        if isinstance(profile, kind):
+            arrays = []
+            for name in fields:
+                value = getattr(profile, name)
+                if not isinstance(value, np.ndarray) or value.dtype.kind not in "fiu":
+                    raise ValueError(f"profile.{name}: expected an array of numbers, got {type(value).__name__}")
+                arrays.append(np.array(value, dtype=float))
+            return kind(*arrays)
+    raise ValueError(f"profile: expected a PhaseProfile or SmoothPhaseProfile, got {type(profile).__name__}")
+
+
+def knot_faults(profile: Profile) -> list[str]:
+    """What is wrong with the knots themselves, measured here: s strictly increasing, ṡ finite
+    and >= 0 at every knot (whether s covers [0, 1] is judged with the tolerances). Empty when
+    nothing is."""
+    s, sd = np.asarray(profile.s, dtype=float), np.asarray(profile.path_velocity, dtype=float)
+    faults = []
+    if s.ndim != 1 or sd.shape != s.shape or s.size < 2:
+        return [f"profile has s of shape {s.shape} and path_velocity of shape {sd.shape}, expected (K,), K >= 2"]
+    if not (np.all(np.isfinite(s)) and np.all(np.isfinite(sd))):
+        return ["profile knots are not finite"]
+    step = np.diff(s)
+    if np.any(step <= 0.0):
+        k = int(np.argmax(step <= 0.0))
+        faults.append(f"profile s is not strictly increasing (s[{k}] = {s[k]:.6g}, s[{k + 1}] = {s[k + 1]:.6g})")
+    if np.any(sd < 0.0):
+        k = int(np.argmax(sd < 0.0))
+        faults.append(f"profile path speed is negative at s[{k}] = {s[k]:.6g} ({sd[k]:.6g})")
+    return faults
+
+
 def _failure(reason: str, duration: float = math.nan) -> Verification:
     return Verification(False, reason, duration, math.nan, math.nan, False, 0)
 
@@ -113,14 +160,25 @@ class _Measures:
     QUANTITIES = {"s": "s", "path_velocity": "ṡ", "path_acceleration": "s̈", "q": "q", "dq": "q̇", "ddq": "q̈",
                   "tau": "torque"}
 
-    def __init__(self, problem: PathProblem) -> None:
+    def __init__(self, problem: PathProblem, path_coverage: float) -> None:
+        self.path_coverage = path_coverage
         robot = problem.robot
         self.limits = {"torque": (problem.torque_limit, "tau"), "velocity": (robot.velocity_limit, "dq"),
                        "acceleration": (robot.acceleration_limit, "ddq")}
         self.violation = {label: 0.0 for label in self.limits}
         self.non_finite = ""
+        self.motion_fault = ""
 
     def add(self, trajectory: JointTrajectory) -> None:
+        s, sd = trajectory.s, trajectory.path_velocity
+        # The motion itself, as sampled: forward along the path (ṡ >= 0, s never decreasing
+        # in time) and on it (s in [0, 1]); q is the path's own q(s) at every sample.
+        backwards = (sd < 0.0) | (s < -self.path_coverage) | (s > 1.0 + self.path_coverage)
+        backwards[1:] |= np.diff(s) < 0.0
+        if np.any(backwards) and not self.motion_fault:
+            i = int(np.argmax(backwards))
+            self.motion_fault = (f"the motion leaves the path or runs backwards at t={trajectory.t[i]:.6g} "
+                                 f"(s={s[i]:.6g}, ṡ={sd[i]:.6g})")
         for name, label in self.QUANTITIES.items():
             values = getattr(trajectory, name)
             bad = ~np.isfinite(values)
@@ -167,6 +225,13 @@ def verify(
     if profile is None:
         return _failure("no profile")
     try:
+        profile = own_profile(profile)
+    except ValueError as error:
+        return _failure(str(error))
+    faults = knot_faults(profile)
+    if faults:
+        return _failure("; ".join(faults))
+    try:
         with np.errstate(over="ignore", invalid="ignore"):  # an overflow shows up as a non-finite s̈ below
             law = profile.time_law()
     except ValueError as error:
@@ -185,7 +250,7 @@ def verify(
     )
     count = sample_count(duration, min_samples, max_step, max_samples)
     capped = count < duration / max_step + 1
-    measures = _Measures(problem)
+    measures = _Measures(problem, tolerances.path_coverage)
     # Every knot is judged too: an interval shorter than the uniform step (a spike of s̈ that
     # uniform samples would step over) is then still judged at its start.
     times = (law.uniform_times(count=count), law.knot_times)
@@ -200,6 +265,8 @@ def verify(
     reasons = []
     if measures.non_finite:
         reasons.append(measures.non_finite)
+    if measures.motion_fault:
+        reasons.append(measures.motion_fault)
     if not math.isfinite(boundary_error):
         reasons.append(f"boundary error is {boundary_error}")
     if not inside:
