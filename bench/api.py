@@ -15,6 +15,7 @@ A result counts only when :attr:`Result.verified` is true: the independent verif
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path as FilePath
@@ -28,7 +29,7 @@ from toppbench.failures import crash_solution
 from toppbench.returns import checked_solution
 from toppbench.trajectory import sample_trajectory, trajectory_frame, write_trajectory_csv
 from toppbench.verify import DEFAULT_TOLERANCES, JointTrajectory, Tolerances, Verification, joint_trajectory, sample_count, verify
-from toppbench.methods.base import MethodOptions, get_method, method_names
+from toppbench.methods.base import MAX_GRID, MethodOptions, OptionError, checked_options, get_method, method_names
 from toppbench.methods.solution import PhaseProfile, Profile, Solution, Status
 from toppbench.robots.problem import PathProblem
 
@@ -133,8 +134,8 @@ class Trajectory:
         -------
         Shape (n,) for a scalar ``t``, (M, n) for ``t`` of shape (M,).
         """
-        if order not in (0, 1, 2):
-            raise ValueError(f"order: expected 0 (q), 1 (q̇) or 2 (q̈), got {order!r}")
+        if isinstance(order, (bool, np.bool_)) or not isinstance(order, numbers.Integral) or order not in (0, 1, 2):
+            raise ValueError(f"order: expected the integer 0 (q), 1 (q̇) or 2 (q̈), got {order!r}")
         times, scalar = _as_times(t)
         sample = self.eval(times)
         values = (sample.q, sample.dq, sample.ddq)[order]
@@ -169,7 +170,8 @@ class Trajectory:
         Raises
         ------
         ValueError
-            As :meth:`sample`, before anything is written.
+            As :meth:`sample`, or for a ``file`` that is not a path (e.g. a file descriptor),
+            before anything is written.
         """
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt: expected seconds > 0, got {dt!r}")
@@ -280,7 +282,9 @@ def solve(problem: PathProblem, method: str = "switching-robust", grid: int | No
     Raises
     ------
     ValueError
-        For an unknown method (naming the registered ones) or a grid below 2.
+        For an unknown method (naming the registered ones), a grid outside 2 to
+        :data:`toppbench.methods.base.MAX_GRID`, or options the method does not declare or
+        values it does not take (naming the valid ones).
 
     Notes
     -----
@@ -290,12 +294,16 @@ def solve(problem: PathProblem, method: str = "switching-robust", grid: int | No
     if method not in method_names():
         raise ValueError(f"method: unknown method {method!r} (valid methods: {', '.join(method_names())})")
     solver = get_method(method)
-    if solver.uses_grid and (grid is None or isinstance(grid, bool) or not isinstance(grid, int) or grid < 2):
-        raise ValueError(f"grid: expected an integer >= 2 for the grid method {method}, got {grid!r}")
-    used_grid = grid if solver.uses_grid else None
+    if solver.uses_grid and (grid is None or isinstance(grid, (bool, np.bool_)) or not isinstance(grid, numbers.Integral)
+                             or not 2 <= grid <= MAX_GRID):
+        raise ValueError(f"grid: expected an integer from 2 to {MAX_GRID} for the grid method {method}, got {grid!r}")
+    used_grid = int(grid) if solver.uses_grid else None
     try:
-        solution = checked_solution(solver.solve(problem, MethodOptions(grid=used_grid, verbose=verbose,
-                                                                        extra=dict(options or {}))))
+        extra = checked_options(solver, options)
+    except OptionError as error:  # the caller's input, not the method's failure
+        raise ValueError(f"options: {error}") from None
+    try:
+        solution = checked_solution(solver.solve(problem, MethodOptions(grid=used_grid, verbose=verbose, extra=extra)))
     except Exception as error:  # a crashing method costs its own answer, not the caller's program
         solution = crash_solution(error)
     return Result(problem, method, used_grid, solution, verify(problem, solution, tolerances))

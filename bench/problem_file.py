@@ -50,6 +50,23 @@ PATH_CHECK_SAMPLES = 2001
 MAX_WAYPOINTS = 1000
 """Most waypoints a path may have (listed or random): every method's cost grows with the spline's pieces."""
 MASS_CHECK_SAMPLES = 11
+MIN_PATH_SPAN = 1e-9
+"""Least range (rad or m) some joint must move over the waypoints: a shorter path's
+derivatives and the path speeds that traverse it leave the range the methods compute in."""
+# Bounds on the drive and limit figures a problem gives (SI units): wide beyond any real arm,
+# narrow enough that their products (armature = ratio² × rotor inertia, ṡ bounded by
+# velocity / |dq/ds|) stay in the floating-point range the methods and the verifier compute in.
+MAX_TORQUE_LIMIT = 1e9
+MAX_GEAR_RATIO = 1e4
+MAX_ROTOR_INERTIA = 1e3
+MAX_ARMATURE = 1e6
+MAX_FRICTION = 1e9
+VELOCITY_LIMIT_RANGE = (1e-3, 1e6)
+ACCELERATION_LIMIT_RANGE = (1e-3, 1e9)
+MASS_CONDITION = 1e-12
+"""Smallest accepted ratio of the mass matrix's smallest to largest eigenvalue along the path."""
+SINGULAR = 1e-15
+"""Below this ratio the smallest eigenvalue is zero to round-off: a joint that moves no inertia."""
 
 
 def _check_keys(table: Mapping[str, Any], allowed: tuple[str, ...], where: str) -> None:
@@ -85,8 +102,12 @@ def _integer(value: Any, field: str, minimum: int, maximum: int | None = None) -
     return int(value)
 
 
-def _vector(value: Any, field: str, length: int, minimum: float | None = None, strict: bool = False) -> np.ndarray:
-    """A per-joint vector of ``length`` finite numbers; a single number applies to every joint."""
+def _vector(value: Any, field: str, length: int, minimum: float | None = None, strict: bool = False,
+            maximum: float | None = None, broadcast: bool = True) -> np.ndarray:
+    """A per-joint vector of ``length`` finite numbers from ``minimum`` (excluded if ``strict``)
+    to ``maximum``; with ``broadcast`` a single number applies to every joint."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and not broadcast and length > 1:
+        raise ProblemError(f"{field}: expected a list of {length} joint values (one per joint), got the number {value!r}")
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         values = [value] * length
     elif isinstance(value, list):
@@ -102,6 +123,9 @@ def _vector(value: Any, field: str, length: int, minimum: float | None = None, s
             i = int(np.argmax(bad))
             relation = ">" if strict else ">="
             raise ProblemError(f"{field}[{i}]: expected a value {relation} {minimum:g}, got {array[i]:g}")
+    if maximum is not None and np.any(array > maximum):
+        i = int(np.argmax(array > maximum))
+        raise ProblemError(f"{field}[{i}]: expected a value <= {maximum:g}, got {array[i]:g}")
     return array
 
 
@@ -134,7 +158,8 @@ def _robot(table: Mapping[str, Any], base_dir: FilePath) -> Robot:
         raise ProblemError("robot: the model has no moving joint")
     joint_names = [str(model.names[i]) for i in range(1, model.njoints)]
     if "torque_limit" in table:
-        torque_limit = _vector(table["torque_limit"], "robot.torque_limit", n, minimum=0.0, strict=True)
+        torque_limit = _vector(table["torque_limit"], "robot.torque_limit", n, minimum=0.0, strict=True,
+                               maximum=MAX_TORQUE_LIMIT)
     else:
         torque_limit = np.asarray(model.effortLimit, dtype=float).copy()
         bad = ~np.isfinite(torque_limit) | (torque_limit <= 0.0)
@@ -146,13 +171,19 @@ def _robot(table: Mapping[str, Any], base_dir: FilePath) -> Robot:
     if ("gear_ratio" in table) != ("rotor_inertia" in table):
         raise ProblemError("robot.gear_ratio: gear_ratio and rotor_inertia go together (armature = ratio² × rotor inertia)")
     if "gear_ratio" in table:
-        ratio = _vector(table["gear_ratio"], "robot.gear_ratio", n, minimum=0.0, strict=True)
-        rotor = _vector(table["rotor_inertia"], "robot.rotor_inertia", n, minimum=0.0)
+        ratio = _vector(table["gear_ratio"], "robot.gear_ratio", n, minimum=0.0, strict=True, maximum=MAX_GEAR_RATIO)
+        rotor = _vector(table["rotor_inertia"], "robot.rotor_inertia", n, minimum=0.0, maximum=MAX_ROTOR_INERTIA)
         armature = ratio**2 * rotor
+        if np.any(armature > MAX_ARMATURE):
+            j = int(np.argmax(armature > MAX_ARMATURE))
+            raise ProblemError(f"robot.gear_ratio[{j}]: the armature gear_ratio² × rotor_inertia = {armature[j]:g} is "
+                               f"above {MAX_ARMATURE:g} kg·m²")
     else:
-        armature = _vector(table.get("armature", 0.0), "robot.armature", n, minimum=0.0)
-    viscous = _vector(table.get("viscous_friction", 0.0), "robot.viscous_friction", n, minimum=0.0)
-    coulomb = _vector(table.get("coulomb_friction", 0.0), "robot.coulomb_friction", n, minimum=0.0)
+        armature = _vector(table.get("armature", 0.0), "robot.armature", n, minimum=0.0, maximum=MAX_ARMATURE)
+    viscous = _vector(table.get("viscous_friction", 0.0), "robot.viscous_friction", n, minimum=0.0,
+                      maximum=MAX_FRICTION)
+    coulomb = _vector(table.get("coulomb_friction", 0.0), "robot.coulomb_friction", n, minimum=0.0,
+                      maximum=MAX_FRICTION)
     velocity = None
     if "velocity_limit" in table:
         if table["velocity_limit"] == "urdf":
@@ -162,10 +193,12 @@ def _robot(table: Mapping[str, Any], base_dir: FilePath) -> Robot:
                 joint = joint_names[int(np.argmax(bad))]
                 raise ProblemError(f"robot.velocity_limit: the model gives no positive velocity limit for joint {joint}")
         else:
-            velocity = _vector(table["velocity_limit"], "robot.velocity_limit", n, minimum=0.0, strict=True)
+            velocity = _vector(table["velocity_limit"], "robot.velocity_limit", n, minimum=VELOCITY_LIMIT_RANGE[0],
+                               maximum=VELOCITY_LIMIT_RANGE[1])
     acceleration = None
     if "acceleration_limit" in table:
-        acceleration = _vector(table["acceleration_limit"], "robot.acceleration_limit", n, minimum=0.0, strict=True)
+        acceleration = _vector(table["acceleration_limit"], "robot.acceleration_limit", n,
+                               minimum=ACCELERATION_LIMIT_RANGE[0], maximum=ACCELERATION_LIMIT_RANGE[1])
     return with_drives(name, model, torque_limit, armature, viscous, coulomb, velocity, acceleration)
 
 
@@ -180,7 +213,12 @@ def _waypoints(table: Mapping[str, Any], robot: Robot) -> np.ndarray:
         if not isinstance(rows, list) or not 2 <= len(rows) <= MAX_WAYPOINTS:
             count = len(rows) if isinstance(rows, list) else 0
             raise ProblemError(f"path.waypoints: expected 2 to {MAX_WAYPOINTS} waypoints, got {count}")
-        waypoints = np.array([_vector(row, f"path.waypoints[{k}]", n) for k, row in enumerate(rows)])
+        # A waypoint is a list of joint values: a flat list of numbers on a robot of several
+        # joints is refused, never read as waypoints with every joint equal.
+        if n > 1 and all(isinstance(row, (int, float)) and not isinstance(row, bool) for row in rows):
+            raise ProblemError(f"path.waypoints: expected a list of waypoints, each a list of {n} joint values "
+                               f"(shape (k, {n})), got a flat list of {len(rows)} numbers")
+        waypoints = np.array([_vector(row, f"path.waypoints[{k}]", n, broadcast=False) for k, row in enumerate(rows)])
     else:
         spec = _table(table["random"], "path.random")
         _check_keys(spec, RANDOM_KEYS, "path.random.")
@@ -202,8 +240,12 @@ def _waypoints(table: Mapping[str, Any], robot: Robot) -> np.ndarray:
                 f"path.waypoints[{k}][{j}]: {row[j]:g} is outside the joint limits "
                 f"[{lower[j]:g}, {upper[j]:g}] of {robot.joint_names[j]}"
             )
-    if np.max(np.abs(waypoints - waypoints[0])) == 0.0:
+    span = float(np.max(np.max(waypoints, axis=0) - np.min(waypoints, axis=0)))
+    if span == 0.0:
         raise ProblemError("path.waypoints: all waypoints are equal (a zero-length path)")
+    if span < MIN_PATH_SPAN:
+        raise ProblemError(f"path.waypoints: no joint moves more than {span:.3g} over the waypoints; a path must "
+                           f"move some joint by at least {MIN_PATH_SPAN:g} (rad or m)")
     return waypoints
 
 
@@ -225,14 +267,21 @@ def _check_mass(path: SplinePath, robot: Robot, field: str) -> None:
     moves no inertia has no defined acceleration, and every method would divide by zero."""
     for q in path.q(np.linspace(0.0, 1.0, MASS_CHECK_SAMPLES)):
         mass = robot.mass_matrix(q)
+        at = f"at q={np.round(q, 4).tolist()}"
+        if not np.all(np.isfinite(mass)):
+            raise ProblemError(f"{field}: the mass matrix is not finite {at} (check the links' masses and inertias)")
         eigenvalues = np.linalg.eigvalsh(mass)
-        if not eigenvalues[0] > 1e-12 * max(float(eigenvalues[-1]), 0.0):
-            joint = robot.joint_names[int(np.argmin(np.diag(mass)))]
+        joint = robot.joint_names[int(np.argmin(np.diag(mass)))]
+        if not eigenvalues[0] > SINGULAR * eigenvalues[-1]:  # zero to round-off
             raise ProblemError(
-                f"{field}: the mass matrix is singular at q={np.round(q, 4).tolist()} (smallest eigenvalue "
-                f"{eigenvalues[0]:.3g}; joint {joint} moves the least inertia): give its links mass and "
-                "inertia, or an armature"
-            )
+                f"{field}: the mass matrix is singular {at} (smallest eigenvalue {eigenvalues[0]:.3g}; joint "
+                f"{joint} moves the least inertia): give its links mass and inertia, or an armature")
+        if eigenvalues[0] <= MASS_CONDITION * eigenvalues[-1]:
+            heaviest = robot.joint_names[int(np.argmax(np.diag(mass)))]
+            raise ProblemError(
+                f"{field}: the mass matrix is ill-conditioned {at} (eigenvalues from {eigenvalues[0]:.3g} to "
+                f"{eigenvalues[-1]:.3g}, a ratio below {MASS_CONDITION:g}): joint {heaviest} moves far more inertia "
+                f"than joint {joint}; bring the links' masses and inertias (and armatures) closer together")
 
 
 def problem_from_mapping(spec: Mapping[str, Any], base_dir: FilePath | str = ".", default_name: str = "problem") -> PathProblem:

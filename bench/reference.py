@@ -43,6 +43,8 @@ PRECISION = 1e-6
 """Two families this close confirm it to the accuracy the switching methods are judged by."""
 COLUMNS = ("problem", "reference_duration", "confirmed", "source", "spread", "closed_form", "switching",
            "switching_robust", "toppra_extrapolated", "casadi_extrapolated", "note")
+NUMBER_COLUMNS = ("reference_duration", "spread", "closed_form", "switching", "switching_robust",
+                  "toppra_extrapolated", "casadi_extrapolated")
 
 
 @dataclass(frozen=True)
@@ -269,12 +271,13 @@ class ReferenceTable:
     """
 
     def __init__(self, file: FilePath) -> None:
-        from toppbench.results import check_table, repair
+        from toppbench.results import check_numbers, check_table, repair
 
         self.file = FilePath(file)
         self.rows: dict[str, dict] = {}
         check_table(self.file, COLUMNS)
         repair(self.file)
+        check_numbers(self.file, NUMBER_COLUMNS)
         self.rows = read_rows(self.file)
 
     def has(self, problem: str) -> bool:

@@ -137,6 +137,26 @@ def check_table(file: FilePath, columns: tuple[str, ...], older: bool = False) -
                               f"{advice}")
 
 
+def check_numbers(file: FilePath, columns: Iterable[str]) -> None:
+    """Raise :class:`FolderError` (one line, naming the line and column) unless every complete
+    row of the CSV ``file`` holds a number, or nothing, in each of ``columns``."""
+    file = FilePath(file)
+    if not file.exists() or file.stat().st_size == 0:
+        return
+    text = file.read_bytes().decode("utf-8", errors="replace")
+    reader = csv.DictReader(io.StringIO(text[: text.rfind("\n") + 1]))
+    wanted = [column for column in columns if column in (reader.fieldnames or ())]
+    for row in reader:
+        for column in wanted:
+            value = row[column]
+            try:
+                float(value) if value != "" else None
+            except ValueError:
+                raise FolderError(f"{file}: line {reader.line_num}: {column} is not a number "
+                                  f"({one_line(value, 60)!r}); move it away (e.g. mv {file} {file}.old) "
+                                  "and run again") from None
+
+
 def repair(file: FilePath) -> int:
     """Cut a torn last line (no trailing newline) off ``file``; returns the bytes removed."""
     if not file.exists():

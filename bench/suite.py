@@ -40,7 +40,7 @@ from typing import Any, Collection, Mapping
 
 from toppbench.names import check_name
 from toppbench.problem_file import ProblemError, problem_from_mapping, read_problem_file
-from toppbench.methods.base import MAX_GRID, get_method, method_names
+from toppbench.methods.base import MAX_GRID, OptionError, checked_options, get_method, method_names
 from toppbench.reference import CANDIDATES, FAMILIES
 
 SUITES_DIR = FilePath(__file__).resolve().parent / "suites"
@@ -331,6 +331,10 @@ def load_suite(name_or_file: str) -> Suite:
         options = entry.get("options", {})
         if not isinstance(options, Mapping):
             raise _fail(file, f"{where}.options: expected a table")
+        try:
+            options = checked_options(method, options)
+        except OptionError as error:
+            raise _fail(file, f"{where}.options.{error}") from None
         methods.append(MethodEntry(entry["name"], grids, dict(options)))
     if not problems:
         raise _fail(file, "problems: the suite has no problem (give [[problems]] or [[generate]])")

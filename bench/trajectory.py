@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path as FilePath
 
 import numpy as np
@@ -67,7 +68,12 @@ def write_trajectory_csv(problem: PathProblem, profile: Profile, file: str | Fil
     ------
     TooManyRows
         Before writing anything, if ``dt`` would give more than :data:`MAX_ROWS` rows.
+    ValueError
+        If ``file`` is not a path (a str or os.PathLike; an integer would be taken by
+        ``open`` as a file descriptor, e.g. standard output, and closed).
     """
+    if not isinstance(file, (str, os.PathLike)):
+        raise ValueError(f"file: expected a path (str or os.PathLike), got {type(file).__name__} {file!r:.60}")
     law = profile.time_law()
     times = law.uniform_times(count=row_count(profile, dt))
     with open(file, "w", newline="") as handle:

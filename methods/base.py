@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import enum
+import math
 import numbers
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Protocol
+
+import numpy as np
 
 from toppbench.methods.solution import Solution
 from toppbench.robots.problem import PathProblem
@@ -43,8 +47,143 @@ class MethodOptions:
         return default if self.extra is None else self.extra.get(name, default)
 
 
+class OptionKind(enum.Enum):
+    """What kind of value a method option takes."""
+
+    CHOICE = "choice"
+    """One of the option's ``choices`` (a string)."""
+    INTEGER = "integer"
+    """An integer within the option's bounds."""
+    NUMBER = "number"
+    """A finite number within the option's bounds."""
+    PROFILE = "profile"
+    """A phase profile (an object with arrays ``s`` and ``path_velocity``); from Python only."""
+
+
+class OptionError(ValueError):
+    """A method option is unknown or has a bad value; the message is one line naming the
+    option and the valid names or values."""
+
+
+def _shown(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+@dataclass(frozen=True)
+class Option:
+    """One option a method declares: its name, kind, default and valid values.
+
+    Parameters
+    ----------
+    name
+        The key in a suite's ``options`` table (or the API's ``options`` mapping).
+    kind
+        What it takes.
+    default
+        The value used when it is not given (None: the method's own choice).
+    description
+        One line for the user.
+    choices
+        For :attr:`OptionKind.CHOICE`: the valid names.
+    minimum, maximum
+        For numbers and integers: the closed bounds (None: unbounded on that side).
+    above
+        For numbers: a lower bound the value must exceed (exclusive), e.g. 0 for a tolerance.
+    """
+
+    name: str
+    kind: OptionKind
+    default: Any
+    description: str
+    choices: tuple[str, ...] = ()
+    minimum: float | None = None
+    maximum: float | None = None
+    above: float | None = None
+
+    def expected(self) -> str:
+        """What the option takes, in words."""
+        if self.kind is OptionKind.CHOICE:
+            return f"one of {', '.join(repr(c) for c in self.choices)}"
+        if self.kind is OptionKind.PROFILE:
+            return "a phase profile (with arrays s and path_velocity)"
+        low = f"> {self.above:g}" if self.above is not None else (f">= {self.minimum:g}" if self.minimum is not None else "")
+        high = f"<= {self.maximum:g}" if self.maximum is not None else ""
+        bounds = " and ".join(part for part in (low, high) if part)
+        noun = "an integer" if self.kind is OptionKind.INTEGER else "a finite number"
+        return f"{noun} {bounds}".strip()
+
+    def check(self, value: Any) -> None:
+        """Raise :class:`OptionError` unless ``value`` is valid for this option (None, the
+        default, is valid when the default is None)."""
+        if value is None and self.default is None:
+            return
+        if self.kind is OptionKind.CHOICE:
+            good = isinstance(value, str) and value in self.choices
+        elif self.kind is OptionKind.PROFILE:
+            good = isinstance(getattr(value, "s", None), np.ndarray) and isinstance(
+                getattr(value, "path_velocity", None), np.ndarray)
+        else:
+            integral = isinstance(value, numbers.Integral)
+            good = not isinstance(value, (bool, np.bool_)) and isinstance(value, numbers.Real) and (
+                integral or self.kind is OptionKind.NUMBER)
+            if good:
+                number = float(value) if not integral or abs(int(value)) < 2**1000 else (math.inf if value > 0 else -math.inf)
+                good = ((self.kind is OptionKind.INTEGER or math.isfinite(number))
+                        and (self.minimum is None or number >= self.minimum)
+                        and (self.maximum is None or number <= self.maximum)
+                        and (self.above is None or number > self.above))
+        if not good:
+            raise OptionError(f"{self.name}: expected {self.expected()}, got {_shown(value)}")
+
+
+def option_schema(method: Method) -> tuple[Option, ...] | None:
+    """The options ``method`` declares (its ``option_schema``), or None when it declares none
+    (a plugin without a schema: its options are passed on unchecked)."""
+    schema = getattr(method, "option_schema", None)
+    return None if schema is None else tuple(schema)
+
+
+def checked_options(method: Method, options: Any) -> dict[str, Any]:
+    """``options`` for ``method``, validated against its declared schema.
+
+    Returns
+    -------
+    A new dict of the given options (defaults are not filled in: the method applies them).
+
+    Raises
+    ------
+    OptionError
+        One line: ``options`` is not a mapping of names, a key is not an option of the method
+        (naming its valid options), or a value is not valid for its option (naming what is).
+    """
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise OptionError(f"options: expected a table of option names and values, got {type(options).__name__} "
+                          f"{_shown(options)}")
+    for key in options:
+        if not isinstance(key, str):
+            raise OptionError(f"options: option names must be strings, got {_shown(key)}")
+    schema = option_schema(method)
+    if schema is None:
+        return dict(options)
+    declared = {option.name: option for option in schema}
+    valid = ", ".join(sorted(declared)) if declared else "none: it takes no options"
+    for key in sorted(options):
+        if key not in declared:
+            raise OptionError(f"{key}: unknown option of {method.name} (valid options: {valid})")
+        declared[key].check(options[key])
+    return dict(options)
+
+
 class Method(Protocol):
-    """A TOPP method: ``solve(problem, options) -> Solution``."""
+    """A TOPP method: ``solve(problem, options) -> Solution``.
+
+    ``option_schema`` (optional): the :class:`Option` entries the method reads from
+    ``options.extra``; every built-in method declares one, and a suite or API call giving an
+    option outside it (or a bad value) is refused before the method runs.
+    """
 
     name: str
     uses_grid: bool

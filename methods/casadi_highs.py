@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from toppbench.methods import casadi_transcription as transcription
-from toppbench.methods.base import MethodOptions, register
+from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.feasibility import check_feasibility, infeasible_solution
 from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathProblem
@@ -88,6 +88,8 @@ class LpMethod:
 
     name = "casadi-lp"
     uses_grid = True
+    option_schema = (Option("discretization", OptionKind.CHOICE, "hermite", "the transcription scheme",
+                            choices=transcription.SCHEMES),)
     solver = "highs"
     label = "HiGHS"
     statuses = HIGHS_STATUS

@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from toppbench.methods.base import MethodOptions, register
+from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.feasibility import check_feasibility, infeasible_solution
 from toppbench.methods import casadi_transcription as transcription
 from toppbench.methods.solution import PhaseProfile, Solution, Status
@@ -297,6 +297,14 @@ class CasadiMethod:
 
     name = "casadi"
     uses_grid = True
+    option_schema = (
+        Option("discretization", OptionKind.CHOICE, "hermite", "the transcription scheme", choices=DISCRETIZATIONS),
+        Option("warm_start", OptionKind.PROFILE, None, "a profile to start Ipopt from (Python API only)"),
+        Option("tolerance", OptionKind.NUMBER, None, "Ipopt's tol and acceptable_tol (default 1e-10 and 1e-7)",
+               maximum=1.0, above=0.0),
+        Option("rest_grading", OptionKind.NUMBER, 2.0, "the knot spacing's power towards an end at rest (0 uniform)",
+               minimum=0.0, maximum=MAX_REST_GRADING),
+    )
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
         scheme = options.get("discretization", "hermite")

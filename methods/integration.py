@@ -23,6 +23,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
+from toppbench.methods.base import Option, OptionKind
 from toppbench.methods.phase_plane import (
     TABLE_DEGREE,
     ZERO_INERTIA,
@@ -722,6 +723,21 @@ def choose_integrator(problem: PathProblem, engine: str = "compiled", rtol: floa
         return (PhaseIntegrator(problem, settings) if oracle else CompiledIntegrator(problem, settings)), oracle
     except ValueError:  # no table for this path
         return PhaseIntegrator(problem, IntegrationSettings()), True
+
+
+ENGINE_OPTIONS = (
+    Option("engine", OptionKind.CHOICE, "compiled", "the integrator: compiled, or numpy (the SciPy test oracle)",
+           choices=("compiled", "numpy")),
+    Option("rtol", OptionKind.NUMBER, None, "Dormand–Prince relative tolerance (1e-10; 1e-11 for the oracle)",
+           maximum=1e-2, above=0.0),
+    Option("atol", OptionKind.NUMBER, None, "Dormand–Prince absolute tolerance (1e-11; 1e-12 for the oracle)",
+           maximum=1e-2, above=0.0),
+    Option("profile_tolerance", OptionKind.NUMBER, 1e-7, "the oracle's constant-s̈ profile: relative torque error "
+           "allowed between its knots", maximum=0.1, above=0.0),
+    Option("max_profile_knots", OptionKind.INTEGER, 1_000_000, "the oracle's constant-s̈ profile: most knots",
+           minimum=16, maximum=10_000_000),
+)
+"""The options of the switching methods' engine (:func:`engine_for`) and profile assembly."""
 
 
 def engine_for(problem: PathProblem, options) -> "tuple[PhaseIntegrator | CompiledIntegrator, bool, Feasibility]":

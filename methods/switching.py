@@ -60,6 +60,7 @@ from toppbench.methods.integration import (
     CompiledIntegrator,
     KnotCurve,
     PhaseIntegrator,
+    ENGINE_OPTIONS,
     engine_for,
     meets_branch,
     warm_up,
@@ -81,6 +82,7 @@ class SwitchingMethod:
 
     name = "switching"
     uses_grid = False
+    option_schema = ENGINE_OPTIONS
 
     def warm_up(self) -> float:
         """Compile or load the engine's kernels once; CPU seconds spent (reported apart)."""

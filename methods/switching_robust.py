@@ -62,7 +62,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
-from toppbench.methods.base import MethodOptions, register
+from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.feasibility import infeasible_solution, unreachable_boundary
 from toppbench.methods.integration import (
     BACKWARD,
@@ -72,6 +72,7 @@ from toppbench.methods.integration import (
     CompiledIntegrator,
     KnotCurve,
     PhaseIntegrator,
+    ENGINE_OPTIONS,
     engine_for,
     meets_branch,
     warm_up,
@@ -1136,6 +1137,11 @@ class SwitchingRobustMethod:
 
     name = "switching-robust"
     uses_grid = False
+    option_schema = ENGINE_OPTIONS + (
+        Option("mvc_grid", OptionKind.INTEGER, 2000, "intervals to locate switching points on", minimum=10,
+               maximum=1_000_000),
+        Option("singular_step", OptionKind.NUMBER, 1e-6, "step in s around a singular point", maximum=1e-2, above=0.0),
+    )
 
     def warm_up(self) -> float:
         """Compile or load the engine's kernels once; CPU seconds spent (reported apart)."""

@@ -71,11 +71,13 @@ from typing import Any, Callable
 
 import numpy as np
 
-from toppbench.methods.base import MethodOptions, register
+from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.solution import PhaseProfile, Solution, Status
 from toppbench.robots.problem import PathDynamics, PathProblem
 
 DISCRETIZATIONS = ("interpolation", "collocation")
+DISCRETIZATION_OPTION = Option("discretization", OptionKind.CHOICE, "interpolation", "toppra's discretization",
+                               choices=DISCRETIZATIONS)
 ROUND_OFF = 1e-4
 """Largest share of the duration toppra's TINY steps may cost before we rescale (see module doc)."""
 MAX_SCALE_ATTEMPTS = 5
@@ -262,8 +264,9 @@ def path_speed_estimate(problem: PathProblem, s: np.ndarray) -> float:
     With ū(s) the largest s̈ any single row allows at rest (m_r s̈ + r_r + c_r within the
     row's bound), accelerating at ū over the path reaches x = 2∫ū ds; the estimate is half of
     that, capped by the largest speed the zero-inertia rows (joint velocities, joints at a turn)
-    allow anywhere. Only a starting point for the scale: the solve it leads to is measured.
-    Returns 0 when no row bounds s̈ (nothing to scale by).
+    allow anywhere, and at least the square of the larger boundary speed (the profile passes
+    through it). Only a starting point for the scale: the solve it leads to is measured.
+    Returns 0 when no row bounds s̈ and the boundary is at rest (nothing to scale by).
     """
     rows = problem.path_constraints(s)
     limit = problem.constraint_limit
@@ -280,15 +283,18 @@ def path_speed_estimate(problem: PathProblem, s: np.ndarray) -> float:
         root = np.where(b > 0.0, (-c + np.sqrt(c**2 + 4.0 * b * room)) / (2.0 * b),
                         np.where(c > 0.0, room / c, np.inf))
         cap = np.where(moving, np.inf, root**2).min(axis=1)
+    # The profile passes through the boundary speeds: x is at least their square there (a
+    # point mass coasting at ṡ = 1e5 needs a scale for x = 1e10, whatever its rows allow).
+    boundary = max(problem.start_path_speed, problem.end_path_speed) ** 2
     finite = np.isfinite(u_max)
     if not np.any(finite):
-        return 0.0
+        return boundary
     # Where no row has inertia (every joint at a turn) s̈ is free: take the largest bound elsewhere.
     u_max = np.where(finite, u_max, u_max[finite].max())
     estimate = float(np.trapezoid(u_max, s))
     if np.all(np.isfinite(cap)):
         estimate = min(estimate, float(cap.max()))
-    return estimate if np.isfinite(estimate) else 0.0
+    return max(estimate if np.isfinite(estimate) else 0.0, boundary)
 
 
 def _next_scale(attempt: Attempt, problem: PathProblem, s: np.ndarray) -> tuple[PathScale | None, str, float]:
@@ -357,6 +363,12 @@ def _scaled_solve(
             # where no joint moves, at some scales): try halfway back, in log L.
             halfway = 2.0 ** round((math.log2(scale.length) + math.log2(solved.scale.length)) / 2.0)
             following, why = PathScale(halfway), f"no profile; halfway back to σ = {solved.scale.length:g}·s"
+        elif attempt.status is Status.ERROR and scale.length < 1.0:
+            # The forward pass failed on a controllable instance: each step takes TINY off x
+            # (module docstring), and at a small scale a step's reach 2 δ u (δ = L/N, u ∝ L)
+            # is below it, so a prescribed boundary speed (a point mass coasting at ṡ = 1e5)
+            # is lost on the way. A larger scale gives every step L² times more reach.
+            following, why = PathScale(scale.length * 4.0), "forward pass lost to toppra's round-off"
         else:
             following, why, spent = _next_scale(attempt, problem, s)
             setup_s += spent
@@ -408,6 +420,7 @@ class ToppraMethod:
 
     name = "toppra"
     uses_grid = True
+    option_schema = (DISCRETIZATION_OPTION,)
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
         if problem.robot.has_viscous_friction:
@@ -534,6 +547,12 @@ class ToppraViscousMethod:
 
     name = "toppra-viscous"
     uses_grid = True
+    option_schema = (
+        DISCRETIZATION_OPTION,
+        Option("tolerance", OptionKind.NUMBER, 1e-6, "fixed point reached: relative change of ṡ", maximum=1.0,
+               above=0.0),
+        Option("max_iterations", OptionKind.INTEGER, 40, "most fixed-point iterations", minimum=1, maximum=1000),
+    )
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
         _quiet(options.verbose)

@@ -85,7 +85,7 @@ def test_load_problem_from_a_mapping_and_its_errors():
 def test_solve_rejects_unknown_methods_and_bad_grids(pendulum):
     with pytest.raises(ValueError, match=r"method: unknown method 'magic' \(valid methods: casadi, "):
         toppbench.solve(pendulum, "magic")
-    with pytest.raises(ValueError, match="grid: expected an integer >= 2"):
+    with pytest.raises(ValueError, match="grid: expected an integer from 2 to 20000"):
         toppbench.solve(pendulum, "toppra", grid=1)
     assert toppbench.solve(pendulum, "switching", grid=1).grid is None  # integration methods take none
 
