@@ -172,9 +172,10 @@ class _Measures:
     def add(self, trajectory: JointTrajectory) -> None:
         s, sd = trajectory.s, trajectory.path_velocity
         # The motion itself, as sampled: forward along the path (ṡ >= 0, s never decreasing
-        # in time) and on it (s in [0, 1]); q is the path's own q(s) at every sample.
+        # in time beyond round-off) and on it (s in [0, 1]); q is the path's own q(s) at every
+        # sample. The tolerance is the path coverage's: a law's inversion may step back by ulps.
         backwards = (sd < 0.0) | (s < -self.path_coverage) | (s > 1.0 + self.path_coverage)
-        backwards[1:] |= np.diff(s) < 0.0
+        backwards[1:] |= np.diff(s) < -self.path_coverage
         if np.any(backwards) and not self.motion_fault:
             i = int(np.argmax(backwards))
             self.motion_fault = (f"the motion leaves the path or runs backwards at t={trajectory.t[i]:.6g} "
