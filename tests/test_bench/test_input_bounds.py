@@ -103,7 +103,10 @@ def test_a_path_too_short_to_compute_is_refused_at_input():
 # --- item 11: method options -------------------------------------------------------------------
 
 def test_every_built_in_method_declares_its_options():
-    for name in method_names():
+    # Test-only plugins registered by other test modules declare none: only built-ins here.
+    built_in = [name for name in method_names() if type(get_method(name)).__module__.startswith("toppbench.methods.")]
+    assert len(built_in) >= 7
+    for name in built_in:
         schema = option_schema(get_method(name))
         assert schema is not None, name
         assert len({option.name for option in schema}) == len(schema)
