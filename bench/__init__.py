@@ -4,38 +4,64 @@ The public API (see the README, "Python API"): :func:`load_problem`, :func:`solv
 :class:`Result` it returns and its :class:`Trajectory`, :func:`verify`, and :func:`register`
 with :class:`MethodOptions`, :class:`Solution`, :class:`PhaseProfile` and :class:`Status` for
 writing a method of your own.
+
+The names are imported on first use (PEP 562), so that ``import toppbench.cli`` (and
+``toppbench --help``) does not pay for NumPy, SciPy and Pinocchio before it needs them.
 """
 
-from toppbench.api import DEFAULT_GRID, Result, Trajectory, example_problem, load_problem, solve
-from toppbench.plugins import import_plugin
-from toppbench.problem_file import ProblemError
-from toppbench.run_identity import toppbench_version
-from toppbench.verify import DEFAULT_TOLERANCES, Tolerances, Verification, verify
-from toppbench.methods.base import MethodOptions, method_names, register
-from toppbench.methods.solution import PhaseProfile, Solution, Status
-from toppbench.robots.problem import PathProblem
+from __future__ import annotations
 
-__version__ = toppbench_version()
+import importlib
+from typing import TYPE_CHECKING, Any
 
-__all__ = [
-    "DEFAULT_GRID",
-    "DEFAULT_TOLERANCES",
-    "MethodOptions",
-    "PathProblem",
-    "PhaseProfile",
-    "ProblemError",
-    "Result",
-    "Solution",
-    "Status",
-    "Tolerances",
-    "Trajectory",
-    "Verification",
-    "__version__",
-    "example_problem",
-    "import_plugin",
-    "load_problem",
-    "method_names",
-    "register",
-    "solve",
-    "verify",
-]
+_EXPORTS = {
+    "DEFAULT_GRID": "toppbench.api",
+    "Result": "toppbench.api",
+    "Trajectory": "toppbench.api",
+    "example_problem": "toppbench.api",
+    "load_problem": "toppbench.api",
+    "solve": "toppbench.api",
+    "import_plugin": "toppbench.plugins",
+    "ProblemError": "toppbench.problem_file",
+    "DEFAULT_TOLERANCES": "toppbench.verify",
+    "Tolerances": "toppbench.verify",
+    "Verification": "toppbench.verify",
+    "verify": "toppbench.verify",
+    "MethodOptions": "toppbench.methods.base",
+    "method_names": "toppbench.methods.base",
+    "register": "toppbench.methods.base",
+    "PhaseProfile": "toppbench.methods.solution",
+    "Solution": "toppbench.methods.solution",
+    "Status": "toppbench.methods.solution",
+    "PathProblem": "toppbench.robots.problem",
+}
+
+__all__ = sorted([*_EXPORTS, "__version__"])
+
+if TYPE_CHECKING:  # static tools see the names where they are defined
+    from toppbench.api import DEFAULT_GRID, Result, Trajectory, example_problem, load_problem, solve
+    from toppbench.methods.base import MethodOptions, method_names, register
+    from toppbench.methods.solution import PhaseProfile, Solution, Status
+    from toppbench.plugins import import_plugin
+    from toppbench.problem_file import ProblemError
+    from toppbench.robots.problem import PathProblem
+    from toppbench.verify import DEFAULT_TOLERANCES, Tolerances, Verification, verify
+
+    __version__: str
+
+
+def __getattr__(name: str) -> Any:
+    if name == "__version__":
+        from toppbench.run_identity import toppbench_version
+
+        value: Any = toppbench_version()
+    elif name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    else:
+        raise AttributeError(f"module 'toppbench' has no attribute {name!r}")
+    globals()[name] = value  # once: later lookups find it without this hook
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -18,18 +18,19 @@ import math
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path as FilePath
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
-import pandas as pd
 
 from toppbench import problem_file
 from toppbench.failures import crash_solution
-from toppbench.trajectory import sample_trajectory, trajectory_frame, write_trajectory_csv
 from toppbench.verify import DEFAULT_TOLERANCES, JointTrajectory, Tolerances, Verification, joint_trajectory, sample_count, verify
-from toppbench.methods.base import MethodOptions, get_method, method_names
+from toppbench.methods.base import MethodOptions, get_method, method_names, solve_without_jit
 from toppbench.methods.solution import PhaseProfile, Profile, Solution, Status
 from toppbench.robots.problem import PathProblem
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 PROBLEMS_DIR = FilePath(__file__).resolve().parent / "problems"
 DEFAULT_GRID = 1000
@@ -154,12 +155,16 @@ class Trajectory:
             If ``dt`` is not a positive number of seconds, or (:class:`TooManyRows`) would give
             more than :data:`toppbench.trajectory.MAX_ROWS` samples.
         """
+        from toppbench.trajectory import sample_trajectory
+
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt: expected seconds > 0, got {dt!r}")
         return sample_trajectory(self.problem, self.profile, dt)
 
     def to_frame(self, dt: float = 1e-3) -> pd.DataFrame:
         """Columns ``t, s, sd, sdd``, then ``q_<joint>``, ``dq_<joint>``, ``ddq_<joint>``, ``tau_<joint>``."""
+        from toppbench.trajectory import trajectory_frame  # pandas, only here
+
         return trajectory_frame(self.problem, self.sample(dt))
 
     def to_csv(self, file: str | PathLike[str], dt: float = 1e-3) -> int:
@@ -170,6 +175,8 @@ class Trajectory:
         ValueError
             As :meth:`sample`, before anything is written.
         """
+        from toppbench.trajectory import write_trajectory_csv
+
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt: expected seconds > 0, got {dt!r}")
         return write_trajectory_csv(self.problem, self.profile, file, dt)
@@ -192,6 +199,10 @@ class Result:
         The method's own answer: status, message, profile, CPU seconds, details.
     verification
         The verifier's measurements; ``verification.success`` is the verdict.
+    compile_s
+        CPU seconds of one-time JIT work (numba compiling or loading the method's kernels) that
+        this solve did first, apart from the solution's setup and solve times; 0 once this
+        process has the kernels (see :func:`toppbench.methods.base.solve_without_jit`).
     """
 
     problem: PathProblem
@@ -199,6 +210,7 @@ class Result:
     grid: int | None
     solution: Solution
     verification: Verification
+    compile_s: float = 0.0
 
     @property
     def verified(self) -> bool:
@@ -249,6 +261,7 @@ class Result:
             "boundary_error": _json_number(v.boundary_error),
             "setup_s": self.solution.setup_s,
             "solve_s": self.solution.solve_s,
+            "compile_s": self.compile_s,
             "message": self.solution.message,
             "verifier": v.reason,
             "verifier_samples": v.samples,
@@ -284,7 +297,9 @@ def solve(problem: PathProblem, method: str = "switching-robust", grid: int | No
     Notes
     -----
     A method that raises costs its own answer, not the caller's program: the result has
-    status ``error`` and the exception in its message.
+    status ``error`` and the exception in its message. One-time JIT compilation is never inside
+    the answer's setup and solve times: a first solve that compiled (or loaded) kernels is
+    repeated, and the work is reported as :attr:`Result.compile_s`.
     """
     if method not in method_names():
         raise ValueError(f"method: unknown method {method!r} (valid methods: {', '.join(method_names())})")
@@ -292,11 +307,13 @@ def solve(problem: PathProblem, method: str = "switching-robust", grid: int | No
     if solver.uses_grid and (grid is None or isinstance(grid, bool) or not isinstance(grid, int) or grid < 2):
         raise ValueError(f"grid: expected an integer >= 2 for the grid method {method}, got {grid!r}")
     used_grid = grid if solver.uses_grid else None
+    compile_s = 0.0
     try:
-        solution = solver.solve(problem, MethodOptions(grid=used_grid, verbose=verbose, extra=dict(options or {})))
+        solution, compile_s = solve_without_jit(solver, problem, MethodOptions(grid=used_grid, verbose=verbose,
+                                                                               extra=dict(options or {})))
     except Exception as error:  # a crashing method costs its own answer, not the caller's program
         solution = crash_solution(error)
-    return Result(problem, method, used_grid, solution, verify(problem, solution, tolerances))
+    return Result(problem, method, used_grid, solution, verify(problem, solution, tolerances), compile_s)
 
 
 def unapplied_velocity_limit(problem: PathProblem) -> np.ndarray | None:

@@ -10,18 +10,13 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
-from toppbench.api import DEFAULT_GRID, declared_velocity_note, solve, velocity_limit_note, verdict_note
 from toppbench.plugins import import_plugin, is_file_spec
-from toppbench.folder import FolderError
-from toppbench.problem_file import ProblemError, load_problem
-from toppbench.sweep import MAX_PATHS as MAX_SWEEP_PATHS, PathKind, VelocityLimit
-from toppbench.trajectory import TooManyRows
-from toppbench.verify import DEFAULT_TOLERANCES, Tolerances
-from toppbench.methods.base import MAX_GRID, get_method, method_names
-from toppbench.reference import CANDIDATES
-from toppbench.methods.solution import Solution
+
+# Heavy libraries (NumPy, SciPy, Pinocchio, pandas, numba, CasADi, toppra, matplotlib) are imported
+# only by the command that needs them: `toppbench --help` imports none, and each subcommand's
+# options are added (with the defaults they name) only when that subcommand is used.
 
 EXIT_OK, EXIT_NOT_ACCEPTED, EXIT_BAD_INPUT = 0, 1, 2
 EXIT_SIGNAL = 128  # + the signal number, as a shell reports a process ended by a signal
@@ -83,6 +78,7 @@ def _integer_at_least(minimum: int, maximum: int | None = None):
 
 def _timeout(text: str) -> float:
     """Seconds per case, by the rule suite files follow (:func:`toppbench.suite.check_timeout`)."""
+    from toppbench.problem_file import ProblemError
     from toppbench.suite import MAX_TIMEOUT, check_timeout
 
     try:
@@ -102,11 +98,16 @@ def _fraction(text: str) -> float:
     return value
 
 
-_grid = _integer_at_least(2, MAX_GRID)
 _positive_int = _integer_at_least(1)
 
 
 def command_solve(args: argparse.Namespace) -> int:
+    from toppbench.api import solve, velocity_limit_note, verdict_note
+    from toppbench.methods.base import method_names
+    from toppbench.problem_file import load_problem
+    from toppbench.trajectory import TooManyRows
+    from toppbench.verify import DEFAULT_TOLERANCES, Tolerances
+
     import_plugins(args.plugin)
     if args.method not in method_names():
         raise InputError(f"--method: unknown method {args.method!r} (valid methods: {', '.join(method_names())})")
@@ -138,7 +139,7 @@ def command_solve(args: argparse.Namespace) -> int:
     return EXIT_OK if result.verified else EXIT_NOT_ACCEPTED
 
 
-def _solve_plot(problem, method: str, grid: int | None, solution: Solution, verified: bool, file: str) -> str:
+def _solve_plot(problem, method: str, grid: int | None, solution, verified: bool, file: str) -> str:
     """Draw one solve's phase plane and joint figure into ``file``; returns what was written."""
     if solution.profile is None:
         return f"not drawn: {method} gave no profile"
@@ -152,7 +153,9 @@ def _solve_plot(problem, method: str, grid: int | None, solution: Solution, veri
 
 
 def command_check(args: argparse.Namespace) -> int:
+    from toppbench.api import declared_velocity_note
     from toppbench.methods.feasibility import check_feasibility
+    from toppbench.problem_file import load_problem
 
     problem = load_problem(args.file)
     note = declared_velocity_note(problem)
@@ -167,19 +170,29 @@ def command_check(args: argparse.Namespace) -> int:
 
 def command_list(args: argparse.Namespace) -> int:
     if args.what == "robots":
-        from toppbench.robots.catalog import describe
-
-        rows = describe()
-        width = max(len(row["name"]) for row in rows)
-        print(f"{'name':<{width}}  dof  torque_limit")
-        for row in rows:
-            limits = ", ".join(f"{value:g}" for value in row["torque_limit"])
-            print(f"{row['name']:<{width}}  {row['dof']:>3}  [{limits}]  {row['description']}")
+        print(robot_table())
     else:
+        from toppbench.methods.base import get_method, method_names
+
         for name in method_names():
             method = get_method(name)
             print(f"{name}  ({'grid' if method.uses_grid else 'integration'})")
     return EXIT_OK
+
+
+def robot_table() -> str:
+    """The catalog robots as aligned columns: name, dof, torque_limit, description."""
+    from toppbench.robots.catalog import describe
+
+    rows = [(row["name"], str(row["dof"]), "[" + ", ".join(f"{value:g}" for value in row["torque_limit"]) + "]",
+             row["description"]) for row in describe()]
+    header = ("name", "dof", "torque_limit", "description")
+    widths = [max(len(cells[column]) for cells in [header, *rows]) for column in range(len(header))]
+    lines = []
+    for cells in [header, *rows]:
+        name, dof, limits, description = cells
+        lines.append(f"{name:<{widths[0]}}  {dof:>{widths[1]}}  {limits:<{widths[2]}}  {description}".rstrip())
+    return "\n".join(lines)
 
 
 def _suite(args: argparse.Namespace):
@@ -286,6 +299,8 @@ def command_sweep(args: argparse.Namespace) -> int:
     from toppbench.sweep import SweepOptions, write_sweep
 
     robots = tuple(name.strip() for name in args.robots.split(",") if name.strip())
+    from toppbench.sweep import PathKind, VelocityLimit
+
     options = SweepOptions(robots, args.paths, args.seed, args.drives, VelocityLimit(args.velocity_limit),
                            args.acceleration_limit, PathKind(args.path))
     try:
@@ -330,19 +345,42 @@ class _VersionAction(argparse.Action):
 
 
 class _Parser(argparse.ArgumentParser):
+    """One-line errors; a subcommand's options may be added when it is first used (``options``),
+    so that building the parser (and ``toppbench --help``) imports no heavy module."""
+
+    def __init__(self, *args, options: Callable[[argparse.ArgumentParser], None] | None = None, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._add_options = options
+
+    def _with_options(self) -> None:
+        if self._add_options is not None:
+            add, self._add_options = self._add_options, None
+            add(self)
+
+    def parse_known_args(self, args=None, namespace=None):
+        self._with_options()
+        return super().parse_known_args(args, namespace)
+
+    def format_usage(self) -> str:
+        self._with_options()
+        return super().format_usage()
+
+    def format_help(self) -> str:
+        self._with_options()
+        return super().format_help()
+
     def error(self, message: str) -> None:  # one line, exit code 2
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="toppbench", description="Time-optimal path parameterization benchmark")
-    parser.add_argument("--version", action=_VersionAction, help="print toppbench's version (and git commit) and exit")
-    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+def _solve_options(solve: argparse.ArgumentParser) -> None:
+    from toppbench.api import DEFAULT_GRID
+    from toppbench.methods.base import MAX_GRID
+    from toppbench.verify import DEFAULT_TOLERANCES
 
-    solve = commands.add_parser("solve", help="solve one problem file with one method and verify the answer")
     solve.add_argument("file", help="problem file (TOML)")
     solve.add_argument("--method", required=True, help="method name (see 'toppbench list methods')")
-    solve.add_argument("--grid", type=_grid, default=DEFAULT_GRID,
+    solve.add_argument("--grid", type=_integer_at_least(2, MAX_GRID), default=DEFAULT_GRID,
                        help=f"grid intervals for grid methods (default {DEFAULT_GRID})")
     solve.add_argument("--out", help="write the trajectory to this CSV file")
     solve.add_argument("--dt", type=_positive_float, default=1e-3, help="CSV time step in seconds (default 0.001)")
@@ -352,33 +390,12 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--plugin", action="append", default=[],
                        help="import this module (name on PYTHONPATH, or a .py file) first: its methods become --method choices")
     solve.add_argument("--plot", help="draw the phase plane and per-joint figure of this solve into this PNG file")
-    solve.set_defaults(handler=command_solve)
 
-    check = commands.add_parser("check", help="validate a problem file and check that a parameterization can exist")
-    check.add_argument("file", help="problem file (TOML)")
-    check.set_defaults(handler=command_check)
 
-    def suite_options(command, timeout_default):
-        command.add_argument("--suite", default="default", help="suite name (bench/suites/) or .toml file (default: default)")
-        command.add_argument("--results", default="results", help="results root directory (default: results)")
-        command.add_argument("--jobs", type=_positive_int, default=2, help="worker processes (default 2)")
-        command.add_argument("--timeout", type=_timeout, default=timeout_default, help="seconds per case")
+def _reference_options(reference: argparse.ArgumentParser) -> None:
+    from toppbench.reference import CANDIDATES
 
-    run = commands.add_parser("run", help="solve every case of a suite with every method and verify")
-    suite_options(run, None)
-    run.add_argument("--rerun", action="store_true", help="solve cases again that already have a row")
-    run.add_argument("--only-method", action="append", help="only this method (repeat the option for several)")
-    run.add_argument("--only-problem", action="append", help="only this problem (repeat the option for several)")
-    run.add_argument("--plugin", action="append", default=[],
-                     help="import this module (name on PYTHONPATH, or a .py file) in the workers (extra methods)")
-    run.add_argument("--no-references", action="store_true", help="do not compute missing reference optima first")
-    run.add_argument("--executor", choices=("local", "dask"), default="local",
-                     help="local process pool (default) or Dask (pip install 'toppbench[dask]')")
-    run.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786 (default: a LocalCluster)")
-    run.set_defaults(handler=command_run)
-
-    reference = commands.add_parser("reference", help="compute the reference optima of a suite's problems")
-    suite_options(reference, 900.0)
+    _suite_options(reference, 900.0)
     reference.add_argument("--rerun", action="store_true", help="recompute every reference (of --only-problem's, if given)")
     reference.add_argument("--sample", type=_positive_int, metavar="K",
                            help="only the first K problems of the suite (a sweep's prefix is balanced over its robots)")
@@ -388,21 +405,11 @@ def build_parser() -> argparse.ArgumentParser:
     reference.add_argument("--candidates", metavar="NAMES",
                            help="comma-separated candidates to compute, of two families or more (default: the suite's "
                                 "[references] candidates, else all: " + ", ".join(CANDIDATES) + ")")
-    reference.set_defaults(handler=command_reference)
 
-    report = commands.add_parser("report", help="write results/<suite>/README.md from the result rows")
-    report.add_argument("--suite", default="default")
-    report.add_argument("--results", default="results")
-    report.set_defaults(handler=command_report)
 
-    plot = commands.add_parser("plot", help="write the figures under results/<suite>/plots/")
-    plot.add_argument("--suite", default="default")
-    plot.add_argument("--results", default="results")
-    plot.add_argument("--problem", action="append", default=None,
-                      help="draw this problem's phase plane and joint figure (repeatable; default: representative ones)")
-    plot.set_defaults(handler=command_plot)
+def _sweep_options(sweep: argparse.ArgumentParser) -> None:
+    from toppbench.sweep import MAX_PATHS as MAX_SWEEP_PATHS, PathKind, VelocityLimit
 
-    sweep = commands.add_parser("sweep", help="write a suite of many seeded random paths per robot")
     sweep.add_argument("--robots", required=True, help="catalog robots, comma separated (e.g. ur5,panda)")
     sweep.add_argument("--paths", type=_integer_at_least(1, MAX_SWEEP_PATHS), required=True,
                        help=f"random paths per robot (at most {MAX_SWEEP_PATHS})")
@@ -418,6 +425,59 @@ def build_parser() -> argparse.ArgumentParser:
                        help="kind of path: random (5 waypoints, default), repeat (one listed twice: a stop), "
                             "out-and-back (one joint a→b→a, the others fixed), out-and-back-moving (the others move)")
     sweep.add_argument("--out", help="suite file to write (default: results/sweeps/<name>.toml)")
+
+
+def _suite_options(command: argparse.ArgumentParser, timeout_default: float | None) -> None:
+    command.add_argument("--suite", default="default", help="suite name (bench/suites/) or .toml file (default: default)")
+    command.add_argument("--results", default="results", help="results root directory (default: results)")
+    command.add_argument("--jobs", type=_positive_int, default=2, help="worker processes (default 2)")
+    command.add_argument("--timeout", type=_timeout, default=timeout_default, help="seconds per case")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="toppbench", description="Time-optimal path parameterization benchmark")
+    parser.add_argument("--version", action=_VersionAction, help="print toppbench's version (and git commit) and exit")
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    solve = commands.add_parser("solve", help="solve one problem file with one method and verify the answer",
+                                options=_solve_options)
+    solve.set_defaults(handler=command_solve)
+
+    check = commands.add_parser("check", help="validate a problem file and check that a parameterization can exist")
+    check.add_argument("file", help="problem file (TOML)")
+    check.set_defaults(handler=command_check)
+
+    run = commands.add_parser("run", help="solve every case of a suite with every method and verify")
+    _suite_options(run, None)
+    run.add_argument("--rerun", action="store_true", help="solve cases again that already have a row")
+    run.add_argument("--only-method", action="append", help="only this method (repeat the option for several)")
+    run.add_argument("--only-problem", action="append", help="only this problem (repeat the option for several)")
+    run.add_argument("--plugin", action="append", default=[],
+                     help="import this module (name on PYTHONPATH, or a .py file) in the workers (extra methods)")
+    run.add_argument("--no-references", action="store_true", help="do not compute missing reference optima first")
+    run.add_argument("--executor", choices=("local", "dask"), default="local",
+                     help="local process pool (default) or Dask (pip install 'toppbench[dask]')")
+    run.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786 (default: a LocalCluster)")
+    run.set_defaults(handler=command_run)
+
+    reference = commands.add_parser("reference", help="compute the reference optima of a suite's problems",
+                                    options=_reference_options)
+    reference.set_defaults(handler=command_reference)
+
+    report = commands.add_parser("report", help="write results/<suite>/README.md from the result rows")
+    report.add_argument("--suite", default="default")
+    report.add_argument("--results", default="results")
+    report.set_defaults(handler=command_report)
+
+    plot = commands.add_parser("plot", help="write the figures under results/<suite>/plots/")
+    plot.add_argument("--suite", default="default")
+    plot.add_argument("--results", default="results")
+    plot.add_argument("--problem", action="append", default=None,
+                      help="draw this problem's phase plane and joint figure (repeatable; default: representative ones)")
+    plot.set_defaults(handler=command_plot)
+
+    sweep = commands.add_parser("sweep", help="write a suite of many seeded random paths per robot",
+                                options=_sweep_options)
     sweep.set_defaults(handler=command_sweep)
 
     guard_command = commands.add_parser("guard", help="run the guard suite against its committed limits (bench/suites/guard/thresholds.toml)")
@@ -432,18 +492,32 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_USER_ERRORS = (("toppbench.problem_file", "ProblemError"), ("toppbench.folder", "FolderError"),
+                ("toppbench.runner", "WorkerStartupError"))
+"""Errors reported in one line with exit code 2 besides :class:`InputError`, by module: only the
+modules a command imported can have raised theirs, so none is imported to catch it."""
+
+
+def _user_errors() -> tuple[type[BaseException], ...]:
+    errors: list[type[BaseException]] = [InputError]
+    for module, name in _USER_ERRORS:
+        if module in sys.modules:
+            errors.append(getattr(sys.modules[module], name))
+    return tuple(errors)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exit_request:  # argparse: --help, or a bad argument (one line, code 2)
         return int(exit_request.code or 0)
-    from toppbench.runner import WorkerStartupError
-
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _raise_terminated) if main_thread else None
     try:
         return args.handler(args)
-    except (ProblemError, InputError, FolderError, WorkerStartupError) as error:
+    except Exception as error:
+        if not isinstance(error, _user_errors()):
+            raise
         print(f"toppbench: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except (KeyboardInterrupt, _Terminated) as stop:

@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import numbers
+import time
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Protocol
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol
 
-from toppbench.methods.solution import Solution
-from toppbench.robots.problem import PathProblem
+from toppbench.methods import compilation
+
+if TYPE_CHECKING:
+    from toppbench.methods.solution import Solution
+    from toppbench.robots.problem import PathProblem
 
 
 MAX_GRID = 20_000
@@ -57,6 +61,35 @@ def warm_up(method: Method) -> float:
     CPU seconds spent, 0 for a method without one. Reported apart from setup and solve times."""
     hook = getattr(method, "warm_up", None)
     return float(hook()) if callable(hook) else 0.0
+
+
+def solve_without_jit(method: Method, problem: PathProblem, options: MethodOptions) -> tuple[Solution, float]:
+    """``method.solve(problem, options)`` with no one-time JIT work inside the answer's times.
+
+    numba compiles a kernel (or loads it from its disk cache) on its first call with each
+    argument type, inside whatever solve first needs it; compiling only what a solve needs
+    keeps a first solve short, but its setup and solve times would carry that work. So a call
+    that compiled or loaded any kernel is repeated, now compiled (the methods are
+    deterministic), and the repeat's answer and times are returned.
+
+    Returns
+    -------
+    solution
+        The method's answer, timed without JIT work.
+    compile_s
+        CPU seconds of the one-time work: the first call's CPU time beyond the repeat's (0 when
+        nothing was compiled or loaded).
+    """
+    compilation.listen()  # a plugin's numba kernels count too, once numba is imported
+    versions, compiles = compilation.kernel_versions(), compilation.compile_count()
+    start = time.process_time()
+    solution = method.solve(problem, options)
+    first = time.process_time() - start
+    if compilation.kernel_versions() == versions and compilation.compile_count() == compiles:
+        return solution, 0.0
+    start = time.process_time()
+    solution = method.solve(problem, options)
+    return solution, max(first - (time.process_time() - start), 0.0)
 
 
 REGISTRY: dict[str, Callable[[], Method]] = {}

@@ -17,7 +17,10 @@ import math
 import numba
 import numpy as np
 
+from toppbench.methods import compilation
 from toppbench.methods.phase_plane import ZERO_INERTIA
+
+compilation.listen()  # before the first kernel compiles: its notice, and compile time kept apart
 
 
 def read_only(values) -> np.ndarray:

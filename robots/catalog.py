@@ -23,12 +23,26 @@ class CatalogEntry:
 
 
 def _example_robot(name: str, locked_joints: tuple[str, ...] = ()) -> Callable[[], pin.Model]:
-    """Loader for an example-robot-data arm, with the named joints locked at neutral."""
+    """Loader for an example-robot-data arm, with the named joints locked at neutral.
+
+    The model is the one ``example_robot_data.load(name).model`` gives (its URDF, and its SRDF's
+    reference configurations and rotor armature), built without the collision and visual meshes
+    that loader also reads: those take seconds per robot and the dynamics never use them
+    (tests/test_robots checks the two models equal).
+    """
 
     def load() -> pin.Model:
-        import example_robot_data  # heavy; only when such a robot is used
+        from os.path import join
 
-        model = example_robot_data.load(name).model
+        from example_robot_data.robots_loader import ROBOTS, getModelPath, readParamsFromSrdf  # only when used
+
+        loader = ROBOTS[name]
+        urdf = join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+        root = getModelPath(urdf)
+        model = pin.buildModelFromUrdf(join(root, urdf))
+        if loader.srdf_filename:
+            readParamsFromSrdf(model, join(root, loader.path, loader.srdf_subpath, loader.srdf_filename), False,
+                               loader.has_rotor_parameters, None)
         if locked_joints:
             ids = [model.getJointId(joint) for joint in locked_joints]
             model = pin.buildReducedModel(model, ids, pin.neutral(model))
@@ -84,7 +98,7 @@ def describe() -> list[dict[str, object]]:
     """One row per catalog robot: name, dof, torque limits, description."""
     rows = []
     for name in robot_names():
-        model = load_model(name)
+        model = _cached_model(name)  # read only: no copy
         rows.append(
             {
                 "name": name,

@@ -223,3 +223,30 @@ def test_a_slow_answer_within_the_model_limits_gets_no_note(pendulum):
     result = toppbench.solve(slow, "toppra", grid=200)
     assert result.verified and np.max(np.abs(result.trajectory.eval(np.linspace(0, result.duration, 200)).dq)) < 10.0
     assert velocity_limit_note(result) is None
+
+
+TWO_SOLVES = """
+import json, toppbench
+problem = toppbench.load_problem(toppbench.example_problem("pendulum"))
+for _ in range(2):
+    print(json.dumps(toppbench.solve(problem, "switching-robust").record()))
+"""
+
+
+def test_one_time_jit_work_is_reported_apart_and_only_once_per_process():
+    # A fresh process: its first solve compiles or loads the engine's kernels, and that work is
+    # in compile_s, not in setup_s/solve_s; the same solve again in the process has none.
+    import subprocess
+
+    done = subprocess.run([sys.executable, "-c", TWO_SOLVES], capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr[-3000:]
+    first, second = (json.loads(line) for line in done.stdout.splitlines())
+    assert first["compile_s"] > 0.0 and second["compile_s"] == 0.0
+    assert first["verified"] and first["duration"] == second["duration"]  # bitwise: the repeat is the same solve
+
+
+def test_cli_solve_reports_compile_s(capsys):
+    code, stdout, _ = run(capsys, "solve", str(toppbench.example_problem("pendulum")), "--method", "toppra",
+                          "--grid", "50")
+    record = json.loads(stdout)
+    assert code == 0 and record["compile_s"] == 0.0  # toppra compiles nothing

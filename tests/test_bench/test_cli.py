@@ -153,3 +153,30 @@ def test_agreeing_verdicts_print_no_note(capsys):
     code, stdout, stderr = run(capsys, "solve", str(PROBLEMS / "planar_2r_mvc.toml"), "--method", "switching")
     assert code == 1 and json.loads(stdout)["verdicts_agree"] is True  # failed, and not verified
     assert "verifier" not in stderr
+
+
+HEAVY_MODULES = ("pandas", "matplotlib", "casadi", "pinocchio", "numba", "toppra", "scipy")
+
+
+def test_help_imports_no_heavy_library():
+    import subprocess
+    import sys
+
+    check = ("import sys\nfrom toppbench.cli import main\ncode = main(['--help'])\n"
+             f"print(sorted(m for m in {HEAVY_MODULES!r} if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", check], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "usage: toppbench" in done.stdout and done.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_list_robots_prints_aligned_columns(capsys):
+    code, stdout, _ = run(capsys, "list", "robots")
+    lines = stdout.rstrip("\n").splitlines()
+    assert code == 0 and lines[0].split() == ["name", "dof", "torque_limit", "description"]
+    # Every column starts where its header does.
+    starts = [lines[0].index(word) for word in ("dof", "torque_limit", "description")]
+    for line in lines[1:]:
+        name, rest = line.split(" ", 1)
+        assert line[starts[1] - 2:starts[1]] == "  " and line[starts[1]] == "["
+        assert line[starts[2] - 2:starts[2]] == "  " and line[starts[2]] != " "
+        assert line[starts[0] - 1] == " " and line[starts[0] + 2] != " "  # dof right-aligned under its header
