@@ -12,6 +12,9 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
+	@# Compile the engine's numba kernels into numba's disk cache now, once (tens of CPU seconds),
+	@# so that the first solve after an install loads them instead of compiling for a minute.
+	OMP_NUM_THREADS=1 $(PY) -c "from toppbench.methods.integration import warm_up; warm_up()"
 	touch $(STAMP)
 
 # pytest exits 5 when it collected no test; make treats any non-zero exit as failure.

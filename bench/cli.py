@@ -105,7 +105,6 @@ def command_solve(args: argparse.Namespace) -> int:
     from toppbench.api import solve, velocity_limit_note, verdict_note
     from toppbench.methods.base import method_names
     from toppbench.problem_file import load_problem
-    from toppbench.trajectory import TooManyRows
     from toppbench.verify import DEFAULT_TOLERANCES, Tolerances
 
     import_plugins(args.plugin)
@@ -118,6 +117,8 @@ def command_solve(args: argparse.Namespace) -> int:
     trajectory = result.trajectory
     unwritable = None
     if args.out and trajectory is not None:
+        from toppbench.trajectory import TooManyRows  # pandas: only when writing
+
         try:
             record["trajectory_rows"] = trajectory.to_csv(args.out, dt=args.dt)
         except TooManyRows as error:

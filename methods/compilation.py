@@ -3,10 +3,9 @@
 numba compiles a kernel on its first call with each argument type (or loads it from its on-disk
 cache, much faster). Timings must not carry that one-time cost: :func:`kernel_versions` and
 :func:`compile_count` let a caller see that a call did such work (and repeat it, as
-:func:`toppbench.methods.base.solve_without_jit` does); :func:`compile_seconds` is the CPU time
-numba spent compiling. The first compilation of a toppbench kernel in a process prints one line
-on stderr saying so and where the compiled code is cached, since it takes a while and only
-happens once per install (or after an upgrade).
+:func:`toppbench.methods.base.solve_without_jit` does). The first compilation of a toppbench
+kernel in a process prints one line on stderr saying so and where the compiled code is cached,
+since it takes a while and happens once per install (and after the kernels' source changes).
 
 Nothing here imports numba: it only listens once numba is imported (by the kernels' modules).
 """
@@ -14,22 +13,28 @@ Nothing here imports numba: it only listens once numba is imported (by the kerne
 from __future__ import annotations
 
 import sys
-import time
+from dataclasses import dataclass
 
 KERNEL_MODULES = ("toppbench.methods.kernels", "toppbench.methods.singular_kernels")
 """The modules whose compiled kernels :func:`kernel_versions` counts."""
 
-_state = {"depth": 0, "start": 0.0, "seconds": 0.0, "count": 0, "noticed": False, "listening": False}
+
+@dataclass
+class _Compilations:
+    """What numba compiled in this process (mutable: one per process)."""
+
+    depth: int = 0  # nesting: a kernel's callees compile inside its compilation
+    count: int = 0
+    noticed: bool = False
+    listening: bool = False
 
 
-def compile_seconds() -> float:
-    """CPU seconds numba spent compiling (outermost compilations, cache loads excluded) in this process."""
-    return _state["seconds"]
+_state = _Compilations()
 
 
 def compile_count() -> int:
     """Functions numba compiled (outermost compilations) in this process since :func:`listen`."""
-    return _state["count"]
+    return _state.count
 
 
 def kernel_versions() -> int:
@@ -49,9 +54,9 @@ def kernel_versions() -> int:
 
 def _notice(dispatcher) -> None:
     """The one line, on the first compilation of a toppbench kernel in this process."""
-    if _state["noticed"] or not getattr(dispatcher.py_func, "__module__", "").startswith("toppbench."):
+    if _state.noticed or not getattr(dispatcher.py_func, "__module__", "").startswith("toppbench."):
         return
-    _state["noticed"] = True
+    _state.noticed = True
     try:
         where = dispatcher.stats.cache_path
     except AttributeError:  # a kernel without cache=True
@@ -63,22 +68,20 @@ def _notice(dispatcher) -> None:
 
 def listen() -> None:
     """Start counting numba's compilations (idempotent; a no-op while numba is not imported)."""
-    if _state["listening"] or "numba" not in sys.modules:
+    if _state.listening or "numba" not in sys.modules:
         return
     from numba.core import event
 
     class _CompileListener(event.Listener):
         def on_start(self, started) -> None:
-            if _state["depth"] == 0:
-                _state["start"] = time.process_time()
+            if _state.depth == 0:
                 _notice(started.data["dispatcher"])
-            _state["depth"] += 1
+            _state.depth += 1
 
         def on_end(self, ended) -> None:
-            _state["depth"] -= 1
-            if _state["depth"] == 0:
-                _state["seconds"] += time.process_time() - _state["start"]
-                _state["count"] += 1
+            _state.depth -= 1
+            if _state.depth == 0:
+                _state.count += 1
 
     event.register("numba:compile", _CompileListener())
-    _state["listening"] = True
+    _state.listening = True

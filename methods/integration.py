@@ -678,7 +678,8 @@ def warm_up() -> float:
     inverse, basis, _ = chebyshev_matrices(TABLE_DEGREE, ChebyshevDynamics.PROBES)
     for matrix in (inverse, basis):
         chebyshev_apply(matrix, np.ones((1, matrix.shape[1], 1)))
-    KnotCurve(np.array([0.0, 1.0]), np.array([1.0, 1.0]), np.zeros(1), np.zeros(1)).profile().time_law()
+    law = KnotCurve(np.array([0.0, 1.0]), np.array([1.0, 1.0]), np.zeros(1), np.zeros(1)).profile().time_law()
+    law.sample(np.array([0.25 * law.duration]))  # as the verifier samples it (hermite_half_times from Python)
     from toppbench.methods.kernels import point_bounds
 
     point_bounds(np.zeros((6, 1)), limit, 0.0)  # the presolve's screen of the boundary states

@@ -27,3 +27,24 @@ def test_compiling_prints_one_line_naming_the_cache_and_a_warm_cache_prints_noth
     assert any(tmp_path.rglob("*.nbi"))  # the kernels went where the line says
     assert _run_with_cache(tmp_path) == []
 
+
+
+AFTER_WARM_UP = """
+from toppbench.api import load_problem, solve
+from toppbench.methods import compilation
+from toppbench.methods.integration import warm_up
+warm_up()
+versions = compilation.kernel_versions()
+problem = load_problem({"robot": {"name": "ur5"}, "path": {"random": {"seed": 3}}})
+assert solve(problem, "switching-robust").verified
+solve(problem, "switching")  # verified or not, its answer is sampled by the verifier
+print(compilation.kernel_versions() - versions)
+"""
+
+
+def test_after_warm_up_a_fresh_process_compiles_nothing_for_a_solve_and_its_verification():
+    # What `make install` leaves in the cache is all a first solve needs: warm_up calls every
+    # kernel version that a solve and the verifier's sampling of its answer call.
+    done = subprocess.run([sys.executable, "-c", AFTER_WARM_UP], capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.split() == ["0"]
