@@ -10,9 +10,12 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 from toppbench.plugins import import_plugin, is_file_spec
+
+if TYPE_CHECKING:
+    from toppbench.methods.solution import Solution
 
 # Heavy libraries (NumPy, SciPy, Pinocchio, pandas, numba, CasADi, toppra, matplotlib) are imported
 # only by the command that needs them: `toppbench --help` imports none, and each subcommand's
@@ -140,7 +143,7 @@ def command_solve(args: argparse.Namespace) -> int:
     return EXIT_OK if result.verified else EXIT_NOT_ACCEPTED
 
 
-def _solve_plot(problem, method: str, grid: int | None, solution, verified: bool, file: str) -> str:
+def _solve_plot(problem, method: str, grid: int | None, solution: Solution, verified: bool, file: str) -> str:
     """Draw one solve's phase plane and joint figure into ``file``; returns what was written."""
     if solution.profile is None:
         return f"not drawn: {method} gave no profile"
@@ -297,11 +300,9 @@ def command_plot(args: argparse.Namespace) -> int:
 
 
 def command_sweep(args: argparse.Namespace) -> int:
-    from toppbench.sweep import SweepOptions, write_sweep
+    from toppbench.sweep import PathKind, SweepOptions, VelocityLimit, write_sweep
 
     robots = tuple(name.strip() for name in args.robots.split(",") if name.strip())
-    from toppbench.sweep import PathKind, VelocityLimit
-
     options = SweepOptions(robots, args.paths, args.seed, args.drives, VelocityLimit(args.velocity_limit),
                            args.acceleration_limit, PathKind(args.path))
     try:
