@@ -19,7 +19,7 @@ from toppbench.problem_file import ProblemError, load_problem
 from toppbench.sweep import MAX_PATHS as MAX_SWEEP_PATHS, PathKind, VelocityLimit
 from toppbench.trajectory import TooManyRows
 from toppbench.verify import DEFAULT_TOLERANCES, Tolerances
-from toppbench.methods.base import MAX_GRID, get_method, method_names
+from toppbench.methods.base import MAX_GRID, RegistrationError, get_method, method_names
 from toppbench.reference import CANDIDATES
 from toppbench.methods.solution import Solution
 
@@ -48,11 +48,52 @@ def import_plugins(specs: Sequence[str]) -> list[str]:
     for spec in specs:
         try:
             import_plugin(spec)
-        except ImportError as error:
-            raise InputError(f"--plugin: {error}") from None
+        except (ImportError, RegistrationError) as error:
+            raise InputError(f"--plugin {spec}: {error}") from None
         except Exception as error:  # the plugin's own code failed while importing
             raise InputError(f"--plugin: importing {spec!r} raised {type(error).__name__}: {error}") from None
     return [str(Path(spec).resolve()) if is_file_spec(spec) else spec for spec in specs]
+
+
+def _added_methods(suite, specs: Sequence[str]):
+    """``suite`` with the ``--method NAME[:GRID,GRID...]`` methods added (a grid method without
+    grids gets the suite default, [100])."""
+    from dataclasses import replace
+
+    from toppbench.suite import MethodEntry
+
+    added = []
+    for spec in specs:
+        name, _, grid_text = spec.partition(":")
+        if name not in method_names():
+            raise InputError(f"--method: unknown method {name!r} (valid methods: {', '.join(method_names())}; "
+                             "a plugin's methods need its --plugin)")
+        if name in {m.name for m in (*suite.methods, *added)}:
+            raise InputError(f"--method: {name!r} is already in suite {suite.name} (choose it with --only-method)")
+        if not get_method(name).uses_grid:
+            if grid_text:
+                raise InputError(f"--method: {name} is an integration method and takes no grid, got {spec!r}")
+            grids: tuple[int | None, ...] = (None,)
+        else:
+            try:
+                grids = tuple(_grid(text.strip()) for text in grid_text.split(",")) if grid_text else (100,)
+            except argparse.ArgumentTypeError as error:
+                raise InputError(f"--method {spec}: grid: {error} (give NAME:GRID,GRID,...)") from None
+            if len(set(grids)) != len(grids):
+                raise InputError(f"--method {spec}: a grid is listed twice")
+        added.append(MethodEntry(name, grids, {}))
+    return replace(suite, methods=(*suite.methods, *added)) if added else suite
+
+
+def _warn_unused_plugin_methods(plugins: Sequence[str], used: set[str]) -> None:
+    """One line per plugin that registers methods this command will not solve."""
+    from toppbench.plugins import imported
+
+    for plugin in imported(plugins):
+        unused = [name for name in plugin.methods if name not in used]
+        if unused:
+            print(f"toppbench: warning: plugin {plugin.name} registers {', '.join(unused)}, which this run does not "
+                  f"solve (add a method to the run with --method NAME, or list it in the suite file)", file=sys.stderr)
 
 
 def _positive_float(text: str) -> float:
@@ -192,7 +233,7 @@ def command_run(args: argparse.Namespace) -> int:
     from toppbench.runner import run_suite
 
     plugins = import_plugins(args.plugin)  # extra methods must be registered before the suite names them
-    suite = _suite(args)
+    suite = _added_methods(_suite(args), args.method)
     for name in args.only_method or []:
         if name not in {m.name for m in suite.methods}:
             raise InputError(f"--only-method: {name!r} is not in suite {suite.name} "
@@ -200,6 +241,7 @@ def command_run(args: argparse.Namespace) -> int:
     for name in args.only_problem or []:
         if name not in {p.name for p in suite.problems}:
             raise InputError(f"--only-problem: {name!r} is not in suite {suite.name}")
+    _warn_unused_plugin_methods(plugins, {m.name for m in suite.methods if not args.only_method or m.name in args.only_method})
     start = time.monotonic()
     if args.scheduler is not None and args.executor != "dask":
         raise InputError("--scheduler: only with --executor dask")
@@ -220,11 +262,12 @@ def command_run(args: argparse.Namespace) -> int:
 
 def command_reference(args: argparse.Namespace) -> int:
     from toppbench.folder import locked_folder
-    from toppbench.reference import ReferenceTable, failure_row, reference_tasks
+    from toppbench.reference import PendingRerun, ReferenceTable, failure_row, reference_tasks
     from toppbench.runner import results_dir, run_tasks
 
     from toppbench.suite import check_reference_candidates
 
+    import_plugins(args.plugin)
     suite = _suite(args)
     names = suite.reference_candidates
     if args.candidates is not None:
@@ -244,16 +287,19 @@ def command_reference(args: argparse.Namespace) -> int:
         problems = [p for p in problems if p.name in only]
     with locked_folder(results_dir(suite, args.results)) as directory:
         file = directory / "reference.csv"
-        if args.rerun and file.exists() and not only:
-            file.unlink()
         table = ReferenceTable(file)
-        if args.rerun and only:
-            table.drop(only)  # the other problems' references stay
-        missing = [p for p in problems if not table.has(p.name)]
+        pending = PendingRerun(file)
+        if args.rerun:  # the chosen problems again, each row replaced in place; the others stay
+            left = set(pending.start([p.name for p in problems]))
+            missing = [p for p in problems if p.name in left]
+        else:  # missing rows, and rows of a problem whose specification changed since
+            missing = [p for p in problems if not table.has(p.name, p.spec_hash)]
         start = time.monotonic()
 
         def store(task: dict, row: dict) -> None:
-            table.append(row)
+            table.put({**row, "problem_hash": task["problem_hash"]})
+            if args.rerun:
+                pending.done(row["problem"])
             print(f"{row['problem']}: {row.get('reference_duration')} confirmed={row.get('confirmed')} "
                   f"{row.get('source') or row.get('note', '')}", flush=True)
 
@@ -265,6 +311,7 @@ def command_reference(args: argparse.Namespace) -> int:
 def command_report(args: argparse.Namespace) -> int:
     from toppbench.report import write_report
 
+    import_plugins(args.plugin)  # a suite naming a plugin's method loads only with it
     print(f"report: {write_report(_suite(args), args.results)}")
     return EXIT_OK
 
@@ -274,6 +321,7 @@ def command_plot(args: argparse.Namespace) -> int:
 
     from toppbench.plots import PlotError
 
+    import_plugins(args.plugin)  # a suite naming a plugin's method loads only with it
     try:
         files = write_plots(_suite(args), args.results, problems=args.problem)
     except PlotError as error:
@@ -371,6 +419,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--only-problem", action="append", help="only this problem (repeat the option for several)")
     run.add_argument("--plugin", action="append", default=[],
                      help="import this module (name on PYTHONPATH, or a .py file) in the workers (extra methods)")
+    run.add_argument("--method", action="append", default=[], metavar="NAME[:GRIDS]",
+                     help="add this method to the suite's run (repeatable); a grid method takes its grids as "
+                          "NAME:100,1000 (default 100)")
     run.add_argument("--no-references", action="store_true", help="do not compute missing reference optima first")
     run.add_argument("--executor", choices=("local", "dask"), default="local",
                      help="local process pool (default) or Dask (pip install 'toppbench[dask]')")
@@ -379,7 +430,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     reference = commands.add_parser("reference", help="compute the reference optima of a suite's problems")
     suite_options(reference, 900.0)
-    reference.add_argument("--rerun", action="store_true", help="recompute every reference (of --only-problem's, if given)")
+    reference.add_argument("--rerun", action="store_true",
+                           help="recompute the chosen references (all, --sample's or --only-problem's), replacing "
+                                "their rows and keeping the others; an interrupted rerun goes on where it stopped")
     reference.add_argument("--sample", type=_positive_int, metavar="K",
                            help="only the first K problems of the suite (a sweep's prefix is balanced over its robots)")
     reference.add_argument("--only-problem", action="append",
@@ -388,11 +441,15 @@ def build_parser() -> argparse.ArgumentParser:
     reference.add_argument("--candidates", metavar="NAMES",
                            help="comma-separated candidates to compute, of two families or more (default: the suite's "
                                 "[references] candidates, else all: " + ", ".join(CANDIDATES) + ")")
+    reference.add_argument("--plugin", action="append", default=[],
+                        help="import this module (name on PYTHONPATH, or a .py file) first: a suite naming its methods needs it")
     reference.set_defaults(handler=command_reference)
 
     report = commands.add_parser("report", help="write results/<suite>/README.md from the result rows")
     report.add_argument("--suite", default="default")
     report.add_argument("--results", default="results")
+    report.add_argument("--plugin", action="append", default=[],
+                        help="import this module (name on PYTHONPATH, or a .py file) first: a suite naming its methods needs it")
     report.set_defaults(handler=command_report)
 
     plot = commands.add_parser("plot", help="write the figures under results/<suite>/plots/")
@@ -400,6 +457,8 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--results", default="results")
     plot.add_argument("--problem", action="append", default=None,
                       help="draw this problem's phase plane and joint figure (repeatable; default: representative ones)")
+    plot.add_argument("--plugin", action="append", default=[],
+                        help="import this module (name on PYTHONPATH, or a .py file) first: a suite naming its methods needs it")
     plot.set_defaults(handler=command_plot)
 
     sweep = commands.add_parser("sweep", help="write a suite of many seeded random paths per robot")

@@ -6,6 +6,7 @@ round trip through CSV unchanged and must not lead out of the results folder.
 
 from __future__ import annotations
 
+import hashlib
 import re
 import unicodedata
 from typing import Any
@@ -14,6 +15,8 @@ from toppbench.problem_file import ProblemError
 
 MAX_NAME_LENGTH = 200
 _UNSAFE_FILE_CHARACTERS = re.compile(r"[^A-Za-z0-9._+=-]")
+HASH_DIGITS = 10
+_HASH_SUFFIX = re.compile(rf"-[0-9a-f]{{{HASH_DIGITS}}}$")
 
 
 def check_name(value: Any, field: str) -> str:
@@ -38,7 +41,15 @@ def check_name(value: Any, field: str) -> str:
 
 
 def file_stem(name: str) -> str:
-    """``name`` as a file-name stem: every character outside ``[A-Za-z0-9._+=-]`` becomes ``_``
-    (and a leading dot too, so the file is neither hidden nor ``..``)."""
+    """``name`` as a file-name stem, one stem per name (so two names never share a file).
+
+    A name of the characters ``[A-Za-z0-9._+=-]`` only, not starting with a dot and not ending
+    like a hash suffix, is its own stem (``ur5-s0-rigid``, ``pendulum_swing``). Any other name
+    has each other character (and a leading dot) replaced by ``_`` and a hash of the name
+    appended: ``swing 1`` becomes ``swing_1-<10 hex digits>`` while ``swing_1`` stays ``swing_1``.
+    """
     stem = _UNSAFE_FILE_CHARACTERS.sub("_", name)
-    return "_" + stem[1:] if stem.startswith(".") else stem or "_"
+    stem = "_" + stem[1:] if stem.startswith(".") else stem
+    if stem == name and stem and _HASH_SUFFIX.search(name) is None:
+        return stem
+    return f"{stem}-{hashlib.sha256(name.encode('utf-8', 'surrogatepass')).hexdigest()[:HASH_DIGITS]}"

@@ -11,6 +11,7 @@ Nothing here shows a window: figures are drawn on matplotlib's Agg canvas and sa
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import Sequence
@@ -23,7 +24,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from toppbench.case import problem_of  # noqa: E402
-from toppbench.profile_store import load_case_profile  # noqa: E402
+from toppbench.profile_store import ProfileFileError, load_case_profile, profile_file  # noqa: E402
 from toppbench.folder import locked_folder  # noqa: E402
 from toppbench.names import file_stem  # noqa: E402
 from toppbench.reference import ReferenceTable  # noqa: E402
@@ -99,11 +100,21 @@ def maximum_velocity_curve(problem: PathProblem, s: np.ndarray) -> np.ndarray:
 
 
 def stored_answers(directory: FilePath, rows: pd.DataFrame, problem: str) -> list[StoredAnswer]:
-    """The stored profiles of ``problem`` (repeat 0), in the rows' method × grid order."""
+    """The stored profiles of ``problem`` (repeat 0), in the rows' method × grid order.
+
+    A profile file that cannot be read back (truncated, not a regular file, missing arrays)
+    costs only its own curve: one line on stderr says which and why.
+    """
     answers = []
     own = rows[(rows["problem"] == problem) & (rows["repeat"] == 0)]
     for row in own.itertuples(index=False):
-        stored = load_case_profile(directory, problem, row.method, row.grid)
+        try:
+            stored = load_case_profile(directory, problem, row.method, row.grid)
+        except ProfileFileError as error:
+            file = profile_file(directory, problem, row.method, row.grid)
+            sys.stderr.write(f"toppbench: plot: {file}: {error}; {problem} is drawn without {row.method}"
+                             f"{' N=' + row.grid if row.grid else ''}\n")
+            continue
         if stored is not None:
             answers.append(StoredAnswer(row.method, row.grid, stored[0], stored[1], bool(row.verified)))
     return answers

@@ -1,7 +1,7 @@
 """Each case's phase profile, stored next to its row so figures never solve again.
 
 One compressed ``.npz`` per case (repeat 0 only): ``<results>/<suite>/profiles/<problem>__<method>__<grid>.npz``
-(grid ``-`` for integration methods), holding the knots only:
+(grid ``-`` for integration methods; names as :func:`toppbench.names.file_stem` makes them), holding the knots only:
 
 * ``kind``: ``"constant"`` (:class:`PhaseProfile`) or ``"smooth"`` (:class:`SmoothPhaseProfile`);
 * ``s``, ``path_velocity``: shape (K,);
@@ -23,12 +23,15 @@ In the worker, :func:`profile_record` packs these arrays into the result row und
 from __future__ import annotations
 
 import os
-import re
+import stat
+import zipfile
+import zlib
 from pathlib import Path as FilePath
 from typing import Any, Mapping, MutableMapping
 
 import numpy as np
 
+from toppbench.names import file_stem
 from toppbench.methods.solution import PhaseProfile, Profile, SmoothPhaseProfile, Solution
 
 MAX_STORED_KNOTS = 5000
@@ -36,6 +39,9 @@ MAX_STORED_KNOTS = 5000
 PROFILE_KEY = "profile_arrays"
 """The row key that carries a case's profile arrays from the worker to the runner."""
 DIRECTORY = "profiles"
+MAX_PROFILE_BYTES = 64_000_000
+"""Largest profile file read back, on disk or unpacked (a stored profile of MAX_STORED_KNOTS
+knots is about 0.3 MB)."""
 
 
 def stored_knots(profile: Profile, limit: int = MAX_STORED_KNOTS) -> np.ndarray:
@@ -118,13 +124,14 @@ def profile_from_arrays(arrays: Mapping[str, np.ndarray]) -> Profile:
     return PhaseProfile(arrays["s"], arrays["path_velocity"])
 
 
-def _safe(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9._+-]", "_", text)
-
-
 def profile_file(directory: FilePath | str, problem: str, method: str, grid: str) -> FilePath:
-    """Where the profile of (problem, method, grid) lives under a suite's results directory."""
-    return FilePath(directory) / DIRECTORY / f"{_safe(problem)}__{_safe(method)}__{_safe(grid) or '-'}.npz"
+    """Where the profile of (problem, method, grid) lives under a suite's results directory.
+
+    One file per case: each part is :func:`toppbench.names.file_stem` of its name (one stem
+    per name), and a method name holds no ``_`` (:data:`toppbench.methods.base.METHOD_NAME`),
+    so the ``__`` before it separates it from the problem's stem.
+    """
+    return FilePath(directory) / DIRECTORY / f"{file_stem(problem)}__{file_stem(method)}__{file_stem(grid) if grid else '-'}.npz"
 
 
 def save_case_profile(directory: FilePath | str, row: MutableMapping[str, Any]) -> FilePath | None:
@@ -145,12 +152,59 @@ def save_case_profile(directory: FilePath | str, row: MutableMapping[str, Any]) 
     return file
 
 
+class ProfileFileError(ValueError):
+    """A stored profile file that cannot be read back (the message says why, in one line)."""
+
+
+def _read_profile_file(file: FilePath) -> dict[str, np.ndarray]:
+    """The arrays of a profile file, checked before anything is loaded: a regular file (not a
+    link, FIFO or device, which could point anywhere or block), at most
+    :data:`MAX_PROFILE_BYTES` on disk and unpacked, no pickled objects, every key there."""
+    try:
+        status = os.lstat(file)
+    except OSError as error:
+        raise ProfileFileError(f"cannot read it ({error.strerror or error})") from None
+    if not stat.S_ISREG(status.st_mode):
+        kind = "a symbolic link" if stat.S_ISLNK(status.st_mode) else "not a regular file"
+        raise ProfileFileError(f"{kind}; profiles are regular files written by 'toppbench run'")
+    if status.st_size > MAX_PROFILE_BYTES:
+        raise ProfileFileError(f"{status.st_size} bytes, more than a stored profile's {MAX_PROFILE_BYTES}")
+    try:
+        with zipfile.ZipFile(file) as archive:
+            unpacked = sum(info.file_size for info in archive.infolist())
+        if unpacked > MAX_PROFILE_BYTES:
+            raise ProfileFileError(f"unpacks to {unpacked} bytes, more than a stored profile's {MAX_PROFILE_BYTES}")
+        with np.load(file, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+    except ProfileFileError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as error:
+        raise ProfileFileError(f"not a readable profile file ({type(error).__name__}: {error})") from None
+    required = ("kind", "s", "path_velocity", "switch_s", "switch_path_velocity")
+    missing = [key for key in required if key not in arrays]
+    if str(arrays.get("kind")) == "smooth":
+        missing += [key for key in ("path_acceleration_start", "path_acceleration_end") if key not in arrays]
+    if missing:
+        raise ProfileFileError(f"missing the arrays {', '.join(missing)}")
+    return arrays
+
+
 def load_case_profile(directory: FilePath | str, problem: str, method: str, grid: str) -> tuple[Profile, np.ndarray] | None:
-    """The stored profile and switching points, shape (P, 2), of one case; None if not stored."""
+    """The stored profile and switching points, shape (P, 2), of one case; None if not stored.
+
+    Raises
+    ------
+    ProfileFileError
+        The file is there but is not a profile this module wrote (one line saying why).
+    """
     file = profile_file(directory, problem, method, grid)
-    if not file.exists():
+    if not os.path.lexists(file):
         return None
-    with np.load(file, allow_pickle=False) as data:
-        arrays = {key: data[key] for key in data.files}
-    points = np.stack((arrays["switch_s"], arrays["switch_path_velocity"]), axis=1)
-    return profile_from_arrays(arrays), points
+    arrays = _read_profile_file(file)
+    try:
+        points = np.stack((np.asarray(arrays["switch_s"], dtype=float).reshape(-1),
+                           np.asarray(arrays["switch_path_velocity"], dtype=float).reshape(-1)), axis=1)
+        profile = profile_from_arrays(arrays)
+    except (TypeError, ValueError) as error:  # wrong shapes or dtypes; a profile its constructor refuses
+        raise ProfileFileError(f"not a valid profile ({error})") from None
+    return profile, points

@@ -42,7 +42,9 @@ AGREEMENT = 1e-5
 PRECISION = 1e-6
 """Two families this close confirm it to the accuracy the switching methods are judged by."""
 COLUMNS = ("problem", "reference_duration", "confirmed", "source", "spread", "closed_form", "switching",
-           "switching_robust", "toppra_extrapolated", "casadi_extrapolated", "note")
+           "switching_robust", "toppra_extrapolated", "casadi_extrapolated", "note", "problem_hash")
+"""The columns of ``reference.csv``; ``problem_hash`` (:func:`toppbench.spec_hash.problem_hash`)
+is empty in a table written before it was recorded, and such a row is taken as it is."""
 
 
 @dataclass(frozen=True)
@@ -227,13 +229,14 @@ def decide(problem_name: str, values: Mapping[str, float | None]) -> dict[str, A
 def reference_tasks(problems: Iterable, names: Sequence[str] = CANDIDATES) -> list[dict]:
     """One task per problem; ``names``: the candidates to compute (a suite's ``[references]``)."""
     return [{"kind": "reference", "problem": p.name, "spec": dict(p.spec), "base_dir": p.base_dir,
-             "candidates": list(names)} for p in problems]
+             "problem_hash": p.spec_hash, "candidates": list(names)} for p in problems]
 
 
 def failure_row(task: Mapping[str, Any], status: Status, message: str) -> dict[str, Any]:
     """The row of a reference task that gave no answer (its worker timed out or died): an
     unconfirmed reference for that problem, with the reason, so the run goes on."""
-    return {"problem": task["problem"], "confirmed": False, "note": f"{status.value}: {message}"}
+    return {"problem": task["problem"], "confirmed": False, "note": f"{status.value}: {message}",
+            "problem_hash": task.get("problem_hash", "")}
 
 
 def reference_row(task: Mapping[str, Any]) -> dict[str, Any]:
@@ -241,7 +244,8 @@ def reference_row(task: Mapping[str, Any]) -> dict[str, Any]:
     from toppbench.case import problem_of
 
     problem = problem_of(task)
-    return decide(task["problem"], candidates(problem, task.get("candidates", CANDIDATES)))
+    return {**decide(task["problem"], candidates(problem, task.get("candidates", CANDIDATES))),
+            "problem_hash": task.get("problem_hash", "")}
 
 
 def read_rows(file: FilePath) -> dict[str, dict]:
@@ -255,12 +259,17 @@ def read_rows(file: FilePath) -> dict[str, dict]:
         text = text[:text.rfind("\n") + 1]
     # Names and labels as text: a problem "01" must stay "01" to be found again.
     frame = pd.read_csv(io.StringIO(text), keep_default_na=False, na_values={"reference_duration": [""]},
-                        dtype={"problem": str, "confirmed": str, "source": str, "note": str})
+                        dtype={"problem": str, "confirmed": str, "source": str, "note": str, "problem_hash": str})
+    if "problem_hash" not in frame.columns:  # written before the hash was recorded
+        frame["problem_hash"] = ""
     return {row["problem"]: dict(row) for _, row in frame.iterrows()}
 
 
 class ReferenceTable:
-    """``reference.csv``: one row per problem, appended and flushed as computed.
+    """``reference.csv``: one row per problem, appended and flushed as computed; a row computed
+    again replaces the old one in place (the file rewritten at once, never emptied first).
+
+    A table written before ``problem_hash`` was a column gains it (empty) when opened.
 
     Raises
     ------
@@ -273,36 +282,70 @@ class ReferenceTable:
 
         self.file = FilePath(file)
         self.rows: dict[str, dict] = {}
-        check_table(self.file, COLUMNS)
+        check_table(self.file, COLUMNS, older=True)
         repair(self.file)
         self.rows = read_rows(self.file)
+        if self.file.exists() and self.file.stat().st_size and self._header() != list(COLUMNS):
+            self._rewrite(self._lines()[1:])
 
-    def has(self, problem: str) -> bool:
-        return problem in self.rows
-
-    def duration(self, problem: str) -> float | None:
+    def has(self, problem: str, problem_hash: str | None = None) -> bool:
+        """Whether ``problem`` has a row; with ``problem_hash``, one computed for that
+        specification (a row without a hash, from an older table, counts)."""
         row = self.rows.get(problem)
-        if row is None or str(row.get("confirmed")) != "True":
+        if row is None:
+            return False
+        stored = str(row.get("problem_hash") or "")
+        return problem_hash is None or not stored or stored == problem_hash
+
+    def duration(self, problem: str, problem_hash: str | None = None) -> float | None:
+        """The confirmed reference of ``problem`` (of that specification, with ``problem_hash``), else None."""
+        row = self.rows.get(problem)
+        if row is None or str(row.get("confirmed")) != "True" or not self.has(problem, problem_hash):
             return None
-        value = float(row["reference_duration"])
+        value = _number(row["reference_duration"])
         return value if math.isfinite(value) else None
 
-    def drop(self, problems: frozenset[str]) -> None:
-        """Remove the rows of ``problems`` (to recompute them), rewriting the file atomically:
-        the other rows, in their order, stay as they are."""
-        if not self.file.exists() or not any(name in self.rows for name in problems):
-            return
+    def _header(self) -> list[str]:
         with self.file.open(newline="") as handle:
-            lines = list(csv.reader(handle))
+            return next(csv.reader(handle), [])
+
+    def _lines(self) -> list[list[str]]:
+        """The file's rows as text, each padded to the current columns."""
+        with self.file.open(newline="") as handle:
+            lines = [line for line in csv.reader(handle) if line]
+        return [lines[0]] + [line + [""] * (len(COLUMNS) - len(line)) for line in lines[1:]]
+
+    def _rewrite(self, lines: list[list[str]]) -> None:
+        """Replace the file by the header and ``lines`` at once (synced temporary file, renamed)."""
         buffer = io.StringIO()
-        csv.writer(buffer).writerows([lines[0]] + [line for line in lines[1:] if line and line[0] not in problems])
+        csv.writer(buffer).writerows([list(COLUMNS)] + lines)
         partial = self.file.with_name(self.file.name + ".partial")
         with partial.open("w", newline="") as handle:
             handle.write(buffer.getvalue())
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(partial, self.file)
+
+    def drop(self, problems: frozenset[str]) -> None:
+        """Remove the rows of ``problems``, rewriting the file atomically: the other rows, in
+        their order, stay as they are."""
+        if not self.file.exists() or not any(name in self.rows for name in problems):
+            return
+        self._rewrite([line for line in self._lines()[1:] if line[0] not in problems])
         self.rows = {name: row for name, row in self.rows.items() if name not in problems}
+
+    @staticmethod
+    def _cells(row: Mapping[str, Any]) -> list[str]:
+        return ["" if row.get(c) is None or (isinstance(row.get(c), float) and not math.isfinite(row.get(c)))
+                else (repr(row[c]) if isinstance(row.get(c), float) else str(row[c])) for c in COLUMNS]
+
+    def put(self, row: Mapping[str, Any]) -> None:
+        """Store ``row``: in place of the problem's old row if it has one, else appended."""
+        if str(row["problem"]) not in self.rows:
+            self.append(row)
+            return
+        self._rewrite([self._cells(row) if line[0] == str(row["problem"]) else line for line in self._lines()[1:]])
+        self.rows[str(row["problem"])] = dict(row)
 
     def append(self, row: Mapping[str, Any]) -> None:
         self.file.parent.mkdir(parents=True, exist_ok=True)
@@ -311,13 +354,60 @@ class ReferenceTable:
         writer = csv.writer(buffer)
         if new:
             writer.writerow(COLUMNS)
-        writer.writerow(["" if row.get(c) is None or (isinstance(row.get(c), float) and not math.isfinite(row.get(c)))
-                         else (repr(row[c]) if isinstance(row.get(c), float) else row[c]) for c in COLUMNS])
+        writer.writerow(self._cells(row))
         with self.file.open("a", newline="") as handle:
             handle.write(buffer.getvalue())
             handle.flush()
             os.fsync(handle.fileno())
         self.rows[str(row["problem"])] = dict(row)
+
+
+class PendingRerun:
+    """What an interrupted ``reference --rerun`` has still to recompute: ``reference.rerun.json``
+    next to the table, written at once before the first row and after each, removed at the end.
+
+    Started again with the same selection, the rerun goes on with the problems left (the rows
+    it replaced already stay); with another selection it starts over for that one.
+    """
+
+    def __init__(self, table_file: FilePath) -> None:
+        self.file = FilePath(table_file).with_name("reference.rerun.json")
+
+    def _read(self) -> dict[str, list[str]]:
+        import json
+
+        try:
+            data = json.loads(self.file.read_text())
+        except (OSError, ValueError):
+            return {}
+        if not isinstance(data, dict) or not all(isinstance(data.get(k), list) for k in ("requested", "left")):
+            return {}
+        return {"requested": [str(n) for n in data["requested"]], "left": [str(n) for n in data["left"]]}
+
+    def _write(self, requested: Sequence[str], left: Sequence[str]) -> None:
+        import json
+
+        partial = self.file.with_name(self.file.name + ".partial")
+        partial.write_text(json.dumps({"requested": list(requested), "left": list(left)}) + "\n")
+        os.replace(partial, self.file)
+
+    def start(self, requested: Sequence[str]) -> list[str]:
+        """The problems of ``requested`` still to recompute (all of them unless an interrupted
+        rerun of the same selection left fewer), recorded before any is computed."""
+        old = self._read()
+        left = [name for name in requested if name in old["left"]] if old.get("requested") == list(requested) \
+            else list(requested)
+        self._write(requested, left)
+        return left
+
+    def done(self, problem: str) -> None:
+        """``problem``'s row is stored; the rerun ends (the file goes) when none is left."""
+        old = self._read()
+        left = [name for name in old.get("left", []) if name != problem]
+        if left:
+            self._write(old.get("requested", []), left)
+        else:
+            self.file.unlink(missing_ok=True)
 
 
 def _number(value: Any) -> float:

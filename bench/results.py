@@ -49,11 +49,13 @@ COLUMNS = (
     "feasible_slowdown",
     "feasible_message",
     "compile_s",
+    "case_hash",
+    "plugin",
 )
 KEY = ("problem", "method", "grid", "repeat")
 # Read as text: names and labels must come back exactly as written.
 TEXT_COLUMNS = ("problem", "robot", "path", "variant", "method", "grid", "status", "verified", "message",
-                "verifier_message", "feasible_message")
+                "verifier_message", "feasible_message", "case_hash", "plugin")
 
 
 def _cell(value: Any) -> str:
@@ -140,7 +142,7 @@ def _with_all_columns(frame: pd.DataFrame) -> pd.DataFrame:
     missing = [column for column in COLUMNS if column not in frame.columns]
     if not missing:
         return frame
-    return frame.assign(**{column: "" if column == "feasible_message" else float("nan") for column in missing})[list(COLUMNS)]
+    return frame.assign(**{column: "" if column in TEXT_COLUMNS else float("nan") for column in missing})[list(COLUMNS)]
 
 
 def _upgrade_schema(file: FilePath) -> None:

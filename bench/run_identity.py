@@ -4,9 +4,12 @@
 ``results.csv`` next to it: CPU, core count, Python and package versions (toppbench's own
 included), a hash of the host name, and toppbench's git commit when there is one. Its
 ``fingerprint`` hashes the fields that make timings comparable (everything but the date and the
-commit). A run resumes a folder only when the fingerprints agree; otherwise the old rows are
+commit); ``plugins`` lists every plugin the run imported (name, SHA-256, methods), and
+``complete`` says whether the run ended with a row for every case. A run resumes a folder only
+when it was interrupted (not complete) and the fingerprints agree; otherwise the old rows are
 moved aside (``results.<old fingerprint>.csv`` and ``run.<old fingerprint>.json``) and the run
-starts fresh, saying so in one line.
+starts fresh, saying so in one line. Host name and CPU model do not identify a machine (in a
+container or a cloud many share them), so a complete run is never resumed: it is measured again.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import sys
 import time
 from importlib import metadata
 from pathlib import Path as FilePath
-from typing import Any, Mapping, TextIO
+from typing import Any, Mapping, Sequence, TextIO
 
 PACKAGE_DIR = FilePath(__file__).resolve().parent
 DEPENDENCIES = ("numpy", "scipy", "pin", "casadi", "toppra", "pandas", "matplotlib", "example-robot-data-loaders")
@@ -126,12 +129,22 @@ def portable_suite_file(file: str | FilePath, suites_dir: FilePath) -> str:
     return path.name
 
 
-def run_record(suite_name: str, suite_file: str, jobs: int, executor: str) -> dict[str, Any]:
-    """The run.json content of a run starting now."""
+def run_record(suite_name: str, suite_file: str, jobs: int, executor: str,
+               plugins: Sequence[Mapping[str, Any]] = ()) -> dict[str, Any]:
+    """The run.json content of a run starting now (``complete`` False until it ends with a row
+    for every case; ``plugins``: each plugin's record, :meth:`toppbench.plugins.Plugin.record`)."""
     machine = machine_info()
     return {"suite": suite_name, "suite_file": suite_file, "jobs": jobs, "executor": executor,
             "fingerprint": fingerprint(machine), "toppbench": {"version": toppbench_version(), "git": git_commit()},
-            "machine": machine}
+            "plugins": [dict(plugin) for plugin in plugins], "complete": False, "machine": machine}
+
+
+def write_run_record(directory: FilePath, record: Mapping[str, Any]) -> None:
+    """Write ``<directory>/run.json`` at once (a temporary file renamed over it)."""
+    file = FilePath(directory) / "run.json"
+    temporary = file.with_name(".run.json.tmp")
+    temporary.write_text(json.dumps(record, indent=2) + "\n")
+    os.replace(temporary, file)
 
 
 def _has_rows(file: FilePath) -> bool:
@@ -159,12 +172,16 @@ def _differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> str:
     return ", ".join(changed)
 
 
-def claim_results_folder(directory: FilePath, record: Mapping[str, Any], stream: TextIO | None = None) -> FilePath | None:
-    """Make ``directory`` hold only rows of this machine and environment; write its run.json.
+def claim_results_folder(directory: FilePath, record: Mapping[str, Any], stream: TextIO | None = None,
+                         keep_complete: bool = False) -> FilePath | None:
+    """Make ``directory`` hold only rows this run may resume; write its run.json.
 
-    Rows measured under another fingerprint (or with no run.json saying where they come from)
-    are moved aside, with their run.json, and one line says so on ``stream`` (stderr). Rows of
-    the same fingerprint stay, so the run resumes them; run.json then keeps their start date.
+    A run resumes only an interrupted run (run.json's ``complete`` is false) of this machine
+    and environment (same fingerprint). Other rows are moved aside with their run.json
+    (``results.<old fingerprint>.csv``), and one line says so on ``stream`` (stderr): rows of
+    another machine, rows with no run.json saying where they come from, and the rows of a
+    complete run, which a new run measures again. ``keep_complete`` (``--rerun``) keeps a
+    complete run's rows of this machine: the run replaces only the rows it solves again.
 
     Returns
     -------
@@ -177,11 +194,15 @@ def claim_results_folder(directory: FilePath, record: Mapping[str, Any], stream:
         old = json.loads(run_file.read_text()) if run_file.exists() else {}
     except (OSError, json.JSONDecodeError):
         old = {}
-    old_machine = old.get("machine", {}) if isinstance(old, dict) else {}
-    old_print = old.get("fingerprint") if isinstance(old, dict) else None
+    old = old if isinstance(old, dict) else {}
+    old_machine = old.get("machine", {}) if isinstance(old.get("machine"), dict) else {}
+    old_print = old.get("fingerprint")
+    # A run.json written before completeness was recorded says nothing: taken as complete.
+    complete = old.get("complete", True) is not False
     record = dict(record)
     moved = None
-    if old_print == record["fingerprint"]:
+    same = old_print == record["fingerprint"]
+    if same and (not complete or keep_complete):
         if _has_rows(results):  # resuming: the rows' run began when the first run did
             record["machine"] = {**record["machine"], "date": old_machine.get("date", record["machine"]["date"])}
     elif _has_rows(results):
@@ -190,9 +211,13 @@ def claim_results_folder(directory: FilePath, record: Mapping[str, Any], stream:
         os.replace(results, moved)
         if run_file.exists():
             os.replace(run_file, _free_name(directory, "run", tag, ".json"))
-        why = (f"measured with another machine or environment ({_differences(old_machine, record['machine'])} differ)"
-               if old_print else "not marked with the machine that measured them")
+        if same:
+            why = "of a complete run, which a new run measures again (--rerun replaces only the rows it solves)"
+        elif old_print:
+            why = f"measured with another machine or environment ({_differences(old_machine, record['machine'])} differ)"
+        else:
+            why = "not marked with the machine that measured them"
         stream.write(f"toppbench: the rows in {results} were {why}; starting fresh, old rows moved to {moved.name}\n")
         stream.flush()
-    run_file.write_text(json.dumps(record, indent=2) + "\n")
+    write_run_record(directory, record)
     return moved

@@ -9,15 +9,18 @@
   becomes one ``timeout``/``error`` row; the worker is replaced and the run goes on.
 * Workers die with their driver, however it ends (SIGKILL included), and ignore Ctrl-C: the
   driver stops them and keeps every row already written.
-* Every finished row is appended and flushed at once; a run started again skips the cases
-  already in the results file (``--rerun`` solves them again and replaces their rows), if
-  they were measured on this machine and environment (:mod:`toppbench.run_identity`). A run
+* Every finished row is appended and flushed at once; an interrupted run started again skips
+  the cases already in the results file if they were measured on this machine and
+  environment, and a complete run is measured again (:mod:`toppbench.run_identity`);
+  ``--rerun`` solves the chosen cases again and replaces their rows. A row whose problem,
+  grid, options or plugin changed since (:mod:`toppbench.spec_hash`) is solved again. A run
   holds its results folder's lock (:mod:`toppbench.folder`) from start to end.
 """
 
 from __future__ import annotations
 
 import ctypes
+import json
 import multiprocessing
 import os
 import signal
@@ -32,11 +35,12 @@ from typing import Any, Callable, Collection, Sequence
 
 from toppbench.case import failure_row, solve_case, task_of
 from toppbench.folder import locked_folder
-from toppbench.plugins import import_plugin
+from toppbench.plugins import import_plugin, imported, plugin_of
 from toppbench.profile_store import save_case_profile
-from toppbench.results import COLUMNS, ResultsFile, check_table
-from toppbench.run_identity import claim_results_folder, portable_suite_file, run_record
-from toppbench.suite import SUITES_DIR, Suite
+from toppbench.results import COLUMNS, ResultsFile, check_table, load_rows, row_key
+from toppbench.run_identity import claim_results_folder, portable_suite_file, run_record, write_run_record
+from toppbench.spec_hash import case_hash
+from toppbench.suite import SUITES_DIR, Suite, grid_label
 from toppbench.methods.solution import Status
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS",
@@ -365,38 +369,50 @@ def _run_in_folder(
 
     # A corrupt results file is refused as it is, before a foreign one would be moved aside.
     check_table(directory / "results.csv", COLUMNS, older=True)
-    # Resume only rows of this machine and environment; others are moved aside (run_identity).
-    claim_results_folder(directory, run_record(suite.name, portable_suite_file(suite.file, SUITES_DIR), jobs, executor))
+    used = {case.method for case in suite.cases(only_method, only_problem)}
+    records = [plugin.record() for plugin in imported(plugins)]  # imported here too, to record them
+    # Resume only an interrupted run of this machine and environment; others are moved aside (run_identity).
+    record = run_record(suite.name, portable_suite_file(suite.file, SUITES_DIR), jobs, executor, records)
+    claim_results_folder(directory, record, keep_complete=rerun)
     store_file = ResultsFile(directory / "results.csv")  # a corrupt file stops the run before any work
     references = ReferenceTable(directory / "reference.csv")
     limit = suite.timeout if timeout is None else timeout
     if compute_references:
         selected = {case.problem.name for case in suite.cases(None, only_problem)}
-        missing = [p for p in suite.problems if not references.has(p.name)
-                   and p.name in selected]
+        missing = [p for p in suite.problems if not references.has(p.name, p.spec_hash) and p.name in selected]
         if missing:
             tasks = reference_tasks(missing, suite.reference_candidates)
             bar = Progress(len(tasks)) if progress else None
 
             def store(task: dict, row: dict) -> None:
-                references.append(row)
+                references.put({**row, "problem_hash": task["problem_hash"]})
                 if bar:
                     bar.update(f"reference {row['problem']}: {row.get('reference_duration')}")
 
             run_tasks(tasks, store, jobs=jobs, timeout=max(limit, 600.0), plugins=plugins,
                       on_failure=reference_failure, executor=executor, scheduler=scheduler)
     cases = suite.cases(only_method, only_problem)
+    hashes = {case.key: case_hash_of(case) for case in cases}
     if rerun:
         store_file.drop(case.key for case in cases)
+    else:  # rows of a problem, grid or options that changed since: solved again, replaced
+        stale = store_file.drop(key for key, value in _stored_hashes(store_file).items()
+                                if key in hashes and value != hashes[key])
+        if stale and progress:
+            sys.stderr.write(f"toppbench: {stale} rows were measured for a problem or method options that have "
+                             "changed since; solving them again\n")
     todo = [case for case in cases if not store_file.has(case.key)]
     if progress:
         sys.stderr.write(f"toppbench: solving {len(todo)} of {len(cases)} cases on this machine"
                          f" ({len(cases) - len(todo)} already measured here by an earlier run)\n")
     bar = Progress(len(todo)) if progress else None
-    tasks = [task_of(case, references.duration(case.problem.name)) for case in todo]
+    tasks = [task_of(case, references.duration(case.problem.name, case.problem.spec_hash)) for case in todo]
+    labels = {method: getattr(plugin_of(method), "label", "") for method in sorted(used)}
 
     def write(task: dict, row: dict) -> None:
         save_case_profile(directory, row)  # pops the profile arrays off the row
+        row["case_hash"] = hashes[(task["problem"], task["method"], grid_label(task["grid"]), task["repeat"])]
+        row["plugin"] = labels.get(task["method"], "")
         store_file.append(row)
         if bar:
             bar.update(f"{row['problem']} {row['method']} {row['grid'] or '-'}: {row['status']}"
@@ -405,4 +421,19 @@ def _run_in_folder(
     run_tasks(tasks, write, jobs=jobs, timeout=limit, plugins=plugins, executor=executor, scheduler=scheduler)
     # Rows land in finishing order; once all are in, put them in the suite's case order.
     store_file.reorder(case.key for case in suite.cases())
+    every = {case.key: case_hash_of(case) for case in suite.cases()}
+    stored = _stored_hashes(store_file)
+    complete = all(stored.get(key) == value for key, value in every.items())
+    write_run_record(directory, {**json.loads((directory / "run.json").read_text()), "complete": complete})
     return store_file.file
+
+
+def case_hash_of(case) -> str:
+    """:func:`toppbench.spec_hash.case_hash` of a suite case, with the plugin that registered its method."""
+    plugin = plugin_of(case.method)
+    return case_hash(case.problem.spec_hash, case.method, case.grid, case.options, plugin.label if plugin else "")
+
+
+def _stored_hashes(store_file: ResultsFile) -> dict[tuple[str, str, str, int], str]:
+    """Each stored row's case hash by key ('' for a row written before hashes were recorded)."""
+    return {row_key(row): str(row["case_hash"]) for _, row in load_rows(store_file.file).iterrows()}

@@ -35,6 +35,7 @@ Every problem is validated when the suite is loaded; mistakes raise
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path as FilePath
 from typing import Any, Collection, Mapping
 
@@ -42,6 +43,7 @@ from toppbench.names import check_name
 from toppbench.problem_file import ProblemError, problem_from_mapping, read_problem_file
 from toppbench.methods.base import MAX_GRID, get_method, method_names
 from toppbench.reference import CANDIDATES, FAMILIES
+from toppbench.spec_hash import problem_hash
 
 SUITES_DIR = FilePath(__file__).resolve().parent / "suites"
 MAX_REPEATS = 100
@@ -69,6 +71,12 @@ class ProblemEntry:
     robot: str
     path_label: str
     variant: str
+
+    @cached_property
+    def spec_hash(self) -> str:
+        """:func:`toppbench.spec_hash.problem_hash` of this problem: what its rows and its
+        reference record, so a changed problem under the same name is solved again."""
+        return problem_hash(self.spec, self.base_dir)
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numbers
+import re
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Protocol
 
@@ -61,11 +62,46 @@ def warm_up(method: Method) -> float:
 
 REGISTRY: dict[str, Callable[[], Method]] = {}
 
+METHOD_NAME = re.compile(r"[a-z0-9][a-z0-9.+-]{0,63}")
+"""A method name: it is a key of every result row and part of file names, so lower case (file
+systems that ignore case), no ``_`` (it separates the parts of a profile's file name), no path
+separator, no space or control character, at most 64 characters."""
+
+
+class RegistrationError(ValueError):
+    """A method cannot be registered under this name (invalid, or taken by another method)."""
+
+
+def check_method_name(name: object) -> str:
+    """``name`` if it matches :data:`METHOD_NAME`, else a one-line :class:`RegistrationError`."""
+    if not isinstance(name, str) or METHOD_NAME.fullmatch(name) is None:
+        raise RegistrationError(f"method name {name!r} is not valid: expected 1 to 64 characters of a-z, 0-9, "
+                                "'.', '+', '-', starting with a letter or digit")
+    return name
+
+
+def _origin(factory: Callable[[], Method]) -> tuple[str, str]:
+    return (getattr(factory, "__module__", ""), getattr(factory, "__qualname__", repr(factory)))
+
 
 def register(name: str) -> Callable[[Callable[[], Method]], Callable[[], Method]]:
-    """Class decorator adding a method factory to the registry under ``name``."""
+    """Class decorator adding a method factory to the registry under ``name``.
+
+    Raises
+    ------
+    RegistrationError
+        ``name`` does not match :data:`METHOD_NAME`, or another method has it (a plugin can
+        add methods, never replace one: rows and references under a built-in name must come
+        from the built-in method). The same class registered again (its module imported
+        again) is accepted.
+    """
+    check_method_name(name)
 
     def decorate(factory: Callable[[], Method]) -> Callable[[], Method]:
+        old = REGISTRY.get(name)
+        if old is not None and _origin(old) != _origin(factory):
+            raise RegistrationError(f"method name {name!r} is already registered by {_origin(old)[0]}; "
+                                    "a plugin cannot replace a method: give yours another name")
         REGISTRY[name] = factory
         return factory
 

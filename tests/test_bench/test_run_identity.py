@@ -23,9 +23,9 @@ def _machine(**changes):
     return machine
 
 
-def _record(machine):
+def _record(machine, complete=False):
     return {"suite": "mini", "suite_file": "mini.toml", "jobs": 1, "executor": "local",
-            "fingerprint": run_identity.fingerprint(machine), "toppbench": {}, "machine": machine}
+            "fingerprint": run_identity.fingerprint(machine), "toppbench": {}, "complete": complete, "machine": machine}
 
 
 def _rows(directory, count=2):
@@ -71,7 +71,7 @@ def test_rows_without_a_fingerprint_are_moved_aside(tmp_path):
     assert run_identity.claim_results_folder(tmp_path, _record(_machine()), io.StringIO()).name == "results.unidentified.1.csv"
 
 
-def test_rows_of_this_machine_stay_and_keep_their_start_date(tmp_path):
+def test_rows_of_an_interrupted_run_of_this_machine_stay_and_keep_their_start_date(tmp_path):
     first = _machine(date="2026-01-01 00:00:00 UTC")
     (tmp_path / "run.json").write_text(json.dumps(_record(first)))
     _rows(tmp_path)
@@ -87,7 +87,7 @@ def test_a_header_only_file_is_nothing_to_move(tmp_path):
     assert run_identity.claim_results_folder(tmp_path, _record(_machine()), stream) is None and stream.getvalue() == ""
 
 
-def test_a_run_over_foreign_rows_solves_every_case_and_a_second_run_resumes_nothing(tmp_path, capsys):
+def test_a_run_over_foreign_rows_solves_every_case_and_a_second_run_measures_again(tmp_path, capsys):
     suite = load_suite(str(write_suite(tmp_path, ['name = "toppra"\ngrids = [50]'])))
     results = tmp_path / "results"
     folder = results / "mini"
@@ -100,9 +100,39 @@ def test_a_run_over_foreign_rows_solves_every_case_and_a_second_run_resumes_noth
     run = json.loads((folder / "run.json").read_text())
     assert run["fingerprint"] == run_identity.fingerprint(run_identity.machine_info())
     assert run["machine"]["cpu"] == run_identity.cpu_name() and run["suite_file"] == "mini.toml"
+    assert run["complete"] is True
+    # Issue 29.7: a complete run is never resumed, even on this machine: it is measured again,
+    # and its rows are kept aside.
     second = pd.read_csv(run_suite(suite, results, jobs=1, progress=False, compute_references=False))
-    assert second.equals(first)  # same rows, same CPU times: nothing solved again
+    assert list(second["problem"]) == ["swing", "swing2"] and second["verified"].all()
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "of a complete run, which a new run measures again" in err
+    tag = run["fingerprint"][:8]
+    assert pd.read_csv(folder / f"results.{tag}.csv").equals(first)
+    assert json.loads((folder / f"run.{tag}.json").read_text())["complete"] is True
+
+
+def test_an_interrupted_run_resumes_and_a_complete_one_is_recorded(tmp_path, capsys):
+    suite = load_suite(str(write_suite(tmp_path, ['name = "toppra"\ngrids = [50]'])))
+    results = tmp_path / "results"
+    folder = results / "mini"
+    first = pd.read_csv(run_suite(suite, results, jobs=1, only_problem="swing", progress=False,
+                                  compute_references=False))
+    assert json.loads((folder / "run.json").read_text())["complete"] is False  # swing2 has no row yet
+    second = pd.read_csv(run_suite(suite, results, jobs=1, progress=False, compute_references=False))
+    assert second.iloc[:1].equals(first)  # resumed: swing's row kept as it was, not solved again
+    assert list(second["problem"]) == ["swing", "swing2"]
+    assert json.loads((folder / "run.json").read_text())["complete"] is True
     assert capsys.readouterr().err == ""
+    assert not list(folder.glob("results.*.csv"))
+
+
+def test_a_run_json_without_completeness_is_taken_as_complete(tmp_path):
+    (tmp_path / "run.json").write_text(json.dumps({k: v for k, v in _record(_machine()).items() if k != "complete"}))
+    _rows(tmp_path)
+    stream = io.StringIO()
+    moved = run_identity.claim_results_folder(tmp_path, _record(_machine()), stream)
+    assert moved is not None and moved.exists() and "of a complete run" in stream.getvalue()
 
 
 def test_suite_files_are_recorded_without_absolute_paths(tmp_path, monkeypatch):

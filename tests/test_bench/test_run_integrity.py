@@ -58,7 +58,8 @@ def test_two_runs_on_one_folder_leave_one_row_per_case(tmp_path):
     finally:
         first.kill()
     assert second.returncode == 2
-    assert second.stderr.count("\n") == 1 and "is in use by another toppbench command" in second.stderr
+    errors = [line for line in second.stderr.splitlines() if not line.startswith("toppbench: warning: plugin")]
+    assert len(errors) == 1 and "is in use by another toppbench command" in errors[0]
     rows = load_rows(results / "mini" / "results.csv")
     keys = list(zip(rows["problem"], rows["method"], rows["grid"], rows["repeat"]))
     assert len(keys) == len(set(keys)) == 16 and set(rows["status"]) == {"ok"}
@@ -91,16 +92,19 @@ def test_names_that_look_like_numbers_resume(tmp_path, names):
             text += f'[[problems]]\nfile = "{name[5:]}"\n'
         else:
             text += f'[[problems]]\nname = "{name}"\n{PENDULUM}'
-    (tmp_path / "names.toml").write_text(text + '[[methods]]\nname = "toppra"\ngrids = [20]\n')
+    (tmp_path / "names.toml").write_text(text + '[[methods]]\nname = "toppra"\ngrids = [20]\n'
+                                         '[[methods]]\nname = "switching"\n')
     expected = [n[5:-5] if n.startswith("file ") else n for n in names]
     suite = load_suite(str(tmp_path / "names.toml"))
-    file = run_suite(suite, tmp_path / "r", jobs=1, progress=False, compute_references=False)
+    # Interrupted after toppra's rows (only toppra run): the next run resumes them.
+    file = run_suite(suite, tmp_path / "r", jobs=1, only_method="toppra", progress=False, compute_references=False)
     first = load_rows(file)
     assert list(first["problem"]) == expected and set(first["status"]) == {"ok"}
     run_suite(suite, tmp_path / "r", jobs=1, progress=False, compute_references=False)
     again = load_rows(file)
-    assert list(again["problem"]) == expected  # resumed: no row added
-    assert list(again["solve_s"]) == list(first["solve_s"])  # and none solved again
+    toppra = again[again["method"] == "toppra"]
+    assert list(toppra["problem"]) == expected  # resumed: no toppra row added
+    assert list(toppra["solve_s"]) == list(first["solve_s"])  # and none solved again
 
 
 def test_reference_names_are_read_back_as_text(tmp_path):
@@ -367,7 +371,8 @@ def test_report_without_results_is_one_line(tmp_path, capsys):
 
 
 def test_plot_file_names_stay_in_the_plots_folder():
-    assert file_stem("a/b") == "a_b" and file_stem("..") == "_." and file_stem("../x") == "_._x"
+    for name, start in (("a/b", "a_b-"), ("..", "_.-"), ("../x", "_._x-")):
+        assert file_stem(name).startswith(start) and "/" not in file_stem(name)
     assert file_stem("ur5-s0-rigid") == "ur5-s0-rigid" and file_stem("pendulum_swing") == "pendulum_swing"
 
 

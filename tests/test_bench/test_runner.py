@@ -76,11 +76,12 @@ def test_rerun_replaces_rows(tmp_path):
     suite = load_suite(str(write_suite(tmp_path, ['name = "toppra"\ngrids = [50]'])))
     file = run_suite(suite, tmp_path / "r", jobs=1, progress=False, compute_references=False)
     first = load_rows(file)
-    run_suite(suite, tmp_path / "r", jobs=1, progress=False, compute_references=False)
-    assert len(load_rows(file)) == len(first) == 2  # resumed: nothing to do
+    assert len(first) == 2
     run_suite(suite, tmp_path / "r", jobs=1, rerun=True, only_problem="swing", progress=False, compute_references=False)
     again = load_rows(file)
     assert len(again) == 2 and list(again["problem"]) == ["swing", "swing2"]
+    # The complete run's other row is kept as it was; swing's is replaced.
+    assert again["solve_s"].iloc[1] == first["solve_s"].iloc[1] and again["case_hash"].iloc[1] == first["case_hash"].iloc[1]
 
 
 @pytest.mark.parametrize(
