@@ -399,7 +399,7 @@ def _run_in_folder(
         stale = store_file.drop(key for key, value in _stored_hashes(store_file).items()
                                 if key in hashes and value != hashes[key])
         if stale and progress:
-            sys.stderr.write(f"toppbench: {stale} rows were measured for a problem or method options that have "
+            sys.stderr.write(f"toppbench: {stale} rows were measured for a problem, method options or plugin that "
                              "changed since; solving them again\n")
     todo = [case for case in cases if not store_file.has(case.key)]
     if progress:
