@@ -48,8 +48,10 @@ def import_plugins(specs: Sequence[str]) -> list[str]:
     for spec in specs:
         try:
             import_plugin(spec)
-        except (ImportError, RegistrationError) as error:
-            raise InputError(f"--plugin {spec}: {error}") from None
+        except ImportError as error:
+            raise InputError(f"--plugin: {error}") from None
+        except RegistrationError as error:
+            raise InputError(f"--plugin: {spec}: {error}") from None
         except Exception as error:  # the plugin's own code failed while importing
             raise InputError(f"--plugin: importing {spec!r} raised {type(error).__name__}: {error}") from None
     return [str(Path(spec).resolve()) if is_file_spec(spec) else spec for spec in specs]

@@ -97,6 +97,11 @@ def import_plugin(spec: str) -> ModuleType:
     if not file.is_file():
         raise ImportError(f"cannot import {spec!r}: file not found")
     sha256 = _file_hash(file)
+    for module in list(sys.modules.values()):  # imported already, by module name (PYTHONPATH)
+        path = getattr(module, "__file__", None)
+        if isinstance(path, str) and path.endswith(file.name) and FilePath(path).resolve() == file:
+            _remember(module, file.name, sha256)
+            return module
     name = MODULE_PREFIX + re.sub(r"\W", "_", file.stem) + "_" + sha256[:12]
     loaded = sys.modules.get(name)
     if loaded is not None:  # the same source (wherever it lies) is imported once

@@ -269,7 +269,8 @@ class ReferenceTable:
     """``reference.csv``: one row per problem, appended and flushed as computed; a row computed
     again replaces the old one in place (the file rewritten at once, never emptied first).
 
-    A table written before ``problem_hash`` was a column gains it (empty) when opened.
+    A table written before ``problem_hash`` was a column is read as it is, and gains the column
+    (empty) at its first write.
 
     Raises
     ------
@@ -285,6 +286,9 @@ class ReferenceTable:
         check_table(self.file, COLUMNS, older=True)
         repair(self.file)
         self.rows = read_rows(self.file)
+
+    def _upgrade(self) -> None:
+        """Before a write: a table of an older schema gains the columns appended since (empty)."""
         if self.file.exists() and self.file.stat().st_size and self._header() != list(COLUMNS):
             self._rewrite(self._lines()[1:])
 
@@ -331,6 +335,7 @@ class ReferenceTable:
         their order, stay as they are."""
         if not self.file.exists() or not any(name in self.rows for name in problems):
             return
+        self._upgrade()
         self._rewrite([line for line in self._lines()[1:] if line[0] not in problems])
         self.rows = {name: row for name, row in self.rows.items() if name not in problems}
 
@@ -344,11 +349,13 @@ class ReferenceTable:
         if str(row["problem"]) not in self.rows:
             self.append(row)
             return
+        self._upgrade()
         self._rewrite([self._cells(row) if line[0] == str(row["problem"]) else line for line in self._lines()[1:]])
         self.rows[str(row["problem"])] = dict(row)
 
     def append(self, row: Mapping[str, Any]) -> None:
         self.file.parent.mkdir(parents=True, exist_ok=True)
+        self._upgrade()
         new = not self.file.exists() or self.file.stat().st_size == 0
         buffer = io.StringIO()
         writer = csv.writer(buffer)

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import hashlib
 import numbers
+import pathlib
 import re
+import sys
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Protocol
 
@@ -81,7 +84,15 @@ def check_method_name(name: object) -> str:
 
 
 def _origin(factory: Callable[[], Method]) -> tuple[str, str]:
-    return (getattr(factory, "__module__", ""), getattr(factory, "__qualname__", repr(factory)))
+    """The class's name and its module's source (a hash of the file's bytes, else the module's
+    name): the same source imported under two module names is the same method."""
+    module_name = getattr(factory, "__module__", "")
+    file = getattr(sys.modules.get(module_name), "__file__", None)
+    try:
+        source = hashlib.sha256(pathlib.Path(file).read_bytes()).hexdigest() if file else module_name
+    except OSError:
+        source = module_name
+    return (getattr(factory, "__qualname__", repr(factory)), source)
 
 
 def register(name: str) -> Callable[[Callable[[], Method]], Callable[[], Method]]:
@@ -93,14 +104,14 @@ def register(name: str) -> Callable[[Callable[[], Method]], Callable[[], Method]
         ``name`` does not match :data:`METHOD_NAME`, or another method has it (a plugin can
         add methods, never replace one: rows and references under a built-in name must come
         from the built-in method). The same class registered again (its module imported
-        again) is accepted.
+        again, or the same source file imported under another module name) is accepted.
     """
     check_method_name(name)
 
     def decorate(factory: Callable[[], Method]) -> Callable[[], Method]:
         old = REGISTRY.get(name)
         if old is not None and _origin(old) != _origin(factory):
-            raise RegistrationError(f"method name {name!r} is already registered by {_origin(old)[0]}; "
+            raise RegistrationError(f"method name {name!r} is already registered by {old.__module__}; "
                                     "a plugin cannot replace a method: give yours another name")
         REGISTRY[name] = factory
         return factory
