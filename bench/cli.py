@@ -43,11 +43,15 @@ def import_plugins(specs: Sequence[str]) -> list[str]:
     Returns the plugins as worker processes should import them: files as absolute paths, so a
     worker started in another directory finds them too.
     """
+    from toppbench.methods.base import RegistrationError
+
     for spec in specs:
         try:
             import_plugin(spec)
         except ImportError as error:
             raise InputError(f"--plugin: {error}") from None
+        except RegistrationError as error:
+            raise InputError(f"--plugin: {spec}: {error}") from None
         except Exception as error:  # the plugin's own code failed while importing
             raise InputError(f"--plugin: importing {spec!r} raised {type(error).__name__}: {error}") from None
     return [str(Path(spec).resolve()) if is_file_spec(spec) else spec for spec in specs]
@@ -62,6 +66,48 @@ def print_json(record: dict) -> None:
     except (UnicodeEncodeError, LookupError):  # a stdout that cannot show it: escaped, still valid JSON
         text = json.dumps(record)
     print(text)
+
+
+def _added_methods(suite, specs: Sequence[str]):
+    """``suite`` with the ``--method NAME[:GRID,GRID...]`` methods added (a grid method without
+    grids gets the suite default, [100])."""
+    from dataclasses import replace
+
+    from toppbench.methods.base import MAX_GRID, get_method, method_names
+    from toppbench.suite import MethodEntry
+
+    added = []
+    for spec in specs:
+        name, _, grid_text = spec.partition(":")
+        if name not in method_names():
+            raise InputError(f"--method: unknown method {name!r} (valid methods: {', '.join(method_names())}; "
+                             "a plugin's methods need its --plugin)")
+        if name in {m.name for m in (*suite.methods, *added)}:
+            raise InputError(f"--method: {name!r} is already in suite {suite.name} (choose it with --only-method)")
+        if not get_method(name).uses_grid:
+            if grid_text:
+                raise InputError(f"--method: {name} is an integration method and takes no grid, got {spec!r}")
+            grids: tuple[int | None, ...] = (None,)
+        else:
+            try:
+                grids = tuple(_integer_at_least(2, MAX_GRID)(text.strip()) for text in grid_text.split(",")) if grid_text else (100,)
+            except argparse.ArgumentTypeError as error:
+                raise InputError(f"--method {spec}: grid: {error} (give NAME:GRID,GRID,...)") from None
+            if len(set(grids)) != len(grids):
+                raise InputError(f"--method {spec}: a grid is listed twice")
+        added.append(MethodEntry(name, grids, {}))
+    return replace(suite, methods=(*suite.methods, *added)) if added else suite
+
+
+def _warn_unused_plugin_methods(plugins: Sequence[str], used: set[str]) -> None:
+    """One line per plugin that registers methods this command will not solve."""
+    from toppbench.plugins import imported
+
+    for plugin in imported(plugins):
+        unused = [name for name in plugin.methods if name not in used]
+        if unused:
+            print(f"toppbench: warning: plugin {plugin.name} registers {', '.join(unused)}, which this run does not "
+                  f"solve (add a method to the run with --method NAME, or list it in the suite file)", file=sys.stderr)
 
 
 def _positive_float(text: str) -> float:
@@ -232,7 +278,7 @@ def command_run(args: argparse.Namespace) -> int:
     from toppbench.runner import run_suite
 
     plugins = import_plugins(args.plugin)  # extra methods must be registered before the suite names them
-    suite = _suite(args)
+    suite = _added_methods(_suite(args), args.method)
     for name in args.only_method or []:
         if name not in {m.name for m in suite.methods}:
             raise InputError(f"--only-method: {name!r} is not in suite {suite.name} "
@@ -240,6 +286,7 @@ def command_run(args: argparse.Namespace) -> int:
     for name in args.only_problem or []:
         if name not in {p.name for p in suite.problems}:
             raise InputError(f"--only-problem: {name!r} is not in suite {suite.name}")
+    _warn_unused_plugin_methods(plugins, {m.name for m in suite.methods if not args.only_method or m.name in args.only_method})
     start = time.monotonic()
     if args.scheduler is not None and args.executor != "dask":
         raise InputError("--scheduler: only with --executor dask")
@@ -260,11 +307,12 @@ def command_run(args: argparse.Namespace) -> int:
 
 def command_reference(args: argparse.Namespace) -> int:
     from toppbench.folder import locked_folder
-    from toppbench.reference import ReferenceTable, failure_row, reference_tasks
+    from toppbench.reference import PendingRerun, ReferenceTable, failure_row, reference_tasks
     from toppbench.runner import results_dir, run_tasks
 
     from toppbench.suite import check_reference_candidates
 
+    import_plugins(args.plugin)
     suite = _suite(args)
     names = suite.reference_candidates
     if args.candidates is not None:
@@ -284,16 +332,19 @@ def command_reference(args: argparse.Namespace) -> int:
         problems = [p for p in problems if p.name in only]
     with locked_folder(results_dir(suite, args.results)) as directory:
         file = directory / "reference.csv"
-        if args.rerun and file.exists() and not only:
-            file.unlink()
         table = ReferenceTable(file)
-        if args.rerun and only:
-            table.drop(only)  # the other problems' references stay
-        missing = [p for p in problems if not table.has(p.name)]
+        pending = PendingRerun(file)
+        if args.rerun:  # the chosen problems again, each row replaced in place; the others stay
+            left = set(pending.start([p.name for p in problems]))
+            missing = [p for p in problems if p.name in left]
+        else:  # missing rows, and rows of a problem whose specification changed since
+            missing = [p for p in problems if not table.has(p.name, p.spec_hash)]
         start = time.monotonic()
 
         def store(task: dict, row: dict) -> None:
-            table.append(row)
+            table.put({**row, "problem_hash": task["problem_hash"]})
+            if args.rerun:
+                pending.done(row["problem"])
             print(f"{row['problem']}: {row.get('reference_duration')} confirmed={row.get('confirmed')} "
                   f"{row.get('source') or row.get('note', '')}", flush=True)
 
@@ -305,6 +356,7 @@ def command_reference(args: argparse.Namespace) -> int:
 def command_report(args: argparse.Namespace) -> int:
     from toppbench.report import write_report
 
+    import_plugins(args.plugin)  # a suite naming a plugin's method loads only with it
     print(f"report: {write_report(_suite(args), args.results)}")
     return EXIT_OK
 
@@ -314,6 +366,7 @@ def command_plot(args: argparse.Namespace) -> int:
 
     from toppbench.plots import PlotError
 
+    import_plugins(args.plugin)  # a suite naming a plugin's method loads only with it
     try:
         files = write_plots(_suite(args), args.results, problems=args.problem)
     except PlotError as error:
@@ -421,7 +474,8 @@ def _reference_options(reference: argparse.ArgumentParser) -> None:
     from toppbench.reference import CANDIDATES
 
     _suite_options(reference, 900.0)
-    reference.add_argument("--rerun", action="store_true", help="recompute every reference (of --only-problem's, if given)")
+    reference.add_argument("--rerun", action="store_true", help="recompute the chosen references (all, --sample's or --only-problem's), replacing "
+                                "their rows and keeping the others; an interrupted rerun goes on where it stopped")
     reference.add_argument("--sample", type=_positive_int, metavar="K",
                            help="only the first K problems of the suite (a sweep's prefix is balanced over its robots)")
     reference.add_argument("--only-problem", action="append",
@@ -430,6 +484,8 @@ def _reference_options(reference: argparse.ArgumentParser) -> None:
     reference.add_argument("--candidates", metavar="NAMES",
                            help="comma-separated candidates to compute, of two families or more (default: the suite's "
                                 "[references] candidates, else all: " + ", ".join(CANDIDATES) + ")")
+    reference.add_argument("--plugin", action="append", default=[],
+                           help="import this module (name on PYTHONPATH, or a .py file) first: a suite naming its methods needs it")
 
 
 def _sweep_options(sweep: argparse.ArgumentParser) -> None:
@@ -481,6 +537,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--only-problem", action="append", help="only this problem (repeat the option for several)")
     run.add_argument("--plugin", action="append", default=[],
                      help="import this module (name on PYTHONPATH, or a .py file) in the workers (extra methods)")
+    run.add_argument("--method", action="append", default=[], metavar="NAME[:GRIDS]",
+                     help="add this method to the suite's run (repeatable); a grid method takes its grids as "
+                          "NAME:100,1000 (default 100)")
     run.add_argument("--no-references", action="store_true", help="do not compute missing reference optima first")
     run.add_argument("--executor", choices=("local", "dask"), default="local",
                      help="local process pool (default) or Dask (pip install 'toppbench[dask]')")
@@ -494,6 +553,8 @@ def build_parser() -> argparse.ArgumentParser:
     report = commands.add_parser("report", help="write results/<suite>/README.md from the result rows")
     report.add_argument("--suite", default="default")
     report.add_argument("--results", default="results")
+    report.add_argument("--plugin", action="append", default=[],
+                        help="import this module (name on PYTHONPATH, or a .py file) first: a suite naming its methods needs it")
     report.set_defaults(handler=command_report)
 
     plot = commands.add_parser("plot", help="write the figures under results/<suite>/plots/")
@@ -501,6 +562,8 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--results", default="results")
     plot.add_argument("--problem", action="append", default=None,
                       help="draw this problem's phase plane and joint figure (repeatable; default: representative ones)")
+    plot.add_argument("--plugin", action="append", default=[],
+                      help="import this module (name on PYTHONPATH, or a .py file) first: a suite naming its methods needs it")
     plot.set_defaults(handler=command_plot)
 
     sweep = commands.add_parser("sweep", help="write a suite of many seeded random paths per robot",

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import enum
+import hashlib
 import math
 import numbers
+import pathlib
+import re
+import sys
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol
@@ -233,11 +237,54 @@ def solve_without_jit(method: Method, problem: PathProblem, options: MethodOptio
 
 REGISTRY: dict[str, Callable[[], Method]] = {}
 
+METHOD_NAME = re.compile(r"[a-z0-9][a-z0-9.+-]{0,63}")
+"""A method name: it is a key of every result row and part of file names, so lower case (file
+systems that ignore case), no ``_`` (it separates the parts of a profile's file name), no path
+separator, no space or control character, at most 64 characters."""
+
+
+class RegistrationError(ValueError):
+    """A method cannot be registered under this name (invalid, or taken by another method)."""
+
+
+def check_method_name(name: object) -> str:
+    """``name`` if it matches :data:`METHOD_NAME`, else a one-line :class:`RegistrationError`."""
+    if not isinstance(name, str) or METHOD_NAME.fullmatch(name) is None:
+        raise RegistrationError(f"method name {name!r} is not valid: expected 1 to 64 characters of a-z, 0-9, "
+                                "'.', '+', '-', starting with a letter or digit")
+    return name
+
+
+def _origin(factory: Callable[[], Method]) -> tuple[str, str]:
+    """The class's name and its module's source (a hash of the file's bytes, else the module's
+    name): the same source imported under two module names is the same method."""
+    module_name = getattr(factory, "__module__", "")
+    file = getattr(sys.modules.get(module_name), "__file__", None)
+    try:
+        source = hashlib.sha256(pathlib.Path(file).read_bytes()).hexdigest() if file else module_name
+    except OSError:
+        source = module_name
+    return (getattr(factory, "__qualname__", repr(factory)), source)
+
 
 def register(name: str) -> Callable[[Callable[[], Method]], Callable[[], Method]]:
-    """Class decorator adding a method factory to the registry under ``name``."""
+    """Class decorator adding a method factory to the registry under ``name``.
+
+    Raises
+    ------
+    RegistrationError
+        ``name`` does not match :data:`METHOD_NAME`, or another method has it (a plugin can
+        add methods, never replace one: rows and references under a built-in name must come
+        from the built-in method). The same class registered again (its module imported
+        again, or the same source file imported under another module name) is accepted.
+    """
+    check_method_name(name)
 
     def decorate(factory: Callable[[], Method]) -> Callable[[], Method]:
+        old = REGISTRY.get(name)
+        if old is not None and _origin(old) != _origin(factory):
+            raise RegistrationError(f"method name {name!r} is already registered by {old.__module__}; "
+                                    "a plugin cannot replace a method: give yours another name")
         REGISTRY[name] = factory
         return factory
 
