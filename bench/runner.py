@@ -2,7 +2,8 @@
 
 * Workers are spawned once (Pinocchio, CasADi and toppra are imported once per worker), with
   BLAS/OpenMP threads pinned to 1, and take one case at a time over a pipe.
-* Each case has a timeout, counted from the moment its worker has received it: a worker gets a
+* Each case has a timeout, counted from the moment its worker has received it (and, before a
+  method's first case in a worker, compiled the method's kernels: apart, see COMPILE_LIMIT): a worker gets a
   case only once it has said it is ready (its imports done), and acknowledges each case it
   takes, so a replacement worker's start-up is never charged to a case.
 * A case that overstays its timeout, or whose worker dies (segfault, ``os._exit``, OOM kill),
@@ -49,10 +50,15 @@ RESULTS_ROOT = FilePath("results")
 # Seconds a new worker may take to import Pinocchio, CasADi, toppra and the plugins (a few
 # seconds on an idle machine; far more on a loaded one), and to acknowledge a case.
 STARTUP_LIMIT = 600.0
+COMPILE_LIMIT = 3600.0
+"""Seconds a worker may spend on a method's one-time JIT compilation before its first case
+(tens of CPU seconds with an empty numba cache, several times that on a loaded machine): apart
+from the case's own timeout, which starts once the method is ready."""
 PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
 
-# What a local worker sends back: (READY,) once prepared, (STARTED,) on taking a task, (ROW, row).
-READY, STARTED, ROW = "ready", "started", "row"
+# What a local worker sends back: (READY,) once prepared, (COMPILING,) while a task's method
+# compiles for the first time in the process, (STARTED,) on taking a task, (ROW, row).
+READY, COMPILING, STARTED, ROW = "ready", "compiling", "started", "row"
 
 
 class WorkerStartupError(RuntimeError):
@@ -86,17 +92,27 @@ def prepare_worker(plugins: Sequence[str] = ()) -> None:
     _PREPARED.add(key)
 
 
+def needs_warm_up(task: dict) -> bool:
+    """Whether ``task`` is a case whose method has not been warmed up in this process yet."""
+    return task.get("kind") == "case" and task["method"] not in COMPILE_SECONDS
+
+
+def warm_up_for(task: dict) -> None:
+    """One-time JIT compilation (or loading numba's disk cache) before the method's first case
+    in this process, so that no case's setup or solve time carries it."""
+    if not needs_warm_up(task):
+        return
+    from toppbench.methods.base import REGISTRY, warm_up
+
+    factory = REGISTRY.get(task["method"])
+    COMPILE_SECONDS[task["method"]] = warm_up(factory()) if factory is not None else 0.0
+
+
 def handle_task(task: dict, plugins: Sequence[str] = ()) -> dict:
     """The row for one task (a case or a reference), wherever it runs."""
     prepare_worker(plugins)
     handler = solve_case if task.get("kind") == "case" else _TASK_KINDS[task["kind"]]
-    if task.get("kind") == "case" and task["method"] not in COMPILE_SECONDS:
-        # One-time JIT compilation (or loading numba's disk cache) before the method's first case
-        # in this process, so that no case's setup or solve time carries it.
-        from toppbench.methods.base import REGISTRY, warm_up
-
-        factory = REGISTRY.get(task["method"])
-        COMPILE_SECONDS[task["method"]] = warm_up(factory()) if factory is not None else 0.0
+    warm_up_for(task)
     row = handler(task)
     if task.get("kind") == "case":  # this worker's one-time compile cost of the method, apart from its times
         row["compile_s"] = COMPILE_SECONDS.get(task["method"], 0.0)
@@ -138,6 +154,9 @@ def _worker_main(connection, plugins: Sequence[str], parent: int) -> None:
             return
         if task is None:
             return
+        if needs_warm_up(task):  # the compile is not the case's: its clock starts after it
+            connection.send((COMPILING,))
+            warm_up_for(task)
         connection.send((STARTED,))
         connection.send((ROW, handle_task(task, plugins)))
 
@@ -164,11 +183,13 @@ class _Worker:
         self.task: dict | None = None
         self.given = 0.0
         self.started: float | None = None
+        self.compiling = False
 
     def give(self, task: dict) -> None:
         self.task = task
         self.given = time.monotonic()
         self.started = None
+        self.compiling = False
         self.connection.send(task)
 
     def receive(self) -> dict | None:
@@ -180,6 +201,8 @@ class _Worker:
             message = self.connection.recv()
             if message[0] == READY:
                 self.ready = True
+            elif message[0] == COMPILING:
+                self.compiling = True
             elif message[0] == STARTED:
                 self.started = time.monotonic()
             else:
@@ -302,8 +325,11 @@ def run_tasks(
                 elif row is None and worker.started is not None and now - worker.started > timeout:
                     row = on_failure(task, Status.TIMEOUT, f"no answer within {timeout:g} s")
                     replace = True
-                elif row is None and worker.started is None and now - worker.given > STARTUP_LIMIT:
-                    row = on_failure(task, Status.TIMEOUT, f"the worker did not take the case within {STARTUP_LIMIT:g} s")
+                elif (row is None and worker.started is None
+                      and now - worker.given > (COMPILE_LIMIT if worker.compiling else STARTUP_LIMIT)):
+                    limit, what = ((COMPILE_LIMIT, "compile the method") if worker.compiling
+                                   else (STARTUP_LIMIT, "take the case"))
+                    row = on_failure(task, Status.TIMEOUT, f"the worker did not {what} within {limit:g} s")
                     replace = True
                 if row is None:
                     continue

@@ -84,3 +84,18 @@ class Overflow:
         s = np.array([0.0, 0.3, 0.7, 1.0])
         speed = np.array([problem.start_path_speed, 1e155, 1e155, problem.end_path_speed])
         return Solution(Status.OK, profile=PhaseProfile(s, speed))
+
+
+@register("test-slow-warm-up")
+class SlowWarmUp:
+    """toppra behind a one-time warm-up of several seconds, like numba compiling with an empty cache."""
+
+    name = "test-slow-warm-up"
+    uses_grid = True
+
+    def warm_up(self):
+        time.sleep(float(os.environ.get("TOPPBENCH_TEST_WARM_UP", "6")))
+        return 0.0
+
+    def solve(self, problem, options):
+        return get_method("toppra").solve(problem, MethodOptions(grid=options.grid))

@@ -114,3 +114,13 @@ def test_malformed_suite_is_one_line_with_the_file_and_field(tmp_path, capsys, t
 def test_unknown_suite_name_lists_the_built_in_ones(capsys):
     assert main(["run", "--suite", "nonesuch"]) == 2
     assert "built-in suites: default, guard, quick" in capsys.readouterr().err
+
+
+def test_a_methods_first_compile_is_not_counted_in_its_cases_timeout(tmp_path):
+    # A cold numba cache compiles for tens of CPU seconds before a method's first case in a
+    # worker; that is the method's one-time cost (compile_s), not the case's: its timeout starts after.
+    suite = load_suite(str(write_suite(tmp_path, ['name = "test-slow-warm-up"\ngrids = [50]'], problems=1)))
+    file = run_suite(suite, tmp_path / "results", jobs=1, timeout=3.0, plugins=["toy_methods"],
+                     progress=False, compute_references=False)
+    rows = load_rows(file)
+    assert list(rows["status"]) == ["ok"], list(rows["message"])
