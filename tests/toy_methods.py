@@ -99,3 +99,21 @@ class SlowWarmUp:
 
     def solve(self, problem, options):
         return get_method("toppra").solve(problem, MethodOptions(grid=options.grid))
+
+
+@register("test-gate")
+class Gate:
+    """toppra once a gate file exists (``TOPPBENCH_TEST_GATE``): a run held open for as long as a
+    test needs, however loaded the machine. It touches ``<gate>.waiting`` when it starts waiting."""
+
+    name = "test-gate"
+    uses_grid = True
+
+    def solve(self, problem, options):
+        gate = os.environ.get("TOPPBENCH_TEST_GATE")
+        if gate:
+            Path(gate + ".waiting").touch()
+            deadline = time.monotonic() + 600.0
+            while not Path(gate).exists() and time.monotonic() < deadline:
+                time.sleep(0.05)
+        return get_method("toppra").solve(problem, MethodOptions(grid=options.grid))

@@ -47,22 +47,30 @@ def run_command(suite_file, results, *extra):
 # --- 3. two commands on one results folder ---------------------------------------------------
 
 def test_two_runs_on_one_folder_leave_one_row_per_case(tmp_path):
-    suite_file = write_suite(tmp_path, [SLOW_16])
+    # The first run is held open by a gate (not by timing), so the second always meets its lock.
+    suite_file = write_suite(tmp_path, ['name = "test-gate"\ngrids = [20]'], timeout=600)
     results = tmp_path / "results"
-    first = subprocess.Popen(run_command(suite_file, results), env=ENV, stdout=subprocess.DEVNULL,
+    gate = tmp_path / "gate"
+    env = {**ENV, "TOPPBENCH_TEST_GATE": str(gate)}
+    first = subprocess.Popen(run_command(suite_file, results), env=env, stdout=subprocess.DEVNULL,
                              stderr=subprocess.DEVNULL)
     try:
-        wait_for_rows(results / "mini" / "results.csv", 1, first)
-        second = subprocess.run(run_command(suite_file, results), env=ENV, capture_output=True, text=True, timeout=300)
-        assert first.wait(timeout=300) == 0
+        deadline = time.monotonic() + 600
+        while not (tmp_path / "gate.waiting").exists():
+            assert first.poll() is None and time.monotonic() < deadline, "the first run never started its case"
+            time.sleep(0.05)
+        second = subprocess.run(run_command(suite_file, results), env=env, capture_output=True, text=True, timeout=600)
+        gate.touch()
+        assert first.wait(timeout=600) == 0
     finally:
+        gate.touch()
         first.kill()
     assert second.returncode == 2
     errors = [line for line in second.stderr.splitlines() if not line.startswith("toppbench: warning: plugin")]
     assert len(errors) == 1 and "is in use by another toppbench command" in errors[0]
     rows = load_rows(results / "mini" / "results.csv")
     keys = list(zip(rows["problem"], rows["method"], rows["grid"], rows["repeat"]))
-    assert len(keys) == len(set(keys)) == 16 and set(rows["status"]) == {"ok"}
+    assert len(keys) == len(set(keys)) == 2 and set(rows["status"]) == {"ok"}
 
 
 @pytest.mark.parametrize("command", ["run", "reference", "report", "plot"])
