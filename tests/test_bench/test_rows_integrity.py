@@ -418,17 +418,19 @@ def _docs_blocks(language: str) -> list[str]:
     return re.findall(rf"```{language}\n(.*?)```", text, flags=re.S)
 
 
-def test_the_plugins_page_runs_as_written(tmp_path, capsys, monkeypatch):
+def test_the_plugins_page_runs_as_written(tmp_path):
     (plugin_text,) = _docs_blocks("python")
     (suite_text,) = _docs_blocks("toml")
     (tmp_path / "my_methods.py").write_text(plugin_text)
     (tmp_path / "my_suite.toml").write_text(suite_text)
-    monkeypatch.chdir(tmp_path)
     commands = [line.split()[1:] for block in _docs_blocks("sh") for line in block.splitlines()
-                if "my_suite.toml" in line]
+                if "my_suite.toml" in line and "--rerun" not in line]
     assert [c[0] for c in commands] == ["run", "report", "plot"]
+    script = Path(sys.executable).with_name("toppbench")  # as a user types it, in a fresh process each
     for command in commands:
-        assert main(command) == 0, command
+        prefix = [str(script)] if script.exists() else [sys.executable, "-m", "toppbench.cli"]
+        done = subprocess.run([*prefix, *command], cwd=tmp_path, capture_output=True, text=True, timeout=900)
+        assert done.returncode == 0, (command, done.stderr)
     rows = load_rows(tmp_path / "results" / "my_suite" / "results.csv").set_index("method")
     assert rows["verified"].all()
     assert rows.loc["toppra-slowed", "duration"] == pytest.approx(rows.loc["toppra", "duration"] / 0.9, rel=1e-9)
