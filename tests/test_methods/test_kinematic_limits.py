@@ -60,7 +60,7 @@ def test_verifier_reports_each_limit_type_separately():
 def test_problem_file_limits():
     urdf = problem_from_mapping({"robot": {"name": "ur5", "velocity_limit": "urdf"}, "path": {"random": {"seed": 0}}})
     assert np.allclose(urdf.robot.velocity_limit, urdf.robot.model.velocityLimit)
-    with pytest.raises(ProblemError, match="robot.velocity_limit\\[1\\]: expected a value > 0, got 0"):
+    with pytest.raises(ProblemError, match="robot.velocity_limit\\[1\\]: expected a value >= 0.001, got 0"):
         problem_from_mapping({"robot": {"name": "planar_2r", "velocity_limit": [1.0, 0.0]},
                               "path": {"waypoints": [[0.0, 0.0], [1.0, 1.0]]}})
     with pytest.raises(ProblemError, match="robot.acceleration_limit: expected 2 values"):
