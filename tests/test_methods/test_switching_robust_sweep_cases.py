@@ -15,11 +15,11 @@ from toppbench.problem_file import problem_from_mapping
 from toppbench.verify import verify
 
 
-def sweep_problem(robot: str, seed: int, **robot_options):
-    """The sweep's entry ``{robot}-s{seed}`` (see the sweep file's [[problems]]); ``robot_options``
-    as the drives sweep's (armature, viscous_friction)."""
+def sweep_problem(robot: str, seed: int, waypoints: int = 5, **robot_options):
+    """The sweep's entry ``{robot}-s{seed}`` (see the sweep file's [[problems]]; ``waypoints`` as
+    ``toppbench sweep --waypoints``); ``robot_options`` as the drives sweep's (armature, viscous_friction)."""
     return problem_from_mapping({"robot": {"name": robot, **robot_options},
-                                 "path": {"random": {"seed": seed, "waypoints": 5, "range_fraction": 0.5}}},
+                                 "path": {"random": {"seed": seed, "waypoints": waypoints, "range_fraction": 0.5}}},
                                 ".", default_name=f"{robot}-s{seed}")
 
 

@@ -10,21 +10,7 @@ from toppbench.methods.integration import engine_for
 from toppbench.methods.switching_robust import MvcAnalysis
 from toppbench.problem_file import problem_from_mapping
 from toppbench.verify import verify
-
-
-def sweep_problem(robot: str, seed: int, waypoints: int = 5):
-    """The sweep's entry ``{robot}-s{seed}`` (``toppbench sweep ... --waypoints W``)."""
-    return problem_from_mapping({"robot": {"name": robot},
-                                 "path": {"random": {"seed": seed, "waypoints": waypoints, "range_fraction": 0.5}}},
-                                ".", default_name=f"{robot}-s{seed}")
-
-
-def solved_and_verified(problem):
-    solution = get_method("switching-robust").solve(problem, MethodOptions())
-    assert solution.status is Status.OK, solution.message
-    verdict = verify(problem, solution)
-    assert verdict.success, verdict.reason
-    return solution
+from test_switching_robust_sweep_cases import solved_and_verified, sweep_problem
 
 
 # z1-s90000 (s = 0.545), ur5-s90016 (s = 0.518): the MVC has a V at a singular point whose steep
@@ -84,7 +70,9 @@ def test_the_turn_the_grid_misses_after_a_forward_stop_is_found_on_a_finer_scan(
     _, points = switching_points(problem)
     tangents = [p.s for p in points if p.kind == "tangent" and 0.968 <= p.s <= 0.9685]
     assert len(tangents) == 1 and tangents[0] < 0.96809
-    solution = solved_and_verified(problem)
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.OK, solution.message
+    assert verify(problem, solution).success
     used = solution.details["switching_points"][-1]
     assert used["kind"] == "tangent" and 0.96805 < used["reached_mvc_at"] < used["s"] < 0.9684
 
