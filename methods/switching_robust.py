@@ -11,6 +11,10 @@ MVC further along the path. The algorithm:
    (done) or reaches the MVC.
 3. On reaching the MVC at s_hit, take the next switching point after s_hit; integrate backward
    from it until it meets the forward curve (the new braking arc), and forward from it; go to 2.
+   Where no grid candidate yields a braking arc, the turns of Δ on a finer scan just after
+   s_hit are tried (a grid interval may hold three sign changes of Δ).
+4. A forward branch (from the start or the MVC) or the final one that comes to rest before the
+   path's end bounds every motion: the problem is infeasible there.
 
 Switching points on the MVC (found on a grid, refined by root finding):
 
