@@ -16,21 +16,37 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path as FilePath
-from typing import TYPE_CHECKING, Any, Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from toppbench import problem_file
 from toppbench.failures import crash_solution
+from toppbench.methods.base import (
+    MAX_GRID,
+    MethodOptions,
+    OptionError,
+    checked_options,
+    get_method,
+    method_names,
+    solve_without_jit,
+)
+from toppbench.methods.solution import Profile, Solution, Status
 from toppbench.returns import checked_solution
-from toppbench.verify import DEFAULT_TOLERANCES, JointTrajectory, Tolerances, Verification, joint_trajectory, sample_count, verify
-from toppbench.methods.base import (MAX_GRID, MethodOptions, OptionError, checked_options, get_method, method_names,
-                                    solve_without_jit)
-from toppbench.methods.solution import PhaseProfile, Profile, Solution, Status
 from toppbench.robots.problem import PathProblem
+from toppbench.verify import (
+    DEFAULT_TOLERANCES,
+    JointTrajectory,
+    Tolerances,
+    Verification,
+    joint_trajectory,
+    sample_count,
+    verify,
+)
 
 if TYPE_CHECKING:
     import pandas as pd

@@ -7,17 +7,18 @@ mapping and is rebuilt (and cached) in the worker.
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
-from toppbench.feasible import feasible_duration, relative_gap
 from toppbench.failures import crash_solution
-from toppbench.problem_file import problem_from_mapping
-from toppbench.returns import checked_solution
-from toppbench.profile_store import PROFILE_KEY, profile_record
-from toppbench.suite import Case, grid_label
-from toppbench.verify import DEFAULT_TOLERANCES, verify
+from toppbench.feasible import feasible_duration, relative_gap
 from toppbench.methods.base import MethodOptions, get_method
 from toppbench.methods.solution import Status
+from toppbench.problem_file import problem_from_mapping
+from toppbench.profile_store import PROFILE_KEY, profile_record
+from toppbench.returns import checked_solution
+from toppbench.suite import Case, grid_label
+from toppbench.verify import DEFAULT_TOLERANCES, verify
 
 _PROBLEMS: dict[tuple[str, str], Any] = {}
 

@@ -9,8 +9,9 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING
 
 from toppbench.plugins import import_plugin, is_file_spec
 
@@ -309,7 +310,6 @@ def command_reference(args: argparse.Namespace) -> int:
     from toppbench.folder import locked_folder
     from toppbench.reference import PendingRerun, ReferenceTable, failure_row, reference_tasks
     from toppbench.runner import results_dir, run_tasks
-
     from toppbench.suite import check_reference_candidates
 
     import_plugins(args.plugin)
@@ -362,9 +362,7 @@ def command_report(args: argparse.Namespace) -> int:
 
 
 def command_plot(args: argparse.Namespace) -> int:
-    from toppbench.plots import write_plots
-
-    from toppbench.plots import PlotError
+    from toppbench.plots import PlotError, write_plots
 
     import_plugins(args.plugin)  # a suite naming a plugin's method loads only with it
     try:
@@ -489,7 +487,9 @@ def _reference_options(reference: argparse.ArgumentParser) -> None:
 
 
 def _sweep_options(sweep: argparse.ArgumentParser) -> None:
-    from toppbench.sweep import MAX_PATHS as MAX_SWEEP_PATHS, MAX_WAYPOINTS as MAX_SWEEP_WAYPOINTS, PathKind, VelocityLimit
+    from toppbench.sweep import MAX_PATHS as MAX_SWEEP_PATHS
+    from toppbench.sweep import MAX_WAYPOINTS as MAX_SWEEP_WAYPOINTS
+    from toppbench.sweep import PathKind, VelocityLimit
 
     sweep.add_argument("--robots", required=True, help="catalog robots, comma separated (e.g. ur5,panda)")
     sweep.add_argument("--paths", type=_integer_at_least(1, MAX_SWEEP_PATHS), required=True,

@@ -21,7 +21,7 @@ import select
 import signal
 import threading
 import time
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 from toppbench.methods.solution import Status
 

@@ -19,9 +19,9 @@ import enum
 import math
 from dataclasses import dataclass
 
-from toppbench.verify import DEFAULT_TOLERANCES, Tolerances, Verification, verify
 from toppbench.methods.solution import PhaseProfile, Profile, SmoothPhaseProfile
 from toppbench.robots.problem import PathProblem
+from toppbench.verify import DEFAULT_TOLERANCES, Tolerances, Verification, verify
 
 MAX_SLOWDOWN = 1e3
 """The largest λ tried: an answer that needs more is called not feasible."""

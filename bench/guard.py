@@ -14,8 +14,9 @@ import math
 import os
 import shutil
 import sys
+from collections.abc import Mapping
 from pathlib import Path as FilePath
-from typing import Any, Mapping
+from typing import Any
 
 import pandas as pd
 

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
-from typing import Sequence
 
 import matplotlib
 
@@ -24,17 +24,17 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from toppbench.case import problem_of  # noqa: E402
-from toppbench.profile_store import ProfileFileError, load_case_profile, profile_file  # noqa: E402
 from toppbench.folder import locked_folder  # noqa: E402
+from toppbench.methods.solution import Profile  # noqa: E402
 from toppbench.names import file_stem  # noqa: E402
+from toppbench.profile_store import ProfileFileError, load_case_profile, profile_file  # noqa: E402
 from toppbench.reference import ReferenceTable  # noqa: E402
 from toppbench.report import common_problems, compared_methods, labelled, method_label, with_references  # noqa: E402
 from toppbench.results import load_rows  # noqa: E402
+from toppbench.robots.problem import PathProblem  # noqa: E402
 from toppbench.runner import results_dir  # noqa: E402
 from toppbench.suite import Suite  # noqa: E402
 from toppbench.verify import joint_trajectory  # noqa: E402
-from toppbench.methods.solution import Profile  # noqa: E402
-from toppbench.robots.problem import PathProblem  # noqa: E402
 
 DPI = 90
 COLORS = {"switching": "black", "toppra": "tab:blue", "toppra-viscous": "tab:cyan", "casadi": "tab:orange",

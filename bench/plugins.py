@@ -14,10 +14,10 @@ import importlib
 import importlib.util
 import re
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 from types import ModuleType
-from typing import Sequence
 
 MODULE_PREFIX = "toppbench_plugin_"
 MAX_PLUGIN_BYTES = 10_000_000

@@ -10,8 +10,9 @@ from __future__ import annotations
 import math
 import re
 import sys
+from collections.abc import Mapping
 from pathlib import Path as FilePath
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 

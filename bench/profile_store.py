@@ -26,13 +26,14 @@ import os
 import stat
 import zipfile
 import zlib
+from collections.abc import Mapping, MutableMapping
 from pathlib import Path as FilePath
-from typing import Any, Mapping, MutableMapping
+from typing import Any
 
 import numpy as np
 
-from toppbench.names import file_stem
 from toppbench.methods.solution import PhaseProfile, Profile, SmoothPhaseProfile, Solution
+from toppbench.names import file_stem
 
 MAX_STORED_KNOTS = 5000
 """At most this many knots are stored per case (see the module doc)."""

@@ -28,9 +28,10 @@ import csv
 import io
 import math
 import os
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -149,9 +150,9 @@ def _duration(problem, method: str, grid: int | None, verified: bool,
     """The duration of a method's answer: only if the verifier accepts it (``verified``), or
     for the inputs of an extrapolation, whenever the method itself reports ok (a coarse grid's
     answer may violate between gridpoints and still converge)."""
-    from toppbench.verify import verify
     from toppbench.methods.base import MethodOptions, get_method
     from toppbench.methods.solution import Status
+    from toppbench.verify import verify
 
     solution = get_method(method).solve(problem, MethodOptions(grid=grid, extra=dict(options or {})))
     verdict = verify(problem, solution)

@@ -11,8 +11,8 @@ from __future__ import annotations
 import enum
 import json
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path as FilePath
-from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -427,10 +427,10 @@ def _write_report(suite: Suite, directory: FilePath) -> FilePath:
         "",
         *(which_method_when(rows, suite.timeout, problem_features(suite)) if not rows.empty else ["No results yet."]),
         "",
-        "Produced by `toppbench run --suite {0}`, `toppbench report --suite {0}` and `toppbench plot --suite {0}`"
+        f"Produced by `toppbench run --suite {suite.name}`, `toppbench report --suite {suite.name}` and `toppbench plot --suite {suite.name}`"
         " (all three run by `make bench` for the default suite). Every figure below comes from"
         " `results.csv`, `reference.csv` and the stored profiles in `profiles/` next to this file;"
-        " `plot` solves nothing.".format(suite.name),
+        " `plot` solves nothing.",
         "",
         f"- Date: {machine.get('date', '?')}; machine: {machine.get('cpu', '?')}, {machine.get('cores', '?')} cores;"
         f" Python {machine.get('python', '?')}; {machine.get('platform', '?')}",

@@ -14,8 +14,9 @@ import math
 import numbers
 import os
 import tempfile
+from collections.abc import Iterable, Mapping
 from pathlib import Path as FilePath
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import numpy as np
 import pandas as pd

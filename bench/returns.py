@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import math
 import numbers
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
+from toppbench.methods.solution import Solution, Status
 from toppbench.results import one_line
 from toppbench.verify import own_profile
-from toppbench.methods.solution import Solution, Status
 
 COUNT_DETAILS = ("iterations", "switch_count")
 """Details that become integer columns of a result row."""

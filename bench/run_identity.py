@@ -22,9 +22,10 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Mapping, Sequence
 from importlib import metadata
 from pathlib import Path as FilePath
-from typing import Any, Mapping, Sequence, TextIO
+from typing import Any, TextIO
 
 PACKAGE_DIR = FilePath(__file__).resolve().parent
 DEPENDENCIES = ("numpy", "scipy", "pin", "casadi", "toppra", "pandas", "matplotlib", "example-robot-data-loaders")

@@ -29,20 +29,21 @@ import sys
 import threading
 import time
 from collections import deque
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from multiprocessing.connection import wait
 from pathlib import Path as FilePath
-from typing import Any, Callable, Collection, Sequence
+from typing import Any
 
 from toppbench.case import failure_row, solve_case, task_of
 from toppbench.folder import locked_folder
+from toppbench.methods.solution import Status
 from toppbench.plugins import import_plugin, imported, plugin_of
 from toppbench.profile_store import save_case_profile
 from toppbench.results import COLUMNS, ResultsFile, check_table, load_rows, row_key
 from toppbench.run_identity import claim_results_folder, portable_suite_file, run_record, write_run_record
 from toppbench.spec_hash import case_hash
 from toppbench.suite import SUITES_DIR, Suite, grid_label
-from toppbench.methods.solution import Status
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS",
                     "VECLIB_MAXIMUM_THREADS")
@@ -411,7 +412,8 @@ def _run_in_folder(
     executor: str,
     scheduler: str | None,
 ) -> FilePath:
-    from toppbench.reference import ReferenceTable, failure_row as reference_failure, reference_tasks
+    from toppbench.reference import ReferenceTable, reference_tasks
+    from toppbench.reference import failure_row as reference_failure
 
     # A corrupt results file is refused as it is, before a foreign one would be moved aside.
     check_table(directory / "results.csv", COLUMNS, older=True)

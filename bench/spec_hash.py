@@ -12,8 +12,9 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Mapping
 from pathlib import Path as FilePath
-from typing import Any, Mapping
+from typing import Any
 
 HASH_DIGITS = 16
 

@@ -34,14 +34,15 @@ Every problem is validated when the suite is loaded; mistakes raise
 
 from __future__ import annotations
 
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path as FilePath
-from typing import Any, Collection, Mapping
+from typing import Any
 
+from toppbench.methods.base import MAX_GRID, OptionError, checked_options, get_method, method_names
 from toppbench.names import check_name
 from toppbench.problem_file import ProblemError, problem_from_mapping, read_problem_file
-from toppbench.methods.base import MAX_GRID, OptionError, checked_options, get_method, method_names
 from toppbench.reference import CANDIDATES, FAMILIES
 from toppbench.spec_hash import problem_hash
 

@@ -27,7 +27,7 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path as FilePath
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 

@@ -9,9 +9,9 @@ from pathlib import Path as FilePath
 import numpy as np
 import pandas as pd
 
-from toppbench.verify import JointTrajectory, joint_trajectory
 from toppbench.methods.solution import Profile
 from toppbench.robots.problem import PathProblem
+from toppbench.verify import JointTrajectory, joint_trajectory
 
 MAX_ROWS = 1_000_000
 """Largest trajectory CSV (rows): a smaller time step is refused, not written."""

@@ -45,9 +45,9 @@ from typing import Any
 
 import numpy as np
 
+from toppbench.methods import casadi_transcription as transcription
 from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.feasibility import check_feasibility, infeasible_solution
-from toppbench.methods import casadi_transcription as transcription
 from toppbench.methods.solution import PhaseProfile, Solution, Status
 from toppbench.robots.problem import PathProblem
 

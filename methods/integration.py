@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -501,7 +502,7 @@ class KnotCurve:
         return ((6 * x * x - 6 * x) * self.b[k] / h + (3 * x * x - 4 * x + 1) * self.slope_start[k]
                 + (6 * x - 6 * x * x) * self.b[k + 1] / h + (3 * x * x - 2 * x) * self.slope_end[k])
 
-    def cut(self, s_from: float, s_to: float) -> "KnotCurve":
+    def cut(self, s_from: float, s_to: float) -> KnotCurve:
         """The part on [s_from, s_to]; an end inside an interval gets the interpolant's b and slope
         (compiled: :func:`toppbench.methods.kernels.knot_curve_cut`)."""
         from toppbench.methods.kernels import knot_curve_cut
@@ -534,7 +535,7 @@ class KnotCurve:
         return s, b, start, end
 
     @staticmethod
-    def join(curves: list["KnotCurve"]) -> "KnotCurve":
+    def join(curves: list[KnotCurve]) -> KnotCurve:
         """Curves listed in path order, each starting where the previous ends, as one curve."""
         s, b, start, end = [curves[0].s], [curves[0].b], [curves[0].slope_start], [curves[0].slope_end]
         for curve in curves[1:]:
@@ -744,7 +745,7 @@ def _toy_table() -> PathTable:
 
 
 def choose_integrator(problem: PathProblem, engine: str = "compiled", rtol: float | None = None,
-                      atol: float | None = None) -> "tuple[PhaseIntegrator | CompiledIntegrator, bool]":
+                      atol: float | None = None) -> tuple[PhaseIntegrator | CompiledIntegrator, bool]:
     """The integrator a switching method runs on, and whether it is the SciPy oracle.
 
     The compiled engine is the method; the SciPy one (``engine = "numpy"``) is its test oracle,
@@ -779,7 +780,7 @@ ENGINE_OPTIONS = (
 """The options of the switching methods' engine (:func:`engine_for`) and profile assembly."""
 
 
-def engine_for(problem: PathProblem, options) -> "tuple[PhaseIntegrator | CompiledIntegrator, bool, Feasibility]":
+def engine_for(problem: PathProblem, options) -> tuple[PhaseIntegrator | CompiledIntegrator, bool, Feasibility]:
     """:func:`choose_integrator` from a method's options (``engine``, ``rtol``, ``atol``), and
     the feasibility presolve on the engine's own table: one batch of Pinocchio calls for both."""
     from toppbench.methods.feasibility import check_feasibility

@@ -44,12 +44,12 @@ class RowCoefficients:
     moving: np.ndarray
 
     @classmethod
-    def of(cls, dynamics: PathDynamics) -> "RowCoefficients":
+    def of(cls, dynamics: PathDynamics) -> RowCoefficients:
         """The rows of :meth:`toppbench.robots.problem.PathProblem.path_constraints`."""
         return cls(dynamics.s, dynamics.inertia, dynamics.quadratic, dynamics.viscous, dynamics.gravity,
                    dynamics.coulomb)
 
-    def at(self, index: int) -> "RowCoefficients":
+    def at(self, index: int) -> RowCoefficients:
         """The point ``index`` of a sampled table."""
         return RowCoefficients(float(np.asarray(self.s)[index]), self.acceleration[index], self.speed_squared[index],
                                self.speed[index], self.constant[index], self.moving[index])
@@ -448,7 +448,7 @@ class PathTable:
     GRID_CACHE_SIZE = 256  # grids of at least this many samples are kept (one at a time)
 
     @classmethod
-    def build(cls, problem: PathProblem) -> "PathTable":
+    def build(cls, problem: PathProblem) -> PathTable:
         """The table on the path's pieces (between waypoints). ValueError if it cannot be built."""
         waypoints = getattr(problem.path, "waypoints", None)
         if waypoints is None:

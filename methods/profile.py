@@ -11,6 +11,7 @@ from toppbench.methods.phase_plane import PathTable, RowCoefficients
 from toppbench.methods.solution import ACCEPTED_VIOLATION, PhaseProfile, SmoothPhaseProfile
 from toppbench.robots.problem import PathProblem
 
+
 def _cut_steps(edges: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Times that cut step i of ``edges`` into ``counts[i]`` equal pieces, and each time's step."""
     step = np.repeat(np.arange(edges.size - 1), counts)

@@ -9,12 +9,11 @@ at every knot with a high-order time law (what integration methods produce).
 from __future__ import annotations
 
 import enum
-import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Union
+from typing import Any, Union
 
 import numpy as np
-
 
 ACCEPTED_VIOLATION = 1e-3
 """The relative limit violation the verifier accepts by default, and the one a method's own
@@ -76,7 +75,7 @@ class PhaseProfile:
     def knot_count(self) -> int:
         return int(self.s.size)
 
-    def time_law(self) -> "ConstantAccelerationTimeLaw":
+    def time_law(self) -> ConstantAccelerationTimeLaw:
         return ConstantAccelerationTimeLaw(self)
 
 
@@ -122,7 +121,7 @@ class SmoothPhaseProfile:
         object.__setattr__(self, "path_acceleration_end", end)
 
     @classmethod
-    def from_knots(cls, s: np.ndarray, path_velocity: np.ndarray, path_acceleration: np.ndarray) -> "SmoothPhaseProfile":
+    def from_knots(cls, s: np.ndarray, path_velocity: np.ndarray, path_acceleration: np.ndarray) -> SmoothPhaseProfile:
         """A profile whose s̈ is continuous: ``path_acceleration`` of shape (K,) at the knots."""
         sdd = np.asarray(path_acceleration, dtype=float)
         if sdd.ndim != 1 or sdd.size != np.size(s):
@@ -133,7 +132,7 @@ class SmoothPhaseProfile:
     def knot_count(self) -> int:
         return int(self.s.size)
 
-    def time_law(self) -> "HermiteTimeLaw":
+    def time_law(self) -> HermiteTimeLaw:
         return HermiteTimeLaw(self)
 
 

@@ -56,12 +56,12 @@ from toppbench.methods.base import MethodOptions, register
 from toppbench.methods.feasibility import infeasible_solution, unreachable_boundary
 from toppbench.methods.integration import (
     BACKWARD,
+    ENGINE_OPTIONS,
     FORWARD,
     Branch,
     CompiledIntegrator,
     KnotCurve,
     PhaseIntegrator,
-    ENGINE_OPTIONS,
     engine_for,
     meets_branch,
     warm_up,
@@ -179,7 +179,7 @@ class SwitchingMethod:
                                                forward.speed_at(1.0))
             if unreachable is not None:
                 return infeasible_solution(unreachable)
-            return Solution(Status.FAILED, f"forward branch reached s=1 without meeting the backward branch", details=details)
+            return Solution(Status.FAILED, "forward branch reached s=1 without meeting the backward branch", details=details)
         s_meet, sd_meet = last["s"], last["path_velocity"]
         if backward.stop is not None and s_meet <= s_low + 1e-9:
             return Solution(Status.FAILED, f"backward branch {backward.stop}", details=details)

@@ -66,19 +66,26 @@ from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.feasibility import Feasibility, Obstruction, infeasible_solution, unreachable_boundary
 from toppbench.methods.integration import (
     BACKWARD,
+    ENGINE_OPTIONS,
     FORWARD,
     Branch,
     CompiledBranch,
     CompiledIntegrator,
     KnotCurve,
     PhaseIntegrator,
-    ENGINE_OPTIONS,
     engine_for,
     meets_branch,
     warm_up,
 )
-from toppbench.methods.phase_plane import (PathTable, RowCoefficients, active_interval, bound_quadratics, maximum_velocity_curve,
-                                           mvc_acceleration, row_bounds)
+from toppbench.methods.phase_plane import (
+    PathTable,
+    RowCoefficients,
+    active_interval,
+    bound_quadratics,
+    maximum_velocity_curve,
+    mvc_acceleration,
+    row_bounds,
+)
 from toppbench.methods.profile import (
     SELF_CHECK_TOLERANCE,
     CurvePiece,
@@ -1010,7 +1017,7 @@ class _Piece:
     label: str = ""
     kind: str = "slide"  # of a piece without a branch: a cap slide or a singular point's bridge
 
-    def cut(self, s_from: float, s_to: float) -> "_Piece":
+    def cut(self, s_from: float, s_to: float) -> _Piece:
         return _Piece(self.curve.cut(s_from, s_to), self.branch, self.label, self.kind)
 
     @property
@@ -1030,7 +1037,7 @@ def _same_mvc_point(first, second, step: float, tolerance: float = 1e-7) -> bool
                 <= tolerance * max(first.path_velocity, second.path_velocity, 1e-12))
 
 
-def _continues(profile: "_KnotProfile", end: dict, tolerance: float = 1e-6) -> bool:
+def _continues(profile: _KnotProfile, end: dict, tolerance: float = 1e-6) -> bool:
     """Whether a braking arc's meet ``end`` (s, path_velocity) is on the profile: ṡ agrees
     there to ``tolerance`` relative."""
     on_profile = profile.speed(end["s"])

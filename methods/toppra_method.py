@@ -65,9 +65,10 @@ import dataclasses
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -379,7 +380,7 @@ def _scaled_solve(
     return (solved if solved is not None else attempts[-1]), records, setup_s, solve_s
 
 
-def _uncontrollable_at(attempt: "Attempt", s: np.ndarray) -> str:
+def _uncontrollable_at(attempt: Attempt, s: np.ndarray) -> str:
     """Where toppra's controllable sets K (σ̇², shape (N+1, 2)) became empty, in our s and ṡ."""
     controllable = attempt.instance.problem_data.K if attempt.instance is not None else None
     if controllable is None:

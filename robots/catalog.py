@@ -5,9 +5,9 @@ A registry (name -> loader), so a new robot is one entry, not another branch.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
-from typing import Callable
+from functools import cache
 
 import numpy as np
 import pinocchio as pin
@@ -76,7 +76,7 @@ def robot_names() -> list[str]:
     return sorted(CATALOG)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _cached_model(name: str) -> pin.Model:
     return CATALOG[name].load()
 

@@ -1,8 +1,6 @@
 """The regression guard: the guard suite against committed limits, and proof that it can fail."""
 
-import math
 
-import pandas as pd
 import pytest
 
 from toppbench import guard

@@ -19,10 +19,10 @@ import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from toppbench.case import problem_of  # noqa: E402
+from toppbench.methods.base import MethodOptions, get_method  # noqa: E402
 from toppbench.reference import ReferenceTable  # noqa: E402
 from toppbench.suite import load_suite  # noqa: E402
 from toppbench.verify import verify  # noqa: E402
-from toppbench.methods.base import MethodOptions, get_method  # noqa: E402
 
 PROBLEMS = ("ur5-s0-rigid", "panda-s0-rigid")
 LADDERS = {

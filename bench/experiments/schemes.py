@@ -16,10 +16,10 @@ for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 from pathlib import Path  # noqa: E402
 
 from toppbench.case import problem_of  # noqa: E402
+from toppbench.methods.base import MethodOptions, get_method  # noqa: E402
 from toppbench.reference import ReferenceTable  # noqa: E402
 from toppbench.suite import load_suite  # noqa: E402
 from toppbench.verify import verify  # noqa: E402
-from toppbench.methods.base import MethodOptions, get_method  # noqa: E402
 
 PROBLEMS = ("pendulum_swing", "planar_2r-s0-rigid", "ur5-s0-rigid", "panda-s0-rigid", "panda-s0-drives")
 SCHEMES = {"toppra": ("interpolation", "collocation"), "toppra-viscous": ("interpolation", "collocation"),

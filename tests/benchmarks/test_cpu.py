@@ -7,8 +7,8 @@ the ratio to toppra N=1000 measured in the same run (printed by bench.experiment
 import pytest
 
 from toppbench.case import problem_of
-from toppbench.suite import load_suite
 from toppbench.methods.base import MethodOptions, get_method, warm_up
+from toppbench.suite import load_suite
 
 PROBLEMS = ("ur5-s0-rigid", "panda-s0-rigid")
 CASES = [("toppra", 100), ("toppra", 1000), ("toppra-viscous", 1000), ("casadi", 100), ("casadi", 1000),

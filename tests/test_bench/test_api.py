@@ -9,12 +9,12 @@ import pandas as pd
 import pytest
 
 import toppbench
+from readme import doc_block, doc_text
+from suite_files import write_suite
 from toppbench.api import declared_velocity_note, velocity_limit_note
 from toppbench.cli import main
 from toppbench.plugins import import_plugin
 from toppbench.results import COLUMNS
-from readme import doc_block, doc_text
-from suite_files import write_suite
 
 
 def run(capsys, *argv):

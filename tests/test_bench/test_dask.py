@@ -10,11 +10,11 @@ from pathlib import Path
 import pytest
 
 import toy_methods  # noqa: F401  (registers the test-only methods)
+from processes import children, default_interrupt, kill_all, wait_gone
+from suite_files import write_suite as write_shared
 from toppbench.results import load_rows
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
-from processes import children, default_interrupt, kill_all, wait_gone
-from suite_files import write_suite as write_shared
 
 pytest.importorskip("distributed")
 TESTS = Path(__file__).resolve().parents[1]

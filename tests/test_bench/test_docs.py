@@ -10,8 +10,8 @@ import shlex
 
 import pytest
 
-from toppbench.cli import build_parser
 from readme import DOCS, DOCUMENTS, README, doc_block, fenced_blocks, readme_block, shell_commands
+from toppbench.cli import build_parser
 
 MAX_README_LINES = 250
 MAX_QUICK_START_LINES = 20

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from toppbench.feasible import FeasibleOutcome, feasible_duration, relative_gap, slowed
-from toppbench.verify import Tolerances, verify
 from toppbench.methods import PhaseProfile, SmoothPhaseProfile
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
+from toppbench.verify import Tolerances, verify
 
 MASS, FORCE, LENGTH = 2.0, 10.0, 1.0
 ACCELERATION = FORCE / (MASS * LENGTH)

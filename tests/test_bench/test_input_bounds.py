@@ -1,7 +1,6 @@
 """Issue 24, items 10, 11 and 12: model input, method options and API arguments that were
 silently wrong or ended in a traceback get one line naming the field and what is valid."""
 
-import io
 import math
 import sys
 from pathlib import Path
@@ -11,10 +10,10 @@ import pytest
 
 from toppbench import load_problem, solve
 from toppbench.cli import main
-from toppbench.problem_file import ProblemError
-from toppbench.suite import load_suite
 from toppbench.methods.base import OptionError, checked_options, get_method, method_names, option_schema
 from toppbench.methods.solution import Status
+from toppbench.problem_file import ProblemError
+from toppbench.suite import load_suite
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "bench" / "problems"
 TWO_LINK = (PROBLEMS / "two_link.urdf").read_text()

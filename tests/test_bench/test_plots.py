@@ -7,14 +7,14 @@ import pytest
 
 from toppbench.case import problem_of
 from toppbench.cli import main
-from toppbench.verify import verify
+from toppbench.methods import base
+from toppbench.methods.solution import PhaseProfile, SmoothPhaseProfile
 from toppbench.plots import PlotError, write_plots
 from toppbench.profile_store import load_case_profile, profile_file
 from toppbench.results import load_rows
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
-from toppbench.methods import base
-from toppbench.methods.solution import PhaseProfile, SmoothPhaseProfile
+from toppbench.verify import verify
 
 SUITE = """name = "figures"
 timeout = 120

@@ -5,8 +5,7 @@ import math
 import pytest
 
 from toppbench.cli import main
-from toppbench.reference import (AGREEMENT, CANDIDATES, PRECISION, ReferenceTable, decide, extrapolate,
-                                 reference_tasks)
+from toppbench.reference import AGREEMENT, CANDIDATES, PRECISION, ReferenceTable, decide, extrapolate, reference_tasks
 from toppbench.suite import load_suite
 
 POINT_MASS = '[[problems]]\nname = "line"\nrobot = { name = "point_mass" }\npath = { waypoints = [[-0.5], [0.5]] }\n'

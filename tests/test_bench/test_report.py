@@ -5,8 +5,15 @@ import math
 import pandas as pd
 import pytest
 
-from toppbench.report import (Feature, aggregate, common_medians, failure_kind, FailureKind, failure_sections,
-                              which_method_when)
+from toppbench.report import (
+    FailureKind,
+    Feature,
+    aggregate,
+    common_medians,
+    failure_kind,
+    failure_sections,
+    which_method_when,
+)
 from toppbench.results import COLUMNS
 
 PROBLEMS = ("p1", "p2", "p3", "p4")

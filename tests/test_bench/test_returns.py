@@ -14,16 +14,16 @@ import numpy as np
 import pytest
 
 import toy_hostile_methods  # noqa: F401  (registers the hostile test-only methods here too)
-from toy_hostile_methods import HOSTILE_TEXT, LateMutation
 from toppbench import load_problem, solve
 from toppbench.cli import main
 from toppbench.folder import FolderError
-from toppbench.results import COLUMNS, ResultsFile, load_rows, one_line
+from toppbench.methods.solution import PhaseProfile, Solution, Status
+from toppbench.results import ResultsFile, load_rows, one_line
 from toppbench.returns import checked_solution
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
 from toppbench.verify import verify
-from toppbench.methods.solution import PhaseProfile, Solution, Status
+from toy_hostile_methods import HOSTILE_TEXT, LateMutation
 
 TESTS = Path(__file__).resolve().parents[1]
 POINT_MASS = {"robot": {"name": "point_mass"}, "path": {"waypoints": [[-0.5], [0.5]]}}

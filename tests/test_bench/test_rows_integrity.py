@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from suite_files import PENDULUM, write_suite
 from toppbench import runner
 from toppbench.cli import main
 from toppbench.methods.base import REGISTRY, register
@@ -26,7 +27,6 @@ from toppbench.reference import ReferenceTable
 from toppbench.results import load_rows
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
-from suite_files import PENDULUM, write_suite
 
 TESTS = Path(__file__).resolve().parents[1]
 REPO = TESTS.parent

@@ -7,12 +7,12 @@ from pathlib import Path
 
 import pandas as pd
 
+from suite_files import write_suite
 from toppbench import run_identity
 from toppbench.cli import main
 from toppbench.results import COLUMNS
 from toppbench.runner import run_suite
 from toppbench.suite import SUITES_DIR, load_suite
-from suite_files import write_suite
 
 REPO = Path(__file__).resolve().parents[2]
 

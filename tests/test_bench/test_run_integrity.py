@@ -17,6 +17,8 @@ import numpy as np
 import pytest
 
 import toy_methods  # noqa: F401  (registers the test-only methods here too)
+from processes import children, default_interrupt, kill_all, wait_for_rows, wait_gone
+from suite_files import PENDULUM, write_suite
 from toppbench.cli import main
 from toppbench.folder import locked_folder
 from toppbench.names import file_stem
@@ -24,8 +26,6 @@ from toppbench.reference import ReferenceTable
 from toppbench.results import COLUMNS, load_rows
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
-from processes import children, default_interrupt, kill_all, wait_for_rows, wait_gone
-from suite_files import PENDULUM, write_suite
 
 TESTS = Path(__file__).resolve().parents[1]
 PROBLEMS = TESTS.parent / "bench" / "problems"

@@ -10,11 +10,11 @@ from pathlib import Path
 import pytest
 
 import toy_methods  # noqa: F401  (registers the test-only methods here too)
+from suite_files import PENDULUM, write_suite
 from toppbench.cli import main
 from toppbench.results import load_rows
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
-from suite_files import PENDULUM, write_suite
 
 TESTS = Path(__file__).resolve().parents[1]
 

@@ -18,8 +18,16 @@ from toppbench.report import with_references, write_report
 from toppbench.results import load_rows
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
-from toppbench.sweep import (MAX_PATHS, MAX_WAYPOINTS, PathKind, SweepOptions, VelocityLimit, path_waypoints,
-                             reference_acceleration, sweep_suite)
+from toppbench.sweep import (
+    MAX_PATHS,
+    MAX_WAYPOINTS,
+    PathKind,
+    SweepOptions,
+    VelocityLimit,
+    path_waypoints,
+    reference_acceleration,
+    sweep_suite,
+)
 
 
 def _problems(text):

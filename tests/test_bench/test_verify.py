@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from toppbench.verify import Tolerances, verify
 from toppbench.methods import PhaseProfile, SmoothPhaseProfile, Solution, Status
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
+from toppbench.verify import Tolerances, verify
 
 MASS, FORCE, LENGTH = 2.0, 10.0, 1.0
 

@@ -4,13 +4,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from toppbench.verify import verify
-from toppbench.methods import MethodOptions, PhaseProfile, Status, get_method
-from toppbench.methods.solution import SmoothPhaseProfile
-from toppbench.methods import casadi_ipopt
 from reference import phase_plane_reference
+from toppbench.methods import MethodOptions, PhaseProfile, Status, casadi_ipopt, get_method
+from toppbench.methods.solution import SmoothPhaseProfile
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
+from toppbench.verify import verify
 
 CASADI = get_method("casadi")
 

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
+from reference import gantry_model
 from toppbench.methods import MethodOptions, Status, get_method
 from toppbench.methods.integration import warm_up
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
 from toppbench.verify import verify
-from reference import gantry_model
 
 ORACLE = MethodOptions(extra={"engine": "numpy", "max_profile_knots": 4_000_000})
 
@@ -263,7 +263,7 @@ def test_the_oracle_passes_a_coulomb_kink_wherever_its_root_lands(direction, lan
     after. Each next segment starts there and must not find the same zero again at its start
     (before the fix, segments of no length up to max_segments: the issue's 'more than 500
     segments' on CPUs without AVX-512)."""
-    from toppbench.methods.integration import PhaseIntegrator, IntegrationSettings
+    from toppbench.methods.integration import IntegrationSettings, PhaseIntegrator
 
     problem = problems()["coulomb"]
     kink, origin = 0.5, (0.0 if direction == 1 else 1.0)

@@ -5,7 +5,7 @@ Dormand–Prince tableau, written here in exact rationals independently of metho
 """
 
 from fractions import Fraction as F
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -19,7 +19,7 @@ _ROWS = [[], [F(1, 5)], [F(3, 40), F(9, 40)], [F(44, 45), F(-56, 15), F(32, 9)],
 A = [[row[j] if j < len(row) else F(0) for j in range(7)] for row in _ROWS]
 
 
-@lru_cache(maxsize=None)
+@cache
 def _trees(nodes: int) -> tuple:
     """Every rooted tree with ``nodes`` nodes, a tree being the sorted tuple of its subtrees."""
     if nodes == 1:

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from toppbench.methods import MethodOptions, PhaseProfile, Status, get_method
 from toppbench.problem_file import ProblemError, problem_from_mapping
 from toppbench.verify import verify
-from toppbench.methods import MethodOptions, PhaseProfile, Status, get_method
 
 CAPPED = {"robot": {"name": "point_mass", "velocity_limit": [1.0], "acceleration_limit": [4.0]},
           "path": {"waypoints": [[-0.5], [0.5]]}}

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from toppbench.problem_file import problem_from_mapping
-from toppbench.methods.phase_plane import ChebyshevDynamics, PointEvaluator, maximum_velocity_curve
 from reference import acceleration_bounds
+from toppbench.methods.phase_plane import ChebyshevDynamics, PointEvaluator, maximum_velocity_curve
+from toppbench.problem_file import problem_from_mapping
 
 
 @pytest.mark.parametrize("robot, drives", [("planar_2r", {}), ("ur5", {"viscous_friction": 2.0}),

@@ -6,13 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from toppbench.verify import verify
-from toppbench.methods import MethodOptions, Status, get_method
 from reference import acceleration_bounds, gantry_model, phase_plane_reference
+from toppbench.api import load_problem
+from toppbench.methods import MethodOptions, Status, get_method
+from toppbench.methods.switching import SwitchingMethod
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
-from toppbench.api import load_problem
-from toppbench.methods.switching import SwitchingMethod
+from toppbench.verify import verify
 
 SWITCHING = get_method("switching")
 # The constant-s̈ time law errs by O(knot spacing); the 1e-6 torque target needs a knot

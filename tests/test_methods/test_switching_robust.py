@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from toppbench.problem_file import problem_from_mapping
-from toppbench.verify import verify
-from toppbench.methods import MethodOptions, Status, get_method
 from reference import gantry_model
+from toppbench.methods import MethodOptions, Status, get_method
+from toppbench.problem_file import problem_from_mapping
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
+from toppbench.verify import verify
 
 ROBUST = get_method("switching-robust")
 

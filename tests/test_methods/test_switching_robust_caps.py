@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from toppbench.problem_file import problem_from_mapping
-from toppbench.reference import extrapolate
-from toppbench.verify import verify
 from toppbench.methods import MethodOptions, Status, get_method
 from toppbench.methods.phase_plane import RowCoefficients, maximum_velocity_curve
 from toppbench.methods.switching_robust import velocity_cap
+from toppbench.problem_file import problem_from_mapping
+from toppbench.reference import extrapolate
+from toppbench.verify import verify
 
 
 def _planar(seed: int, velocity_limit) -> dict:

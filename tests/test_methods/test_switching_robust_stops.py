@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from toppbench.problem_file import problem_from_mapping
-from toppbench.verify import verify
 from toppbench.methods import MethodOptions, Status, get_method
 from toppbench.methods.integration import choose_integrator
 from toppbench.methods.switching_robust import path_stops
+from toppbench.problem_file import problem_from_mapping
+from toppbench.verify import verify
 
 ROBUST = get_method("switching-robust")
 ACCELERATION = 4.0

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from toppbench.verify import verify
-from toppbench.methods import MethodOptions, Status, get_method
 from reference import phase_plane_reference
+from toppbench.methods import MethodOptions, Status, get_method
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
+from toppbench.verify import verify
 
 
 def problem(name, waypoints, **drives):

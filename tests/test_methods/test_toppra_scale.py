@@ -11,8 +11,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from toppbench.methods import MethodOptions, Status, get_method
-from toppbench.methods import toppra_method
+from toppbench.methods import MethodOptions, Status, get_method, toppra_method
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.verify import verify
 
