@@ -38,14 +38,26 @@ _EXPORTS = {
 
 __all__ = sorted([*_EXPORTS, "__version__"])
 
-if TYPE_CHECKING:  # static tools see the names where they are defined
-    from toppbench.api import DEFAULT_GRID, Result, Trajectory, example_problem, load_problem, solve
-    from toppbench.methods.base import MethodOptions, method_names, register
-    from toppbench.methods.solution import PhaseProfile, Solution, Status
-    from toppbench.plugins import import_plugin
-    from toppbench.problem_file import ProblemError
-    from toppbench.robots.problem import PathProblem
-    from toppbench.verify import DEFAULT_TOLERANCES, Tolerances, Verification, verify
+if TYPE_CHECKING:  # static tools see the names where they are defined; `X as X` marks a re-export
+    from toppbench.api import DEFAULT_GRID as DEFAULT_GRID
+    from toppbench.api import Result as Result
+    from toppbench.api import Trajectory as Trajectory
+    from toppbench.api import example_problem as example_problem
+    from toppbench.api import load_problem as load_problem
+    from toppbench.api import solve as solve
+    from toppbench.methods.base import MethodOptions as MethodOptions
+    from toppbench.methods.base import method_names as method_names
+    from toppbench.methods.base import register as register
+    from toppbench.methods.solution import PhaseProfile as PhaseProfile
+    from toppbench.methods.solution import Solution as Solution
+    from toppbench.methods.solution import Status as Status
+    from toppbench.plugins import import_plugin as import_plugin
+    from toppbench.problem_file import ProblemError as ProblemError
+    from toppbench.robots.problem import PathProblem as PathProblem
+    from toppbench.verify import DEFAULT_TOLERANCES as DEFAULT_TOLERANCES
+    from toppbench.verify import Tolerances as Tolerances
+    from toppbench.verify import Verification as Verification
+    from toppbench.verify import verify as verify
 
     __version__: str
 

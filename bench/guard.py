@@ -118,7 +118,7 @@ def check(rows: pd.DataFrame, limits: Mapping[str, Mapping[str, Any]]) -> list[d
             failures.append({"case": name, "quantity": "case", "measured": "present", "limit": "no limit", "reference": ""})
             continue
         reference = row["reference_duration"]
-        def fail(quantity, measured, bound):
+        def fail(quantity, measured, bound, name=name, reference=reference):  # this row's name and reference
             failures.append({"case": name, "quantity": quantity, "measured": measured, "limit": bound,
                              "reference": "" if not math.isfinite(reference) else f"{reference:.9g}"})
         if str(row["status"]) != limit["status"]:

@@ -18,6 +18,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -118,7 +119,7 @@ class Branch:
             steps = segment.steps()
             index = int(np.clip(np.searchsorted(step_distance, distance), 1, len(step_distance) - 1))
             t_a, t_b = steps[index - 1], steps[index]
-            f = lambda t: float(segment.solution(t)[0]) - distance  # noqa: E731
+            f = lambda t, segment=segment: float(segment.solution(t)[0]) - distance  # noqa: E731
             f_a, f_b = f(t_a), f(t_b)
             if f_a >= 0.0:
                 return segment, t_a
@@ -237,7 +238,7 @@ class PhaseIntegrator:
         or be 0); another function's sign at s, or 1e-12 past s where it is 0 there (as the
         compiled engine compares past a kink); 0 where that is 0 too."""
         functions: dict[tuple[str, int], Callable[[float], float]] = {
-            ("coulomb", k): (lambda k: lambda x: self._tangent(x, k))(k) for k in self.coulomb_joints}
+            ("coulomb", k): partial(self._tangent, k=k) for k in self.coulomb_joints}
         functions[("inertia", joint)] = lambda x: float(self.evaluate(x).acceleration[joint])
         s = min(max(s, 0.0), 1.0)
         sides = {}
@@ -303,7 +304,7 @@ class PhaseIntegrator:
         for k in others:
             for bound_sign in (1.0, -1.0):
                 add(
-                    (lambda k, b: lambda t, y: limit[k] - b * state(y)[2][k])(k, bound_sign),
+                    lambda t, y, k=k, b=bound_sign: limit[k] - b * state(y)[2][k],
                     ("torque", k, bound_sign),
                     -1,
                 )
@@ -316,7 +317,7 @@ class PhaseIntegrator:
 
         add_sign_change(lambda t, y: evaluate(state(y)[0]).acceleration[joint], ("inertia", joint))
         for k in self.coulomb_joints:
-            add_sign_change((lambda k: lambda t, y: self._tangent(state(y)[0], k))(k), ("coulomb", k))
+            add_sign_change(lambda t, y, k=k: self._tangent(state(y)[0], k), ("coulomb", k))
         span = 1.0 - origin if direction == FORWARD else origin
         add(lambda t, y: y[0] - span, ("end", -1, 0.0), 1)
         if direction == FORWARD:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 
@@ -136,7 +136,7 @@ class SmoothPhaseProfile:
         return HermiteTimeLaw(self)
 
 
-Profile = Union[PhaseProfile, SmoothPhaseProfile]
+Profile = PhaseProfile | SmoothPhaseProfile
 """Either kind of phase profile; both give a :class:`TimeLaw` through ``time_law()``."""
 
 

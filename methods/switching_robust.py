@@ -205,7 +205,7 @@ class MvcAnalysis:
         """The singular point of ``joint`` in [a, b] (None where its limiting acceleration is
         0/0 too); with a table computed by one compiled kernel in the arithmetic of the exact
         path's steps (the same point bitwise)."""
-        problem, j = self.problem, joint
+        j = joint
         s_star = self._singular_root(j, a, b)
         step = self.singular_step
         if self.table is not None:
@@ -733,7 +733,7 @@ def sampled_path_stops(path, samples: int = 4001) -> np.ndarray:
     candidates = list(s[np.max(np.abs(tangent), axis=1) <= tolerance])
     for j in range(tangent.shape[1]):
         for k in np.flatnonzero(tangent[:-1, j] * tangent[1:, j] < 0.0):
-            candidates.append(brentq(lambda x: float(path.dq_ds(np.array([x]))[0, j]), s[k], s[k + 1], xtol=1e-15))
+            candidates.append(brentq(lambda x, j=j: float(path.dq_ds(np.array([x]))[0, j]), s[k], s[k + 1], xtol=1e-15))
     if not candidates:
         return np.zeros(0)
     candidates = np.unique(candidates)
@@ -787,7 +787,7 @@ def stop_point(table: PathTable, limit: np.ndarray, s_star: float, step: float) 
         j = int(np.argmin(bounds))
         accel = 0.0
         if bounds[j] <= sd_star * (1.0 + 1e-12):  # on this side's own singular curve
-            d = lambda k, v=slopes: v[k * rows + j]  # noqa: E731
+            d = lambda k, v=slopes, j=j: v[k * rows + j]  # noqa: E731
             numerator = d(1) * sd_star**2 + d(2) * sd_star + d(3)
             denominator = d(0) + 2.0 * values[rows + j] + values[2 * rows + j] / sd_star
             accel = -numerator / denominator if denominator != 0.0 else 0.0
@@ -1129,7 +1129,7 @@ def _cap_kinks(problem: PathProblem, s: np.ndarray) -> dict[int, float]:
     for k in (int(k) for k in np.flatnonzero(joint[1:] != joint[:-1])):
         j, nxt = joint[k], joint[k + 1]
 
-        def gap(x: float) -> float:
+        def gap(x: float, j: int = j, nxt: int = nxt) -> float:
             row = _joint_caps(problem, np.array([x]))[0][0]
             return float(row[j] - row[nxt])
         try:
@@ -1351,7 +1351,7 @@ class SwitchingRobustMethod:
                 candidates = LazyList(with_stops(analysis.iter_switching_points(), stops, analysis.s))
             so_far = profile.curve()
 
-            def braking_arc(points):
+            def braking_arc(points, s_hit=s_hit, so_far=so_far, mvc_end=mvc_end):  # this iteration's
                 """The first of ``points`` after s_hit whose braking arc meets the profile: (point,
                 arc, meet), or None."""
                 for point in points:

@@ -30,7 +30,6 @@ def _problem(name):
 @pytest.mark.parametrize("problem_name", PROBLEMS)
 @pytest.mark.parametrize("method, grid", CASES, ids=[f"{m}-{g}" if g else m for m, g in CASES])
 def test_solve_cpu(benchmark, problem_name, method, grid):
-    problem = _problem(problem_name)
     _measure(benchmark, problem_name, method, grid)
 
 
