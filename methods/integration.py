@@ -19,7 +19,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, overload
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -41,6 +41,8 @@ from toppbench.methods.solution import SmoothPhaseProfile
 from toppbench.robots.problem import PathProblem
 
 if TYPE_CHECKING:
+    from scipy.integrate import OdeSolution
+
     from toppbench.methods.feasibility import Feasibility
 
 FORWARD = 1
@@ -69,7 +71,7 @@ class Segment:
     1.1e-16 apart, coarse next to the 1e-13 knot spacing a braking curve needs there.
     """
 
-    solution: object
+    solution: OdeSolution
     t_start: float
     t_end: float
     joint: int
@@ -95,6 +97,10 @@ class Branch:
     stop: BranchStop | None = None
     _step_distance: list[np.ndarray] = field(default_factory=list)
 
+    @overload
+    def to_s(self, distance: np.ndarray) -> np.ndarray: ...
+    @overload
+    def to_s(self, distance: float) -> float: ...
     def to_s(self, distance: np.ndarray | float) -> np.ndarray | float:
         return self.origin + self.direction * distance
 
@@ -295,7 +301,8 @@ class PhaseIntegrator:
         events: list[Callable] = []
         labels: list[tuple[str, int, float]] = []
 
-        def add(function: Callable, label: tuple[str, int, float], crossing: int) -> None:
+        # A solve_ivp event is a callable carrying attributes (terminal, direction): no Callable type has them.
+        def add(function: Any, label: tuple[str, int, float], crossing: int) -> None:
             function.terminal = True
             function.direction = crossing
             events.append(function)
@@ -788,4 +795,5 @@ def engine_for(problem: PathProblem, options) -> tuple[PhaseIntegrator | Compile
 
     integrator, oracle = choose_integrator(problem, options.get("engine", "compiled"), options.get("rtol", None),
                                            options.get("atol", None))
-    return integrator, oracle, check_feasibility(problem, table=None if oracle else integrator.table)
+    table = integrator.table if isinstance(integrator, CompiledIntegrator) else None  # not oracle
+    return integrator, oracle, check_feasibility(problem, table=table)

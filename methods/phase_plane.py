@@ -553,7 +553,7 @@ class PathTable:
         """The rows of :meth:`toppbench.robots.problem.PathProblem.path_constraints` at the samples
         s (N,) from the table (to its checked ``error``, no Pinocchio call), arrays (N, R)."""
         rows = self.row_coefficients(s)
-        return PathDynamics(rows.s, rows.acceleration, rows.speed_squared, rows.speed, rows.constant, rows.moving)
+        return PathDynamics(np.asarray(rows.s), rows.acceleration, rows.speed_squared, rows.speed, rows.constant, rows.moving)
 
     def inertia_sign_bisection(self, low: np.ndarray, high: np.ndarray, rows: np.ndarray, positive: np.ndarray,
                                iterations: int) -> tuple[np.ndarray, np.ndarray]:
