@@ -121,7 +121,8 @@ class Feasibility:
         """One line: which obstruction, where, and which limits."""
         if self.feasible:
             return ""
-        where = "on the path" if self.obstruction is Obstruction.PATH else f"at the {self.obstruction.value}"
+        obstruction = self.obstruction  # every infeasible answer names one
+        where = f"at the {obstruction.value}" if obstruction in (Obstruction.START, Obstruction.END) else "on the path"
         return f"infeasible {where} at s={self.s:.6g}: {self.detail}"
 
     def as_record(self) -> dict:
@@ -319,7 +320,7 @@ _COEFFICIENTS = ("inertia", "quadratic", "viscous", "gravity", "coulomb")
 """The (N, rows) arrays of a :class:`PathDynamics`, in its order."""
 
 
-def _names(problem: PathProblem, rows: tuple[int, int]) -> tuple[str, ...]:
+def _names(problem: PathProblem, rows: tuple[int, ...]) -> tuple[str, ...]:
     names = problem.constraint_names
     return tuple(dict.fromkeys(names[r] for r in rows))
 

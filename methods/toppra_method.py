@@ -140,10 +140,12 @@ class PathScale:
 
 def _path_wrapper(problem: PathProblem, scale: PathScale):
     """Our path as a toppra geometric path in σ = L·s (no second spline fit)."""
-    ta = _toppra()
+    _toppra()
+    from toppra.interpolator import AbstractGeometricPath  # a base class by name, for static tools
+
     L = scale.length
 
-    class _Path(ta.interpolator.AbstractGeometricPath):
+    class _Path(AbstractGeometricPath):
         def __init__(self) -> None:
             self._path = problem.path
 
@@ -307,8 +309,9 @@ def _next_scale(attempt: Attempt, problem: PathProblem, s: np.ndarray) -> tuple[
     L = attempt.scale.length
     spent = 0.0
     if attempt.has_profile:
-        x_peak = float(np.max(attempt.path_velocity**2))
-        u_peak = float(np.max(np.abs(attempt.path_acceleration))) if attempt.path_acceleration.size else 0.0
+        sd, sdd = (np.asarray(v, dtype=float) for v in (attempt.path_velocity, attempt.path_acceleration))
+        x_peak = float(np.max(sd**2))
+        u_peak = float(np.max(np.abs(sdd))) if sdd.size else 0.0
         if attempt.box_reason(s):
             # On the box the true peak is at least the box: shrink as if it were the box.
             factor = min(math.sqrt(x_target / x_peak) if x_peak >= box.path_speed_squared * ON_BOX else 1.0,
@@ -347,6 +350,7 @@ def _scaled_solve(
     setup_s = solve_s = 0.0
     tried = set()
     solved = None  # the last attempt with a profile off the box
+    following: PathScale | None
     for _ in range(MAX_SCALE_ATTEMPTS):
         attempt = attempt_at(scale)
         tried.add(scale.length)
@@ -355,7 +359,7 @@ def _scaled_solve(
         solve_s += attempt.solve_s
         record = {"path_scale": scale.length, "status": attempt.status.value}
         if attempt.has_profile:
-            record["peak_toppra_path_speed"] = float(np.max(attempt.path_velocity))
+            record["peak_toppra_path_speed"] = float(np.max(np.asarray(attempt.path_velocity, dtype=float)))
             if not attempt.box_reason(s):
                 solved = attempt
         records.append(record)
@@ -481,9 +485,9 @@ class ViscousTorqueConstraint:
 
     def __init__(self, dynamics, limit: np.ndarray, x_low, x_high, x_touch, scheme) -> None:
         ta = _toppra()
-        base = ta.constraint.LinearConstraint
+        from toppra.constraint import LinearConstraint  # a base class by name, for static tools
 
-        class _Constraint(base):
+        class _Constraint(LinearConstraint):
             def __init__(inner) -> None:
                 super().__init__()
                 inner.set_discretization_type(scheme)
@@ -655,7 +659,9 @@ class ToppraViscousMethod:
         ta = _toppra()
         limit = problem.torque_limit
 
-        class _Dry(ta.constraint.LinearConstraint):
+        from toppra.constraint import LinearConstraint  # a base class by name, for static tools
+
+        class _Dry(LinearConstraint):
             def __init__(inner) -> None:
                 super().__init__()
                 inner.set_discretization_type(scheme)
