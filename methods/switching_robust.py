@@ -69,6 +69,7 @@ from toppbench.methods.integration import (
     ENGINE_OPTIONS,
     FORWARD,
     Branch,
+    BranchStop,
     CompiledBranch,
     CompiledIntegrator,
     KnotCurve,
@@ -134,13 +135,13 @@ class MvcAnalysis:
 
     def __init__(self, problem: PathProblem, grid: int, singular_step: float, table: PathTable | None = None) -> None:
         self.problem = problem
+        self.limit = problem.constraint_limit
         # The row coefficients and the MVC at samples s (N,): exact by default, or from the engine's table.
         self.rows = table.row_coefficients if table is not None else (
             lambda s: RowCoefficients.of(problem.path_constraints(s)))
         self._mvc = (lambda s: table.mvc(s, problem.constraint_limit)) if table is not None else (
             lambda s: maximum_velocity_curve(self.rows(s), self.limit))
         self.table = table
-        self.limit = problem.constraint_limit
         self.singular_step = singular_step
         self.s = np.linspace(0.0, 1.0, grid + 1)
         self.mvc = self._mvc(self.s)
@@ -281,6 +282,8 @@ class MvcAnalysis:
     def _compiled_table(self) -> tuple:
         """The table's arrays and sizes and the limits (R,), as the compiled kernels take them."""
         table = self.table
+        if table is None:
+            raise ValueError("the compiled kernels run on the engine's table")
         return (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
                 table.dof, np.ascontiguousarray(self.limit, dtype=float))
 
@@ -668,8 +671,8 @@ def path_stops(table: PathTable, path) -> np.ndarray:
     ``STOP_TOLERANCE`` of the largest |dq/ds|). A root next to a piece boundary is that
     boundary (the knot of a repeated waypoint). Shape (m,), increasing.
     """
-    first = 4 * table.rows
-    tangent = table.coefficients[:, :, first:first + table.dof]  # (pieces, degree + 1, dof)
+    tangent_column = 4 * table.rows
+    tangent = table.coefficients[:, :, tangent_column:tangent_column + table.dof]  # (pieces, degree + 1, dof)
     # |Σ c_k T_k| <= Σ |c_k| bounds every joint's |dq/ds| on a piece; its largest is the scale.
     scale = float(np.max(np.abs(tangent).sum(axis=1))) if tangent.size else 0.0
     if scale == 0.0:
@@ -736,9 +739,9 @@ def sampled_path_stops(path, samples: int = 4001) -> np.ndarray:
             candidates.append(brentq(lambda x, j=j: float(path.dq_ds(np.array([x]))[0, j]), s[k], s[k + 1], xtol=1e-15))
     if not candidates:
         return np.zeros(0)
-    candidates = np.unique(candidates)
-    at_rest = np.max(np.abs(path.dq_ds(candidates)), axis=1) <= tolerance
-    return candidates[at_rest]
+    stops = np.unique(candidates)
+    at_rest = np.max(np.abs(path.dq_ds(stops)), axis=1) <= tolerance
+    return stops[at_rest]
 
 
 def _one_sided_columns(table: PathTable, s: float, side: float) -> tuple[np.ndarray, np.ndarray]:
@@ -1114,6 +1117,8 @@ def _joint_caps(problem: PathProblem, s: np.ndarray) -> tuple[np.ndarray, np.nda
     """vmax_j / |q'_j| and its s-derivative for every joint, shape (N, n) each."""
     tangent, curvature = problem.path.dq_ds(s), problem.path.d2q_ds2(s)
     limit = problem.robot.velocity_limit
+    if limit is None:
+        raise ValueError("joint caps need the robot's velocity_limit")
     with np.errstate(divide="ignore", invalid="ignore"):
         caps = np.where(tangent != 0.0, limit / np.abs(tangent), np.inf)
         slopes = np.where(tangent != 0.0, -limit * np.sign(tangent) * curvature / tangent**2, 0.0)
@@ -1156,7 +1161,7 @@ def _cap_curve(problem: PathProblem, piece: CurvePiece) -> KnotCurve:
     s = np.asarray(piece.s, dtype=float)
     caps, slopes = _joint_caps(problem, s)
     joint = np.argmin(caps, axis=1)
-    knots, start, end = [s[0]], [], []
+    knot_list, start, end = [s[0]], [], []
     index = np.arange(s.size)
     cap, slope = caps[index, joint], slopes[index, joint]
     kinks = _cap_kinks(problem, s)
@@ -1169,15 +1174,15 @@ def _cap_curve(problem: PathProblem, piece: CurvePiece) -> KnotCurve:
                 value = min(kink_caps[0, j], kink_caps[0, nxt])
                 start.append(2.0 * cap[k] * slope[k])
                 end.append(2.0 * value * kink_slopes[0, j])
-                knots.append(kink)
+                knot_list.append(kink)
                 start.append(2.0 * value * kink_slopes[0, nxt])
                 end.append(2.0 * cap[k + 1] * slope[k + 1])
-                knots.append(s[k + 1])
+                knot_list.append(s[k + 1])
                 continue
         start.append(2.0 * cap[k] * slope[k])
         end.append(2.0 * cap[k + 1] * slope[k + 1])
-        knots.append(s[k + 1])
-    knots = np.array(knots)
+        knot_list.append(s[k + 1])
+    knots = np.array(knot_list)
     return KnotCurve(knots, velocity_cap(problem, knots) ** 2, np.array(start), np.array(end))
 
 
@@ -1194,7 +1199,8 @@ def _forward_failure(problem: PathProblem, final, forward, s_from: float) -> Sol
     return Solution(Status.FAILED, f"forward branch from s={s_from:.6g}: {reason}")
 
 
-def _came_to_rest(problem: PathProblem, branch: CompiledBranch, which: str, start: tuple[float, float]) -> Solution:
+def _came_to_rest(problem: PathProblem, branch: CompiledBranch, stop: BranchStop, which: str,
+                  start: tuple[float, float]) -> Solution:
     """``infeasible`` where a forward branch from the start or from a point on the MVC (or the
     final braking branch) comes to rest before the path's end.
 
@@ -1207,7 +1213,7 @@ def _came_to_rest(problem: PathProblem, branch: CompiledBranch, which: str, star
     limits = (problem.constraint_names[row],) if row >= 0 else ()
     bound = f": {limits[0]} leaves no s̈ that moves on" if limits else ""
     detail = f"{which} (s={start[0]:.6g}, path speed {start[1]:.6g}) comes to rest here, and no motion is faster{bound}"
-    return infeasible_solution(Feasibility(False, Obstruction.PATH, branch.stop.s, limits, detail))
+    return infeasible_solution(Feasibility(False, Obstruction.PATH, stop.s, limits, detail))
 
 
 @register("switching-robust")
@@ -1240,11 +1246,12 @@ class SwitchingRobustMethod:
             return infeasible_solution(feasibility, time.process_time() - start)
         setup_s = time.process_time() - start
         start = time.process_time()
-        if oracle:
-            solution = self._solve(problem, integrator, options)
-        else:
+        if isinstance(integrator, CompiledIntegrator):  # not the oracle
             solution = self._solve_compiled(problem, integrator, options)
-        evaluations = integrator.evaluate.evaluations if oracle else None
+            evaluations = None
+        else:
+            solution = self._solve(problem, integrator, options)
+            evaluations = integrator.evaluate.evaluations
         return Solution(solution.status, solution.message, solution.profile, setup_s=setup_s,
                         solve_s=time.process_time() - start,
                         details={**solution.details, "dynamics_evaluations": evaluations,
@@ -1284,7 +1291,7 @@ class SwitchingRobustMethod:
         candidates = None  # computed only if the forward curve reaches the MVC
         final = integrator.branch((1.0, problem.end_path_speed), BACKWARD, s_end=branch_end(1.0, BACKWARD))
         if final.stop is not None and final.stop.kind == "stall":
-            return _came_to_rest(problem, final, "the latest braking into the end", (1.0, problem.end_path_speed))
+            return _came_to_rest(problem, final, final.stop, "the latest braking into the end", (1.0, problem.end_path_speed))
         if final.stop is not None and final.stop.kind not in ("mvc", "path stop"):
             return Solution(Status.FAILED, f"final backward branch {final.stop}")
         points_used: list[dict] = []
@@ -1318,7 +1325,7 @@ class SwitchingRobustMethod:
                     profile.add(_Piece(final.curve.cut(forward.stop.s, 1.0), final))
                     return self._finish_compiled(problem, integrator, profile, points_used)
                 if forward.stop is not None and forward.stop.kind == "stall":
-                    return _came_to_rest(problem, forward, "the fastest motion through", current)
+                    return _came_to_rest(problem, forward, forward.stop, "the fastest motion through", current)
                 if forward.stop is None or forward.stop.kind not in ("mvc", "path stop"):
                     return _forward_failure(problem, final, forward, current[0])
                 profile.add(_Piece(forward.curve, forward))
