@@ -18,7 +18,7 @@ import math
 import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass
-from os import PathLike
+from os import PathLike, fspath
 from pathlib import Path as FilePath
 from typing import TYPE_CHECKING, Any
 
@@ -91,7 +91,7 @@ def load_problem(source: str | PathLike[str] | Mapping[str, Any], base_dir: str 
     """
     if isinstance(source, Mapping):
         return problem_file.problem_from_mapping(source, FilePath(base_dir), default_name=name)
-    return problem_file.load_problem(source)
+    return problem_file.load_problem(fspath(source))
 
 
 def _as_times(t: float | np.ndarray) -> tuple[np.ndarray, bool]:

@@ -11,7 +11,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 from toppbench.plugins import import_plugin, is_file_spec
 
@@ -77,7 +77,7 @@ def _added_methods(suite, specs: Sequence[str]):
     from toppbench.methods.base import MAX_GRID, get_method, method_names
     from toppbench.suite import MethodEntry
 
-    added = []
+    added: list[MethodEntry] = []
     for spec in specs:
         name, _, grid_text = spec.partition(":")
         if name not in method_names():
@@ -445,7 +445,7 @@ class _Parser(argparse.ArgumentParser):
         self._with_options()
         return super().format_help()
 
-    def error(self, message: str) -> None:  # one line, exit code 2
+    def error(self, message: str) -> NoReturn:  # one line, exit code 2
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 

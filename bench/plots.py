@@ -82,7 +82,7 @@ def _outside_legend(axes, **options) -> None:
                     **options)
 
 
-def _save(figure, file: FilePath) -> None:
+def _save(figure, file: str | FilePath) -> None:
     figure.savefig(file, dpi=DPI, bbox_inches="tight")
     plt.close(figure)
 
@@ -256,7 +256,7 @@ def joints_figure(problem: PathProblem, answers: Sequence[StoredAnswer], file: F
     _save(figure, file)
 
 
-def solve_figure(problem: PathProblem, answer: StoredAnswer, file: FilePath) -> None:
+def solve_figure(problem: PathProblem, answer: StoredAnswer, file: str | FilePath) -> None:
     """One solve: its phase plane (left) and per-joint torque ratios (right), one PNG."""
     columns = 2 if problem.robot.velocity_limit is not None else 1
     figure = plt.figure(figsize=(8 + 3 * columns, max(4.0, 1.1 * problem.dof + 1.4)))

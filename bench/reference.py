@@ -345,8 +345,13 @@ class ReferenceTable:
 
     @staticmethod
     def _cells(row: Mapping[str, Any]) -> list[str]:
-        return ["" if row.get(c) is None or (isinstance(row.get(c), float) and not math.isfinite(row.get(c)))
-                else (repr(row[c]) if isinstance(row.get(c), float) else str(row[c])) for c in COLUMNS]
+        return [ReferenceTable._cell(row.get(c)) for c in COLUMNS]
+
+    @staticmethod
+    def _cell(value: Any) -> str:
+        if value is None or (isinstance(value, float) and not math.isfinite(value)):
+            return ""
+        return repr(value) if isinstance(value, float) else str(value)
 
     def put(self, row: Mapping[str, Any]) -> None:
         """Store ``row``: in place of the problem's old row if it has one, else appended."""
@@ -508,7 +513,7 @@ def gap_checks(results: pd.DataFrame, references: Mapping[str, Mapping[str, Any]
         source = str(reference.get("source") or "")
         answer = answers.get(problem)
         verified = answer is not None and str(answer["verified"]) == "True"
-        duration = _number(answer["duration"]) if verified else math.nan
+        duration = _number(answer["duration"]) if verified and answer is not None else math.nan
         gap = relative_gap(duration, value) if confirmed else math.nan
         others = []
         for family in source.split("+") if confirmed else ():

@@ -315,7 +315,7 @@ def run_tasks(
                     if now - worker.spawned > STARTUP_LIMIT:
                         raise WorkerStartupError(f"a worker process did not start within {STARTUP_LIMIT:g} s")
                     continue
-                if row is None and task is None:
+                if task is None:  # idle (a row comes only for a task given)
                     if not worker.process.is_alive():  # an idle worker was killed: start another
                         workers[index] = _Worker(context, plugins)
                     continue

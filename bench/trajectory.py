@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import os
-from pathlib import Path as FilePath
 
 import numpy as np
 import pandas as pd
@@ -61,7 +60,8 @@ def trajectory_frame(problem: PathProblem, trajectory: JointTrajectory) -> pd.Da
     return pd.DataFrame(columns)
 
 
-def write_trajectory_csv(problem: PathProblem, profile: Profile, file: str | FilePath, dt: float = 1e-3) -> int:
+def write_trajectory_csv(problem: PathProblem, profile: Profile, file: str | os.PathLike[str],
+                         dt: float = 1e-3) -> int:
     """Write the trajectory CSV (no index column); returns the number of rows.
 
     Raises

@@ -484,7 +484,7 @@ class ViscousTorqueConstraint:
     """
 
     def __init__(self, dynamics, limit: np.ndarray, x_low, x_high, x_touch, scheme) -> None:
-        ta = _toppra()
+        _toppra()
         from toppra.constraint import LinearConstraint  # a base class by name, for static tools
 
         class _Constraint(LinearConstraint):

@@ -8,6 +8,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
+from typing import TypedDict
 
 import numpy as np
 import pinocchio as pin
@@ -94,9 +95,18 @@ def load_model(name: str) -> pin.Model:
     return pin.Model(_cached_model(name))
 
 
-def describe() -> list[dict[str, object]]:
+class RobotRow(TypedDict):
+    """One catalog robot as :func:`describe` gives it."""
+
+    name: str
+    dof: int
+    torque_limit: list[float]
+    description: str
+
+
+def describe() -> list[RobotRow]:
     """One row per catalog robot: name, dof, torque limits, description."""
-    rows = []
+    rows: list[RobotRow] = []
     for name in robot_names():
         model = _cached_model(name)  # read only: no copy
         rows.append(
