@@ -324,8 +324,8 @@ def solve(problem: PathProblem, method: str = "switching-robust", grid: int | No
     if method not in method_names():
         raise ValueError(f"method: unknown method {method!r} (valid methods: {', '.join(method_names())})")
     solver = get_method(method)
-    if solver.uses_grid and (grid is None or isinstance(grid, (bool, np.bool_)) or not isinstance(grid, numbers.Integral)
-                             or not 2 <= grid <= MAX_GRID):
+    if solver.uses_grid and (grid is None or isinstance(grid, (bool, np.bool_))
+                             or not isinstance(grid, numbers.Integral) or not 2 <= grid <= MAX_GRID):
         raise ValueError(f"grid: expected an integer from 2 to {MAX_GRID} for the grid method {method}, got {grid!r}")
     used_grid = int(grid) if solver.uses_grid else None
     try:
@@ -334,7 +334,8 @@ def solve(problem: PathProblem, method: str = "switching-robust", grid: int | No
         raise ValueError(f"options: {error}") from None
     compile_s = 0.0
     try:
-        solution, compile_s = solve_without_jit(solver, problem, MethodOptions(grid=used_grid, verbose=verbose, extra=extra))
+        solution, compile_s = solve_without_jit(solver, problem,
+                                                MethodOptions(grid=used_grid, verbose=verbose, extra=extra))
         solution = checked_solution(solution)
     except Exception as error:  # a crashing method costs its own answer, not the caller's program
         solution = crash_solution(error)

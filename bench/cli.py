@@ -91,7 +91,8 @@ def _added_methods(suite, specs: Sequence[str]):
             grids: tuple[int | None, ...] = (None,)
         else:
             try:
-                grids = tuple(_integer_at_least(2, MAX_GRID)(text.strip()) for text in grid_text.split(",")) if grid_text else (100,)
+                grids = (tuple(_integer_at_least(2, MAX_GRID)(text.strip()) for text in grid_text.split(","))
+                         if grid_text else (100,))
             except argparse.ArgumentTypeError as error:
                 raise InputError(f"--method {spec}: grid: {error} (give NAME:GRID,GRID,...)") from None
             if len(set(grids)) != len(grids):
@@ -287,7 +288,8 @@ def command_run(args: argparse.Namespace) -> int:
     for name in args.only_problem or []:
         if name not in {p.name for p in suite.problems}:
             raise InputError(f"--only-problem: {name!r} is not in suite {suite.name}")
-    _warn_unused_plugin_methods(plugins, {m.name for m in suite.methods if not args.only_method or m.name in args.only_method})
+    _warn_unused_plugin_methods(plugins, {m.name for m in suite.methods
+                                          if not args.only_method or m.name in args.only_method})
     start = time.monotonic()
     if args.scheduler is not None and args.executor != "dask":
         raise InputError("--scheduler: only with --executor dask")
@@ -300,7 +302,8 @@ def command_run(args: argparse.Namespace) -> int:
             raise InputError(str(error)) from None
     file = run_suite(suite, args.results, jobs=args.jobs, rerun=args.rerun,
                      only_method=frozenset(args.only_method) if args.only_method else None,
-                     only_problem=frozenset(args.only_problem) if args.only_problem else None, timeout=args.timeout, plugins=plugins,
+                     only_problem=frozenset(args.only_problem) if args.only_problem else None, timeout=args.timeout,
+                     plugins=plugins,
                      compute_references=not args.no_references, executor=args.executor, scheduler=args.scheduler)
     print(f"results: {file} ({time.monotonic() - start:.1f} s wall)")
     return EXIT_OK
@@ -464,7 +467,8 @@ def _solve_options(solve: argparse.ArgumentParser) -> None:
                        help="accepted relative torque violation (default 1e-3)")
     solve.add_argument("--verbose", action="store_true", help="let the solver print its log")
     solve.add_argument("--plugin", action="append", default=[],
-                       help="import this module (name on PYTHONPATH, or a .py file) first: its methods become --method choices")
+                        help="import this module (name on PYTHONPATH, or a .py file) first: "
+                        "its methods become --method choices")
     solve.add_argument("--plot", help="draw the phase plane and per-joint figure of this solve into this PNG file")
 
 
@@ -472,8 +476,9 @@ def _reference_options(reference: argparse.ArgumentParser) -> None:
     from toppbench.reference import CANDIDATES
 
     _suite_options(reference, 900.0)
-    reference.add_argument("--rerun", action="store_true", help="recompute the chosen references (all, --sample's or --only-problem's), replacing "
-                                "their rows and keeping the others; an interrupted rerun goes on where it stopped")
+    reference.add_argument("--rerun", action="store_true",
+                           help="recompute the chosen references (all, --sample's or --only-problem's), replacing "
+                           "their rows and keeping the others; an interrupted rerun goes on where it stopped")
     reference.add_argument("--sample", type=_positive_int, metavar="K",
                            help="only the first K problems of the suite (a sweep's prefix is balanced over its robots)")
     reference.add_argument("--only-problem", action="append",
@@ -483,7 +488,8 @@ def _reference_options(reference: argparse.ArgumentParser) -> None:
                            help="comma-separated candidates to compute, of two families or more (default: the suite's "
                                 "[references] candidates, else all: " + ", ".join(CANDIDATES) + ")")
     reference.add_argument("--plugin", action="append", default=[],
-                           help="import this module (name on PYTHONPATH, or a .py file) first: a suite naming its methods needs it")
+                           help="import this module (name on PYTHONPATH, or a .py file) first: "
+                           "a suite naming its methods needs it")
 
 
 def _sweep_options(sweep: argparse.ArgumentParser) -> None:
@@ -506,12 +512,14 @@ def _sweep_options(sweep: argparse.ArgumentParser) -> None:
                        help="kind of path: random (5 waypoints, default), repeat (one listed twice: a stop), "
                             "out-and-back (one joint a→b→a, the others fixed), out-and-back-moving (the others move)")
     sweep.add_argument("--waypoints", type=_integer_at_least(2, MAX_SWEEP_WAYPOINTS), default=5,
-                       help=f"random waypoints per path, random and repeat paths (default 5, at most {MAX_SWEEP_WAYPOINTS})")
+                       help=f"random waypoints per path, random and repeat paths "
+                       f"(default 5, at most {MAX_SWEEP_WAYPOINTS})")
     sweep.add_argument("--out", help="suite file to write (default: results/sweeps/<name>.toml)")
 
 
 def _suite_options(command: argparse.ArgumentParser, timeout_default: float | None) -> None:
-    command.add_argument("--suite", default="default", help="suite name (bench/suites/) or .toml file (default: default)")
+    command.add_argument("--suite", default="default",
+                         help="suite name (bench/suites/) or .toml file (default: default)")
     command.add_argument("--results", default="results", help="results root directory (default: results)")
     command.add_argument("--jobs", type=_positive_int, default=2, help="worker processes (default 2)")
     command.add_argument("--timeout", type=_timeout, default=timeout_default, help="seconds per case")
@@ -554,24 +562,29 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--suite", default="default")
     report.add_argument("--results", default="results")
     report.add_argument("--plugin", action="append", default=[],
-                        help="import this module (name on PYTHONPATH, or a .py file) first: a suite naming its methods needs it")
+                        help="import this module (name on PYTHONPATH, or a .py file) first: "
+                        "a suite naming its methods needs it")
     report.set_defaults(handler=command_report)
 
     plot = commands.add_parser("plot", help="write the figures under results/<suite>/plots/")
     plot.add_argument("--suite", default="default")
     plot.add_argument("--results", default="results")
     plot.add_argument("--problem", action="append", default=None,
-                      help="draw this problem's phase plane and joint figure (repeatable; default: representative ones)")
+                      help="draw this problem's phase plane and joint figure "
+                      "(repeatable; default: representative ones)")
     plot.add_argument("--plugin", action="append", default=[],
-                      help="import this module (name on PYTHONPATH, or a .py file) first: a suite naming its methods needs it")
+                      help="import this module (name on PYTHONPATH, or a .py file) first: "
+                      "a suite naming its methods needs it")
     plot.set_defaults(handler=command_plot)
 
     sweep = commands.add_parser("sweep", help="write a suite of many seeded random paths per robot",
                                 options=_sweep_options)
     sweep.set_defaults(handler=command_sweep)
 
-    guard_command = commands.add_parser("guard", help="run the guard suite against its committed limits (bench/suites/guard/thresholds.toml)")
-    guard_command.add_argument("--update", action="store_true", help="rewrite the limits from this run and print the changes")
+    guard_command = commands.add_parser(
+        "guard", help="run the guard suite against its committed limits (bench/suites/guard/thresholds.toml)")
+    guard_command.add_argument("--update", action="store_true",
+                               help="rewrite the limits from this run and print the changes")
     guard_command.add_argument("--results", default="results", help="results root directory (default: results)")
     guard_command.add_argument("--jobs", type=_positive_int, default=2)
     guard_command.set_defaults(handler=command_guard)
