@@ -115,7 +115,8 @@ def check(rows: pd.DataFrame, limits: Mapping[str, Mapping[str, Any]]) -> list[d
         seen.add(name)
         limit = limits.get(name)
         if limit is None:
-            failures.append({"case": name, "quantity": "case", "measured": "present", "limit": "no limit", "reference": ""})
+            failures.append({"case": name, "quantity": "case", "measured": "present", "limit": "no limit",
+                             "reference": ""})
             continue
         reference = row["reference_duration"]
         def fail(quantity, measured, bound, name=name, reference=reference):  # this row's name and reference

@@ -168,7 +168,8 @@ def draw_phase_plane(axes, problem: PathProblem, answers: Sequence[StoredAnswer]
 def phase_plane(problem: PathProblem, answers: Sequence[StoredAnswer], file: FilePath) -> None:
     figure, axes = plt.subplots(figsize=(7.5, 4))
     draw_phase_plane(axes, problem, answers)
-    what = "every method's ṡ(s) against the maximum-velocity curve" if answers else "no stored profile (no method answered)"
+    what = ("every method's ṡ(s) against the maximum-velocity curve" if answers
+            else "no stored profile (no method answered)")
     axes.set_title(f"Phase plane of {problem.name} ({problem.robot.name}, {problem.dof} DOF): {what}", fontsize=9)
     _outside_legend(axes)
     _save(figure, file)
@@ -364,7 +365,8 @@ def chosen_problems(suite: Suite, names: Sequence[str] | None = None) -> list[st
         unknown = [n for n in names if n not in valid]
         if unknown:
             shown = ", ".join(valid[:20]) + (", ..." if len(valid) > 20 else "")
-            raise PlotError(f"--problem: {', '.join(map(repr, unknown))} not in suite {suite.name} (its problems: {shown})")
+            raise PlotError(f"--problem: {', '.join(map(repr, unknown))} not in suite {suite.name} "
+                            f"(its problems: {shown})")
         return list(dict.fromkeys(names))
     present = [n for n in REPRESENTATIVE if n in valid]
     if present:
@@ -379,7 +381,8 @@ def _problem(entry) -> PathProblem:
     return problem_of({"problem": entry.name, "spec": entry.spec, "base_dir": entry.base_dir})
 
 
-def write_plots(suite: Suite, results: FilePath | str | None = None, problems: Sequence[str] | None = None) -> list[FilePath]:
+def write_plots(suite: Suite, results: FilePath | str | None = None,
+                problems: Sequence[str] | None = None) -> list[FilePath]:
     """Every figure of ``suite`` from its stored results into ``<results>/<suite>/plots/`` (holding
     the folder's lock); ``problems`` chooses the per-problem ones. Returns their paths.
 

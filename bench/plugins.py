@@ -63,7 +63,8 @@ def _file_hash(file: FilePath) -> str:
 def _remember(module: ModuleType, name: str, sha256: str) -> Plugin:
     from toppbench.methods.base import REGISTRY
 
-    methods = tuple(sorted(n for n, factory in REGISTRY.items() if getattr(factory, "__module__", None) == module.__name__))
+    methods = tuple(sorted(n for n, factory in REGISTRY.items()
+                           if getattr(factory, "__module__", None) == module.__name__))
     plugin = Plugin(name, sha256, methods)
     _LOADED[module.__name__] = plugin
     return plugin

@@ -100,7 +100,8 @@ def _number(value: Any, field: str) -> float:
 
 
 def _integer(value: Any, field: str, minimum: int, maximum: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum or (maximum is not None and value > maximum):
+    if (isinstance(value, bool) or not isinstance(value, int) or value < minimum
+            or (maximum is not None and value > maximum)):
         expected = f">= {minimum}" if maximum is None else f"from {minimum} to {maximum}"
         shown = repr(value) if len(repr(value)) <= 40 else f"an integer of {len(str(abs(value)))} digits"
         raise ProblemError(f"{field}: expected an integer {expected}, got {shown}")
@@ -112,7 +113,8 @@ def _vector(value: Any, field: str, length: int, minimum: float | None = None, s
     """A per-joint vector of ``length`` finite numbers from ``minimum`` (excluded if ``strict``)
     to ``maximum``; with ``broadcast`` a single number applies to every joint."""
     if isinstance(value, (int, float)) and not isinstance(value, bool) and not broadcast and length > 1:
-        raise ProblemError(f"{field}: expected a list of {length} joint values (one per joint), got the number {value!r}")
+        raise ProblemError(f"{field}: expected a list of {length} joint values (one per joint), "
+                           f"got the number {value!r}")
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         values = [value] * length
     elif isinstance(value, list):
@@ -157,7 +159,8 @@ def _robot(table: Mapping[str, Any], base_dir: FilePath) -> Robot:
             raise ProblemError(f"robot.urdf: {error}") from error
         name = urdf_path.stem
         if model.nq != model.nv:
-            raise ProblemError("robot.urdf: every joint must be revolute or prismatic with limits (continuous or floating joints are not supported)")
+            raise ProblemError("robot.urdf: every joint must be revolute or prismatic with limits "
+                               "(continuous or floating joints are not supported)")
     n = model.nv
     if n == 0:
         raise ProblemError("robot: the model has no moving joint")
@@ -170,11 +173,13 @@ def _robot(table: Mapping[str, Any], base_dir: FilePath) -> Robot:
         bad = ~np.isfinite(torque_limit) | (torque_limit <= 0.0)
         if np.any(bad):
             joint = joint_names[int(np.argmax(bad))]
-            raise ProblemError(f"robot.torque_limit: the model gives no positive effort limit for joint {joint}; set torque_limit")
+            raise ProblemError(f"robot.torque_limit: the model gives no positive effort limit for joint {joint}; "
+                               "set torque_limit")
     if "armature" in table and ("gear_ratio" in table or "rotor_inertia" in table):
         raise ProblemError("robot.armature: give either armature or gear_ratio with rotor_inertia, not both")
     if ("gear_ratio" in table) != ("rotor_inertia" in table):
-        raise ProblemError("robot.gear_ratio: gear_ratio and rotor_inertia go together (armature = ratio² × rotor inertia)")
+        raise ProblemError("robot.gear_ratio: gear_ratio and rotor_inertia go together "
+                           "(armature = ratio² × rotor inertia)")
     if "gear_ratio" in table:
         ratio = _vector(table["gear_ratio"], "robot.gear_ratio", n, minimum=0.0, strict=True, maximum=MAX_GEAR_RATIO)
         rotor = _vector(table["rotor_inertia"], "robot.rotor_inertia", n, minimum=0.0, maximum=MAX_ROTOR_INERTIA)
@@ -196,7 +201,8 @@ def _robot(table: Mapping[str, Any], base_dir: FilePath) -> Robot:
             bad = ~np.isfinite(velocity) | (velocity <= 0.0)
             if np.any(bad):
                 joint = joint_names[int(np.argmax(bad))]
-                raise ProblemError(f"robot.velocity_limit: the model gives no positive velocity limit for joint {joint}")
+                raise ProblemError(f"robot.velocity_limit: the model gives no positive velocity limit "
+                                   f"for joint {joint}")
         else:
             velocity = _vector(table["velocity_limit"], "robot.velocity_limit", n, minimum=VELOCITY_LIMIT_RANGE[0],
                                maximum=VELOCITY_LIMIT_RANGE[1])
@@ -210,7 +216,8 @@ def _robot(table: Mapping[str, Any], base_dir: FilePath) -> Robot:
 def _waypoints(table: Mapping[str, Any], robot: Robot) -> np.ndarray:
     _check_keys(table, PATH_KEYS, "path.")
     if ("waypoints" in table) == ("random" in table):
-        raise ProblemError("path: give exactly one of 'waypoints' (a list of joint vectors) or 'random' (a seeded random path)")
+        raise ProblemError("path: give exactly one of 'waypoints' (a list of joint vectors) "
+                           "or 'random' (a seeded random path)")
     n = robot.dof
     lower, upper = robot.lower_position_limit, robot.upper_position_limit
     if "waypoints" in table:
@@ -289,7 +296,8 @@ def _check_mass(path: SplinePath, robot: Robot, field: str) -> None:
                 f"than joint {joint}; bring the links' masses and inertias (and armatures) closer together")
 
 
-def problem_from_mapping(spec: Mapping[str, Any], base_dir: FilePath | str = ".", default_name: str = "problem") -> PathProblem:
+def problem_from_mapping(spec: Mapping[str, Any], base_dir: FilePath | str = ".",
+                         default_name: str = "problem") -> PathProblem:
     """Build a :class:`PathProblem` from a parsed problem description.
 
     Raises
@@ -360,7 +368,8 @@ def builtin_problem_file(name: str) -> FilePath:
     """
     file = _builtin_file(name)
     if file is None:
-        raise ProblemError(f"{name}: unknown built-in problem (built-in problems: {', '.join(builtin_problem_names())})")
+        raise ProblemError(f"{name}: unknown built-in problem "
+                           f"(built-in problems: {', '.join(builtin_problem_names())})")
     return file
 
 

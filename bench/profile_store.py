@@ -132,7 +132,8 @@ def profile_file(directory: FilePath | str, problem: str, method: str, grid: str
     per name), and a method name holds no ``_`` (:data:`toppbench.methods.base.METHOD_NAME`),
     so the ``__`` before it separates it from the problem's stem.
     """
-    return FilePath(directory) / DIRECTORY / f"{file_stem(problem)}__{file_stem(method)}__{file_stem(grid) if grid else '-'}.npz"
+    grid_stem = file_stem(grid) if grid else "-"
+    return FilePath(directory) / DIRECTORY / f"{file_stem(problem)}__{file_stem(method)}__{grid_stem}.npz"
 
 
 def save_case_profile(directory: FilePath | str, row: MutableMapping[str, Any]) -> FilePath | None:
@@ -190,7 +191,8 @@ def _read_profile_file(file: FilePath) -> dict[str, np.ndarray]:
     return arrays
 
 
-def load_case_profile(directory: FilePath | str, problem: str, method: str, grid: str) -> tuple[Profile, np.ndarray] | None:
+def load_case_profile(directory: FilePath | str, problem: str, method: str,
+                      grid: str) -> tuple[Profile, np.ndarray] | None:
     """The stored profile and switching points, shape (P, 2), of one case; None if not stored.
 
     Raises

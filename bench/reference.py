@@ -138,7 +138,8 @@ def closed_form(problem) -> float | None:
     if waypoints is None or len(waypoints) != 2:
         return None
     q = np.asarray(waypoints[0], dtype=float)
-    if np.any(robot.gravity(q) != 0.0) or robot.model.joints[1].shortname() not in ("JointModelPX", "JointModelPY", "JointModelPZ"):
+    if (np.any(robot.gravity(q) != 0.0)
+            or robot.model.joints[1].shortname() not in ("JointModelPX", "JointModelPY", "JointModelPZ")):
         return None
     length = float(abs(waypoints[1][0] - waypoints[0][0]))
     mass = float(robot.rnea(q, np.zeros(1), np.ones(1))[0])  # includes the armature
@@ -216,7 +217,8 @@ def decide(problem_name: str, values: Mapping[str, float | None]) -> dict[str, A
     row = {"problem": problem_name, **{k: values.get(k) for k in ORDER}}
     agreeing = _agreeing(present, PRECISION) or _agreeing(present, AGREEMENT)
     if agreeing is None:
-        spread = (max(present.values()) - min(present.values())) / min(present.values()) if len(present) > 1 else math.nan
+        spread = ((max(present.values()) - min(present.values())) / min(present.values()) if len(present) > 1
+                  else math.nan)
         # Kept for the record (and marked): the first candidate in ORDER.
         fallback = next((present[k] for k in ORDER if k in present), math.nan)
         return {**row, "reference_duration": fallback, "confirmed": False, "source": "", "spread": spread,
@@ -521,7 +523,8 @@ def gap_checks(results: pd.DataFrame, references: Mapping[str, Mapping[str, Any]
                 name = next(n for n in ORDER if FAMILIES[n] == family)
                 others.append(abs(duration - _number(reference.get(name))) / value)
         independent = max(others) if others and all(math.isfinite(o) for o in others) else math.nan
-        checks.append(GapCheck(problem, confirmed, _number(reference.get("spread")), source, verified, gap, independent))
+        checks.append(GapCheck(problem, confirmed, _number(reference.get("spread")), source, verified, gap,
+                               independent))
     return checks
 
 

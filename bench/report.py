@@ -248,14 +248,16 @@ def which_method_when(rows: pd.DataFrame, timeout: float, features: Mapping[str,
     if not pool.empty:
         fastest = pool.sort_values(["cpu_solved_median", "label"]).iloc[0]
         lines.append(f"**Fastest verified**: `{fastest.label}`, median {_fmt(fastest.cpu_solved_median)} s solve CPU"
-                     f" over its {fastest.verified} verified cases ({100 * fastest.success:.0f} % verified; chosen among"
+                     f" over its {fastest.verified} verified cases ({100 * fastest.success:.0f} % verified;"
+                     f" chosen among"
                      f" methods verified on ≥ {100 * ROBUST_SUCCESS:.0f} % of cases"
                      + (")." if not robust.empty else ": none is, so among the most successful)."))
     accurate = stats[np.isfinite(stats["median_abs_gap"]) & (stats["success"] >= COMPARED_SUCCESS)]
     if not accurate.empty:
         best = accurate.sort_values(["median_abs_gap", "label"]).iloc[0]
         lines.append(f"**Most accurate**: `{best.label}`, median |gap| {_fmt(best.median_abs_gap)} to the confirmed"
-                     f" references over its verified answers (among methods verified on ≥ {100 * COMPARED_SUCCESS:.0f} %"
+                     f" references over its verified answers (among methods verified on"
+                     f" ≥ {100 * COMPARED_SUCCESS:.0f} %"
                      " of cases).")
     most = stats.sort_values(["success", "cpu_solved_median", "label"], ascending=[False, True, True]).iloc[0]
     lines.append(f"**Most robust**: `{most.label}`, verified on {most.verified} of {most.cases} cases"
@@ -270,7 +272,8 @@ def which_method_when(rows: pd.DataFrame, timeout: float, features: Mapping[str,
             continue
         rates = subset.groupby("label").agg(verified=("verified", "sum"), cases=("verified", "size"),
                                             unsupported=("status", lambda s: int((s == "unsupported").sum())))
-        rates = rates.assign(rate=rates["verified"] / rates["cases"]).sort_values(["rate"], ascending=False, kind="stable")
+        rates = rates.assign(rate=rates["verified"] / rates["cases"]).sort_values(["rate"], ascending=False,
+                                                                                  kind="stable")
         top = [f"`{label}` {int(r.verified)}/{int(r.cases)}" for label, r in rates.head(3).iterrows()]
         refused = sorted(label for label, r in rates.iterrows() if r.unsupported == r.cases)
         text = (f"**With {feature.value}** ({len(names)} problem{'' if len(names) == 1 else 's'}): verified by "
@@ -326,7 +329,8 @@ def failure_sections(rows: pd.DataFrame, limit: int = FAILURE_LIMIT) -> list[str
     failures = rows[~rows["verified"].astype(bool)].copy()
     if failures.empty:
         return ["None."]
-    kinds = [failure_kind(s, g, v) for s, g, v in zip(failures["status"], failures["grid"], failures["verifier_message"])]
+    kinds = [failure_kind(s, g, v)
+             for s, g, v in zip(failures["status"], failures["grid"], failures["verifier_message"])]
     failures["kind"] = [k.value for k, _ in kinds]
     failures["why"] = [why for _, why in kinds]
     unexpected = failures[failures["kind"] == FailureKind.UNEXPECTED.value]
@@ -338,7 +342,8 @@ def failure_sections(rows: pd.DataFrame, limit: int = FAILURE_LIMIT) -> list[str
         counts = unexpected.groupby(["method", "grid", "status"]).size().reset_index(name="cases")
         lines += [f"{len(unexpected)} cases; by method and status:", "", markdown_table(counts), ""]
     else:
-        table = unexpected[["problem", "method", "grid", "status", "message", "verifier_message", "feasible_message"]].copy()
+        table = unexpected[["problem", "method", "grid", "status", "message", "verifier_message",
+                            "feasible_message"]].copy()
         table["message"] = table["message"].str.slice(0, 140)
         table["feasible_message"] = table["feasible_message"].str.slice(0, 100)
         lines += [markdown_table(table), ""]
@@ -427,7 +432,8 @@ def _write_report(suite: Suite, directory: FilePath) -> FilePath:
         "",
         *(which_method_when(rows, suite.timeout, problem_features(suite)) if not rows.empty else ["No results yet."]),
         "",
-        f"Produced by `toppbench run --suite {suite.name}`, `toppbench report --suite {suite.name}` and `toppbench plot --suite {suite.name}`"
+        f"Produced by `toppbench run --suite {suite.name}`, `toppbench report --suite {suite.name}`"
+        f" and `toppbench plot --suite {suite.name}`"
         " (all three run by `make bench` for the default suite). Every figure below comes from"
         " `results.csv`, `reference.csv` and the stored profiles in `profiles/` next to this file;"
         " `plot` solves nothing.",
@@ -442,7 +448,8 @@ def _write_report(suite: Suite, directory: FilePath) -> FilePath:
         "",
         "Success is the verifier's verdict: torques (and joint velocities and accelerations where limited)"
         " recomputed by inverse dynamics on a 1 ms / 4000-sample grid plus every knot of the profile, within"
-        " 1e-3 of the limits, boundary speeds within 1e-6, every quantity finite. \"Correct\" is how often the method's own"
+        " 1e-3 of the limits, boundary speeds within 1e-6, every quantity finite. \"Correct\" is how often"
+        " the method's own"
         " `ok` agrees with that verdict. CPU is `time.process_time()` around the solve only, given over the solved"
         " (verified) cases and, for the ranking, with failures charged the timeout; the shifted geometric mean"
         f" uses a shift of {TIME_SHIFT} s. The gap (T − T*)/T* is signed: a grid method can undercut the optimum"

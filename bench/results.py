@@ -125,7 +125,8 @@ def check_table(file: FilePath, columns: tuple[str, ...], older: bool = False) -
     try:
         text = file.read_bytes().decode("utf-8")
     except UnicodeDecodeError as error:
-        raise FolderError(f"{file}: not a toppbench CSV file (not UTF-8 text at byte {error.start}); {advice}") from None
+        raise FolderError(f"{file}: not a toppbench CSV file (not UTF-8 text at byte {error.start}); "
+                          f"{advice}") from None
     complete = text[: text.rfind("\n") + 1] if "\n" in text else text
     reader = csv.reader(io.StringIO(complete))
     header = tuple(next(reader, ()))
@@ -290,7 +291,8 @@ class ResultsFile:
             return
         rank = {key: i for i, key in enumerate(order)}
         keys = [row_key(row) for _, row in frame.iterrows()]
-        frame = frame.assign(_rank=[rank.get(k, len(rank) + i) for i, k in enumerate(keys)]).sort_values("_rank", kind="stable")
+        frame = frame.assign(_rank=[rank.get(k, len(rank) + i) for i, k in enumerate(keys)]).sort_values(
+            "_rank", kind="stable")
         self._rewrite(frame.drop(columns="_rank"))
 
     def _rewrite(self, frame: pd.DataFrame) -> None:

@@ -117,4 +117,5 @@ def checked_solution(value: Any) -> Solution:
     except ReturnError as error:
         return Solution(Status.ERROR, f"invalid return: {error}")
     except Exception as error:  # a property of a look-alike that raises: still the method's own row
-        return Solution(Status.ERROR, one_line(f"invalid return: reading it raised {type(error).__name__}: {error}", 300))
+        return Solution(Status.ERROR, one_line(f"invalid return: reading it raised {type(error).__name__}: "
+                                               f"{error}", 300))

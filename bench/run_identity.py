@@ -215,7 +215,8 @@ def claim_results_folder(directory: FilePath, record: Mapping[str, Any], stream:
         if same:
             why = "of a complete run, which a new run measures again (--rerun replaces only the rows it solves)"
         elif old_print:
-            why = f"measured with another machine or environment ({_differences(old_machine, record['machine'])} differ)"
+            why = (f"measured with another machine or environment "
+                   f"({_differences(old_machine, record['machine'])} differ)")
         else:
             why = "not marked with the machine that measured them"
         stream.write(f"toppbench: the rows in {results} were {why}; starting fresh, old rows moved to {moved.name}\n")

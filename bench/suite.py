@@ -252,7 +252,8 @@ def load_suite(name_or_file: str) -> Suite:
         file = SUITES_DIR / f"{name_or_file}.toml"
         if not file.is_file():
             known = ", ".join(sorted(p.stem for p in SUITES_DIR.glob("*.toml")))
-            raise ProblemError(f"--suite: unknown suite {name_or_file!r} (built-in suites: {known}; or give a .toml file)")
+            raise ProblemError(f"--suite: unknown suite {name_or_file!r} "
+                               f"(built-in suites: {known}; or give a .toml file)")
     spec, base_dir = _read(file)
     _keys(spec, SUITE_KEYS, "", file)
     try:
@@ -321,9 +322,11 @@ def load_suite(name_or_file: str) -> Suite:
             raise _fail(file, f"{where}: expected a table with a 'name'")
         _keys(entry, METHOD_KEYS, f"{where}.", file)
         if entry["name"] not in method_names():
-            raise _fail(file, f"{where}.name: unknown method {entry['name']!r} (valid methods: {', '.join(method_names())})")
+            raise _fail(file, f"{where}.name: unknown method {entry['name']!r} "
+                              f"(valid methods: {', '.join(method_names())})")
         if any(m.name == entry["name"] for m in methods):  # one key per case: merge the grids instead
-            raise _fail(file, f"{where}.name: method {entry['name']!r} is listed twice (give all its grids in one entry)")
+            raise _fail(file, f"{where}.name: method {entry['name']!r} is listed twice "
+                              "(give all its grids in one entry)")
         method = get_method(entry["name"])
         if method.uses_grid:
             grids = entry.get("grids", [100])

@@ -132,7 +132,8 @@ class SweepOptions:
         if not fewest <= self.waypoints <= MAX_WAYPOINTS:
             raise ProblemError(f"--waypoints: expected {fewest} to {MAX_WAYPOINTS} waypoints for "
                                f"{self.path_kind.value} paths, got {self.waypoints}")
-        if self.path_kind in (PathKind.OUT_AND_BACK, PathKind.OUT_AND_BACK_MOVING) and self.waypoints != RANDOM_WAYPOINTS:
+        if (self.path_kind in (PathKind.OUT_AND_BACK, PathKind.OUT_AND_BACK_MOVING)
+                and self.waypoints != RANDOM_WAYPOINTS):
             raise ProblemError(f"--waypoints: {self.path_kind.value} paths have 3 waypoints; "
                                f"--waypoints is for --path random or repeat")
 
@@ -185,7 +186,8 @@ def reference_acceleration(robot: str) -> np.ndarray:
         Shape (n,), rad/s² (or m/s²).
     """
     rigid = problem_from_mapping({"robot": {"name": robot},
-                                  "path": {"random": {"seed": 0, "waypoints": 2, "range_fraction": RANGE_FRACTION}}}).robot
+                                  "path": {"random": {"seed": 0, "waypoints": 2,
+                                                      "range_fraction": RANGE_FRACTION}}}).robot
     centre = (rigid.lower_position_limit + rigid.upper_position_limit) / 2.0
     return rigid.torque_limit / np.diag(rigid.mass_matrix(centre))
 

@@ -54,7 +54,8 @@ def trajectory_frame(problem: PathProblem, trajectory: JointTrajectory) -> pd.Da
         "sdd": trajectory.path_acceleration,
     }
     names = problem.robot.joint_names
-    for prefix, values in (("q", trajectory.q), ("dq", trajectory.dq), ("ddq", trajectory.ddq), ("tau", trajectory.tau)):
+    for prefix, values in (("q", trajectory.q), ("dq", trajectory.dq), ("ddq", trajectory.ddq),
+                           ("tau", trajectory.tau)):
         for j, joint in enumerate(names):
             columns[f"{prefix}_{joint}"] = values[:, j]
     return pd.DataFrame(columns)

@@ -1,9 +1,9 @@
 """The independent verifier: judges a method's profile by recomputed joint torques.
 
-It never takes a method's word. From the profile it builds the time law (constant s̈ between
-knots, or the high-order law of a smooth profile), samples it uniformly in time, maps (s, ṡ, s̈) to (q, q̇, q̈) through the path, and
-recomputes the torques with :meth:`toppbench.robots.robot.Robot.inverse_dynamics` — Pinocchio's RNEA on
-the joint trajectory, not the path-projected coefficients any method uses.
+It never takes a method's word. From the profile it builds the time law (constant s̈ between knots,
+or the high-order law of a smooth profile), samples it uniformly in time, maps (s, ṡ, s̈) to (q, q̇, q̈)
+through the path, and recomputes the torques with :meth:`toppbench.robots.robot.Robot.inverse_dynamics` —
+Pinocchio's RNEA on the joint trajectory, not the path-projected coefficients any method uses.
 """
 
 from __future__ import annotations
@@ -276,7 +276,8 @@ def verify(
         reasons.append(f"profile does not cover s in [0, 1] (s from {s[0]:.6g} to {s[-1]:.6g})")
     if boundary_error > tolerances.boundary_speed:
         reasons.append(f"boundary speed error {boundary_error:.3g} > {tolerances.boundary_speed:g}")
-    for label, value in (("torque", violation), ("velocity", velocity_violation), ("acceleration", acceleration_violation)):
+    for label, value in (("torque", violation), ("velocity", velocity_violation),
+                         ("acceleration", acceleration_violation)):
         if value > tolerances.torque_violation:
             reasons.append(f"{label} violation {value:.3g} > {tolerances.torque_violation:g}")
     return Verification(

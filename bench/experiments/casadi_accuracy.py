@@ -54,7 +54,8 @@ def main(names: list[str]) -> None:
                 gap = abs(verdict.duration - reference) / reference
                 total = solution.setup_s + solution.solve_s
                 rows.append((grid, verdict.success, gap, solution.solve_s, total))
-                print(f"{name} | {method} | {grid} | {verdict.success} | {gap:.2e} | {solution.solve_s:.4f} | {total:.4f}",
+                print(f"{name} | {method} | {grid} | {verdict.success} | {gap:.2e} | {solution.solve_s:.4f} "
+                      f"| {total:.4f}",
                       flush=True)
             for target in TARGETS:
                 hit = next((r for r in rows if r[1] and r[2] <= target), None)

@@ -29,7 +29,8 @@ def main(path: str) -> None:
         lines.append(f"| {problem} | {label} | {value:.4f} | {ratios[0]} | {ratios[1]} |")
     machine = data.get("machine_info", {})
     counts = "/".join(str(r) for r in sorted(rounds))
-    text = (f"CPU time (`time.process_time`, median of {counts} rounds) from `make bench-cpu` on {machine.get('cpu', {}).get('brand_raw', '?')},"
+    cpu = machine.get("cpu", {}).get("brand_raw", "?")
+    text = (f"CPU time (`time.process_time`, median of {counts} rounds) from `make bench-cpu` on {cpu},"
             f" {data.get('datetime', '?')}.\n\n" + "\n".join(lines) + "\n")
     (Path(path).parent / "ratios.md").write_text(text)
     print(text)

@@ -41,7 +41,8 @@ def main() -> None:
                 continue  # toppra cannot model viscous friction; without it toppra-viscous is toppra
             for scheme in schemes:
                 for grid in (100, 1000):
-                    solution = get_method(method).solve(problem, MethodOptions(grid=grid, extra={"discretization": scheme}))
+                    options = MethodOptions(grid=grid, extra={"discretization": scheme})
+                    solution = get_method(method).solve(problem, options)
                     verdict = verify(problem, solution)
                     gap = (verdict.duration - reference) / reference if reference else float("nan")
                     print(f"{name} | {method} | {scheme} | {grid} | {gap:+.2e} | {verdict.max_torque_violation:.2e}")
