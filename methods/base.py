@@ -116,7 +116,8 @@ class Option:
             return f"one of {', '.join(repr(c) for c in self.choices)}"
         if self.kind is OptionKind.PROFILE:
             return "a phase profile (with arrays s and path_velocity)"
-        low = f"> {self.above:g}" if self.above is not None else (f">= {self.minimum:g}" if self.minimum is not None else "")
+        low = (f"> {self.above:g}" if self.above is not None
+               else (f">= {self.minimum:g}" if self.minimum is not None else ""))
         high = f"<= {self.maximum:g}" if self.maximum is not None else ""
         bounds = " and ".join(part for part in (low, high) if part)
         noun = "an integer" if self.kind is OptionKind.INTEGER else "a finite number"
@@ -137,7 +138,8 @@ class Option:
             good = not isinstance(value, (bool, np.bool_)) and isinstance(value, numbers.Real) and (
                 integral or self.kind is OptionKind.NUMBER)
             if good:
-                number = float(value) if not integral or abs(int(value)) < 2**1000 else (math.inf if value > 0 else -math.inf)
+                number = (float(value) if not integral or abs(int(value)) < 2**1000
+                          else (math.inf if value > 0 else -math.inf))
                 good = ((self.kind is OptionKind.INTEGER or math.isfinite(number))
                         and (self.minimum is None or number >= self.minimum)
                         and (self.maximum is None or number <= self.maximum)

@@ -202,7 +202,8 @@ def _solve_first_order(problem: PathProblem, grid: int, scheme: str, options: Me
         )
     )
     warm = options.get("warm_start", None)
-    guess = np.interp(s_grid, warm.s, warm.path_velocity) if warm is not None else transcription.slow_profile(problem, s_grid)
+    guess = (np.interp(s_grid, warm.s, warm.path_velocity) if warm is not None
+             else transcription.slow_profile(problem, s_grid))
     lower = np.zeros(grid + 1)
     upper = np.full(grid + 1, np.inf)
     lower[0] = upper[0] = problem.start_path_speed

@@ -224,7 +224,8 @@ def constraint_bounds(scheme: str, rows: Rows) -> tuple[np.ndarray, np.ndarray]:
     grid = rows.s.size - 1
     controls = 1 if scheme == "quadratic" else 2
     equalities = grid if scheme == "quadratic" else 0
-    lower = np.concatenate([np.zeros(equalities), np.tile(rows.lower, grid + 1)] + [np.tile(rows.lower, grid)] * controls)
+    lower = np.concatenate([np.zeros(equalities), np.tile(rows.lower, grid + 1)]
+                           + [np.tile(rows.lower, grid)] * controls)
     upper = np.concatenate((np.zeros(equalities), np.ones(rows.lower.size * (grid + 1 + controls * grid))))
     return lower, upper
 

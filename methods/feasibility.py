@@ -274,7 +274,8 @@ def _closed_for_every_speed(point: PointDynamics, limit: np.ndarray) -> tuple[bo
     for k in zero:
         for side in (1.0, -1.0):
             coefficients.append((limit[k] - side * offset[k], -side * point.viscous[k], -side * point.quadratic[k]))
-    roots = np.unique(_positive_roots(*(np.array(c, dtype=float) for c in zip(*coefficients)))) if coefficients else np.array([])
+    roots = (np.unique(_positive_roots(*(np.array(c, dtype=float) for c in zip(*coefficients)))) if coefficients
+             else np.array([]))
     if roots.size:
         candidates = np.concatenate((roots, (roots[:-1] + roots[1:]) / 2.0, [roots[0] / 2.0, 2.0 * roots[-1]]))
     else:
@@ -411,7 +412,8 @@ def _least_passing_torque(problem: PathProblem, point: PointDynamics, joint: int
         return None
     # Differences that bound the speeds where the other rows hold together.
     holding = [upper[k] - lower[q] for k in active for q in active]
-    holding += [side * limit[k] * np.array([1.0, 0.0, 0.0]) - side * coefficients[k] for k in zero for side in (1.0, -1.0)]
+    holding += [side * limit[k] * np.array([1.0, 0.0, 0.0]) - side * coefficients[k]
+                for k in zero for side in (1.0, -1.0)]
     quadratics = pieces + [a - b for i, a in enumerate(pieces) for b in pieces[i + 1:]] + holding
     c = np.array(quadratics)
     speeds = [np.array([0.0]), _positive_roots(c[:, 0], c[:, 1], c[:, 2])]
@@ -498,7 +500,8 @@ def _boundary(problem: PathProblem, point: PointDynamics, speed: float, where: O
         rows = _names(problem, conflict)
         shortfall = _rest_shortfall(problem, point, where, conflict)
         return Feasibility(False, where, s, rows, _with_shortfall(
-            f"at rest no path acceleration satisfies every limit (limits in conflict: {', '.join(rows)})", shortfall, s),
+            f"at rest no path acceleration satisfies every limit (limits in conflict: {', '.join(rows)})",
+            shortfall, s),
             shortfall)
     # Leaving rest needs s̈ >= 0, arriving at rest s̈ <= 0: the side the interval must reach.
     lower, upper, lower_joint, upper_joint = rest.acceleration_bounds(limit, 0.0)

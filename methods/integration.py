@@ -348,7 +348,8 @@ class PhaseIntegrator:
         fired = [(times[0], i) for i, times in enumerate(result.t_events) if len(times)]
         if not fired:
             s, sd = branch.to_s(result.y[0, -1]), result.y[1, -1]
-            raise BranchStop("integration", float(s), float(sd), f"branch did not end within {self.settings.max_time} s")
+            raise BranchStop("integration", float(s), float(sd),
+                             f"branch did not end within {self.settings.max_time} s")
         t_event, index = min(fired)
         y_event = np.asarray(result.y_events[index][0], dtype=float)
         if labels[index][0] == "end":
@@ -379,7 +380,8 @@ class PhaseIntegrator:
         y = np.array([0.0, sd0], dtype=float)
         try:
             joint, sign, _ = self.determining_joint(s0, sd0, direction, start_tolerance)
-            branch.switches.append({"kind": "start", "s": s0, "path_velocity": sd0, "t": 0.0, "joint": joint, "sign": sign})
+            branch.switches.append({"kind": "start", "s": s0, "path_velocity": sd0, "t": 0.0, "joint": joint,
+                                    "sign": sign})
             crossed: dict[tuple[str, int], float] = {}
             while True:
                 if len(branch.segments) >= self.settings.max_segments:
@@ -664,7 +666,8 @@ class CompiledIntegrator:
             kind = "path stop"
         if kind in ("end", "meet"):
             switches.append({"kind": kind, "s": end_s, "path_velocity": end_sd, "t": float(t[-1]),
-                             "joint": int(rows[-1]) if rows.size else -1, "sign": float(signs[-1]) if signs.size else 0.0})
+                             "joint": int(rows[-1]) if rows.size else -1,
+                             "sign": float(signs[-1]) if signs.size else 0.0})
         else:
             text = {"mvc": f"reached the maximum-velocity curve at s={end_s:.9g} (path speed {end_sd:.6g})",
                     "stall": f"came to rest at s={end_s:.9g} before the end",

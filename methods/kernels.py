@@ -1276,7 +1276,8 @@ def knot_excess(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s
             for j in range(rows):
                 value = row_value(point, j, sdd, b)
                 if j < dof and moving_coefficient[j] != 0.0:
-                    value += moving_coefficient[j] * _moving_sign(breaks, mid, half, coef, rows, dof, inside, j) - point[4, j]
+                    value += (moving_coefficient[j] * _moving_sign(breaks, mid, half, coef, rows, dof, inside, j)
+                              - point[4, j])
                 excess = abs(value) / limit[j] - 1.0
                 if excess > worst:
                     worst, where, which = excess, s[i], j
@@ -1327,7 +1328,8 @@ def crawl_gaps(inertia, quadratic, viscous, gravity, coulomb, limit, speeds):
         moving = 1.0 if sd > 0.0 else 0.0
         low, high, zero_gap, broken = -np.inf, np.inf, -np.inf, False
         for j in range(rows):
-            rest = inertia[i, j] * 0.0 + quadratic[i, j] * (sd * sd) + viscous[i, j] * sd + gravity[i, j] + coulomb[i, j] * moving
+            rest = (inertia[i, j] * 0.0 + quadratic[i, j] * (sd * sd) + viscous[i, j] * sd + gravity[i, j]
+                    + coulomb[i, j] * moving)
             if not np.isfinite(rest):
                 broken = True
             m = inertia[i, j]

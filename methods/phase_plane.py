@@ -142,7 +142,8 @@ def acceleration_bounds(rows: RowCoefficients, limit: np.ndarray, path_velocity)
     return lower, upper, lower_row, upper_row
 
 
-def acceleration_at_bound(rows: RowCoefficients, row: int, sign: float, limit: np.ndarray, path_velocity: float) -> float:
+def acceleration_at_bound(rows: RowCoefficients, row: int, sign: float, limit: np.ndarray,
+                          path_velocity: float) -> float:
     """s̈ that puts row ``row`` at ``sign * limit[row]`` at this (s, ṡ) (one point)."""
     rest = rows.rows(0.0, path_velocity)[row]
     return float((sign * limit[row] - rest) / rows.acceleration[row])
@@ -388,7 +389,8 @@ def maximum_velocity_curve(dynamics, limit: np.ndarray) -> np.ndarray:
             if j == k:
                 continue
             pair = active[:, j] & active[:, k]
-            root = _first_negative_root(up0[:, j] - low0[:, k], slope1[:, j] - slope1[:, k], slope2[:, j] - slope2[:, k])
+            root = _first_negative_root(up0[:, j] - low0[:, k], slope1[:, j] - slope1[:, k],
+                                        slope2[:, j] - slope2[:, k])
             mvc = np.where(pair, np.minimum(mvc, root), mvc)
     for k in range(count):
         still = ~active[:, k]
@@ -521,7 +523,8 @@ class PathTable:
         return screened_delta(s, np.ascontiguousarray(mvc, dtype=float), self._blocks(s),
                               np.ascontiguousarray(limit, dtype=float), float(safety))
 
-    def switch_function(self, s: np.ndarray, limit: np.ndarray, step: float, mvc: np.ndarray | None = None) -> np.ndarray:
+    def switch_function(self, s: np.ndarray, limit: np.ndarray, step: float,
+                        mvc: np.ndarray | None = None) -> np.ndarray:
         """Δ(s) of the switching-point search at the samples s (N,) from the table (compiled);
         ``mvc`` (N,), if given, is :meth:`mvc` at s (not computed again)."""
         from toppbench.methods.kernels import switch_values
@@ -553,7 +556,8 @@ class PathTable:
         """The rows of :meth:`toppbench.robots.problem.PathProblem.path_constraints` at the samples
         s (N,) from the table (to its checked ``error``, no Pinocchio call), arrays (N, R)."""
         rows = self.row_coefficients(s)
-        return PathDynamics(np.asarray(rows.s), rows.acceleration, rows.speed_squared, rows.speed, rows.constant, rows.moving)
+        return PathDynamics(np.asarray(rows.s), rows.acceleration, rows.speed_squared, rows.speed, rows.constant,
+                            rows.moving)
 
     def inertia_sign_bisection(self, low: np.ndarray, high: np.ndarray, rows: np.ndarray, positive: np.ndarray,
                                iterations: int) -> tuple[np.ndarray, np.ndarray]:
@@ -565,7 +569,8 @@ class PathTable:
 
         return column_sign_bisection(self.breakpoints, self.mid, self.half, self.coefficients,
                                      np.ascontiguousarray(rows, dtype=np.int64), np.ascontiguousarray(low, dtype=float),
-                                     np.ascontiguousarray(high, dtype=float), np.ascontiguousarray(positive, dtype=np.bool_),
+                                     np.ascontiguousarray(high, dtype=float),
+                                     np.ascontiguousarray(positive, dtype=np.bool_),
                                      int(iterations))
 
     def tangent(self, s: np.ndarray) -> np.ndarray:

@@ -86,7 +86,8 @@ def _branch_samples(
             continue
         edges = segment.steps(t_from, t_to)
         edge_s = np.clip(branch.to_s(np.asarray(segment.solution(edges))[0]), 0.0, 1.0)
-        edge_weight = np.max(np.abs(RowCoefficients.of(problem.path_constraints(edge_s)).acceleration) / problem.constraint_limit, axis=1)
+        edge_weight = np.max(np.abs(RowCoefficients.of(problem.path_constraints(edge_s)).acceleration)
+                             / problem.constraint_limit, axis=1)
         step_weight = np.maximum(edge_weight[:-1], edge_weight[1:])
         counts = np.full(edges.size - 1, probe)
         samples = _samples(branch, segment, *_cut_steps(edges, counts))
@@ -281,7 +282,8 @@ def thin_curve(curve: KnotCurve, tolerance: float = THINNING_TOLERANCE, max_knot
         for at, b_old, slope_old in checks:
             b_new, slope_new = _hermite(left, right, b[k - 1], b[k + 1], m0[k - 1], m1[k], at)
             scale = np.maximum(np.abs(b_old), 0.5 * np.abs(slope_old))
-            ok &= (np.abs(b_new - b_old) <= tolerance * scale) & (0.5 * np.abs(slope_new - slope_old) <= tolerance * scale)
+            ok &= ((np.abs(b_new - b_old) <= tolerance * scale)
+                   & (0.5 * np.abs(slope_new - slope_old) <= tolerance * scale))
         if not np.any(ok):
             break
         drop = k[ok]

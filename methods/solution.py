@@ -286,7 +286,8 @@ class HermiteTimeLaw(TimeLaw):
         stuck = ((b0 == 0.0) & (m0 <= 0.0)) | ((b1 == 0.0) & (m1 >= 0.0))
         if np.any(stuck):
             k = int(np.argmax(stuck))
-            raise ValueError(f"profile at rest with no path acceleration to leave or reach it on s=[{s[k]:.6g}, {s[k + 1]:.6g}]")
+            raise ValueError(f"profile at rest with no path acceleration to leave or reach it "
+                             f"on s=[{s[k]:.6g}, {s[k + 1]:.6g}]")
         coefficients = np.stack((b0, m0, 3.0 * (b1 - b0) - 2.0 * m0 - m1, 2.0 * (b0 - b1) + m0 + m1), axis=1)
         alpha, beta, extent = np.zeros((2, h.size)), np.ones((2, h.size)), np.full((2, h.size), 0.5)
         for half, (b_end, slope) in enumerate(((b0, m0), (b1, -m1))):
@@ -362,7 +363,8 @@ class HermiteTimeLaw(TimeLaw):
             # Converged when the time is right to the round-off of the sample times themselves
             # (they are of the order of the duration), or v stopped moving.
             eps = 4.0 * np.finfo(float).eps
-            done = (np.abs(error) <= eps * self.duration) | (np.abs(new_v - v) <= eps * np.maximum(v, self._extent[half, k]))
+            done = ((np.abs(error) <= eps * self.duration)
+                    | (np.abs(new_v - v) <= eps * np.maximum(v, self._extent[half, k])))
             v = new_v
             if np.all(done):
                 return v

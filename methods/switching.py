@@ -112,7 +112,8 @@ class SwitchingMethod:
             solution.profile,
             setup_s=setup_s,
             solve_s=solve_s,
-            details={**solution.details, "dynamics_evaluations": evaluations, "engine": "numpy" if oracle else "compiled"},
+            details={**solution.details, "dynamics_evaluations": evaluations,
+                     "engine": "numpy" if oracle else "compiled"},
         )
 
     def _solve_compiled(self, problem: PathProblem, integrator: CompiledIntegrator) -> Solution:
@@ -122,13 +123,16 @@ class SwitchingMethod:
         if backward.stop is not None and backward.stop.kind != "mvc":
             return Solution(Status.FAILED, f"backward branch: {backward.stop}", details=details)
         if backward.stop is not None and backward.s_range[0] >= 1.0 - 1e-12:
-            return Solution(Status.INFEASIBLE, f"end path speed is above the maximum-velocity curve: {backward.stop}", details=details)
+            return Solution(Status.INFEASIBLE, f"end path speed is above the maximum-velocity curve: {backward.stop}",
+                            details=details)
         s_low = backward.s_range[0]
         forward = integrator.branch((0.0, problem.start_path_speed), FORWARD, meet=backward.curve)
         details["forward_switches"] = forward.switches
         if forward.stop is not None:
             if forward.stop.kind == "mvc" and forward.curve.s.size < 2:
-                return Solution(Status.INFEASIBLE, f"start path speed is above the maximum-velocity curve: {forward.stop}", details=details)
+                return Solution(Status.INFEASIBLE,
+                                f"start path speed is above the maximum-velocity curve: {forward.stop}",
+                                details=details)
             return Solution(Status.FAILED, f"forward branch {forward.stop}", details=details)
         last = forward.switches[-1]
         if last["kind"] != "meet":
@@ -136,7 +140,8 @@ class SwitchingMethod:
                                                forward.speed_at(1.0))
             if unreachable is not None:
                 return infeasible_solution(unreachable)
-            return Solution(Status.FAILED, "forward branch reached s=1 without meeting the backward branch", details=details)
+            return Solution(Status.FAILED, "forward branch reached s=1 without meeting the backward branch",
+                            details=details)
         s_meet, sd_meet = last["s"], last["path_velocity"]
         if backward.stop is not None and s_meet <= s_low + 1e-9:
             return Solution(Status.FAILED, f"backward branch {backward.stop}", details=details)
@@ -152,7 +157,8 @@ class SwitchingMethod:
                 "time_law_duration": profile.time_law().duration,
                 "profile_knots": int(profile.s.size),
                 "determining_joint": forward.determining(names, 0.0, s_meet) + backward.determining(names, s_meet, 1.0),
-                "switch_count": sum(1 for w in forward.switches + backward.switches if w["kind"] in ("constraint", "inertia_sign"))
+                "switch_count": sum(1 for w in forward.switches + backward.switches
+                                    if w["kind"] in ("constraint", "inertia_sign"))
                 + 1,
             }
         )
@@ -164,14 +170,18 @@ class SwitchingMethod:
         if backward.stop is not None and backward.stop.kind != "mvc":
             return Solution(Status.FAILED, f"backward branch: {backward.stop}", details=details)
         if backward.stop is not None and backward.s_range[0] >= 1.0 - 1e-12:
-            return Solution(Status.INFEASIBLE, f"end path speed is above the maximum-velocity curve: {backward.stop}", details=details)
+            return Solution(Status.INFEASIBLE, f"end path speed is above the maximum-velocity curve: {backward.stop}",
+                            details=details)
         s_low = backward.s_range[0]
 
-        forward = integrator.branch((0.0, problem.start_path_speed), FORWARD, extra_events=[("meet", meets_branch(backward), 1)])
+        forward = integrator.branch((0.0, problem.start_path_speed), FORWARD,
+                                    extra_events=[("meet", meets_branch(backward), 1)])
         details["forward_switches"] = forward.switches
         if forward.stop is not None:
             if forward.stop.kind == "mvc" and not forward.segments:
-                return Solution(Status.INFEASIBLE, f"start path speed is above the maximum-velocity curve: {forward.stop}", details=details)
+                return Solution(Status.INFEASIBLE,
+                                f"start path speed is above the maximum-velocity curve: {forward.stop}",
+                                details=details)
             return Solution(Status.FAILED, f"forward branch {forward.stop}", details=details)
         last = forward.switches[-1]
         if last["kind"] != "meet":
@@ -179,7 +189,8 @@ class SwitchingMethod:
                                                forward.speed_at(1.0))
             if unreachable is not None:
                 return infeasible_solution(unreachable)
-            return Solution(Status.FAILED, "forward branch reached s=1 without meeting the backward branch", details=details)
+            return Solution(Status.FAILED, "forward branch reached s=1 without meeting the backward branch",
+                            details=details)
         s_meet, sd_meet = last["s"], last["path_velocity"]
         if backward.stop is not None and s_meet <= s_low + 1e-9:
             return Solution(Status.FAILED, f"backward branch {backward.stop}", details=details)
@@ -199,7 +210,8 @@ class SwitchingMethod:
                 "profile_error_estimate": error,
                 "determining_joint": joint_intervals(problem, forward, 0.0, forward.end_time)
                 + joint_intervals(problem, backward, 0.0, backward_time)[::-1],
-                "switch_count": sum(1 for w in forward.switches + backward.switches if w["kind"] in ("constraint", "inertia_sign"))
+                "switch_count": sum(1 for w in forward.switches + backward.switches
+                                    if w["kind"] in ("constraint", "inertia_sign"))
                 + 1,
             }
         )

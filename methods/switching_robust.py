@@ -103,8 +103,8 @@ START_TOLERANCE = 1e-7  # on the MVC the s̈ interval is a point; accept its rou
 SWITCH_STEP = 1e-7  # the half-width of Δ's central differences in the switching-point search
 ROOT_XTOL = 1e-15  # the absolute tolerance of a singular point's s* (the zero of an inertia term)
 TANGENT_XTOL = 1e-13  # the same of a tangent point's s (the zero of Δ)
-START_XTOL, START_RTOL = 1e-18, 1e-15
-FINE_INTERVALS, FINE_SAMPLES = 4, 400  # the finer scan of Δ after a forward branch's stop on the MVC  # the tolerances of b = ṡ² at an arc's start beside a singular point
+START_XTOL, START_RTOL = 1e-18, 1e-15  # the tolerances of b = ṡ² at an arc's start beside a singular point
+FINE_INTERVALS, FINE_SAMPLES = 4, 400  # the finer scan of Δ after a forward branch's stop on the MVC
 
 
 @dataclass(frozen=True)
@@ -596,9 +596,9 @@ class MvcAnalysis:
 
     def _tangent_points_beside(self, singular: list[float], a: float, b: float) -> list[SwitchingPoint]:
         """The tangent points in [a, b] beside its singular points s*: where Δ turns from + to −
-        (at a waypoint if one is there) on a stretch between them (and the interval's ends) that keeps ε = 2 × ``singular_step``
-        from each (beyond the arcs' starts, so that Δ's central differences do not straddle the
-        kink of the MVC at s*)."""
+        (at a waypoint if one is there) on a stretch between them (and the interval's ends) that keeps
+        ε = 2 × ``singular_step`` from each (beyond the arcs' starts, so that Δ's central differences
+        do not straddle the kink of the MVC at s*)."""
         function = self._switch_function_at()
         margin = 2.0 * self.singular_step
         cuts = sorted(singular)
@@ -708,7 +708,8 @@ def path_stops(table: PathTable, path) -> np.ndarray:
         x, owner = roots[keep], owners[keep]
     else:
         found = [(k, r.real) for k in np.flatnonzero(moving)
-                 for r in np.polynomial.chebyshev.chebroots(np.polynomial.chebyshev.chebtrim(series[k], 1e-3 * tolerance))
+                 for r in np.polynomial.chebyshev.chebroots(
+                     np.polynomial.chebyshev.chebtrim(series[k], 1e-3 * tolerance))
                  if abs(r.imag) <= 1e-6 and abs(r.real) <= 1.0 + 1e-9]
         owner = np.array([piece[k] for k, _ in found], dtype=int)
         x = np.array([r for _, r in found])
@@ -799,7 +800,8 @@ def stop_point(table: PathTable, limit: np.ndarray, s_star: float, step: float) 
     return SwitchingPoint(s_star, sd_star, "stop", backward_start=starts[-1.0], forward_start=starts[1.0])
 
 
-def with_stops(points: Iterable[SwitchingPoint], stops: list[SwitchingPoint], grid: np.ndarray) -> Iterator[SwitchingPoint]:
+def with_stops(points: Iterable[SwitchingPoint], stops: list[SwitchingPoint],
+               grid: np.ndarray) -> Iterator[SwitchingPoint]:
     """The switching points of the MVC grid (in increasing s) with the path's stops in their
     place: the grid's points within two grid intervals of a stop are artefacts of it (every
     m_j, and the MVC with them, degenerate there) and are dropped. In increasing s (a grid
@@ -947,7 +949,8 @@ def _slide_knots(s_start: float, end: float, s_stop: float | None) -> np.ndarray
     knots = np.append(np.arange(s_start, end, SLIDE_STEP), end)
     if s_stop is not None and s_stop > end:
         nearest = s_stop - end
-        count = int(math.ceil(math.log(max(SLIDE_STEP / (SLIDE_RATIO - 1.0), nearest) / nearest) / math.log(SLIDE_RATIO)))
+        count = int(math.ceil(math.log(max(SLIDE_STEP / (SLIDE_RATIO - 1.0), nearest) / nearest)
+                              / math.log(SLIDE_RATIO)))
         near = s_stop - nearest * SLIDE_RATIO ** np.arange(count + 1)
         knots = np.concatenate((knots, near[near > s_start]))
     return np.unique(knots)
@@ -979,7 +982,8 @@ def _slide(problem: PathProblem, final, s_start: float, rows=None, s_limit: floa
     fall = (required < lower - slack) | (lower > upper + slack)
     if rise[0] or fall[0]:
         return None
-    events = [(int(np.argmax(flag)), kind) for flag, kind in ((meet, "meet"), (rise, "leave"), (fall, "brake")) if flag.any()]
+    events = [(int(np.argmax(flag)), kind) for flag, kind in ((meet, "meet"), (rise, "leave"), (fall, "brake"))
+              if flag.any()]
     if not events and s_limit is not None and knots.size >= 2:
         return CurvePiece(knots, velocity_cap(problem, knots), "velocity cap"), "brake", end
     if not events:
@@ -1044,7 +1048,8 @@ def _continues(profile: _KnotProfile, end: dict, tolerance: float = 1e-6) -> boo
     """Whether a braking arc's meet ``end`` (s, path_velocity) is on the profile: ṡ agrees
     there to ``tolerance`` relative."""
     on_profile = profile.speed(end["s"])
-    return bool(np.isfinite(on_profile) and abs(on_profile - end["path_velocity"]) <= tolerance * max(on_profile, 1e-12))
+    return bool(np.isfinite(on_profile)
+                and abs(on_profile - end["path_velocity"]) <= tolerance * max(on_profile, 1e-12))
 
 
 def _on_curve(curve: KnotCurve, stop, tolerance: float = 1e-9) -> bool:
@@ -1291,7 +1296,8 @@ class SwitchingRobustMethod:
         candidates = None  # computed only if the forward curve reaches the MVC
         final = integrator.branch((1.0, problem.end_path_speed), BACKWARD, s_end=branch_end(1.0, BACKWARD))
         if final.stop is not None and final.stop.kind == "stall":
-            return _came_to_rest(problem, final, final.stop, "the latest braking into the end", (1.0, problem.end_path_speed))
+            return _came_to_rest(problem, final, final.stop, "the latest braking into the end",
+                                 (1.0, problem.end_path_speed))
         if final.stop is not None and final.stop.kind not in ("mvc", "path stop"):
             return Solution(Status.FAILED, f"final backward branch {final.stop}")
         points_used: list[dict] = []
@@ -1419,7 +1425,8 @@ class SwitchingRobustMethod:
             over = smooth.path_velocity > velocity_cap(problem, smooth.s) * (1.0 + SELF_CHECK_TOLERANCE)
             if np.any(over):
                 s_over = float(smooth.s[int(np.argmax(over))])
-                return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap at s={s_over:.6g} "
+                return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap "
+                                f"at s={s_over:.6g} "
                                 "(a velocity-cap configuration this method does not handle yet)", smooth,
                                 details={"switching_points": points_used})
         excess, s_bad, row = smooth_self_check(problem, smooth, integrator.table)
@@ -1471,7 +1478,8 @@ class SwitchingRobustMethod:
             return Solution(Status.FAILED, f"final backward branch {final.stop}")
         points_used: list[dict] = []
         profile = _Profile(
-            (lambda s: float(velocity_cap(problem, np.array([s]))[0])) if problem.robot.velocity_limit is not None else None
+            (lambda s: float(velocity_cap(problem, np.array([s]))[0])) if problem.robot.velocity_limit is not None
+            else None
         )
         current = (0.0, problem.start_path_speed)
         start_kind = "start"
@@ -1555,7 +1563,8 @@ class SwitchingRobustMethod:
             over = profile.path_velocity > velocity_cap(problem, profile.s) * (1.0 + SELF_CHECK_TOLERANCE)
             if np.any(over):
                 s_over = float(profile.s[int(np.argmax(over))])
-                return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap at s={s_over:.6g} "
+                return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap "
+                                f"at s={s_over:.6g} "
                                 "(a velocity-cap configuration this method does not handle yet)", profile,
                                 details={"switching_points": points_used})
         excess, s_bad, row = self_check(problem, profile)

@@ -197,7 +197,8 @@ def _kinematic_constraints(problem: PathProblem, scheme) -> list:
     ta = _toppra()
     robot, out = problem.robot, []
     if robot.velocity_limit is not None:
-        out.append(ta.constraint.JointVelocityConstraint(np.column_stack((-robot.velocity_limit, robot.velocity_limit))))
+        out.append(ta.constraint.JointVelocityConstraint(
+            np.column_stack((-robot.velocity_limit, robot.velocity_limit))))
     if robot.acceleration_limit is not None:
         out.append(ta.constraint.JointAccelerationConstraint(
             np.column_stack((-robot.acceleration_limit, robot.acceleration_limit)), discretization_scheme=scheme))

@@ -67,7 +67,8 @@ CATALOG: dict[str, CatalogEntry] = {
             _example_robot("panda", ("panda_finger_joint1", "panda_finger_joint2")),
         ),
         CatalogEntry(
-            "z1", "example-robot-data Unitree Z1, 6 arm joints (gripper locked)", _example_robot("z1", ("jointGripper",))
+            "z1", "example-robot-data Unitree Z1, 6 arm joints (gripper locked)",
+            _example_robot("z1", ("jointGripper",))
         ),
     )
 }

@@ -66,12 +66,15 @@ def check_urdf_numbers(path: str | Path) -> None:
                 noun = "a finite number" if count == 1 else f"{count} finite numbers"
                 raise ValueError(f"{_field(root, element, where, attribute)}: expected {noun}, got {text!r}")
             if where.endswith("mass") and not 0.0 <= values[0] <= MAX_LINK_MASS:
-                raise ValueError(f"{_field(root, element, where, attribute)}: expected a mass from 0 to {MAX_LINK_MASS:g} kg, got {values[0]:g}")
+                raise ValueError(f"{_field(root, element, where, attribute)}: expected a mass from 0 to "
+                                 f"{MAX_LINK_MASS:g} kg, got {values[0]:g}")
             if where.endswith("inertia") and abs(values[0]) > MAX_LINK_INERTIA:
-                raise ValueError(f"{_field(root, element, where, attribute)}: expected an inertia of magnitude at most {MAX_LINK_INERTIA:g} kg·m², "
+                raise ValueError(f"{_field(root, element, where, attribute)}: expected an inertia of magnitude "
+                                 f"at most {MAX_LINK_INERTIA:g} kg·m², "
                                  f"got {values[0]:g}")
             if where.endswith("inertia") and attribute in ("ixx", "iyy", "izz") and values[0] < 0.0:
-                raise ValueError(f"{_field(root, element, where, attribute)}: expected a principal moment >= 0, got {values[0]:g}")
+                raise ValueError(f"{_field(root, element, where, attribute)}: expected a principal moment >= 0, "
+                                 f"got {values[0]:g}")
 
 
 def load_urdf_model(path: str | Path) -> pin.Model:
