@@ -42,10 +42,12 @@ def test_limits_are_relative_to_the_measured_value_with_the_floor():
 def test_committed_reference_is_reproduced_from_scratch(problem):
     committed = ReferenceTable(guard.REFERENCES).rows[problem]
     entry = next(p for p in load_suite("guard").problems if p.name == problem)
-    fresh = decide(problem, candidates(problem_of({"problem": problem, "spec": entry.spec, "base_dir": entry.base_dir})))
+    fresh = decide(problem, candidates(problem_of({"problem": problem, "spec": entry.spec,
+                                                   "base_dir": entry.base_dir})))
     assert fresh["confirmed"] and str(committed["confirmed"]) == "True"
     spread = float(committed["spread"])
-    assert abs(fresh["reference_duration"] - float(committed["reference_duration"])) <= max(spread, 1e-9) * fresh["reference_duration"]
+    assert (abs(fresh["reference_duration"] - float(committed["reference_duration"]))
+            <= max(spread, 1e-9) * fresh["reference_duration"])
 
 
 def test_guard_reports_exactly_a_planted_slowdown(rows):

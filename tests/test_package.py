@@ -114,7 +114,8 @@ def test_the_installed_package_runs_a_built_in_case_from_outside_the_repository(
     assert version == f"toppbench {_version(installed)}"  # an installed copy has no git commit
     results = tmp_path / "results"
     # A default-suite case from a problem file with a URDF: both are package data.
-    _run([toppbench, "run", "--suite", "default", "--only-problem", "two_link_urdf", "--only-method", "switching-robust",
+    _run([toppbench, "run", "--suite", "default", "--only-problem", "two_link_urdf",
+          "--only-method", "switching-robust",
           "--results", str(results), "--jobs", "1", "--no-references", "--timeout", str(PROCESS_TIMEOUT)],
          cwd=installed["outside"], env=env)
     rows = (results / "default" / "results.csv").read_text().splitlines()

@@ -87,7 +87,8 @@ _method("test-duck-profile", lambda problem, options: Solution(Status.OK, profil
 _method("test-late-mutation", _late)
 _method("test-liar-law", _fake_fast_law)
 _method("test-status-string", lambda problem, options: Solution("ok", profile=_plain(problem)))
-_method("test-dict-profile", lambda problem, options: Solution(Status.OK, profile={"s": [0, 1], "path_velocity": [0, 0]}))
+_method("test-dict-profile",
+        lambda problem, options: Solution(Status.OK, profile={"s": [0, 1], "path_velocity": [0, 0]}))
 _method("test-none", lambda problem, options: None)
 _method("test-not-solution", lambda problem, options: {"status": "ok"})
 _method("test-bad-switch-point", lambda problem, options: Solution(

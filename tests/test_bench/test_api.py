@@ -56,7 +56,8 @@ def test_trajectory_is_toppra_like_and_matches_the_verifier(pendulum_toppra):
     assert np.array_equal(traj(t, 2), sample.ddq) and np.array_equal(traj.torque(t), sample.tau)
     # The path is the straight swing -1 → 1 rad, from rest to rest.
     assert traj(0.0)[0] == pytest.approx(-1.0) and traj(traj.duration)[0] == pytest.approx(1.0)
-    assert traj(0.0, 1)[0] == pytest.approx(0.0, abs=1e-12) and traj(traj.duration, 1)[0] == pytest.approx(0.0, abs=1e-12)
+    assert traj(0.0, 1)[0] == pytest.approx(0.0, abs=1e-12)
+    assert traj(traj.duration, 1)[0] == pytest.approx(0.0, abs=1e-12)
     # q̇ is the time derivative of q (central differences inside the motion).
     h = 1e-6
     mid = traj.duration / 3
@@ -76,7 +77,8 @@ def test_trajectory_csv_is_the_solve_out_csv(pendulum_toppra, tmp_path, capsys):
 
 
 def test_load_problem_from_a_mapping_and_its_errors():
-    problem = toppbench.load_problem({"robot": {"name": "pendulum"}, "path": {"waypoints": [[-1.0], [1.0]]}}, name="swing")
+    problem = toppbench.load_problem({"robot": {"name": "pendulum"}, "path": {"waypoints": [[-1.0], [1.0]]}},
+                                     name="swing")
     assert problem.name == "swing" and problem.dof == 1
     with pytest.raises(toppbench.ProblemError, match=r"robot\.name: unknown robot 'nope' \(valid names: "):
         toppbench.load_problem({"robot": {"name": "nope"}, "path": {"waypoints": [[0.0], [1.0]]}})
@@ -205,7 +207,8 @@ def test_unapplied_model_velocity_limits_get_one_note(pendulum, pendulum_toppra,
     # The pendulum model declares 10 rad/s; its time-optimal swing reaches about 14.8 rad/s.
     note = velocity_limit_note(pendulum_toppra)
     assert note and "joint hinge" in note and 'velocity_limit = "urdf"' in note
-    code, _, stderr = run(capsys, "solve", str(toppbench.example_problem("pendulum")), "--method", "toppra", "--grid", "200")
+    code, _, stderr = run(capsys, "solve", str(toppbench.example_problem("pendulum")), "--method", "toppra",
+                          "--grid", "200")
     assert code == 0 and stderr.strip().splitlines() == [f"toppbench: {note}"]
     code, _, stderr = run(capsys, "check", str(toppbench.example_problem("pendulum")))
     assert code == 0 and len(stderr.strip().splitlines()) == 1 and "declares joint velocity limits [10]" in stderr

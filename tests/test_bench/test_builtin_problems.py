@@ -39,7 +39,8 @@ def test_load_problem_by_name_is_the_file():
 
 def test_an_existing_file_wins_over_a_built_in_name(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    (tmp_path / "pendulum").write_text('name = "mine"\n[robot]\nname = "point_mass"\n[path]\nwaypoints = [[0.0], [0.5]]\n')
+    (tmp_path / "pendulum").write_text('name = "mine"\n[robot]\nname = "point_mass"\n'
+                                       '[path]\nwaypoints = [[0.0], [0.5]]\n')
     assert load_problem("pendulum").name == "mine"
 
 

@@ -81,7 +81,8 @@ def test_check_reports_feasibility_with_where(tmp_path, capsys):
     code, stdout, _ = run(capsys, "check", str(weak))
     assert code == 0 and json.loads(stdout)["feasible"] is True
     turn = tmp_path / "turn.toml"
-    turn.write_text('[robot]\nname = "pendulum"\ntorque_limit = [2.0]\n[path]\nwaypoints = [[2.5], [1.5707963267948966], [2.5]]\n')
+    turn.write_text('[robot]\nname = "pendulum"\ntorque_limit = [2.0]\n'
+                    '[path]\nwaypoints = [[2.5], [1.5707963267948966], [2.5]]\n')
     code, stdout, _ = run(capsys, "check", str(turn))
     record = json.loads(stdout)
     assert code == 1 and record["feasible"] is False and record["obstruction"] == "path"

@@ -23,7 +23,8 @@ def _paragraphs(text: str) -> list[str]:
     text = re.sub(r"^```.*?^```", "", text, flags=re.S | re.M)
     paragraphs = []
     for chunk in re.split(r"\n\s*\n|\n(?=- )", text):  # a list item is a paragraph of its own
-        lines = [line for line in chunk.splitlines() if line.strip() and not line.lstrip().startswith(("|", "#", "<!--"))]
+        lines = [line for line in chunk.splitlines()
+                 if line.strip() and not line.lstrip().startswith(("|", "#", "<!--"))]
         if lines:
             paragraphs.append(" ".join(lines))
     return paragraphs

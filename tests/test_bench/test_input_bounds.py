@@ -29,10 +29,13 @@ def one_error_line(capsys) -> str:
 # --- item 10: model input ----------------------------------------------------------------------
 
 @pytest.mark.parametrize("old, new, expected", [
-    ('mass value="1.5"', 'mass value="heavy"', "link 'upper_arm' <inertial/mass value>: expected a finite number, got 'heavy'"),
+    ('mass value="1.5"', 'mass value="heavy"',
+     "link 'upper_arm' <inertial/mass value>: expected a finite number, got 'heavy'"),
     ('ixx="0.02"', 'ixx="nan"', "link 'upper_arm' <inertial/inertia ixx>: expected a finite number, got 'nan'"),
-    ('mass value="0.8"', 'mass value="1e12"', "link 'forearm' <inertial/mass value>: expected a mass from 0 to 1e+06 kg"),
-    ('mass value="0.8"', 'mass value="-0.8"', "link 'forearm' <inertial/mass value>: expected a mass from 0 to 1e+06 kg"),
+    ('mass value="0.8"', 'mass value="1e12"',
+     "link 'forearm' <inertial/mass value>: expected a mass from 0 to 1e+06 kg"),
+    ('mass value="0.8"', 'mass value="-0.8"',
+     "link 'forearm' <inertial/mass value>: expected a mass from 0 to 1e+06 kg"),
     ('izz="0.001"', 'izz="-1"', "link 'upper_arm' <inertial/inertia izz>: expected a principal moment >= 0"),
     ('origin xyz="0 0 -0.4"', 'origin xyz="0 0"', "joint 'elbow' <origin xyz>: expected 3 finite numbers, got '0 0'"),
     ('effort="8.0"', 'effort="lots"', "joint 'elbow' <limit effort>: expected a finite number, got 'lots'"),
@@ -40,7 +43,8 @@ def one_error_line(capsys) -> str:
 def test_a_urdf_number_that_is_not_one_is_refused_by_check(tmp_path, capsys, old, new, expected):
     assert old in TWO_LINK
     (tmp_path / "arm.urdf").write_text(TWO_LINK.replace(old, new))
-    (tmp_path / "arm.toml").write_text('robot = { urdf = "arm.urdf" }\npath = { waypoints = [[0.0, 0.0], [1.0, 1.0]] }\n')
+    (tmp_path / "arm.toml").write_text('robot = { urdf = "arm.urdf" }\n'
+                                       'path = { waypoints = [[0.0, 0.0], [1.0, 1.0]] }\n')
     assert main(["check", str(tmp_path / "arm.toml")]) == 2
     line = one_error_line(capsys)
     assert "robot.urdf: " in line and expected in line, line
@@ -55,7 +59,8 @@ def test_the_shipped_urdf_still_loads(tmp_path):
 
 @pytest.mark.parametrize("robot, expected", [
     ({"gear_ratio": 1e200, "rotor_inertia": 1e-4}, "robot.gear_ratio[0]: expected a value <= 10000, got 1e+200"),
-    ({"gear_ratio": 1e4, "rotor_inertia": 1e3}, "robot.gear_ratio[0]: the armature gear_ratio² × rotor_inertia = 1e+11"),
+    ({"gear_ratio": 1e4, "rotor_inertia": 1e3},
+     "robot.gear_ratio[0]: the armature gear_ratio² × rotor_inertia = 1e+11"),
     ({"armature": 1e300}, "robot.armature[0]: expected a value <= 1e+06"),
     ({"velocity_limit": 1e-300}, "robot.velocity_limit[0]: expected a value >= 0.001, got 1e-300"),
     ({"velocity_limit": 1e300}, "robot.velocity_limit[0]: expected a value <= 1e+06"),
@@ -207,7 +212,8 @@ def test_a_non_numeric_reference_duration_is_refused_in_one_line_by_run_and_repo
     folder = tmp_path / "r" / "mini"
     folder.mkdir(parents=True)
     values = {"problem": "swing", "reference_duration": "fast", "confirmed": "True", "source": "switching"}
-    (folder / "reference.csv").write_text(",".join(COLUMNS) + "\n" + ",".join(values.get(c, "") for c in COLUMNS) + "\n")
+    (folder / "reference.csv").write_text(",".join(COLUMNS) + "\n"
+                                          + ",".join(values.get(c, "") for c in COLUMNS) + "\n")
     for command in (["run", "--suite", str(suite), "--results", str(tmp_path / "r"), "--jobs", "1"],
                     ["report", "--suite", str(suite), "--results", str(tmp_path / "r")]):
         assert main(command) == 2

@@ -21,7 +21,8 @@ def test_the_grid_is_bounded_in_options_cli_and_suites(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--grid" in err[0] and f"from 2 to {MAX_GRID}" in err[0]
     suite = tmp_path / "big.toml"
-    suite.write_text('[[problems]]\nname = "a"\n' + PENDULUM + '[[methods]]\nname = "toppra"\ngrids = [100, 10000000]\n')
+    suite.write_text('[[problems]]\nname = "a"\n' + PENDULUM
+                     + '[[methods]]\nname = "toppra"\ngrids = [100, 10000000]\n')
     assert main(["run", "--suite", str(suite), "--results", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"methods[0].grids: expected an integer <= {MAX_GRID}" in err[0]
@@ -34,7 +35,8 @@ def test_a_tiny_dt_is_refused_naming_dt_and_the_result_is_kept(tmp_path, capsys)
     captured = capsys.readouterr()
     assert code == 2 and not out.exists()
     err = captured.err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("toppbench: error: --dt: 1e-09 s gives") and f"at most {MAX_ROWS}" in err[0]
+    assert len(err) == 1 and err[0].startswith("toppbench: error: --dt: 1e-09 s gives")
+    assert f"at most {MAX_ROWS}" in err[0]
     record = json.loads(captured.out)
     assert record["verified"] is True and "trajectory_rows" not in record
 

@@ -71,26 +71,36 @@ PATH = "[path]\nwaypoints = [[0.0, 0.0], [1.0, 1.0]]\n"
 @pytest.mark.parametrize(
     "text, expected",
     [
-        ('[robot]\nname = "ur55"\n' + PATH, "robot.name: unknown robot 'ur55' (valid names: asr_twodof, panda, pendulum"),
-        (ROBOT + "torque_limit = [1.0, 2.0, 3.0]\n" + PATH, "robot.torque_limit: expected 2 values (one per joint), got 3"),
+        ('[robot]\nname = "ur55"\n' + PATH,
+         "robot.name: unknown robot 'ur55' (valid names: asr_twodof, panda, pendulum"),
+        (ROBOT + "torque_limit = [1.0, 2.0, 3.0]\n" + PATH,
+         "robot.torque_limit: expected 2 values (one per joint), got 3"),
         (ROBOT + "torque_limit = [1.0, nan]\n" + PATH, "robot.torque_limit[1]: expected a finite number, got nan"),
-        (ROBOT + "viscous_friction = [1.0, inf]\n" + PATH, "robot.viscous_friction[1]: expected a finite number, got inf"),
+        (ROBOT + "viscous_friction = [1.0, inf]\n" + PATH,
+         "robot.viscous_friction[1]: expected a finite number, got inf"),
         (ROBOT + "torque_limit = [1.0, 0.0]\n" + PATH, "robot.torque_limit[1]: expected a value > 0, got 0"),
         (ROBOT + "armature = [-1.0, 0.0]\n" + PATH, "robot.armature[0]: expected a value >= 0, got -1"),
         (ROBOT + "[path]\nwaypoints = [[0.0, 0.0]]\n", "path.waypoints: expected 2 to 1000 waypoints, got 1"),
-        (ROBOT + "[path]\nwaypoints = [[0.5, 0.5], [0.5, 0.5]]\n", "path.waypoints: all waypoints are equal (a zero-length path)"),
-        (ROBOT + "[path]\nwaypoints = [[0.0, 0.0], [4.0, 0.0]]\n", "path.waypoints[1][0]: 4 is outside the joint limits [-3.14159, 3.14159] of joint1"),
-        (ROBOT + "[path]\nwaypoints = [[0.0, 0.0], [1.0]]\n", "path.waypoints[1]: expected 2 values (one per joint), got 1"),
+        (ROBOT + "[path]\nwaypoints = [[0.5, 0.5], [0.5, 0.5]]\n",
+         "path.waypoints: all waypoints are equal (a zero-length path)"),
+        (ROBOT + "[path]\nwaypoints = [[0.0, 0.0], [4.0, 0.0]]\n",
+         "path.waypoints[1][0]: 4 is outside the joint limits [-3.14159, 3.14159] of joint1"),
+        (ROBOT + "[path]\nwaypoints = [[0.0, 0.0], [1.0]]\n",
+         "path.waypoints[1]: expected 2 values (one per joint), got 1"),
         ('[robot]\nurdf = "missing.urdf"\n' + PATH, "robot.urdf: file not found:"),
-        (ROBOT + "torque_limt = [1.0, 2.0]\n" + PATH, "robot.torque_limt: unknown key (valid keys: acceleration_limit, armature, coulomb_friction"),
+        (ROBOT + "torque_limt = [1.0, 2.0]\n" + PATH,
+         "robot.torque_limt: unknown key (valid keys: acceleration_limit, armature, coulomb_friction"),
         ("nmae = 'x'\n" + ROBOT + PATH, "nmae: unknown key (valid keys: boundary, name, path, robot)"),
         (ROBOT + PATH + "[boundary]\nstart_speed = 1.0\n", "boundary.start_speed: unknown key"),
-        (ROBOT + PATH + "[boundary]\nend_path_speed = -1.0\n", "boundary.end_path_speed: expected a path speed >= 0, got -1"),
+        (ROBOT + PATH + "[boundary]\nend_path_speed = -1.0\n",
+         "boundary.end_path_speed: expected a path speed >= 0, got -1"),
         (ROBOT + "[path]\nrandom = { waypoints = 4 }\n", "path.random.seed: required"),
-        (ROBOT + "[path]\nrandom = { seed = 1, range_fraction = 2.0 }\n", "path.random.range_fraction: expected a value in (0, 1], got 2"),
+        (ROBOT + "[path]\nrandom = { seed = 1, range_fraction = 2.0 }\n",
+         "path.random.range_fraction: expected a value in (0, 1], got 2"),
         (ROBOT + "[path]\nwaypoints = [[0.0, 0.0], [1.0, 1.0]]\nrandom = { seed = 1 }\n", "path: give exactly one of"),
         ('[robot]\nname = "ur5"\nurdf = "a.urdf"\n' + PATH, "robot: give exactly one of 'name'"),
-        (ROBOT + "armature = [0.1, 0.1]\ngear_ratio = [10.0, 10.0]\nrotor_inertia = [1e-5, 1e-5]\n" + PATH, "robot.armature: give either armature or gear_ratio"),
+        (ROBOT + "armature = [0.1, 0.1]\ngear_ratio = [10.0, 10.0]\nrotor_inertia = [1e-5, 1e-5]\n" + PATH,
+         "robot.armature: give either armature or gear_ratio"),
         (ROBOT + 'torque_limit = "big"\n' + PATH, "robot.torque_limit: expected a list of 2 numbers, got 'big'"),
         (ROBOT, "path: required table"),
         ("[robot\n", "not valid TOML"),
@@ -135,8 +145,10 @@ def test_a_zero_mass_urdf_is_rejected_naming_the_field(tmp_path, capsys):
     text = (PROBLEMS / "two_link.urdf").read_text()
     for mass in ('value="1.5"', 'value="0.8"'):
         text = text.replace(f"<mass {mass}/>", '<mass value="0.0"/>')
-    text = text.replace('ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.001"', 'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"')
-    text = text.replace('ixx="0.006" ixy="0" ixz="0" iyy="0.006" iyz="0" izz="0.0005"', 'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"')
+    text = text.replace('ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.001"',
+                        'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"')
+    text = text.replace('ixx="0.006" ixy="0" ixz="0" iyy="0.006" iyz="0" izz="0.0005"',
+                        'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"')
     assert text.count('<mass value="0.0"/>') == 2
     (tmp_path / "ghost.urdf").write_text(text)
     file = write(tmp_path, '[robot]\nurdf = "ghost.urdf"\n[path]\nwaypoints = [[-1.0, 0.5], [1.0, 0.2]]\n')

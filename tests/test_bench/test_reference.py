@@ -64,7 +64,8 @@ def test_closed_form_is_the_value_when_confirmed():
 
 def test_a_suite_chooses_its_reference_candidates(tmp_path):
     file = tmp_path / "two.toml"
-    file.write_text('name = "two"\n[references]\ncandidates = ["switching_robust", "closed_form"]\n' + POINT_MASS + METHODS)
+    file.write_text('name = "two"\n[references]\ncandidates = ["switching_robust", "closed_form"]\n'
+                    + POINT_MASS + METHODS)
     suite = load_suite(str(file))
     assert suite.reference_candidates == ("closed_form", "switching_robust")  # canonical order
     assert reference_tasks(suite.problems, suite.reference_candidates)[0]["candidates"] == ["closed_form",
@@ -129,7 +130,8 @@ def test_reference_rerun_of_one_problem_keeps_the_others(tmp_path, capsys):
     file = tmp_path / "lines.toml"
     file.write_text('name = "lines"\n' + TWO_LINES + METHODS)
     results = tmp_path / "r"
-    assert main(["reference", "--suite", str(file), "--results", str(results), "--jobs", "1", "--candidates", CHEAP]) == 0
+    assert main(["reference", "--suite", str(file), "--results", str(results), "--jobs", "1",
+                 "--candidates", CHEAP]) == 0
     csv_file = results / "lines" / "reference.csv"
     before = ReferenceTable(csv_file).rows
     first_line = csv_file.read_text().splitlines()[1]
@@ -178,16 +180,20 @@ def test_gap_checks_count_a_pass_only_against_a_confirmed_reference():
 
     references = {
         # switching + casadi 4e-7 apart: the answer at the old switching value passes (|gap| = spread/2).
-        "a": _reference(1.0 + 2e-7, True, "switching+casadi", 4e-7, switching_robust=1.0, casadi_extrapolated=1.0 + 4e-7),
+        "a": _reference(1.0 + 2e-7, True, "switching+casadi", 4e-7, switching_robust=1.0,
+                        casadi_extrapolated=1.0 + 4e-7),
         # the answer moved 1e-6 below the reference: |gap| > spread 4e-7, no pass.
-        "b": _reference(2.0, True, "switching+casadi", 4e-7, switching_robust=2.0 - 4e-7, casadi_extrapolated=2.0 + 4e-7),
+        "b": _reference(2.0, True, "switching+casadi", 4e-7, switching_robust=2.0 - 4e-7,
+                        casadi_extrapolated=2.0 + 4e-7),
         # unconfirmed: the answer equals the recorded value, and still no pass.
         "c": _reference(3.0, False, "", 0.5, switching_robust=3.0),
         # toppra + casadi confirm it (to 1e-5 only); the answer lies at the reference but is rejected: no pass.
-        "d": _reference(4.0, True, "toppra+casadi", 5e-6, toppra_extrapolated=4.0 - 1e-5, casadi_extrapolated=4.0 + 1e-5),
+        "d": _reference(4.0, True, "toppra+casadi", 5e-6, toppra_extrapolated=4.0 - 1e-5,
+                        casadi_extrapolated=4.0 + 1e-5),
         # confirmed without the switching family: the answer 2e-6 above it passes; its independent gap is to the
         # farther of the two families.
-        "e": _reference(5.0, True, "toppra+casadi", 6e-6, toppra_extrapolated=5.0 - 1.5e-5, casadi_extrapolated=5.0 + 1.5e-5),
+        "e": _reference(5.0, True, "toppra+casadi", 6e-6, toppra_extrapolated=5.0 - 1.5e-5,
+                        casadi_extrapolated=5.0 + 1.5e-5),
         # no result row for the method: not verified.
         "f": _reference(6.0, True, "switching+casadi", 1e-7, switching_robust=6.0, casadi_extrapolated=6.0 + 6e-7),
     }

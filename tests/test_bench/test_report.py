@@ -66,8 +66,10 @@ def test_summary_names_the_fastest_the_most_accurate_and_the_most_robust(rows):
     assert "**Most robust**: `fast N=1000`, verified on 4 of 4 cases" in text  # ties broken by CPU
     assert "**Shortest runnable motion**: `exact`, median feasible gap 1e-09" in text
     # coarse is never verified, yet slowed 2 % it runs: the cheapest runnable answer (p3 only, like all).
-    assert "**Cheapest runnable motion**: `coarse N=100`, median 0.01 s solve CPU; slowed until accepted it is 0.02" in text
-    assert "**With viscous friction** (1 problem): verified by `exact` 1/1, `fast N=1000` 1/1, `picky N=1000` 1/1" in text
+    assert ("**Cheapest runnable motion**: `coarse N=100`, median 0.01 s solve CPU; slowed until accepted it is 0.02"
+            in text)
+    assert ("**With viscous friction** (1 problem): verified by `exact` 1/1, `fast N=1000` 1/1, `picky N=1000` 1/1"
+            in text)
 
 
 def test_cpu_over_solved_cases_stands_beside_the_timeout_charged_ranking(rows):

@@ -261,7 +261,8 @@ def test_a_changed_plugin_file_solves_its_cases_again(tmp_path):
     suite_file = write_suite(tmp_path, ['name = "test-edited"'])
     # --only-problem: an interrupted run, which the next one resumes unless its inputs changed.
     command = [sys.executable, "-m", "toppbench.cli", "run", "--suite", str(suite_file), "--results",
-               str(tmp_path / "r"), "--jobs", "1", "--no-references", "--plugin", str(plugin), "--only-problem", "swing"]
+               str(tmp_path / "r"), "--jobs", "1", "--no-references", "--plugin", str(plugin),
+               "--only-problem", "swing"]
     subprocess.run(command, env=ENV, check=True, capture_output=True, timeout=600)
     first = load_rows(tmp_path / "r" / "mini" / "results.csv")
     again = subprocess.run(command, env=ENV, check=True, capture_output=True, text=True, timeout=600)

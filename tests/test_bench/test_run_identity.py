@@ -68,7 +68,8 @@ def test_rows_without_a_fingerprint_are_moved_aside(tmp_path):
     assert moved.name == "results.unidentified.csv" and "not marked with the machine" in stream.getvalue()
     _rows(tmp_path)  # a second unidentified set does not overwrite the first
     (tmp_path / "run.json").unlink()
-    assert run_identity.claim_results_folder(tmp_path, _record(_machine()), io.StringIO()).name == "results.unidentified.1.csv"
+    claimed = run_identity.claim_results_folder(tmp_path, _record(_machine()), io.StringIO())
+    assert claimed.name == "results.unidentified.1.csv"
 
 
 def test_rows_of_an_interrupted_run_of_this_machine_stay_and_keep_their_start_date(tmp_path):

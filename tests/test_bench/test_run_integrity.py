@@ -180,7 +180,8 @@ def test_suite_name_and_timeout_are_validated(tmp_path, capsys, text, expected):
 
 
 def test_only_method_and_only_problem_can_be_repeated(tmp_path):
-    suite_file = write_suite(tmp_path, ['name = "toppra"\ngrids = [20]', 'name = "switching"', 'name = "switching-robust"'])
+    suite_file = write_suite(tmp_path, ['name = "toppra"\ngrids = [20]', 'name = "switching"',
+                                        'name = "switching-robust"'])
     results = tmp_path / "r"
     assert main(["run", "--suite", str(suite_file), "--results", str(results), "--jobs", "1", "--no-references",
                  "--only-method", "toppra", "--only-method", "switching", "--only-problem", "swing",

@@ -81,7 +81,8 @@ def test_rerun_replaces_rows(tmp_path):
     again = load_rows(file)
     assert len(again) == 2 and list(again["problem"]) == ["swing", "swing2"]
     # The complete run's other row is kept as it was; swing's is replaced.
-    assert again["solve_s"].iloc[1] == first["solve_s"].iloc[1] and again["case_hash"].iloc[1] == first["case_hash"].iloc[1]
+    assert again["solve_s"].iloc[1] == first["solve_s"].iloc[1]
+    assert again["case_hash"].iloc[1] == first["case_hash"].iloc[1]
 
 
 @pytest.mark.parametrize(

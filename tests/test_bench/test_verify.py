@@ -54,7 +54,8 @@ def test_boundary_speed_and_coverage_are_checked(point_mass_problem):
     assert not verdict.success and verdict.boundary_error == pytest.approx(0.5)
     short = PhaseProfile(np.array([0.0, 0.5, 0.9]), np.array([0.0, 1.0, 0.0]))
     assert "does not cover" in verify(point_mass_problem, short).reason
-    assert "leaves s in [0, 1]" in verify(point_mass_problem, PhaseProfile(np.array([0.0, 1.1]), np.array([1.0, 0.0]))).reason
+    assert "leaves s in [0, 1]" in verify(point_mass_problem,
+                                          PhaseProfile(np.array([0.0, 1.1]), np.array([1.0, 0.0]))).reason
 
 
 def test_tolerance_is_named_and_used(point_mass_problem):

@@ -11,7 +11,8 @@ from toppbench.verify import verify
 
 PROBLEMS = {
     "planar_2r": {"robot": {"name": "planar_2r"}, "path": {"random": {"seed": 1}}},
-    "planar_2r_velocity": {"robot": {"name": "planar_2r", "velocity_limit": [2.0, 3.0]}, "path": {"random": {"seed": 1}}},
+    "planar_2r_velocity": {"robot": {"name": "planar_2r", "velocity_limit": [2.0, 3.0]},
+                           "path": {"random": {"seed": 1}}},
     "ur5": {"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}},
 }
 

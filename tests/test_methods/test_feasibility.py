@@ -85,7 +85,8 @@ def test_kinematic_rows_are_checked_with_the_torques():
     result = check_feasibility(problem)
     assert result.obstruction is Obstruction.START and set(result.limits) == {"hinge", "hinge (acceleration)"}
     fast = problem_from_mapping({"robot": {"name": "planar_2r", "velocity_limit": [1.0, 1.0]},
-                                 "path": {"waypoints": [[0.0, 0.0], [1.0, 1.0]]}, "boundary": {"start_path_speed": 2.0}})
+                                 "path": {"waypoints": [[0.0, 0.0], [1.0, 1.0]]},
+                                 "boundary": {"start_path_speed": 2.0}})
     result = check_feasibility(fast)
     assert result.obstruction is Obstruction.START and "joint1 (velocity)" in result.limits
     assert "above the maximum-velocity curve" in result.reason()
@@ -93,11 +94,13 @@ def test_kinematic_rows_are_checked_with_the_torques():
 
 def test_a_start_speed_of_1e300_is_bad_input_not_an_overflow(tmp_path, capsys):
     file = tmp_path / "fast.toml"
-    file.write_text('[robot]\nname = "pendulum"\n[path]\nwaypoints = [[-0.5], [0.5]]\n[boundary]\nstart_path_speed = 1e300\n')
+    file.write_text('[robot]\nname = "pendulum"\n[path]\nwaypoints = [[-0.5], [0.5]]\n'
+                    '[boundary]\nstart_path_speed = 1e300\n')
     for name in ("switching", "switching-robust", "toppra", "casadi"):
         assert main(["solve", str(file), "--method", name]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
-    assert len(lines) == 4 and all("boundary.start_path_speed: expected a path speed <= 1e+06" in line for line in lines)
+    assert len(lines) == 4
+    assert all("boundary.start_path_speed: expected a path speed <= 1e+06" in line for line in lines)
     with pytest.raises(ValueError, match="start_path_speed must be a number from 0 to 1e"):
         PathProblem("fast", with_drives("pm", load_model("point_mass")), SplinePath(np.array([[0.0], [0.5]])),
                     start_path_speed=1e300)
@@ -240,7 +243,8 @@ def test_the_infeasibility_message_names_the_torque_the_joint_lacks():
     # A prismatic joint held by Coulomb friction: a force, overcome.
     slider = problem_from_mapping({"robot": {"name": "point_mass", "coulomb_friction": [20.0]},
                                    "path": {"waypoints": [[0.0], [0.5]]}})
-    assert "slider needs ≥ 20 N to overcome Coulomb friction (20 N) at s = 0, limit 10 N" in check_feasibility(slider).reason()
+    assert ("slider needs ≥ 20 N to overcome Coulomb friction (20 N) at s = 0, limit 10 N"
+            in check_feasibility(slider).reason())
 
 
 def test_the_torque_named_is_the_least_any_admissible_motion_needs():

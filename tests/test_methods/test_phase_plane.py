@@ -137,7 +137,8 @@ def test_compiled_chebyshev_transforms_are_numpys_bitwise(robot):
     {"robot": {"name": "panda", "coulomb_friction": 0.3, "viscous_friction": 0.5, "velocity_limit": 1.0,
                "acceleration_limit": 3.0}, "path": {"random": {"seed": 2}}},
     {"robot": {"name": "planar_2r"}, "path": {"waypoints": [[-1.0, 0.0], [0.0, 2.0], [1.0, 0.0]]}},
-    {"robot": {"name": "ur5", "velocity_limit": 0.8}, "path": {"waypoints": [[0.0] * 6, [0.5] * 6, [0.5] * 6, [1.0] * 6]}},
+    {"robot": {"name": "ur5", "velocity_limit": 0.8},
+     "path": {"waypoints": [[0.0] * 6, [0.5] * 6, [0.5] * 6, [1.0] * 6]}},
 ], ids=["ur5", "panda-friction-limits", "planar_2r-tangent", "ur5-stop-velocity"])
 def test_compiled_mvc_is_the_numpy_one_bitwise(mapping):
     """The compiled MVC (pairs skipped where they cannot lower it, the previous point's pair as
@@ -214,7 +215,8 @@ def test_compiled_screened_switch_function_is_the_numpy_one_bitwise(mapping, gri
     delta, exact = integrator.table.screened_switch_function(analysis.s, analysis.limit, analysis.mvc, 4.0)
     assert np.array_equal(delta, expected_delta, equal_nan=True) and np.array_equal(exact, expected_exact)
     assert 0 < exact.sum() < exact.size or grid == 4
-    expected_delta[expected_exact] = analysis.switch_function(analysis.s[expected_exact], mvc=analysis.mvc[expected_exact])
+    expected_delta[expected_exact] = analysis.switch_function(analysis.s[expected_exact],
+                                                              mvc=analysis.mvc[expected_exact])
     assert np.array_equal(analysis.screened_switch_function(), expected_delta, equal_nan=True)
 
 

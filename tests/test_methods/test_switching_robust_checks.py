@@ -25,7 +25,8 @@ def gantry_line(masses, limits, rise, run):
     robot = with_drives("gantry", gantry_model(*masses, limits))
     problem = PathProblem("gantry", robot, SplinePath(np.array([[0.0, 0.0], [rise, run]])))
     total = masses[0] + masses[1]
-    lift_up, lift_down = (limits[0] - total * GRAVITY) / (total * abs(rise)), (limits[0] + total * GRAVITY) / (total * abs(rise))
+    lift_up = (limits[0] - total * GRAVITY) / (total * abs(rise))
+    lift_down = (limits[0] + total * GRAVITY) / (total * abs(rise))
     if rise < 0:
         lift_up, lift_down = lift_down, lift_up
     slide = limits[1] / (masses[1] * abs(run))
@@ -144,7 +145,8 @@ def test_a_join_within_round_off_is_one_knot_with_both_one_sided_values(gap):
     # Accelerating at s̈ = 2 up to s = 0.5, braking at s̈ = −3 after it; the second curve starts
     # within round-off of where the first ends (its b equal to round-off too).
     before = KnotCurve(np.array([0.0, 0.25, 0.5]), np.array([0.0, 1.0, 2.0]), np.full(2, 4.0), np.full(2, 4.0))
-    after = KnotCurve(np.array([0.5 + gap, 0.75, 1.0]), np.array([2.0 * (1 + 1e-15), 0.5, 0.0]) + np.array([0, 1e-8, 0]),
+    after = KnotCurve(np.array([0.5 + gap, 0.75, 1.0]),
+                      np.array([2.0 * (1 + 1e-15), 0.5, 0.0]) + np.array([0, 1e-8, 0]),
                       np.full(2, -6.0), np.full(2, -6.0))
     joined = KnotCurve.join([before, after])
     assert np.all(np.diff(joined.s) > 0.0) and joined.s.size == 5

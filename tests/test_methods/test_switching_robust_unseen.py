@@ -104,8 +104,8 @@ def test_a_fastest_branch_that_comes_to_rest_is_infeasible_with_where():
                                     "path": {"random": {"seed": 5001, "waypoints": 5, "range_fraction": 0.5}}}, "/")
     integrator, _, feasibility = engine_for(problem, MethodOptions())
     assert feasibility.feasible  # the method's own finding, not the presolve's
-    branch = integrator.branch((0.144491, float(MvcAnalysis(problem, 2000, 1e-6, table=integrator.table).at(0.144491)[0])),
-                               1, start_tolerance=1e-7)
+    start = 0.144491, float(MvcAnalysis(problem, 2000, 1e-6, table=integrator.table).at(0.144491)[0])
+    branch = integrator.branch(start, 1, start_tolerance=1e-7)
     assert branch.stop.kind == "stall" and abs(branch.stop.s - 0.42985) < 1e-4, branch.stop
     solution = get_method("switching-robust").solve(problem, MethodOptions())
     assert solution.status is Status.INFEASIBLE, solution.message
