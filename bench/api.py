@@ -16,21 +16,37 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass
-from os import PathLike
+from os import PathLike, fspath
 from pathlib import Path as FilePath
-from typing import TYPE_CHECKING, Any, Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from toppbench import problem_file
 from toppbench.failures import crash_solution
+from toppbench.methods.base import (
+    MAX_GRID,
+    MethodOptions,
+    OptionError,
+    checked_options,
+    get_method,
+    method_names,
+    solve_without_jit,
+)
+from toppbench.methods.solution import Profile, Solution, Status
 from toppbench.returns import checked_solution
-from toppbench.verify import DEFAULT_TOLERANCES, JointTrajectory, Tolerances, Verification, joint_trajectory, sample_count, verify
-from toppbench.methods.base import (MAX_GRID, MethodOptions, OptionError, checked_options, get_method, method_names,
-                                    solve_without_jit)
-from toppbench.methods.solution import PhaseProfile, Profile, Solution, Status
 from toppbench.robots.problem import PathProblem
+from toppbench.verify import (
+    DEFAULT_TOLERANCES,
+    JointTrajectory,
+    Tolerances,
+    Verification,
+    joint_trajectory,
+    sample_count,
+    verify,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -75,7 +91,7 @@ def load_problem(source: str | PathLike[str] | Mapping[str, Any], base_dir: str 
     """
     if isinstance(source, Mapping):
         return problem_file.problem_from_mapping(source, FilePath(base_dir), default_name=name)
-    return problem_file.load_problem(source)
+    return problem_file.load_problem(fspath(source))
 
 
 def _as_times(t: float | np.ndarray) -> tuple[np.ndarray, bool]:
@@ -308,8 +324,8 @@ def solve(problem: PathProblem, method: str = "switching-robust", grid: int | No
     if method not in method_names():
         raise ValueError(f"method: unknown method {method!r} (valid methods: {', '.join(method_names())})")
     solver = get_method(method)
-    if solver.uses_grid and (grid is None or isinstance(grid, (bool, np.bool_)) or not isinstance(grid, numbers.Integral)
-                             or not 2 <= grid <= MAX_GRID):
+    if solver.uses_grid and (grid is None or isinstance(grid, (bool, np.bool_))
+                             or not isinstance(grid, numbers.Integral) or not 2 <= grid <= MAX_GRID):
         raise ValueError(f"grid: expected an integer from 2 to {MAX_GRID} for the grid method {method}, got {grid!r}")
     used_grid = int(grid) if solver.uses_grid else None
     try:
@@ -318,7 +334,8 @@ def solve(problem: PathProblem, method: str = "switching-robust", grid: int | No
         raise ValueError(f"options: {error}") from None
     compile_s = 0.0
     try:
-        solution, compile_s = solve_without_jit(solver, problem, MethodOptions(grid=used_grid, verbose=verbose, extra=extra))
+        solution, compile_s = solve_without_jit(solver, problem,
+                                                MethodOptions(grid=used_grid, verbose=verbose, extra=extra))
         solution = checked_solution(solution)
     except Exception as error:  # a crashing method costs its own answer, not the caller's program
         solution = crash_solution(error)

@@ -9,8 +9,9 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING, NoReturn
 
 from toppbench.plugins import import_plugin, is_file_spec
 
@@ -76,7 +77,7 @@ def _added_methods(suite, specs: Sequence[str]):
     from toppbench.methods.base import MAX_GRID, get_method, method_names
     from toppbench.suite import MethodEntry
 
-    added = []
+    added: list[MethodEntry] = []
     for spec in specs:
         name, _, grid_text = spec.partition(":")
         if name not in method_names():
@@ -90,7 +91,8 @@ def _added_methods(suite, specs: Sequence[str]):
             grids: tuple[int | None, ...] = (None,)
         else:
             try:
-                grids = tuple(_integer_at_least(2, MAX_GRID)(text.strip()) for text in grid_text.split(",")) if grid_text else (100,)
+                grids = (tuple(_integer_at_least(2, MAX_GRID)(text.strip()) for text in grid_text.split(","))
+                         if grid_text else (100,))
             except argparse.ArgumentTypeError as error:
                 raise InputError(f"--method {spec}: grid: {error} (give NAME:GRID,GRID,...)") from None
             if len(set(grids)) != len(grids):
@@ -286,7 +288,8 @@ def command_run(args: argparse.Namespace) -> int:
     for name in args.only_problem or []:
         if name not in {p.name for p in suite.problems}:
             raise InputError(f"--only-problem: {name!r} is not in suite {suite.name}")
-    _warn_unused_plugin_methods(plugins, {m.name for m in suite.methods if not args.only_method or m.name in args.only_method})
+    _warn_unused_plugin_methods(plugins, {m.name for m in suite.methods
+                                          if not args.only_method or m.name in args.only_method})
     start = time.monotonic()
     if args.scheduler is not None and args.executor != "dask":
         raise InputError("--scheduler: only with --executor dask")
@@ -299,7 +302,8 @@ def command_run(args: argparse.Namespace) -> int:
             raise InputError(str(error)) from None
     file = run_suite(suite, args.results, jobs=args.jobs, rerun=args.rerun,
                      only_method=frozenset(args.only_method) if args.only_method else None,
-                     only_problem=frozenset(args.only_problem) if args.only_problem else None, timeout=args.timeout, plugins=plugins,
+                     only_problem=frozenset(args.only_problem) if args.only_problem else None, timeout=args.timeout,
+                     plugins=plugins,
                      compute_references=not args.no_references, executor=args.executor, scheduler=args.scheduler)
     print(f"results: {file} ({time.monotonic() - start:.1f} s wall)")
     return EXIT_OK
@@ -309,7 +313,6 @@ def command_reference(args: argparse.Namespace) -> int:
     from toppbench.folder import locked_folder
     from toppbench.reference import PendingRerun, ReferenceTable, failure_row, reference_tasks
     from toppbench.runner import results_dir, run_tasks
-
     from toppbench.suite import check_reference_candidates
 
     import_plugins(args.plugin)
@@ -362,9 +365,7 @@ def command_report(args: argparse.Namespace) -> int:
 
 
 def command_plot(args: argparse.Namespace) -> int:
-    from toppbench.plots import write_plots
-
-    from toppbench.plots import PlotError
+    from toppbench.plots import PlotError, write_plots
 
     import_plugins(args.plugin)  # a suite naming a plugin's method loads only with it
     try:
@@ -447,7 +448,7 @@ class _Parser(argparse.ArgumentParser):
         self._with_options()
         return super().format_help()
 
-    def error(self, message: str) -> None:  # one line, exit code 2
+    def error(self, message: str) -> NoReturn:  # one line, exit code 2
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
@@ -466,7 +467,8 @@ def _solve_options(solve: argparse.ArgumentParser) -> None:
                        help="accepted relative torque violation (default 1e-3)")
     solve.add_argument("--verbose", action="store_true", help="let the solver print its log")
     solve.add_argument("--plugin", action="append", default=[],
-                       help="import this module (name on PYTHONPATH, or a .py file) first: its methods become --method choices")
+                        help="import this module (name on PYTHONPATH, or a .py file) first: "
+                        "its methods become --method choices")
     solve.add_argument("--plot", help="draw the phase plane and per-joint figure of this solve into this PNG file")
 
 
@@ -474,8 +476,9 @@ def _reference_options(reference: argparse.ArgumentParser) -> None:
     from toppbench.reference import CANDIDATES
 
     _suite_options(reference, 900.0)
-    reference.add_argument("--rerun", action="store_true", help="recompute the chosen references (all, --sample's or --only-problem's), replacing "
-                                "their rows and keeping the others; an interrupted rerun goes on where it stopped")
+    reference.add_argument("--rerun", action="store_true",
+                           help="recompute the chosen references (all, --sample's or --only-problem's), replacing "
+                           "their rows and keeping the others; an interrupted rerun goes on where it stopped")
     reference.add_argument("--sample", type=_positive_int, metavar="K",
                            help="only the first K problems of the suite (a sweep's prefix is balanced over its robots)")
     reference.add_argument("--only-problem", action="append",
@@ -485,11 +488,14 @@ def _reference_options(reference: argparse.ArgumentParser) -> None:
                            help="comma-separated candidates to compute, of two families or more (default: the suite's "
                                 "[references] candidates, else all: " + ", ".join(CANDIDATES) + ")")
     reference.add_argument("--plugin", action="append", default=[],
-                           help="import this module (name on PYTHONPATH, or a .py file) first: a suite naming its methods needs it")
+                           help="import this module (name on PYTHONPATH, or a .py file) first: "
+                           "a suite naming its methods needs it")
 
 
 def _sweep_options(sweep: argparse.ArgumentParser) -> None:
-    from toppbench.sweep import MAX_PATHS as MAX_SWEEP_PATHS, MAX_WAYPOINTS as MAX_SWEEP_WAYPOINTS, PathKind, VelocityLimit
+    from toppbench.sweep import MAX_PATHS as MAX_SWEEP_PATHS
+    from toppbench.sweep import MAX_WAYPOINTS as MAX_SWEEP_WAYPOINTS
+    from toppbench.sweep import PathKind, VelocityLimit
 
     sweep.add_argument("--robots", required=True, help="catalog robots, comma separated (e.g. ur5,panda)")
     sweep.add_argument("--paths", type=_integer_at_least(1, MAX_SWEEP_PATHS), required=True,
@@ -506,12 +512,14 @@ def _sweep_options(sweep: argparse.ArgumentParser) -> None:
                        help="kind of path: random (5 waypoints, default), repeat (one listed twice: a stop), "
                             "out-and-back (one joint a→b→a, the others fixed), out-and-back-moving (the others move)")
     sweep.add_argument("--waypoints", type=_integer_at_least(2, MAX_SWEEP_WAYPOINTS), default=5,
-                       help=f"random waypoints per path, random and repeat paths (default 5, at most {MAX_SWEEP_WAYPOINTS})")
+                       help=f"random waypoints per path, random and repeat paths "
+                       f"(default 5, at most {MAX_SWEEP_WAYPOINTS})")
     sweep.add_argument("--out", help="suite file to write (default: results/sweeps/<name>.toml)")
 
 
 def _suite_options(command: argparse.ArgumentParser, timeout_default: float | None) -> None:
-    command.add_argument("--suite", default="default", help="suite name (bench/suites/) or .toml file (default: default)")
+    command.add_argument("--suite", default="default",
+                         help="suite name (bench/suites/) or .toml file (default: default)")
     command.add_argument("--results", default="results", help="results root directory (default: results)")
     command.add_argument("--jobs", type=_positive_int, default=2, help="worker processes (default 2)")
     command.add_argument("--timeout", type=_timeout, default=timeout_default, help="seconds per case")
@@ -554,24 +562,29 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--suite", default="default")
     report.add_argument("--results", default="results")
     report.add_argument("--plugin", action="append", default=[],
-                        help="import this module (name on PYTHONPATH, or a .py file) first: a suite naming its methods needs it")
+                        help="import this module (name on PYTHONPATH, or a .py file) first: "
+                        "a suite naming its methods needs it")
     report.set_defaults(handler=command_report)
 
     plot = commands.add_parser("plot", help="write the figures under results/<suite>/plots/")
     plot.add_argument("--suite", default="default")
     plot.add_argument("--results", default="results")
     plot.add_argument("--problem", action="append", default=None,
-                      help="draw this problem's phase plane and joint figure (repeatable; default: representative ones)")
+                      help="draw this problem's phase plane and joint figure "
+                      "(repeatable; default: representative ones)")
     plot.add_argument("--plugin", action="append", default=[],
-                      help="import this module (name on PYTHONPATH, or a .py file) first: a suite naming its methods needs it")
+                      help="import this module (name on PYTHONPATH, or a .py file) first: "
+                      "a suite naming its methods needs it")
     plot.set_defaults(handler=command_plot)
 
     sweep = commands.add_parser("sweep", help="write a suite of many seeded random paths per robot",
                                 options=_sweep_options)
     sweep.set_defaults(handler=command_sweep)
 
-    guard_command = commands.add_parser("guard", help="run the guard suite against its committed limits (bench/suites/guard/thresholds.toml)")
-    guard_command.add_argument("--update", action="store_true", help="rewrite the limits from this run and print the changes")
+    guard_command = commands.add_parser(
+        "guard", help="run the guard suite against its committed limits (bench/suites/guard/thresholds.toml)")
+    guard_command.add_argument("--update", action="store_true",
+                               help="rewrite the limits from this run and print the changes")
     guard_command.add_argument("--results", default="results", help="results root directory (default: results)")
     guard_command.add_argument("--jobs", type=_positive_int, default=2)
     guard_command.set_defaults(handler=command_guard)

@@ -14,8 +14,9 @@ import math
 import os
 import shutil
 import sys
+from collections.abc import Mapping
 from pathlib import Path as FilePath
-from typing import Any, Mapping
+from typing import Any
 
 import pandas as pd
 
@@ -114,10 +115,11 @@ def check(rows: pd.DataFrame, limits: Mapping[str, Mapping[str, Any]]) -> list[d
         seen.add(name)
         limit = limits.get(name)
         if limit is None:
-            failures.append({"case": name, "quantity": "case", "measured": "present", "limit": "no limit", "reference": ""})
+            failures.append({"case": name, "quantity": "case", "measured": "present", "limit": "no limit",
+                             "reference": ""})
             continue
         reference = row["reference_duration"]
-        def fail(quantity, measured, bound):
+        def fail(quantity, measured, bound, name=name, reference=reference):  # this row's name and reference
             failures.append({"case": name, "quantity": quantity, "measured": measured, "limit": bound,
                              "reference": "" if not math.isfinite(reference) else f"{reference:.9g}"})
         if str(row["status"]) != limit["status"]:

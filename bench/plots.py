@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
-from typing import Sequence
 
 import matplotlib
 
@@ -24,17 +24,17 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from toppbench.case import problem_of  # noqa: E402
-from toppbench.profile_store import ProfileFileError, load_case_profile, profile_file  # noqa: E402
 from toppbench.folder import locked_folder  # noqa: E402
+from toppbench.methods.solution import Profile  # noqa: E402
 from toppbench.names import file_stem  # noqa: E402
+from toppbench.profile_store import ProfileFileError, load_case_profile, profile_file  # noqa: E402
 from toppbench.reference import ReferenceTable  # noqa: E402
 from toppbench.report import common_problems, compared_methods, labelled, method_label, with_references  # noqa: E402
 from toppbench.results import load_rows  # noqa: E402
+from toppbench.robots.problem import PathProblem  # noqa: E402
 from toppbench.runner import results_dir  # noqa: E402
 from toppbench.suite import Suite  # noqa: E402
 from toppbench.verify import joint_trajectory  # noqa: E402
-from toppbench.methods.solution import Profile  # noqa: E402
-from toppbench.robots.problem import PathProblem  # noqa: E402
 
 DPI = 90
 COLORS = {"switching": "black", "toppra": "tab:blue", "toppra-viscous": "tab:cyan", "casadi": "tab:orange",
@@ -82,7 +82,7 @@ def _outside_legend(axes, **options) -> None:
                     **options)
 
 
-def _save(figure, file: FilePath) -> None:
+def _save(figure, file: str | FilePath) -> None:
     figure.savefig(file, dpi=DPI, bbox_inches="tight")
     plt.close(figure)
 
@@ -168,7 +168,8 @@ def draw_phase_plane(axes, problem: PathProblem, answers: Sequence[StoredAnswer]
 def phase_plane(problem: PathProblem, answers: Sequence[StoredAnswer], file: FilePath) -> None:
     figure, axes = plt.subplots(figsize=(7.5, 4))
     draw_phase_plane(axes, problem, answers)
-    what = "every method's ṡ(s) against the maximum-velocity curve" if answers else "no stored profile (no method answered)"
+    what = ("every method's ṡ(s) against the maximum-velocity curve" if answers
+            else "no stored profile (no method answered)")
     axes.set_title(f"Phase plane of {problem.name} ({problem.robot.name}, {problem.dof} DOF): {what}", fontsize=9)
     _outside_legend(axes)
     _save(figure, file)
@@ -256,7 +257,7 @@ def joints_figure(problem: PathProblem, answers: Sequence[StoredAnswer], file: F
     _save(figure, file)
 
 
-def solve_figure(problem: PathProblem, answer: StoredAnswer, file: FilePath) -> None:
+def solve_figure(problem: PathProblem, answer: StoredAnswer, file: str | FilePath) -> None:
     """One solve: its phase plane (left) and per-joint torque ratios (right), one PNG."""
     columns = 2 if problem.robot.velocity_limit is not None else 1
     figure = plt.figure(figsize=(8 + 3 * columns, max(4.0, 1.1 * problem.dof + 1.4)))
@@ -364,7 +365,8 @@ def chosen_problems(suite: Suite, names: Sequence[str] | None = None) -> list[st
         unknown = [n for n in names if n not in valid]
         if unknown:
             shown = ", ".join(valid[:20]) + (", ..." if len(valid) > 20 else "")
-            raise PlotError(f"--problem: {', '.join(map(repr, unknown))} not in suite {suite.name} (its problems: {shown})")
+            raise PlotError(f"--problem: {', '.join(map(repr, unknown))} not in suite {suite.name} "
+                            f"(its problems: {shown})")
         return list(dict.fromkeys(names))
     present = [n for n in REPRESENTATIVE if n in valid]
     if present:
@@ -379,7 +381,8 @@ def _problem(entry) -> PathProblem:
     return problem_of({"problem": entry.name, "spec": entry.spec, "base_dir": entry.base_dir})
 
 
-def write_plots(suite: Suite, results: FilePath | str | None = None, problems: Sequence[str] | None = None) -> list[FilePath]:
+def write_plots(suite: Suite, results: FilePath | str | None = None,
+                problems: Sequence[str] | None = None) -> list[FilePath]:
     """Every figure of ``suite`` from its stored results into ``<results>/<suite>/plots/`` (holding
     the folder's lock); ``problems`` chooses the per-problem ones. Returns their paths.
 

@@ -14,10 +14,10 @@ import importlib
 import importlib.util
 import re
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 from types import ModuleType
-from typing import Sequence
 
 MODULE_PREFIX = "toppbench_plugin_"
 MAX_PLUGIN_BYTES = 10_000_000
@@ -63,7 +63,8 @@ def _file_hash(file: FilePath) -> str:
 def _remember(module: ModuleType, name: str, sha256: str) -> Plugin:
     from toppbench.methods.base import REGISTRY
 
-    methods = tuple(sorted(n for n, factory in REGISTRY.items() if getattr(factory, "__module__", None) == module.__name__))
+    methods = tuple(sorted(n for n, factory in REGISTRY.items()
+                           if getattr(factory, "__module__", None) == module.__name__))
     plugin = Plugin(name, sha256, methods)
     _LOADED[module.__name__] = plugin
     return plugin

@@ -28,9 +28,10 @@ import csv
 import io
 import math
 import os
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -137,7 +138,8 @@ def closed_form(problem) -> float | None:
     if waypoints is None or len(waypoints) != 2:
         return None
     q = np.asarray(waypoints[0], dtype=float)
-    if np.any(robot.gravity(q) != 0.0) or robot.model.joints[1].shortname() not in ("JointModelPX", "JointModelPY", "JointModelPZ"):
+    if (np.any(robot.gravity(q) != 0.0)
+            or robot.model.joints[1].shortname() not in ("JointModelPX", "JointModelPY", "JointModelPZ")):
         return None
     length = float(abs(waypoints[1][0] - waypoints[0][0]))
     mass = float(robot.rnea(q, np.zeros(1), np.ones(1))[0])  # includes the armature
@@ -149,9 +151,9 @@ def _duration(problem, method: str, grid: int | None, verified: bool,
     """The duration of a method's answer: only if the verifier accepts it (``verified``), or
     for the inputs of an extrapolation, whenever the method itself reports ok (a coarse grid's
     answer may violate between gridpoints and still converge)."""
-    from toppbench.verify import verify
     from toppbench.methods.base import MethodOptions, get_method
     from toppbench.methods.solution import Status
+    from toppbench.verify import verify
 
     solution = get_method(method).solve(problem, MethodOptions(grid=grid, extra=dict(options or {})))
     verdict = verify(problem, solution)
@@ -215,7 +217,8 @@ def decide(problem_name: str, values: Mapping[str, float | None]) -> dict[str, A
     row = {"problem": problem_name, **{k: values.get(k) for k in ORDER}}
     agreeing = _agreeing(present, PRECISION) or _agreeing(present, AGREEMENT)
     if agreeing is None:
-        spread = (max(present.values()) - min(present.values())) / min(present.values()) if len(present) > 1 else math.nan
+        spread = ((max(present.values()) - min(present.values())) / min(present.values()) if len(present) > 1
+                  else math.nan)
         # Kept for the record (and marked): the first candidate in ORDER.
         fallback = next((present[k] for k in ORDER if k in present), math.nan)
         return {**row, "reference_duration": fallback, "confirmed": False, "source": "", "spread": spread,
@@ -344,8 +347,13 @@ class ReferenceTable:
 
     @staticmethod
     def _cells(row: Mapping[str, Any]) -> list[str]:
-        return ["" if row.get(c) is None or (isinstance(row.get(c), float) and not math.isfinite(row.get(c)))
-                else (repr(row[c]) if isinstance(row.get(c), float) else str(row[c])) for c in COLUMNS]
+        return [ReferenceTable._cell(row.get(c)) for c in COLUMNS]
+
+    @staticmethod
+    def _cell(value: Any) -> str:
+        if value is None or (isinstance(value, float) and not math.isfinite(value)):
+            return ""
+        return repr(value) if isinstance(value, float) else str(value)
 
     def put(self, row: Mapping[str, Any]) -> None:
         """Store ``row``: in place of the problem's old row if it has one, else appended."""
@@ -507,7 +515,7 @@ def gap_checks(results: pd.DataFrame, references: Mapping[str, Mapping[str, Any]
         source = str(reference.get("source") or "")
         answer = answers.get(problem)
         verified = answer is not None and str(answer["verified"]) == "True"
-        duration = _number(answer["duration"]) if verified else math.nan
+        duration = _number(answer["duration"]) if verified and answer is not None else math.nan
         gap = relative_gap(duration, value) if confirmed else math.nan
         others = []
         for family in source.split("+") if confirmed else ():
@@ -515,7 +523,8 @@ def gap_checks(results: pd.DataFrame, references: Mapping[str, Mapping[str, Any]
                 name = next(n for n in ORDER if FAMILIES[n] == family)
                 others.append(abs(duration - _number(reference.get(name))) / value)
         independent = max(others) if others and all(math.isfinite(o) for o in others) else math.nan
-        checks.append(GapCheck(problem, confirmed, _number(reference.get("spread")), source, verified, gap, independent))
+        checks.append(GapCheck(problem, confirmed, _number(reference.get("spread")), source, verified, gap,
+                               independent))
     return checks
 
 

@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import math
 import numbers
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
+from toppbench.methods.solution import Solution, Status
 from toppbench.results import one_line
 from toppbench.verify import own_profile
-from toppbench.methods.solution import Solution, Status
 
 COUNT_DETAILS = ("iterations", "switch_count")
 """Details that become integer columns of a result row."""
@@ -116,4 +117,5 @@ def checked_solution(value: Any) -> Solution:
     except ReturnError as error:
         return Solution(Status.ERROR, f"invalid return: {error}")
     except Exception as error:  # a property of a look-alike that raises: still the method's own row
-        return Solution(Status.ERROR, one_line(f"invalid return: reading it raised {type(error).__name__}: {error}", 300))
+        return Solution(Status.ERROR, one_line(f"invalid return: reading it raised {type(error).__name__}: "
+                                               f"{error}", 300))

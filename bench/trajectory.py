@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import math
 import os
-from pathlib import Path as FilePath
 
 import numpy as np
 import pandas as pd
 
-from toppbench.verify import JointTrajectory, joint_trajectory
 from toppbench.methods.solution import Profile
 from toppbench.robots.problem import PathProblem
+from toppbench.verify import JointTrajectory, joint_trajectory
 
 MAX_ROWS = 1_000_000
 """Largest trajectory CSV (rows): a smaller time step is refused, not written."""
@@ -55,13 +54,15 @@ def trajectory_frame(problem: PathProblem, trajectory: JointTrajectory) -> pd.Da
         "sdd": trajectory.path_acceleration,
     }
     names = problem.robot.joint_names
-    for prefix, values in (("q", trajectory.q), ("dq", trajectory.dq), ("ddq", trajectory.ddq), ("tau", trajectory.tau)):
+    for prefix, values in (("q", trajectory.q), ("dq", trajectory.dq), ("ddq", trajectory.ddq),
+                           ("tau", trajectory.tau)):
         for j, joint in enumerate(names):
             columns[f"{prefix}_{joint}"] = values[:, j]
     return pd.DataFrame(columns)
 
 
-def write_trajectory_csv(problem: PathProblem, profile: Profile, file: str | FilePath, dt: float = 1e-3) -> int:
+def write_trajectory_csv(problem: PathProblem, profile: Profile, file: str | os.PathLike[str],
+                         dt: float = 1e-3) -> int:
     """Write the trajectory CSV (no index column); returns the number of rows.
 
     Raises

@@ -121,7 +121,8 @@ class Feasibility:
         """One line: which obstruction, where, and which limits."""
         if self.feasible:
             return ""
-        where = "on the path" if self.obstruction is Obstruction.PATH else f"at the {self.obstruction.value}"
+        obstruction = self.obstruction  # every infeasible answer names one
+        where = f"at the {obstruction.value}" if obstruction in (Obstruction.START, Obstruction.END) else "on the path"
         return f"infeasible {where} at s={self.s:.6g}: {self.detail}"
 
     def as_record(self) -> dict:
@@ -273,7 +274,8 @@ def _closed_for_every_speed(point: PointDynamics, limit: np.ndarray) -> tuple[bo
     for k in zero:
         for side in (1.0, -1.0):
             coefficients.append((limit[k] - side * offset[k], -side * point.viscous[k], -side * point.quadratic[k]))
-    roots = np.unique(_positive_roots(*(np.array(c, dtype=float) for c in zip(*coefficients)))) if coefficients else np.array([])
+    roots = (np.unique(_positive_roots(*(np.array(c, dtype=float) for c in zip(*coefficients)))) if coefficients
+             else np.array([]))
     if roots.size:
         candidates = np.concatenate((roots, (roots[:-1] + roots[1:]) / 2.0, [roots[0] / 2.0, 2.0 * roots[-1]]))
     else:
@@ -319,7 +321,7 @@ _COEFFICIENTS = ("inertia", "quadratic", "viscous", "gravity", "coulomb")
 """The (N, rows) arrays of a :class:`PathDynamics`, in its order."""
 
 
-def _names(problem: PathProblem, rows: tuple[int, int]) -> tuple[str, ...]:
+def _names(problem: PathProblem, rows: tuple[int, ...]) -> tuple[str, ...]:
     names = problem.constraint_names
     return tuple(dict.fromkeys(names[r] for r in rows))
 
@@ -410,7 +412,8 @@ def _least_passing_torque(problem: PathProblem, point: PointDynamics, joint: int
         return None
     # Differences that bound the speeds where the other rows hold together.
     holding = [upper[k] - lower[q] for k in active for q in active]
-    holding += [side * limit[k] * np.array([1.0, 0.0, 0.0]) - side * coefficients[k] for k in zero for side in (1.0, -1.0)]
+    holding += [side * limit[k] * np.array([1.0, 0.0, 0.0]) - side * coefficients[k]
+                for k in zero for side in (1.0, -1.0)]
     quadratics = pieces + [a - b for i, a in enumerate(pieces) for b in pieces[i + 1:]] + holding
     c = np.array(quadratics)
     speeds = [np.array([0.0]), _positive_roots(c[:, 0], c[:, 1], c[:, 2])]
@@ -497,7 +500,8 @@ def _boundary(problem: PathProblem, point: PointDynamics, speed: float, where: O
         rows = _names(problem, conflict)
         shortfall = _rest_shortfall(problem, point, where, conflict)
         return Feasibility(False, where, s, rows, _with_shortfall(
-            f"at rest no path acceleration satisfies every limit (limits in conflict: {', '.join(rows)})", shortfall, s),
+            f"at rest no path acceleration satisfies every limit (limits in conflict: {', '.join(rows)})",
+            shortfall, s),
             shortfall)
     # Leaving rest needs s̈ >= 0, arriving at rest s̈ <= 0: the side the interval must reach.
     lower, upper, lower_joint, upper_joint = rest.acceleration_bounds(limit, 0.0)

@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable
+from functools import partial
+from typing import TYPE_CHECKING, Any, overload
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -39,6 +41,8 @@ from toppbench.methods.solution import SmoothPhaseProfile
 from toppbench.robots.problem import PathProblem
 
 if TYPE_CHECKING:
+    from scipy.integrate import OdeSolution
+
     from toppbench.methods.feasibility import Feasibility
 
 FORWARD = 1
@@ -67,7 +71,7 @@ class Segment:
     1.1e-16 apart, coarse next to the 1e-13 knot spacing a braking curve needs there.
     """
 
-    solution: object
+    solution: OdeSolution
     t_start: float
     t_end: float
     joint: int
@@ -93,6 +97,10 @@ class Branch:
     stop: BranchStop | None = None
     _step_distance: list[np.ndarray] = field(default_factory=list)
 
+    @overload
+    def to_s(self, distance: np.ndarray) -> np.ndarray: ...
+    @overload
+    def to_s(self, distance: float) -> float: ...
     def to_s(self, distance: np.ndarray | float) -> np.ndarray | float:
         return self.origin + self.direction * distance
 
@@ -117,7 +125,7 @@ class Branch:
             steps = segment.steps()
             index = int(np.clip(np.searchsorted(step_distance, distance), 1, len(step_distance) - 1))
             t_a, t_b = steps[index - 1], steps[index]
-            f = lambda t: float(segment.solution(t)[0]) - distance  # noqa: E731
+            f = lambda t, segment=segment: float(segment.solution(t)[0]) - distance  # noqa: E731
             f_a, f_b = f(t_a), f(t_b)
             if f_a >= 0.0:
                 return segment, t_a
@@ -236,7 +244,7 @@ class PhaseIntegrator:
         or be 0); another function's sign at s, or 1e-12 past s where it is 0 there (as the
         compiled engine compares past a kink); 0 where that is 0 too."""
         functions: dict[tuple[str, int], Callable[[float], float]] = {
-            ("coulomb", k): (lambda k: lambda x: self._tangent(x, k))(k) for k in self.coulomb_joints}
+            ("coulomb", k): partial(self._tangent, k=k) for k in self.coulomb_joints}
         functions[("inertia", joint)] = lambda x: float(self.evaluate(x).acceleration[joint])
         s = min(max(s, 0.0), 1.0)
         sides = {}
@@ -293,7 +301,8 @@ class PhaseIntegrator:
         events: list[Callable] = []
         labels: list[tuple[str, int, float]] = []
 
-        def add(function: Callable, label: tuple[str, int, float], crossing: int) -> None:
+        # A solve_ivp event is a callable carrying attributes (terminal, direction): no Callable type has them.
+        def add(function: Any, label: tuple[str, int, float], crossing: int) -> None:
             function.terminal = True
             function.direction = crossing
             events.append(function)
@@ -302,7 +311,7 @@ class PhaseIntegrator:
         for k in others:
             for bound_sign in (1.0, -1.0):
                 add(
-                    (lambda k, b: lambda t, y: limit[k] - b * state(y)[2][k])(k, bound_sign),
+                    lambda t, y, k=k, b=bound_sign: limit[k] - b * state(y)[2][k],
                     ("torque", k, bound_sign),
                     -1,
                 )
@@ -315,7 +324,7 @@ class PhaseIntegrator:
 
         add_sign_change(lambda t, y: evaluate(state(y)[0]).acceleration[joint], ("inertia", joint))
         for k in self.coulomb_joints:
-            add_sign_change((lambda k: lambda t, y: self._tangent(state(y)[0], k))(k), ("coulomb", k))
+            add_sign_change(lambda t, y, k=k: self._tangent(state(y)[0], k), ("coulomb", k))
         span = 1.0 - origin if direction == FORWARD else origin
         add(lambda t, y: y[0] - span, ("end", -1, 0.0), 1)
         if direction == FORWARD:
@@ -339,7 +348,8 @@ class PhaseIntegrator:
         fired = [(times[0], i) for i, times in enumerate(result.t_events) if len(times)]
         if not fired:
             s, sd = branch.to_s(result.y[0, -1]), result.y[1, -1]
-            raise BranchStop("integration", float(s), float(sd), f"branch did not end within {self.settings.max_time} s")
+            raise BranchStop("integration", float(s), float(sd),
+                             f"branch did not end within {self.settings.max_time} s")
         t_event, index = min(fired)
         y_event = np.asarray(result.y_events[index][0], dtype=float)
         if labels[index][0] == "end":
@@ -370,7 +380,8 @@ class PhaseIntegrator:
         y = np.array([0.0, sd0], dtype=float)
         try:
             joint, sign, _ = self.determining_joint(s0, sd0, direction, start_tolerance)
-            branch.switches.append({"kind": "start", "s": s0, "path_velocity": sd0, "t": 0.0, "joint": joint, "sign": sign})
+            branch.switches.append({"kind": "start", "s": s0, "path_velocity": sd0, "t": 0.0, "joint": joint,
+                                    "sign": sign})
             crossed: dict[tuple[str, int], float] = {}
             while True:
                 if len(branch.segments) >= self.settings.max_segments:
@@ -501,7 +512,7 @@ class KnotCurve:
         return ((6 * x * x - 6 * x) * self.b[k] / h + (3 * x * x - 4 * x + 1) * self.slope_start[k]
                 + (6 * x - 6 * x * x) * self.b[k + 1] / h + (3 * x * x - 2 * x) * self.slope_end[k])
 
-    def cut(self, s_from: float, s_to: float) -> "KnotCurve":
+    def cut(self, s_from: float, s_to: float) -> KnotCurve:
         """The part on [s_from, s_to]; an end inside an interval gets the interpolant's b and slope
         (compiled: :func:`toppbench.methods.kernels.knot_curve_cut`)."""
         from toppbench.methods.kernels import knot_curve_cut
@@ -534,7 +545,7 @@ class KnotCurve:
         return s, b, start, end
 
     @staticmethod
-    def join(curves: list["KnotCurve"]) -> "KnotCurve":
+    def join(curves: list[KnotCurve]) -> KnotCurve:
         """Curves listed in path order, each starting where the previous ends, as one curve."""
         s, b, start, end = [curves[0].s], [curves[0].b], [curves[0].slope_start], [curves[0].slope_end]
         for curve in curves[1:]:
@@ -655,7 +666,8 @@ class CompiledIntegrator:
             kind = "path stop"
         if kind in ("end", "meet"):
             switches.append({"kind": kind, "s": end_s, "path_velocity": end_sd, "t": float(t[-1]),
-                             "joint": int(rows[-1]) if rows.size else -1, "sign": float(signs[-1]) if signs.size else 0.0})
+                             "joint": int(rows[-1]) if rows.size else -1,
+                             "sign": float(signs[-1]) if signs.size else 0.0})
         else:
             text = {"mvc": f"reached the maximum-velocity curve at s={end_s:.9g} (path speed {end_sd:.6g})",
                     "stall": f"came to rest at s={end_s:.9g} before the end",
@@ -744,7 +756,7 @@ def _toy_table() -> PathTable:
 
 
 def choose_integrator(problem: PathProblem, engine: str = "compiled", rtol: float | None = None,
-                      atol: float | None = None) -> "tuple[PhaseIntegrator | CompiledIntegrator, bool]":
+                      atol: float | None = None) -> tuple[PhaseIntegrator | CompiledIntegrator, bool]:
     """The integrator a switching method runs on, and whether it is the SciPy oracle.
 
     The compiled engine is the method; the SciPy one (``engine = "numpy"``) is its test oracle,
@@ -779,11 +791,12 @@ ENGINE_OPTIONS = (
 """The options of the switching methods' engine (:func:`engine_for`) and profile assembly."""
 
 
-def engine_for(problem: PathProblem, options) -> "tuple[PhaseIntegrator | CompiledIntegrator, bool, Feasibility]":
+def engine_for(problem: PathProblem, options) -> tuple[PhaseIntegrator | CompiledIntegrator, bool, Feasibility]:
     """:func:`choose_integrator` from a method's options (``engine``, ``rtol``, ``atol``), and
     the feasibility presolve on the engine's own table: one batch of Pinocchio calls for both."""
     from toppbench.methods.feasibility import check_feasibility
 
     integrator, oracle = choose_integrator(problem, options.get("engine", "compiled"), options.get("rtol", None),
                                            options.get("atol", None))
-    return integrator, oracle, check_feasibility(problem, table=None if oracle else integrator.table)
+    table = integrator.table if isinstance(integrator, CompiledIntegrator) else None  # not oracle
+    return integrator, oracle, check_feasibility(problem, table=table)

@@ -9,12 +9,11 @@ at every knot with a high-order time law (what integration methods produce).
 from __future__ import annotations
 
 import enum
-import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Union
+from typing import Any
 
 import numpy as np
-
 
 ACCEPTED_VIOLATION = 1e-3
 """The relative limit violation the verifier accepts by default, and the one a method's own
@@ -76,7 +75,7 @@ class PhaseProfile:
     def knot_count(self) -> int:
         return int(self.s.size)
 
-    def time_law(self) -> "ConstantAccelerationTimeLaw":
+    def time_law(self) -> ConstantAccelerationTimeLaw:
         return ConstantAccelerationTimeLaw(self)
 
 
@@ -122,7 +121,7 @@ class SmoothPhaseProfile:
         object.__setattr__(self, "path_acceleration_end", end)
 
     @classmethod
-    def from_knots(cls, s: np.ndarray, path_velocity: np.ndarray, path_acceleration: np.ndarray) -> "SmoothPhaseProfile":
+    def from_knots(cls, s: np.ndarray, path_velocity: np.ndarray, path_acceleration: np.ndarray) -> SmoothPhaseProfile:
         """A profile whose s̈ is continuous: ``path_acceleration`` of shape (K,) at the knots."""
         sdd = np.asarray(path_acceleration, dtype=float)
         if sdd.ndim != 1 or sdd.size != np.size(s):
@@ -133,11 +132,11 @@ class SmoothPhaseProfile:
     def knot_count(self) -> int:
         return int(self.s.size)
 
-    def time_law(self) -> "HermiteTimeLaw":
+    def time_law(self) -> HermiteTimeLaw:
         return HermiteTimeLaw(self)
 
 
-Profile = Union[PhaseProfile, SmoothPhaseProfile]
+Profile = PhaseProfile | SmoothPhaseProfile
 """Either kind of phase profile; both give a :class:`TimeLaw` through ``time_law()``."""
 
 
@@ -287,7 +286,8 @@ class HermiteTimeLaw(TimeLaw):
         stuck = ((b0 == 0.0) & (m0 <= 0.0)) | ((b1 == 0.0) & (m1 >= 0.0))
         if np.any(stuck):
             k = int(np.argmax(stuck))
-            raise ValueError(f"profile at rest with no path acceleration to leave or reach it on s=[{s[k]:.6g}, {s[k + 1]:.6g}]")
+            raise ValueError(f"profile at rest with no path acceleration to leave or reach it "
+                             f"on s=[{s[k]:.6g}, {s[k + 1]:.6g}]")
         coefficients = np.stack((b0, m0, 3.0 * (b1 - b0) - 2.0 * m0 - m1, 2.0 * (b0 - b1) + m0 + m1), axis=1)
         alpha, beta, extent = np.zeros((2, h.size)), np.ones((2, h.size)), np.full((2, h.size), 0.5)
         for half, (b_end, slope) in enumerate(((b0, m0), (b1, -m1))):
@@ -363,7 +363,8 @@ class HermiteTimeLaw(TimeLaw):
             # Converged when the time is right to the round-off of the sample times themselves
             # (they are of the order of the duration), or v stopped moving.
             eps = 4.0 * np.finfo(float).eps
-            done = (np.abs(error) <= eps * self.duration) | (np.abs(new_v - v) <= eps * np.maximum(v, self._extent[half, k]))
+            done = ((np.abs(error) <= eps * self.duration)
+                    | (np.abs(new_v - v) <= eps * np.maximum(v, self._extent[half, k])))
             v = new_v
             if np.all(done):
                 return v

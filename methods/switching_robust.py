@@ -70,19 +70,27 @@ from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.feasibility import Feasibility, Obstruction, infeasible_solution, unreachable_boundary
 from toppbench.methods.integration import (
     BACKWARD,
+    ENGINE_OPTIONS,
     FORWARD,
     Branch,
+    BranchStop,
     CompiledBranch,
     CompiledIntegrator,
     KnotCurve,
     PhaseIntegrator,
-    ENGINE_OPTIONS,
     engine_for,
     meets_branch,
     warm_up,
 )
-from toppbench.methods.phase_plane import (PathTable, RowCoefficients, active_interval, bound_quadratics, maximum_velocity_curve,
-                                           mvc_acceleration, row_bounds)
+from toppbench.methods.phase_plane import (
+    PathTable,
+    RowCoefficients,
+    active_interval,
+    bound_quadratics,
+    maximum_velocity_curve,
+    mvc_acceleration,
+    row_bounds,
+)
 from toppbench.methods.profile import (
     SELF_CHECK_TOLERANCE,
     CurvePiece,
@@ -99,8 +107,8 @@ START_TOLERANCE = 1e-7  # on the MVC the s̈ interval is a point; accept its rou
 SWITCH_STEP = 1e-7  # the half-width of Δ's central differences in the switching-point search
 ROOT_XTOL = 1e-15  # the absolute tolerance of a singular point's s* (the zero of an inertia term)
 TANGENT_XTOL = 1e-13  # the same of a tangent point's s (the zero of Δ)
-START_XTOL, START_RTOL = 1e-18, 1e-15
-FINE_INTERVALS, FINE_SAMPLES = 4, 400  # the finer scan of Δ after a forward branch's stop on the MVC  # the tolerances of b = ṡ² at an arc's start beside a singular point
+START_XTOL, START_RTOL = 1e-18, 1e-15  # the tolerances of b = ṡ² at an arc's start beside a singular point
+FINE_INTERVALS, FINE_SAMPLES = 4, 400  # the finer scan of Δ after a forward branch's stop on the MVC
 
 
 @dataclass(frozen=True)
@@ -131,13 +139,13 @@ class MvcAnalysis:
 
     def __init__(self, problem: PathProblem, grid: int, singular_step: float, table: PathTable | None = None) -> None:
         self.problem = problem
+        self.limit = problem.constraint_limit
         # The row coefficients and the MVC at samples s (N,): exact by default, or from the engine's table.
         self.rows = table.row_coefficients if table is not None else (
             lambda s: RowCoefficients.of(problem.path_constraints(s)))
         self._mvc = (lambda s: table.mvc(s, problem.constraint_limit)) if table is not None else (
             lambda s: maximum_velocity_curve(self.rows(s), self.limit))
         self.table = table
-        self.limit = problem.constraint_limit
         self.singular_step = singular_step
         self.s = np.linspace(0.0, 1.0, grid + 1)
         self.mvc = self._mvc(self.s)
@@ -202,7 +210,7 @@ class MvcAnalysis:
         """The singular point of ``joint`` in [a, b] (None where its limiting acceleration is
         0/0 too); with a table computed by one compiled kernel in the arithmetic of the exact
         path's steps (the same point bitwise)."""
-        problem, j = self.problem, joint
+        j = joint
         s_star = self._singular_root(j, a, b)
         step = self.singular_step
         if self.table is not None:
@@ -278,6 +286,8 @@ class MvcAnalysis:
     def _compiled_table(self) -> tuple:
         """The table's arrays and sizes and the limits (R,), as the compiled kernels take them."""
         table = self.table
+        if table is None:
+            raise ValueError("the compiled kernels run on the engine's table")
         return (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
                 table.dof, np.ascontiguousarray(self.limit, dtype=float))
 
@@ -590,9 +600,9 @@ class MvcAnalysis:
 
     def _tangent_points_beside(self, singular: list[float], a: float, b: float) -> list[SwitchingPoint]:
         """The tangent points in [a, b] beside its singular points s*: where Δ turns from + to −
-        (at a waypoint if one is there) on a stretch between them (and the interval's ends) that keeps ε = 2 × ``singular_step``
-        from each (beyond the arcs' starts, so that Δ's central differences do not straddle the
-        kink of the MVC at s*)."""
+        (at a waypoint if one is there) on a stretch between them (and the interval's ends) that keeps
+        ε = 2 × ``singular_step`` from each (beyond the arcs' starts, so that Δ's central differences
+        do not straddle the kink of the MVC at s*)."""
         function = self._switch_function_at()
         margin = 2.0 * self.singular_step
         cuts = sorted(singular)
@@ -665,8 +675,8 @@ def path_stops(table: PathTable, path) -> np.ndarray:
     ``STOP_TOLERANCE`` of the largest |dq/ds|). A root next to a piece boundary is that
     boundary (the knot of a repeated waypoint). Shape (m,), increasing.
     """
-    first = 4 * table.rows
-    tangent = table.coefficients[:, :, first:first + table.dof]  # (pieces, degree + 1, dof)
+    tangent_column = 4 * table.rows
+    tangent = table.coefficients[:, :, tangent_column:tangent_column + table.dof]  # (pieces, degree + 1, dof)
     # |Σ c_k T_k| <= Σ |c_k| bounds every joint's |dq/ds| on a piece; its largest is the scale.
     scale = float(np.max(np.abs(tangent).sum(axis=1))) if tangent.size else 0.0
     if scale == 0.0:
@@ -702,7 +712,8 @@ def path_stops(table: PathTable, path) -> np.ndarray:
         x, owner = roots[keep], owners[keep]
     else:
         found = [(k, r.real) for k in np.flatnonzero(moving)
-                 for r in np.polynomial.chebyshev.chebroots(np.polynomial.chebyshev.chebtrim(series[k], 1e-3 * tolerance))
+                 for r in np.polynomial.chebyshev.chebroots(
+                     np.polynomial.chebyshev.chebtrim(series[k], 1e-3 * tolerance))
                  if abs(r.imag) <= 1e-6 and abs(r.real) <= 1.0 + 1e-9]
         owner = np.array([piece[k] for k, _ in found], dtype=int)
         x = np.array([r for _, r in found])
@@ -730,12 +741,12 @@ def sampled_path_stops(path, samples: int = 4001) -> np.ndarray:
     candidates = list(s[np.max(np.abs(tangent), axis=1) <= tolerance])
     for j in range(tangent.shape[1]):
         for k in np.flatnonzero(tangent[:-1, j] * tangent[1:, j] < 0.0):
-            candidates.append(brentq(lambda x: float(path.dq_ds(np.array([x]))[0, j]), s[k], s[k + 1], xtol=1e-15))
+            candidates.append(brentq(lambda x, j=j: float(path.dq_ds(np.array([x]))[0, j]), s[k], s[k + 1], xtol=1e-15))
     if not candidates:
         return np.zeros(0)
-    candidates = np.unique(candidates)
-    at_rest = np.max(np.abs(path.dq_ds(candidates)), axis=1) <= tolerance
-    return candidates[at_rest]
+    stops = np.unique(candidates)
+    at_rest = np.max(np.abs(path.dq_ds(stops)), axis=1) <= tolerance
+    return stops[at_rest]
 
 
 def _one_sided_columns(table: PathTable, s: float, side: float) -> tuple[np.ndarray, np.ndarray]:
@@ -784,7 +795,7 @@ def stop_point(table: PathTable, limit: np.ndarray, s_star: float, step: float) 
         j = int(np.argmin(bounds))
         accel = 0.0
         if bounds[j] <= sd_star * (1.0 + 1e-12):  # on this side's own singular curve
-            d = lambda k, v=slopes: v[k * rows + j]  # noqa: E731
+            d = lambda k, v=slopes, j=j: v[k * rows + j]  # noqa: E731
             numerator = d(1) * sd_star**2 + d(2) * sd_star + d(3)
             denominator = d(0) + 2.0 * values[rows + j] + values[2 * rows + j] / sd_star
             accel = -numerator / denominator if denominator != 0.0 else 0.0
@@ -793,7 +804,8 @@ def stop_point(table: PathTable, limit: np.ndarray, s_star: float, step: float) 
     return SwitchingPoint(s_star, sd_star, "stop", backward_start=starts[-1.0], forward_start=starts[1.0])
 
 
-def with_stops(points: Iterable[SwitchingPoint], stops: list[SwitchingPoint], grid: np.ndarray) -> Iterator[SwitchingPoint]:
+def with_stops(points: Iterable[SwitchingPoint], stops: list[SwitchingPoint],
+               grid: np.ndarray) -> Iterator[SwitchingPoint]:
     """The switching points of the MVC grid (in increasing s) with the path's stops in their
     place: the grid's points within two grid intervals of a stop are artefacts of it (every
     m_j, and the MVC with them, degenerate there) and are dropped. In increasing s (a grid
@@ -941,7 +953,8 @@ def _slide_knots(s_start: float, end: float, s_stop: float | None) -> np.ndarray
     knots = np.append(np.arange(s_start, end, SLIDE_STEP), end)
     if s_stop is not None and s_stop > end:
         nearest = s_stop - end
-        count = int(math.ceil(math.log(max(SLIDE_STEP / (SLIDE_RATIO - 1.0), nearest) / nearest) / math.log(SLIDE_RATIO)))
+        count = int(math.ceil(math.log(max(SLIDE_STEP / (SLIDE_RATIO - 1.0), nearest) / nearest)
+                              / math.log(SLIDE_RATIO)))
         near = s_stop - nearest * SLIDE_RATIO ** np.arange(count + 1)
         knots = np.concatenate((knots, near[near > s_start]))
     return np.unique(knots)
@@ -973,7 +986,8 @@ def _slide(problem: PathProblem, final, s_start: float, rows=None, s_limit: floa
     fall = (required < lower - slack) | (lower > upper + slack)
     if rise[0] or fall[0]:
         return None
-    events = [(int(np.argmax(flag)), kind) for flag, kind in ((meet, "meet"), (rise, "leave"), (fall, "brake")) if flag.any()]
+    events = [(int(np.argmax(flag)), kind) for flag, kind in ((meet, "meet"), (rise, "leave"), (fall, "brake"))
+              if flag.any()]
     if not events and s_limit is not None and knots.size >= 2:
         return CurvePiece(knots, velocity_cap(problem, knots), "velocity cap"), "brake", end
     if not events:
@@ -1014,7 +1028,7 @@ class _Piece:
     label: str = ""
     kind: str = "slide"  # of a piece without a branch: a cap slide or a singular point's bridge
 
-    def cut(self, s_from: float, s_to: float) -> "_Piece":
+    def cut(self, s_from: float, s_to: float) -> _Piece:
         return _Piece(self.curve.cut(s_from, s_to), self.branch, self.label, self.kind)
 
     @property
@@ -1034,11 +1048,12 @@ def _same_mvc_point(first, second, step: float, tolerance: float = 1e-7) -> bool
                 <= tolerance * max(first.path_velocity, second.path_velocity, 1e-12))
 
 
-def _continues(profile: "_KnotProfile", end: dict, tolerance: float = 1e-6) -> bool:
+def _continues(profile: _KnotProfile, end: dict, tolerance: float = 1e-6) -> bool:
     """Whether a braking arc's meet ``end`` (s, path_velocity) is on the profile: ṡ agrees
     there to ``tolerance`` relative."""
     on_profile = profile.speed(end["s"])
-    return bool(np.isfinite(on_profile) and abs(on_profile - end["path_velocity"]) <= tolerance * max(on_profile, 1e-12))
+    return bool(np.isfinite(on_profile)
+                and abs(on_profile - end["path_velocity"]) <= tolerance * max(on_profile, 1e-12))
 
 
 def _on_curve(curve: KnotCurve, stop, tolerance: float = 1e-9) -> bool:
@@ -1111,6 +1126,8 @@ def _joint_caps(problem: PathProblem, s: np.ndarray) -> tuple[np.ndarray, np.nda
     """vmax_j / |q'_j| and its s-derivative for every joint, shape (N, n) each."""
     tangent, curvature = problem.path.dq_ds(s), problem.path.d2q_ds2(s)
     limit = problem.robot.velocity_limit
+    if limit is None:
+        raise ValueError("joint caps need the robot's velocity_limit")
     with np.errstate(divide="ignore", invalid="ignore"):
         caps = np.where(tangent != 0.0, limit / np.abs(tangent), np.inf)
         slopes = np.where(tangent != 0.0, -limit * np.sign(tangent) * curvature / tangent**2, 0.0)
@@ -1126,7 +1143,7 @@ def _cap_kinks(problem: PathProblem, s: np.ndarray) -> dict[int, float]:
     for k in (int(k) for k in np.flatnonzero(joint[1:] != joint[:-1])):
         j, nxt = joint[k], joint[k + 1]
 
-        def gap(x: float) -> float:
+        def gap(x: float, j: int = j, nxt: int = nxt) -> float:
             row = _joint_caps(problem, np.array([x]))[0][0]
             return float(row[j] - row[nxt])
         try:
@@ -1153,7 +1170,7 @@ def _cap_curve(problem: PathProblem, piece: CurvePiece) -> KnotCurve:
     s = np.asarray(piece.s, dtype=float)
     caps, slopes = _joint_caps(problem, s)
     joint = np.argmin(caps, axis=1)
-    knots, start, end = [s[0]], [], []
+    knot_list, start, end = [s[0]], [], []
     index = np.arange(s.size)
     cap, slope = caps[index, joint], slopes[index, joint]
     kinks = _cap_kinks(problem, s)
@@ -1166,15 +1183,15 @@ def _cap_curve(problem: PathProblem, piece: CurvePiece) -> KnotCurve:
                 value = min(kink_caps[0, j], kink_caps[0, nxt])
                 start.append(2.0 * cap[k] * slope[k])
                 end.append(2.0 * value * kink_slopes[0, j])
-                knots.append(kink)
+                knot_list.append(kink)
                 start.append(2.0 * value * kink_slopes[0, nxt])
                 end.append(2.0 * cap[k + 1] * slope[k + 1])
-                knots.append(s[k + 1])
+                knot_list.append(s[k + 1])
                 continue
         start.append(2.0 * cap[k] * slope[k])
         end.append(2.0 * cap[k + 1] * slope[k + 1])
-        knots.append(s[k + 1])
-    knots = np.array(knots)
+        knot_list.append(s[k + 1])
+    knots = np.array(knot_list)
     return KnotCurve(knots, velocity_cap(problem, knots) ** 2, np.array(start), np.array(end))
 
 
@@ -1191,7 +1208,8 @@ def _forward_failure(problem: PathProblem, final, forward, s_from: float) -> Sol
     return Solution(Status.FAILED, f"forward branch from s={s_from:.6g}: {reason}")
 
 
-def _came_to_rest(problem: PathProblem, branch: CompiledBranch, which: str, start: tuple[float, float]) -> Solution:
+def _came_to_rest(problem: PathProblem, branch: CompiledBranch, stop: BranchStop, which: str,
+                  start: tuple[float, float]) -> Solution:
     """``infeasible`` where a forward branch from the start or from a point on the MVC (or the
     final braking branch) comes to rest before the path's end.
 
@@ -1204,7 +1222,7 @@ def _came_to_rest(problem: PathProblem, branch: CompiledBranch, which: str, star
     limits = (problem.constraint_names[row],) if row >= 0 else ()
     bound = f": {limits[0]} leaves no s̈ that moves on" if limits else ""
     detail = f"{which} (s={start[0]:.6g}, path speed {start[1]:.6g}) comes to rest here, and no motion is faster{bound}"
-    return infeasible_solution(Feasibility(False, Obstruction.PATH, branch.stop.s, limits, detail))
+    return infeasible_solution(Feasibility(False, Obstruction.PATH, stop.s, limits, detail))
 
 
 @register("switching-robust")
@@ -1237,11 +1255,12 @@ class SwitchingRobustMethod:
             return infeasible_solution(feasibility, time.process_time() - start)
         setup_s = time.process_time() - start
         start = time.process_time()
-        if oracle:
-            solution = self._solve(problem, integrator, options)
-        else:
+        if isinstance(integrator, CompiledIntegrator):  # not the oracle
             solution = self._solve_compiled(problem, integrator, options)
-        evaluations = integrator.evaluate.evaluations if oracle else None
+            evaluations = None
+        else:
+            solution = self._solve(problem, integrator, options)
+            evaluations = integrator.evaluate.evaluations
         return Solution(solution.status, solution.message, solution.profile, setup_s=setup_s,
                         solve_s=time.process_time() - start,
                         details={**solution.details, "dynamics_evaluations": evaluations,
@@ -1281,7 +1300,8 @@ class SwitchingRobustMethod:
         candidates = None  # computed only if the forward curve reaches the MVC
         final = integrator.branch((1.0, problem.end_path_speed), BACKWARD, s_end=branch_end(1.0, BACKWARD))
         if final.stop is not None and final.stop.kind == "stall":
-            return _came_to_rest(problem, final, "the latest braking into the end", (1.0, problem.end_path_speed))
+            return _came_to_rest(problem, final, final.stop, "the latest braking into the end",
+                                 (1.0, problem.end_path_speed))
         if final.stop is not None and final.stop.kind not in ("mvc", "path stop"):
             return Solution(Status.FAILED, f"final backward branch {final.stop}")
         points_used: list[dict] = []
@@ -1315,7 +1335,7 @@ class SwitchingRobustMethod:
                     profile.add(_Piece(final.curve.cut(forward.stop.s, 1.0), final))
                     return self._finish_compiled(problem, integrator, profile, points_used)
                 if forward.stop is not None and forward.stop.kind == "stall":
-                    return _came_to_rest(problem, forward, "the fastest motion through", current)
+                    return _came_to_rest(problem, forward, forward.stop, "the fastest motion through", current)
                 if forward.stop is None or forward.stop.kind not in ("mvc", "path stop"):
                     return _forward_failure(problem, final, forward, current[0])
                 profile.add(_Piece(forward.curve, forward))
@@ -1348,7 +1368,7 @@ class SwitchingRobustMethod:
                 candidates = LazyList(with_stops(analysis.iter_switching_points(), stops, analysis.s))
             so_far = profile.curve()
 
-            def braking_arc(points):
+            def braking_arc(points, s_hit=s_hit, so_far=so_far, mvc_end=mvc_end):  # this iteration's
                 """The first of ``points`` after s_hit whose braking arc meets the profile: (point,
                 arc, meet), or None."""
                 for point in points:
@@ -1409,7 +1429,8 @@ class SwitchingRobustMethod:
             over = smooth.path_velocity > velocity_cap(problem, smooth.s) * (1.0 + SELF_CHECK_TOLERANCE)
             if np.any(over):
                 s_over = float(smooth.s[int(np.argmax(over))])
-                return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap at s={s_over:.6g} "
+                return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap "
+                                f"at s={s_over:.6g} "
                                 "(a velocity-cap configuration this method does not handle yet)", smooth,
                                 details={"switching_points": points_used})
         excess, s_bad, row = smooth_self_check(problem, smooth, integrator.table)
@@ -1461,7 +1482,8 @@ class SwitchingRobustMethod:
             return Solution(Status.FAILED, f"final backward branch {final.stop}")
         points_used: list[dict] = []
         profile = _Profile(
-            (lambda s: float(velocity_cap(problem, np.array([s]))[0])) if problem.robot.velocity_limit is not None else None
+            (lambda s: float(velocity_cap(problem, np.array([s]))[0])) if problem.robot.velocity_limit is not None
+            else None
         )
         current = (0.0, problem.start_path_speed)
         start_kind = "start"
@@ -1545,7 +1567,8 @@ class SwitchingRobustMethod:
             over = profile.path_velocity > velocity_cap(problem, profile.s) * (1.0 + SELF_CHECK_TOLERANCE)
             if np.any(over):
                 s_over = float(profile.s[int(np.argmax(over))])
-                return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap at s={s_over:.6g} "
+                return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap "
+                                f"at s={s_over:.6g} "
                                 "(a velocity-cap configuration this method does not handle yet)", profile,
                                 details={"switching_points": points_used})
         excess, s_bad, row = self_check(problem, profile)

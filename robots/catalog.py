@@ -5,9 +5,10 @@ A registry (name -> loader), so a new robot is one entry, not another branch.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
-from typing import Callable
+from functools import cache
+from typing import TypedDict
 
 import numpy as np
 import pinocchio as pin
@@ -66,7 +67,8 @@ CATALOG: dict[str, CatalogEntry] = {
             _example_robot("panda", ("panda_finger_joint1", "panda_finger_joint2")),
         ),
         CatalogEntry(
-            "z1", "example-robot-data Unitree Z1, 6 arm joints (gripper locked)", _example_robot("z1", ("jointGripper",))
+            "z1", "example-robot-data Unitree Z1, 6 arm joints (gripper locked)",
+            _example_robot("z1", ("jointGripper",))
         ),
     )
 }
@@ -76,7 +78,7 @@ def robot_names() -> list[str]:
     return sorted(CATALOG)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _cached_model(name: str) -> pin.Model:
     return CATALOG[name].load()
 
@@ -94,9 +96,18 @@ def load_model(name: str) -> pin.Model:
     return pin.Model(_cached_model(name))
 
 
-def describe() -> list[dict[str, object]]:
+class RobotRow(TypedDict):
+    """One catalog robot as :func:`describe` gives it."""
+
+    name: str
+    dof: int
+    torque_limit: list[float]
+    description: str
+
+
+def describe() -> list[RobotRow]:
     """One row per catalog robot: name, dof, torque limits, description."""
-    rows = []
+    rows: list[RobotRow] = []
     for name in robot_names():
         model = _cached_model(name)  # read only: no copy
         rows.append(

@@ -19,10 +19,10 @@ import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from toppbench.case import problem_of  # noqa: E402
+from toppbench.methods.base import MethodOptions, get_method  # noqa: E402
 from toppbench.reference import ReferenceTable  # noqa: E402
 from toppbench.suite import load_suite  # noqa: E402
 from toppbench.verify import verify  # noqa: E402
-from toppbench.methods.base import MethodOptions, get_method  # noqa: E402
 
 PROBLEMS = ("ur5-s0-rigid", "panda-s0-rigid")
 LADDERS = {
@@ -54,7 +54,8 @@ def main(names: list[str]) -> None:
                 gap = abs(verdict.duration - reference) / reference
                 total = solution.setup_s + solution.solve_s
                 rows.append((grid, verdict.success, gap, solution.solve_s, total))
-                print(f"{name} | {method} | {grid} | {verdict.success} | {gap:.2e} | {solution.solve_s:.4f} | {total:.4f}",
+                print(f"{name} | {method} | {grid} | {verdict.success} | {gap:.2e} | {solution.solve_s:.4f} "
+                      f"| {total:.4f}",
                       flush=True)
             for target in TARGETS:
                 hit = next((r for r in rows if r[1] and r[2] <= target), None)

@@ -16,10 +16,10 @@ for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 from pathlib import Path  # noqa: E402
 
 from toppbench.case import problem_of  # noqa: E402
+from toppbench.methods.base import MethodOptions, get_method  # noqa: E402
 from toppbench.reference import ReferenceTable  # noqa: E402
 from toppbench.suite import load_suite  # noqa: E402
 from toppbench.verify import verify  # noqa: E402
-from toppbench.methods.base import MethodOptions, get_method  # noqa: E402
 
 PROBLEMS = ("pendulum_swing", "planar_2r-s0-rigid", "ur5-s0-rigid", "panda-s0-rigid", "panda-s0-drives")
 SCHEMES = {"toppra": ("interpolation", "collocation"), "toppra-viscous": ("interpolation", "collocation"),
@@ -41,7 +41,8 @@ def main() -> None:
                 continue  # toppra cannot model viscous friction; without it toppra-viscous is toppra
             for scheme in schemes:
                 for grid in (100, 1000):
-                    solution = get_method(method).solve(problem, MethodOptions(grid=grid, extra={"discretization": scheme}))
+                    options = MethodOptions(grid=grid, extra={"discretization": scheme})
+                    solution = get_method(method).solve(problem, options)
                     verdict = verify(problem, solution)
                     gap = (verdict.duration - reference) / reference if reference else float("nan")
                     print(f"{name} | {method} | {scheme} | {grid} | {gap:+.2e} | {verdict.max_torque_violation:.2e}")

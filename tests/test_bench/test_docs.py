@@ -10,8 +10,8 @@ import shlex
 
 import pytest
 
-from toppbench.cli import build_parser
 from readme import DOCS, DOCUMENTS, README, doc_block, fenced_blocks, readme_block, shell_commands
+from toppbench.cli import build_parser
 
 MAX_README_LINES = 250
 MAX_QUICK_START_LINES = 20
@@ -23,7 +23,8 @@ def _paragraphs(text: str) -> list[str]:
     text = re.sub(r"^```.*?^```", "", text, flags=re.S | re.M)
     paragraphs = []
     for chunk in re.split(r"\n\s*\n|\n(?=- )", text):  # a list item is a paragraph of its own
-        lines = [line for line in chunk.splitlines() if line.strip() and not line.lstrip().startswith(("|", "#", "<!--"))]
+        lines = [line for line in chunk.splitlines()
+                 if line.strip() and not line.lstrip().startswith(("|", "#", "<!--"))]
         if lines:
             paragraphs.append(" ".join(lines))
     return paragraphs

@@ -7,12 +7,12 @@ from pathlib import Path
 
 import pandas as pd
 
+from suite_files import write_suite
 from toppbench import run_identity
 from toppbench.cli import main
 from toppbench.results import COLUMNS
 from toppbench.runner import run_suite
 from toppbench.suite import SUITES_DIR, load_suite
-from suite_files import write_suite
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -68,7 +68,8 @@ def test_rows_without_a_fingerprint_are_moved_aside(tmp_path):
     assert moved.name == "results.unidentified.csv" and "not marked with the machine" in stream.getvalue()
     _rows(tmp_path)  # a second unidentified set does not overwrite the first
     (tmp_path / "run.json").unlink()
-    assert run_identity.claim_results_folder(tmp_path, _record(_machine()), io.StringIO()).name == "results.unidentified.1.csv"
+    claimed = run_identity.claim_results_folder(tmp_path, _record(_machine()), io.StringIO())
+    assert claimed.name == "results.unidentified.1.csv"
 
 
 def test_rows_of_an_interrupted_run_of_this_machine_stay_and_keep_their_start_date(tmp_path):

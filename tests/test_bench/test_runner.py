@@ -10,11 +10,11 @@ from pathlib import Path
 import pytest
 
 import toy_methods  # noqa: F401  (registers the test-only methods here too)
+from suite_files import PENDULUM, write_suite
 from toppbench.cli import main
 from toppbench.results import load_rows
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
-from suite_files import PENDULUM, write_suite
 
 TESTS = Path(__file__).resolve().parents[1]
 
@@ -81,7 +81,8 @@ def test_rerun_replaces_rows(tmp_path):
     again = load_rows(file)
     assert len(again) == 2 and list(again["problem"]) == ["swing", "swing2"]
     # The complete run's other row is kept as it was; swing's is replaced.
-    assert again["solve_s"].iloc[1] == first["solve_s"].iloc[1] and again["case_hash"].iloc[1] == first["case_hash"].iloc[1]
+    assert again["solve_s"].iloc[1] == first["solve_s"].iloc[1]
+    assert again["case_hash"].iloc[1] == first["case_hash"].iloc[1]
 
 
 @pytest.mark.parametrize(

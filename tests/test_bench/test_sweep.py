@@ -18,8 +18,16 @@ from toppbench.report import with_references, write_report
 from toppbench.results import load_rows
 from toppbench.runner import run_suite
 from toppbench.suite import load_suite
-from toppbench.sweep import (MAX_PATHS, MAX_WAYPOINTS, PathKind, SweepOptions, VelocityLimit, path_waypoints,
-                             reference_acceleration, sweep_suite)
+from toppbench.sweep import (
+    MAX_PATHS,
+    MAX_WAYPOINTS,
+    PathKind,
+    SweepOptions,
+    VelocityLimit,
+    path_waypoints,
+    reference_acceleration,
+    sweep_suite,
+)
 
 
 def _problems(text):
@@ -104,7 +112,8 @@ def test_out_and_back_moves_one_joint_out_and_back(kind):
     (["--paths", str(MAX_PATHS + 1)], f"argument --paths: expected an integer from 1 to {MAX_PATHS}"),
     (["--paths", "0"], "argument --paths: expected an integer from 1 to"),
     (["--path", "loop"], "argument --path: invalid choice: 'loop' (choose from 'random', 'repeat', 'out-and-back'"),
-    (["--velocity-limit", "datasheet"], "argument --velocity-limit: invalid choice: 'datasheet' (choose from 'none', 'urdf')"),
+    (["--velocity-limit", "datasheet"],
+     "argument --velocity-limit: invalid choice: 'datasheet' (choose from 'none', 'urdf')"),
     (["--acceleration-limit", "1.5"], "argument --acceleration-limit: expected a fraction in (0, 1], got '1.5'"),
     (["--acceleration-limit", "nan"], "argument --acceleration-limit: expected a fraction in (0, 1]"),
     (["--robots", "ur5,ur5"], "--robots: a robot is listed twice"),

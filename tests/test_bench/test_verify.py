@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from toppbench.verify import Tolerances, verify
 from toppbench.methods import PhaseProfile, SmoothPhaseProfile, Solution, Status
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
+from toppbench.verify import Tolerances, verify
 
 MASS, FORCE, LENGTH = 2.0, 10.0, 1.0
 
@@ -54,7 +54,8 @@ def test_boundary_speed_and_coverage_are_checked(point_mass_problem):
     assert not verdict.success and verdict.boundary_error == pytest.approx(0.5)
     short = PhaseProfile(np.array([0.0, 0.5, 0.9]), np.array([0.0, 1.0, 0.0]))
     assert "does not cover" in verify(point_mass_problem, short).reason
-    assert "leaves s in [0, 1]" in verify(point_mass_problem, PhaseProfile(np.array([0.0, 1.1]), np.array([1.0, 0.0]))).reason
+    assert "leaves s in [0, 1]" in verify(point_mass_problem,
+                                          PhaseProfile(np.array([0.0, 1.1]), np.array([1.0, 0.0]))).reason
 
 
 def test_tolerance_is_named_and_used(point_mass_problem):
