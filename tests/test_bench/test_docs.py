@@ -125,6 +125,7 @@ def test_the_cli_synopsis_is_the_parser():
     subcommands = _subcommands(build_parser())
     assert sorted(documented) == sorted(subcommands)
     for name, parser in subcommands.items():
+        parser.format_help()  # a subcommand's options are added when it is first used
         options = {o for a in parser._actions for o in a.option_strings if o.startswith("--") and o != "--help"}
         assert documented[name] == options, f"toppbench {name}: documented {sorted(documented[name])}, " \
                                             f"parser {sorted(options)}"

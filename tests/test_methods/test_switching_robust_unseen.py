@@ -4,13 +4,13 @@ many-waypoint seeds 200-219 of issue 30), one mechanism per test, each on one pa
 
 import numpy as np
 import pytest
+from test_switching_robust_sweep_cases import solved_and_verified, sweep_problem
 
 from toppbench.methods import MethodOptions, Status, get_method
 from toppbench.methods.integration import engine_for
 from toppbench.methods.switching_robust import MvcAnalysis
 from toppbench.problem_file import problem_from_mapping
 from toppbench.verify import verify
-from test_switching_robust_sweep_cases import solved_and_verified, sweep_problem
 
 
 # z1-s90000 (s = 0.545), ur5-s90016 (s = 0.518): the MVC has a V at a singular point whose steep
