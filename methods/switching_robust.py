@@ -12,7 +12,8 @@ MVC further along the path. The algorithm:
 3. On reaching the MVC at s_hit, take the next switching point after s_hit; integrate backward
    from it until it meets the forward curve (the new braking arc), and forward from it; go to 2.
    Where no grid candidate yields a braking arc, the turns of Δ on a finer scan just after
-   s_hit are tried (a grid interval may hold three sign changes of Δ).
+   s_hit are tried (a grid interval may hold three sign changes of Δ), then those within two
+   singular steps of a singular point (where the grid's search keeps a margin).
 4. A forward branch (from the start or the MVC) or the final one that comes to rest before the
    path's end bounds every motion: the problem is infeasible there.
 
@@ -563,6 +564,19 @@ class MvcAnalysis:
                 out.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
         return out
 
+    def turns_next_to(self, singular: SwitchingPoint) -> list[SwitchingPoint]:
+        """The tangent points within 2 × ``singular_step`` of a singular point s*, inside the
+        margin :meth:`_tangent_points_beside` keeps, down to 2 × SWITCH_STEP from s* (where Δ's
+        central differences straddle the kink there), in increasing s.
+
+        Where the MVC on one side of s* runs along the singular joint's own limiting curve, Δ is
+        nearly 0 there and may turn from + to − a singular step or so before s*: the arc leaving
+        s* from that side starts where Δ < 0, and leaves the MVC on the wrong side (it stops at
+        its start); the switching point is that turn, and the profile passes s* below the MVC.
+        """
+        step = 2.0 * self.singular_step
+        return self._tangent_points_beside([singular.s], singular.s - step, singular.s + step, 2.0 * SWITCH_STEP)
+
     def _hidden_singular_intervals(self, screened: np.ndarray) -> np.ndarray:
         """The grid intervals (mask, shape (N,)) among ``screened`` where some m_j changes sign:
         they may hold a singular point whose turn of Δ the grid cannot see (see
@@ -598,13 +612,14 @@ class MvcAnalysis:
                 out.append(point)
         return out
 
-    def _tangent_points_beside(self, singular: list[float], a: float, b: float) -> list[SwitchingPoint]:
+    def _tangent_points_beside(self, singular: list[float], a: float, b: float,
+                               margin: float | None = None) -> list[SwitchingPoint]:
         """The tangent points in [a, b] beside its singular points s*: where Δ turns from + to −
         (at a waypoint if one is there) on a stretch between them (and the interval's ends) that keeps
-        ε = 2 × ``singular_step`` from each (beyond the arcs' starts, so that Δ's central differences
-        do not straddle the kink of the MVC at s*)."""
+        ``margin`` (default ε = 2 × ``singular_step``) from each (beyond the arcs' starts, so that Δ's
+        central differences do not straddle the kink of the MVC at s*)."""
         function = self._switch_function_at()
-        margin = 2.0 * self.singular_step
+        margin = 2.0 * self.singular_step if margin is None else margin
         cuts = sorted(singular)
         out = []
         for low, high in zip([a] + [x + margin for x in cuts], [x - margin for x in cuts] + [b]):
@@ -1188,6 +1203,15 @@ def _cap_curve(problem: PathProblem, piece: CurvePiece) -> KnotCurve:
                 end.append(2.0 * cap[k + 1] * slope[k + 1])
                 knot_list.append(s[k + 1])
                 continue
+            # The kink on a knot (a slide ends at the kink where braking takes over): the joint at
+            # that knot is either one, and the interval takes both end slopes from the joint that
+            # sets the cap inside it (the other's slope bent the Hermite 7.5e-5 above the cap).
+            owner = j if kink >= s[k + 1] else nxt if kink <= s[k] else None
+            if owner is not None:
+                start.append(2.0 * caps[k, owner] * slopes[k, owner])
+                end.append(2.0 * caps[k + 1, owner] * slopes[k + 1, owner])
+                knot_list.append(s[k + 1])
+                continue
         start.append(2.0 * cap[k] * slope[k])
         end.append(2.0 * cap[k + 1] * slope[k + 1])
         knot_list.append(s[k + 1])
@@ -1401,6 +1425,11 @@ class SwitchingRobustMethod:
                 # A grid interval may hold several turns of Δ (its root finding sees one): the
                 # turns just after s_hit on a finer scan are the candidates the grid missed.
                 chosen = braking_arc(analysis.turns_after(s_hit))
+            if chosen is None:
+                # The turn of Δ a singular step beside a singular point, inside the margin of the
+                # grid's search (see MvcAnalysis.turns_next_to).
+                chosen = braking_arc([turn for point in candidates if point.kind == "singular" and point.s > s_hit
+                                      for turn in analysis.turns_next_to(point)])
             if chosen is None:
                 reached = "a stop of the path" if hit_kind == "path stop" else "the maximum-velocity curve"
                 return Solution(Status.FAILED, f"forward branch reached {reached} at s={s_hit:.9g} "

@@ -8,7 +8,7 @@ from test_switching_robust_sweep_cases import solved_and_verified, sweep_problem
 
 from toppbench.methods import MethodOptions, Status, get_method
 from toppbench.methods.integration import engine_for
-from toppbench.methods.switching_robust import MvcAnalysis
+from toppbench.methods.switching_robust import MvcAnalysis, velocity_cap
 from toppbench.problem_file import problem_from_mapping
 from toppbench.verify import verify
 
@@ -100,3 +100,47 @@ def test_a_fastest_branch_that_comes_to_rest_is_infeasible_with_where():
     record = solution.details["infeasible"]
     assert record["obstruction"] == "path" and abs(record["s"] - 0.42985) < 1e-4
     assert record["limits"] == ["arm_left_2_joint"]
+
+
+# ur10-s200043 (held out once, looked at since: now a tuning case): left of the singular point s* =
+# 0.550663 of shoulder_pan_joint the MVC runs along that joint's own limiting curve (Δ within 1e-3
+# of 0 for 1e-5), and Δ turns from + to − 1.41e-6 before s*, inside the margin of two singular
+# steps that the grid's tangent search keeps around s*. The braking arc from s*'s start (1e-6
+# before it, where Δ < 0) stops on the MVC at its start; the switching point is that turn, and
+# the profile passes s* just under the MVC.
+def test_a_turn_of_delta_within_the_singular_margin_is_a_switching_point():
+    problem = sweep_problem("ur10", 200043)
+    integrator, _, _ = engine_for(problem, MethodOptions())
+    analysis = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table)
+    singular = next(p for p in analysis.switching_points() if p.kind == "singular" and abs(p.s - 0.550663) < 1e-5)
+    braking = integrator.branch(singular.backward_start, -1, start_tolerance=1e-7)
+    assert braking.stop is not None and braking.stop.kind == "mvc"
+    assert braking.stop.s >= singular.backward_start[0] - 1e-12  # stopped where it started
+    turns = analysis.turns_next_to(singular)
+    assert [p.kind for p in turns] == ["tangent"]
+    assert 1e-6 < singular.s - turns[0].s < 2e-6
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.OK, solution.message
+    assert verify(problem, solution).success
+    assert any(p["kind"] == "tangent" and p["s"] == turns[0].s for p in solution.details["switching_points"])
+
+
+# panda-s240038 with URDF velocity limits and acceleration limits of 0.7 (the sweep file's
+# numbers; held out once, a tuning case since): the slide along the velocity cap ends at the cap's
+# kink at s = 0.839339 (panda_joint1 hands the cap to panda_joint3, which falls faster than the arm
+# can brake). The joint that sets the cap at that last knot is either one, and the interval took
+# its end slope from panda_joint3: its cubic Hermite rose 6.5e-5 above the cap, so the braking arc
+# from the cap's switching point 0.840104, which meets the cap at 0.839297, was 1.9e-7 off the
+# profile there and not taken for a meet ("no switching point yields a braking arc").
+def test_a_cap_slide_ending_at_a_kink_of_the_cap_stays_on_the_cap():
+    problem = sweep_problem("panda", 240038, velocity_limit="urdf",
+                            acceleration_limit=[41.86, 21.82, 42.96, 60.88, 234.7, 158.4, 1257.0])
+    solved_and_verified(problem)
+    profile = get_method("switching-robust").solve(problem, MethodOptions()).profile
+    s, b = profile.s, profile.path_velocity**2
+    # The cubic Hermite of b = ṡ² at the middle of each interval (slopes b' = 2 s̈ at its ends).
+    middle = 0.5 * (b[:-1] + b[1:]) + np.diff(s) * (profile.path_acceleration_start - profile.path_acceleration_end) / 4
+    near = (s[:-1] > 0.8385) & (s[1:] < 0.8394)
+    cap = velocity_cap(problem, 0.5 * (s[:-1] + s[1:])[near])
+    assert near.sum() >= 5
+    assert np.all(np.sqrt(middle[near]) <= cap * (1.0 + 1e-9))
