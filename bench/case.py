@@ -13,7 +13,6 @@ from typing import Any
 from toppbench.failures import crash_solution
 from toppbench.feasible import feasible_duration, relative_gap
 from toppbench.methods.base import MethodOptions, get_method
-from toppbench.methods.solution import Status
 from toppbench.problem_file import problem_from_mapping
 from toppbench.profile_store import PROFILE_KEY, profile_record
 from toppbench.returns import checked_solution
@@ -60,11 +59,6 @@ def base_row(task: Mapping[str, Any], dof: int | None = None) -> dict[str, Any]:
         "repeat": task["repeat"],
         "reference_duration": task.get("reference"),
     }
-
-
-def failure_row(task: Mapping[str, Any], status: Status, message: str) -> dict[str, Any]:
-    """The row of a case that produced no answer (crash, timeout)."""
-    return {**base_row(task), "status": status.value, "verified": False, "message": message}
 
 
 def solve_case(task: Mapping[str, Any]) -> dict[str, Any]:

@@ -311,9 +311,9 @@ def command_run(args: argparse.Namespace) -> int:
 
 def command_reference(args: argparse.Namespace) -> int:
     from toppbench.folder import locked_folder
-    from toppbench.reference import PendingRerun, ReferenceTable, failure_row, reference_tasks
+    from toppbench.reference import PendingRerun, ReferenceTable, reference_tasks
+    from toppbench.reference_rules import check_reference_candidates
     from toppbench.runner import results_dir, run_tasks
-    from toppbench.suite import check_reference_candidates
 
     import_plugins(args.plugin)
     suite = _suite(args)
@@ -351,7 +351,7 @@ def command_reference(args: argparse.Namespace) -> int:
             print(f"{row['problem']}: {row.get('reference_duration')} confirmed={row.get('confirmed')} "
                   f"{row.get('source') or row.get('note', '')}", flush=True)
 
-        run_tasks(reference_tasks(missing, names), store, jobs=args.jobs, timeout=args.timeout, on_failure=failure_row)
+        run_tasks(reference_tasks(missing, names), store, jobs=args.jobs, timeout=args.timeout)
     print(f"references: {file} ({len(missing)} computed, {time.monotonic() - start:.1f} s wall)")
     return EXIT_OK
 
@@ -473,7 +473,7 @@ def _solve_options(solve: argparse.ArgumentParser) -> None:
 
 
 def _reference_options(reference: argparse.ArgumentParser) -> None:
-    from toppbench.reference import CANDIDATES
+    from toppbench.reference_rules import CANDIDATES
 
     _suite_options(reference, 900.0)
     reference.add_argument("--rerun", action="store_true",

@@ -24,6 +24,7 @@ import time
 from collections.abc import Callable, Sequence
 
 from toppbench.methods.solution import Status
+from toppbench.worker import die_with_parent, failure_row, handle_task, prepare_worker
 
 
 class DaskMissing(RuntimeError):
@@ -58,9 +59,6 @@ def run_case_with_timeout(task: dict, timeout: float, plugins: Sequence[str]) ->
     Dask's worker processes are daemonic, and ``multiprocessing`` refuses them children, so the
     child is a plain ``os.fork`` that sends its pickled row through a pipe.
     """
-    from toppbench.case import failure_row
-    from toppbench.runner import die_with_parent, handle_task, prepare_worker
-
     prepare_worker(plugins)  # heavy imports once per Dask worker, inherited by every child
     if task.get("kind") != "case":
         return handle_task(task, plugins)  # references: long, trusted code; no per-case timeout
@@ -116,7 +114,6 @@ def run_tasks_dask(
     jobs: int,
     timeout: float,
     plugins: Sequence[str],
-    on_failure: Callable[[dict, Status, str], dict],
     scheduler: str | None = None,
 ) -> None:
     """Submit every task to a Dask cluster and hand each row to ``on_result`` as it lands.
@@ -143,7 +140,7 @@ def run_tasks_dask(
             try:
                 row = future.result()
             except Exception as error:  # the worker was lost twice: one row, not the run
-                row = on_failure(task, Status.ERROR, f"Dask: {type(error).__name__}: {error}"[:300])
+                row = failure_row(task, Status.ERROR, f"Dask: {type(error).__name__}: {error}"[:300])
             on_result(task, row)
     finally:
         client.close()

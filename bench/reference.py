@@ -7,7 +7,7 @@ Candidates, each computed independently:
   the verifier accepts them;
 * ``toppra_extrapolated``: toppra (toppra-viscous with viscous friction) at N = 2000, 4000,
   8000, 16000, extrapolated to N → ∞ by Richardson's rule for T(N) = T* + a N + c/N + d/N²
-  (:func:`extrapolate`, :data:`GRID_RULES`: the measured orders);
+  (:func:`extrapolate`, :data:`toppbench.reference_rules.GRID_RULES`: the measured orders);
 * ``casadi_extrapolated``: the casadi transcription (hermite, second order, Ipopt to 1e-12;
   with viscous friction knots graded towards a rest end with power 1) at N = 1000, 2000, 4000,
   extrapolated by the rule for T* + c/N² + d/N³.
@@ -29,7 +29,7 @@ import io
 import math
 import os
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import Any
 
@@ -37,6 +37,7 @@ import numpy as np
 import pandas as pd
 
 from toppbench.methods.solution import Status
+from toppbench.reference_rules import CANDIDATES, FAMILIES, GRID_RULES, ORDER
 
 AGREEMENT = 1e-5
 """Two families this close (relative) confirm a reference."""
@@ -50,51 +51,6 @@ NUMBER_COLUMNS = ("reference_duration", "spread", "closed_form", "switching", "s
                   "toppra_extrapolated", "casadi_extrapolated")
 
 
-@dataclass(frozen=True)
-class GridRule:
-    """How a grid method's durations are extrapolated to N → ∞ (see :func:`extrapolate`).
-
-    ``orders`` are the exponents of the measured error expansion T(N) = T* + Σ c_k N^(-p_k);
-    ``method_with_friction`` replaces ``method`` on problems with viscous friction.
-    """
-
-    method: str
-    grids: tuple[int, ...]
-    orders: tuple[int, ...]
-    method_with_friction: str | None = None
-    options: Mapping[str, Any] = field(default_factory=dict)
-
-
-GRID_RULES = {
-    # toppra converges at first order with a second-order correction (successive differences of
-    # T(N) fall by 1.94, 1.95, 1.97, 1.99 on planar_2r_mvc from N = 500 to 16000), plus a term
-    # that GROWS with N: its forward pass lowers every x_{i+1} by TINY = 1e-8, so on the point
-    # mass, where the first-order terms vanish, T(N) − T* doubles with N (ratios 0.507 … 0.503,
-    # 1.7e-6 relative at N = 16000). Removing N¹, N⁻¹ and N⁻² takes four grids.
-    "toppra_extrapolated": GridRule("toppra", (2000, 4000, 8000, 16000), (-1, 1, 2), "toppra-viscous"),
-    # The casadi transcription (scheme hermite) is second order (ratios 4.04, 4.26 on the point
-    # mass, 5.85, 4.37 on ur5-s1-rigid); Ipopt's default acceptable_tol (1e-7) leaves errors
-    # growing with N on the viscous problems (T(4000) > T(2000) by 1e-5 on z1-s1-drives), so the
-    # reference solves run to a 1e-12 tolerance. With viscous friction the knots are graded
-    # towards a rest end with power 1 (s ~ u², so √b is smooth in u): with the method's default
-    # power 2, T(N) rose again beyond N = 2000 on planar_2r-s0-drives and the extrapolation
-    # stayed 4e-6 … 6e-6 from switching-robust on planar_2r-s0-drives and ur5-s0-drives; with
-    # power 1 it lies 7e-8 and 3.4e-7 from it.
-    "casadi_extrapolated": GridRule("casadi", (1000, 2000, 4000), (2, 3),
-                                    options={"tolerance": 1e-12, "rest_grading": 1.0}),
-}
-
-# Candidates that share code are one family: their agreement confirms nothing.
-FAMILIES = {
-    "closed_form": "closed_form",
-    "switching": "switching",
-    "switching_robust": "switching",
-    "toppra_extrapolated": "toppra",
-    "casadi_extrapolated": "casadi",
-}
-ORDER = ("closed_form", "switching_robust", "switching", "toppra_extrapolated", "casadi_extrapolated")
-CANDIDATES = tuple(FAMILIES)
-"""Every candidate, in the order of the table's columns; a suite's ``[references]`` picks from them."""
 
 
 def extrapolate(grids: Sequence[int], durations: Sequence[float], orders: Sequence[int] = (1, 2)) -> float:
@@ -152,7 +108,6 @@ def _duration(problem, method: str, grid: int | None, verified: bool,
     for the inputs of an extrapolation, whenever the method itself reports ok (a coarse grid's
     answer may violate between gridpoints and still converge)."""
     from toppbench.methods.base import MethodOptions, get_method
-    from toppbench.methods.solution import Status
     from toppbench.verify import verify
 
     solution = get_method(method).solve(problem, MethodOptions(grid=grid, extra=dict(options or {})))
@@ -235,13 +190,6 @@ def reference_tasks(problems: Iterable, names: Sequence[str] = CANDIDATES) -> li
     """One task per problem; ``names``: the candidates to compute (a suite's ``[references]``)."""
     return [{"kind": "reference", "problem": p.name, "spec": dict(p.spec), "base_dir": p.base_dir,
              "problem_hash": p.spec_hash, "candidates": list(names)} for p in problems]
-
-
-def failure_row(task: Mapping[str, Any], status: Status, message: str) -> dict[str, Any]:
-    """The row of a reference task that gave no answer (its worker timed out or died): an
-    unconfirmed reference for that problem, with the reason, so the run goes on."""
-    return {"problem": task["problem"], "confirmed": False, "note": f"{status.value}: {message}",
-            "problem_hash": task.get("problem_hash", "")}
 
 
 def reference_row(task: Mapping[str, Any]) -> dict[str, Any]:

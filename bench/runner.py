@@ -20,13 +20,10 @@
 
 from __future__ import annotations
 
-import ctypes
 import json
 import multiprocessing
 import os
-import signal
 import sys
-import threading
 import time
 from collections import deque
 from collections.abc import Callable, Collection, Sequence
@@ -35,18 +32,17 @@ from multiprocessing.connection import wait
 from pathlib import Path as FilePath
 from typing import Any
 
-from toppbench.case import failure_row, solve_case, task_of
+from toppbench.case import task_of
 from toppbench.folder import locked_folder
 from toppbench.methods.solution import Status
-from toppbench.plugins import import_plugin, imported, plugin_of
+from toppbench.plugins import imported, plugin_of
 from toppbench.profile_store import save_case_profile
 from toppbench.results import COLUMNS, ResultsFile, check_table, load_rows, row_key
 from toppbench.run_identity import claim_results_folder, portable_suite_file, run_record, write_run_record
 from toppbench.spec_hash import case_hash
 from toppbench.suite import SUITES_DIR, Suite, grid_label
+from toppbench.worker import COMPILING, READY, STARTED, THREAD_VARIABLES, failure_row, worker_main
 
-THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS",
-                    "VECLIB_MAXIMUM_THREADS")
 RESULTS_ROOT = FilePath("results")
 # Seconds a new worker may take to import Pinocchio, CasADi, toppra and the plugins (a few
 # seconds on an idle machine; far more on a loaded one), and to acknowledge a case.
@@ -55,120 +51,11 @@ COMPILE_LIMIT = 3600.0
 """Seconds a worker may spend on a method's one-time JIT compilation before its first case
 (tens of CPU seconds with an empty numba cache, several times that on a loaded machine): apart
 from the case's own timeout, which starts once the method is ready."""
-PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
 
-# What a local worker sends back: (READY,) once prepared, (COMPILING,) while a task's method
-# compiles for the first time in the process, (STARTED,) on taking a task, (ROW, row).
-READY, COMPILING, STARTED, ROW = "ready", "compiling", "started", "row"
 
 
 class WorkerStartupError(RuntimeError):
     """A worker process died or hung before it could take a case (a broken plugin or install)."""
-
-
-_PREPARED: set[tuple[str, ...]] = set()
-
-
-COMPILE_SECONDS: dict[str, float] = {}
-"""CPU seconds each method spent compiling in this process (see methods.base.warm_up)."""
-
-
-def prepare_worker(plugins: Sequence[str] = ()) -> None:
-    """Pin BLAS/OpenMP threads, import the methods and heavy libraries and any plugin modules
-    (once per process)."""
-    key = tuple(plugins)
-    if key in _PREPARED:
-        return
-    for variable in THREAD_VARIABLES:
-        os.environ[variable] = "1"
-    import toppbench.methods  # noqa: F401  (registers the built-in methods)
-
-    for module in plugins:
-        import_plugin(module)
-    try:
-        import casadi  # noqa: F401
-        import toppra  # noqa: F401
-    except ImportError:  # pragma: no cover - a partial install still runs what it can
-        pass
-    _PREPARED.add(key)
-
-
-def needs_warm_up(task: dict) -> bool:
-    """Whether ``task`` is a case whose method has not been warmed up in this process yet."""
-    return task.get("kind") == "case" and task["method"] not in COMPILE_SECONDS
-
-
-def warm_up_for(task: dict) -> None:
-    """One-time JIT compilation (or loading numba's disk cache) before the method's first case
-    in this process, so that no case's setup or solve time carries it."""
-    if not needs_warm_up(task):
-        return
-    from toppbench.methods.base import REGISTRY, warm_up
-
-    factory = REGISTRY.get(task["method"])
-    COMPILE_SECONDS[task["method"]] = warm_up(factory()) if factory is not None else 0.0
-
-
-def handle_task(task: dict, plugins: Sequence[str] = ()) -> dict:
-    """The row for one task (a case or a reference), wherever it runs."""
-    prepare_worker(plugins)
-    handler = solve_case if task.get("kind") == "case" else _TASK_KINDS[task["kind"]]
-    warm_up_for(task)
-    row = handler(task)
-    if task.get("kind") == "case":  # this worker's one-time compile cost of the method, apart from its times
-        row["compile_s"] = COMPILE_SECONDS.get(task["method"], 0.0)
-    return row
-
-
-def die_with_parent(parent: int) -> None:
-    """End this process as soon as ``parent`` (the process that started it) ends.
-
-    On Linux the kernel's parent-death signal does it even when the parent is SIGKILLed;
-    elsewhere a daemon thread polls the parent's pid once a second.
-    """
-    try:
-        armed = ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
-    except (OSError, AttributeError):  # not Linux
-        armed = False
-    if os.getppid() != parent:  # the parent ended before the signal was armed
-        os._exit(1)
-    if not armed:
-        def watch() -> None:
-            while os.getppid() == parent:
-                time.sleep(1.0)
-            os._exit(1)
-
-        threading.Thread(target=watch, name="parent-watch", daemon=True).start()
-
-
-def _worker_main(connection, plugins: Sequence[str], parent: int) -> None:
-    """A local worker: prepare once, say so, then acknowledge and solve tasks until told to stop."""
-    # Ctrl-C reaches the whole process group; the driver decides, and stops its workers itself.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    die_with_parent(parent)
-    prepare_worker(plugins)
-    connection.send((READY,))
-    while True:
-        try:
-            task = connection.recv()
-        except EOFError:
-            return
-        if task is None:
-            return
-        if needs_warm_up(task):  # the compile is not the case's: its clock starts after it
-            connection.send((COMPILING,))
-            warm_up_for(task)
-        connection.send((STARTED,))
-        connection.send((ROW, handle_task(task, plugins)))
-
-
-def _reference_task(task: dict) -> dict:
-    from toppbench.reference import reference_row
-
-    return reference_row(task)
-
-
-_TASK_KINDS: dict[str, Callable[[dict], dict]] = {"reference": _reference_task}
 
 
 class _Worker:
@@ -176,7 +63,7 @@ class _Worker:
 
     def __init__(self, context, plugins: Sequence[str]) -> None:
         self.connection, child = context.Pipe()
-        self.process = context.Process(target=_worker_main, args=(child, tuple(plugins), os.getpid()), daemon=True)
+        self.process = context.Process(target=worker_main, args=(child, tuple(plugins), os.getpid()), daemon=True)
         self.process.start()
         child.close()
         self.spawned = time.monotonic()
@@ -270,7 +157,6 @@ def run_tasks(
     jobs: int = 2,
     timeout: float = 120.0,
     plugins: Sequence[str] = (),
-    on_failure: Callable[[dict, Status, str], dict] = failure_row,
     executor: str = "local",
     scheduler: str | None = None,
 ) -> None:
@@ -286,7 +172,7 @@ def run_tasks(
 
         for variable in THREAD_VARIABLES:
             os.environ[variable] = "1"  # inherited by LocalCluster's worker processes
-        run_tasks_dask(tasks, on_result, jobs, timeout, plugins, on_failure, scheduler)
+        run_tasks_dask(tasks, on_result, jobs, timeout, plugins, scheduler)
         return
     if executor != "local":
         raise ValueError(f"executor: unknown {executor!r} (valid: {', '.join(EXECUTORS)})")
@@ -321,16 +207,16 @@ def run_tasks(
                     continue
                 replace = False
                 if row is None and not worker.process.is_alive():
-                    row = on_failure(task, Status.ERROR, f"worker died ({worker.death()}) while solving")
+                    row = failure_row(task, Status.ERROR, f"worker died ({worker.death()}) while solving")
                     replace = True
                 elif row is None and worker.started is not None and now - worker.started > timeout:
-                    row = on_failure(task, Status.TIMEOUT, f"no answer within {timeout:g} s")
+                    row = failure_row(task, Status.TIMEOUT, f"no answer within {timeout:g} s")
                     replace = True
                 elif (row is None and worker.started is None
                       and now - worker.given > (COMPILE_LIMIT if worker.compiling else STARTUP_LIMIT)):
                     limit, what = ((COMPILE_LIMIT, "compile the method") if worker.compiling
                                    else (STARTUP_LIMIT, "take the case"))
-                    row = on_failure(task, Status.TIMEOUT, f"the worker did not {what} within {limit:g} s")
+                    row = failure_row(task, Status.TIMEOUT, f"the worker did not {what} within {limit:g} s")
                     replace = True
                 if row is None:
                     continue
@@ -413,7 +299,6 @@ def _run_in_folder(
     scheduler: str | None,
 ) -> FilePath:
     from toppbench.reference import ReferenceTable, reference_tasks
-    from toppbench.reference import failure_row as reference_failure
 
     # A corrupt results file is refused as it is, before a foreign one would be moved aside.
     check_table(directory / "results.csv", COLUMNS, older=True)
@@ -439,7 +324,7 @@ def _run_in_folder(
                     bar.update(f"reference {row['problem']}: {row.get('reference_duration')}")
 
             run_tasks(tasks, store, jobs=jobs, timeout=max(limit, 600.0), plugins=plugins,
-                      on_failure=reference_failure, executor=executor, scheduler=scheduler)
+                      executor=executor, scheduler=scheduler)
     cases = suite.cases(only_method, only_problem)
     hashes = {case.key: case_hash_of(case) for case in cases}
     if rerun:

@@ -43,7 +43,7 @@ from typing import Any
 from toppbench.methods.base import MAX_GRID, OptionError, checked_options, get_method, method_names
 from toppbench.names import check_name
 from toppbench.problem_file import ProblemError, problem_from_mapping, read_problem_file
-from toppbench.reference import CANDIDATES, FAMILIES
+from toppbench.reference_rules import CANDIDATES, check_reference_candidates
 from toppbench.spec_hash import problem_hash
 
 SUITES_DIR = FilePath(__file__).resolve().parent / "suites"
@@ -174,32 +174,6 @@ def check_timeout(value: Any, field: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= MAX_TIMEOUT:
         raise ProblemError(f"{field}: expected seconds > 0 and <= {MAX_TIMEOUT:g}, got {value!r}")
     return float(value)
-
-
-def check_reference_candidates(names: Any, field: str) -> tuple[str, ...]:
-    """Validated reference candidates (a suite's ``references.candidates``, or ``--candidates``),
-    in the canonical order of :data:`toppbench.reference.CANDIDATES`.
-
-    A reference is confirmed only by two method families, so a choice within one family could
-    never confirm one and is refused.
-
-    Raises
-    ------
-    ProblemError
-        ``field`` and what is wrong, in one line.
-    """
-    valid = ", ".join(CANDIDATES)
-    if not isinstance(names, list) or not names:
-        raise ProblemError(f"{field}: expected a list of candidate names (valid: {valid})")
-    for name in names:
-        if not isinstance(name, str) or name not in CANDIDATES:
-            raise ProblemError(f"{field}: unknown candidate {name!r} (valid: {valid})")
-        if names.count(name) > 1:
-            raise ProblemError(f"{field}: {name!r} is listed twice")
-    if len({FAMILIES[name] for name in names}) < 2:
-        raise ProblemError(f"{field}: a reference needs candidates of two method families to be confirmed "
-                           f"(families: {', '.join(f'{k}={v}' for k, v in FAMILIES.items())}), got {', '.join(names)}")
-    return tuple(name for name in CANDIDATES if name in names)
 
 
 def _reference_candidates(spec: Mapping[str, Any], file: FilePath) -> tuple[str, ...]:

@@ -1,0 +1,87 @@
+"""The reference optima's candidates and their families: what a suite may ask for, and how each is computed.
+
+The rules the suite files are checked against (:mod:`toppbench.suite`) and the reference optima
+are computed by (:mod:`toppbench.reference`), apart from both so that neither imports the other.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from toppbench.problem_file import ProblemError
+
+
+@dataclass(frozen=True)
+class GridRule:
+    """How a grid method's durations are extrapolated to N → ∞ (see :func:`toppbench.reference.extrapolate`).
+
+    ``orders`` are the exponents of the measured error expansion T(N) = T* + Σ c_k N^(-p_k);
+    ``method_with_friction`` replaces ``method`` on problems with viscous friction.
+    """
+
+    method: str
+    grids: tuple[int, ...]
+    orders: tuple[int, ...]
+    method_with_friction: str | None = None
+    options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+
+
+GRID_RULES = {
+    # toppra converges at first order with a second-order correction (successive differences of
+    # T(N) fall by 1.94, 1.95, 1.97, 1.99 on planar_2r_mvc from N = 500 to 16000), plus a term
+    # that GROWS with N: its forward pass lowers every x_{i+1} by TINY = 1e-8, so on the point
+    # mass, where the first-order terms vanish, T(N) − T* doubles with N (ratios 0.507 … 0.503,
+    # 1.7e-6 relative at N = 16000). Removing N¹, N⁻¹ and N⁻² takes four grids.
+    "toppra_extrapolated": GridRule("toppra", (2000, 4000, 8000, 16000), (-1, 1, 2), "toppra-viscous"),
+    # The casadi transcription (scheme hermite) is second order (ratios 4.04, 4.26 on the point
+    # mass, 5.85, 4.37 on ur5-s1-rigid); Ipopt's default acceptable_tol (1e-7) leaves errors
+    # growing with N on the viscous problems (T(4000) > T(2000) by 1e-5 on z1-s1-drives), so the
+    # reference solves run to a 1e-12 tolerance. With viscous friction the knots are graded
+    # towards a rest end with power 1 (s ~ u², so √b is smooth in u): with the method's default
+    # power 2, T(N) rose again beyond N = 2000 on planar_2r-s0-drives and the extrapolation
+    # stayed 4e-6 … 6e-6 from switching-robust on planar_2r-s0-drives and ur5-s0-drives; with
+    # power 1 it lies 7e-8 and 3.4e-7 from it.
+    "casadi_extrapolated": GridRule("casadi", (1000, 2000, 4000), (2, 3),
+                                    options={"tolerance": 1e-12, "rest_grading": 1.0}),
+}
+
+# Candidates that share code are one family: their agreement confirms nothing.
+FAMILIES = {
+    "closed_form": "closed_form",
+    "switching": "switching",
+    "switching_robust": "switching",
+    "toppra_extrapolated": "toppra",
+    "casadi_extrapolated": "casadi",
+}
+ORDER = ("closed_form", "switching_robust", "switching", "toppra_extrapolated", "casadi_extrapolated")
+CANDIDATES = tuple(FAMILIES)
+"""Every candidate, in the order of the table's columns; a suite's ``[references]`` picks from them."""
+
+
+def check_reference_candidates(names: Any, field: str) -> tuple[str, ...]:
+    """Validated reference candidates (a suite's ``references.candidates``, or ``--candidates``),
+    in the canonical order of :data:`CANDIDATES`.
+
+    A reference is confirmed only by two method families, so a choice within one family could
+    never confirm one and is refused.
+
+    Raises
+    ------
+    ProblemError
+        ``field`` and what is wrong, in one line.
+    """
+    valid = ", ".join(CANDIDATES)
+    if not isinstance(names, list) or not names:
+        raise ProblemError(f"{field}: expected a list of candidate names (valid: {valid})")
+    for name in names:
+        if not isinstance(name, str) or name not in CANDIDATES:
+            raise ProblemError(f"{field}: unknown candidate {name!r} (valid: {valid})")
+        if names.count(name) > 1:
+            raise ProblemError(f"{field}: {name!r} is listed twice")
+    if len({FAMILIES[name] for name in names}) < 2:
+        raise ProblemError(f"{field}: a reference needs candidates of two method families to be confirmed "
+                           f"(families: {', '.join(f'{k}={v}' for k, v in FAMILIES.items())}), got {', '.join(names)}")
+    return tuple(name for name in CANDIDATES if name in names)
