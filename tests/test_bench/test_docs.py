@@ -1,4 +1,5 @@
-"""README.md and docs/: an entry point that stays short, links that resolve, commands the CLI accepts.
+"""README.md and docs/: an entry point that stays short, links that resolve, commands the CLI accepts,
+a module list that is the tree.
 
 The examples the documents show are run elsewhere: the README's quick start from an installed
 wheel (tests/test_package.py), docs/api.md's examples by tests/test_bench/test_api.py.
@@ -10,6 +11,7 @@ import shlex
 
 import pytest
 
+from package_tree import module_files, package_dirs, repo_path
 from readme import DOCS, DOCUMENTS, README, doc_block, fenced_blocks, readme_block, shell_commands
 from toppbench.cli import build_parser
 
@@ -129,3 +131,39 @@ def test_the_cli_synopsis_is_the_parser():
         options = {o for a in parser._actions for o in a.option_strings if o.startswith("--") and o != "--help"}
         assert documented[name] == options, f"toppbench {name}: documented {sorted(documented[name])}, " \
                                             f"parser {sorted(options)}"
+
+
+ARCHITECTURE = DOCS / "architecture.md"
+"""The module-by-module page: every module of the package named by its path from the repository
+root (``bench/runner.py``). The README's Architecture section stays short and links it."""
+
+
+def _named_modules() -> set[str]:
+    folders = sorted(repo_path(folder) for folder in package_dirs().values())
+    pattern = r"`((?:" + "|".join(re.escape(f) for f in folders) + r")/[\w/]*\.py)`"
+    return set(re.findall(pattern, ARCHITECTURE.read_text(encoding="utf-8")))
+
+
+def _modules_in_the_tree() -> set[str]:
+    return {repo_path(file) for file in module_files().values()}
+
+
+def test_the_architecture_page_names_every_module():
+    missing = sorted(_modules_in_the_tree() - _named_modules())
+    assert not missing, f"docs/architecture.md does not name: {', '.join(missing)}"
+
+
+def test_every_module_the_architecture_page_names_exists():
+    named = _named_modules()
+    assert {"bench/runner.py", "methods/base.py", "robots/problem.py"} <= named  # the page is read
+    gone = sorted(named - _modules_in_the_tree())
+    assert not gone, f"docs/architecture.md names modules that do not exist: {', '.join(gone)}"
+
+
+def test_the_readme_architecture_section_links_the_module_list():
+    text = README.read_text(encoding="utf-8")
+    section = re.search(r"^## Architecture\n(.*?)(?=^## |\Z)", text, re.S | re.M)
+    assert section is not None, "README.md has no Architecture section"
+    for folder in sorted(repo_path(f) for f in package_dirs().values()):
+        assert f"`{folder}/`" in section.group(1), f"README's Architecture section does not name {folder}/"
+    assert "](docs/architecture.md)" in section.group(1)
