@@ -1,7 +1,8 @@
 """The runner: every case of a suite on a pool of persistent worker processes.
 
 * Workers are spawned once (Pinocchio, CasADi and toppra are imported once per worker), with
-  BLAS/OpenMP threads pinned to 1, and take one case at a time over a pipe.
+  BLAS/OpenMP threads pinned to 1, and take one case at a time over a pipe (what runs in
+  them: :mod:`toppbench.worker`).
 * Each case has a timeout, counted from the moment its worker has received it (and, before a
   method's first case in a worker, compiled the method's kernels: apart, see COMPILE_LIMIT): a worker gets a
   case only once it has said it is ready (its imports done), and acknowledges each case it
@@ -51,7 +52,6 @@ COMPILE_LIMIT = 3600.0
 """Seconds a worker may spend on a method's one-time JIT compilation before its first case
 (tens of CPU seconds with an empty numba cache, several times that on a loaded machine): apart
 from the case's own timeout, which starts once the method is ready."""
-
 
 
 class WorkerStartupError(RuntimeError):
