@@ -108,8 +108,11 @@ def read_answers(file: FilePath) -> dict[tuple[str, str, str], Answer]:
         reader = csv.DictReader(handle)
         if tuple(reader.fieldnames or ()) != FIELDS:
             raise ProblemError(f"{file}: not an answer fingerprint (expected the columns {', '.join(FIELDS)})")
-        answers = [Answer(r["suite"], r["problem"], r["method"], r["status"], r["verified"] == "True",
-                          float(r["duration"])) for r in reader]
+        try:
+            answers = [Answer(r["suite"], r["problem"], r["method"], r["status"], r["verified"] == "True",
+                              float(r["duration"])) for r in reader]
+        except (TypeError, ValueError) as error:
+            raise ProblemError(f"{file}: line {reader.line_num}: not an answer fingerprint row ({error})") from None
     return {a.key: a for a in answers}
 
 
