@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test,lint]'
 	@# Compile the engine's numba kernels into numba's disk cache now, once (tens of CPU seconds),
 	@# so that the first solve after an install loads them instead of compiling for a minute.
-	OMP_NUM_THREADS=1 $(PY) -c "from toppbench.methods.integration import warm_up; warm_up()"
+	OMP_NUM_THREADS=1 $(PY) -c "from toppbench.methods.phase_plane.integrator import warm_up; warm_up()"
 	touch $(STAMP)
 
 # pytest exits 5 when it collected no test; make treats any non-zero exit as failure.

@@ -222,7 +222,7 @@ def _solve_plot(problem, method: str, grid: int | None, solution: Solution, veri
 
 def command_check(args: argparse.Namespace) -> int:
     from toppbench.api import declared_velocity_note
-    from toppbench.methods.feasibility import check_feasibility
+    from toppbench.methods.phase_plane.feasibility import check_feasibility
     from toppbench.problem_file import load_problem
 
     problem = load_problem(args.file)

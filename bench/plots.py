@@ -94,7 +94,7 @@ def maximum_velocity_curve(problem: PathProblem, s: np.ndarray) -> np.ndarray:
     A local adapter: the phase-plane engine's modules are being restructured; only this line
     knows where the MVC lives.
     """
-    from toppbench.methods.phase_plane import maximum_velocity_curve as engine_mvc
+    from toppbench.methods.phase_plane.mvc import maximum_velocity_curve as engine_mvc
 
     return engine_mvc(problem.path_constraints(s), problem.constraint_limit)
 

@@ -1,7 +1,8 @@
 """TOPP methods: one module per method, registered by name in :data:`toppbench.methods.base.REGISTRY`."""
 
-from toppbench.methods import casadi_highs, casadi_ipopt, casadi_ipqp, switching, switching_robust, toppra_method  # noqa: F401  (importing registers each method)
+from toppbench.methods import switching, switching_robust, toppra_method  # noqa: F401  (importing registers each method)
 from toppbench.methods.base import REGISTRY, Method, MethodOptions, get_method, method_names
+from toppbench.methods.casadi import highs, ipopt, ipqp  # noqa: F401
 from toppbench.methods.solution import (
     ConstantAccelerationTimeLaw,
     HermiteTimeLaw,

@@ -18,7 +18,7 @@ import numba
 import numpy as np
 
 from toppbench.methods import compilation
-from toppbench.methods.phase_plane import ZERO_INERTIA
+from toppbench.methods.phase_plane.rows import ZERO_INERTIA
 
 compilation.listen()  # before the first kernel compiles: its notice, and compile time kept apart
 

@@ -28,7 +28,7 @@ import numba
 import numpy as np
 
 from toppbench.methods.kernels import mvc_point, switch_values, table_column, table_point
-from toppbench.methods.phase_plane import ZERO_INERTIA
+from toppbench.methods.phase_plane.rows import ZERO_INERTIA
 
 BRENT_CONTINUE, BRENT_CONVERGED, BRENT_SIGN, BRENT_MAXITER, BRENT_NAN = 0, 1, 2, 3, 4
 SINGULAR_DEGENERATE = 5  # the limiting acceleration's denominator is 0 at the singular point

@@ -53,20 +53,22 @@ import math
 import time
 
 from toppbench.methods.base import MethodOptions, register
-from toppbench.methods.feasibility import infeasible_solution, unreachable_boundary
-from toppbench.methods.integration import (
+from toppbench.methods.phase_plane.engine import ENGINE_OPTIONS, engine_for
+from toppbench.methods.phase_plane.feasibility import infeasible_solution, unreachable_boundary
+from toppbench.methods.phase_plane.integrator import (
     BACKWARD,
-    ENGINE_OPTIONS,
     FORWARD,
-    Branch,
     CompiledIntegrator,
     KnotCurve,
-    PhaseIntegrator,
-    engine_for,
-    meets_branch,
     warm_up,
 )
-from toppbench.methods.profile import assemble_profile, joint_intervals
+from toppbench.methods.phase_plane.oracle import (
+    Branch,
+    PhaseIntegrator,
+    assemble_profile,
+    joint_intervals,
+    meets_branch,
+)
 from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathProblem
 

@@ -5,7 +5,8 @@ import pinocchio as pin
 import pytest
 
 from reference import phase_plane_reference
-from toppbench.methods import MethodOptions, PhaseProfile, Status, casadi_ipopt, get_method
+from toppbench.methods import MethodOptions, PhaseProfile, Status, get_method
+from toppbench.methods.casadi import ipopt as casadi_ipopt
 from toppbench.methods.solution import SmoothPhaseProfile
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model

@@ -32,7 +32,7 @@ def test_compiling_prints_one_line_naming_the_cache_and_a_warm_cache_prints_noth
 AFTER_WARM_UP = """
 from toppbench.api import load_problem, solve
 from toppbench.methods import compilation
-from toppbench.methods.integration import warm_up
+from toppbench.methods.phase_plane.integrator import warm_up
 warm_up()
 versions = compilation.kernel_versions()
 problem = load_problem({"robot": {"name": "ur5"}, "path": {"random": {"seed": 3}}})

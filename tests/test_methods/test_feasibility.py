@@ -6,7 +6,7 @@ from scipy.optimize import brentq
 
 from toppbench.cli import main
 from toppbench.methods import MethodOptions, Status, get_method
-from toppbench.methods.feasibility import Obstruction, check_feasibility
+from toppbench.methods.phase_plane.feasibility import Obstruction, check_feasibility
 from toppbench.problem_file import problem_from_mapping
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
@@ -144,7 +144,7 @@ def test_toppra_says_where_its_controllable_sets_run_empty(name):
 def test_the_presolve_on_the_engine_table_agrees_with_the_exact_one(waypoints, limit):
     """The switching methods pass their PathTable instead of a second batch of Pinocchio calls:
     the same verdict, place (to the table's accuracy) and limits as the exact presolve."""
-    from toppbench.methods.phase_plane import PathTable
+    from toppbench.methods.phase_plane.table import PathTable
 
     problem = pendulum(waypoints, torque_limit=[limit])
     exact = check_feasibility(problem)
@@ -164,9 +164,9 @@ def test_the_presolve_on_the_engine_table_agrees_with_the_exact_one(waypoints, l
 ], ids=["ur5", "panda-friction-velocity", "planar_2r"])
 def test_compiled_crawl_gaps_are_the_numpy_margins(mapping):
     """kernels.crawl_gaps against feasibility._margins on the engine's rows, at several speeds."""
-    from toppbench.methods.feasibility import _margins
     from toppbench.methods.kernels import crawl_gaps
-    from toppbench.methods.phase_plane import PathTable
+    from toppbench.methods.phase_plane.feasibility import _margins
+    from toppbench.methods.phase_plane.table import PathTable
 
     problem = problem_from_mapping(mapping)
     rows = PathTable.build(problem).path_constraints(np.linspace(0.0, 1.0, 301))
@@ -189,8 +189,8 @@ def test_the_compiled_boundary_screen_is_the_numpy_boundary_check(mapping):
     """feasibility._boundary_admissible (the compiled screen the engine's presolve runs first)
     says admissible exactly where _boundary returns no reason, at every point of a grid taken as
     a start and as an end, at rest and moving; both verdicts occur."""
-    from toppbench.methods.feasibility import _boundary, _boundary_admissible, _point, _zero_small_inertia
-    from toppbench.methods.phase_plane import PathTable
+    from toppbench.methods.phase_plane.feasibility import _boundary, _boundary_admissible, _point, _zero_small_inertia
+    from toppbench.methods.phase_plane.table import PathTable
 
     problem = problem_from_mapping(mapping)
     d = _zero_small_inertia(PathTable.build(problem).path_constraints(np.linspace(0.0, 1.0, 201)))

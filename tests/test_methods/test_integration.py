@@ -5,7 +5,7 @@ import pytest
 
 from reference import gantry_model
 from toppbench.methods import MethodOptions, Status, get_method
-from toppbench.methods.integration import warm_up
+from toppbench.methods.phase_plane.integrator import warm_up
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
 from toppbench.verify import verify
@@ -86,7 +86,7 @@ def test_compiled_switching_robust_matches_the_oracle(mapping):
 
 @pytest.mark.parametrize("tolerance", [1e-8, 1e-7])
 def test_profile_tolerance_bounds_the_hermite_error_between_knots(tolerance):
-    from toppbench.methods.integration import FORWARD, CompiledIntegrator, IntegrationSettings
+    from toppbench.methods.phase_plane.integrator import FORWARD, CompiledIntegrator, IntegrationSettings
     from toppbench.problem_file import problem_from_mapping
 
     problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
@@ -115,7 +115,7 @@ def test_table_row_triple_is_table_row_bitwise(name):
     """The integrator's stages evaluate their row three points at a time; each must be the very
     table_row value (the branches may not move by a bit), on breakpoints and between them."""
     from toppbench.methods.kernels import table_row, table_row_triple
-    from toppbench.methods.phase_plane import PathTable
+    from toppbench.methods.phase_plane.table import PathTable
 
     table = PathTable.build(problems()[name])
     tab = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
@@ -136,7 +136,7 @@ def test_table_row_triple_is_table_row_bitwise(name):
 def test_the_determining_rows_of_a_branch_are_read_off_every_interval_in_the_window():
     """CompiledBranch.determining (which looks only at the intervals that can reach into the
     window) against the runs of the row and sign over every interval's overlap with it."""
-    from toppbench.methods.integration import BACKWARD, FORWARD, CompiledIntegrator, IntegrationSettings
+    from toppbench.methods.phase_plane.integrator import BACKWARD, FORWARD, CompiledIntegrator, IntegrationSettings
     from toppbench.problem_file import problem_from_mapping
 
     problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
@@ -166,7 +166,7 @@ def test_a_cut_curve_keeps_the_slopes_of_the_intervals_its_middles_lie_in():
     """KnotCurve.cut (the knots' own intervals taken as slices where the middles lie in them)
     against the interval of every middle found by search, on random windows of a branch's
     curve, with knots an ulp apart and windows ending on knots."""
-    from toppbench.methods.integration import FORWARD, CompiledIntegrator, IntegrationSettings, KnotCurve
+    from toppbench.methods.phase_plane.integrator import FORWARD, CompiledIntegrator, IntegrationSettings, KnotCurve
     from toppbench.problem_file import problem_from_mapping
 
     problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
@@ -191,8 +191,8 @@ def test_a_cut_curve_keeps_the_slopes_of_the_intervals_its_middles_lie_in():
 def test_knot_arrays_grow_without_changing_the_branch():
     """A branch's knot arrays start at KNOT_CAPACITY and double: a branch cut off by max_knots
     past that capacity is, knot for knot, the start of the same branch without the cut."""
-    from toppbench.methods.integration import FORWARD, CompiledIntegrator, IntegrationSettings
     from toppbench.methods.kernels import KNOT_CAPACITY
+    from toppbench.methods.phase_plane.integrator import FORWARD, CompiledIntegrator, IntegrationSettings
 
     problem = problems()["pendulum"]
     # Short steps make a long branch (the cap on the step, not the tolerances, sets its knots).
@@ -213,7 +213,7 @@ def test_knot_arrays_grow_without_changing_the_branch():
 def test_middle_knots_on_a_closed_form():
     """A unit mass pushed by a constant force from rest: b = ṡ² = 2 a s exactly, t = sqrt(2 s / a).
     Every knot (the middle ones from the step's continuous extension) is on it to round-off."""
-    from toppbench.methods.integration import FORWARD, CompiledIntegrator, IntegrationSettings
+    from toppbench.methods.phase_plane.integrator import FORWARD, CompiledIntegrator, IntegrationSettings
 
     problem = problems()["point_mass"]
     integrator = CompiledIntegrator(problem, IntegrationSettings(rtol=1e-10, atol=1e-11))
@@ -263,7 +263,8 @@ def test_the_oracle_passes_a_coulomb_kink_wherever_its_root_lands(direction, lan
     after. Each next segment starts there and must not find the same zero again at its start
     (before the fix, segments of no length up to max_segments: the issue's 'more than 500
     segments' on CPUs without AVX-512)."""
-    from toppbench.methods.integration import IntegrationSettings, PhaseIntegrator
+    from toppbench.methods.phase_plane.integrator import IntegrationSettings
+    from toppbench.methods.phase_plane.oracle import PhaseIntegrator
 
     problem = problems()["coulomb"]
     kink, origin = 0.5, (0.0 if direction == 1 else 1.0)

@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from reference import acceleration_bounds
-from toppbench.methods.phase_plane import ChebyshevDynamics, PointEvaluator, maximum_velocity_curve
+from toppbench.methods.phase_plane.mvc import maximum_velocity_curve
+from toppbench.methods.phase_plane.rows import PointEvaluator
+from toppbench.methods.phase_plane.table import ChebyshevDynamics
 from toppbench.problem_file import problem_from_mapping
 
 
@@ -67,8 +69,8 @@ def test_split_chebyshev_table_halves_only_the_hard_pieces(robot):
     {"robot": {"name": "planar_2r"}, "path": {"waypoints": [[-1.0, 0.0], [0.0, 2.0], [1.0, 0.0]]}},
 ], ids=["ur5", "panda-friction", "planar_2r-tangent"])
 def test_screened_switch_function_has_the_exact_sign_on_the_grid(mapping):
-    from toppbench.methods.integration import choose_integrator
-    from toppbench.methods.switching_robust import MvcAnalysis
+    from toppbench.methods.phase_plane.engine import choose_integrator
+    from toppbench.methods.phase_plane.switching_points import MvcAnalysis
 
     problem = problem_from_mapping(mapping)
     integrator, _ = choose_integrator(problem)
@@ -84,7 +86,7 @@ def test_screened_switch_function_has_the_exact_sign_on_the_grid(mapping):
 @pytest.mark.parametrize("robot", ["ur5", "panda"])
 def test_compiled_inertia_bisection_is_the_numpy_one_bitwise(robot):
     """PathTable.inertia_sign_bisection gives the brackets of bisection on the table's own rows."""
-    from toppbench.methods.phase_plane import PathTable
+    from toppbench.methods.phase_plane.table import PathTable
 
     problem = problem_from_mapping({"robot": {"name": robot}, "path": {"random": {"seed": 4}}})
     table = PathTable.build(problem)
@@ -109,7 +111,8 @@ def test_compiled_inertia_bisection_is_the_numpy_one_bitwise(robot):
 ], ids=["ur5", "panda-friction-velocity"])
 def test_compiled_mvc_acceleration_is_the_numpy_one_bitwise(mapping):
     """PathTable.mvc_acceleration against mvc_acceleration on the table's own rows, on and off the MVC."""
-    from toppbench.methods.phase_plane import PathTable, mvc_acceleration
+    from toppbench.methods.phase_plane.mvc import mvc_acceleration
+    from toppbench.methods.phase_plane.table import PathTable
 
     problem = problem_from_mapping(mapping)
     table = PathTable.build(problem)
@@ -144,7 +147,7 @@ def test_compiled_mvc_is_the_numpy_one_bitwise(mapping):
     """The compiled MVC (pairs skipped where they cannot lower it, the previous point's pair as
     the first bound) against the vectorized closed form on the table's own rows, and on the
     switching function's off-grid points."""
-    from toppbench.methods.phase_plane import PathTable
+    from toppbench.methods.phase_plane.table import PathTable
 
     problem = problem_from_mapping(mapping)
     table = PathTable.build(problem)
@@ -173,7 +176,7 @@ def test_the_mvc_hint_never_changes_the_mvc():
     convex and concave pairs: always the vectorized closed form's value, bitwise (without the
     moving term e, which the two forms add to d in different orders)."""
     from toppbench.methods.kernels import _mvc_at
-    from toppbench.methods.phase_plane import RowCoefficients
+    from toppbench.methods.phase_plane.rows import RowCoefficients
 
     rng = np.random.default_rng(7)
     rows = 5
@@ -205,8 +208,8 @@ def test_the_mvc_hint_never_changes_the_mvc():
 def test_compiled_screened_switch_function_is_the_numpy_one_bitwise(mapping, grid):
     """kernels.screened_delta (Δ from the grid's MVC and which points need the exact Δ) against
     MvcAnalysis's NumPy form on the same table, and the screened Δ it gives."""
-    from toppbench.methods.integration import choose_integrator
-    from toppbench.methods.switching_robust import MvcAnalysis
+    from toppbench.methods.phase_plane.engine import choose_integrator
+    from toppbench.methods.phase_plane.switching_points import MvcAnalysis
 
     problem = problem_from_mapping(mapping)
     integrator, _ = choose_integrator(problem)
@@ -228,7 +231,7 @@ def test_table_blocks_are_table_point_at_every_sample(mapping):
     """kernels.table_blocks (pieces walked to along increasing s, searched otherwise) against
     table_point at each sample (kernels.table_points), on a grid, shuffled, and beyond [0, 1]."""
     from toppbench.methods.kernels import table_blocks, table_points
-    from toppbench.methods.phase_plane import PathTable
+    from toppbench.methods.phase_plane.table import PathTable
 
     table = PathTable.build(problem_from_mapping(mapping))
     arguments = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient,

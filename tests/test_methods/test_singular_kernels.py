@@ -9,8 +9,8 @@ import pytest
 from scipy.optimize import brentq
 
 from toppbench.methods import singular_kernels as sk
-from toppbench.methods.phase_plane import PathTable
-from toppbench.methods.switching_robust import MvcAnalysis
+from toppbench.methods.phase_plane.switching_points import MvcAnalysis
+from toppbench.methods.phase_plane.table import PathTable
 from toppbench.problem_file import problem_from_mapping
 
 

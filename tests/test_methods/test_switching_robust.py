@@ -124,8 +124,8 @@ def test_coulomb_friction_kinks_are_judged_one_sided(robot):
 def test_switching_points_are_refined_lazily_and_in_order():
     """The solve's candidates: the full list's points in its order, each grid interval refined
     only when the points before it have been read, and once however often they are read."""
-    from toppbench.methods.integration import choose_integrator
-    from toppbench.methods.switching_robust import LazyList, MvcAnalysis
+    from toppbench.methods.phase_plane.engine import choose_integrator
+    from toppbench.methods.phase_plane.switching_points import LazyList, MvcAnalysis
 
     problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
     integrator, _ = choose_integrator(problem)
@@ -146,12 +146,12 @@ def test_switching_points_are_refined_lazily_and_in_order():
 
 
 def test_the_profile_built_piece_by_piece_is_the_join_of_its_pieces(monkeypatch):
-    """_KnotProfile.curve() extends its joined curve as pieces come and cuts go: at every call of
+    """KnotProfile.curve() extends its joined curve as pieces come and cuts go: at every call of
     a solve with several braking arcs it is bitwise KnotCurve.join of the pieces."""
     from toppbench.methods import switching_robust
-    from toppbench.methods.integration import KnotCurve
+    from toppbench.methods.phase_plane.integrator import KnotCurve
 
-    incremental = switching_robust._KnotProfile.curve
+    incremental = switching_robust.KnotProfile.curve
     calls = []
 
     def checked(profile):
@@ -162,7 +162,7 @@ def test_the_profile_built_piece_by_piece_is_the_join_of_its_pieces(monkeypatch)
         calls.append(len(profile.pieces))
         return got
 
-    monkeypatch.setattr(switching_robust._KnotProfile, "curve", checked)
+    monkeypatch.setattr(switching_robust.KnotProfile, "curve", checked)
     problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
     accepted(problem, ROBUST.solve(problem, MethodOptions(grid=None)))
     assert len(calls) >= 5 and max(calls) >= 5  # several arcs, each cutting the profile built so far

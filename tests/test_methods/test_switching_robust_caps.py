@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from toppbench.methods import MethodOptions, Status, get_method
-from toppbench.methods.phase_plane import RowCoefficients, maximum_velocity_curve
-from toppbench.methods.switching_robust import velocity_cap
+from toppbench.methods.phase_plane.mvc import maximum_velocity_curve
+from toppbench.methods.phase_plane.rows import RowCoefficients
+from toppbench.methods.phase_plane.velocity_cap import velocity_cap
 from toppbench.problem_file import problem_from_mapping
 from toppbench.reference import extrapolate
 from toppbench.verify import verify

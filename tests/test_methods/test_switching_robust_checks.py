@@ -7,9 +7,9 @@ import pytest
 
 from reference import gantry_model
 from toppbench.methods import MethodOptions, Status, get_method
-from toppbench.methods.integration import KnotCurve
-from toppbench.methods.phase_plane import PathTable
-from toppbench.methods.profile import MAX_PROFILE_KNOTS, smooth_self_check, thin_curve
+from toppbench.methods.phase_plane.assembly import MAX_PROFILE_KNOTS, smooth_self_check, thin_curve
+from toppbench.methods.phase_plane.integrator import KnotCurve
+from toppbench.methods.phase_plane.table import PathTable
 from toppbench.methods.solution import SmoothPhaseProfile
 from toppbench.problem_file import problem_from_mapping
 from toppbench.robots import PathProblem, SplinePath, with_drives

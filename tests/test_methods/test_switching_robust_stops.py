@@ -13,8 +13,8 @@ import pytest
 from scipy.optimize import brentq
 
 from toppbench.methods import MethodOptions, Status, get_method
-from toppbench.methods.integration import choose_integrator
-from toppbench.methods.switching_robust import path_stops
+from toppbench.methods.phase_plane.engine import choose_integrator
+from toppbench.methods.phase_plane.stops import path_stops
 from toppbench.problem_file import problem_from_mapping
 from toppbench.verify import verify
 

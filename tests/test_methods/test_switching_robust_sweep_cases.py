@@ -163,8 +163,9 @@ def test_bounds_crossing_twice_in_one_step_hand_over_twice():
     problem = sweep_problem("ur5", 963)
     verdict = solved_and_verified(problem)
     assert verdict.max_torque_violation <= 1e-7
-    from toppbench.methods.integration import BACKWARD, engine_for
-    from toppbench.methods.switching_robust import MvcAnalysis
+    from toppbench.methods.phase_plane.engine import engine_for
+    from toppbench.methods.phase_plane.integrator import BACKWARD
+    from toppbench.methods.phase_plane.switching_points import MvcAnalysis
 
     integrator, _, _ = engine_for(problem, MethodOptions())
     analysis = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table)

@@ -7,8 +7,8 @@ import pytest
 from test_switching_robust_sweep_cases import solved_and_verified, sweep_problem
 
 from toppbench.methods import MethodOptions, Status, get_method
-from toppbench.methods.integration import engine_for
-from toppbench.methods.switching_robust import MvcAnalysis
+from toppbench.methods.phase_plane.engine import engine_for
+from toppbench.methods.phase_plane.switching_points import MvcAnalysis
 from toppbench.problem_file import problem_from_mapping
 from toppbench.verify import verify
 

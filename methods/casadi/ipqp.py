@@ -1,6 +1,6 @@
 """``casadi``'s transcription as a linear program, solved by CasADi's interior-point QP solver ``ipqp``.
 
-The same LP as ``casadi`` (Ipopt) and ``casadi-highs`` (:mod:`toppbench.methods.casadi_highs`),
+The same LP as ``casadi`` (Ipopt) and ``casadi-highs`` (:mod:`toppbench.methods.casadi.highs`),
 handed to ``casadi.conic(..., "ipqp")``: a primal-dual interior point on the sparse KKT system,
 without Ipopt's NLP machinery (filter line search, restoration, NLP callbacks); 16 iterations
 on the UR5 path at N = 1000.
@@ -20,7 +20,7 @@ in the solve. With viscous friction the method answers ``unsupported``, as ``cas
 from __future__ import annotations
 
 from toppbench.methods.base import register
-from toppbench.methods.casadi_highs import IPQP_STATUS, LpMethod
+from toppbench.methods.casadi.highs import IPQP_STATUS, LpMethod
 
 
 @register("casadi-ipqp")

@@ -1,11 +1,11 @@
 """The ``casadi`` transcription solved as a linear program through CasADi's conic solvers.
 
 ``casadi-highs`` (HiGHS, dual simplex) here; ``casadi-ipqp`` (CasADi's own interior-point QP
-solver) in :mod:`toppbench.methods.casadi_ipqp`, through the same :class:`LpMethod`.
+solver) in :mod:`toppbench.methods.casadi.ipqp`, through the same :class:`LpMethod`.
 
 Without viscous friction every row of the second-order schemes is linear in the unknowns
 (b, s̈ at the gridpoints) and the objective max ∫ b ds is linear
-(:mod:`toppbench.methods.casadi_transcription`): a linear program, the same problem
+(:mod:`toppbench.methods.casadi.transcription`): a linear program, the same problem
 ``casadi`` hands to Ipopt. Here it goes to HiGHS (``casadi.conic(..., "highs")``, its dual
 simplex) instead: a vertex solution with exact activity, no barrier iterations. The
 constraint matrix and offsets are CasADi functions of the parameters, built once per shape
@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from toppbench.methods import casadi_transcription as transcription
 from toppbench.methods.base import MethodOptions, Option, OptionKind, register
-from toppbench.methods.feasibility import check_feasibility, infeasible_solution
+from toppbench.methods.casadi import transcription
+from toppbench.methods.phase_plane.feasibility import check_feasibility, infeasible_solution
 from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathProblem
 

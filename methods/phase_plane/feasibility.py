@@ -28,7 +28,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from toppbench.methods.phase_plane import ZERO_INERTIA, PathTable, RowCoefficients, acceleration_bounds
+from toppbench.methods.phase_plane.rows import ZERO_INERTIA, RowCoefficients, acceleration_bounds
+from toppbench.methods.phase_plane.table import PathTable
 from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathDynamics, PathProblem, path_torque
 

@@ -7,7 +7,7 @@ s, in one of three schemes (option ``discretization``):
   quadratic) in s with s̈ continuous, every limit row imposed at the gridpoints and at each
   interval's Bernstein control values, so that it holds between gridpoints too; gridpoints
   graded towards a rest end under viscous friction; objective max ∫ b ds (a linear program
-  without viscous friction). See :mod:`toppbench.methods.casadi_transcription`. The answer
+  without viscous friction). See :mod:`toppbench.methods.casadi.transcription`. The answer
   is a :class:`~toppbench.methods.solution.SmoothPhaseProfile`.
 * ``"endpoints"`` and ``"midpoint"``, first order, on the N+1 uniform gridpoints with the path
   speed itself as the variable:
@@ -45,9 +45,9 @@ from typing import Any
 
 import numpy as np
 
-from toppbench.methods import casadi_transcription as transcription
 from toppbench.methods.base import MethodOptions, Option, OptionKind, register
-from toppbench.methods.feasibility import check_feasibility, infeasible_solution
+from toppbench.methods.casadi import transcription
+from toppbench.methods.phase_plane.feasibility import check_feasibility, infeasible_solution
 from toppbench.methods.solution import PhaseProfile, Solution, Status
 from toppbench.robots.problem import PathProblem
 

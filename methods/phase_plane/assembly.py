@@ -1,0 +1,202 @@
+"""Profile assembly on the compiled engine: the profile built so far, its thinning and self-check.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from toppbench.methods.phase_plane.integrator import CompiledBranch, KnotCurve
+from toppbench.methods.phase_plane.table import PathTable
+from toppbench.methods.solution import ACCEPTED_VIOLATION, SmoothPhaseProfile
+from toppbench.robots.problem import PathProblem
+
+SELF_CHECK_SAMPLES = 4000
+SELF_CHECK_TOLERANCE = ACCEPTED_VIOLATION
+"""A profile whose own check finds a larger relative excess is not called ``ok``: the verifier's
+default, so that the method's word and the verifier's agree (a real answer is far inside it, an
+assembly error far outside)."""
+
+def smooth_self_check(problem: PathProblem, profile: SmoothPhaseProfile, table: PathTable,
+                      at_midpoints: bool = False) -> tuple[float, float, str]:
+    """The largest relative excess of any constraint row over its bound on a
+    :class:`SmoothPhaseProfile`, at every knot with both one-sided s̈ (the end of the interval
+    before it and the start of the one after), or with ``at_midpoints`` at the middle of every
+    interval (b and s̈ of the cubic Hermite there; intervals shorter than
+    :data:`toppbench.methods.kernels.MIDPOINT_MIN_LENGTH` are left to their knots), with the
+    engine's ``table`` of row coefficients (compiled). Returns (excess, s, row name); the excess
+    is clipped at 0 from below."""
+    from toppbench.methods.kernels import knot_excess, read_only
+
+    # Read-only views, whether the profile's arrays are or not: the one version warm-up compiles.
+    knots = (read_only(v) for v in (profile.s, profile.path_velocity, profile.path_acceleration_start,
+                                    profile.path_acceleration_end))
+    excess, where, row = knot_excess(table.breakpoints, table.mid, table.half, table.coefficients,
+                                     table.moving_coefficient, table.rows, table.dof,
+                                     np.ascontiguousarray(problem.constraint_limit, dtype=float), *knots, at_midpoints)
+    return max(float(excess), 0.0), float(where), problem.constraint_names[int(row)]
+
+
+MAX_PROFILE_KNOTS = 20_000
+"""A smooth profile with more knots than this is thinned (:func:`thin_curve`)."""
+
+THINNING_TOLERANCE = 1e-10
+"""How far a thinned curve may move b = ṡ² and s̈ at a dropped knot (and at the middles of the
+two intervals it joined), relative to max(b, |s̈|) there."""
+
+
+def _hermite(s0, s1, b0, b1, m0, m1, s):
+    """b and db/ds of the cubic Hermite on [s0, s1] at s (all arrays of one shape)."""
+    h = s1 - s0
+    x = (s - s0) / h
+    b = ((1 + 2 * x) * (1 - x) ** 2 * b0 + x * (1 - x) ** 2 * h * m0 + x * x * (3 - 2 * x) * b1
+         + x * x * (x - 1) * h * m1)
+    slope = ((6 * x * x - 6 * x) * b0 / h + (3 * x * x - 4 * x + 1) * m0 + (6 * x - 6 * x * x) * b1 / h
+             + (3 * x * x - 2 * x) * m1)
+    return b, slope
+
+
+def thin_curve(curve: KnotCurve, tolerance: float = THINNING_TOLERANCE, max_knots: int = MAX_PROFILE_KNOTS,
+               rounds: int = 8) -> KnotCurve:
+    """``curve`` with fewer knots while it has more than ``max_knots``.
+
+    A knot k is dropped, joining intervals k−1 and k into one, only where s̈ is continuous there
+    (the two one-sided slopes are equal: never at a switch, an event or a cap kink) and the one
+    cubic Hermite reproduces b and db/ds at s_k (the integrator's exact values) and the two old
+    Hermites at their middles to ``tolerance`` relative to max(b, |s̈|). Each round tries every
+    other knot (so joined intervals never overlap); at most ``rounds`` rounds.
+    """
+    for _ in range(rounds):
+        if curve.s.size <= max_knots:
+            break
+        s, b, m0, m1 = curve.s, curve.b, curve.slope_start, curve.slope_end
+        k = np.arange(1, s.size - 1, 2)
+        ok = m1[k - 1] == m0[k]
+        left, right = s[k - 1], s[k + 1]
+        checks = [(s[k], b[k], m0[k])]
+        for lo in (k - 1, k):
+            middle = 0.5 * (s[lo] + s[lo + 1])
+            checks.append((middle, *_hermite(s[lo], s[lo + 1], b[lo], b[lo + 1], m0[lo], m1[lo], middle)))
+        for at, b_old, slope_old in checks:
+            b_new, slope_new = _hermite(left, right, b[k - 1], b[k + 1], m0[k - 1], m1[k], at)
+            scale = np.maximum(np.abs(b_old), 0.5 * np.abs(slope_old))
+            ok &= ((np.abs(b_new - b_old) <= tolerance * scale)
+                   & (0.5 * np.abs(slope_new - slope_old) <= tolerance * scale))
+        if not np.any(ok):
+            break
+        drop = k[ok]
+        keep = np.ones(s.size, dtype=bool)
+        keep[drop] = False
+        # Interval k−1 now runs to s_k+1: it keeps its start slope and takes interval k's end slope.
+        end = m1.copy()
+        end[drop - 1] = m1[drop]
+        intervals = np.ones(s.size - 1, dtype=bool)
+        intervals[drop] = False
+        curve = KnotCurve(s[keep], b[keep], m0[intervals], end[intervals])
+    return curve
+
+
+@dataclass
+class ProfilePiece:
+    """A stretch of the profile: a knot curve in increasing s, from a branch (or a cap slide)."""
+
+    curve: KnotCurve
+    branch: CompiledBranch | None
+    label: str = ""
+    kind: str = "slide"  # of a piece without a branch: a cap slide or a singular point's bridge
+
+    def cut(self, s_from: float, s_to: float) -> ProfilePiece:
+        return ProfilePiece(self.curve.cut(s_from, s_to), self.branch, self.label, self.kind)
+
+    @property
+    def duration(self) -> float:
+        low, high = self.curve.s_range
+        if self.branch is None:
+            return self.curve.profile().time_law().duration
+        return abs(self.branch.time_at(high) - self.branch.time_at(low))
+
+
+def same_mvc_point(first, second, step: float, tolerance: float = 1e-7) -> bool:
+    """Whether two branches that stopped on the MVC (their :class:`BranchStop` s) stopped at one
+    point, reached from its two sides: ṡ agrees to ``tolerance`` relative (the profile's) and s
+    to ``step``, the singular step (the scale below which the method takes a point of the phase
+    plane as one). The profile's self-check judges the junction."""
+    return bool(abs(first.s - second.s) <= step and abs(first.path_velocity - second.path_velocity)
+                <= tolerance * max(first.path_velocity, second.path_velocity, 1e-12))
+
+
+def continues_profile(profile: KnotProfile, end: dict, tolerance: float = 1e-6) -> bool:
+    """Whether a braking arc's meet ``end`` (s, path_velocity) is on the profile: ṡ agrees
+    there to ``tolerance`` relative."""
+    on_profile = profile.speed(end["s"])
+    return bool(np.isfinite(on_profile)
+                and abs(on_profile - end["path_velocity"]) <= tolerance * max(on_profile, 1e-12))
+
+
+def on_curve(curve: KnotCurve, stop, tolerance: float = 1e-9) -> bool:
+    """Whether the point where a branch stopped, ``stop`` (its s and path_velocity), lies on
+    ``curve``: ṡ agrees there to ``tolerance`` relative."""
+    low, high = curve.s_range
+    if not low <= stop.s <= high:
+        return False
+    speed = curve.speed_at(stop.s)
+    return bool(np.isfinite(speed) and abs(speed - stop.path_velocity) <= tolerance * max(speed, 1e-12))
+
+
+class KnotProfile:
+    """The profile built so far on the compiled engine: pieces covering [0, s_end] in path order."""
+
+    def __init__(self) -> None:
+        self.pieces: list[ProfilePiece] = []
+        # What KnotCurve.join appends for each piece (it looks at the pieces before only through
+        # the end of the curve so far): kept for the pieces a cut leaves as they were, extended
+        # on demand, concatenated once per new curve.
+        self._parts: list[tuple[list[np.ndarray], ...] | None] = []
+        self._curve: KnotCurve | None = None
+
+    @property
+    def s_end(self) -> float:
+        return self.pieces[-1].curve.s_range[1] if self.pieces else 0.0
+
+    def add(self, piece: ProfilePiece) -> None:
+        if piece.curve.s.size >= 2:
+            self.pieces.append(piece)
+
+    def curve(self) -> KnotCurve:
+        """The pieces as one curve, :meth:`KnotCurve.join` of them (bitwise)."""
+        if self._curve is not None and len(self._parts) == len(self.pieces):
+            return self._curve
+        for piece in self.pieces[len(self._parts):]:
+            curve = piece.curve
+            if not self._parts:
+                self._parts.append(([curve.s], [curve.b], [curve.slope_start], [curve.slope_end]))
+                continue
+            last = next(parts for parts in reversed(self._parts) if parts is not None)
+            self._parts.append(curve.parts_after(last[0][-1][-1], last[1][-1][-1]))
+        fields = zip(*(parts for parts in self._parts if parts is not None))
+        self._curve = KnotCurve(*(np.concatenate([part for parts in field for part in parts]) for field in fields))
+        return self._curve
+
+    def speed(self, s: float) -> float:
+        for piece in self.pieces:
+            low, high = piece.curve.s_range
+            if low <= s <= high:
+                return piece.curve.speed_at(s)
+        return math.nan
+
+    def cut(self, s: float) -> None:
+        """Keep the profile on [0, s] only."""
+        kept = []
+        for piece in self.pieces:
+            low, high = piece.curve.s_range
+            if high <= s:
+                kept.append(piece)
+            elif low < s:
+                kept.append(piece.cut(low, s))
+        unchanged = next((i for i, (old, new) in enumerate(zip(self.pieces, kept)) if old is not new), len(kept))
+        del self._parts[unchanged:]
+        self._curve = None
+        self.pieces = kept
+

@@ -1,0 +1,372 @@
+"""Integration of phase-plane branches: a determining row held at its bound, with event location.
+
+A branch starts at (s, ṡ) and integrates forward (maximum acceleration) or backward (maximum
+deceleration) until it reaches the far end of the path or an event stops it: the MVC, another
+row reaching its bound (a change of determining row), a zero of the determining row's s̈
+coefficient (its bound flips side), a sign change of a joint's dq/ds (Coulomb friction), meeting
+another branch, or coming to rest.
+
+Two engines: :class:`CompiledIntegrator` (the methods' engine: kernels in
+:mod:`toppbench.methods.kernels`, integration in s over one :class:`PathTable`, branches as
+:class:`KnotCurve` knots) and :class:`PhaseIntegrator` (the previous SciPy ``solve_ivp``
+engine, in time, kept as the test oracle and for paths without a table).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from toppbench.methods.phase_plane.table import (
+    TABLE_DEGREE,
+    ChebyshevDynamics,
+    PathTable,
+    chebyshev_matrices,
+)
+from toppbench.methods.solution import SmoothPhaseProfile
+from toppbench.robots.problem import PathProblem
+
+if TYPE_CHECKING:
+
+    pass
+
+FORWARD = 1
+BACKWARD = -1
+
+
+class BranchStop(Exception):
+    """A branch cannot go on: ``kind`` is 'mvc', 'stall', 'integration', 'segments' (and in the
+    compiled engine 'knots', or 'path stop' where it reached its ``s_end`` short of a stop)."""
+
+    def __init__(self, kind: str, s: float, path_velocity: float, message: str) -> None:
+        super().__init__(message)
+        self.kind = kind
+        self.s = s
+        self.path_velocity = path_velocity
+
+
+
+@dataclass(frozen=True)
+class IntegrationSettings:
+    """Integrator tolerances and limits; ``interpolate`` evaluates the path dynamics through a
+    per-piece Chebyshev interpolant (:class:`toppbench.methods.phase_plane.ChebyshevDynamics`, checked to
+    1e-12 relative at build) instead of three RNEA calls per point."""
+
+    rtol: float = 1e-11
+    atol: float = 1e-12
+    max_segments: int = 500
+    max_time: float = 1e4
+    interpolate: bool = True
+    max_step: float = 1.0 / 512.0
+    """Largest step in s of the compiled integrator: bounds the knot spacing of its profiles."""
+    max_knots: int = 50_000
+    """Most knots of one branch. A branch that diverges next to a stop of the path (dq/ds = 0,
+    where the MVC is finite only at the stop) takes ~4300 knots a decade of distance under the
+    profile control before it ends 1e-6 short of it; the joined profile keeps only its part
+    under the other branches and is thinned to 20 000 knots (methods/profile.py)."""
+    profile_tolerance: float = 2e-8
+    """The compiled integrator's bound on the rows' error (relative to their limits) of the cubic
+    Hermite profile between its knots, estimated at every step's middle."""
+
+
+
+# ----------------------------------------------------------------------------- compiled branches
+JUNCTION_GAP = 1e-9
+"""Where two parts of a profile (segments of a branch, or branches) meet, knots closer than this
+in s are one knot: the ends of two curves that meet agree in ṡ only to round-off, and an interval
+of a few ulps between them would carry s̈ = Δ(ṡ²)/(2 Δs) of that round-off over nothing, a spike
+the time law never spends time on but a check at the knots reads as a huge torque."""
+
+
+@dataclass(frozen=True)
+class KnotCurve:
+    """A phase curve b = ṡ² on increasing knots, cubic Hermite with one-sided slopes db/ds.
+
+    ``s``, ``b`` shape (K,); ``slope_start``, ``slope_end`` shape (K-1,) (db/ds = 2 s̈ at the
+    start and end of each interval).
+    """
+
+    s: np.ndarray
+    b: np.ndarray
+    slope_start: np.ndarray
+    slope_end: np.ndarray
+
+    @property
+    def s_range(self) -> tuple[float, float]:
+        return float(self.s[0]), float(self.s[-1])
+
+    def b_at(self, s) -> np.ndarray:
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        if self.s.size < 2:
+            return np.where(s == self.s[0], self.b[0], np.nan)
+        from toppbench.methods.kernels import hermite_values
+
+        values = hermite_values(self.s, self.b, self.slope_start, self.slope_end, s)
+        return np.where((s >= self.s[0]) & (s <= self.s[-1]), values, np.nan)
+
+    def speed_at(self, s: float) -> float:
+        """ṡ at s (NaN outside the curve)."""
+        if not self.s[0] <= s <= self.s[-1]:
+            return math.nan
+        if self.s.size < 2:
+            return math.sqrt(max(float(self.b[0]), 0.0))
+        from toppbench.methods.kernels import hermite
+
+        # The compiled Hermite at one point (what b_at evaluates at each of its points).
+        return math.sqrt(max(hermite(self.s, self.b, self.slope_start, self.slope_end, float(s)), 0.0))
+
+    def slope_at(self, s) -> np.ndarray:
+        """db/ds of the Hermite interpolant at s (inside the curve). Shape like ``np.atleast_1d(s)``.
+        The NumPy form of :func:`toppbench.methods.kernels.hermite_slope` (its test oracle)."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        k = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, self.s.size - 2)
+        h = self.s[k + 1] - self.s[k]
+        x = (s - self.s[k]) / h
+        return ((6 * x * x - 6 * x) * self.b[k] / h + (3 * x * x - 4 * x + 1) * self.slope_start[k]
+                + (6 * x - 6 * x * x) * self.b[k + 1] / h + (3 * x * x - 2 * x) * self.slope_end[k])
+
+    def cut(self, s_from: float, s_to: float) -> KnotCurve:
+        """The part on [s_from, s_to]; an end inside an interval gets the interpolant's b and slope
+        (compiled: :func:`toppbench.methods.kernels.knot_curve_cut`)."""
+        from toppbench.methods.kernels import knot_curve_cut
+
+        arrays = (np.ascontiguousarray(a) for a in (self.s, self.b, self.slope_start, self.slope_end))
+        return KnotCurve(*knot_curve_cut(*arrays, float(s_from), float(s_to)))
+
+    def parts_after(self, last_s: float, last_b: float) -> tuple[list[np.ndarray], ...] | None:
+        """What :meth:`join` appends for this curve after curves that end at (last_s, last_b): lists
+        of s, b, slope_start and slope_end parts; None where the whole curve lies within
+        JUNCTION_GAP of that end (it adds nothing)."""
+        # Knots within JUNCTION_GAP of the end so far are that end: the previous interval
+        # keeps its end slope (the left s̈), the next its start slope (the right s̈), and no
+        # bridge carries the round-off between the two ends as an s̈ spike.
+        dropped = int(np.searchsorted(self.s, last_s + JUNCTION_GAP, side="right"))
+        if dropped >= self.s.size:
+            return None
+        s, b, start, end = [], [], [], []
+        if dropped == 0:  # a gap between pieces: bridge it linearly in b
+            slope = (self.b[0] - last_b) / (self.s[0] - last_s)
+            start.append(np.array([slope]))
+            end.append(np.array([slope]))
+            dropped = 1
+            s.append(self.s[:1])
+            b.append(self.b[:1])
+        s.append(self.s[dropped:])
+        b.append(self.b[dropped:])
+        start.append(self.slope_start[dropped - 1:])
+        end.append(self.slope_end[dropped - 1:])
+        return s, b, start, end
+
+    @staticmethod
+    def join(curves: list[KnotCurve]) -> KnotCurve:
+        """Curves listed in path order, each starting where the previous ends, as one curve."""
+        s, b, start, end = [curves[0].s], [curves[0].b], [curves[0].slope_start], [curves[0].slope_end]
+        for curve in curves[1:]:
+            parts = curve.parts_after(s[-1][-1], b[-1][-1])
+            if parts is not None:
+                for whole, part in zip((s, b, start, end), parts):
+                    whole += part
+        return KnotCurve(*(np.concatenate(parts) for parts in (s, b, start, end)))
+
+    def profile(self) -> SmoothPhaseProfile:
+        return SmoothPhaseProfile(self.s, np.sqrt(np.maximum(self.b, 0.0)), self.slope_start / 2.0,
+                                  self.slope_end / 2.0)
+
+
+@dataclass
+class CompiledBranch:
+    """A branch from the compiled integrator, as a knot curve in increasing s.
+
+    ``times`` (K,) is the branch's own time at each knot (0 at its start, growing along the
+    integration); ``rows``/``signs`` (K-1,) the determining row of each interval.
+    """
+
+    direction: int
+    origin: float
+    curve: KnotCurve
+    times: np.ndarray
+    rows: np.ndarray
+    signs: np.ndarray
+    switches: list[dict]
+    stop: BranchStop | None
+    end_s: float
+    end_path_velocity: float
+
+    @property
+    def s_range(self) -> tuple[float, float]:
+        return self.curve.s_range
+
+    def speed_at(self, s: float) -> float:
+        return self.curve.speed_at(s)
+
+    def time_at(self, s: float) -> float:
+        """Branch time at s: cubic Hermite in t with dt/ds = ±1/ṡ (linear next to a rest knot)."""
+        s_k, t_k, b_k = self.curve.s, self.times, self.curve.b
+        if s_k.size < 2:
+            return 0.0
+        k = min(max(int(np.searchsorted(s_k, s, side="right")) - 1, 0), s_k.size - 2)
+        h = s_k[k + 1] - s_k[k]
+        x = min(max((s - s_k[k]) / h, 0.0), 1.0)
+        if b_k[k] <= 0.0 or b_k[k + 1] <= 0.0:
+            return float(t_k[k] + x * (t_k[k + 1] - t_k[k]))
+        d0, d1 = self.direction / math.sqrt(b_k[k]), self.direction / math.sqrt(b_k[k + 1])
+        return float((1 + 2 * x) * (1 - x) ** 2 * t_k[k] + x * (1 - x) ** 2 * h * d0 + x * x * (3 - 2 * x) * t_k[k + 1]
+                     + x * x * (x - 1) * h * d1)
+
+    def determining(self, names: list[str], s_from: float, s_to: float) -> list[dict]:
+        """The determining row along [s_from, s_to] as s intervals, in increasing s."""
+        s = self.curve.s
+        # Only the intervals from the one holding s_from to the one before the first knot at or
+        # after s_to can reach into [s_from, s_to] (the knots increase; the others have high <= low).
+        first = max(int(np.searchsorted(s, s_from, side="right")) - 1, 0)
+        s = s[first: int(np.searchsorted(s, s_to, side="left")) + 1]
+        low, high = np.maximum(s[:-1], s_from), np.minimum(s[1:], s_to)
+        used = np.flatnonzero(high > low)
+        if not used.size:
+            return []
+        rows, signs = self.rows[first + used], self.signs[first + used]
+        # A new run wherever the row or its sign changes.
+        starts = np.flatnonzero(np.concatenate(([True], (rows[1:] != rows[:-1]) | (signs[1:] != signs[:-1]))))
+        ends = np.concatenate((starts[1:], [used.size])) - 1
+        branch = "forward" if self.direction == FORWARD else "backward"
+        runs = zip(low[used[starts]].tolist(), high[used[ends]].tolist(), rows[starts].tolist(), signs[starts].tolist())
+        return [{"s_from": a, "s_to": b, "joint": names[row], "joint_index": row, "sign": sign, "branch": branch}
+                for a, b, row, sign in runs]
+
+
+class CompiledIntegrator:
+    """The compiled branch integrator over one :class:`toppbench.methods.phase_plane.PathTable`."""
+
+    def __init__(self, problem: PathProblem, settings: IntegrationSettings, table: PathTable | None = None) -> None:
+        self.problem = problem
+        self.settings = settings
+        self.table = table if table is not None else PathTable.build(problem)
+        self.limit = np.ascontiguousarray(problem.constraint_limit, dtype=float)
+        self.coulomb = np.asarray(problem.robot.coulomb_friction != 0.0, dtype=np.bool_)
+        self.branches = 0
+
+    def branch(self, start: tuple[float, float], direction: int, meet: KnotCurve | None = None,
+               start_tolerance: float = 0.0, s_end: float | None = None) -> CompiledBranch:
+        """Integrate from ``start`` = (s, ṡ) until the far end, the MVC, a stop, or meeting ``meet``.
+
+        ``s_end`` (default: the path's end in ``direction``) is where the branch must end short of
+        a point it cannot pass, a stop of the path (dq/ds = 0, where ṡ of a branch heading for
+        it grows without bound); a branch that reaches it ends with the stop kind 'path stop'.
+        """
+        from toppbench.methods.kernels import EVENT_NAMES, STOP_NAMES, integrate_branch
+
+        self.branches += 1
+        table, settings = self.table, self.settings
+        empty = np.zeros(0)
+        curve = meet if meet is not None else KnotCurve(empty, empty, empty, empty)
+        s0, sd0 = float(start[0]), float(start[1])
+        path_end = 1.0 if direction == FORWARD else 0.0
+        status, s, b, t, slope0, slope1, rows, signs, events = integrate_branch(
+            table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
+            table.dof, self.limit, s0, sd0 * sd0, int(direction), float(start_tolerance), self.coulomb,
+            curve.s, curve.b, curve.slope_start, curve.slope_end, settings.rtol, settings.atol, settings.max_step,
+            settings.max_knots, settings.max_segments, path_end if s_end is None else float(s_end),
+            settings.profile_tolerance)
+        end_s, end_sd = float(s[-1]), float(math.sqrt(max(b[-1], 0.0)))
+        switches = [{"kind": "start", "s": s0, "path_velocity": sd0, "t": 0.0,
+                     "joint": int(rows[0]) if rows.size else -1, "sign": float(signs[0]) if signs.size else 0.0}]
+        for kind, es, eb, row, sign in events:
+            switches.append({"kind": EVENT_NAMES[int(kind)], "s": float(es), "path_velocity": math.sqrt(max(eb, 0.0)),
+                             "joint": int(row), "sign": float(sign)})
+        stop = None
+        kind = STOP_NAMES[int(status)]
+        if kind == "end" and s_end is not None and float(s_end) != path_end:
+            kind = "path stop"
+        if kind in ("end", "meet"):
+            switches.append({"kind": kind, "s": end_s, "path_velocity": end_sd, "t": float(t[-1]),
+                             "joint": int(rows[-1]) if rows.size else -1,
+                             "sign": float(signs[-1]) if signs.size else 0.0})
+        else:
+            text = {"mvc": f"reached the maximum-velocity curve at s={end_s:.9g} (path speed {end_sd:.6g})",
+                    "stall": f"came to rest at s={end_s:.9g} before the end",
+                    "segments": f"more than {settings.max_segments} segments",
+                    "knots": f"more than {settings.max_knots} integration steps",
+                    "integration": f"integration failed at s={end_s:.9g}: step size underflow",
+                    "path stop": f"reached s={end_s:.9g}, next to a stop of the path (dq/ds = 0)"}[kind]
+            stop = BranchStop(kind, end_s, end_sd, text)
+        if direction == BACKWARD:
+            s, b, t = s[::-1], b[::-1], t[::-1]
+            slope0, slope1 = slope1[::-1], slope0[::-1]
+            rows, signs = rows[::-1], signs[::-1]
+        # Contiguous arrays: the curve is passed back to the kernel as another branch's meet target.
+        s, b, t, slope0, slope1 = (np.ascontiguousarray(v) for v in (s, b, t, slope0, slope1))
+        return CompiledBranch(direction, s0, KnotCurve(s, b, slope0, slope1), t, rows, signs, switches, stop,
+                              end_s, end_sd)
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's on-disk cache) the engine's kernels; CPU seconds spent."""
+    start = time.process_time()
+    from toppbench.methods.kernels import (
+        hermite_values,
+        integrate_branch,
+        knot_excess,
+        mvc_of_blocks,
+        read_only,
+        switch_values,
+        table_blocks,
+        table_points,
+    )
+
+    table = _toy_table()
+    limit = np.array([1.0])
+    empty = np.zeros(0)
+    integrate_branch(table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient,
+                     table.rows, table.dof, limit, 0.0, 0.0, FORWARD, 0.0, np.zeros(1, dtype=np.bool_), empty, empty,
+                     empty, empty, 1e-9, 1e-10, 0.1, 1000, 10, 1.0, 1e-8)
+    hermite_values(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), np.array([0.5]))
+    KnotCurve(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1)).speed_at(0.5)  # kernels.hermite
+    arguments = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
+                 table.dof)
+    table_points(*arguments, np.array([0.5]))
+    table_blocks(*arguments, np.array([0.5]))
+    mvc_of_blocks(table_blocks(*arguments, np.array([0.5])), limit)
+    table.mvc(np.linspace(0.0, 1.0, PathTable.GRID_CACHE_SIZE), limit)  # a cached grid's read-only blocks
+    switch_values(*arguments, limit, np.array([0.5]), 1e-7, np.zeros(0))
+    # numba compiles one version per read-only flag and memory order of its arguments: each kernel
+    # below is called as the solves call it (read-only arrays where they pass them: a profile's
+    # knots, the presolve's rows, the table build's cached matrices), not first in a timed solve.
+    knot_excess(*arguments, limit, *(read_only(v) for v in ([0.0, 1.0], [0.0, 1.0], [1.0], [1.0])), False)
+    table.inertia_sign_bisection(np.array([0.0]), np.array([1.0]), np.array([0]), np.array([True]), 1)
+    table.acceleration_coefficient_at(0)(0.5)
+    table.mvc_acceleration(np.array([0.5]), limit, np.ones(1))
+    from toppbench.methods.kernels import chebyshev_apply, crawl_gaps
+
+    crawl_gaps(*(read_only(v) for v in (*np.ones((5, 1, 1)), limit, np.ones(1))))  # as the presolve calls it
+    # The table build's transforms, with its cached read-only matrices (their memory order as made).
+    inverse, basis, _ = chebyshev_matrices(TABLE_DEGREE, ChebyshevDynamics.PROBES)
+    for matrix in (inverse, basis):
+        chebyshev_apply(matrix, np.ones((1, matrix.shape[1], 1)))
+    law = KnotCurve(np.array([0.0, 1.0]), np.array([1.0, 1.0]), np.zeros(1), np.zeros(1)).profile().time_law()
+    law.sample(np.array([0.25 * law.duration]))  # as the verifier samples it (hermite_half_times from Python)
+    from toppbench.methods.kernels import point_bounds
+
+    point_bounds(np.zeros((6, 1)), limit, 0.0)  # the presolve's screen of the boundary states
+    grid = np.linspace(0.0, 1.0, PathTable.GRID_CACHE_SIZE)  # the switching-point search's screened Δ
+    table.screened_switch_function(grid, limit, table.mvc(grid, limit), 4.0)
+    KnotCurve(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1)).cut(0.25, 0.75)  # knot_curve_cut
+    from toppbench.methods import singular_kernels as singular
+
+    singular.column_root(table.breakpoints, table.mid, table.half, table.coefficients, 0, 0.0, 1.0, 1e-15, 1e-15, 100)
+    singular.switch_root(*arguments, limit, 1e-7, 0.0, 1.0, 1e-13, 1e-15, 100)
+    singular.singular_joints_on(*arguments, limit, np.zeros(1), np.ones(1), 1e-15, 1e-15, 100)
+    singular.switch_turns(*arguments, limit, 1e-7, np.array([0.5]), 2e-6)
+    singular.singular_arcs(*arguments, limit, 0, 0.5, 1e-6, 1e-18, 1e-15, singular.EXPONENTS)
+    return time.process_time() - start
+
+
+def _toy_table() -> PathTable:
+    """A one-row table (a unit mass pushed along a line) to compile the kernels against."""
+    coefficients = np.zeros((1, 2, 5))
+    coefficients[0, 0, 0] = 1.0  # a = 1
+    coefficients[0, 0, 4] = 1.0  # dq/ds = 1
+    return PathTable(np.array([0.0, 1.0]), np.array([0.5]), np.array([0.5]), coefficients, np.zeros(1), 1, 1, 0.0)

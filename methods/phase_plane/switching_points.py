@@ -1,0 +1,616 @@
+"""Switching points on the MVC: where braking and accelerating arcs leave it (the search of
+``switching-robust``).
+"""
+
+from __future__ import annotations
+
+import functools
+import heapq
+import math
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from toppbench.methods.phase_plane.integrator import KnotCurve
+from toppbench.methods.phase_plane.mvc import maximum_velocity_curve, mvc_acceleration
+from toppbench.methods.phase_plane.rows import RowCoefficients, bound_quadratics, row_bounds
+from toppbench.methods.phase_plane.table import PathTable
+from toppbench.methods.phase_plane.velocity_cap import cap_accelerations, velocity_cap, with_cap_kinks
+from toppbench.robots.problem import PathProblem
+
+START_TOLERANCE = 1e-7  # on the MVC the s̈ interval is a point; accept its round-off closure
+SWITCH_STEP = 1e-7  # the half-width of Δ's central differences in the switching-point search
+ROOT_XTOL = 1e-15  # the absolute tolerance of a singular point's s* (the zero of an inertia term)
+TANGENT_XTOL = 1e-13  # the same of a tangent point's s (the zero of Δ)
+START_XTOL, START_RTOL = 1e-18, 1e-15  # the tolerances of b = ṡ² at an arc's start beside a singular point
+FINE_INTERVALS, FINE_SAMPLES = 4, 400  # the finer scan of Δ after a forward branch's stop on the MVC
+
+
+@dataclass(frozen=True)
+class SwitchingPoint:
+    """A point on the MVC from which braking (backward) and accelerating (forward) arcs leave.
+
+    ``backward_start`` and ``forward_start`` are (s, ṡ); they differ only at singular points,
+    where the arcs start one small step away on either side, and ``bridge`` (at a
+    singular point) is the profile between them: knots at the two starts and at the point.
+    """
+
+    s: float
+    path_velocity: float
+    kind: str
+    backward_start: tuple[float, float]
+    forward_start: tuple[float, float]
+    bridge: KnotCurve | None = field(default=None, compare=False)  # derived from the point (arrays)
+
+
+class MvcAnalysis:
+    """The MVC on a grid and its switching points.
+
+    With a table the root findings and the singular points' starts run in compiled code
+    (:mod:`toppbench.methods.singular_kernels`), in the arithmetic of the exact-rows path's steps
+    (scipy's brentq iterates included): on the table's rows the two give the same points bitwise
+    (tests/test_methods/test_singular_kernels.py holds them together).
+    """
+
+    def __init__(self, problem: PathProblem, grid: int, singular_step: float, table: PathTable | None = None) -> None:
+        self.problem = problem
+        self.limit = problem.constraint_limit
+        # The row coefficients and the MVC at samples s (N,): exact by default, or from the engine's table.
+        self.rows = table.row_coefficients if table is not None else (
+            lambda s: RowCoefficients.of(problem.path_constraints(s)))
+        self._mvc = (lambda s: table.mvc(s, problem.constraint_limit)) if table is not None else (
+            lambda s: maximum_velocity_curve(self.rows(s), self.limit))
+        self.table = table
+        self.singular_step = singular_step
+        self.s = np.linspace(0.0, 1.0, grid + 1)
+        self.mvc = self._mvc(self.s)
+
+    def at(self, s: float | np.ndarray) -> np.ndarray:
+        s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, 1.0)
+        return self._mvc(s)
+
+    def switch_function(self, s: np.ndarray, step: float = SWITCH_STEP, mvc: np.ndarray | None = None) -> np.ndarray:
+        """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds, with the derivative by central differences; ``mvc``
+        (shape of s), if given, is the MVC at s already known (the compiled engine reuses it)."""
+        s = np.atleast_1d(s)
+        if self.table is not None:
+            return self.table.switch_function(s, self.limit, step, mvc)
+        left, right = np.clip(s - step, 0.0, 1.0), np.clip(s + step, 0.0, 1.0)
+        values = self.at(np.concatenate((s, left, right)))
+        mvc, mvc_left, mvc_right = values[: s.size], values[s.size: 2 * s.size], values[2 * s.size:]
+        slope = (mvc_right - mvc_left) / np.maximum(right - left, 1e-300)
+        accel = mvc_acceleration(self.rows(s), self.limit, mvc)
+        return accel / mvc - slope
+
+    def _inertia_of(self, joint: int):
+        """m_joint(s) as a function of a float (for root finding): the table's compiled column
+        (bitwise its row coefficients) or the exact rows."""
+        if self.table is not None:
+            return self.table.acceleration_coefficient_at(joint)
+        return lambda s: self.rows(np.array([s])).acceleration[0, joint]
+
+    def singular_joints(self, a: float, b: float) -> list[int]:
+        """Every joint whose m_j changes sign in [a, b] and bounds the MVC there (a grid
+        interval may hold the singular points of several), in increasing joint index. With a
+        table the search is compiled (the same decisions; each s* is kept for the interval's
+        other callers)."""
+        if self.table is not None:
+            from toppbench.methods import singular_kernels
+
+            a, b = float(a), float(b)
+            found = self._grid_singular_joints.get((a, b))
+            if found is None:  # not a grid interval with a sign change of some m_j
+                codes, roots, kept = singular_kernels.singular_joints_on(
+                    *self._compiled_table, np.array([a]), np.array([b]), ROOT_XTOL,
+                    singular_kernels.BRENT_RTOL_DEFAULT, singular_kernels.BRENT_MAXITER_DEFAULT)
+                found = self._keep_singular_roots(a, b, int(codes[0]), roots[0].tolist(), kept[0].tolist())
+            code, joints = found
+            if code != singular_kernels.BRENT_CONVERGED:
+                singular_kernels.raise_for(code, f"the zero of an inertia term in [{a}, {b}]")
+            return list(joints)
+        d = self.rows(np.array([a, b]))
+        joints = []
+        for j in np.flatnonzero(np.sign(d.acceleration[0]) != np.sign(d.acceleration[1])):
+            s_star = self._singular_root(int(j), a, b)
+            point = self.rows(np.array([s_star]))
+            alone = self._mvc(np.array([s_star]))[0]
+            if math.isfinite(alone):
+                # Does row j's velocity-only bound (a_j = 0) define the MVC here?
+                rest = point.rows(np.zeros(1), np.array([alone]))[0, j]
+                if abs(abs(rest) - self.limit[j]) <= 1e-6 * self.limit[j]:
+                    joints.append(int(j))
+        return joints
+
+    def singular_point(self, joint: int, a: float, b: float) -> SwitchingPoint | None:
+        """The singular point of ``joint`` in [a, b] (None where its limiting acceleration is
+        0/0 too); with a table computed by one compiled kernel in the arithmetic of the exact
+        path's steps (the same point bitwise)."""
+        j = joint
+        s_star = self._singular_root(j, a, b)
+        step = self.singular_step
+        if self.table is not None:
+            from toppbench.methods import singular_kernels
+
+            code, values = singular_kernels.singular_arcs(*self._compiled_table, j, s_star, step, START_XTOL,
+                                                          START_RTOL, singular_kernels.EXPONENTS)
+            if code == singular_kernels.SINGULAR_DEGENERATE:
+                return None
+            if code != singular_kernels.BRENT_CONVERGED:
+                singular_kernels.raise_for(code, f"the arcs' starts at the singular point s={s_star}")
+            sd, accel, _, b_left, accel_left, b_right, accel_right = values.tolist()
+        else:
+            sd = float(self.at(s_star)[0])
+            h = 1e-6
+            d = self.rows(np.array([s_star - h, s_star, s_star + h]))
+            derivative = lambda values: (values[2, j] - values[0, j]) / (2 * h)  # noqa: E731
+            numerator = (derivative(d.speed_squared) * sd**2 + derivative(d.speed) * sd + derivative(d.constant)
+                         + derivative(d.moving))
+            denominator = derivative(d.acceleration) + 2.0 * d.speed_squared[1, j] + d.speed[1, j] / sd
+            if denominator == 0.0:
+                return None
+            accel = -numerator / denominator
+            # The arcs start on the curve to second order, b = ṡ² = b0 + b1 x + b2 x² (x = s − s*,
+            # b1 = 2 s̈*): on the limiting-slope line alone the start's ṡ is off by ~b2 x²/(2ṡ*),
+            # which the row's 0/0 s̈ there (m_j ~ m_j' x) turns into an s̈ off by ~b2 x, and the
+            # bridge between the starts (s̈ ≈ s̈* on it) leaves another row that is nearly active.
+            curvature = self._singular_curvature(j, s_star, sd, accel, d)
+            (b_left, accel_left), (b_right, accel_right) = (
+                self._singular_start(s_star, sd, accel, curvature, side * step) for side in (-1.0, 1.0))
+        bridge = KnotCurve(np.array([s_star - step, s_star, s_star + step]), np.array([b_left, sd**2, b_right]),
+                           2.0 * np.array([accel_left, accel]), 2.0 * np.array([accel, accel_right]))
+        return SwitchingPoint(s_star, sd, "singular", backward_start=(s_star - step, math.sqrt(b_left)),
+                              forward_start=(s_star + step, math.sqrt(b_right)), bridge=bridge)
+
+    @functools.cached_property
+    def _singular_roots(self) -> dict[tuple[int, float, float], float]:
+        """s* of (joint, a, b): the zero of m_joint in the grid interval [a, b], kept once found
+        (singular_joints, _hidden_singular_points and singular_point all ask for it)."""
+        return {}
+
+    @functools.cached_property
+    def _inertia_sign_changes(self) -> np.ndarray:
+        """The grid intervals (mask, shape (N,)) where some m_j changes sign."""
+        inertia = self.rows(self.s).acceleration  # (N + 1, rows)
+        return np.any(np.sign(inertia[:-1]) != np.sign(inertia[1:]), axis=1)
+
+    @functools.cached_property
+    def _grid_singular_joints(self) -> dict[tuple[float, float], tuple[int, list[int]]]:
+        """With a table: :meth:`singular_joints` of every grid interval (a, b) where some m_j
+        changes sign, all in one compiled call the first time one is asked for (each costs less
+        than the call), as (outcome of its root findings, joints); their s* go to _singular_roots."""
+        from toppbench.methods import singular_kernels
+
+        intervals = np.flatnonzero(self._inertia_sign_changes)
+        lows, highs = self.s[intervals], self.s[intervals + 1]
+        codes, roots, kept = singular_kernels.singular_joints_on(
+            *self._compiled_table, lows, highs, ROOT_XTOL, singular_kernels.BRENT_RTOL_DEFAULT,
+            singular_kernels.BRENT_MAXITER_DEFAULT)
+        return {(a, b): self._keep_singular_roots(a, b, code, interval_roots, interval_kept)
+                for a, b, code, interval_roots, interval_kept in zip(lows.tolist(), highs.tolist(), codes.tolist(),
+                                                                    roots.tolist(), kept.tolist())}
+
+    def _keep_singular_roots(self, a: float, b: float, code: int, roots: list[float],
+                             kept: list[bool]) -> tuple[int, list[int]]:
+        """Keep the s* (NaN: m_j keeps its sign) of one interval's compiled search; (code, joints kept)."""
+        for j, root in enumerate(roots):
+            if not math.isnan(root):
+                self._singular_roots[(j, a, b)] = root
+        return code, [j for j, bounds in enumerate(kept) if bounds]
+
+    @functools.cached_property
+    def _compiled_table(self) -> tuple:
+        """The table's arrays and sizes and the limits (R,), as the compiled kernels take them."""
+        table = self.table
+        if table is None:
+            raise ValueError("the compiled kernels run on the engine's table")
+        return (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
+                table.dof, np.ascontiguousarray(self.limit, dtype=float))
+
+    def _singular_root(self, joint: int, a: float, b: float) -> float:
+        """s*: the zero of m_joint in [a, b] by Brent's method to ROOT_XTOL, found once per
+        interval: compiled on the table (scipy's brentq iterates, bitwise), else brentq on the
+        exact rows. Raises as brentq does."""
+        key = (joint, float(a), float(b))
+        if key not in self._singular_roots:
+            if self.table is not None:
+                from toppbench.methods import singular_kernels
+
+                table = self.table
+                code, root = singular_kernels.column_root(table.breakpoints, table.mid, table.half, table.coefficients,
+                                                          joint, float(a), float(b), ROOT_XTOL,
+                                                          singular_kernels.BRENT_RTOL_DEFAULT,
+                                                          singular_kernels.BRENT_MAXITER_DEFAULT)
+                if code != singular_kernels.BRENT_CONVERGED:
+                    singular_kernels.raise_for(code, f"the zero of inertia term {joint} in [{a}, {b}]")
+            else:
+                root = brentq(self._inertia_of(joint), a, b, xtol=ROOT_XTOL)
+            self._singular_roots[key] = float(root)
+        return self._singular_roots[key]
+
+    def _switch_root(self, a: float, b: float) -> float:
+        """The zero of Δ in [a, b] by Brent's method to TANGENT_XTOL: compiled on the table
+        (scipy's brentq iterates on :meth:`_switch_function_at`, bitwise), else brentq. Raises
+        as brentq does (ValueError where Δ keeps its sign or is NaN)."""
+        if self.table is None:
+            return brentq(self._switch_function_at(), a, b, xtol=TANGENT_XTOL)
+        from toppbench.methods import singular_kernels
+
+        code, root = singular_kernels.switch_root(*self._compiled_table, SWITCH_STEP, float(a), float(b), TANGENT_XTOL,
+                                                  singular_kernels.BRENT_RTOL_DEFAULT,
+                                                  singular_kernels.BRENT_MAXITER_DEFAULT)
+        if code != singular_kernels.BRENT_CONVERGED:
+            singular_kernels.raise_for(code, f"the zero of the switch function in [{a}, {b}]")
+        return root
+
+    def _singular_start(self, s_star: float, sd: float, accel: float, curvature: float,
+                        x: float) -> tuple[float, float]:
+        """(b, s̈) of an arc's start at s* + x: the b that s̈ going linearly from s̈* at the
+        singular point to the arc's own s̈ there (the lower bound of the admissible interval for
+        the braking arc, x < 0; the upper one for the accelerating arc) reaches,
+        ``b = ṡ*² + x (s̈* + s̈(b))``. Near s* another row may bound s̈ before the singular
+        joint's curve does; the start is then on that row's curve, not on the joint's second-order
+        curve ``ṡ*² + 2 s̈* x + b2 x²`` (the first guess, and the answer where no root is bracketed)."""
+        s = np.array([s_star + x])
+        rows = self.rows(s)
+        b0, guess = sd**2, sd**2 + 2.0 * accel * x + curvature * x * x
+        # active_interval's bounds with the rows' quadratics built once (moving, and at rest).
+        quadratics = {moving: bound_quadratics(rows, self.limit, np.array([moving])) for moving in (True, False)}
+
+        def own(b: float) -> float:
+            speed = math.sqrt(max(b, 0.0))
+            lower, upper = row_bounds(quadratics[speed > 0.0], np.array([[speed]]))
+            return float(np.max(lower, axis=-1)[0] if x < 0.0 else np.min(upper, axis=-1)[0])
+
+        def mismatch(b: float) -> float:
+            return b - b0 - x * (accel + own(b))
+        width = max(abs(curvature) * x * x, 1e-14 * b0)
+        for _ in range(12):  # widen the bracket around the guess (the arc's s̈ is 0/0-sensitive to b)
+            low, high = guess - width, guess + width
+            f_low, f_high = mismatch(low), mismatch(high)
+            if np.isfinite(f_low) and np.isfinite(f_high) and f_low * f_high <= 0.0 and low > 0.0:
+                b = brentq(mismatch, low, high, xtol=START_XTOL, rtol=START_RTOL)
+                return b, own(b)
+            width *= 4.0
+        return guess, own(guess)
+
+    def _singular_curvature(self, j: int, s_star: float, sd: float, accel: float, d: RowCoefficients) -> float:
+        """b2 = ds̈/ds at the singular point s* of joint j along the curve that keeps it at its
+        bound: the x² term of ``m_j b'/2 + n_j b + p_j √b + r_j + c_j = ±τ_j`` with b = ṡ*² +
+        2 s̈* x + b2 x² and m_j(s*) = 0; 0 where its coefficient vanishes (first order only).
+        ``d`` holds the rows at s* ∓ 1e-6 and s* (first derivatives)."""
+        h1, h2 = 1e-6, 1e-4  # first derivatives as in singular_point; second ones need the wider step
+        wide = self.rows(np.array([s_star - h2, s_star + h2]))
+
+        def taylor(name: str) -> tuple[float, float, float]:
+            """(f, f', f''/2) of one row coefficient of joint j at s*."""
+            mid = getattr(d, name)
+            f1 = (mid[2, j] - mid[0, j]) / (2 * h1)
+            f2 = (getattr(wide, name)[1, j] - 2.0 * mid[1, j] + getattr(wide, name)[0, j]) / (2 * h2**2)
+            return float(mid[1, j]), float(f1), float(f2)
+        _, m1, m2 = taylor("acceleration")
+        n0, n1, n2 = taylor("speed_squared")
+        p0, p1, p2 = taylor("speed")
+        _, r1, r2 = taylor("constant")
+        _, c1, c2 = taylor("moving")
+        b1 = 2.0 * accel
+        coefficient = m1 + n0 + p0 / (2.0 * sd)
+        if coefficient == 0.0:
+            return 0.0
+        rest = (0.5 * m2 * b1 + n1 * b1 + n2 * sd**2 - p0 * b1**2 / (8.0 * sd**3) + p1 * b1 / (2.0 * sd)
+                + p2 * sd + r2 + c2)
+        return -rest / coefficient
+
+    def _switch_function_at(self):
+        """Δ at one s as a function of a float (for root finding): the compiled kernel called
+        directly on the table, or :meth:`switch_function`."""
+        if self.table is not None:
+            return self.table.switch_function_at(self.limit, SWITCH_STEP)
+        return lambda x: float(self.switch_function(np.array([x]))[0])
+
+    def screened_switch_function(self, safety: float = 4.0) -> np.ndarray:
+        """Δ on the grid (N,), NaN where the MVC is infinite, with the sign of :meth:`switch_function`.
+
+        Only the signs of Δ on the grid decide where to look for a switching point. Δ from the
+        grid's own MVC (central differences of spacing h instead of ``step``) differs from the
+        exact one by the central difference's error, about h² |ṡ_mvc⁽³⁾|/6; a bound for it is
+        ``safety`` × the largest |second difference|/h of the MVC at a point and its neighbours
+        (h |ṡ_mvc″| >> h² |ṡ_mvc⁽³⁾| except at an inflection, where a neighbour's curvature
+        takes over; at a kink or a drop the second difference is as large as the slope's jump).
+        Where |Δ| is under that bound, at a sign change of Δ, next to an infinite MVC and at the
+        grid's ends, and at the neighbours of all these, Δ is the exact :meth:`switch_function`;
+        elsewhere the two cannot differ in sign, and the cheap value stands.
+        """
+        s, mvc = self.s, self.mvc
+        if not np.any(np.isfinite(mvc)):
+            return np.full(s.size, np.nan)
+        if self.table is not None and s.size >= 3:  # the engine's kernel, in the arithmetic below
+            delta, exact = self.table.screened_switch_function(s, self.limit, mvc, safety)
+        else:
+            delta, exact = self._screened_grid(safety)
+        if np.any(exact):
+            delta[exact] = self.switch_function(s[exact], mvc=mvc[exact])
+        return delta
+
+    def _screened_grid(self, safety: float) -> tuple[np.ndarray, np.ndarray]:
+        """The grid part of :meth:`screened_switch_function` in NumPy: (Δ from the grid's own
+        MVC, NaN where it is infinite; the points whose Δ must be the exact one). Shapes (N,)."""
+        s, mvc = self.s, self.mvc
+        finite = np.isfinite(mvc)
+        delta = np.full(s.size, np.nan)
+        exact = np.ones(s.size, dtype=bool)
+        if s.size >= 3:
+            safe = np.where(finite, mvc, 0.0)
+            with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+                slope = np.gradient(safe, s)
+                accel = (self.table.mvc_acceleration(s, self.limit, safe) if self.table is not None
+                         else mvc_acceleration(self.rows(s), self.limit, safe))
+                coarse = accel / safe - slope
+                curvature = np.full(s.size, np.inf)  # one-sided differences at the ends: exact there
+                curvature[1:-1] = np.abs(safe[2:] - 2.0 * safe[1:-1] + safe[:-2]) / np.diff(s)[:-1]
+                bound = safety * np.maximum(curvature, np.maximum(np.roll(curvature, 1), np.roll(curvature, -1)))
+                bound += 1e-6 * (np.abs(accel / safe) + np.abs(slope))  # the exact Δ's own round-off
+                suspect = ~finite | ~np.isfinite(coarse) | ~(np.abs(coarse) > bound)
+            sign = np.sign(np.where(np.isfinite(coarse), coarse, 0.0))
+            change = sign[:-1] != sign[1:]
+            suspect[:-1] |= change
+            suspect[1:] |= change
+            suspect[[0, -1]] = True
+            exact = suspect | np.roll(suspect, 1) | np.roll(suspect, -1)
+            delta = np.where(finite, coarse, np.nan)
+        return delta, exact & finite
+
+    def switching_points(self) -> list[SwitchingPoint]:
+        """Every candidate switching point, in increasing s."""
+        return list(self.iter_switching_points())
+
+    def iter_switching_points(self) -> Iterator[SwitchingPoint]:
+        """The candidate switching points in increasing s, each grid interval refined only when
+        the points before it are taken: a solve seldom needs them all (see :class:`LazyList`)."""
+        s, mvc = self.s, self.mvc
+        finite = np.isfinite(mvc)
+        delta = self.screened_switch_function()
+        points: list[SwitchingPoint] = []
+        if self.problem.robot.velocity_limit is not None:
+            points += self._velocity_cap_points()
+        # The grid intervals [s_k, s_k+1] that hold a candidate, screened on the whole grid at once.
+        both = finite[:-1] & finite[1:]
+        with np.errstate(invalid="ignore"):
+            jump = mvc[1:] - mvc[:-1]
+            before = np.abs(mvc[:-1] - mvc[np.maximum(np.arange(s.size - 1) - 1, 0)])
+            # A drop of the MVC, or Δ turning from > 0 to <= 0. The MVC can jump only where
+            # Coulomb friction changes sign: elsewhere a steep stretch is no drop (it is a V at a
+            # singular point or a narrow peak), and its grid node no switching point.
+            drop = (both & self._coulomb_reversals & (np.abs(jump) > 0.05 * np.maximum(mvc[:-1], mvc[1:]))
+                    & (np.abs(jump) > 10 * before))
+            turn = both & ~drop & (delta[:-1] > 0.0) & (delta[1:] <= 0.0)
+        hidden = self._hidden_singular_intervals(both & ~drop & ~turn)
+        for k in (int(k) for k in np.flatnonzero(drop | turn | hidden)):
+            a, b = s[k], s[k + 1]
+            # The points of this interval and of every later one lie at s >= a: those found so far
+            # up to a come first (in the order a stable sort of all of them gives).
+            ready = [point for point in points if point.s <= a]
+            if ready:
+                points = [point for point in points if point.s > a]
+                yield from sorted(ready, key=lambda point: point.s)
+            if hidden[k]:
+                points += self._hidden_singular_points(a, b)
+                continue
+            if drop[k] and self._inertia_sign_changes[k]:
+                # The steep side of a V of the MVC at a singular point looks like a drop on the
+                # grid (the MVC changes by more than 5 % within one interval): where a singular
+                # point is there, it is the switching point, and the grid node is none (arcs
+                # leaving it cross the MVC).
+                singular = self._singular_candidates(a, b)
+                if singular:
+                    points += singular
+                    continue
+            if drop[k]:
+                # The lower side of the drop is where the motion must pass.
+                lower_s = b if jump[k] < 0 else a
+                sd = float(min(mvc[k], mvc[k + 1]))
+                points.append(SwitchingPoint(lower_s, sd, "discontinuity", (lower_s, sd), (lower_s, sd)))
+                continue
+            singular = self._singular_candidates(a, b)
+            if singular is not None:
+                points += singular
+                continue
+            waypoint = self._waypoint_kink(a, b)
+            if waypoint is not None:
+                sd = float(self.at(waypoint)[0])
+                points.append(SwitchingPoint(waypoint, sd, "tangent", (waypoint, sd), (waypoint, sd)))
+                continue
+            try:
+                s_c = self._switch_root(a, b)
+            except ValueError:
+                s_c = a if abs(delta[k]) < abs(delta[k + 1]) else b
+            sd = float(self.at(s_c)[0])
+            points.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
+        yield from sorted(points, key=lambda point: point.s)
+
+    def _singular_candidates(self, a: float, b: float) -> list[SwitchingPoint] | None:
+        """The singular points in the grid interval [a, b] and the tangent points beside them;
+        None where no m_j that bounds the MVC changes sign there."""
+        joints = self.singular_joints(a, b)
+        if not joints:
+            return None
+        singular = [point for point in (self.singular_point(j, a, b) for j in joints) if point is not None]
+        if not singular:
+            return []
+        # Δ jumps at s* (the MVC has a kink there) and may keep its sign across it: the turn of Δ
+        # that the grid saw is then a tangent point beside s*, in the same grid interval, and the
+        # arcs must leave from there.
+        return singular + self._tangent_points_beside([point.s for point in singular], a, b)
+
+    @functools.cached_property
+    def _coulomb_reversals(self) -> np.ndarray:
+        """The grid intervals (mask, shape (N,)) where a joint with Coulomb friction may reverse
+        (its dq/ds changes sign, or vanishes at an end): the only places the MVC can jump."""
+        joints = np.flatnonzero(self.problem.robot.coulomb_friction != 0.0)
+        if joints.size == 0:
+            return np.zeros(self.s.size - 1, dtype=bool)
+        sign = np.sign(self.problem.path.dq_ds(self.s)[:, joints])
+        return np.any(sign[:-1] != sign[1:], axis=1)
+
+    def turns_after(self, s_from: float, intervals: int = FINE_INTERVALS,
+                    samples: int = FINE_SAMPLES) -> list[SwitchingPoint]:
+        """The tangent points on (s_from, s_from + ``intervals`` grid intervals], in increasing s:
+        where Δ, sampled ``samples`` times there, turns from + to − (at a waypoint if one is
+        there, else at Δ's root). A grid interval with three sign changes of Δ shows the grid one
+        (and its root finding finds one of them): a forward branch that reaches the MVC at the
+        first turns here needs the third."""
+        s_to = min(s_from + intervals * (self.s[1] - self.s[0]), 1.0)
+        if not s_to > s_from:
+            return []
+        s = np.linspace(s_from, s_to, samples + 1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            delta = self.switch_function(s)
+        out = []
+        for k in np.flatnonzero((delta[:-1] > 0.0) & (delta[1:] <= 0.0)):
+            a, b = float(s[k]), float(s[k + 1])
+            s_c = self._waypoint_kink(a, b)
+            if s_c is None:
+                try:
+                    s_c = self._switch_root(a, b) if delta[k + 1] < 0.0 else b
+                except ValueError:
+                    s_c = b
+            sd = float(self.at(s_c)[0])
+            if math.isfinite(sd):
+                out.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
+        return out
+
+    def _hidden_singular_intervals(self, screened: np.ndarray) -> np.ndarray:
+        """The grid intervals (mask, shape (N,)) among ``screened`` where some m_j changes sign:
+        they may hold a singular point whose turn of Δ the grid cannot see (see
+        :meth:`_hidden_singular_points`)."""
+        return screened & self._inertia_sign_changes
+
+    def _hidden_singular_points(self, a: float, b: float) -> list[SwitchingPoint]:
+        """The singular points in the grid interval [a, b] whose turn of Δ the grid cannot see:
+        Δ jumps at s*, and it may turn from + to − there and be + again at the interval's far
+        node (the MVC dips in a V narrower than the grid's spacing). They are found by the sign
+        change of m_j, which the grid does see, and kept where Δ turns from + to − across s* (at
+        ``2 × singular_step`` from it, beyond the arcs' starts)."""
+        margin = 2.0 * self.singular_step
+        joints = self.singular_joints(a, b)
+        # Where s* is (the root singular_point finds too) decides; the arcs' starts, which cost
+        # root findings of their own, only for the points kept.
+        roots = [self._singular_root(joint, a, b) for joint in joints]
+        if not joints:
+            turns = []
+        elif self.table is not None:
+            from toppbench.methods import singular_kernels
+
+            turns = singular_kernels.switch_turns(*self._compiled_table, SWITCH_STEP, np.array(roots), margin).tolist()
+        else:
+            function = self._switch_function_at()
+            turns = [function(s_star - margin) > 0.0 >= function(s_star + margin) for s_star in roots]
+        out = []
+        for joint, turn in zip(joints, turns):
+            if not turn:
+                continue
+            point = self.singular_point(joint, a, b)
+            if point is not None:
+                out.append(point)
+        return out
+
+    def _tangent_points_beside(self, singular: list[float], a: float, b: float) -> list[SwitchingPoint]:
+        """The tangent points in [a, b] beside its singular points s*: where Δ turns from + to −
+        (at a waypoint if one is there) on a stretch between them (and the interval's ends) that keeps
+        ε = 2 × ``singular_step`` from each (beyond the arcs' starts, so that Δ's central differences
+        do not straddle the kink of the MVC at s*)."""
+        function = self._switch_function_at()
+        margin = 2.0 * self.singular_step
+        cuts = sorted(singular)
+        out = []
+        for low, high in zip([a] + [x + margin for x in cuts], [x - margin for x in cuts] + [b]):
+            if not high > low:
+                continue
+            at_low, at_high = function(low), function(high)
+            if not (at_low > 0.0 >= at_high):
+                continue
+            # A waypoint beside s* is where Δ turns (see _waypoint_kink); Δ's root, smeared by its
+            # central differences, would be up to their step before it, where the arcs leave on
+            # the wrong row.
+            s_c = self._waypoint_kink(low, high)
+            if s_c is None:
+                s_c = self._switch_root(low, high) if at_high < 0.0 else high
+            sd = float(self.at(s_c)[0])
+            out.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
+        return out
+
+    def _waypoint_kink(self, a: float, b: float) -> float | None:
+        """A breakpoint of the table in [a, b] across which Δ turns from + to −, else None.
+
+        At a waypoint the third derivative of q jumps, so the MVC of acceleration (and torque)
+        rows has a kink there; Δ from central differences smears it over their step, and its
+        root would sit up to that step beside the waypoint, where the arcs leave on the wrong row.
+        """
+        if self.table is None:
+            return None
+        h = 1e-9
+        for x in self.table.breakpoints[(self.table.breakpoints >= a) & (self.table.breakpoints <= b)]:
+            if not 0.0 < x < 1.0:
+                continue
+            left, right = self.switch_function(np.array([x - 2.0 * h, x + 2.0 * h]), step=h)
+            if left > 0.0 >= right:
+                return float(x)
+        return None
+
+    def _velocity_cap_points(self) -> list[SwitchingPoint]:
+        """Where the velocity cap bounds the MVC and becomes rideable again: the s̈ = c c' it
+        needs rises through the lower bound L. A braking arc can end there on the cap (just
+        before, the cap falls faster than the arm can brake)."""
+        s = with_cap_kinks(self.problem, self.s)
+        cap, required, lower, _ = cap_accelerations(self.problem, s, self.rows)
+        on_cap = np.isfinite(cap) & (cap <= self.at(s) * (1.0 + 1e-9))
+        margin = required - lower
+        out = []
+        def gap(x: float) -> float:
+            _, need, low, _ = cap_accelerations(self.problem, np.array([x]), self.rows)
+            return float(need[0] - low[0])
+
+        for k in range(s.size - 1):
+            if on_cap[k] and on_cap[k + 1] and margin[k] < 0.0 <= margin[k + 1]:
+                # The braking arc and the slide leave the point with the same s̈ only at the root.
+                s_v = brentq(gap, s[k], s[k + 1], xtol=1e-15) if margin[k + 1] > 0.0 else s[k + 1]
+                sd = float(velocity_cap(self.problem, np.array([s_v]))[0])
+                out.append(SwitchingPoint(float(s_v), sd, "velocity cap", (float(s_v), sd), (float(s_v), sd)))
+        return out
+
+
+
+
+def with_stops(points: Iterable[SwitchingPoint], stops: list[SwitchingPoint],
+               grid: np.ndarray) -> Iterator[SwitchingPoint]:
+    """The switching points of the MVC grid (in increasing s) with the path's stops in their
+    place: the grid's points within two grid intervals of a stop are artefacts of it (every
+    m_j, and the MVC with them, degenerate there) and are dropped. In increasing s (a grid
+    point before a stop at the same s), read from ``points`` only as far as needed."""
+    if not stops:
+        return iter(points)
+    spacing = 2.0 * float(np.max(np.diff(grid)))
+    kept = (p for p in points if all(abs(p.s - stop.s) > spacing for stop in stops))
+    return heapq.merge(kept, sorted(stops, key=lambda point: point.s), key=lambda point: point.s)
+
+
+class LazyList:
+    """A sequence read from an iterator only as far as it is iterated, and kept: every loop
+    over it sees the same items, and the iterator's work for items no loop reaches is never done."""
+
+    def __init__(self, items: Iterable) -> None:
+        self._source = iter(items)
+        self._items: list = []
+
+    def __iter__(self) -> Iterator:
+        index = 0
+        while True:
+            if index == len(self._items):
+                try:
+                    self._items.append(next(self._source))
+                except StopIteration:
+                    return
+            yield self._items[index]
+            index += 1
+
