@@ -37,14 +37,14 @@ Readings we had to choose where the paper is silent or ambiguous:
   (1, ṡ_end). Coulomb friction (not in the paper) makes the equations discontinuous where a
   joint's dq/ds changes sign; integration restarts there.
 
-The integration (step 5) runs on the compiled engine (:mod:`toppbench.methods.integration`,
+The integration (step 5) runs on the compiled engine (:mod:`toppbench.methods.phase_plane.integrator`,
 :mod:`toppbench.methods.kernels`): the branch is integrated in s rather than in time, with state
 (ṡ², t), which describes the same phase curves; its event location finds the paper's moments
 (another joint at its bound, a zero of m_j, the intersection) to the integrator's tolerance. The
 returned profile is a :class:`toppbench.methods.solution.SmoothPhaseProfile` on the integrator's
 own steps (plus one half step in each), with s̈ exact from the dynamics at every knot and
-one-sided where the determining joint changes. ``engine = "numpy"`` runs the previous SciPy
-integrator (in time, DOP853) and its dense constant-s̈ profile instead: the test oracle.
+one-sided where the determining joint changes. The previous SciPy integrator (in time, DOP853)
+with its dense constant-s̈ profile is the test oracle (tests/oracle_solves.py).
 """
 
 from __future__ import annotations
@@ -53,21 +53,16 @@ import math
 import time
 
 from toppbench.methods.base import MethodOptions, register
-from toppbench.methods.phase_plane.engine import ENGINE_OPTIONS, engine_for
 from toppbench.methods.phase_plane.feasibility import infeasible_solution, unreachable_boundary
 from toppbench.methods.phase_plane.integrator import (
     BACKWARD,
+    ENGINE_OPTIONS,
     FORWARD,
     CompiledIntegrator,
     KnotCurve,
+    NoTableError,
+    engine_for,
     warm_up,
-)
-from toppbench.methods.phase_plane.oracle import (
-    Branch,
-    PhaseIntegrator,
-    assemble_profile,
-    joint_intervals,
-    meets_branch,
 )
 from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathProblem
@@ -77,10 +72,8 @@ from toppbench.robots.problem import PathProblem
 class SwitchingMethod:
     """Kulakov et al. (2007), faithful: one switch between a forward and a backward branch.
 
-    Options (``MethodOptions.extra``): ``engine`` ("compiled", or "numpy" for the SciPy test
-    oracle), ``rtol`` (1e-10; 1e-11 for the oracle), ``atol`` (1e-11; 1e-12), and for the oracle's
-    constant-s̈ profile ``profile_tolerance`` (1e-7) and ``max_profile_knots`` (1 000 000).
-    ``grid`` is ignored.
+    Options (``MethodOptions.extra``): ``rtol`` (1e-10) and ``atol`` (1e-11) of the compiled
+    integrator. ``grid`` is ignored.
     """
 
     name = "switching"
@@ -96,27 +89,18 @@ class SwitchingMethod:
         if problem.robot.has_kinematic_limits:
             return Solution(Status.UNSUPPORTED, "the paper's method bounds joint torques only; use switching-robust "
                             "for joint velocity or acceleration limits")
-        integrator, oracle, feasibility = engine_for(problem, options)
+        try:
+            integrator, feasibility = engine_for(problem, options)
+        except NoTableError as error:
+            return error.answer()
         if not feasibility.feasible:
             return infeasible_solution(feasibility, time.process_time() - setup_start)
         setup_s = time.process_time() - setup_start
         start = time.process_time()
-        evaluations = None
-        if isinstance(integrator, PhaseIntegrator):
-            solution = self._solve(problem, integrator, options)
-            evaluations = integrator.evaluate.evaluations
-        else:
-            solution = self._solve_compiled(problem, integrator)
+        solution = self._solve_compiled(problem, integrator)
         solve_s = time.process_time() - start
-        return Solution(
-            solution.status,
-            solution.message,
-            solution.profile,
-            setup_s=setup_s,
-            solve_s=solve_s,
-            details={**solution.details, "dynamics_evaluations": evaluations,
-                     "engine": "numpy" if oracle else "compiled"},
-        )
+        return Solution(solution.status, solution.message, solution.profile, setup_s=setup_s, solve_s=solve_s,
+                        details={**solution.details, "engine": "compiled"})
 
     def _solve_compiled(self, problem: PathProblem, integrator: CompiledIntegrator) -> Solution:
         """Steps 5-6 on the compiled engine; the profile is the integrator's own knots."""
@@ -165,62 +149,3 @@ class SwitchingMethod:
             }
         )
         return Solution(Status.OK, "", profile, details=details)
-
-    def _solve(self, problem: PathProblem, integrator: PhaseIntegrator, options: MethodOptions) -> Solution:
-        backward = integrator.branch((1.0, problem.end_path_speed), BACKWARD)
-        details: dict = {"backward_switches": backward.switches}
-        if backward.stop is not None and backward.stop.kind != "mvc":
-            return Solution(Status.FAILED, f"backward branch: {backward.stop}", details=details)
-        if backward.stop is not None and backward.s_range[0] >= 1.0 - 1e-12:
-            return Solution(Status.INFEASIBLE, f"end path speed is above the maximum-velocity curve: {backward.stop}",
-                            details=details)
-        s_low = backward.s_range[0]
-
-        forward = integrator.branch((0.0, problem.start_path_speed), FORWARD,
-                                    extra_events=[("meet", meets_branch(backward), 1)])
-        details["forward_switches"] = forward.switches
-        if forward.stop is not None:
-            if forward.stop.kind == "mvc" and not forward.segments:
-                return Solution(Status.INFEASIBLE,
-                                f"start path speed is above the maximum-velocity curve: {forward.stop}",
-                                details=details)
-            return Solution(Status.FAILED, f"forward branch {forward.stop}", details=details)
-        last = forward.switches[-1]
-        if last["kind"] != "meet":
-            unreachable = unreachable_boundary(problem, backward.speed_at(0.0) if backward.stop is None else math.nan,
-                                               forward.speed_at(1.0))
-            if unreachable is not None:
-                return infeasible_solution(unreachable)
-            return Solution(Status.FAILED, "forward branch reached s=1 without meeting the backward branch",
-                            details=details)
-        s_meet, sd_meet = last["s"], last["path_velocity"]
-        if backward.stop is not None and s_meet <= s_low + 1e-9:
-            return Solution(Status.FAILED, f"backward branch {backward.stop}", details=details)
-        backward_time = self._time_to_go(backward, s_meet)
-        profile_tolerance = float(options.get("profile_tolerance", 1e-7))
-        max_knots = int(options.get("max_profile_knots", 1_000_000))
-        profile, error = assemble_profile(
-            problem, [(forward, 0.0, forward.end_time), (backward, 0.0, backward_time)], profile_tolerance, max_knots
-        )
-        integrated = forward.end_time + backward_time
-        details.update(
-            {
-                "switching_point": {"s": s_meet, "path_velocity": sd_meet},
-                "integrated_duration": integrated,
-                "time_law_duration": profile.time_law().duration,
-                "profile_knots": int(profile.s.size),
-                "profile_error_estimate": error,
-                "determining_joint": joint_intervals(problem, forward, 0.0, forward.end_time)
-                + joint_intervals(problem, backward, 0.0, backward_time)[::-1],
-                "switch_count": sum(1 for w in forward.switches + backward.switches
-                                    if w["kind"] in ("constraint", "inertia_sign"))
-                + 1,
-            }
-        )
-        return Solution(Status.OK, "", profile, details=details)
-
-    @staticmethod
-    def _time_to_go(backward: Branch, s: float) -> float:
-        """Backward-branch time τ at which it passes path position s."""
-        found = backward.time_at(s)
-        return backward.end_time if found is None else float(found[1])

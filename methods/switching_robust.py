@@ -46,33 +46,34 @@ Switching points on the MVC (found on a grid, refined by root finding):
   forward branch ending there goes on from the stop's switching point like one reaching the MVC.
 
 The MVC is computed in closed form (each pair of joint bounds gives a quadratic in ṡ, viscous
-friction included), see :func:`toppbench.methods.phase_plane.maximum_velocity_curve`. The MVC, the
-switching function and the branches run on the faithful method's compiled engine over one table
-of path coefficients (:class:`toppbench.methods.phase_plane.PathTable`); the profile is the
-branches' own knots as a :class:`toppbench.methods.solution.SmoothPhaseProfile` (cap slides as
-b = c² with exact slopes), checked at every knot before it is returned. ``engine = "numpy"``
-runs the previous SciPy engine with its dense constant-s̈ profile: the test oracle.
+friction included), see :func:`toppbench.methods.phase_plane.mvc.maximum_velocity_curve`. The
+MVC, the switching function and the branches run on the faithful method's compiled engine over
+one table of path coefficients (:class:`toppbench.methods.phase_plane.table.PathTable`); the
+profile is the branches' own knots as a :class:`toppbench.methods.solution.SmoothPhaseProfile`
+(cap slides as b = c² with exact slopes), checked at every knot before it is returned
+(:mod:`toppbench.methods.phase_plane.assembly`). The switching-point search, the stops and the
+cap slides are modules of :mod:`toppbench.methods.phase_plane` of their own; this module is the
+loop. The previous SciPy engine with its dense constant-s̈ profile is the tests' oracle
+(tests/oracle_solves.py).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.phase_plane.assembly import (
-    SELF_CHECK_TOLERANCE,
     KnotProfile,
     ProfilePiece,
     continues_profile,
+    finish,
     on_curve,
     same_mvc_point,
-    smooth_self_check,
-    thin_curve,
 )
-from toppbench.methods.phase_plane.engine import ENGINE_OPTIONS, engine_for
 from toppbench.methods.phase_plane.feasibility import (
     Feasibility,
     Obstruction,
@@ -81,28 +82,32 @@ from toppbench.methods.phase_plane.feasibility import (
 )
 from toppbench.methods.phase_plane.integrator import (
     BACKWARD,
+    ENGINE_OPTIONS,
     FORWARD,
     BranchStop,
     CompiledBranch,
     CompiledIntegrator,
+    NoTableError,
+    engine_for,
     warm_up,
 )
-from toppbench.methods.phase_plane.oracle import (
-    OracleProfile,
-    PhaseIntegrator,
-    assemble_profile,
-    joint_intervals,
-    meets_branch,
-    self_check,
+from toppbench.methods.phase_plane.stops import path_stops, stop_point
+from toppbench.methods.phase_plane.switching_points import (
+    START_TOLERANCE,
+    LazyList,
+    MvcAnalysis,
+    SwitchingPoint,
+    with_stops,
 )
-from toppbench.methods.phase_plane.stops import path_stops, sampled_path_stops, stop_point
-from toppbench.methods.phase_plane.switching_points import START_TOLERANCE, LazyList, MvcAnalysis, with_stops
-from toppbench.methods.phase_plane.velocity_cap import CurvePiece, cap_curve, ride_cap, velocity_cap
+from toppbench.methods.phase_plane.velocity_cap import cap_curve, ride_cap
 from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathProblem
 
+MAX_SWITCHING_POINTS = 200
+"""Most switching points one solve takes before it gives up (``failed``)."""
 
-def _forward_failure(problem: PathProblem, final, forward, s_from: float) -> Solution:
+
+def forward_failure(problem: PathProblem, final, forward, s_from: float) -> Solution:
     """The answer when a forward branch from ``s_from`` ended neither on the MVC nor by meeting
     the final branch: infeasible if it reached s = 1 where a boundary speed cannot be reached,
     else failed with the branch's stop (either engine's branches)."""
@@ -136,11 +141,9 @@ def _came_to_rest(problem: PathProblem, branch: CompiledBranch, stop: BranchStop
 class SwitchingRobustMethod:
     """The switching method with switching points on the MVC (Pham 2014's completion).
 
-    Options (``MethodOptions.extra``): ``engine`` ("compiled", or "numpy" for the SciPy test
-    oracle), ``rtol`` (1e-10; 1e-11 for the oracle), ``atol`` (1e-11; 1e-12), ``mvc_grid`` (2000
-    intervals to locate switching points), ``singular_step`` (1e-6), and for the oracle's
-    constant-s̈ profile ``profile_tolerance`` (1e-7) and ``max_profile_knots`` (1 000 000).
-    ``grid`` is ignored.
+    Options (``MethodOptions.extra``): ``rtol`` (1e-10) and ``atol`` (1e-11) of the compiled
+    integrator, ``mvc_grid`` (2000 intervals to locate switching points), ``singular_step``
+    (1e-6). ``grid`` is ignored.
     """
 
     name = "switching-robust"
@@ -157,353 +160,229 @@ class SwitchingRobustMethod:
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
         start = time.process_time()
-        integrator, oracle, feasibility = engine_for(problem, options)
+        try:
+            integrator, feasibility = engine_for(problem, options)
+        except NoTableError as error:
+            return error.answer()
         if not feasibility.feasible:
             return infeasible_solution(feasibility, time.process_time() - start)
         setup_s = time.process_time() - start
         start = time.process_time()
-        if isinstance(integrator, CompiledIntegrator):  # not the oracle
-            solution = self._solve_compiled(problem, integrator, options)
-            evaluations = None
-        else:
-            solution = self._solve(problem, integrator, options)
-            evaluations = integrator.evaluate.evaluations
+        solution = RobustSolve(problem, integrator, options).run()
         return Solution(solution.status, solution.message, solution.profile, setup_s=setup_s,
-                        solve_s=time.process_time() - start,
-                        details={**solution.details, "dynamics_evaluations": evaluations,
-                                 "engine": "numpy" if oracle else "compiled"})
+                        solve_s=time.process_time() - start, details={**solution.details, "engine": "compiled"})
 
-    def _solve_compiled(self, problem: PathProblem, integrator: CompiledIntegrator, options: MethodOptions) -> Solution:
-        """The algorithm of the module docstring on the compiled engine (profile = its own knots)."""
-        table = integrator.table
-        analysis = MvcAnalysis(problem, int(options.get("mvc_grid", 2000)), float(options.get("singular_step", 1e-6)),
-                               table=table)
-        for label, s_end, speed in (("start", 0.0, problem.start_path_speed), ("end", 1.0, problem.end_path_speed)):
-            limit = float(analysis.at(s_end)[0])
-            if speed > limit * (1.0 + 1e-12):
-                return Solution(Status.INFEASIBLE, f"{label} path speed {speed:g} is above the maximum-velocity curve "
-                                f"({limit:.6g}) at s={s_end:g}")
-        # Where the path stops (dq/ds = 0): no branch crosses one, each stops `singular_step` short.
-        step = float(options.get("singular_step", 1e-6))
-        stops = []
-        for s_stop in path_stops(table, problem.path):
-            point = stop_point(table, problem.constraint_limit, float(s_stop), step)
-            if point is None or not step < s_stop < 1.0 - step:
-                where = "no limit bounds the path speed there" if point is None else "next to an end of the path"
-                return Solution(Status.FAILED, f"the path stops (dq/ds = 0 on every joint) at s={s_stop:.9g} and "
-                                f"{where}: a singular configuration this method does not handle")
-            stops.append(point)
 
-        def branch_end(s0: float, direction: int) -> float | None:
-            """The far end of a branch from s0: just short of the next stop that way (None: the path's end)."""
-            ahead = [p.s - direction * step for p in stops if direction * (p.s - s0) > 0.5 * step]
-            return (min(ahead) if direction == FORWARD else max(ahead)) if ahead else None
+class RobustSolve:
+    """One solve of ``switching-robust``: the algorithm of the module docstring on the compiled
+    engine (the profile is the branches' own knots)."""
 
-        def next_stop(s0: float) -> float | None:
-            """The next stop of the path after s0 (None: there is none)."""
-            end = branch_end(s0, FORWARD)
-            return None if end is None else end + step
+    def __init__(self, problem: PathProblem, integrator: CompiledIntegrator, options: MethodOptions) -> None:
+        self.problem = problem
+        self.integrator = integrator
+        self.table = integrator.table
+        self.analysis = MvcAnalysis(problem, int(options.get("mvc_grid", 2000)),
+                                    float(options.get("singular_step", 1e-6)), table=self.table)
+        self.step = float(options.get("singular_step", 1e-6))
+        self.stops: list[SwitchingPoint] = []
+        self.profile = KnotProfile()
+        self.points_used: list[dict] = []
+        self.candidates: LazyList | None = None  # computed only if a forward curve reaches the MVC
 
-        candidates = None  # computed only if the forward curve reaches the MVC
-        final = integrator.branch((1.0, problem.end_path_speed), BACKWARD, s_end=branch_end(1.0, BACKWARD))
+    def run(self) -> Solution:
+        problem = self.problem
+        refused = self._boundary_above_mvc() or self._find_stops()
+        if refused is not None:
+            return refused
+        final = self.integrator.branch((1.0, problem.end_path_speed), BACKWARD, s_end=self.branch_end(1.0, BACKWARD))
         if final.stop is not None and final.stop.kind == "stall":
             return _came_to_rest(problem, final, final.stop, "the latest braking into the end",
                                  (1.0, problem.end_path_speed))
         if final.stop is not None and final.stop.kind not in ("mvc", "path stop"):
             return Solution(Status.FAILED, f"final backward branch {final.stop}")
-        points_used: list[dict] = []
-        profile = KnotProfile()
-        capped = problem.robot.velocity_limit is not None
-        current = (0.0, problem.start_path_speed)
-        start_kind = "start"
-        for _ in range(200):
-            # From a velocity-cap switching point the arm can brake as fast as the cap falls and
-            # accelerate faster: the optimal curve rides the cap from there (a forward branch
-            # would leave it upwards, through the velocity rows).
-            slide = (ride_cap(problem, final, current[0], table.row_coefficients, branch_end(current[0], FORWARD),
-                            next_stop(current[0]))
-                     if capped and start_kind == "velocity cap" else None)
-            mvc_end = None  # the forward branch's stop on the MVC where the profile ends there
-            if slide is not None:
-                s_hit, hit_kind = current[0], "velocity cap"
-            else:
-                forward = integrator.branch(current, FORWARD, meet=final.curve,
-                                            start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE,
-                                            s_end=branch_end(current[0], FORWARD))
-                last = forward.switches[-1] if forward.switches else {}
-                if forward.stop is None and last.get("kind") == "meet":
-                    profile.add(ProfilePiece(forward.curve, forward))
-                    profile.add(ProfilePiece(final.curve.cut(last["s"], 1.0), final))
-                    return self._finish_compiled(problem, integrator, profile, points_used)
-                if forward.stop is not None and forward.stop.kind == "mvc" and on_curve(final.curve, forward.stop):
-                    # The MVC reached where the final branch touches it (both pass a singular
-                    # point of the MVC there): the two meet at that point.
-                    profile.add(ProfilePiece(forward.curve, forward))
-                    profile.add(ProfilePiece(final.curve.cut(forward.stop.s, 1.0), final))
-                    return self._finish_compiled(problem, integrator, profile, points_used)
-                if forward.stop is not None and forward.stop.kind == "stall":
-                    return _came_to_rest(problem, forward, forward.stop, "the fastest motion through", current)
-                if forward.stop is None or forward.stop.kind not in ("mvc", "path stop"):
-                    return _forward_failure(problem, final, forward, current[0])
-                profile.add(ProfilePiece(forward.curve, forward))
-                s_hit, hit_kind = forward.stop.s, forward.stop.kind
-                mvc_end = forward.stop if hit_kind == "mvc" else None
-                if mvc_end is not None and final.stop is not None and same_mvc_point(mvc_end, final.stop, step):
-                    # The final branch reached the MVC where this one did, from the other side (a
-                    # trough of the MVC, e.g. at a singular point): the two meet there.
-                    profile.add(ProfilePiece(final.curve.cut(s_hit, 1.0), final))
-                    return self._finish_compiled(problem, integrator, profile, points_used)
-                slide = (ride_cap(problem, final, s_hit, table.row_coefficients, branch_end(s_hit, FORWARD),
-                                next_stop(s_hit))
-                         if capped and hit_kind != "path stop" else None)
-            if slide is not None:
-                piece, kind, s_exit = slide
-                profile.add(ProfilePiece(cap_curve(problem, piece), None, piece.label))
-                mvc_end = None
-                points_used.append({"s": float(piece.s[0]), "path_velocity": float(piece.path_velocity[0]),
-                                    "kind": "velocity cap (enter)", "reached_mvc_at": s_hit})
-                if kind == "meet":
-                    profile.add(ProfilePiece(final.curve.cut(s_exit, 1.0), final))
-                    return self._finish_compiled(problem, integrator, profile, points_used)
-                if kind == "leave":  # the cap rises faster than the arm can accelerate: leave it below
-                    current, start_kind = (s_exit, float(piece.path_velocity[-1])), "velocity cap (leave)"
-                    points_used.append({"s": s_exit, "path_velocity": current[1], "kind": "velocity cap (leave)",
-                                        "reached_mvc_at": s_hit})
-                    continue
-                s_hit = s_exit  # the cap falls too fast, or the torque MVC drops below it: brake before
-            if candidates is None:
-                candidates = LazyList(with_stops(analysis.iter_switching_points(), stops, analysis.s))
-            so_far = profile.curve()
+        self.final = final
+        current, start_kind = (0.0, problem.start_path_speed), "start"
+        for _ in range(MAX_SWITCHING_POINTS):
+            step = self._forward_or_slide(current, start_kind)
+            if isinstance(step, Solution):
+                return step
+            if isinstance(step, _Restart):
+                current, start_kind = step.start, step.kind
+                continue
+            outcome = self._brake_before(step)
+            if isinstance(outcome, Solution):
+                return outcome
+            current, start_kind = outcome.forward_start, outcome.kind
+        return Solution(Status.FAILED, f"more than {MAX_SWITCHING_POINTS} switching points")
 
-            def braking_arc(points, s_hit=s_hit, so_far=so_far, mvc_end=mvc_end):  # this iteration's
-                """The first of ``points`` after s_hit whose braking arc meets the profile: (point,
-                arc, meet), or None."""
-                for point in points:
-                    if point.s <= s_hit + 1e-12:
-                        continue
-                    # The braking arc must meet the profile built so far; where it does, the
-                    # profile beyond is replaced (it may pass under several earlier pieces).
-                    braking = integrator.branch(point.backward_start, BACKWARD, meet=so_far,
-                                                start_tolerance=START_TOLERANCE,
-                                                s_end=branch_end(point.backward_start[0], BACKWARD))
-                    end = braking.switches[-1] if braking.switches else {}
-                    # A meet is where the arc crosses the profile, not where it enters the profile's
-                    # s-range above it (the end of a branch stopped below the arc).
-                    if braking.stop is None and end.get("kind") == "meet" and continues_profile(profile, end):
-                        return point, braking, end
-                    if braking.stop is not None and braking.stop.kind == "mvc":
-                        # Reaching the MVC exactly where the profile rides it (a slide along a
-                        # velocity cap) is meeting the profile there.
-                        s_c, sd_c = braking.stop.s, braking.stop.path_velocity
-                        on_profile = profile.speed(s_c) if s_c <= profile.s_end else math.nan
-                        if np.isfinite(on_profile) and abs(on_profile - sd_c) <= 1e-7 * max(sd_c, 1e-12):
-                            return point, braking, {"kind": "meet", "s": s_c, "path_velocity": sd_c}
-                        # So is reaching it where the forward branch did, from the other side.
-                        if mvc_end is not None and same_mvc_point(mvc_end, braking.stop, step):
-                            return point, braking, {"kind": "meet", "s": min(s_c, s_hit), "path_velocity": sd_c}
-                return None
-
-            chosen = braking_arc(candidates)
-            if chosen is None and hit_kind == "mvc":
-                # A grid interval may hold several turns of Δ (its root finding sees one): the
-                # turns just after s_hit on a finer scan are the candidates the grid missed.
-                chosen = braking_arc(analysis.turns_after(s_hit))
-            if chosen is None:
-                reached = "a stop of the path" if hit_kind == "path stop" else "the maximum-velocity curve"
-                return Solution(Status.FAILED, f"forward branch reached {reached} at s={s_hit:.9g} "
-                                f"and no switching point after it yields a braking arc that meets the profile")
-            point, braking, end = chosen
-            profile.cut(end["s"])
-            # Switching points the new braking arc passed under are no longer on the profile.
-            points_used = [p for p in points_used if p["s"] < end["s"]]
-            profile.add(ProfilePiece(braking.curve, braking))
-            if point.bridge is not None:  # through the singular point, from one arc's start to the other's
-                profile.add(ProfilePiece(point.bridge, None, "singular point", kind="bridge"))
-            points_used.append({"s": point.s, "path_velocity": point.path_velocity, "kind": point.kind,
-                                "reached_mvc_at": s_hit})
-            current, start_kind = point.forward_start, point.kind
-        return Solution(Status.FAILED, "more than 200 switching points")
-
-    @staticmethod
-    def _finish_compiled(problem: PathProblem, integrator: CompiledIntegrator, profile: KnotProfile,
-                         points_used: list[dict]) -> Solution:
-        # At most MAX_PROFILE_KNOTS knots where the error allows it (cap slides are sampled densely).
-        curve = thin_curve(profile.curve())
-        smooth = curve.profile()
-        if problem.robot.velocity_limit is not None:
-            # Cheap self-check before claiming success: the profile must stay under the cap (to the
-            # verifier's tolerance, as every check that decides `ok`).
-            over = smooth.path_velocity > velocity_cap(problem, smooth.s) * (1.0 + SELF_CHECK_TOLERANCE)
-            if np.any(over):
-                s_over = float(smooth.s[int(np.argmax(over))])
-                return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap "
-                                f"at s={s_over:.6g} "
-                                "(a velocity-cap configuration this method does not handle yet)", smooth,
-                                details={"switching_points": points_used})
-        excess, s_bad, row = smooth_self_check(problem, smooth, integrator.table)
-        # Between the knots too: the cubic Hermite may leave the limits where the knots do not.
-        between, s_between, row_between = smooth_self_check(problem, smooth, integrator.table, at_midpoints=True)
-        if max(excess, between) > SELF_CHECK_TOLERANCE:
-            worst, s_bad, row = max((excess, s_bad, row), (between, s_between, row_between))
-            return Solution(Status.FAILED, f"the assembled profile exceeds the limit of {row} by {worst:.3g} at "
-                            f"s={s_bad:.6g} (a switching configuration this method does not handle yet)", smooth,
-                            details={"switching_points": points_used, "self_check_excess": excess,
-                                     "self_check_midpoint_excess": between})
-        names = problem.constraint_names
-        determining = []
-        for piece in profile.pieces:
-            low, high = piece.curve.s_range
-            if piece.branch is None:
-                determining.append({"s_from": low, "s_to": high, "joint": piece.label, "joint_index": -1, "sign": 0.0,
-                                    "branch": piece.kind})
-            else:
-                determining += piece.branch.determining(names, low, high)
-        details = {
-            "switching_points": points_used,
-            # The branches and cap slides (the singular points' bridges are not integrated, as on the oracle).
-            "integrated_duration": float(sum(piece.duration for piece in profile.pieces if piece.kind != "bridge")),
-            "time_law_duration": smooth.time_law().duration,
-            "profile_knots": int(smooth.s.size),
-            "self_check_excess": excess,
-            "self_check_midpoint_excess": between,
-            "determining_joint": determining,
-            "switch_count": len(points_used) + 1,
-        }
-        return Solution(Status.OK, "", smooth, details=details)
-
-    def _solve(self, problem: PathProblem, integrator: PhaseIntegrator, options: MethodOptions) -> Solution:
-        stops = sampled_path_stops(problem.path)
-        if stops.size:
-            return Solution(Status.FAILED, f"the path stops (dq/ds = 0 on every joint) at s={stops[0]:.9g}: a "
-                            "singular configuration the SciPy engine (the oracle, and the engine where the path "
-                            "has no coefficient table) does not handle")
-        analysis = MvcAnalysis(problem, int(options.get("mvc_grid", 2000)), float(options.get("singular_step", 1e-6)))
+    def _boundary_above_mvc(self) -> Solution | None:
+        """``infeasible`` where a boundary path speed is above the MVC, else None."""
+        problem = self.problem
         for label, s_end, speed in (("start", 0.0, problem.start_path_speed), ("end", 1.0, problem.end_path_speed)):
-            limit = float(analysis.at(s_end)[0])
+            limit = float(self.analysis.at(s_end)[0])
             if speed > limit * (1.0 + 1e-12):
                 return Solution(Status.INFEASIBLE, f"{label} path speed {speed:g} is above the maximum-velocity curve "
                                 f"({limit:.6g}) at s={s_end:g}")
-        candidates = None  # computed only if the forward curve reaches the MVC
-        final = integrator.branch((1.0, problem.end_path_speed), BACKWARD)
-        if final.stop is not None and final.stop.kind != "mvc":
-            return Solution(Status.FAILED, f"final backward branch {final.stop}")
-        points_used: list[dict] = []
-        profile = OracleProfile(
-            (lambda s: float(velocity_cap(problem, np.array([s]))[0])) if problem.robot.velocity_limit is not None
-            else None
-        )
-        current = (0.0, problem.start_path_speed)
-        start_kind = "start"
-        for _ in range(200):
-            # From a velocity-cap switching point the motion rides the cap (see _solve_compiled).
-            slide = (ride_cap(problem, final, current[0])
-                     if problem.robot.velocity_limit is not None and start_kind == "velocity cap" else None)
-            if slide is not None:
-                s_hit = current[0]
-            else:
-                forward = integrator.branch(current, FORWARD, extra_events=[("meet", meets_branch(final), 1)],
-                                            start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE)
-                last = forward.switches[-1] if forward.switches else {}
-                if forward.stop is None and last.get("kind") == "meet":
-                    profile.add(forward, 0.0, forward.end_time)
-                    found = final.time_at(last["s"])
-                    profile.add(final, 0.0, final.end_time if found is None else float(found[1]))
-                    return self._finish(problem, profile.pieces, points_used, options)
-                if forward.stop is None or forward.stop.kind not in ("mvc", "stall"):
-                    return _forward_failure(problem, final, forward, current[0])
-                profile.add(forward, 0.0, forward.end_time)
-                s_hit = forward.stop.s
-                slide = ride_cap(problem, final, s_hit) if problem.robot.velocity_limit is not None else None
-            if slide is not None:
-                piece, kind, s_exit = slide
-                profile.add_curve(piece)
-                points_used.append({"s": float(piece.s[0]), "path_velocity": float(piece.path_velocity[0]),
-                                    "kind": "velocity cap (enter)", "reached_mvc_at": s_hit})
-                if kind == "meet":
-                    found = final.time_at(s_exit)
-                    profile.add(final, 0.0, final.end_time if found is None else float(found[1]))
-                    return self._finish(problem, profile.pieces, points_used, options)
-                if kind == "leave":  # the cap rises faster than the arm can accelerate: leave it below
-                    current, start_kind = (s_exit, float(piece.path_velocity[-1])), "velocity cap (leave)"
-                    points_used.append({"s": s_exit, "path_velocity": current[1], "kind": "velocity cap (leave)",
-                                        "reached_mvc_at": s_hit})
-                    continue
-                s_hit = s_exit  # the cap falls too fast, or the torque MVC drops below it: brake before
-            if candidates is None:
-                candidates = analysis.switching_points()
-            chosen = None
-            for point in candidates:
-                if point.s <= s_hit + 1e-12:
-                    continue
-                # The braking arc must meet the profile built so far; where it does, the
-                # profile beyond is replaced (it may pass under several earlier pieces).
-                braking = integrator.branch(point.backward_start, BACKWARD,
-                                            extra_events=[("meet", profile.meet_event(), 1)],
-                                            start_tolerance=START_TOLERANCE)
-                end = braking.switches[-1] if braking.switches else {}
-                if braking.stop is None and end.get("kind") == "meet":
-                    chosen = (point, braking, end)
-                    break
-                if braking.stop is not None and braking.stop.kind == "mvc":
-                    # Reaching the MVC exactly where the profile rides it (a slide along a
-                    # velocity cap) is meeting the profile there.
-                    s_c, sd_c = braking.stop.s, braking.stop.path_velocity
-                    on_profile = profile.speed(s_c) if s_c <= profile.s_end else math.nan
-                    if np.isfinite(on_profile) and abs(on_profile - sd_c) <= 1e-7 * max(sd_c, 1e-12):
-                        chosen = (point, braking, {"kind": "meet", "s": s_c, "path_velocity": sd_c})
-                        break
-            if chosen is None:
-                return Solution(Status.FAILED, f"forward branch reached the maximum-velocity curve at s={s_hit:.9g} "
-                                f"and no switching point after it yields a braking arc that meets the profile")
-            point, braking, end = chosen
-            profile.cut(end["s"])
-            # Switching points the new braking arc passed under are no longer on the profile.
-            points_used = [p for p in points_used if p["s"] < end["s"]]
-            profile.add(braking, 0.0, braking.end_time)
-            points_used.append({"s": point.s, "path_velocity": point.path_velocity, "kind": point.kind,
-                                "reached_mvc_at": s_hit})
-            current, start_kind = point.forward_start, point.kind
-        return Solution(Status.FAILED, "more than 200 switching points")
+        return None
 
-    @staticmethod
-    def _finish(problem, pieces, points_used, options) -> Solution:
-        profile, error = assemble_profile(problem, pieces, float(options.get("profile_tolerance", 1e-7)),
-                                          int(options.get("max_profile_knots", 1_000_000)))
-        if problem.robot.velocity_limit is not None:
-            # Cheap self-check before claiming success: the profile must stay under the cap.
-            over = profile.path_velocity > velocity_cap(problem, profile.s) * (1.0 + SELF_CHECK_TOLERANCE)
-            if np.any(over):
-                s_over = float(profile.s[int(np.argmax(over))])
-                return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap "
-                                f"at s={s_over:.6g} "
-                                "(a velocity-cap configuration this method does not handle yet)", profile,
-                                details={"switching_points": points_used})
-        excess, s_bad, row = self_check(problem, profile)
-        if excess > SELF_CHECK_TOLERANCE:
-            # Never an infeasible answer called optimal: say where the assembly went wrong.
-            return Solution(Status.FAILED, f"the assembled profile exceeds the limit of {row} by {excess:.3g} at "
-                            f"s={s_bad:.6g} (a switching configuration this method does not handle yet)", profile,
-                            details={"switching_points": points_used, "self_check_excess": excess})
-        determining = []
-        duration = 0.0
-        for piece in pieces:
-            if isinstance(piece, CurvePiece):
-                determining.append({"s_from": float(piece.s[0]), "s_to": float(piece.s[-1]), "joint": piece.label,
-                                    "joint_index": -1, "sign": 0.0, "branch": "slide"})
-                duration += piece.duration
+    def _find_stops(self) -> Solution | None:
+        """The stops of the path (dq/ds = 0) as switching points: no branch crosses one, each
+        stops ``singular_step`` short. ``failed`` where one cannot be handled, else None."""
+        step, table = self.step, self.table
+        for s_stop in path_stops(table, self.problem.path):
+            point = stop_point(table, self.problem.constraint_limit, float(s_stop), step)
+            if point is None or not step < s_stop < 1.0 - step:
+                where = "no limit bounds the path speed there" if point is None else "next to an end of the path"
+                return Solution(Status.FAILED, f"the path stops (dq/ds = 0 on every joint) at s={s_stop:.9g} and "
+                                f"{where}: a singular configuration this method does not handle")
+            self.stops.append(point)
+        return None
+
+    def branch_end(self, s0: float, direction: int) -> float | None:
+        """The far end of a branch from s0: just short of the next stop that way (None: the path's end)."""
+        step = self.step
+        ahead = [p.s - direction * step for p in self.stops if direction * (p.s - s0) > 0.5 * step]
+        return (min(ahead) if direction == FORWARD else max(ahead)) if ahead else None
+
+    def next_stop(self, s0: float) -> float | None:
+        """The next stop of the path after s0 (None: there is none)."""
+        end = self.branch_end(s0, FORWARD)
+        return None if end is None else end + self.step
+
+    def _slide(self, s_start: float):
+        """:func:`ride_cap` from s_start, up to the next stop of the path."""
+        return ride_cap(self.problem, self.final, s_start, self.table.row_coefficients,
+                        self.branch_end(s_start, FORWARD), self.next_stop(s_start))
+
+    def _joined_final(self, s: float) -> Solution:
+        """The answer with the final braking branch from s on."""
+        self.profile.add(ProfilePiece(self.final.curve.cut(s, 1.0), self.final))
+        return finish(self.problem, self.table, self.profile, self.points_used)
+
+    def _forward_or_slide(self, current: tuple[float, float], start_kind: str) -> Solution | _Restart | _Hit:
+        """From ``current``: a forward branch (or, from a velocity-cap point, a slide along the
+        cap) and what ended it: the answer, a restart from where a slide leaves the cap, or where
+        the profile must brake before (:class:`_Hit`)."""
+        problem, final, profile = self.problem, self.final, self.profile
+        capped = problem.robot.velocity_limit is not None
+        # From a velocity-cap switching point the arm can brake as fast as the cap falls and
+        # accelerate faster: the optimal curve rides the cap from there (a forward branch
+        # would leave it upwards, through the velocity rows).
+        slide = self._slide(current[0]) if capped and start_kind == "velocity cap" else None
+        mvc_end = None  # the forward branch's stop on the MVC where the profile ends there
+        if slide is not None:
+            s_hit, hit_kind = current[0], "velocity cap"
+        else:
+            forward = self.integrator.branch(current, FORWARD, meet=final.curve,
+                                             start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE,
+                                             s_end=self.branch_end(current[0], FORWARD))
+            last = forward.switches[-1] if forward.switches else {}
+            if forward.stop is None and last.get("kind") == "meet":
+                profile.add(ProfilePiece(forward.curve, forward))
+                return self._joined_final(last["s"])
+            if forward.stop is not None and forward.stop.kind == "mvc" and on_curve(final.curve, forward.stop):
+                # The MVC reached where the final branch touches it (both pass a singular
+                # point of the MVC there): the two meet at that point.
+                profile.add(ProfilePiece(forward.curve, forward))
+                return self._joined_final(forward.stop.s)
+            if forward.stop is not None and forward.stop.kind == "stall":
+                return _came_to_rest(problem, forward, forward.stop, "the fastest motion through", current)
+            if forward.stop is None or forward.stop.kind not in ("mvc", "path stop"):
+                return forward_failure(problem, final, forward, current[0])
+            profile.add(ProfilePiece(forward.curve, forward))
+            s_hit, hit_kind = forward.stop.s, forward.stop.kind
+            mvc_end = forward.stop if hit_kind == "mvc" else None
+            if mvc_end is not None and final.stop is not None and same_mvc_point(mvc_end, final.stop, self.step):
+                # The final branch reached the MVC where this one did, from the other side (a
+                # trough of the MVC, e.g. at a singular point): the two meet there.
+                return self._joined_final(s_hit)
+            slide = self._slide(s_hit) if capped and hit_kind != "path stop" else None
+        if slide is None:
+            return _Hit(s_hit, hit_kind, mvc_end)
+        piece, kind, s_exit = slide
+        profile.add(ProfilePiece(cap_curve(problem, piece), None, piece.label))
+        self.points_used.append({"s": float(piece.s[0]), "path_velocity": float(piece.path_velocity[0]),
+                                 "kind": "velocity cap (enter)", "reached_mvc_at": s_hit})
+        if kind == "meet":
+            return self._joined_final(s_exit)
+        if kind == "leave":  # the cap rises faster than the arm can accelerate: leave it below
+            start = (s_exit, float(piece.path_velocity[-1]))
+            self.points_used.append({"s": s_exit, "path_velocity": start[1], "kind": "velocity cap (leave)",
+                                     "reached_mvc_at": s_hit})
+            return _Restart(start, "velocity cap (leave)")
+        # The cap falls too fast, or the torque MVC drops below it: brake before.
+        return _Hit(s_exit, hit_kind, None)
+
+    def _brake_before(self, hit: _Hit) -> Solution | SwitchingPoint:
+        """The braking arc from the first switching point after ``hit`` that meets the profile,
+        put in the profile: the point (its forward start is the next branch's), or ``failed``."""
+        analysis, profile = self.analysis, self.profile
+        if self.candidates is None:
+            self.candidates = LazyList(with_stops(analysis.iter_switching_points(), self.stops, analysis.s))
+        so_far = profile.curve()
+        chosen = self._braking_arc(self.candidates, hit, so_far)
+        if chosen is None and hit.kind == "mvc":
+            # A grid interval may hold several turns of Δ (its root finding sees one): the
+            # turns just after s_hit on a finer scan are the candidates the grid missed.
+            chosen = self._braking_arc(analysis.turns_after(hit.s), hit, so_far)
+        if chosen is None:
+            reached = "a stop of the path" if hit.kind == "path stop" else "the maximum-velocity curve"
+            return Solution(Status.FAILED, f"forward branch reached {reached} at s={hit.s:.9g} "
+                            f"and no switching point after it yields a braking arc that meets the profile")
+        point, braking, end = chosen
+        profile.cut(end["s"])
+        # Switching points the new braking arc passed under are no longer on the profile.
+        self.points_used = [p for p in self.points_used if p["s"] < end["s"]]
+        profile.add(ProfilePiece(braking.curve, braking))
+        if point.bridge is not None:  # through the singular point, from one arc's start to the other's
+            profile.add(ProfilePiece(point.bridge, None, "singular point", kind="bridge"))
+        self.points_used.append({"s": point.s, "path_velocity": point.path_velocity, "kind": point.kind,
+                                 "reached_mvc_at": hit.s})
+        return point
+
+    def _braking_arc(self, points, hit: _Hit, so_far) -> tuple[SwitchingPoint, CompiledBranch, dict] | None:
+        """The first of ``points`` after the hit whose braking arc meets the profile: (point,
+        arc, meet), or None."""
+        profile, s_hit, mvc_end = self.profile, hit.s, hit.mvc_end
+        for point in points:
+            if point.s <= s_hit + 1e-12:
                 continue
-            branch, t_from, t_to = piece
-            rows = joint_intervals(problem, branch, t_from, t_to)
-            determining += rows if branch.direction == FORWARD else rows[::-1]
-            duration += t_to - t_from
-        details = {
-            "switching_points": points_used,
-            "integrated_duration": float(duration),
-            "time_law_duration": profile.time_law().duration,
-            "profile_knots": int(profile.s.size),
-            "profile_error_estimate": error,
-            "self_check_excess": excess,
-            "determining_joint": determining,
-            "switch_count": len(points_used) + 1,
-        }
-        return Solution(Status.OK, "", profile, details=details)
+            # The braking arc must meet the profile built so far; where it does, the
+            # profile beyond is replaced (it may pass under several earlier pieces).
+            braking = self.integrator.branch(point.backward_start, BACKWARD, meet=so_far,
+                                             start_tolerance=START_TOLERANCE,
+                                             s_end=self.branch_end(point.backward_start[0], BACKWARD))
+            end = braking.switches[-1] if braking.switches else {}
+            # A meet is where the arc crosses the profile, not where it enters the profile's
+            # s-range above it (the end of a branch stopped below the arc).
+            if braking.stop is None and end.get("kind") == "meet" and continues_profile(profile, end):
+                return point, braking, end
+            if braking.stop is not None and braking.stop.kind == "mvc":
+                # Reaching the MVC exactly where the profile rides it (a slide along a
+                # velocity cap) is meeting the profile there.
+                s_c, sd_c = braking.stop.s, braking.stop.path_velocity
+                on_profile = profile.speed(s_c) if s_c <= profile.s_end else math.nan
+                if np.isfinite(on_profile) and abs(on_profile - sd_c) <= 1e-7 * max(sd_c, 1e-12):
+                    return point, braking, {"kind": "meet", "s": s_c, "path_velocity": sd_c}
+                # So is reaching it where the forward branch did, from the other side.
+                if mvc_end is not None and same_mvc_point(mvc_end, braking.stop, self.step):
+                    return point, braking, {"kind": "meet", "s": min(s_c, s_hit), "path_velocity": sd_c}
+        return None
+
+
+@dataclass(frozen=True)
+class _Hit:
+    """Where a forward branch (or a slide) ended and the profile must brake before: s, the stop's
+    kind, and the branch's stop on the MVC where it ended there (else None)."""
+
+    s: float
+    kind: str
+    mvc_end: BranchStop | None
+
+
+@dataclass(frozen=True)
+class _Restart:
+    """A new forward branch from ``start`` (where a slide left the cap), of start kind ``kind``."""
+
+    start: tuple[float, float]
+    kind: str

@@ -10,7 +10,8 @@ import numpy as np
 
 from toppbench.methods.phase_plane.integrator import CompiledBranch, KnotCurve
 from toppbench.methods.phase_plane.table import PathTable
-from toppbench.methods.solution import ACCEPTED_VIOLATION, SmoothPhaseProfile
+from toppbench.methods.phase_plane.velocity_cap import velocity_cap
+from toppbench.methods.solution import ACCEPTED_VIOLATION, SmoothPhaseProfile, Solution, Status
 from toppbench.robots.problem import PathProblem
 
 SELF_CHECK_SAMPLES = 4000
@@ -199,4 +200,53 @@ class KnotProfile:
         del self._parts[unchanged:]
         self._curve = None
         self.pieces = kept
+
+
+
+def finish(problem: PathProblem, table: PathTable, profile: KnotProfile, points_used: list[dict]) -> Solution:
+    """The answer from the profile built: thinned, checked under the velocity cap and at every
+    knot and interval middle, with the determining rows and the integrated duration."""
+    # At most MAX_PROFILE_KNOTS knots where the error allows it (cap slides are sampled densely).
+    curve = thin_curve(profile.curve())
+    smooth = curve.profile()
+    if problem.robot.velocity_limit is not None:
+        # Cheap self-check before claiming success: the profile must stay under the cap (to the
+        # verifier's tolerance, as every check that decides `ok`).
+        over = smooth.path_velocity > velocity_cap(problem, smooth.s) * (1.0 + SELF_CHECK_TOLERANCE)
+        if np.any(over):
+            s_over = float(smooth.s[int(np.argmax(over))])
+            return Solution(Status.FAILED, f"the assembled profile exceeds the joint-velocity cap "
+                            f"at s={s_over:.6g} "
+                            "(a velocity-cap configuration this method does not handle yet)", smooth,
+                            details={"switching_points": points_used})
+    excess, s_bad, row = smooth_self_check(problem, smooth, table)
+    # Between the knots too: the cubic Hermite may leave the limits where the knots do not.
+    between, s_between, row_between = smooth_self_check(problem, smooth, table, at_midpoints=True)
+    if max(excess, between) > SELF_CHECK_TOLERANCE:
+        worst, s_bad, row = max((excess, s_bad, row), (between, s_between, row_between))
+        return Solution(Status.FAILED, f"the assembled profile exceeds the limit of {row} by {worst:.3g} at "
+                        f"s={s_bad:.6g} (a switching configuration this method does not handle yet)", smooth,
+                        details={"switching_points": points_used, "self_check_excess": excess,
+                                 "self_check_midpoint_excess": between})
+    names = problem.constraint_names
+    determining = []
+    for piece in profile.pieces:
+        low, high = piece.curve.s_range
+        if piece.branch is None:
+            determining.append({"s_from": low, "s_to": high, "joint": piece.label, "joint_index": -1, "sign": 0.0,
+                                "branch": piece.kind})
+        else:
+            determining += piece.branch.determining(names, low, high)
+    details = {
+        "switching_points": points_used,
+        # The branches and cap slides (the singular points' bridges are not integrated, as on the oracle).
+        "integrated_duration": float(sum(piece.duration for piece in profile.pieces if piece.kind != "bridge")),
+        "time_law_duration": smooth.time_law().duration,
+        "profile_knots": int(smooth.s.size),
+        "self_check_excess": excess,
+        "self_check_midpoint_excess": between,
+        "determining_joint": determining,
+        "switch_count": len(points_used) + 1,
+    }
+    return Solution(Status.OK, "", smooth, details=details)
 

@@ -6,10 +6,9 @@ row reaching its bound (a change of determining row), a zero of the determining 
 coefficient (its bound flips side), a sign change of a joint's dq/ds (Coulomb friction), meeting
 another branch, or coming to rest.
 
-Two engines: :class:`CompiledIntegrator` (the methods' engine: kernels in
-:mod:`toppbench.methods.kernels`, integration in s over one :class:`PathTable`, branches as
-:class:`KnotCurve` knots) and :class:`PhaseIntegrator` (the previous SciPy ``solve_ivp``
-engine, in time, kept as the test oracle and for paths without a table).
+The engine is :class:`CompiledIntegrator` (kernels in :mod:`toppbench.methods.kernels`,
+integration in s over one :class:`PathTable`, branches as :class:`KnotCurve` knots). The SciPy
+integrator of :mod:`toppbench.methods.phase_plane.oracle`, in time, is its test oracle.
 """
 
 from __future__ import annotations
@@ -17,22 +16,19 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from toppbench.methods.base import MethodOptions, Option, OptionKind
+from toppbench.methods.phase_plane.feasibility import Feasibility, check_feasibility
 from toppbench.methods.phase_plane.table import (
     TABLE_DEGREE,
     ChebyshevDynamics,
     PathTable,
     chebyshev_matrices,
 )
-from toppbench.methods.solution import SmoothPhaseProfile
+from toppbench.methods.solution import SmoothPhaseProfile, Solution, Status
 from toppbench.robots.problem import PathProblem
-
-if TYPE_CHECKING:
-
-    pass
 
 FORWARD = 1
 BACKWARD = -1
@@ -370,3 +366,47 @@ def _toy_table() -> PathTable:
     coefficients[0, 0, 0] = 1.0  # a = 1
     coefficients[0, 0, 4] = 1.0  # dq/ds = 1
     return PathTable(np.array([0.0, 1.0]), np.array([0.5]), np.array([0.5]), coefficients, np.zeros(1), 1, 1, 0.0)
+
+
+DEFAULT_RTOL, DEFAULT_ATOL = 1e-10, 1e-11
+"""The compiled engine's Dormand–Prince tolerances: the knots' b and t to well under the 1e-9
+its durations are compared at. Its steps are bounded by the profile's own error between the
+knots too (``IntegrationSettings.profile_tolerance``, estimated at each step's middle), which is
+what the verifier measures."""
+
+ENGINE_OPTIONS = (
+    Option("rtol", OptionKind.NUMBER, None, f"Dormand–Prince relative tolerance ({DEFAULT_RTOL:g})",
+           maximum=1e-2, above=0.0),
+    Option("atol", OptionKind.NUMBER, None, f"Dormand–Prince absolute tolerance ({DEFAULT_ATOL:g})",
+           maximum=1e-2, above=0.0),
+)
+"""The options of the switching methods' engine (:func:`engine_for`)."""
+
+
+class NoTableError(ValueError):
+    """The path has no coefficient table (not piecewise smooth, or its interpolant misses its
+    accuracy): the compiled engine cannot run on it."""
+
+    def answer(self) -> Solution:
+        """The method's answer for such a path: unsupported, naming why."""
+        return Solution(Status.UNSUPPORTED, f"the switching methods' engine needs a coefficient table of the "
+                        f"path, and this one has none: {self}")
+
+
+def engine_for(problem: PathProblem, options: MethodOptions) -> tuple[CompiledIntegrator, Feasibility]:
+    """The compiled integrator at a method's tolerances (``rtol``, ``atol``) and the feasibility
+    presolve on its table: one batch of Pinocchio calls for both.
+
+    Raises
+    ------
+    NoTableError
+        Where the path has no coefficient table.
+    """
+    rtol, atol = options.get("rtol", None), options.get("atol", None)
+    settings = IntegrationSettings(rtol=DEFAULT_RTOL if rtol is None else rtol,
+                                   atol=DEFAULT_ATOL if atol is None else atol)
+    try:
+        table = PathTable.build(problem)
+    except ValueError as error:
+        raise NoTableError(str(error)) from error
+    return CompiledIntegrator(problem, settings, table), check_feasibility(problem, table=table)

@@ -119,10 +119,11 @@ def test_every_built_in_method_declares_its_options():
 
 
 @pytest.mark.parametrize("method, options, expected", [
-    ("switching-robust", {"engine": "bogus"}, "engine: expected one of 'compiled', 'numpy', got 'bogus'"),
+    # The SciPy engine is the tests' oracle, not an option of the method.
+    ("switching-robust", {"engine": "numpy"}, "engine: unknown option of switching-robust (valid options: atol, "
+                                              "mvc_grid, rtol, singular_step)"),
     ("switching-robust", {"egnine": "numpy"}, "egnine: unknown option of switching-robust (valid options: atol, "
-                                              "engine, max_profile_knots, mvc_grid, profile_tolerance, rtol, "
-                                              "singular_step)"),
+                                              "mvc_grid, rtol, singular_step)"),
     ("casadi", {"discretisation": "midpoint"}, "discretisation: unknown option of casadi (valid options: "
                                                "discretization, rest_grading, tolerance, warm_start)"),
     ("toppra", {"discretization": "spline"}, "discretization: expected one of 'interpolation', 'collocation'"),
@@ -130,7 +131,7 @@ def test_every_built_in_method_declares_its_options():
     ("toppra-viscous", {"tolerance": math.nan}, "tolerance: expected a finite number > 0 and <= 1, got nan"),
     ("switching", {"mvc_grid": 100}, "mvc_grid: unknown option of switching"),
     ("switching-robust", {"mvc_grid": True}, "mvc_grid: expected an integer >= 10 and <= 1e+06, got True"),
-    ("switching-robust", {"max_profile_knots": 10**400}, "max_profile_knots: expected an integer >= 16 and <= 1e+07"),
+    ("switching-robust", {"mvc_grid": 10**400}, "mvc_grid: expected an integer >= 10 and <= 1e+06"),
 ])
 def test_unknown_options_and_bad_values_are_refused(method, options, expected):
     with pytest.raises(OptionError) as error:
@@ -140,7 +141,7 @@ def test_unknown_options_and_bad_values_are_refused(method, options, expected):
 
 def test_a_suite_with_a_misspelled_or_bad_option_exits_2_naming_the_valid_ones(tmp_path, capsys):
     for table, expected in (('{ egnine = "numpy" }', "methods[0].options.egnine: unknown option of switching-robust"),
-                            ('{ engine = "bogus" }', "methods[0].options.engine: expected one of 'compiled', 'numpy'")):
+                            ('{ mvc_grid = "bogus" }', "methods[0].options.mvc_grid: expected an integer >= 10")):
         file = tmp_path / "s.toml"
         file.write_text('name = "s"\n[[problems]]\nname = "swing"\nrobot = { name = "pendulum" }\n'
                         f'path = {{ waypoints = [[-1.0], [1.0]] }}\n[[methods]]\nname = "switching-robust"\n'

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from oracle_solves import solve_switching, solve_switching_robust
 from reference import gantry_model
 from toppbench.methods import MethodOptions, Status, get_method
 from toppbench.methods.phase_plane.integrator import warm_up
@@ -10,7 +11,7 @@ from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
 from toppbench.verify import verify
 
-ORACLE = MethodOptions(extra={"engine": "numpy", "max_profile_knots": 4_000_000})
+ORACLE = MethodOptions(extra={"max_profile_knots": 4_000_000})
 
 
 def problems():
@@ -34,7 +35,7 @@ def problems():
 def test_compiled_engine_matches_the_oracle(name):
     problem = problems()[name]
     method = get_method("switching")
-    compiled, oracle = method.solve(problem, MethodOptions()), method.solve(problem, ORACLE)
+    compiled, oracle = method.solve(problem, MethodOptions()), solve_switching(problem, ORACLE)
     assert compiled.details["engine"] == "compiled" and oracle.details["engine"] == "numpy"
     assert compiled.status is Status.OK and oracle.status is Status.OK, (compiled.message, oracle.message)
     kinds = [w["kind"] for w in compiled.details["forward_switches"] + compiled.details["backward_switches"]]
@@ -69,7 +70,7 @@ def test_compiled_switching_robust_matches_the_oracle(mapping):
 
     problem = problem_from_mapping(mapping)
     method = get_method("switching-robust")
-    compiled, oracle = method.solve(problem, MethodOptions()), method.solve(problem, ORACLE)
+    compiled, oracle = method.solve(problem, MethodOptions()), solve_switching_robust(problem, ORACLE)
     assert compiled.status is Status.OK and oracle.status is Status.OK, (compiled.message, oracle.message)
     points = [(p["s"], p["kind"]) for p in compiled.details["switching_points"]]
     expected = [(p["s"], p["kind"]) for p in oracle.details["switching_points"]]

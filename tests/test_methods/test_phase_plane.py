@@ -69,11 +69,11 @@ def test_split_chebyshev_table_halves_only_the_hard_pieces(robot):
     {"robot": {"name": "planar_2r"}, "path": {"waypoints": [[-1.0, 0.0], [0.0, 2.0], [1.0, 0.0]]}},
 ], ids=["ur5", "panda-friction", "planar_2r-tangent"])
 def test_screened_switch_function_has_the_exact_sign_on_the_grid(mapping):
-    from toppbench.methods.phase_plane.engine import choose_integrator
+    from toppbench.methods.phase_plane.integrator import CompiledIntegrator, IntegrationSettings
     from toppbench.methods.phase_plane.switching_points import MvcAnalysis
 
     problem = problem_from_mapping(mapping)
-    integrator, _ = choose_integrator(problem)
+    integrator = CompiledIntegrator(problem, IntegrationSettings(rtol=1e-10, atol=1e-11))
     analysis = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table)
     finite = np.isfinite(analysis.mvc)
     exact = np.full(analysis.s.size, np.nan)
@@ -208,11 +208,11 @@ def test_the_mvc_hint_never_changes_the_mvc():
 def test_compiled_screened_switch_function_is_the_numpy_one_bitwise(mapping, grid):
     """kernels.screened_delta (Δ from the grid's MVC and which points need the exact Δ) against
     MvcAnalysis's NumPy form on the same table, and the screened Δ it gives."""
-    from toppbench.methods.phase_plane.engine import choose_integrator
+    from toppbench.methods.phase_plane.integrator import CompiledIntegrator, IntegrationSettings
     from toppbench.methods.phase_plane.switching_points import MvcAnalysis
 
     problem = problem_from_mapping(mapping)
-    integrator, _ = choose_integrator(problem)
+    integrator = CompiledIntegrator(problem, IntegrationSettings(rtol=1e-10, atol=1e-11))
     analysis = MvcAnalysis(problem, grid, 1e-6, table=integrator.table)
     expected_delta, expected_exact = analysis._screened_grid(4.0)
     delta, exact = integrator.table.screened_switch_function(analysis.s, analysis.limit, analysis.mvc, 4.0)

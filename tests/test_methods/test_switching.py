@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from oracle_solves import solve_switching, switching_loop
 from reference import acceleration_bounds, gantry_model, phase_plane_reference
 from toppbench.api import load_problem
 from toppbench.methods import MethodOptions, Status, get_method
@@ -112,7 +113,7 @@ def test_profile_error_estimate_is_honest_and_first_order():
     problem = PathProblem("viscous", robot, SplinePath(np.array([[-1.0], [0.8]])))
     violations = []
     for knots in (100_000, 400_000):
-        solution = solve(problem, MethodOptions(extra={"max_profile_knots": knots, "engine": "numpy"}))
+        solution = solve_switching(problem, MethodOptions(extra={"max_profile_knots": knots}))
         verdict = verify(problem, solution)
         estimate = solution.details["profile_error_estimate"]
         assert verdict.max_torque_violation <= 1.5 * estimate
@@ -153,17 +154,19 @@ class _StandInIntegrator:
         return _StandInBranch(None, (0.0, 1.0), [{"kind": "end"}], self.fastest_speed_at_end)
 
 
-@pytest.mark.parametrize("solve_name", ["_solve_compiled", "_solve"])
-def test_backward_branch_stopped_and_forward_not_meeting_is_a_status(solve_name):
+@pytest.mark.parametrize("loop", ["compiled", "oracle"])
+def test_backward_branch_stopped_and_forward_not_meeting_is_a_status(loop):
     # The branch where the backward curve stopped on the MVC and the forward one reached s = 1
     # without meeting it once raised NameError (math was not imported); it is a status.
     problem = dataclasses.replace(load_problem({"name": "stand-in", "robot": {"name": "planar_2r"},
                                                 "path": {"waypoints": [[0.0, 0.0], [0.3, 0.2]]}}),
                                   end_path_speed=2.0)
-    method = SwitchingMethod()
-    args = (problem, _StandInIntegrator(1.0)) + ((MethodOptions(),) if solve_name == "_solve" else ())
-    unreachable = getattr(method, solve_name)(*args)
+    def run(integrator):
+        if loop == "oracle":
+            return switching_loop(problem, integrator, MethodOptions())
+        return SwitchingMethod()._solve_compiled(problem, integrator)
+
+    unreachable = run(_StandInIntegrator(1.0))
     assert unreachable.status is Status.INFEASIBLE and "end path speed 2" in unreachable.message
-    args = (problem, _StandInIntegrator(3.0)) + ((MethodOptions(),) if solve_name == "_solve" else ())
-    stopped = getattr(method, solve_name)(*args)
+    stopped = run(_StandInIntegrator(3.0))
     assert stopped.status is Status.FAILED and "without meeting" in stopped.message

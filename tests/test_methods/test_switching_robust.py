@@ -124,11 +124,11 @@ def test_coulomb_friction_kinks_are_judged_one_sided(robot):
 def test_switching_points_are_refined_lazily_and_in_order():
     """The solve's candidates: the full list's points in its order, each grid interval refined
     only when the points before it have been read, and once however often they are read."""
-    from toppbench.methods.phase_plane.engine import choose_integrator
+    from toppbench.methods.phase_plane.integrator import CompiledIntegrator, IntegrationSettings
     from toppbench.methods.phase_plane.switching_points import LazyList, MvcAnalysis
 
     problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
-    integrator, _ = choose_integrator(problem)
+    integrator = CompiledIntegrator(problem, IntegrationSettings(rtol=1e-10, atol=1e-11))
     analysis = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table)
     every = analysis.switching_points()
     assert len(every) >= 3 and [p.s for p in every] == sorted(p.s for p in every)

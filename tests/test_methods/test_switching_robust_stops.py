@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from oracle_solves import solve_switching_robust
 from toppbench.methods import MethodOptions, Status, get_method
-from toppbench.methods.phase_plane.engine import choose_integrator
 from toppbench.methods.phase_plane.stops import path_stops
+from toppbench.methods.phase_plane.table import PathTable
 from toppbench.problem_file import problem_from_mapping
 from toppbench.verify import verify
 
@@ -83,8 +84,7 @@ def test_stops_between_the_knots_and_a_stop_passed_through():
 def test_stops_are_found_exactly_and_only_where_every_joint_is_at_rest():
     def stops(spec):
         problem = problem_from_mapping(spec)
-        integrator, _ = choose_integrator(problem)
-        return path_stops(integrator.table, problem.path)
+        return path_stops(PathTable.build(problem), problem.path)
 
     # One joint out and back, the other fixed: a stop at 1/2.
     assert np.array_equal(stops({"robot": {"name": "planar_2r"},
@@ -178,9 +178,8 @@ def test_out_and_back_with_velocity_and_acceleration_limits_is_two_trapezoids(wa
 
 
 def test_the_scipy_engine_fails_on_a_stop_naming_it():
-    # The oracle engine (also the engine where the path has no coefficient table, e.g. when the
-    # table cannot reach its accuracy) does not handle stops: a failure, never a wrong `ok`.
-    solution = ROBUST.solve(point_mass([0.0, 0.5, 0.0]), MethodOptions(extra={"engine": "numpy"}))
+    # The SciPy oracle does not handle stops: a failure, never a wrong `ok`.
+    solution = solve_switching_robust(point_mass([0.0, 0.5, 0.0]))
     assert solution.status is Status.FAILED and solution.details["engine"] == "numpy"
     assert "stops" in solution.message and "s=0.5" in solution.message
 

@@ -163,11 +163,10 @@ def test_bounds_crossing_twice_in_one_step_hand_over_twice():
     problem = sweep_problem("ur5", 963)
     verdict = solved_and_verified(problem)
     assert verdict.max_torque_violation <= 1e-7
-    from toppbench.methods.phase_plane.engine import engine_for
-    from toppbench.methods.phase_plane.integrator import BACKWARD
+    from toppbench.methods.phase_plane.integrator import BACKWARD, engine_for
     from toppbench.methods.phase_plane.switching_points import MvcAnalysis
 
-    integrator, _, _ = engine_for(problem, MethodOptions())
+    integrator, _ = engine_for(problem, MethodOptions())
     analysis = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table)
     point = next(p for p in analysis.switching_points() if abs(p.s - 0.5796) < 1e-3)
     arc = integrator.branch(point.backward_start, BACKWARD, start_tolerance=1e-7)

@@ -7,7 +7,7 @@ import pytest
 from test_switching_robust_sweep_cases import solved_and_verified, sweep_problem
 
 from toppbench.methods import MethodOptions, Status, get_method
-from toppbench.methods.phase_plane.engine import engine_for
+from toppbench.methods.phase_plane.integrator import engine_for
 from toppbench.methods.phase_plane.switching_points import MvcAnalysis
 from toppbench.problem_file import problem_from_mapping
 from toppbench.verify import verify
@@ -22,7 +22,7 @@ from toppbench.verify import verify
 @pytest.mark.parametrize(("robot", "seed", "s_v"), [("z1", 90000, 0.545), ("ur5", 90016, 0.518)])
 def test_the_steep_side_of_a_singular_v_is_its_singular_point_not_a_drop(robot, seed, s_v):
     problem = sweep_problem(robot, seed)
-    integrator, _, _ = engine_for(problem, MethodOptions())
+    integrator, _ = engine_for(problem, MethodOptions())
     points = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table).switching_points()
     assert [p.kind for p in points if p.kind == "discontinuity"] == []  # rigid: the MVC is continuous
     assert any(p.kind == "singular" and abs(p.s - s_v) < 5e-4 for p in points)
@@ -30,7 +30,7 @@ def test_the_steep_side_of_a_singular_v_is_its_singular_point_not_a_drop(robot, 
 
 
 def switching_points(problem):
-    integrator, _, _ = engine_for(problem, MethodOptions())
+    integrator, _ = engine_for(problem, MethodOptions())
     return integrator.table, MvcAnalysis(problem, 2000, 1e-6, table=integrator.table).switching_points()
 
 
@@ -90,7 +90,7 @@ def test_a_fastest_branch_that_comes_to_rest_is_infeasible_with_where():
     urdf = example_robot_data.load("talos_arm").urdf
     problem = problem_from_mapping({"robot": {"urdf": urdf},
                                     "path": {"random": {"seed": 5001, "waypoints": 5, "range_fraction": 0.5}}}, "/")
-    integrator, _, feasibility = engine_for(problem, MethodOptions())
+    integrator, feasibility = engine_for(problem, MethodOptions())
     assert feasibility.feasible  # the method's own finding, not the presolve's
     start = 0.144491, float(MvcAnalysis(problem, 2000, 1e-6, table=integrator.table).at(0.144491)[0])
     branch = integrator.branch(start, 1, start_tolerance=1e-7)
