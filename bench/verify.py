@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from toppbench.methods.solution import ACCEPTED_VIOLATION, PhaseProfile, Profile, SmoothPhaseProfile, Solution, TimeLaw
+from toppbench.methods.solution import ACCEPTED_VIOLATION, PhaseProfile, Profile, SmoothPhaseProfile, Solution
+from toppbench.methods.time_law import TimeLaw
 from toppbench.robots.problem import PathProblem
 
 

@@ -3,16 +3,8 @@
 from toppbench.methods import switching, switching_robust, toppra_method  # noqa: F401  (importing registers each method)
 from toppbench.methods.base import REGISTRY, Method, MethodOptions, get_method, method_names
 from toppbench.methods.casadi import highs, ipopt, ipqp  # noqa: F401
-from toppbench.methods.solution import (
-    ConstantAccelerationTimeLaw,
-    HermiteTimeLaw,
-    PhaseProfile,
-    Profile,
-    SmoothPhaseProfile,
-    Solution,
-    Status,
-    TimeLaw,
-)
+from toppbench.methods.solution import PhaseProfile, Profile, SmoothPhaseProfile, Solution, Status
+from toppbench.methods.time_law import ConstantAccelerationTimeLaw, HermiteTimeLaw, TimeLaw
 
 __all__ = [
     "ConstantAccelerationTimeLaw",

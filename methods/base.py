@@ -295,8 +295,8 @@ def register(name: str) -> Callable[[Callable[[], Method]], Callable[[], Method]
 
 
 def method_names() -> list[str]:
-    import toppbench.methods  # noqa: F401  (importing the package registers every built-in method)
-
+    """Every registered method's name, sorted. The built-in methods are registered already:
+    importing this module imports its package first, whose ``__init__`` imports each of them."""
     return sorted(REGISTRY)
 
 

@@ -59,8 +59,10 @@ from toppbench.methods.phase_plane.integrator import (
     ENGINE_OPTIONS,
     FORWARD,
     CompiledIntegrator,
+    EventKind,
     KnotCurve,
     NoTableError,
+    StopKind,
     engine_for,
     warm_up,
 )
@@ -105,30 +107,30 @@ class SwitchingMethod:
     def _solve_compiled(self, problem: PathProblem, integrator: CompiledIntegrator) -> Solution:
         """Steps 5-6 on the compiled engine; the profile is the integrator's own knots."""
         backward = integrator.branch((1.0, problem.end_path_speed), BACKWARD)
-        details: dict = {"backward_switches": backward.switches}
-        if backward.stop is not None and backward.stop.kind != "mvc":
+        details: dict = {"backward_switches": [event.as_record() for event in backward.events]}
+        if backward.stop is not None and backward.stop.kind is not StopKind.MVC:
             return Solution(Status.FAILED, f"backward branch: {backward.stop}", details=details)
         if backward.stop is not None and backward.s_range[0] >= 1.0 - 1e-12:
             return Solution(Status.INFEASIBLE, f"end path speed is above the maximum-velocity curve: {backward.stop}",
                             details=details)
         s_low = backward.s_range[0]
         forward = integrator.branch((0.0, problem.start_path_speed), FORWARD, meet=backward.curve)
-        details["forward_switches"] = forward.switches
+        details["forward_switches"] = [event.as_record() for event in forward.events]
         if forward.stop is not None:
-            if forward.stop.kind == "mvc" and forward.curve.s.size < 2:
+            if forward.stop.kind is StopKind.MVC and forward.curve.s.size < 2:
                 return Solution(Status.INFEASIBLE,
                                 f"start path speed is above the maximum-velocity curve: {forward.stop}",
                                 details=details)
             return Solution(Status.FAILED, f"forward branch {forward.stop}", details=details)
-        last = forward.switches[-1]
-        if last["kind"] != "meet":
+        last = forward.events[-1]
+        if last.kind is not EventKind.MEET:
             unreachable = unreachable_boundary(problem, backward.speed_at(0.0) if backward.stop is None else math.nan,
                                                forward.speed_at(1.0))
             if unreachable is not None:
                 return infeasible_solution(unreachable)
             return Solution(Status.FAILED, "forward branch reached s=1 without meeting the backward branch",
                             details=details)
-        s_meet, sd_meet = last["s"], last["path_velocity"]
+        s_meet, sd_meet = last.s, last.path_velocity
         if backward.stop is not None and s_meet <= s_low + 1e-9:
             return Solution(Status.FAILED, f"backward branch {backward.stop}", details=details)
         braking = backward.curve.cut(s_meet, 1.0)
@@ -143,8 +145,8 @@ class SwitchingMethod:
                 "time_law_duration": profile.time_law().duration,
                 "profile_knots": int(profile.s.size),
                 "determining_joint": forward.determining(names, 0.0, s_meet) + backward.determining(names, s_meet, 1.0),
-                "switch_count": sum(1 for w in forward.switches + backward.switches
-                                    if w["kind"] in ("constraint", "inertia_sign"))
+                "switch_count": sum(1 for event in forward.events + backward.events
+                                    if event.kind in (EventKind.CONSTRAINT, EventKind.INERTIA_SIGN))
                 + 1,
             }
         )

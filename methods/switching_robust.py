@@ -42,7 +42,7 @@ Switching points on the MVC (found on a grid, refined by root finding):
   MVC there (the velocity-only bounds of both one-sided limits, as d²q/ds² may jump), and the
   braking and accelerating arcs leave it along the limiting slopes (:func:`stop_point`). A
   branch heading for a stop from either side has ṡ growing without bound, so none crosses one:
-  each ends ``singular_step`` short of it (the engine's ``s_end``, stop kind 'path stop'), a
+  each ends ``singular_step`` short of it (the engine's ``s_end``, stop kind ``PATH_STOP``), a
   forward branch ending there goes on from the stop's switching point like one reaching the MVC.
 
 The MVC is computed in closed form (each pair of joint bounds gives a quadratic in ṡ, viscous
@@ -68,6 +68,7 @@ import numpy as np
 from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.phase_plane.assembly import (
     KnotProfile,
+    PieceKind,
     ProfilePiece,
     continues_profile,
     finish,
@@ -84,10 +85,13 @@ from toppbench.methods.phase_plane.integrator import (
     BACKWARD,
     ENGINE_OPTIONS,
     FORWARD,
+    BranchEvent,
     BranchStop,
     CompiledBranch,
     CompiledIntegrator,
+    EventKind,
     NoTableError,
+    StopKind,
     engine_for,
     warm_up,
 )
@@ -96,10 +100,11 @@ from toppbench.methods.phase_plane.switching_points import (
     START_TOLERANCE,
     LazyList,
     MvcAnalysis,
+    PointKind,
     SwitchingPoint,
     with_stops,
 )
-from toppbench.methods.phase_plane.velocity_cap import cap_curve, ride_cap
+from toppbench.methods.phase_plane.velocity_cap import SlideEnd, cap_curve, ride_cap
 from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathProblem
 
@@ -195,13 +200,13 @@ class RobustSolve:
         if refused is not None:
             return refused
         final = self.integrator.branch((1.0, problem.end_path_speed), BACKWARD, s_end=self.branch_end(1.0, BACKWARD))
-        if final.stop is not None and final.stop.kind == "stall":
+        if final.stop is not None and final.stop.kind is StopKind.STALL:
             return _came_to_rest(problem, final, final.stop, "the latest braking into the end",
                                  (1.0, problem.end_path_speed))
-        if final.stop is not None and final.stop.kind not in ("mvc", "path stop"):
+        if final.stop is not None and final.stop.kind not in (StopKind.MVC, StopKind.PATH_STOP):
             return Solution(Status.FAILED, f"final backward branch {final.stop}")
         self.final = final
-        current, start_kind = (0.0, problem.start_path_speed), "start"
+        current, start_kind = (0.0, problem.start_path_speed), PointKind.START
         for _ in range(MAX_SWITCHING_POINTS):
             step = self._forward_or_slide(current, start_kind)
             if isinstance(step, Solution):
@@ -259,7 +264,7 @@ class RobustSolve:
         self.profile.add(ProfilePiece(self.final.curve.cut(s, 1.0), self.final))
         return finish(self.problem, self.table, self.profile, self.points_used)
 
-    def _forward_or_slide(self, current: tuple[float, float], start_kind: str) -> Solution | _Restart | _Hit:
+    def _forward_or_slide(self, current: tuple[float, float], start_kind: PointKind) -> Solution | _Restart | _Hit:
         """From ``current``: a forward branch (or, from a velocity-cap point, a slide along the
         cap) and what ended it: the answer, a restart from where a slide leaves the cap, or where
         the profile must brake before (:class:`_Hit`)."""
@@ -268,48 +273,49 @@ class RobustSolve:
         # From a velocity-cap switching point the arm can brake as fast as the cap falls and
         # accelerate faster: the optimal curve rides the cap from there (a forward branch
         # would leave it upwards, through the velocity rows).
-        slide = self._slide(current[0]) if capped and start_kind == "velocity cap" else None
+        slide = self._slide(current[0]) if capped and start_kind is PointKind.VELOCITY_CAP else None
         mvc_end = None  # the forward branch's stop on the MVC where the profile ends there
+        hit_kind: StopKind | None = None  # None: a slide from a velocity-cap point
         if slide is not None:
-            s_hit, hit_kind = current[0], "velocity cap"
+            s_hit = current[0]
         else:
             forward = self.integrator.branch(current, FORWARD, meet=final.curve,
-                                             start_tolerance=0.0 if start_kind == "start" else START_TOLERANCE,
+                                             start_tolerance=0.0 if start_kind is PointKind.START else START_TOLERANCE,
                                              s_end=self.branch_end(current[0], FORWARD))
-            last = forward.switches[-1] if forward.switches else {}
-            if forward.stop is None and last.get("kind") == "meet":
+            last = forward.events[-1] if forward.events else None
+            if forward.stop is None and last is not None and last.kind is EventKind.MEET:
                 profile.add(ProfilePiece(forward.curve, forward))
-                return self._joined_final(last["s"])
-            if forward.stop is not None and forward.stop.kind == "mvc" and on_curve(final.curve, forward.stop):
+                return self._joined_final(last.s)
+            if forward.stop is not None and forward.stop.kind is StopKind.MVC and on_curve(final.curve, forward.stop):
                 # The MVC reached where the final branch touches it (both pass a singular
                 # point of the MVC there): the two meet at that point.
                 profile.add(ProfilePiece(forward.curve, forward))
                 return self._joined_final(forward.stop.s)
-            if forward.stop is not None and forward.stop.kind == "stall":
+            if forward.stop is not None and forward.stop.kind is StopKind.STALL:
                 return _came_to_rest(problem, forward, forward.stop, "the fastest motion through", current)
-            if forward.stop is None or forward.stop.kind not in ("mvc", "path stop"):
+            if forward.stop is None or forward.stop.kind not in (StopKind.MVC, StopKind.PATH_STOP):
                 return forward_failure(problem, final, forward, current[0])
             profile.add(ProfilePiece(forward.curve, forward))
             s_hit, hit_kind = forward.stop.s, forward.stop.kind
-            mvc_end = forward.stop if hit_kind == "mvc" else None
+            mvc_end = forward.stop if hit_kind is StopKind.MVC else None
             if mvc_end is not None and final.stop is not None and same_mvc_point(mvc_end, final.stop, self.step):
                 # The final branch reached the MVC where this one did, from the other side (a
                 # trough of the MVC, e.g. at a singular point): the two meet there.
                 return self._joined_final(s_hit)
-            slide = self._slide(s_hit) if capped and hit_kind != "path stop" else None
+            slide = self._slide(s_hit) if capped and hit_kind is not StopKind.PATH_STOP else None
         if slide is None:
             return _Hit(s_hit, hit_kind, mvc_end)
         piece, kind, s_exit = slide
         profile.add(ProfilePiece(cap_curve(problem, piece), None, piece.label))
         self.points_used.append({"s": float(piece.s[0]), "path_velocity": float(piece.path_velocity[0]),
-                                 "kind": "velocity cap (enter)", "reached_mvc_at": s_hit})
-        if kind == "meet":
+                                 "kind": PointKind.CAP_ENTER.value, "reached_mvc_at": s_hit})
+        if kind is SlideEnd.MEET:
             return self._joined_final(s_exit)
-        if kind == "leave":  # the cap rises faster than the arm can accelerate: leave it below
+        if kind is SlideEnd.LEAVE:  # the cap rises faster than the arm can accelerate: leave it below
             start = (s_exit, float(piece.path_velocity[-1]))
-            self.points_used.append({"s": s_exit, "path_velocity": start[1], "kind": "velocity cap (leave)",
+            self.points_used.append({"s": s_exit, "path_velocity": start[1], "kind": PointKind.CAP_LEAVE.value,
                                      "reached_mvc_at": s_hit})
-            return _Restart(start, "velocity cap (leave)")
+            return _Restart(start, PointKind.CAP_LEAVE)
         # The cap falls too fast, or the torque MVC drops below it: brake before.
         return _Hit(s_exit, hit_kind, None)
 
@@ -321,26 +327,26 @@ class RobustSolve:
             self.candidates = LazyList(with_stops(analysis.iter_switching_points(), self.stops, analysis.s))
         so_far = profile.curve()
         chosen = self._braking_arc(self.candidates, hit, so_far)
-        if chosen is None and hit.kind == "mvc":
+        if chosen is None and hit.kind is StopKind.MVC:
             # A grid interval may hold several turns of Δ (its root finding sees one): the
             # turns just after s_hit on a finer scan are the candidates the grid missed.
             chosen = self._braking_arc(analysis.turns_after(hit.s), hit, so_far)
         if chosen is None:
-            reached = "a stop of the path" if hit.kind == "path stop" else "the maximum-velocity curve"
+            reached = "a stop of the path" if hit.kind is StopKind.PATH_STOP else "the maximum-velocity curve"
             return Solution(Status.FAILED, f"forward branch reached {reached} at s={hit.s:.9g} "
                             f"and no switching point after it yields a braking arc that meets the profile")
-        point, braking, end = chosen
-        profile.cut(end["s"])
+        point, braking, meet = chosen
+        profile.cut(meet.s)
         # Switching points the new braking arc passed under are no longer on the profile.
-        self.points_used = [p for p in self.points_used if p["s"] < end["s"]]
+        self.points_used = [p for p in self.points_used if p["s"] < meet.s]
         profile.add(ProfilePiece(braking.curve, braking))
         if point.bridge is not None:  # through the singular point, from one arc's start to the other's
-            profile.add(ProfilePiece(point.bridge, None, "singular point", kind="bridge"))
-        self.points_used.append({"s": point.s, "path_velocity": point.path_velocity, "kind": point.kind,
+            profile.add(ProfilePiece(point.bridge, None, "singular point", kind=PieceKind.BRIDGE))
+        self.points_used.append({"s": point.s, "path_velocity": point.path_velocity, "kind": point.kind.value,
                                  "reached_mvc_at": hit.s})
         return point
 
-    def _braking_arc(self, points, hit: _Hit, so_far) -> tuple[SwitchingPoint, CompiledBranch, dict] | None:
+    def _braking_arc(self, points, hit: _Hit, so_far) -> tuple[SwitchingPoint, CompiledBranch, BranchEvent] | None:
         """The first of ``points`` after the hit whose braking arc meets the profile: (point,
         arc, meet), or None."""
         profile, s_hit, mvc_end = self.profile, hit.s, hit.mvc_end
@@ -352,31 +358,33 @@ class RobustSolve:
             braking = self.integrator.branch(point.backward_start, BACKWARD, meet=so_far,
                                              start_tolerance=START_TOLERANCE,
                                              s_end=self.branch_end(point.backward_start[0], BACKWARD))
-            end = braking.switches[-1] if braking.switches else {}
+            end = braking.events[-1] if braking.events else None
             # A meet is where the arc crosses the profile, not where it enters the profile's
             # s-range above it (the end of a branch stopped below the arc).
-            if braking.stop is None and end.get("kind") == "meet" and continues_profile(profile, end):
+            if (braking.stop is None and end is not None and end.kind is EventKind.MEET
+                    and continues_profile(profile, end)):
                 return point, braking, end
-            if braking.stop is not None and braking.stop.kind == "mvc":
+            if braking.stop is not None and braking.stop.kind is StopKind.MVC:
                 # Reaching the MVC exactly where the profile rides it (a slide along a
                 # velocity cap) is meeting the profile there.
                 s_c, sd_c = braking.stop.s, braking.stop.path_velocity
                 on_profile = profile.speed(s_c) if s_c <= profile.s_end else math.nan
                 if np.isfinite(on_profile) and abs(on_profile - sd_c) <= 1e-7 * max(sd_c, 1e-12):
-                    return point, braking, {"kind": "meet", "s": s_c, "path_velocity": sd_c}
+                    return point, braking, BranchEvent(EventKind.MEET, s_c, sd_c)
                 # So is reaching it where the forward branch did, from the other side.
                 if mvc_end is not None and same_mvc_point(mvc_end, braking.stop, self.step):
-                    return point, braking, {"kind": "meet", "s": min(s_c, s_hit), "path_velocity": sd_c}
+                    return point, braking, BranchEvent(EventKind.MEET, min(s_c, s_hit), sd_c)
         return None
 
 
 @dataclass(frozen=True)
 class _Hit:
     """Where a forward branch (or a slide) ended and the profile must brake before: s, the stop's
-    kind, and the branch's stop on the MVC where it ended there (else None)."""
+    kind (None: a slide from a velocity-cap point), and the branch's stop on the MVC where it
+    ended there (else None)."""
 
     s: float
-    kind: str
+    kind: StopKind | None
     mvc_end: BranchStop | None
 
 
@@ -385,4 +393,4 @@ class _Restart:
     """A new forward branch from ``start`` (where a slide left the cap), of start kind ``kind``."""
 
     start: tuple[float, float]
-    kind: str
+    kind: PointKind

@@ -3,12 +3,13 @@
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from toppbench.methods.phase_plane.integrator import CompiledBranch, KnotCurve
+from toppbench.methods.phase_plane.integrator import BranchEvent, CompiledBranch, KnotCurve
 from toppbench.methods.phase_plane.table import PathTable
 from toppbench.methods.phase_plane.velocity_cap import velocity_cap
 from toppbench.methods.solution import ACCEPTED_VIOLATION, SmoothPhaseProfile, Solution, Status
@@ -99,6 +100,15 @@ def thin_curve(curve: KnotCurve, tolerance: float = THINNING_TOLERANCE, max_knot
     return curve
 
 
+class PieceKind(str, enum.Enum):
+    """What a profile piece without a branch is."""
+
+    SLIDE = "slide"
+    """A slide along the velocity cap."""
+    BRIDGE = "bridge"
+    """A singular point's bridge between its two arcs' starts (not integrated)."""
+
+
 @dataclass
 class ProfilePiece:
     """A stretch of the profile: a knot curve in increasing s, from a branch (or a cap slide)."""
@@ -106,7 +116,7 @@ class ProfilePiece:
     curve: KnotCurve
     branch: CompiledBranch | None
     label: str = ""
-    kind: str = "slide"  # of a piece without a branch: a cap slide or a singular point's bridge
+    kind: PieceKind = PieceKind.SLIDE  # of a piece without a branch
 
     def cut(self, s_from: float, s_to: float) -> ProfilePiece:
         return ProfilePiece(self.curve.cut(s_from, s_to), self.branch, self.label, self.kind)
@@ -128,12 +138,12 @@ def same_mvc_point(first, second, step: float, tolerance: float = 1e-7) -> bool:
                 <= tolerance * max(first.path_velocity, second.path_velocity, 1e-12))
 
 
-def continues_profile(profile: KnotProfile, end: dict, tolerance: float = 1e-6) -> bool:
-    """Whether a braking arc's meet ``end`` (s, path_velocity) is on the profile: ṡ agrees
-    there to ``tolerance`` relative."""
-    on_profile = profile.speed(end["s"])
+def continues_profile(profile: KnotProfile, end: BranchEvent, tolerance: float = 1e-6) -> bool:
+    """Whether a braking arc's meet ``end`` is on the profile: ṡ agrees there to ``tolerance``
+    relative."""
+    on_profile = profile.speed(end.s)
     return bool(np.isfinite(on_profile)
-                and abs(on_profile - end["path_velocity"]) <= tolerance * max(on_profile, 1e-12))
+                and abs(on_profile - end.path_velocity) <= tolerance * max(on_profile, 1e-12))
 
 
 def on_curve(curve: KnotCurve, stop, tolerance: float = 1e-9) -> bool:
@@ -234,13 +244,14 @@ def finish(problem: PathProblem, table: PathTable, profile: KnotProfile, points_
         low, high = piece.curve.s_range
         if piece.branch is None:
             determining.append({"s_from": low, "s_to": high, "joint": piece.label, "joint_index": -1, "sign": 0.0,
-                                "branch": piece.kind})
+                                "branch": piece.kind.value})
         else:
             determining += piece.branch.determining(names, low, high)
     details = {
         "switching_points": points_used,
         # The branches and cap slides (the singular points' bridges are not integrated, as on the oracle).
-        "integrated_duration": float(sum(piece.duration for piece in profile.pieces if piece.kind != "bridge")),
+        "integrated_duration": float(sum(piece.duration for piece in profile.pieces
+                                         if piece.kind is not PieceKind.BRIDGE)),
         "time_law_duration": smooth.time_law().duration,
         "profile_knots": int(smooth.s.size),
         "self_check_excess": excess,

@@ -13,6 +13,7 @@ integrator of :mod:`toppbench.methods.phase_plane.oracle`, in time, is its test 
 
 from __future__ import annotations
 
+import enum
 import math
 import time
 from dataclasses import dataclass
@@ -34,15 +35,71 @@ FORWARD = 1
 BACKWARD = -1
 
 
-class BranchStop(Exception):
-    """A branch cannot go on: ``kind`` is 'mvc', 'stall', 'integration', 'segments' (and in the
-    compiled engine 'knots', or 'path stop' where it reached its ``s_end`` short of a stop)."""
+class StopKind(str, enum.Enum):
+    """Why a branch ended before the path's end (or its ``s_end``)."""
 
-    def __init__(self, kind: str, s: float, path_velocity: float, message: str) -> None:
-        super().__init__(message)
-        self.kind = kind
-        self.s = s
-        self.path_velocity = path_velocity
+    MVC = "mvc"
+    """The admissible interval of s̈ closed: the branch reached the maximum-velocity curve."""
+    STALL = "stall"
+    """The branch came to rest before the end."""
+    SEGMENTS = "segments"
+    """More segments (changes of determining row) than ``IntegrationSettings.max_segments``."""
+    KNOTS = "knots"
+    """More steps than ``IntegrationSettings.max_knots``."""
+    INTEGRATION = "integration"
+    """The integrator failed (step size underflow)."""
+    PATH_STOP = "path stop"
+    """The branch reached its ``s_end``, just short of a stop of the path (dq/ds = 0)."""
+
+
+class EventKind(str, enum.Enum):
+    """What happened at a point of a branch (:class:`BranchEvent`)."""
+
+    START = "start"
+    CONSTRAINT = "constraint"
+    """Another row reached its bound: it determines s̈ from here."""
+    INERTIA_SIGN = "inertia_sign"
+    """The determining row's s̈ coefficient changed sign: its bound flips side."""
+    COULOMB = "coulomb"
+    """A joint with Coulomb friction reversed (its dq/ds changed sign)."""
+    MEET = "meet"
+    """The branch met the curve it was integrated against."""
+    END = "end"
+    """The branch reached the path's end."""
+
+
+@dataclass(frozen=True)
+class BranchStop:
+    """Where and why a branch could not go on: ``message`` says it in one line."""
+
+    kind: StopKind
+    s: float
+    path_velocity: float
+    message: str
+
+    def __str__(self) -> str:
+        return self.message
+
+
+@dataclass(frozen=True)
+class BranchEvent:
+    """A point of a branch where something happened: its kind, (s, ṡ), the determining row and
+    its force sign from there, and the branch time where the integrator gives it (start, end)."""
+
+    kind: EventKind
+    s: float
+    path_velocity: float
+    joint: int = -1
+    sign: float = 0.0
+    t: float | None = None
+
+    def as_record(self) -> dict:
+        """The event as a record of ``Solution.details`` (plain values)."""
+        record: dict = {"kind": self.kind.value, "s": self.s, "path_velocity": self.path_velocity}
+        if self.t is not None:
+            record["t"] = self.t
+        record.update(joint=self.joint, sign=self.sign)
+        return record
 
 
 
@@ -187,7 +244,7 @@ class CompiledBranch:
     times: np.ndarray
     rows: np.ndarray
     signs: np.ndarray
-    switches: list[dict]
+    events: list[BranchEvent]
     stop: BranchStop | None
     end_s: float
     end_path_velocity: float
@@ -251,7 +308,7 @@ class CompiledIntegrator:
 
         ``s_end`` (default: the path's end in ``direction``) is where the branch must end short of
         a point it cannot pass, a stop of the path (dq/ds = 0, where ṡ of a branch heading for
-        it grows without bound); a branch that reaches it ends with the stop kind 'path stop'.
+        it grows without bound); a branch that reaches it ends with the stop kind ``PATH_STOP``.
         """
         from toppbench.methods.kernels import EVENT_NAMES, STOP_NAMES, integrate_branch
 
@@ -268,26 +325,25 @@ class CompiledIntegrator:
             settings.max_knots, settings.max_segments, path_end if s_end is None else float(s_end),
             settings.profile_tolerance)
         end_s, end_sd = float(s[-1]), float(math.sqrt(max(b[-1], 0.0)))
-        switches = [{"kind": "start", "s": s0, "path_velocity": sd0, "t": 0.0,
-                     "joint": int(rows[0]) if rows.size else -1, "sign": float(signs[0]) if signs.size else 0.0}]
+        found = [BranchEvent(EventKind.START, s0, sd0, int(rows[0]) if rows.size else -1,
+                             float(signs[0]) if signs.size else 0.0, t=0.0)]
         for kind, es, eb, row, sign in events:
-            switches.append({"kind": EVENT_NAMES[int(kind)], "s": float(es), "path_velocity": math.sqrt(max(eb, 0.0)),
-                             "joint": int(row), "sign": float(sign)})
+            found.append(BranchEvent(EventKind(EVENT_NAMES[int(kind)]), float(es), math.sqrt(max(eb, 0.0)), int(row),
+                                     float(sign)))
         stop = None
-        kind = STOP_NAMES[int(status)]
-        if kind == "end" and s_end is not None and float(s_end) != path_end:
-            kind = "path stop"
-        if kind in ("end", "meet"):
-            switches.append({"kind": kind, "s": end_s, "path_velocity": end_sd, "t": float(t[-1]),
-                             "joint": int(rows[-1]) if rows.size else -1,
-                             "sign": float(signs[-1]) if signs.size else 0.0})
+        name = STOP_NAMES[int(status)]
+        if name in (EventKind.END.value, EventKind.MEET.value) and not (
+                name == EventKind.END.value and s_end is not None and float(s_end) != path_end):
+            found.append(BranchEvent(EventKind(name), end_s, end_sd, int(rows[-1]) if rows.size else -1,
+                                     float(signs[-1]) if signs.size else 0.0, t=float(t[-1])))
         else:
-            text = {"mvc": f"reached the maximum-velocity curve at s={end_s:.9g} (path speed {end_sd:.6g})",
-                    "stall": f"came to rest at s={end_s:.9g} before the end",
-                    "segments": f"more than {settings.max_segments} segments",
-                    "knots": f"more than {settings.max_knots} integration steps",
-                    "integration": f"integration failed at s={end_s:.9g}: step size underflow",
-                    "path stop": f"reached s={end_s:.9g}, next to a stop of the path (dq/ds = 0)"}[kind]
+            kind = StopKind.PATH_STOP if name == EventKind.END.value else StopKind(name)
+            text = {StopKind.MVC: f"reached the maximum-velocity curve at s={end_s:.9g} (path speed {end_sd:.6g})",
+                    StopKind.STALL: f"came to rest at s={end_s:.9g} before the end",
+                    StopKind.SEGMENTS: f"more than {settings.max_segments} segments",
+                    StopKind.KNOTS: f"more than {settings.max_knots} integration steps",
+                    StopKind.INTEGRATION: f"integration failed at s={end_s:.9g}: step size underflow",
+                    StopKind.PATH_STOP: f"reached s={end_s:.9g}, next to a stop of the path (dq/ds = 0)"}[kind]
             stop = BranchStop(kind, end_s, end_sd, text)
         if direction == BACKWARD:
             s, b, t = s[::-1], b[::-1], t[::-1]
@@ -295,7 +351,7 @@ class CompiledIntegrator:
             rows, signs = rows[::-1], signs[::-1]
         # Contiguous arrays: the curve is passed back to the kernel as another branch's meet target.
         s, b, t, slope0, slope1 = (np.ascontiguousarray(v) for v in (s, b, t, slope0, slope1))
-        return CompiledBranch(direction, s0, KnotCurve(s, b, slope0, slope1), t, rows, signs, switches, stop,
+        return CompiledBranch(direction, s0, KnotCurve(s, b, slope0, slope1), t, rows, signs, found, stop,
                               end_s, end_sd)
 
 

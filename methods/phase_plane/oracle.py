@@ -15,7 +15,16 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from toppbench.methods.phase_plane.integrator import BACKWARD, FORWARD, JUNCTION_GAP, BranchStop, IntegrationSettings
+from toppbench.methods.phase_plane.integrator import (
+    BACKWARD,
+    FORWARD,
+    JUNCTION_GAP,
+    BranchEvent,
+    BranchStop,
+    EventKind,
+    IntegrationSettings,
+    StopKind,
+)
 from toppbench.methods.phase_plane.rows import (
     ZERO_INERTIA,
     PointEvaluator,
@@ -31,6 +40,15 @@ if TYPE_CHECKING:
     from scipy.integrate import OdeSolution
 
 from toppbench.robots.problem import PathProblem
+
+
+class _Stopped(Exception):
+    """Raised inside :meth:`PhaseIntegrator.branch` where the branch cannot go on; ``stop`` says
+    where and why (the branch's :class:`BranchStop`)."""
+
+    def __init__(self, stop: BranchStop) -> None:
+        super().__init__(stop.message)
+        self.stop = stop
 
 
 @dataclass
@@ -64,7 +82,7 @@ class Branch:
     direction: int
     origin: float
     segments: list[Segment] = field(default_factory=list)
-    switches: list[dict] = field(default_factory=list)
+    events: list[BranchEvent] = field(default_factory=list)
     end_s: float = math.nan
     end_time: float = math.nan
     stop: BranchStop | None = None
@@ -162,19 +180,19 @@ class PhaseIntegrator:
 
         Raises
         ------
-        BranchStop
-            'mvc' if the admissible interval of s̈ is empty here.
+        _Stopped
+            with stop kind MVC if the admissible interval of s̈ is empty here.
         """
         point = self.evaluate(s)
         lower, upper, lower_joint, upper_joint = acceleration_bounds(point, self.limit, path_velocity)
         closed = not (np.isfinite(lower) or np.isfinite(upper)) or lower == np.inf or upper == -np.inf
         if closed or lower > upper + tolerance * max(1.0, abs(upper), abs(lower)):
-            raise BranchStop(
-                "mvc",
+            raise _Stopped(BranchStop(
+                StopKind.MVC,
                 s,
                 path_velocity,
                 f"reached the maximum-velocity curve at s={s:.9g} (path speed {path_velocity:.6g})",
-            )
+            ))
         if direction == FORWARD:
             joint = upper_joint
             sign = float(np.sign(point.acceleration[joint]))
@@ -296,12 +314,13 @@ class PhaseIntegrator:
         )
         if result.status == -1:
             s, sd = branch.to_s(result.y[0, -1]), result.y[1, -1]
-            raise BranchStop("integration", float(s), float(sd), f"integration failed at s={s:.9g}: {result.message}")
+            raise _Stopped(BranchStop(StopKind.INTEGRATION, float(s), float(sd),
+                                      f"integration failed at s={s:.9g}: {result.message}"))
         fired = [(times[0], i) for i, times in enumerate(result.t_events) if len(times)]
         if not fired:
             s, sd = branch.to_s(result.y[0, -1]), result.y[1, -1]
-            raise BranchStop("integration", float(s), float(sd),
-                             f"branch did not end within {self.settings.max_time} s")
+            raise _Stopped(BranchStop(StopKind.INTEGRATION, float(s), float(sd),
+                             f"branch did not end within {self.settings.max_time} s"))
         t_event, index = min(fired)
         y_event = np.asarray(result.y_events[index][0], dtype=float)
         if labels[index][0] == "end":
@@ -332,13 +351,13 @@ class PhaseIntegrator:
         y = np.array([0.0, sd0], dtype=float)
         try:
             joint, sign, _ = self.determining_joint(s0, sd0, direction, start_tolerance)
-            branch.switches.append({"kind": "start", "s": s0, "path_velocity": sd0, "t": 0.0, "joint": joint,
-                                    "sign": sign})
+            branch.events.append(BranchEvent(EventKind.START, s0, sd0, joint, sign, t=0.0))
             crossed: dict[tuple[str, int], float] = {}
             while True:
                 if len(branch.segments) >= self.settings.max_segments:
                     s = float(branch.to_s(y[0]))
-                    raise BranchStop("segments", s, float(y[1]), f"more than {self.settings.max_segments} segments")
+                    raise _Stopped(BranchStop(StopKind.SEGMENTS, s, float(y[1]),
+                                              f"more than {self.settings.max_segments} segments"))
                 sides = self._event_sides(float(branch.to_s(y[0])), joint, direction, crossed)
                 sol, t_event, y_event, (kind, k, bound_sign) = self._segment(branch, t, y, joint, sign, extra_events,
                                                                              sides)
@@ -348,33 +367,32 @@ class PhaseIntegrator:
                 s, sd = float(branch.to_s(y_event[0])), float(y_event[1])
                 zero_length = t_event - t <= 1e-12 * max(1.0, abs(t))
                 t, y = t_event, y_event
-                record = {"kind": kind, "s": s, "path_velocity": sd, "t": t}
+                record = kind
                 if kind == "torque":
                     if zero_length:
                         # Two constraints keep handing over to each other: both are at their
                         # bounds, so the admissible interval has closed.
-                        raise BranchStop(
-                            "mvc", s, sd, f"reached the maximum-velocity curve at s={s:.9g} (path speed {sd:.6g})"
-                        )
+                        raise _Stopped(BranchStop(StopKind.MVC, s, sd, f"reached the maximum-velocity curve at "
+                                                  f"s={s:.9g} (path speed {sd:.6g})"))
                     joint, sign = decide(s, sd, k, bound_sign, direction)
-                    record["kind"] = "constraint"
+                    record = EventKind.CONSTRAINT.value
                 elif kind == "inertia":
                     sign = -sign
-                    record["kind"] = "inertia_sign"
+                    record = EventKind.INERTIA_SIGN.value
                 elif kind == "coulomb":
                     # Friction changed sign: step past the kink, then re-pick the tightest bound.
                     s_after = min(max(s + direction * 1e-12, 0.0), 1.0)
                     joint, sign, _ = self.determining_joint(s_after, sd, direction)
                 elif kind == "stall":
-                    raise BranchStop("stall", s, sd, f"came to rest at s={s:.9g} before the end")
+                    raise _Stopped(BranchStop(StopKind.STALL, s, sd, f"came to rest at s={s:.9g} before the end"))
                 else:  # the end of the path, or one of the caller's events
                     branch.end_s, branch.end_time = s, t
-                    branch.switches.append({**record, "joint": joint, "sign": sign})
+                    branch.events.append(BranchEvent(EventKind(record), s, sd, joint, sign, t=t))
                     break
-                branch.switches.append({**record, "joint": joint, "sign": sign})
-        except BranchStop as stop:
-            branch.stop = stop
-            branch.end_s, branch.end_time = stop.s, t
+                branch.events.append(BranchEvent(EventKind(record), s, sd, joint, sign, t=t))
+        except _Stopped as stopped:
+            branch.stop = stopped.stop
+            branch.end_s, branch.end_time = stopped.stop.s, t
         branch.finalize()
         return branch
 
@@ -383,14 +401,16 @@ class PhaseIntegrator:
 
         Raises
         ------
-        BranchStop
-            'mvc' when that bound limits s̈ from the wrong side (the interval has closed).
+        _Stopped
+            with stop kind MVC when that bound limits s̈ from the wrong side (the interval has
+            closed).
         """
         point = self.evaluate(s)
         scale = float(np.max(np.abs(point.acceleration)))
         m = point.acceleration[joint]
         if abs(m) <= ZERO_INERTIA * scale or bound_sign * m * direction < 0.0:
-            raise BranchStop("mvc", s, sd, f"reached the maximum-velocity curve at s={s:.9g} (path speed {sd:.6g})")
+            raise _Stopped(BranchStop(StopKind.MVC, s, sd,
+                                      f"reached the maximum-velocity curve at s={s:.9g} (path speed {sd:.6g})"))
         return joint, bound_sign
 
 
@@ -602,77 +622,3 @@ def self_check(problem: PathProblem, profile) -> tuple[float, float, str]:
             worst, where = float(excess[k]), float(s[k])
             name = problem.constraint_names[int(np.argmax(np.abs(torque[k]) / limit))]
     return worst, where, name
-
-
-
-
-class OracleProfile:
-    """The profile built so far: branch pieces (branch, t_from, t_to) covering [0, s_end]."""
-
-    def __init__(self, curve_speed=None) -> None:
-        self.pieces: list = []
-        # Exact ṡ on a CurvePiece (the velocity cap), so contacts are judged without the
-        # interpolation error of its samples.
-        self.curve_speed = curve_speed
-
-    def s_range(self, piece) -> tuple[float, float]:
-        if isinstance(piece, CurvePiece):
-            return float(piece.s[0]), float(piece.s[-1])
-        branch, t_from, t_to = piece
-        a, b = branch.s_at(t_from), branch.s_at(t_to)
-        return min(a, b), max(a, b)
-
-    @property
-    def s_end(self) -> float:
-        return self.s_range(self.pieces[-1])[1] if self.pieces else 0.0
-
-    def add(self, branch: Branch, t_from: float, t_to: float) -> None:
-        self.pieces.append((branch, t_from, t_to))
-
-    def add_curve(self, piece: CurvePiece) -> None:
-        self.pieces.append(piece)
-
-    def _piece_at(self, s: float) -> int | None:
-        for index, piece in enumerate(self.pieces):
-            low, high = self.s_range(piece)
-            if low <= s <= high:
-                return index
-        return None
-
-    def speed(self, s: float) -> float:
-        index = self._piece_at(s)
-        if index is None:
-            return math.nan
-        piece = self.pieces[index]
-        if isinstance(piece, CurvePiece):
-            if self.curve_speed is not None:
-                return float(self.curve_speed(s))
-            return float(np.interp(s, piece.s, piece.path_velocity))
-        return piece[0].speed_at(s)
-
-    def meet_event(self):
-        """g(s, ṡ) = ṡ − ṡ_profile(s) on the covered part (−1 beyond it)."""
-        def meet(s: float, sd: float) -> float:
-            if s > self.s_end:
-                return -1.0
-            value = self.speed(max(s, 0.0))  # a step may overshoot s = 0
-            return float(sd - value) if np.isfinite(value) else -1.0
-        return meet
-
-    def cut(self, s: float) -> None:
-        """Keep the profile on [0, s] only."""
-        index = self._piece_at(s)
-        if index is None:
-            return
-        if isinstance(self.pieces[index], CurvePiece):
-            piece = self.pieces[index]
-            keep = piece.s < s
-            end = self.curve_speed(s) if self.curve_speed is not None else np.interp(s, piece.s, piece.path_velocity)
-            cut = CurvePiece(np.append(piece.s[keep], s), np.append(piece.path_velocity[keep], end), piece.label)
-            self.pieces = self.pieces[:index] + ([cut] if cut.s.size > 1 else [])
-            return
-        branch, t_from, t_to = self.pieces[index]
-        found = branch.time_at(s)
-        t = float(found[1]) if found is not None else (t_to if branch.direction == FORWARD else t_from)
-        self.pieces = self.pieces[:index] + [(branch, t_from, t) if branch.direction == FORWARD else (branch, t, t_to)]
-

@@ -9,7 +9,7 @@ from scipy.optimize import brentq
 
 from toppbench.methods.phase_plane.mvc import maximum_velocity_curve
 from toppbench.methods.phase_plane.rows import RowCoefficients
-from toppbench.methods.phase_plane.switching_points import SwitchingPoint
+from toppbench.methods.phase_plane.switching_points import PointKind, SwitchingPoint
 from toppbench.methods.phase_plane.table import PathTable
 
 STOP_TOLERANCE = 1e-9  # |dq/ds| relative to its largest value on the path, below which a joint is at rest
@@ -150,5 +150,5 @@ def stop_point(table: PathTable, limit: np.ndarray, s_star: float, step: float) 
             accel = -numerator / denominator if denominator != 0.0 else 0.0
         b = sd_star**2 + side * 2.0 * accel * step
         starts[side] = (s_star + side * step, math.sqrt(max(b, 0.0)))
-    return SwitchingPoint(s_star, sd_star, "stop", backward_start=starts[-1.0], forward_start=starts[1.0])
+    return SwitchingPoint(s_star, sd_star, PointKind.STOP, backward_start=starts[-1.0], forward_start=starts[1.0])
 

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import enum
 import functools
 import heapq
 import math
@@ -28,6 +29,25 @@ START_XTOL, START_RTOL = 1e-18, 1e-15  # the tolerances of b = ṡ² at an arc's
 FINE_INTERVALS, FINE_SAMPLES = 4, 400  # the finer scan of Δ after a forward branch's stop on the MVC
 
 
+class PointKind(str, enum.Enum):
+    """Where a forward branch of ``switching-robust`` starts: a kind of switching point on the
+    MVC, the path's start, or where the profile enters or leaves a velocity-cap slide."""
+
+    START = "start"
+    TANGENT = "tangent"
+    """Δ turns from + to − (a tangent point of the MVC, or a kink at a waypoint)."""
+    SINGULAR = "singular"
+    """The inertia term of the joint bounding the MVC crosses zero."""
+    DISCONTINUITY = "discontinuity"
+    """The MVC drops (Coulomb friction changing sign): the point on its lower side."""
+    STOP = "stop"
+    """The path stops (dq/ds = 0 on every joint)."""
+    VELOCITY_CAP = "velocity cap"
+    """The velocity cap becomes rideable again."""
+    CAP_ENTER = "velocity cap (enter)"
+    CAP_LEAVE = "velocity cap (leave)"
+
+
 @dataclass(frozen=True)
 class SwitchingPoint:
     """A point on the MVC from which braking (backward) and accelerating (forward) arcs leave.
@@ -39,7 +59,7 @@ class SwitchingPoint:
 
     s: float
     path_velocity: float
-    kind: str
+    kind: PointKind
     backward_start: tuple[float, float]
     forward_start: tuple[float, float]
     bridge: KnotCurve | None = field(default=None, compare=False)  # derived from the point (arrays)
@@ -160,7 +180,7 @@ class MvcAnalysis:
                 self._singular_start(s_star, sd, accel, curvature, side * step) for side in (-1.0, 1.0))
         bridge = KnotCurve(np.array([s_star - step, s_star, s_star + step]), np.array([b_left, sd**2, b_right]),
                            2.0 * np.array([accel_left, accel]), 2.0 * np.array([accel, accel_right]))
-        return SwitchingPoint(s_star, sd, "singular", backward_start=(s_star - step, math.sqrt(b_left)),
+        return SwitchingPoint(s_star, sd, PointKind.SINGULAR, backward_start=(s_star - step, math.sqrt(b_left)),
                               forward_start=(s_star + step, math.sqrt(b_right)), bridge=bridge)
 
     @functools.cached_property
@@ -410,7 +430,7 @@ class MvcAnalysis:
                 # The lower side of the drop is where the motion must pass.
                 lower_s = b if jump[k] < 0 else a
                 sd = float(min(mvc[k], mvc[k + 1]))
-                points.append(SwitchingPoint(lower_s, sd, "discontinuity", (lower_s, sd), (lower_s, sd)))
+                points.append(SwitchingPoint(lower_s, sd, PointKind.DISCONTINUITY, (lower_s, sd), (lower_s, sd)))
                 continue
             singular = self._singular_candidates(a, b)
             if singular is not None:
@@ -419,14 +439,14 @@ class MvcAnalysis:
             waypoint = self._waypoint_kink(a, b)
             if waypoint is not None:
                 sd = float(self.at(waypoint)[0])
-                points.append(SwitchingPoint(waypoint, sd, "tangent", (waypoint, sd), (waypoint, sd)))
+                points.append(SwitchingPoint(waypoint, sd, PointKind.TANGENT, (waypoint, sd), (waypoint, sd)))
                 continue
             try:
                 s_c = self._switch_root(a, b)
             except ValueError:
                 s_c = a if abs(delta[k]) < abs(delta[k + 1]) else b
             sd = float(self.at(s_c)[0])
-            points.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
+            points.append(SwitchingPoint(s_c, sd, PointKind.TANGENT, (s_c, sd), (s_c, sd)))
         yield from sorted(points, key=lambda point: point.s)
 
     def _singular_candidates(self, a: float, b: float) -> list[SwitchingPoint] | None:
@@ -477,7 +497,7 @@ class MvcAnalysis:
                     s_c = b
             sd = float(self.at(s_c)[0])
             if math.isfinite(sd):
-                out.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
+                out.append(SwitchingPoint(s_c, sd, PointKind.TANGENT, (s_c, sd), (s_c, sd)))
         return out
 
     def _hidden_singular_intervals(self, screened: np.ndarray) -> np.ndarray:
@@ -537,7 +557,7 @@ class MvcAnalysis:
             if s_c is None:
                 s_c = self._switch_root(low, high) if at_high < 0.0 else high
             sd = float(self.at(s_c)[0])
-            out.append(SwitchingPoint(s_c, sd, "tangent", (s_c, sd), (s_c, sd)))
+            out.append(SwitchingPoint(s_c, sd, PointKind.TANGENT, (s_c, sd), (s_c, sd)))
         return out
 
     def _waypoint_kink(self, a: float, b: float) -> float | None:
@@ -576,7 +596,7 @@ class MvcAnalysis:
                 # The braking arc and the slide leave the point with the same s̈ only at the root.
                 s_v = brentq(gap, s[k], s[k + 1], xtol=1e-15) if margin[k + 1] > 0.0 else s[k + 1]
                 sd = float(velocity_cap(self.problem, np.array([s_v]))[0])
-                out.append(SwitchingPoint(float(s_v), sd, "velocity cap", (float(s_v), sd), (float(s_v), sd)))
+                out.append(SwitchingPoint(float(s_v), sd, PointKind.VELOCITY_CAP, (float(s_v), sd), (float(s_v), sd)))
         return out
 
 

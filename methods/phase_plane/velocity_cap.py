@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 
@@ -13,6 +14,19 @@ from toppbench.methods.phase_plane.integrator import KnotCurve
 from toppbench.methods.phase_plane.rows import RowCoefficients, active_interval
 from toppbench.methods.solution import PhaseProfile
 from toppbench.robots.problem import PathProblem
+
+
+class SlideEnd(str, enum.Enum):
+    """How a slide along the velocity cap ends (:func:`ride_cap`); the values sort as the tie
+    between two ends at one sample is broken."""
+
+    BRAKE = "brake"
+    """The cap falls faster than the arm can brake, the torque MVC drops below it, or a stop of
+    the path is next: the profile must brake before."""
+    LEAVE = "leave"
+    """The cap rises faster than the arm can accelerate: the profile leaves it below."""
+    MEET = "meet"
+    """The final braking branch is reached."""
 
 
 @dataclass(frozen=True)
@@ -108,27 +122,28 @@ def ride_cap(problem: PathProblem, final, s_start: float, rows=None, s_limit: fl
     fall = (required < lower - slack) | (lower > upper + slack)
     if rise[0] or fall[0]:
         return None
-    events = [(int(np.argmax(flag)), kind) for flag, kind in ((meet, "meet"), (rise, "leave"), (fall, "brake"))
+    events = [(int(np.argmax(flag)), kind) for flag, kind in ((meet, SlideEnd.MEET), (rise, SlideEnd.LEAVE),
+                                                               (fall, SlideEnd.BRAKE))
               if flag.any()]
     if not events and s_limit is not None and knots.size >= 2:
-        return CurvePiece(knots, velocity_cap(problem, knots), "velocity cap"), "brake", end
+        return CurvePiece(knots, velocity_cap(problem, knots), "velocity cap"), SlideEnd.BRAKE, end
     if not events:
         return None
     k, kind = min(events)
-    if kind == "meet" and k > 0:
+    if kind is SlideEnd.MEET and k > 0:
         gap = lambda x: final.speed_at(x) - float(velocity_cap(problem, np.array([x]))[0])  # noqa: E731
         a_s, b_s = s[k - 1], s[k]
         try:
             s_exit = brentq(gap, max(a_s, low_s), b_s, xtol=1e-14) if gap(max(a_s, low_s)) > 0 else max(a_s, low_s)
         except ValueError:
             s_exit = b_s
-    elif kind == "meet":
+    elif kind is SlideEnd.MEET:
         s_exit = s[0]
     else:
         # Locate the exit between samples: where c c' crosses the bound that ends the slide.
         def margin(x: float) -> float:
             _, need, low_x, up_x = cap_accelerations(problem, np.array([x]), rows)
-            return float(up_x[0] - need[0]) if kind == "leave" else float(need[0] - low_x[0])
+            return float(up_x[0] - need[0]) if kind is SlideEnd.LEAVE else float(need[0] - low_x[0])
         a_s, b_s = s[max(k - 1, 0)], s[k]
         try:
             s_exit = brentq(margin, a_s, b_s, xtol=1e-13) if margin(a_s) > 0.0 > margin(b_s) else a_s

@@ -264,7 +264,7 @@ def test_the_oracle_passes_a_coulomb_kink_wherever_its_root_lands(direction, lan
     after. Each next segment starts there and must not find the same zero again at its start
     (before the fix, segments of no length up to max_segments: the issue's 'more than 500
     segments' on CPUs without AVX-512)."""
-    from toppbench.methods.phase_plane.integrator import IntegrationSettings
+    from toppbench.methods.phase_plane.integrator import EventKind, IntegrationSettings
     from toppbench.methods.phase_plane.oracle import PhaseIntegrator
 
     problem = problems()["coulomb"]
@@ -298,7 +298,7 @@ def test_the_oracle_passes_a_coulomb_kink_wherever_its_root_lands(direction, lan
     integrator = LandingAt(problem, IntegrationSettings(rtol=1e-11, atol=1e-12, max_segments=20))
     branch = integrator.branch((origin, 0.0), direction)
     assert branch.stop is None or branch.stop.kind == "mvc", branch.stop
-    kinks = [w for w in branch.switches if w["kind"] == "coulomb"]
-    assert len(kinks) == 1 and kinks[0]["s"] == target, branch.switches
+    kinks = [event for event in branch.events if event.kind is EventKind.COULOMB]
+    assert len(kinks) == 1 and kinks[0].s == target, branch.events
     assert all(seg.t_end > seg.t_start for seg in branch.segments)  # every segment makes progress
     assert direction * (branch.end_s - kink) > 0.1  # well past the kink

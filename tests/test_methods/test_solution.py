@@ -141,7 +141,7 @@ def test_the_compiled_hermite_set_up_is_its_numpy_form_bitwise():
     profiles with rest ends, graded and plain halves, s̈ jumps, and a solve's profile; the same
     error where a rest point cannot be left."""
     from toppbench.methods import MethodOptions, get_method
-    from toppbench.methods.solution import HermiteTimeLaw
+    from toppbench.methods.time_law import HermiteTimeLaw
     from toppbench.problem_file import problem_from_mapping
 
     rng = np.random.default_rng(11)

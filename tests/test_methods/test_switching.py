@@ -10,6 +10,7 @@ from oracle_solves import solve_switching, switching_loop
 from reference import acceleration_bounds, gantry_model, phase_plane_reference
 from toppbench.api import load_problem
 from toppbench.methods import MethodOptions, Status, get_method
+from toppbench.methods.phase_plane.integrator import BranchEvent, EventKind, StopKind
 from toppbench.methods.switching import SwitchingMethod
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
@@ -125,8 +126,8 @@ def test_profile_error_estimate_is_honest_and_first_order():
 class _StandInBranch:
     """The few attributes of a branch result the method reads after integrating (test double)."""
 
-    def __init__(self, stop, s_range, switches, speed_at_end):
-        self.stop, self.s_range, self.switches = stop, s_range, switches
+    def __init__(self, stop, s_range, events, speed_at_end):
+        self.stop, self.s_range, self.events = stop, s_range, events
         self._speed_at_end = speed_at_end
         self.segments = [object()]
         self.curve = None
@@ -136,7 +137,7 @@ class _StandInBranch:
 
 
 class _StandInStop:
-    kind = "mvc"
+    kind = StopKind.MVC
 
     def __str__(self):
         return "reached the maximum-velocity curve at s=0.5"
@@ -151,7 +152,8 @@ class _StandInIntegrator:
     def branch(self, start, direction, **_):
         if start[0] == 1.0:
             return _StandInBranch(_StandInStop(), (0.5, 1.0), [], math.nan)
-        return _StandInBranch(None, (0.0, 1.0), [{"kind": "end"}], self.fastest_speed_at_end)
+        return _StandInBranch(None, (0.0, 1.0), [BranchEvent(EventKind.END, 1.0, self.fastest_speed_at_end)],
+                              self.fastest_speed_at_end)
 
 
 @pytest.mark.parametrize("loop", ["compiled", "oracle"])

@@ -163,12 +163,12 @@ def test_bounds_crossing_twice_in_one_step_hand_over_twice():
     problem = sweep_problem("ur5", 963)
     verdict = solved_and_verified(problem)
     assert verdict.max_torque_violation <= 1e-7
-    from toppbench.methods.phase_plane.integrator import BACKWARD, engine_for
+    from toppbench.methods.phase_plane.integrator import BACKWARD, EventKind, engine_for
     from toppbench.methods.phase_plane.switching_points import MvcAnalysis
 
     integrator, _ = engine_for(problem, MethodOptions())
     analysis = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table)
     point = next(p for p in analysis.switching_points() if abs(p.s - 0.5796) < 1e-3)
     arc = integrator.branch(point.backward_start, BACKWARD, start_tolerance=1e-7)
-    hand_overs = [(w["joint"], round(w["s"], 3)) for w in arc.switches if w["kind"] == "constraint"]
+    hand_overs = [(event.joint, round(event.s, 3)) for event in arc.events if event.kind is EventKind.CONSTRAINT]
     assert hand_overs[:2] == [(0, 0.457), (1, 0.455)]
