@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from oracle_search import PythonMvcAnalysis
 from toppbench.methods.base import MethodOptions
 from toppbench.methods.phase_plane.assembly import SELF_CHECK_TOLERANCE
 from toppbench.methods.phase_plane.feasibility import check_feasibility, infeasible_solution, unreachable_boundary
@@ -36,7 +37,7 @@ from toppbench.methods.phase_plane.oracle import (
     self_check,
 )
 from toppbench.methods.phase_plane.stops import sampled_path_stops
-from toppbench.methods.phase_plane.switching_points import START_TOLERANCE, MvcAnalysis, PointKind
+from toppbench.methods.phase_plane.switching_points import START_TOLERANCE, PointKind
 from toppbench.methods.phase_plane.velocity_cap import CurvePiece, SlideEnd, ride_cap, velocity_cap
 from toppbench.methods.solution import Solution, Status
 from toppbench.methods.switching_robust import forward_failure
@@ -212,7 +213,8 @@ def switching_robust_loop(problem: PathProblem, integrator: PhaseIntegrator, opt
         return Solution(Status.FAILED, f"the path stops (dq/ds = 0 on every joint) at s={stops[0]:.9g}: a "
                         "singular configuration the SciPy engine (the oracle, and the engine where the path "
                         "has no coefficient table) does not handle")
-    analysis = MvcAnalysis(problem, int(options.get("mvc_grid", 2000)), float(options.get("singular_step", 1e-6)))
+    analysis = PythonMvcAnalysis(problem, int(options.get("mvc_grid", 2000)),
+                                 float(options.get("singular_step", 1e-6)))
     for label, s_end, speed in (("start", 0.0, problem.start_path_speed), ("end", 1.0, problem.end_path_speed)):
         limit = float(analysis.at(s_end)[0])
         if speed > limit * (1.0 + 1e-12):

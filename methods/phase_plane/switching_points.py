@@ -15,8 +15,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from toppbench.methods.phase_plane.integrator import KnotCurve
-from toppbench.methods.phase_plane.mvc import maximum_velocity_curve, mvc_acceleration
-from toppbench.methods.phase_plane.rows import RowCoefficients, bound_quadratics, row_bounds
+from toppbench.methods.phase_plane.rows import RowCoefficients
 from toppbench.methods.phase_plane.table import PathTable
 from toppbench.methods.phase_plane.velocity_cap import cap_accelerations, velocity_cap, with_cap_kinks
 from toppbench.robots.problem import PathProblem
@@ -68,24 +67,34 @@ class SwitchingPoint:
 class MvcAnalysis:
     """The MVC on a grid and its switching points.
 
-    With a table the root findings and the singular points' starts run in compiled code
-    (:mod:`toppbench.methods.singular_kernels`), in the arithmetic of the exact-rows path's steps
-    (scipy's brentq iterates included): on the table's rows the two give the same points bitwise
-    (tests/test_methods/test_singular_kernels.py holds them together).
+    The rows come from the engine's table (:class:`PathTable`), and the root findings and the
+    singular points' starts run in compiled code (:mod:`toppbench.methods.singular_kernels`), in
+    the arithmetic of the NumPy/SciPy forms of the tests' oracle (scipy's brentq iterates
+    included), which override the row-source methods below (``rows`` to ``_waypoint_kink``): on
+    the table's rows the two give the same points bitwise (tests/test_methods/test_singular_kernels.py
+    holds them together).
     """
 
-    def __init__(self, problem: PathProblem, grid: int, singular_step: float, table: PathTable | None = None) -> None:
+    def __init__(self, problem: PathProblem, grid: int, singular_step: float, table: PathTable) -> None:
         self.problem = problem
         self.limit = problem.constraint_limit
-        # The row coefficients and the MVC at samples s (N,): exact by default, or from the engine's table.
-        self.rows = table.row_coefficients if table is not None else (
-            lambda s: RowCoefficients.of(problem.path_constraints(s)))
-        self._mvc = (lambda s: table.mvc(s, problem.constraint_limit)) if table is not None else (
-            lambda s: maximum_velocity_curve(self.rows(s), self.limit))
         self.table = table
         self.singular_step = singular_step
         self.s = np.linspace(0.0, 1.0, grid + 1)
         self.mvc = self._mvc(self.s)
+
+    # ----------------------------------------------------------------- the row source: the table
+    def rows(self, s: np.ndarray) -> RowCoefficients:
+        """The row coefficients at samples s (N,)."""
+        return self.table.row_coefficients(s)
+
+    def _mvc(self, s: np.ndarray) -> np.ndarray:
+        """The MVC at samples s (N,) in [0, 1]."""
+        return self.table.mvc(s, self.limit)
+
+    def _mvc_acceleration(self, s: np.ndarray, mvc: np.ndarray) -> np.ndarray:
+        """s̈ on the MVC at samples s (N,) where the MVC is ``mvc`` (N,)."""
+        return self.table.mvc_acceleration(s, self.limit, mvc)
 
     def at(self, s: float | np.ndarray) -> np.ndarray:
         s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, 1.0)
@@ -94,94 +103,55 @@ class MvcAnalysis:
     def switch_function(self, s: np.ndarray, step: float = SWITCH_STEP, mvc: np.ndarray | None = None) -> np.ndarray:
         """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds, with the derivative by central differences; ``mvc``
         (shape of s), if given, is the MVC at s already known (the compiled engine reuses it)."""
-        s = np.atleast_1d(s)
-        if self.table is not None:
-            return self.table.switch_function(s, self.limit, step, mvc)
-        left, right = np.clip(s - step, 0.0, 1.0), np.clip(s + step, 0.0, 1.0)
-        values = self.at(np.concatenate((s, left, right)))
-        mvc, mvc_left, mvc_right = values[: s.size], values[s.size: 2 * s.size], values[2 * s.size:]
-        slope = (mvc_right - mvc_left) / np.maximum(right - left, 1e-300)
-        accel = mvc_acceleration(self.rows(s), self.limit, mvc)
-        return accel / mvc - slope
-
-    def _inertia_of(self, joint: int):
-        """m_joint(s) as a function of a float (for root finding): the table's compiled column
-        (bitwise its row coefficients) or the exact rows."""
-        if self.table is not None:
-            return self.table.acceleration_coefficient_at(joint)
-        return lambda s: self.rows(np.array([s])).acceleration[0, joint]
+        return self.table.switch_function(np.atleast_1d(s), self.limit, step, mvc)
 
     def singular_joints(self, a: float, b: float) -> list[int]:
         """Every joint whose m_j changes sign in [a, b] and bounds the MVC there (a grid
-        interval may hold the singular points of several), in increasing joint index. With a
-        table the search is compiled (the same decisions; each s* is kept for the interval's
-        other callers)."""
-        if self.table is not None:
-            from toppbench.methods import singular_kernels
+        interval may hold the singular points of several), in increasing joint index; compiled
+        (each s* is kept for the interval's other callers)."""
+        from toppbench.methods import singular_kernels
 
-            a, b = float(a), float(b)
-            found = self._grid_singular_joints.get((a, b))
-            if found is None:  # not a grid interval with a sign change of some m_j
-                codes, roots, kept = singular_kernels.singular_joints_on(
-                    *self._compiled_table, np.array([a]), np.array([b]), ROOT_XTOL,
-                    singular_kernels.BRENT_RTOL_DEFAULT, singular_kernels.BRENT_MAXITER_DEFAULT)
-                found = self._keep_singular_roots(a, b, int(codes[0]), roots[0].tolist(), kept[0].tolist())
-            code, joints = found
-            if code != singular_kernels.BRENT_CONVERGED:
-                singular_kernels.raise_for(code, f"the zero of an inertia term in [{a}, {b}]")
-            return list(joints)
-        d = self.rows(np.array([a, b]))
-        joints = []
-        for j in np.flatnonzero(np.sign(d.acceleration[0]) != np.sign(d.acceleration[1])):
-            s_star = self._singular_root(int(j), a, b)
-            point = self.rows(np.array([s_star]))
-            alone = self._mvc(np.array([s_star]))[0]
-            if math.isfinite(alone):
-                # Does row j's velocity-only bound (a_j = 0) define the MVC here?
-                rest = point.rows(np.zeros(1), np.array([alone]))[0, j]
-                if abs(abs(rest) - self.limit[j]) <= 1e-6 * self.limit[j]:
-                    joints.append(int(j))
-        return joints
+        a, b = float(a), float(b)
+        found = self._grid_singular_joints.get((a, b))
+        if found is None:  # not a grid interval with a sign change of some m_j
+            codes, roots, kept = singular_kernels.singular_joints_on(
+                *self._compiled_table, np.array([a]), np.array([b]), ROOT_XTOL,
+                singular_kernels.BRENT_RTOL_DEFAULT, singular_kernels.BRENT_MAXITER_DEFAULT)
+            found = self._keep_singular_roots(a, b, int(codes[0]), roots[0].tolist(), kept[0].tolist())
+        code, joints = found
+        if code != singular_kernels.BRENT_CONVERGED:
+            singular_kernels.raise_for(code, f"the zero of an inertia term in [{a}, {b}]")
+        return list(joints)
 
     def singular_point(self, joint: int, a: float, b: float) -> SwitchingPoint | None:
         """The singular point of ``joint`` in [a, b] (None where its limiting acceleration is
         0/0 too); with a table computed by one compiled kernel in the arithmetic of the exact
         path's steps (the same point bitwise)."""
-        j = joint
-        s_star = self._singular_root(j, a, b)
+        s_star = self._singular_root(joint, a, b)
         step = self.singular_step
-        if self.table is not None:
-            from toppbench.methods import singular_kernels
-
-            code, values = singular_kernels.singular_arcs(*self._compiled_table, j, s_star, step, START_XTOL,
-                                                          START_RTOL, singular_kernels.EXPONENTS)
-            if code == singular_kernels.SINGULAR_DEGENERATE:
-                return None
-            if code != singular_kernels.BRENT_CONVERGED:
-                singular_kernels.raise_for(code, f"the arcs' starts at the singular point s={s_star}")
-            sd, accel, _, b_left, accel_left, b_right, accel_right = values.tolist()
-        else:
-            sd = float(self.at(s_star)[0])
-            h = 1e-6
-            d = self.rows(np.array([s_star - h, s_star, s_star + h]))
-            derivative = lambda values: (values[2, j] - values[0, j]) / (2 * h)  # noqa: E731
-            numerator = (derivative(d.speed_squared) * sd**2 + derivative(d.speed) * sd + derivative(d.constant)
-                         + derivative(d.moving))
-            denominator = derivative(d.acceleration) + 2.0 * d.speed_squared[1, j] + d.speed[1, j] / sd
-            if denominator == 0.0:
-                return None
-            accel = -numerator / denominator
-            # The arcs start on the curve to second order, b = ṡ² = b0 + b1 x + b2 x² (x = s − s*,
-            # b1 = 2 s̈*): on the limiting-slope line alone the start's ṡ is off by ~b2 x²/(2ṡ*),
-            # which the row's 0/0 s̈ there (m_j ~ m_j' x) turns into an s̈ off by ~b2 x, and the
-            # bridge between the starts (s̈ ≈ s̈* on it) leaves another row that is nearly active.
-            curvature = self._singular_curvature(j, s_star, sd, accel, d)
-            (b_left, accel_left), (b_right, accel_right) = (
-                self._singular_start(s_star, sd, accel, curvature, side * step) for side in (-1.0, 1.0))
+        arcs = self._singular_arcs(joint, s_star)
+        if arcs is None:
+            return None
+        sd, accel, b_left, accel_left, b_right, accel_right = arcs
         bridge = KnotCurve(np.array([s_star - step, s_star, s_star + step]), np.array([b_left, sd**2, b_right]),
                            2.0 * np.array([accel_left, accel]), 2.0 * np.array([accel, accel_right]))
         return SwitchingPoint(s_star, sd, PointKind.SINGULAR, backward_start=(s_star - step, math.sqrt(b_left)),
                               forward_start=(s_star + step, math.sqrt(b_right)), bridge=bridge)
+
+    def _singular_arcs(self, joint: int, s_star: float) -> tuple[float, float, float, float, float, float] | None:
+        """At the singular point s* of ``joint``: (ṡ*, s̈*, and b = ṡ² and s̈ at the starts of the
+        braking arc, s* − step, and of the accelerating arc, s* + step), by one compiled kernel;
+        None where the limiting acceleration is 0/0 too."""
+        from toppbench.methods import singular_kernels
+
+        code, values = singular_kernels.singular_arcs(*self._compiled_table, joint, s_star, self.singular_step,
+                                                      START_XTOL, START_RTOL, singular_kernels.EXPONENTS)
+        if code == singular_kernels.SINGULAR_DEGENERATE:
+            return None
+        if code != singular_kernels.BRENT_CONVERGED:
+            singular_kernels.raise_for(code, f"the arcs' starts at the singular point s={s_star}")
+        sd, accel, _, b_left, accel_left, b_right, accel_right = values.tolist()
+        return sd, accel, b_left, accel_left, b_right, accel_right
 
     @functools.cached_property
     def _singular_roots(self) -> dict[tuple[int, float, float], float]:
@@ -223,38 +193,34 @@ class MvcAnalysis:
     def _compiled_table(self) -> tuple:
         """The table's arrays and sizes and the limits (R,), as the compiled kernels take them."""
         table = self.table
-        if table is None:
-            raise ValueError("the compiled kernels run on the engine's table")
         return (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
                 table.dof, np.ascontiguousarray(self.limit, dtype=float))
 
     def _singular_root(self, joint: int, a: float, b: float) -> float:
         """s*: the zero of m_joint in [a, b] by Brent's method to ROOT_XTOL, found once per
-        interval: compiled on the table (scipy's brentq iterates, bitwise), else brentq on the
-        exact rows. Raises as brentq does."""
+        interval (:meth:`_inertia_root`)."""
         key = (joint, float(a), float(b))
         if key not in self._singular_roots:
-            if self.table is not None:
-                from toppbench.methods import singular_kernels
-
-                table = self.table
-                code, root = singular_kernels.column_root(table.breakpoints, table.mid, table.half, table.coefficients,
-                                                          joint, float(a), float(b), ROOT_XTOL,
-                                                          singular_kernels.BRENT_RTOL_DEFAULT,
-                                                          singular_kernels.BRENT_MAXITER_DEFAULT)
-                if code != singular_kernels.BRENT_CONVERGED:
-                    singular_kernels.raise_for(code, f"the zero of inertia term {joint} in [{a}, {b}]")
-            else:
-                root = brentq(self._inertia_of(joint), a, b, xtol=ROOT_XTOL)
-            self._singular_roots[key] = float(root)
+            self._singular_roots[key] = float(self._inertia_root(joint, float(a), float(b)))
         return self._singular_roots[key]
+
+    def _inertia_root(self, joint: int, a: float, b: float) -> float:
+        """The zero of m_joint in [a, b] to ROOT_XTOL, compiled on the table (scipy's brentq
+        iterates, bitwise). Raises as brentq does."""
+        from toppbench.methods import singular_kernels
+
+        table = self.table
+        code, root = singular_kernels.column_root(table.breakpoints, table.mid, table.half, table.coefficients,
+                                                  joint, a, b, ROOT_XTOL, singular_kernels.BRENT_RTOL_DEFAULT,
+                                                  singular_kernels.BRENT_MAXITER_DEFAULT)
+        if code != singular_kernels.BRENT_CONVERGED:
+            singular_kernels.raise_for(code, f"the zero of inertia term {joint} in [{a}, {b}]")
+        return root
 
     def _switch_root(self, a: float, b: float) -> float:
         """The zero of Δ in [a, b] by Brent's method to TANGENT_XTOL: compiled on the table
-        (scipy's brentq iterates on :meth:`_switch_function_at`, bitwise), else brentq. Raises
-        as brentq does (ValueError where Δ keeps its sign or is NaN)."""
-        if self.table is None:
-            return brentq(self._switch_function_at(), a, b, xtol=TANGENT_XTOL)
+        (scipy's brentq iterates on :meth:`_switch_function_at`, bitwise). Raises as brentq
+        does (ValueError where Δ keeps its sign or is NaN)."""
         from toppbench.methods import singular_kernels
 
         code, root = singular_kernels.switch_root(*self._compiled_table, SWITCH_STEP, float(a), float(b), TANGENT_XTOL,
@@ -264,70 +230,10 @@ class MvcAnalysis:
             singular_kernels.raise_for(code, f"the zero of the switch function in [{a}, {b}]")
         return root
 
-    def _singular_start(self, s_star: float, sd: float, accel: float, curvature: float,
-                        x: float) -> tuple[float, float]:
-        """(b, s̈) of an arc's start at s* + x: the b that s̈ going linearly from s̈* at the
-        singular point to the arc's own s̈ there (the lower bound of the admissible interval for
-        the braking arc, x < 0; the upper one for the accelerating arc) reaches,
-        ``b = ṡ*² + x (s̈* + s̈(b))``. Near s* another row may bound s̈ before the singular
-        joint's curve does; the start is then on that row's curve, not on the joint's second-order
-        curve ``ṡ*² + 2 s̈* x + b2 x²`` (the first guess, and the answer where no root is bracketed)."""
-        s = np.array([s_star + x])
-        rows = self.rows(s)
-        b0, guess = sd**2, sd**2 + 2.0 * accel * x + curvature * x * x
-        # active_interval's bounds with the rows' quadratics built once (moving, and at rest).
-        quadratics = {moving: bound_quadratics(rows, self.limit, np.array([moving])) for moving in (True, False)}
-
-        def own(b: float) -> float:
-            speed = math.sqrt(max(b, 0.0))
-            lower, upper = row_bounds(quadratics[speed > 0.0], np.array([[speed]]))
-            return float(np.max(lower, axis=-1)[0] if x < 0.0 else np.min(upper, axis=-1)[0])
-
-        def mismatch(b: float) -> float:
-            return b - b0 - x * (accel + own(b))
-        width = max(abs(curvature) * x * x, 1e-14 * b0)
-        for _ in range(12):  # widen the bracket around the guess (the arc's s̈ is 0/0-sensitive to b)
-            low, high = guess - width, guess + width
-            f_low, f_high = mismatch(low), mismatch(high)
-            if np.isfinite(f_low) and np.isfinite(f_high) and f_low * f_high <= 0.0 and low > 0.0:
-                b = brentq(mismatch, low, high, xtol=START_XTOL, rtol=START_RTOL)
-                return b, own(b)
-            width *= 4.0
-        return guess, own(guess)
-
-    def _singular_curvature(self, j: int, s_star: float, sd: float, accel: float, d: RowCoefficients) -> float:
-        """b2 = ds̈/ds at the singular point s* of joint j along the curve that keeps it at its
-        bound: the x² term of ``m_j b'/2 + n_j b + p_j √b + r_j + c_j = ±τ_j`` with b = ṡ*² +
-        2 s̈* x + b2 x² and m_j(s*) = 0; 0 where its coefficient vanishes (first order only).
-        ``d`` holds the rows at s* ∓ 1e-6 and s* (first derivatives)."""
-        h1, h2 = 1e-6, 1e-4  # first derivatives as in singular_point; second ones need the wider step
-        wide = self.rows(np.array([s_star - h2, s_star + h2]))
-
-        def taylor(name: str) -> tuple[float, float, float]:
-            """(f, f', f''/2) of one row coefficient of joint j at s*."""
-            mid = getattr(d, name)
-            f1 = (mid[2, j] - mid[0, j]) / (2 * h1)
-            f2 = (getattr(wide, name)[1, j] - 2.0 * mid[1, j] + getattr(wide, name)[0, j]) / (2 * h2**2)
-            return float(mid[1, j]), float(f1), float(f2)
-        _, m1, m2 = taylor("acceleration")
-        n0, n1, n2 = taylor("speed_squared")
-        p0, p1, p2 = taylor("speed")
-        _, r1, r2 = taylor("constant")
-        _, c1, c2 = taylor("moving")
-        b1 = 2.0 * accel
-        coefficient = m1 + n0 + p0 / (2.0 * sd)
-        if coefficient == 0.0:
-            return 0.0
-        rest = (0.5 * m2 * b1 + n1 * b1 + n2 * sd**2 - p0 * b1**2 / (8.0 * sd**3) + p1 * b1 / (2.0 * sd)
-                + p2 * sd + r2 + c2)
-        return -rest / coefficient
-
     def _switch_function_at(self):
         """Δ at one s as a function of a float (for root finding): the compiled kernel called
-        directly on the table, or :meth:`switch_function`."""
-        if self.table is not None:
-            return self.table.switch_function_at(self.limit, SWITCH_STEP)
-        return lambda x: float(self.switch_function(np.array([x]))[0])
+        directly on the table."""
+        return self.table.switch_function_at(self.limit, SWITCH_STEP)
 
     def screened_switch_function(self, safety: float = 4.0) -> np.ndarray:
         """Δ on the grid (N,), NaN where the MVC is infinite, with the sign of :meth:`switch_function`.
@@ -345,13 +251,17 @@ class MvcAnalysis:
         s, mvc = self.s, self.mvc
         if not np.any(np.isfinite(mvc)):
             return np.full(s.size, np.nan)
-        if self.table is not None and s.size >= 3:  # the engine's kernel, in the arithmetic below
-            delta, exact = self.table.screened_switch_function(s, self.limit, mvc, safety)
-        else:
-            delta, exact = self._screened_grid(safety)
+        delta, exact = self._screened(safety)
         if np.any(exact):
             delta[exact] = self.switch_function(s[exact], mvc=mvc[exact])
         return delta
+
+    def _screened(self, safety: float) -> tuple[np.ndarray, np.ndarray]:
+        """The grid part of :meth:`screened_switch_function` by the engine's kernel, in the
+        arithmetic of :meth:`_screened_grid`."""
+        if self.s.size < 3:
+            return self._screened_grid(safety)
+        return self.table.screened_switch_function(self.s, self.limit, self.mvc, safety)
 
     def _screened_grid(self, safety: float) -> tuple[np.ndarray, np.ndarray]:
         """The grid part of :meth:`screened_switch_function` in NumPy: (Δ from the grid's own
@@ -364,8 +274,7 @@ class MvcAnalysis:
             safe = np.where(finite, mvc, 0.0)
             with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
                 slope = np.gradient(safe, s)
-                accel = (self.table.mvc_acceleration(s, self.limit, safe) if self.table is not None
-                         else mvc_acceleration(self.rows(s), self.limit, safe))
+                accel = self._mvc_acceleration(s, safe)
                 coarse = accel / safe - slope
                 curvature = np.full(s.size, np.inf)  # one-sided differences at the ends: exact there
                 curvature[1:-1] = np.abs(safe[2:] - 2.0 * safe[1:-1] + safe[:-2]) / np.diff(s)[:-1]
@@ -517,15 +426,7 @@ class MvcAnalysis:
         # Where s* is (the root singular_point finds too) decides; the arcs' starts, which cost
         # root findings of their own, only for the points kept.
         roots = [self._singular_root(joint, a, b) for joint in joints]
-        if not joints:
-            turns = []
-        elif self.table is not None:
-            from toppbench.methods import singular_kernels
-
-            turns = singular_kernels.switch_turns(*self._compiled_table, SWITCH_STEP, np.array(roots), margin).tolist()
-        else:
-            function = self._switch_function_at()
-            turns = [function(s_star - margin) > 0.0 >= function(s_star + margin) for s_star in roots]
+        turns = self._switch_turns(roots, margin) if joints else []
         out = []
         for joint, turn in zip(joints, turns):
             if not turn:
@@ -534,6 +435,12 @@ class MvcAnalysis:
             if point is not None:
                 out.append(point)
         return out
+
+    def _switch_turns(self, roots: list[float], margin: float) -> list[bool]:
+        """Whether Δ turns from + to − across each s* of ``roots``, at ``margin`` from it (compiled)."""
+        from toppbench.methods import singular_kernels
+
+        return singular_kernels.switch_turns(*self._compiled_table, SWITCH_STEP, np.array(roots), margin).tolist()
 
     def _tangent_points_beside(self, singular: list[float], a: float, b: float) -> list[SwitchingPoint]:
         """The tangent points in [a, b] beside its singular points s*: where Δ turns from + to −
@@ -567,8 +474,6 @@ class MvcAnalysis:
         rows has a kink there; Δ from central differences smears it over their step, and its
         root would sit up to that step beside the waypoint, where the arcs leave on the wrong row.
         """
-        if self.table is None:
-            return None
         h = 1e-9
         for x in self.table.breakpoints[(self.table.breakpoints >= a) & (self.table.breakpoints <= b)]:
             if not 0.0 < x < 1.0:

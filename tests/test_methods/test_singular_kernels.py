@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from oracle_search import PythonMvcAnalysis
 from toppbench.methods import singular_kernels as sk
 from toppbench.methods.phase_plane.switching_points import MvcAnalysis
 from toppbench.methods.phase_plane.table import PathTable
@@ -98,12 +99,12 @@ def sweep_problem(robot: str, seed: int):
 
 
 def analyses(problem):
-    """MvcAnalysis on the problem's table, compiled, and its exact-rows code path run on the
-    same table's rows (``table = None`` after construction: the SciPy forms, on the table)."""
+    """MvcAnalysis on the problem's table, compiled, and its NumPy/SciPy form (the oracle's
+    search, :class:`oracle_search.PythonMvcAnalysis`) run on the same table's rows and MVC."""
     table = PathTable.build(problem)
     compiled = MvcAnalysis(problem, 2000, 1e-6, table=table)
-    python = MvcAnalysis(problem, 2000, 1e-6, table=table)
-    python.table = None
+    python = PythonMvcAnalysis(problem, 2000, 1e-6, rows=table.row_coefficients,
+                               mvc=lambda s: table.mvc(s, problem.constraint_limit))
     return table, compiled, python
 
 
