@@ -97,8 +97,8 @@ class MvcAnalysis:
         return self.table.mvc_acceleration(s, self.limit, mvc)
 
     def at(self, s: float | np.ndarray) -> np.ndarray:
-        s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, 1.0)
-        return self._mvc(s)
+        """The MVC at s (a float or shape (N,)), clipped to [0, 1]; shape (N,)."""
+        return self._mvc(np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, 1.0))
 
     def switch_function(self, s: np.ndarray, step: float = SWITCH_STEP, mvc: np.ndarray | None = None) -> np.ndarray:
         """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds, with the derivative by central differences; ``mvc``
