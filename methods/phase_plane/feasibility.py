@@ -560,7 +560,7 @@ def check_feasibility(problem: PathProblem, samples: int = SAMPLES,
     constraints
         The rows at samples s (N,), as ``problem.path_constraints`` (the default, exact) gives
         them; a method that already holds them in a table (the compiled engine's
-        :meth:`toppbench.methods.phase_plane.PathTable.path_constraints`) passes it instead of
+        :meth:`toppbench.methods.phase_plane.table.PathTable.path_constraints`) passes it instead of
         a second batch of Pinocchio calls.
     table
         The compiled engine's table, instead of ``constraints``: its rows, and the compiled

@@ -106,7 +106,7 @@ class BranchEvent:
 @dataclass(frozen=True)
 class IntegrationSettings:
     """Integrator tolerances and limits; ``interpolate`` evaluates the path dynamics through a
-    per-piece Chebyshev interpolant (:class:`toppbench.methods.phase_plane.ChebyshevDynamics`, checked to
+    per-piece Chebyshev interpolant (:class:`toppbench.methods.phase_plane.table.ChebyshevDynamics`, checked to
     1e-12 relative at build) instead of three RNEA calls per point."""
 
     rtol: float = 1e-11
@@ -120,7 +120,7 @@ class IntegrationSettings:
     """Most knots of one branch. A branch that diverges next to a stop of the path (dq/ds = 0,
     where the MVC is finite only at the stop) takes ~4300 knots a decade of distance under the
     profile control before it ends 1e-6 short of it; the joined profile keeps only its part
-    under the other branches and is thinned to 20 000 knots (methods/profile.py)."""
+    under the other branches and is thinned to 20 000 knots (methods/phase_plane/assembly.py)."""
     profile_tolerance: float = 2e-8
     """The compiled integrator's bound on the rows' error (relative to their limits) of the cubic
     Hermite profile between its knots, estimated at every step's middle."""
@@ -292,7 +292,7 @@ class CompiledBranch:
 
 
 class CompiledIntegrator:
-    """The compiled branch integrator over one :class:`toppbench.methods.phase_plane.PathTable`."""
+    """The compiled branch integrator over one :class:`toppbench.methods.phase_plane.table.PathTable`."""
 
     def __init__(self, problem: PathProblem, settings: IntegrationSettings, table: PathTable | None = None) -> None:
         self.problem = problem

@@ -168,7 +168,7 @@ def path_pieces(path) -> int:
 
 
 # ----------------------------------------------------------------------------- the compiled table
-# The compiled engine (toppbench.methods.integration) evaluates the rows of a problem from ONE
+# The compiled engine (toppbench.methods.phase_plane.integrator) evaluates the rows of a problem from ONE
 # table: the per-piece Chebyshev interpolant of ChebyshevDynamics, built from one batch of
 # Pinocchio calls. A point is an array (6, R): a, b, c, d, e of every row, then dq/ds (first dof).
 
@@ -265,7 +265,7 @@ class PathTable:
 
     def screened_switch_function(self, s: np.ndarray, limit: np.ndarray, mvc: np.ndarray,
                                  safety: float) -> tuple[np.ndarray, np.ndarray]:
-        """The grid part of :meth:`toppbench.methods.switching_robust.MvcAnalysis.screened_switch_function`
+        """The grid part of :meth:`toppbench.methods.phase_plane.switching_points.MvcAnalysis.screened_switch_function`
         (compiled, bitwise its NumPy form) on a grid s (N >= 3) with its MVC (N,): (Δ from the
         grid's own MVC, NaN where it is infinite; the points whose Δ must be the exact one)."""
         from toppbench.methods.kernels import screened_delta
