@@ -3,14 +3,15 @@
 import numpy as np
 import pytest
 
+from oracle_solves import solve_switching, solve_switching_robust
 from reference import gantry_model
 from toppbench.methods import MethodOptions, Status, get_method
-from toppbench.methods.integration import warm_up
+from toppbench.methods.phase_plane.integrator import warm_up
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
 from toppbench.verify import verify
 
-ORACLE = MethodOptions(extra={"engine": "numpy", "max_profile_knots": 4_000_000})
+ORACLE = MethodOptions(extra={"max_profile_knots": 4_000_000})
 
 
 def problems():
@@ -34,7 +35,7 @@ def problems():
 def test_compiled_engine_matches_the_oracle(name):
     problem = problems()[name]
     method = get_method("switching")
-    compiled, oracle = method.solve(problem, MethodOptions()), method.solve(problem, ORACLE)
+    compiled, oracle = method.solve(problem, MethodOptions()), solve_switching(problem, ORACLE)
     assert compiled.details["engine"] == "compiled" and oracle.details["engine"] == "numpy"
     assert compiled.status is Status.OK and oracle.status is Status.OK, (compiled.message, oracle.message)
     kinds = [w["kind"] for w in compiled.details["forward_switches"] + compiled.details["backward_switches"]]
@@ -69,7 +70,7 @@ def test_compiled_switching_robust_matches_the_oracle(mapping):
 
     problem = problem_from_mapping(mapping)
     method = get_method("switching-robust")
-    compiled, oracle = method.solve(problem, MethodOptions()), method.solve(problem, ORACLE)
+    compiled, oracle = method.solve(problem, MethodOptions()), solve_switching_robust(problem, ORACLE)
     assert compiled.status is Status.OK and oracle.status is Status.OK, (compiled.message, oracle.message)
     points = [(p["s"], p["kind"]) for p in compiled.details["switching_points"]]
     expected = [(p["s"], p["kind"]) for p in oracle.details["switching_points"]]
@@ -86,7 +87,7 @@ def test_compiled_switching_robust_matches_the_oracle(mapping):
 
 @pytest.mark.parametrize("tolerance", [1e-8, 1e-7])
 def test_profile_tolerance_bounds_the_hermite_error_between_knots(tolerance):
-    from toppbench.methods.integration import FORWARD, CompiledIntegrator, IntegrationSettings
+    from toppbench.methods.phase_plane.integrator import FORWARD, CompiledIntegrator, IntegrationSettings
     from toppbench.problem_file import problem_from_mapping
 
     problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
@@ -115,7 +116,7 @@ def test_table_row_triple_is_table_row_bitwise(name):
     """The integrator's stages evaluate their row three points at a time; each must be the very
     table_row value (the branches may not move by a bit), on breakpoints and between them."""
     from toppbench.methods.kernels import table_row, table_row_triple
-    from toppbench.methods.phase_plane import PathTable
+    from toppbench.methods.phase_plane.table import PathTable
 
     table = PathTable.build(problems()[name])
     tab = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
@@ -136,7 +137,7 @@ def test_table_row_triple_is_table_row_bitwise(name):
 def test_the_determining_rows_of_a_branch_are_read_off_every_interval_in_the_window():
     """CompiledBranch.determining (which looks only at the intervals that can reach into the
     window) against the runs of the row and sign over every interval's overlap with it."""
-    from toppbench.methods.integration import BACKWARD, FORWARD, CompiledIntegrator, IntegrationSettings
+    from toppbench.methods.phase_plane.integrator import BACKWARD, FORWARD, CompiledIntegrator, IntegrationSettings
     from toppbench.problem_file import problem_from_mapping
 
     problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
@@ -166,7 +167,7 @@ def test_a_cut_curve_keeps_the_slopes_of_the_intervals_its_middles_lie_in():
     """KnotCurve.cut (the knots' own intervals taken as slices where the middles lie in them)
     against the interval of every middle found by search, on random windows of a branch's
     curve, with knots an ulp apart and windows ending on knots."""
-    from toppbench.methods.integration import FORWARD, CompiledIntegrator, IntegrationSettings, KnotCurve
+    from toppbench.methods.phase_plane.integrator import FORWARD, CompiledIntegrator, IntegrationSettings, KnotCurve
     from toppbench.problem_file import problem_from_mapping
 
     problem = problem_from_mapping({"robot": {"name": "ur5"}, "path": {"random": {"seed": 0}}})
@@ -191,8 +192,8 @@ def test_a_cut_curve_keeps_the_slopes_of_the_intervals_its_middles_lie_in():
 def test_knot_arrays_grow_without_changing_the_branch():
     """A branch's knot arrays start at KNOT_CAPACITY and double: a branch cut off by max_knots
     past that capacity is, knot for knot, the start of the same branch without the cut."""
-    from toppbench.methods.integration import FORWARD, CompiledIntegrator, IntegrationSettings
     from toppbench.methods.kernels import KNOT_CAPACITY
+    from toppbench.methods.phase_plane.integrator import FORWARD, CompiledIntegrator, IntegrationSettings
 
     problem = problems()["pendulum"]
     # Short steps make a long branch (the cap on the step, not the tolerances, sets its knots).
@@ -213,7 +214,7 @@ def test_knot_arrays_grow_without_changing_the_branch():
 def test_middle_knots_on_a_closed_form():
     """A unit mass pushed by a constant force from rest: b = ṡ² = 2 a s exactly, t = sqrt(2 s / a).
     Every knot (the middle ones from the step's continuous extension) is on it to round-off."""
-    from toppbench.methods.integration import FORWARD, CompiledIntegrator, IntegrationSettings
+    from toppbench.methods.phase_plane.integrator import FORWARD, CompiledIntegrator, IntegrationSettings
 
     problem = problems()["point_mass"]
     integrator = CompiledIntegrator(problem, IntegrationSettings(rtol=1e-10, atol=1e-11))
@@ -263,7 +264,8 @@ def test_the_oracle_passes_a_coulomb_kink_wherever_its_root_lands(direction, lan
     after. Each next segment starts there and must not find the same zero again at its start
     (before the fix, segments of no length up to max_segments: the issue's 'more than 500
     segments' on CPUs without AVX-512)."""
-    from toppbench.methods.integration import IntegrationSettings, PhaseIntegrator
+    from toppbench.methods.phase_plane.integrator import EventKind, IntegrationSettings
+    from toppbench.methods.phase_plane.oracle import PhaseIntegrator
 
     problem = problems()["coulomb"]
     kink, origin = 0.5, (0.0 if direction == 1 else 1.0)
@@ -296,7 +298,7 @@ def test_the_oracle_passes_a_coulomb_kink_wherever_its_root_lands(direction, lan
     integrator = LandingAt(problem, IntegrationSettings(rtol=1e-11, atol=1e-12, max_segments=20))
     branch = integrator.branch((origin, 0.0), direction)
     assert branch.stop is None or branch.stop.kind == "mvc", branch.stop
-    kinks = [w for w in branch.switches if w["kind"] == "coulomb"]
-    assert len(kinks) == 1 and kinks[0]["s"] == target, branch.switches
+    kinks = [event for event in branch.events if event.kind is EventKind.COULOMB]
+    assert len(kinks) == 1 and kinks[0].s == target, branch.events
     assert all(seg.t_end > seg.t_start for seg in branch.segments)  # every segment makes progress
     assert direction * (branch.end_s - kink) > 0.1  # well past the kink

@@ -6,9 +6,11 @@ import math
 import numpy as np
 import pytest
 
+from oracle_solves import solve_switching, switching_loop
 from reference import acceleration_bounds, gantry_model, phase_plane_reference
 from toppbench.api import load_problem
 from toppbench.methods import MethodOptions, Status, get_method
+from toppbench.methods.phase_plane.integrator import BranchEvent, EventKind, StopKind
 from toppbench.methods.switching import SwitchingMethod
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
@@ -112,7 +114,7 @@ def test_profile_error_estimate_is_honest_and_first_order():
     problem = PathProblem("viscous", robot, SplinePath(np.array([[-1.0], [0.8]])))
     violations = []
     for knots in (100_000, 400_000):
-        solution = solve(problem, MethodOptions(extra={"max_profile_knots": knots, "engine": "numpy"}))
+        solution = solve_switching(problem, MethodOptions(extra={"max_profile_knots": knots}))
         verdict = verify(problem, solution)
         estimate = solution.details["profile_error_estimate"]
         assert verdict.max_torque_violation <= 1.5 * estimate
@@ -124,8 +126,8 @@ def test_profile_error_estimate_is_honest_and_first_order():
 class _StandInBranch:
     """The few attributes of a branch result the method reads after integrating (test double)."""
 
-    def __init__(self, stop, s_range, switches, speed_at_end):
-        self.stop, self.s_range, self.switches = stop, s_range, switches
+    def __init__(self, stop, s_range, events, speed_at_end):
+        self.stop, self.s_range, self.events = stop, s_range, events
         self._speed_at_end = speed_at_end
         self.segments = [object()]
         self.curve = None
@@ -135,7 +137,7 @@ class _StandInBranch:
 
 
 class _StandInStop:
-    kind = "mvc"
+    kind = StopKind.MVC
 
     def __str__(self):
         return "reached the maximum-velocity curve at s=0.5"
@@ -150,20 +152,23 @@ class _StandInIntegrator:
     def branch(self, start, direction, **_):
         if start[0] == 1.0:
             return _StandInBranch(_StandInStop(), (0.5, 1.0), [], math.nan)
-        return _StandInBranch(None, (0.0, 1.0), [{"kind": "end"}], self.fastest_speed_at_end)
+        return _StandInBranch(None, (0.0, 1.0), [BranchEvent(EventKind.END, 1.0, self.fastest_speed_at_end)],
+                              self.fastest_speed_at_end)
 
 
-@pytest.mark.parametrize("solve_name", ["_solve_compiled", "_solve"])
-def test_backward_branch_stopped_and_forward_not_meeting_is_a_status(solve_name):
+@pytest.mark.parametrize("loop", ["compiled", "oracle"])
+def test_backward_branch_stopped_and_forward_not_meeting_is_a_status(loop):
     # The branch where the backward curve stopped on the MVC and the forward one reached s = 1
     # without meeting it once raised NameError (math was not imported); it is a status.
     problem = dataclasses.replace(load_problem({"name": "stand-in", "robot": {"name": "planar_2r"},
                                                 "path": {"waypoints": [[0.0, 0.0], [0.3, 0.2]]}}),
                                   end_path_speed=2.0)
-    method = SwitchingMethod()
-    args = (problem, _StandInIntegrator(1.0)) + ((MethodOptions(),) if solve_name == "_solve" else ())
-    unreachable = getattr(method, solve_name)(*args)
+    def run(integrator):
+        if loop == "oracle":
+            return switching_loop(problem, integrator, MethodOptions())
+        return SwitchingMethod()._solve_compiled(problem, integrator)
+
+    unreachable = run(_StandInIntegrator(1.0))
     assert unreachable.status is Status.INFEASIBLE and "end path speed 2" in unreachable.message
-    args = (problem, _StandInIntegrator(3.0)) + ((MethodOptions(),) if solve_name == "_solve" else ())
-    stopped = getattr(method, solve_name)(*args)
+    stopped = run(_StandInIntegrator(3.0))
     assert stopped.status is Status.FAILED and "without meeting" in stopped.message

@@ -1,17 +1,5 @@
-"""The phase plane of a path problem: coefficient tables, the s̈ bounds, the maximum-velocity curve.
-
-Every constraint row j (a joint torque, and where the robot has them a joint acceleration or a
-joint velocity) has the form of the paper's eq. (9),
-
-    row_j = a_j s̈ + b_j ṡ² + c_j ṡ + d_j + e_j [ṡ > 0],   |row_j| <= limit_j,
-
-so at a fixed (s, ṡ) it gives an interval of admissible path accelerations s̈ (when a_j ≠ 0) or
-a condition on ṡ alone (when a_j = 0, e.g. a velocity row). Both ends of a row's interval are
-quadratics in ṡ, ``(±limit − d − e − c ṡ − b ṡ²)/a`` (:func:`bound_quadratics`); their
-intersection is [lower, upper] and the maximum-velocity curve (MVC) is where it closes.
-
-The row coefficients use neutral names (:class:`RowCoefficients`): a row of a velocity limit
-has a ṡ coefficient, not a "viscous" one.
+"""Path coefficient tables: the per-piece Chebyshev interpolant of the path dynamics, and the
+compiled engine's :class:`PathTable` built from it.
 """
 
 from __future__ import annotations
@@ -22,131 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from toppbench.methods.phase_plane.rows import RowCoefficients
 from toppbench.robots.problem import PathDynamics, PathProblem
-
-# |a_j| below this fraction of the largest |a_k| counts as zero: such a row bounds ṡ, not s̈
-# (dividing by it would turn round-off into huge accelerations).
-ZERO_INERTIA = 1e-10
-
-
-@dataclass(frozen=True)
-class RowCoefficients:
-    """Coefficients of the constraint rows, at N samples (arrays (N, R)) or one point ((R,)).
-
-    ``row = acceleration s̈ + speed_squared ṡ² + speed ṡ + constant + moving [ṡ > 0]``.
-    """
-
-    s: np.ndarray | float
-    acceleration: np.ndarray
-    speed_squared: np.ndarray
-    speed: np.ndarray
-    constant: np.ndarray
-    moving: np.ndarray
-
-    @classmethod
-    def of(cls, dynamics: PathDynamics) -> RowCoefficients:
-        """The rows of :meth:`toppbench.robots.problem.PathProblem.path_constraints`."""
-        return cls(dynamics.s, dynamics.inertia, dynamics.quadratic, dynamics.viscous, dynamics.gravity,
-                   dynamics.coulomb)
-
-    def at(self, index: int) -> RowCoefficients:
-        """The point ``index`` of a sampled table."""
-        return RowCoefficients(float(np.asarray(self.s)[index]), self.acceleration[index], self.speed_squared[index],
-                               self.speed[index], self.constant[index], self.moving[index])
-
-    def rows(self, path_acceleration, path_velocity) -> np.ndarray:
-        """Row values for s̈ and ṡ (scalars, or shape (N,) for a table). Shape like the arrays."""
-        sdd, sd = np.asarray(path_acceleration, dtype=float), np.asarray(path_velocity, dtype=float)
-        if self.acceleration.ndim == 2:
-            sdd, sd = sdd[..., None], sd[..., None]
-        return (self.acceleration * sdd + self.speed_squared * sd**2 + self.speed * sd + self.constant
-                + self.moving * (sd > 0.0))
-
-
-@dataclass(frozen=True)
-class BoundQuadratics:
-    """Both ends of each row's s̈ interval as quadratics in ṡ: ``upper_j(ṡ) = upper[0] + upper[1] ṡ
-    + upper[2] ṡ²`` and the same for ``lower`` (the linear and quadratic terms are shared), for
-    the rows with ``active`` (non-zero) s̈ coefficient. Arrays shaped like the row coefficients."""
-
-    upper: tuple[np.ndarray, np.ndarray, np.ndarray]
-    lower: tuple[np.ndarray, np.ndarray, np.ndarray]
-    active: np.ndarray
-
-
-def bound_quadratics(rows: RowCoefficients, limit: np.ndarray, moving: bool | np.ndarray = True) -> BoundQuadratics:
-    """The s̈ bounds of every row as quadratics in ṡ, the one formula all s̈ bounds come from.
-
-    ``moving`` includes the ``moving`` term (ṡ > 0); False for a point at rest.
-    """
-    a = rows.acceleration
-    scale = np.max(np.abs(a), axis=-1, keepdims=True) if a.size else np.zeros(a.shape[:-1] + (1,))
-    active = np.abs(a) > ZERO_INERTIA * np.maximum(scale, 1e-300)
-    safe = np.where(active, a, 1.0)
-    sign = np.sign(safe)
-    moving = np.asarray(moving, dtype=float)
-    offset = rows.constant + rows.moving * (moving[..., None] if moving.ndim else moving)
-    linear, quadratic = -rows.speed / safe, -rows.speed_squared / safe
-    upper = ((sign * limit - offset) / safe, linear, quadratic)
-    lower = ((-sign * limit - offset) / safe, linear, quadratic)
-    return BoundQuadratics(upper, lower, active)
-
-
-def _evaluate(quadratic: tuple[np.ndarray, np.ndarray, np.ndarray], sd) -> np.ndarray:
-    return quadratic[0] + quadratic[1] * sd + quadratic[2] * sd**2
-
-
-def row_bounds(quadratics: BoundQuadratics, path_velocity) -> tuple[np.ndarray, np.ndarray]:
-    """Each row's lower and upper s̈ bound at ``path_velocity`` (broadcast against the rows'
-    shape), -inf and +inf for a row whose s̈ coefficient is zero."""
-    upper_rows = np.where(quadratics.active, _evaluate(quadratics.upper, path_velocity), np.inf)
-    lower_rows = np.where(quadratics.active, _evaluate(quadratics.lower, path_velocity), -np.inf)
-    return lower_rows, upper_rows
-
-
-def active_interval(rows: RowCoefficients, limit: np.ndarray, path_velocity):
-    """The s̈ interval of the rows with a ≠ 0 alone at (s, ṡ): (lower, upper, row of lower, row of
-    upper), from :func:`bound_quadratics`. One point (scalars out) or a table with ṡ of shape (N,)
-    (arrays (N,) out); rows -1 and ±inf where no row has a ≠ 0."""
-    sd = np.asarray(path_velocity, dtype=float)
-    quadratics = bound_quadratics(rows, limit, sd > 0.0)
-    column = sd[..., None] if rows.acceleration.ndim == 2 else sd
-    lower_rows, upper_rows = row_bounds(quadratics, column)
-    upper_row = np.argmin(upper_rows, axis=-1)
-    lower_row = np.argmax(lower_rows, axis=-1)
-    upper = np.take_along_axis(upper_rows, np.expand_dims(upper_row, -1), -1)[..., 0]
-    lower = np.take_along_axis(lower_rows, np.expand_dims(lower_row, -1), -1)[..., 0]
-    none = ~np.any(quadratics.active, axis=-1)
-    return lower, upper, np.where(none, -1, lower_row), np.where(none, -1, upper_row)
-
-
-def acceleration_bounds(rows: RowCoefficients, limit: np.ndarray, path_velocity):
-    """Admissible s̈ interval at (s, ṡ): (lower, upper, row of lower, row of upper).
-
-    :func:`active_interval`, closed (lower = +inf, upper = -inf, that row's index for both) by a
-    zero-coefficient row whose value at this ṡ already exceeds its limit. One point (scalars
-    out) or a table with ṡ of shape (N,) (arrays (N,) out).
-    """
-    sd = np.asarray(path_velocity, dtype=float)
-    lower, upper, lower_row, upper_row = active_interval(rows, limit, sd)
-    active = bound_quadratics(rows, limit).active
-    # A zero-coefficient row bounds ṡ only; round-off on its bound (as on a velocity cap the
-    # profile rides) is not a violation.
-    over = (~active) & (np.abs(rows.rows(0.0, sd)) > limit * (1.0 + 1e-12))
-    closed = np.any(over, axis=-1)
-    closing_row = np.argmax(over, axis=-1)
-    upper, lower = np.where(closed, -np.inf, upper), np.where(closed, np.inf, lower)
-    upper_row, lower_row = np.where(closed, closing_row, upper_row), np.where(closed, closing_row, lower_row)
-    if np.ndim(upper) == 0:
-        return float(lower), float(upper), int(lower_row), int(upper_row)
-    return lower, upper, lower_row, upper_row
-
-
-def acceleration_at_bound(rows: RowCoefficients, row: int, sign: float, limit: np.ndarray,
-                          path_velocity: float) -> float:
-    """s̈ that puts row ``row`` at ``sign * limit[row]`` at this (s, ṡ) (one point)."""
-    rest = rows.rows(0.0, path_velocity)[row]
-    return float((sign * limit[row] - rest) / rows.acceleration[row])
 
 
 @functools.lru_cache(maxsize=8)
@@ -294,120 +159,6 @@ class ChebyshevDynamics:
         return RowCoefficients(s, v[:n], v[n:2 * n], v[2 * n:3 * n], v[3 * n:4 * n], moving)
 
 
-class PointEvaluator:
-    """Evaluates :class:`RowCoefficients` at scalar s, caching the last few points.
-
-    Integrators and their event functions ask for the same s many times in a row; the cache
-    turns those repeats into dictionary look-ups. ``source`` evaluates a point (default: the
-    exact path dynamics, three RNEA calls; or a :class:`ChebyshevDynamics`).
-    """
-
-    def __init__(self, problem: PathProblem, cache_size: int = 64, source=None) -> None:
-        self.problem = problem
-        self._cache: dict[float, RowCoefficients] = {}
-        self._cache_size = cache_size
-        self._source = source or self._exact
-        self.evaluations = 0
-
-    def _exact(self, s: float) -> RowCoefficients:
-        return RowCoefficients.of(self.problem.path_constraints(np.array([s]))).at(0)
-
-    def __call__(self, s: float) -> RowCoefficients:
-        s = float(s)
-        hit = self._cache.get(s)
-        if hit is not None:
-            return hit
-        self.evaluations += 1
-        point = self._source(s)
-        if len(self._cache) >= self._cache_size:
-            self._cache.pop(next(iter(self._cache)))
-        self._cache[s] = point
-        return point
-
-
-def _first_negative_root(constant: np.ndarray, linear: np.ndarray, quadratic: np.ndarray) -> np.ndarray:
-    """Smallest ṡ > 0 where q(ṡ) = constant + linear ṡ + quadratic ṡ² turns negative (inf if never).
-
-    Where q(0) = constant < 0 already, the answer is 0.
-    """
-    out = np.full(constant.shape, np.inf)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        discriminant = linear**2 - 4.0 * quadratic * constant
-        root_d = np.sqrt(np.maximum(discriminant, 0.0))
-        # Numerically stable roots of a quadratic.
-        sign = np.where(linear >= 0.0, 1.0, -1.0)
-        big = -0.5 * (linear + sign * root_d)
-        roots_a = np.where(quadratic != 0.0, big / quadratic, np.inf)
-        roots_b = np.where(big != 0.0, constant / big, np.inf)
-        linear_root = np.where(linear < 0.0, -constant / linear, np.inf)
-    candidates = np.stack((roots_a, roots_b))
-    candidates = np.where((candidates > 0.0) & np.isfinite(candidates), candidates, np.inf)
-    # Keep a root only where q really goes from >= 0 to < 0 there: just past the root q < 0.
-    def goes_negative(root):
-        step = root * (1.0 + 1e-9) + 1e-300
-        with np.errstate(invalid="ignore", over="ignore"):
-            return constant + linear * step + quadratic * step**2 < 0.0
-    for k in range(2):
-        candidates[k] = np.where(goes_negative(candidates[k]), candidates[k], np.inf)
-    quadratic_root = np.min(candidates, axis=0)
-    is_linear = quadratic == 0.0
-    out = np.where(is_linear, np.where(linear < 0.0, linear_root, np.inf), quadratic_root)
-    return np.where(constant < 0.0, 0.0, out)
-
-
-def maximum_velocity_curve(dynamics, limit: np.ndarray) -> np.ndarray:
-    """The MVC at every sample of ``dynamics``: the largest ṡ with a non-empty s̈ interval.
-
-    For rows j and k with a ≠ 0 the interval stays open while ``upper_j(ṡ) >= lower_k(ṡ)``; both
-    are quadratics in ṡ (:func:`bound_quadratics`), so each pair gives a quadratic whose first
-    positive root closes the interval. A zero-coefficient row bounds ṡ through
-    ``|b ṡ² + c ṡ + d + e| <= limit``. The MVC is the smallest such root (``inf`` where the limits
-    never bound ṡ). Assumes, as every TOPP method does, that the admissible ṡ at each s form one
-    interval [0, MVC(s)].
-
-    Parameters
-    ----------
-    dynamics
-        :class:`toppbench.robots.problem.PathDynamics` or :class:`RowCoefficients` at N samples.
-    limit
-        Shape (R,).
-
-    Returns
-    -------
-    np.ndarray
-        Shape (N,).
-    """
-    rows = dynamics if isinstance(dynamics, RowCoefficients) else RowCoefficients.of(dynamics)
-    quadratics = bound_quadratics(rows, limit)
-    (up0, slope1, slope2), low0, active = quadratics.upper, quadratics.lower[0], quadratics.active
-    limit = np.broadcast_to(limit, rows.acceleration.shape)
-    offset = rows.constant + rows.moving
-    mvc = np.full(rows.acceleration.shape[0], np.inf)
-    count = rows.acceleration.shape[1]
-    for j in range(count):
-        for k in range(count):
-            if j == k:
-                continue
-            pair = active[:, j] & active[:, k]
-            root = _first_negative_root(up0[:, j] - low0[:, k], slope1[:, j] - slope1[:, k],
-                                        slope2[:, j] - slope2[:, k])
-            mvc = np.where(pair, np.minimum(mvc, root), mvc)
-    for k in range(count):
-        still = ~active[:, k]
-        for side in (1.0, -1.0):
-            # side * (b ṡ² + c ṡ + offset) <= limit  <=>  limit - side * (...) >= 0
-            root = _first_negative_root(limit[:, k] - side * offset[:, k], -side * rows.speed[:, k],
-                                        -side * rows.speed_squared[:, k])
-            mvc = np.where(still, np.minimum(mvc, root), mvc)
-    return mvc
-
-
-def mvc_acceleration(rows: RowCoefficients, limit: np.ndarray, mvc: np.ndarray) -> np.ndarray:
-    """The admissible s̈ on the MVC: the tightest upper bound of the rows with a ≠ 0 there (= the
-    lower one; a zero-coefficient row that defines the MVC is on its bound, not over it). Shape (N,)."""
-    return active_interval(rows, limit, mvc)[1]
-
-
 def path_pieces(path) -> int:
     """How many knots (uniform on [0, 1], the path smooth between them) a path with waypoints
     has: its ``knots`` where it has them (a repeated waypoint, a stop, is one knot), else one
@@ -417,7 +168,7 @@ def path_pieces(path) -> int:
 
 
 # ----------------------------------------------------------------------------- the compiled table
-# The compiled engine (toppbench.methods.integration) evaluates the rows of a problem from ONE
+# The compiled engine (toppbench.methods.phase_plane.integrator) evaluates the rows of a problem from ONE
 # table: the per-piece Chebyshev interpolant of ChebyshevDynamics, built from one batch of
 # Pinocchio calls. A point is an array (6, R): a, b, c, d, e of every row, then dq/ds (first dof).
 
@@ -514,7 +265,7 @@ class PathTable:
 
     def screened_switch_function(self, s: np.ndarray, limit: np.ndarray, mvc: np.ndarray,
                                  safety: float) -> tuple[np.ndarray, np.ndarray]:
-        """The grid part of :meth:`toppbench.methods.switching_robust.MvcAnalysis.screened_switch_function`
+        """The grid part of :meth:`toppbench.methods.phase_plane.switching_points.MvcAnalysis.screened_switch_function`
         (compiled, bitwise its NumPy form) on a grid s (N >= 3) with its MVC (N,): (Δ from the
         grid's own MVC, NaN where it is infinite; the points whose Δ must be the exact one)."""
         from toppbench.methods.kernels import screened_delta
