@@ -2,7 +2,7 @@
 
 Kept in their own module so that importing the methods stays cheap: numba is imported (and the
 kernels compiled, or loaded from numba's on-disk cache) only when the compiled engine is first
-used, see :func:`toppbench.methods.integration.warm_up`. Where the package directory is not
+used, see :func:`toppbench.methods.phase_plane.integrator.warm_up`. Where the package directory is not
 writable numba falls back to a user-wide cache directory; ``NUMBA_CACHE_DIR`` overrides both.
 
 The table layout is :class:`toppbench.methods.phase_plane.PathTable`'s: a point is an array

@@ -19,12 +19,12 @@ MAX_FUNCTION_LINES = 120
 
 # Found on main before issue 25's split (h-engine, h-kernels cut them); strict=False so that
 # the split turns them green without touching this file; the lead removes the marks on merging.
-METHODS_CIRCLES_ON_MAIN = pytest.mark.xfail(
-    strict=False, reason="issue 25: h-engine/h-kernels cut the methods/ circles "
-                         "(methods/__init__ <-> base registry, kernels <-> phase_plane)")
-LONG_ON_MAIN = pytest.mark.xfail(strict=False, reason="issue 25: h-engine/h-kernels split it")
-LONG_MODULES_ON_MAIN = {"methods/integration.py", "methods/kernels.py", "methods/switching_robust.py"}
-LONG_FUNCTIONS_ON_MAIN = {"methods/kernels.py", "methods/switching_robust.py"}
+# The numba kernels are still the two long modules of before the redesign (issue 25, item 2: a
+# split into methods/kernels/ over typed tuples measured 13-20 % slower on UR5 and was not merged).
+# strict: the mark must go once they are split.
+LONG_ON_MAIN = pytest.mark.xfail(strict=True, reason="issue 25 item 2: the numba kernels are not split yet")
+LONG_MODULES_ON_MAIN = {"methods/kernels.py"}
+LONG_FUNCTIONS_ON_MAIN = {"methods/kernels.py"}
 
 GRAPH = import_graph()
 FILES = module_files()
@@ -48,7 +48,7 @@ def test_the_graph_sees_the_package():
     assert f"{PACKAGE}.methods" in GRAPH[f"{PACKAGE}.worker"]  # inside prepare_worker
 
 
-@pytest.mark.parametrize("name", [pytest.param("methods", marks=METHODS_CIRCLES_ON_MAIN), "robots", "bench"])
+@pytest.mark.parametrize("name", ["methods", "robots", "bench"])
 def test_no_import_circle_within_a_layer(name):
     found = [describe(GRAPH, c) for c in circles(GRAPH) if {layer(m) for m in c} == {name}]
     assert not found, f"import circles in {name}:\n" + "\n".join(found)
