@@ -18,7 +18,7 @@ from toppbench.problem_file import problem_from_mapping
 from toppbench.profile_store import PROFILE_KEY, profile_record
 from toppbench.returns import checked_solution
 from toppbench.suite import Case, grid_label
-from toppbench.verify import DEFAULT_TOLERANCES, verify
+from toppbench.verify import DEFAULT_TOLERANCES, verify, verify_delivered
 
 _PROBLEMS: dict[tuple[str, str], Any] = {}
 
@@ -107,5 +107,22 @@ def solve_case(task: Mapping[str, Any]) -> dict[str, Any]:
         "feasible_gap": relative_gap(feasible.duration, reference),
         "feasible_slowdown": feasible.slowdown,
         "feasible_message": feasible.message,
+        **delivered_columns(problem, solution),
         PROFILE_KEY: profile_record(solution),
+    }
+
+
+def delivered_columns(problem, solution) -> dict[str, Any]:
+    """The ``delivered_*`` columns: the verifier on the library's own trajectory, empty without one."""
+    if solution.delivered is None:
+        return {}
+    verdict = verify_delivered(problem, solution.delivered, DEFAULT_TOLERANCES)
+    return {
+        "delivered_verified": bool(verdict.success),
+        "delivered_duration": verdict.duration,
+        "delivered_max_torque_violation": verdict.max_torque_violation,
+        "delivered_max_velocity_violation": verdict.max_velocity_violation,
+        "delivered_max_acceleration_violation": verdict.max_acceleration_violation,
+        "delivered_boundary_error": verdict.boundary_error,
+        "delivered_message": verdict.reason,
     }

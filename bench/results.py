@@ -54,11 +54,21 @@ COLUMNS = (
     "compile_s",
     "case_hash",
     "plugin",
+    # What the method's library hands its user (Solution.delivered), judged apart; empty for a
+    # method that delivers no trajectory of its own (toppbench.methods.delivered).
+    "delivered_verified",
+    "delivered_duration",
+    "delivered_max_torque_violation",
+    "delivered_max_velocity_violation",
+    "delivered_max_acceleration_violation",
+    "delivered_boundary_error",
+    "delivered_message",
 )
 KEY = ("problem", "method", "grid", "repeat")
 # Read as text: names and labels must come back exactly as written.
 TEXT_COLUMNS = ("problem", "robot", "path", "variant", "method", "grid", "status", "verified", "message",
-                "verifier_message", "feasible_message", "case_hash", "plugin")
+                "verifier_message", "feasible_message", "case_hash", "plugin", "delivered_verified",
+                "delivered_message")
 
 
 NUMBER_COLUMNS = tuple(column for column in COLUMNS if column not in TEXT_COLUMNS)

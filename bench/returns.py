@@ -15,6 +15,7 @@ import numbers
 from collections.abc import Mapping
 from typing import Any
 
+from toppbench.methods.delivered import DeliveredTrajectory
 from toppbench.methods.solution import Solution, Status
 from toppbench.results import one_line
 from toppbench.verify import own_profile
@@ -98,8 +99,11 @@ def _checked(value: Any) -> Solution:
             profile = own_profile(value.profile)
         except ValueError as error:
             raise ReturnError(one_line(str(error), 300)) from None
+    delivered = getattr(value, "delivered", None)
+    if delivered is not None and not isinstance(delivered, DeliveredTrajectory):
+        raise ReturnError(f"delivered: expected a DeliveredTrajectory or None, got {_shown(delivered)}")
     return Solution(value.status, one_line(value.message), profile, _seconds(value.setup_s, "setup_s"),
-                    _seconds(value.solve_s, "solve_s"), _details(value.details))
+                    _seconds(value.solve_s, "solve_s"), _details(value.details), delivered)
 
 
 def checked_solution(value: Any) -> Solution:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from toppbench.methods.delivered import DeliveredTrajectory
 from toppbench.methods.solution import ACCEPTED_VIOLATION, PhaseProfile, Profile, SmoothPhaseProfile, Solution, TimeLaw
 from toppbench.robots.problem import PathProblem
 
@@ -292,3 +293,81 @@ def verify(
         max_acceleration_violation=acceleration_violation,
         samples_capped=capped,
     )
+
+
+@dataclass(frozen=True)
+class DeliveredVerification:
+    """The verifier's measurements of a library's own joint trajectory (``Solution.delivered``)."""
+
+    success: bool
+    reason: str
+    duration: float
+    max_torque_violation: float
+    max_velocity_violation: float
+    max_acceleration_violation: float
+    boundary_error: float
+    """Largest of |q − q(s)| and |q̇ − q'(s) ṡ| at t = 0 (s = 0) and t = duration (s = 1)."""
+    samples: int
+
+
+def _worst(values: np.ndarray, limit: np.ndarray | None) -> float:
+    """max_j (|v_j| − limit_j) / limit_j over the samples; NaN over non-finite values, 0 without a limit."""
+    if limit is None:
+        return 0.0
+    relative = (np.abs(values) - limit) / limit
+    return float(np.max(relative)) if np.all(np.isfinite(relative)) else math.nan
+
+
+def verify_delivered(problem: PathProblem, delivered: DeliveredTrajectory, tolerances: Tolerances = DEFAULT_TOLERANCES,
+                     min_samples: int = 4000, max_step: float = 1e-3,
+                     max_samples: int = MAX_UNIFORM_SAMPLES) -> DeliveredVerification:
+    """Judge what a library hands its user: its q(t), q̇(t), q̈(t) on [0, its duration].
+
+    The same limits and tolerances as :func:`verify`, on the same uniform time sampling, with the
+    torques recomputed from the library's own q, q̇, q̈ (Coulomb friction by the sign of q̇). The
+    ends must be the path's: q(0) = q(s=0), q(T) = q(s=1), and q̇ there the path tangent times
+    the prescribed path speed, within ``tolerances.boundary_speed``. A library's error while
+    building or sampling its trajectory is a failure naming it, never an exception.
+    """
+    label = delivered.library
+    try:
+        duration = delivered.duration
+        if not math.isfinite(duration) or duration <= 0.0:
+            return DeliveredVerification(False, f"{label}: duration is {duration}", duration, math.nan, math.nan,
+                                         math.nan, math.nan, 0)
+        count = sample_count(duration, min_samples, max_step, max_samples)
+        robot, path = problem.robot, problem.path
+        worst = {"torque": 0.0, "velocity": 0.0, "acceleration": 0.0}
+        non_finite = ""
+        times = np.linspace(0.0, duration, count)
+        with np.errstate(over="ignore", invalid="ignore"):
+            for first in range(0, count, CHUNK):
+                t = times[first:first + CHUNK]
+                q, dq, ddq = delivered.sample(t)
+                tau = robot.inverse_dynamics(q, dq, ddq)
+                for name, values in (("q", q), ("q̇", dq), ("q̈", ddq), ("torque", tau)):
+                    bad = ~np.all(np.isfinite(values), axis=1)
+                    if np.any(bad) and not non_finite:
+                        non_finite = f"{name} is not finite at t={t[int(np.argmax(bad))]:.6g}"
+                for name, values, limit in (("torque", tau, problem.torque_limit),
+                                            ("velocity", dq, robot.velocity_limit),
+                                            ("acceleration", ddq, robot.acceleration_limit)):
+                    value = _worst(values, limit)
+                    worst[name] = max(worst[name], value) if math.isfinite(value) else math.nan
+            q_ends, dq_ends, _ = delivered.sample(np.array([0.0, duration]))
+        ends = np.array([0.0, 1.0])
+        speeds = np.array([problem.start_path_speed, problem.end_path_speed])
+        boundary_error = float(max(np.max(np.abs(q_ends - path.q(ends))),
+                                   np.max(np.abs(dq_ends - path.dq_ds(ends) * speeds[:, None]))))
+    except Exception as error:  # the library's own code: its failure is this verdict's reason
+        return DeliveredVerification(False, f"{label} raised {type(error).__name__}: {error}", math.nan, math.nan,
+                                     math.nan, math.nan, math.nan, 0)
+    reasons = [non_finite] if non_finite else []
+    if not boundary_error <= tolerances.boundary_speed:
+        reasons.append(f"boundary error {boundary_error:.3g} > {tolerances.boundary_speed:g}")
+    for name, value in worst.items():
+        if not value <= tolerances.torque_violation:
+            reasons.append(f"{name} violation {value:.3g} > {tolerances.torque_violation:g}")
+    reason = f"{label}: {'; '.join(reasons)}" if reasons else ""
+    return DeliveredVerification(not reasons, reason, duration, worst["torque"], worst["velocity"],
+                                 worst["acceleration"], boundary_error, count)

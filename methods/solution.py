@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from toppbench.methods.delivered import DeliveredTrajectory
+
 ACCEPTED_VIOLATION = 1e-3
 """The relative limit violation the verifier accepts by default, and the one a method's own
 check allows before it says ``ok``: one figure, so that the two draw the line in the same place
@@ -412,6 +414,9 @@ class Solution:
         solving.
     details
         Method-specific records: switching points, determining joints, iterations, ...
+    delivered
+        The joint trajectory the method's library hands its user, when it builds one (judged
+        apart from the profile, see :mod:`toppbench.methods.delivered`); None otherwise.
     """
 
     status: Status
@@ -420,6 +425,7 @@ class Solution:
     setup_s: float = 0.0
     solve_s: float = 0.0
     details: Mapping[str, Any] = field(default_factory=dict)
+    delivered: DeliveredTrajectory | None = None
 
     @property
     def duration(self) -> float | None:
