@@ -8,10 +8,17 @@ STAMP := $(VENV)/.installed
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml
+BINDING := methods/toppra_cpp/binding
+$(STAMP): pyproject.toml $(BINDING)/pyproject.toml $(BINDING)/CMakeLists.txt $(BINDING)/src/binding.cpp
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,lint]'
+	$(PY) -m pip install --quiet -e '.[test,lint,peers]'
+	@# The C++ toppra binding of toppra-cpp (about 1.5 CPU minutes of compiling), where a C++ compiler and
+	@# CMake are; without them toppra-cpp answers unsupported. A failing build fails the install.
+	@if command -v c++ >/dev/null 2>&1 && command -v cmake >/dev/null 2>&1; then \
+		echo "building the C++ toppra binding ($(BINDING))"; \
+		$(PY) -m pip install --quiet --no-build-isolation ./$(BINDING); \
+	else echo "no C++ compiler or CMake: the C++ toppra binding is not built (toppra-cpp: unsupported)"; fi
 	@# Compile the engine's numba kernels into numba's disk cache now, once (tens of CPU seconds),
 	@# so that the first solve after an install loads them instead of compiling for a minute.
 	OMP_NUM_THREADS=1 $(PY) -c "from toppbench.methods.integration import warm_up; warm_up()"

@@ -73,6 +73,7 @@ from typing import Any
 import numpy as np
 
 from toppbench.methods.base import MethodOptions, Option, OptionKind, register
+from toppbench.methods.delivered import DeliveredTrajectory
 from toppbench.methods.solution import PhaseProfile, Solution, Status
 from toppbench.robots.problem import PathDynamics, PathProblem
 
@@ -413,7 +414,23 @@ def _solution_from(attempt: Attempt, s: np.ndarray, setup_s: float, solve_s: flo
     box = attempt.box_reason(s)
     if box:
         return Solution(Status.FAILED, box, profile, setup_s, solve_s, details)
-    return Solution(Status.OK, "", profile, setup_s, solve_s, details)
+    return Solution(Status.OK, "", profile, setup_s, solve_s, details, _delivered(attempt))
+
+
+def _delivered(attempt: Attempt) -> DeliveredTrajectory:
+    """What a toppra user runs: ``compute_trajectory()``'s spline q(t) from the same instance (it
+    solves again, deterministically; built on first use, outside the timed solve)."""
+    instance, L = attempt.instance, attempt.scale.length
+
+    def build():
+        problem = instance.problem_data
+        trajectory = instance.compute_trajectory(L * problem.sd_vec[0], L * problem.sd_vec[-1])
+        if trajectory is None:
+            raise RuntimeError("compute_trajectory() returned None")
+        # The spline's own end time; in σ = L·s the time is unchanged (σ̇ = L ṡ).
+        return float(trajectory.path_interval[1]), lambda t: tuple(trajectory(t, order) for order in range(3))
+
+    return DeliveredTrajectory("toppra compute_trajectory()", build)
 
 
 @register("toppra")
