@@ -35,7 +35,7 @@ import numpy as np
 
 from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.delivered import DeliveredTrajectory
-from toppbench.methods.peer_model import urdf_text
+from toppbench.methods.peer_model import path_knots, urdf_text
 from toppbench.methods.solution import PhaseProfile, Solution, Status
 from toppbench.robots.problem import PathProblem
 
@@ -55,6 +55,13 @@ def drake_missing() -> str:
     return ""
 
 
+def _optimization() -> Any:
+    """``pydrake.multibody.optimization``, as Any: its stubs type array arguments as no real array can be."""
+    import pydrake.multibody.optimization
+
+    return pydrake.multibody.optimization
+
+
 def unsupported_reason(problem: PathProblem) -> str:
     """Why Drake's Toppra cannot solve ``problem`` exactly ("" when it can)."""
     robot = problem.robot
@@ -65,7 +72,7 @@ def unsupported_reason(problem: PathProblem) -> str:
         return "Coulomb friction: a Drake MultibodyPlant has no joint Coulomb friction for its Toppra to read"
     if problem.start_path_speed != 0.0 or problem.end_path_speed != 0.0:
         return "boundary path speeds: Drake's SolvePathParameterization starts and ends at rest (ṡ = 0)"
-    if getattr(problem.path, "knots", None) is None:
+    if path_knots(problem.path) is None:
         return "the path has no knots between which it is a cubic (Drake needs it as a PiecewisePolynomial)"
     return ""
 
@@ -88,7 +95,8 @@ def drake_path(problem: PathProblem, s: np.ndarray):
     from pydrake.trajectories import PiecewisePolynomial
 
     path = problem.path
-    knots = np.asarray(path.knots, dtype=float)
+    knots = path_knots(path)
+    assert knots is not None  # unsupported_reason() turned such a path away
     trajectory = PiecewisePolynomial.CubicHermite(knots, path.q(knots).T, path.dq_ds(knots).T)
     mismatch = 0.0
     for order, ours in enumerate((path.q(s), path.dq_ds(s), path.d2q_ds2(s))):
@@ -145,8 +153,8 @@ class DrakeToppraMethod:
         reason = drake_missing() or unsupported_reason(problem)
         if reason:
             return Solution(Status.UNSUPPORTED, f"drake-toppra: {reason}")
-        from pydrake.multibody.optimization import Toppra, ToppraDiscretization
-
+        optimization = _optimization()
+        Toppra, ToppraDiscretization = optimization.Toppra, optimization.ToppraDiscretization
         scheme_name = options.get("discretization", "interpolation")
         scheme = (ToppraDiscretization.kInterpolation if scheme_name == "interpolation"
                   else ToppraDiscretization.kCollocation)

@@ -6,7 +6,7 @@ with joints locked (panda's fingers, z1's gripper), or built in code (``point_ma
 ``pendulum``, ``planar_2r``) — so the one model every method shares is that model, written out
 here: each joint's parent, placement in its parent joint's frame, axis, the inertia Pinocchio
 attached to it (locked and fixed links already merged) and its armature. Numbers are written
-with ``repr`` (17 significant digits): the written model is the Pinocchio model, not a rounding.
+with ``repr`` (17 significant digits); rotations pass through URDF's roll-pitch-yaw (round-off).
 """
 
 from __future__ import annotations
@@ -105,6 +105,17 @@ def joint_chain(model: pin.Model) -> tuple[ChainJoint, ...]:
     return tuple(chain)
 
 
+_INERTIA_ENTRIES = (("x", "x", 0, 0), ("x", "y", 0, 1), ("x", "z", 0, 2), ("y", "y", 1, 1), ("y", "z", 1, 2),
+                    ("z", "z", 2, 2))
+
+
+def path_knots(path: object) -> np.ndarray | None:
+    """The s of the knots between which ``path`` is a cubic (a SplinePath's ``knots``), shape (K,); None
+    for a path that does not say (a peer library then cannot be handed the same path)."""
+    knots = getattr(path, "knots", None)
+    return None if knots is None else np.array(knots, dtype=float)
+
+
 def _numbers(values: np.ndarray) -> str:
     return " ".join(repr(float(v)) for v in np.ravel(values))
 
@@ -144,8 +155,8 @@ def urdf_text(model: pin.Model, name: str = "robot", rotor_inertia: bool = True)
             "    <inertial>",
             f'      <origin xyz="{_numbers(joint.center_of_mass)}" rpy="0 0 0"/>',
             f'      <mass value="{joint.mass!r}"/>',
-            f'      <inertia ixx="{float(inertia[0, 0])!r}" ixy="{float(inertia[0, 1])!r}" ixz="{float(inertia[0, 2])!r}" '
-            f'iyy="{float(inertia[1, 1])!r}" iyz="{float(inertia[1, 2])!r}" izz="{float(inertia[2, 2])!r}"/>',
+            "      <inertia " + " ".join(f'i{a}{b}="{float(inertia[i, j])!r}"' for a, b, i, j in _INERTIA_ENTRIES)
+            + "/>",
             "    </inertial>",
             "  </link>",
         ]

@@ -33,7 +33,7 @@ import numpy as np
 
 from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.delivered import DeliveredTrajectory
-from toppbench.methods.peer_model import JointKind, joint_chain
+from toppbench.methods.peer_model import JointKind, joint_chain, path_knots
 from toppbench.methods.solution import PhaseProfile, Solution, Status
 from toppbench.robots.problem import PathProblem
 
@@ -60,7 +60,7 @@ def unsupported_reason(problem: PathProblem) -> str:
     if problem.robot.has_viscous_friction:
         return ("viscous friction p(s)·ṡ is not linear in (s̈, ṡ²): C++ toppra's joint-torque constraint cannot "
                 "model it (as for toppra)")
-    if getattr(problem.path, "knots", None) is None:
+    if path_knots(problem.path) is None:
         return "the path has no knots between which it is a cubic (C++ toppra needs it as a PiecewisePolyPath)"
     return ""
 
@@ -71,7 +71,8 @@ def binding_problem(problem: PathProblem, s: np.ndarray, interpolation: bool):
 
     robot, path = problem.robot, problem.path
     chain = joint_chain(robot.model)
-    knots = np.asarray(path.knots, dtype=float)
+    knots = path_knots(path)
+    assert knots is not None  # unsupported_reason() turned such a path away
     empty = np.zeros(0)
     return Problem(
         names=[joint.name for joint in chain],
@@ -146,7 +147,8 @@ class ToppraCppMethod:
         profile = PhaseProfile(s, np.sqrt(np.maximum(x, 0.0)))
         if np.max(x) >= SPEED_SQUARED_BOUND * ON_BOUND:
             where = s[x >= SPEED_SQUARED_BOUND * ON_BOUND]
-            return Solution(Status.FAILED, f"toppra-cpp: C++ toppra's bound ṡ² <= {SPEED_SQUARED_BOUND:g} binds for s in "
-                            f"[{where.min():.4g}, {where.max():.4g}]: the duration is floored by the solver's bound, "
-                            "not the robot's limits", profile, setup_s, solve_s, details)
+            message = (f"toppra-cpp: C++ toppra's bound ṡ² <= {SPEED_SQUARED_BOUND:g} binds for s in "
+                       f"[{where.min():.4g}, {where.max():.4g}]: the duration is floored by the solver's bound, "
+                       "not the robot's limits")
+            return Solution(Status.FAILED, message, profile, setup_s, solve_s, details)
         return Solution(Status.OK, "", profile, setup_s, solve_s, details, _delivered(instance))
