@@ -38,7 +38,7 @@ from toppbench.verify import joint_trajectory  # noqa: E402
 
 DPI = 90
 COLORS = {"switching": "black", "toppra": "tab:blue", "toppra-viscous": "tab:cyan", "casadi": "tab:orange",
-          "switching-robust": "tab:green"}
+          "switching-robust": "tab:green", "drake-toppra": "tab:red", "toppra-cpp": "tab:purple"}
 # One line style per grid size class, so N = 100 and N = 1000 of one method differ.
 GRID_STYLES = {"": "-", "coarse": ":", "fine": "--"}
 COARSE_GRID = 500
@@ -140,7 +140,8 @@ def draw_phase_plane(axes, problem: PathProblem, answers: Sequence[StoredAnswer]
         axes.plot([], [], color="red", lw=1.5, label="maximum-velocity curve: unbounded on this path")
     exact = [a for a in answers if not a.grid]
     grids = sorted((a for a in answers if a.grid), key=lambda a: (int(a.grid), a.method))
-    markers = {"casadi": ("o", 5, "none"), "toppra": (".", 4, None), "toppra-viscous": ("x", 4, None)}
+    markers = {"casadi": ("o", 5, "none"), "toppra": (".", 4, None), "toppra-viscous": ("x", 4, None),
+               "drake-toppra": ("+", 5, None), "toppra-cpp": ("1", 5, None)}
     for order, answer in enumerate(exact):
         axes.plot(answer.profile.s, answer.profile.path_velocity, lw=2.2 - 0.8 * order, zorder=3 + order,
                   label=answer.label + ("" if answer.verified else " (rejected)"), **_style(answer.method, ""))

@@ -403,6 +403,34 @@ def _common_section(rows: pd.DataFrame) -> list[str]:
     ]
 
 
+def delivered_section(rows: pd.DataFrame) -> list[str]:
+    """What each library hands its user (``delivered_*`` columns), beside the verdict on its profile.
+
+    One row per method and grid that delivers a trajectory: of the cases where the profile was
+    verified, how many delivered trajectories the verifier also accepts, and the worst delivered
+    torque, velocity and acceleration violations over all delivered cases.
+    """
+    delivered = rows[(rows["repeat"] == 0) & (rows["delivered_verified"].fillna("") != "")]
+    lines = ["## What each library hands its user", "",
+             "The trajectory q(t) the method's own library builds from its answer (toppra's `compute_trajectory()`"
+             " spline, Drake's s(t) with the path, C++ toppra's `ConstAccel`), judged by the same verifier on its"
+             " own time span; the method's row is judged on its profile.", ""]
+    if delivered.empty:
+        return lines + ["No method in these rows delivers one.", ""]
+    table = []
+    for (method, grid), group in delivered.groupby(["method", "grid"], sort=True):
+        kept = group["delivered_verified"] == "True"
+        profile_ok = group["verified"].astype(bool)
+        table.append({"method": method_label(method, grid), "cases": len(group),
+                      "profile verified": int(profile_ok.sum()),
+                      "delivered verified": int(kept.sum()),
+                      "delivered verified where the profile is": int((kept & profile_ok).sum()),
+                      **{f"worst delivered {name} violation":
+                         _fmt(float(group[f"delivered_max_{name}_violation"].max()))
+                         for name in ("torque", "velocity", "acceleration")}})
+    return lines + [markdown_table(pd.DataFrame(table)), ""]
+
+
 def write_report(suite: Suite, results: FilePath | str | None = None) -> FilePath:
     """Write ``<results>/<suite>/README.md`` (holding the folder's lock) and return its path.
 
@@ -486,6 +514,7 @@ def _write_report(suite: Suite, directory: FilePath) -> FilePath:
         else:
             lines += ["## Per problem", "", f"{len(suite.problems)} problems: listed in `results.csv`; the failures"
                       " are below.", ""]
+        lines += delivered_section(rows)
         lines += ["## Failures", "", *failure_sections(rows)]
     plots = directory / "plots"
     if plots.exists():

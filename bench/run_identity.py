@@ -28,7 +28,8 @@ from pathlib import Path as FilePath
 from typing import Any, TextIO
 
 PACKAGE_DIR = FilePath(__file__).resolve().parent
-DEPENDENCIES = ("numpy", "scipy", "pin", "casadi", "toppra", "pandas", "matplotlib", "example-robot-data-loaders")
+DEPENDENCIES = ("numpy", "scipy", "pin", "casadi", "toppra", "pandas", "matplotlib", "example-robot-data-loaders",
+                "drake", "cmeel-toppra", "toppbench-toppra-cpp")  # the last three: the peer methods (optional)
 # Fields of run.json's "machine" that decide whether two runs' timings are comparable.
 IDENTITY_FIELDS = ("host_id", "cpu", "cores", "architecture", "system", "python", "packages")
 SOURCE_PATHS = ("bench", "methods", "robots", "pyproject.toml")  # what "dirty" looks at

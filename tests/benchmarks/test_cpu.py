@@ -12,7 +12,9 @@ from toppbench.suite import load_suite
 
 PROBLEMS = ("ur5-s0-rigid", "panda-s0-rigid")
 CASES = [("toppra", 100), ("toppra", 1000), ("toppra-viscous", 1000), ("casadi", 100), ("casadi", 1000),
-         ("switching-robust", None)]
+         ("switching-robust", None),
+         # the peers (issue 27): Drake's Toppra and the C++ toppra library through toppbench's binding
+         ("drake-toppra", 100), ("drake-toppra", 1000), ("toppra-cpp", 100), ("toppra-cpp", 1000)]
 # The paper's method on a problem it solves (no MVC contact), against toppra-viscous.
 SWITCHING_PROBLEMS = ("two_link_urdf", "pendulum_viscous")
 SWITCHING_CASES = [("toppra-viscous", 1000), ("switching", None), ("switching-robust", None)]
