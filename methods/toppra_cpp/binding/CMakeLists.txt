@@ -21,7 +21,8 @@ if(NOT EXISTS "${CMEEL_PREFIX}/include/pinocchio/algorithm/rnea.hpp")
   message(FATAL_ERROR "Pinocchio's C++ headers not found under ${CMEEL_PREFIX} (they come with the pin wheel)")
 endif()
 
-nanobind_add_module(_core NB_STATIC src/binding.cpp)
+# NOMINSIZE: nanobind would build with -Os; the RNEA and toppra templates instantiated here are the timed code.
+nanobind_add_module(_core NB_STATIC NOMINSIZE src/binding.cpp)
 # Pinocchio header-only (its templates instantiated here), with the Boost limits its CMake target sets.
 # shim/: the header names toppra 0.6.8 includes, for Pinocchio 4's layout (see shim/pinocchio/multibody/).
 target_include_directories(_core PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/shim" "${CMEEL_PREFIX}/include"
