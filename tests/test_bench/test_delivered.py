@@ -64,3 +64,24 @@ def test_toppras_compute_trajectory_spline_is_judged_apart_from_its_profile():
     columns = delivered_columns(prob, solution)
     assert isinstance(columns["delivered_verified"], bool)
     assert abs(columns["delivered_duration"] - verify(prob, solution).duration) <= 1e-6
+
+
+def test_the_report_counts_delivered_trajectories_apart_from_profiles():
+    import pandas as pd
+
+    from toppbench.report import delivered_section
+
+    base = {column: None for column in COLUMNS}
+    rows = pd.DataFrame([
+        {**base, "problem": "a", "method": "toppra", "grid": "100", "repeat": 0, "verified": True,
+         "delivered_verified": "False", "delivered_max_torque_violation": 0.2,
+         "delivered_max_velocity_violation": 0.0, "delivered_max_acceleration_violation": 0.0},
+        {**base, "problem": "b", "method": "toppra", "grid": "100", "repeat": 0, "verified": True,
+         "delivered_verified": "True", "delivered_max_torque_violation": 1e-4,
+         "delivered_max_velocity_violation": 0.0, "delivered_max_acceleration_violation": 0.0},
+        {**base, "problem": "a", "method": "switching", "grid": "", "repeat": 0, "verified": True,
+         "delivered_verified": None},
+    ])
+    table = "\n".join(delivered_section(rows))
+    assert "| toppra N=100 | 2 | 2 | 1 | 1 | 0.2 |" in table and "switching" not in table
+    assert "No method in these rows delivers one." in "\n".join(delivered_section(rows.iloc[2:]))
