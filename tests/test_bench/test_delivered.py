@@ -14,7 +14,8 @@ from toppbench.verify import verify, verify_delivered
 
 
 def pendulum():
-    return PathProblem("pendulum", with_drives("pendulum", load_model("pendulum")), SplinePath(np.array([[-1.0], [1.0]])))
+    robot = with_drives("pendulum", load_model("pendulum"))
+    return PathProblem("pendulum", robot, SplinePath(np.array([[-1.0], [1.0]])))
 
 
 def joint_motion(problem, profile):
