@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from toppbench.methods.delivered import DeliveredTrajectory
 from toppbench.methods.time_law import ConstantAccelerationTimeLaw, HermiteTimeLaw
 
 ACCEPTED_VIOLATION = 1e-3
@@ -159,6 +160,9 @@ class Solution:
         solving.
     details
         Method-specific records: switching points, determining joints, iterations, ...
+    delivered
+        The joint trajectory the method's library hands its user, when it builds one (judged
+        apart from the profile, see :mod:`toppbench.methods.delivered`); None otherwise.
     """
 
     status: Status
@@ -167,6 +171,7 @@ class Solution:
     setup_s: float = 0.0
     solve_s: float = 0.0
     details: Mapping[str, Any] = field(default_factory=dict)
+    delivered: DeliveredTrajectory | None = None
 
     @property
     def duration(self) -> float | None:
