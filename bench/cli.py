@@ -256,17 +256,23 @@ def command_list(args: argparse.Namespace) -> int:
 
 
 def robot_table() -> str:
-    """The catalog robots as aligned columns: name, dof, torque_limit, description."""
+    """The catalog robots as aligned columns: name, dof, continuous joints, torque and velocity
+    limits (inf: none in the URDF), source and description."""
     from toppbench.robots.catalog import describe
 
-    rows = [(row["name"], str(row["dof"]), "[" + ", ".join(f"{value:g}" for value in row["torque_limit"]) + "]",
-             row["description"]) for row in describe()]
-    header = ("name", "dof", "torque_limit", "description")
+    def vector(values: list[float]) -> str:
+        return "[" + ", ".join(f"{value:g}" for value in values) + "]"
+
+    rows = [(row["name"], str(row["dof"]), str(row["continuous_joints"]), vector(row["torque_limit"]),
+             vector(row["velocity_limit"]), row["source"], row["description"]) for row in describe()]
+    header = ("name", "dof", "continuous", "torque_limit", "velocity_limit", "source", "description")
     widths = [max(len(cells[column]) for cells in [header, *rows]) for column in range(len(header))]
     lines = []
     for cells in [header, *rows]:
-        name, dof, limits, description = cells
-        lines.append(f"{name:<{widths[0]}}  {dof:>{widths[1]}}  {limits:<{widths[2]}}  {description}".rstrip())
+        *columns, last = cells
+        aligned = [f"{cell:>{width}}" if index in (1, 2) else f"{cell:<{width}}"
+                   for index, (cell, width) in enumerate(zip(columns, widths))]
+        lines.append("  ".join([*aligned, last]).rstrip())
     return "\n".join(lines)
 
 

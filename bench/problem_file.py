@@ -158,9 +158,6 @@ def _robot(table: Mapping[str, Any], base_dir: FilePath) -> Robot:
         except ValueError as error:
             raise ProblemError(f"robot.urdf: {error}") from error
         name = urdf_path.stem
-        if model.nq != model.nv:
-            raise ProblemError("robot.urdf: every joint must be revolute or prismatic with limits "
-                               "(continuous or floating joints are not supported)")
     n = model.nv
     if n == 0:
         raise ProblemError("robot: the model has no moving joint")
@@ -241,9 +238,10 @@ def _waypoints(table: Mapping[str, Any], robot: Robot) -> np.ndarray:
         fraction = _number(spec.get("range_fraction", 0.5), "path.random.range_fraction")
         if not 0.0 < fraction <= 1.0:
             raise ProblemError(f"path.random.range_fraction: expected a value in (0, 1], got {fraction:g}")
-        if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
+        low, high = robot.path_range  # the joint limits; [-π, π] on a continuous joint
+        if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
             raise ProblemError("path.random: the robot has no finite joint limits to draw waypoints in")
-        waypoints = random_waypoints(lower, upper, seed, count, fraction)
+        waypoints = random_waypoints(low, high, seed, count, fraction)
     for k, row in enumerate(waypoints):
         outside = (row < lower) | (row > upper)
         if np.any(outside):

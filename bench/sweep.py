@@ -188,7 +188,7 @@ def reference_acceleration(robot: str) -> np.ndarray:
     rigid = problem_from_mapping({"robot": {"name": robot},
                                   "path": {"random": {"seed": 0, "waypoints": 2,
                                                       "range_fraction": RANGE_FRACTION}}}).robot
-    centre = (rigid.lower_position_limit + rigid.upper_position_limit) / 2.0
+    centre = (rigid.path_range[0] + rigid.path_range[1]) / 2.0
     return rigid.torque_limit / np.diag(rigid.mass_matrix(centre))
 
 
@@ -274,7 +274,7 @@ def sweep_suite(options: SweepOptions) -> tuple[str, str, dict[str, int]]:
         except ProblemError as error:
             option = "--velocity-limit" if "velocity_limit" in str(error) else "--robots"
             raise ProblemError(f"{option}: robot {robot}: {error}") from None
-        limits = (check.robot.lower_position_limit, check.robot.upper_position_limit)
+        limits = check.robot.path_range
         entries[robot], skipped[robot], k = [], 0, options.seed
         while len(entries[robot]) < options.paths:
             if skipped[robot] > MAX_SKIPPED_PER_PATH * options.paths:

@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from toppbench.robots.configuration import CONTINUOUS_PATH_RANGE, JointCoordinates
+
 
 def _frozen(values: np.ndarray) -> np.ndarray:
     array = np.array(values, dtype=float)
@@ -26,7 +28,11 @@ def _frozen(values: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Robot:
-    """A manipulator whose joints are all one-DOF (revolute or prismatic).
+    """A manipulator whose joints are all one-DOF: revolute, prismatic or continuous.
+
+    Every state (q, q̇, q̈) holds one number per joint; a continuous joint's q is its angle
+    (unbounded), which :class:`~toppbench.robots.configuration.JointCoordinates` turns into
+    Pinocchio's (cos, sin) in every dynamics call below.
 
     Parameters
     ----------
@@ -50,17 +56,17 @@ class Robot:
     velocity_limit: np.ndarray | None = None
     acceleration_limit: np.ndarray | None = None
     _data: pin.Data = field(init=False, repr=False, compare=False)
+    _coordinates: JointCoordinates = field(init=False, repr=False, compare=False)
     _pool: object = field(init=False, repr=False, compare=False, default=None)
     """Pinocchio's ModelPool for :meth:`rnea_batch`, built on first use; it does not pickle, so
     :meth:`__getstate__` leaves it out and an unpickled robot builds its own."""
 
     def __post_init__(self) -> None:
         n = self.model.nv
-        if self.model.nq != n:
-            raise ValueError(
-                f"robot {self.name!r}: every joint must be one-DOF revolute or prismatic "
-                f"(nq={self.model.nq}, nv={n}); continuous or floating joints are not supported"
-            )
+        try:
+            object.__setattr__(self, "_coordinates", JointCoordinates.of(self.model))
+        except ValueError as error:
+            raise ValueError(f"robot {self.name!r}: {error}") from None
         for label in ("torque_limit", "viscous_friction", "coulomb_friction"):
             value = _frozen(getattr(self, label))
             if value.shape != (n,):
@@ -94,12 +100,35 @@ class Robot:
         return _frozen(self.model.armature)
 
     @property
+    def continuous_joints(self) -> np.ndarray:
+        """Which joints are continuous (unbounded revolute). Shape (n,), bool."""
+        return self._coordinates.continuous
+
+    @property
     def lower_position_limit(self) -> np.ndarray:
-        return _frozen(self.model.lowerPositionLimit)
+        """Shape (n,): the model's lower joint limits; -inf on a continuous joint."""
+        return _frozen(self._coordinates.position_limits(self.model)[0])
 
     @property
     def upper_position_limit(self) -> np.ndarray:
-        return _frozen(self.model.upperPositionLimit)
+        """Shape (n,): the model's upper joint limits; +inf on a continuous joint."""
+        return _frozen(self._coordinates.position_limits(self.model)[1])
+
+    @property
+    def path_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper), each shape (n,): the joint ranges random paths are drawn in.
+
+        The position limits, and [-π, π] (:data:`~toppbench.robots.configuration.CONTINUOUS_PATH_RANGE`)
+        on a continuous joint, which has none.
+        """
+        lower, upper = self._coordinates.position_limits(self.model)
+        lower[self.continuous_joints], upper[self.continuous_joints] = -CONTINUOUS_PATH_RANGE, CONTINUOUS_PATH_RANGE
+        return _frozen(lower), _frozen(upper)
+
+    def configuration(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio's configuration for joint coordinates ``q``, shape (n,) or (N, n) -> (nq,) or
+        (N, nq); ``q`` itself on a robot without continuous joints."""
+        return self._coordinates.configuration(q)
 
     @property
     def has_viscous_friction(self) -> bool:
@@ -116,7 +145,7 @@ class Robot:
     # ------------------------------------------------------------------ dynamics
     def rnea(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Rigid-body inverse dynamics with armature (Pinocchio RNEA) for ONE state. Shape (n,)."""
-        return pin.rnea(self.model, self._data, q, qd, qdd).copy()
+        return pin.rnea(self.model, self._data, self.configuration(q), qd, qdd).copy()
 
     def rnea_batch(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """:meth:`rnea` for N states in one Pinocchio call, bitwise the same values. Shape (N, n).
@@ -133,21 +162,22 @@ class Robot:
         batch = getattr(pin, "rneaInParallel", None)
         if batch is None or q.shape[0] == 0:
             return np.array([self.rnea(*state) for state in zip(q, qd, qdd)]).reshape(q.shape)
+        configuration = np.ascontiguousarray(self.configuration(q))
         if self._pool is None:
             object.__setattr__(self, "_pool", pin.ModelPool(self.model, 1))
         tau = np.empty(q.shape)
-        # The transposes are the (n, N) column-major batches Pinocchio takes, without a copy.
-        batch(1, self._pool, q.T, qd.T, qdd.T, tau.T)
+        # The transposes are the (nq or n, N) column-major batches Pinocchio takes, without a copy.
+        batch(1, self._pool, configuration.T, qd.T, qdd.T, tau.T)
         return tau
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia M(q), armature included, for one configuration. Shape (n, n)."""
-        mass = pin.crba(self.model, self._data, q).copy()
+        mass = pin.crba(self.model, self._data, self.configuration(q)).copy()
         return np.triu(mass) + np.triu(mass, 1).T  # Pinocchio fills the upper triangle only
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Gravity torque for one configuration. Shape (n,)."""
-        return pin.computeGeneralizedGravity(self.model, self._data, q).copy()
+        return pin.computeGeneralizedGravity(self.model, self._data, self.configuration(q)).copy()
 
     def inverse_dynamics(
         self,
@@ -181,8 +211,9 @@ class Robot:
         single = q.ndim == 1
         q2, qd2, qdd2 = (np.atleast_2d(a) for a in (q, qd, qdd))
         tau = np.empty_like(q2)
+        configuration = self.configuration(q2)
         for i in range(q2.shape[0]):
-            tau[i] = pin.rnea(self.model, self._data, q2[i], qd2[i], qdd2[i])
+            tau[i] = pin.rnea(self.model, self._data, configuration[i], qd2[i], qdd2[i])
         direction = np.sign(qd2)
         if motion_direction is not None:
             at_rest = direction == 0.0

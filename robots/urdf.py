@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pinocchio as pin
 
+from toppbench.robots.configuration import check_joints
+
 MAX_URDF_BYTES = 16 * 2**20
 """Largest URDF file read (a robot arm's is a few kB to a few hundred kB)."""
 MAX_LINK_MASS = 1e6
@@ -85,14 +87,17 @@ def load_urdf_model(path: str | Path) -> pin.Model:
     FileNotFoundError
         If the file does not exist.
     ValueError
-        If Pinocchio cannot parse it, or :func:`check_urdf_numbers` refuses it.
+        If Pinocchio cannot parse it, :func:`check_urdf_numbers` refuses it, or a joint is neither
+        revolute, prismatic nor continuous (:func:`~toppbench.robots.configuration.check_joints`).
     """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"URDF file not found: {path}")
     check_urdf_numbers(path)
     try:
-        return pin.buildModelFromUrdf(str(path))
+        model = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as error:
         first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise ValueError(f"cannot parse URDF {path}: {first_line}") from error
+    check_joints(model)
+    return model

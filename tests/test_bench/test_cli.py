@@ -173,11 +173,13 @@ def test_help_imports_no_heavy_library():
 def test_list_robots_prints_aligned_columns(capsys):
     code, stdout, _ = run(capsys, "list", "robots")
     lines = stdout.rstrip("\n").splitlines()
-    assert code == 0 and lines[0].split() == ["name", "dof", "torque_limit", "description"]
+    header = ["name", "dof", "continuous", "torque_limit", "velocity_limit", "source", "description"]
+    assert code == 0 and lines[0].split() == header
     # Every column starts where its header does.
-    starts = [lines[0].index(word) for word in ("dof", "torque_limit", "description")]
+    starts = {word: lines[0].index(word) for word in header[1:]}
     for line in lines[1:]:
-        name, rest = line.split(" ", 1)
-        assert line[starts[1] - 2:starts[1]] == "  " and line[starts[1]] == "["
-        assert line[starts[2] - 2:starts[2]] == "  " and line[starts[2]] != " "
-        assert line[starts[0] - 1] == " " and line[starts[0] + 2] != " "  # dof right-aligned under its header
+        for word in ("torque_limit", "velocity_limit"):
+            assert line[starts[word] - 2:starts[word]] == "  " and line[starts[word]] == "["
+        for word in ("source", "description"):
+            assert line[starts[word] - 2:starts[word]] == "  " and line[starts[word]] != " "
+        assert line[starts["dof"] - 1] == " " and line[starts["dof"] + 2] != " "  # dof right-aligned under its header

@@ -72,7 +72,7 @@ PATH = "[path]\nwaypoints = [[0.0, 0.0], [1.0, 1.0]]\n"
     "text, expected",
     [
         ('[robot]\nname = "ur55"\n' + PATH,
-         "robot.name: unknown robot 'ur55' (valid names: asr_twodof, panda, pendulum"),
+         "robot.name: unknown robot 'ur55' (valid names: asr_twodof, bravo7_no_ee, kinova, panda"),
         (ROBOT + "torque_limit = [1.0, 2.0, 3.0]\n" + PATH,
          "robot.torque_limit: expected 2 values (one per joint), got 3"),
         (ROBOT + "torque_limit = [1.0, nan]\n" + PATH, "robot.torque_limit[1]: expected a finite number, got nan"),

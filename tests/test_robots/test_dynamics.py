@@ -19,7 +19,7 @@ def _problem_with_drives(name: str, seed: int) -> PathProblem:
         viscous_friction=rng.uniform(0.1, 2.0, n),
         coulomb_friction=rng.uniform(0.1, 1.0, n),
     )
-    waypoints = random_waypoints(robot.lower_position_limit, robot.upper_position_limit, seed, 5, 0.4)
+    waypoints = random_waypoints(*robot.path_range, seed, 5, 0.4)
     return PathProblem(f"{name}-drives", robot, SplinePath(waypoints))
 
 
@@ -48,14 +48,14 @@ def test_inertia_term_is_mass_matrix_times_tangent(name):
     dynamics = problem.path_dynamics(s)
     model = problem.robot.model
     data = model.createData()
-    for i, qi in enumerate(problem.path.q(s)):
+    for i, qi in enumerate(problem.robot.configuration(problem.path.q(s))):
         mass = pin.crba(model, data, qi)
         mass = np.triu(mass) + np.triu(mass, 1).T
         expected = mass @ problem.path.dq_ds(s)[i]
         assert np.allclose(dynamics.inertia[i], expected, rtol=1e-10, atol=1e-12)
 
 
-@pytest.mark.parametrize("name", ["planar_2r", "ur5", "panda"])
+@pytest.mark.parametrize("name", ["planar_2r", "ur5", "panda", "kinova"])
 def test_quadratic_term_is_curvature_plus_coriolis(name):
     """n(s) = M q'' + C(q, q') q', with C q' = rnea(q, q', 0) - rnea(q, 0, 0) on a fresh data."""
     problem = _problem_with_drives(name, seed=5)
@@ -64,7 +64,7 @@ def test_quadratic_term_is_curvature_plus_coriolis(name):
     model = problem.robot.model
     data = model.createData()
     zero = np.zeros(model.nv)
-    for i, qi in enumerate(problem.path.q(s)):
+    for i, qi in enumerate(problem.robot.configuration(problem.path.q(s))):
         tangent, curvature = problem.path.dq_ds(s)[i], problem.path.d2q_ds2(s)[i]
         coriolis = pin.rnea(model, data, qi, tangent, zero) - pin.rnea(model, data, qi, zero, zero)
         mass = pin.crba(model, data, qi)

@@ -35,13 +35,13 @@ def test_random_waypoints_are_seeded_and_inside_the_fraction():
 
 def test_catalog_has_the_promised_robots():
     dof = {row["name"]: row["dof"] for row in describe()}
-    assert dof == {"asr_twodof": 2, "panda": 7, "pendulum": 1, "planar_2r": 2, "point_mass": 1,
-                   "ur10": 6, "ur5": 6, "z1": 6}
+    assert dof == {"asr_twodof": 2, "bravo7_no_ee": 6, "kinova": 6, "panda": 7, "pendulum": 1, "planar_2r": 2,
+                   "point_mass": 1, "so101": 5, "talos_arm": 6, "ur10": 6, "ur3": 6, "ur5": 6, "xarm7": 7, "z1": 6}
     assert robot_names() == sorted(dof)
 
 
 def test_unknown_robot_lists_the_valid_names():
-    with pytest.raises(KeyError, match="valid names: asr_twodof, panda"):
+    with pytest.raises(KeyError, match="valid names: asr_twodof, bravo7_no_ee, kinova, panda"):
         load_model("ur55")
 
 
