@@ -139,3 +139,17 @@ def test_a_path_through_pi_is_solved_and_verified_by_every_method(revolute_twin,
     twin_result = solve(twin, method, grid=200)
     assert twin_result.verified
     assert result.duration == pytest.approx(twin_result.duration, rel=1e-6)
+
+
+def test_bravo7_needs_and_takes_a_torque_limit():
+    """bravo7_no_ee's URDF gives its continuous joints no effort limit: the problem file says which joint
+    needs one, and with one given (9 N·m, its other joints' URDF value) a path through ±π is verified."""
+    waypoints = [[2.8, 1.0, 1.5, 0.0, 1.5, 3.0], [3.6, 1.2, 1.7, -0.5, 1.7, 3.8]]
+    with pytest.raises(ProblemError, match=r"^robot\.torque_limit: the model gives no positive effort limit for "
+                                           r"joint joint1; set torque_limit$"):
+        problem_from_mapping({"robot": {"name": "bravo7_no_ee"}, "path": {"waypoints": waypoints}})
+    problem = problem_from_mapping({"robot": {"name": "bravo7_no_ee", "torque_limit": 9.0},
+                                    "path": {"waypoints": waypoints}})
+    assert problem.robot.continuous_joints.sum() == 3
+    result = solve(problem, "switching-robust")
+    assert result.verified, (result.solution.message, result.verification.reason)
