@@ -153,3 +153,20 @@ def test_bravo7_needs_and_takes_a_torque_limit():
     assert problem.robot.continuous_joints.sum() == 3
     result = solve(problem, "switching-robust")
     assert result.verified, (result.solution.message, result.verification.reason)
+
+
+def test_methods_and_bench_reach_pinocchio_only_through_robots():
+    """The (cos, sin) conversion is in one place only if nothing outside robots/ calls Pinocchio itself:
+    no module of methods/ or bench/ imports it (they call Robot's dynamics)."""
+    import ast
+
+    root = Path(__file__).resolve().parents[2]
+    importers = []
+    for folder in ("methods", "bench"):
+        for file in sorted((root / folder).rglob("*.py")):
+            for node in ast.walk(ast.parse(file.read_text(), str(file))):
+                names = ([alias.name for alias in node.names] if isinstance(node, ast.Import)
+                         else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+                if any(name == "pinocchio" or name.startswith("pinocchio.") for name in names):
+                    importers.append(str(file.relative_to(root)))
+    assert importers == []
