@@ -1,7 +1,7 @@
 """``drake-toppra``: Drake's TOPP-RA (``pydrake.multibody.optimization.Toppra``) as a Drake user runs it.
 
 The robot is a ``MultibodyPlant`` parsed from the URDF of the benchmark's own Pinocchio model
-(:func:`toppbench.methods.peer_model.urdf_text`: one route for catalog, reduced and in-code
+(:func:`toppbench.robots.peer_model.urdf_text`: one route for catalog, reduced and in-code
 robots; Drake's mass matrix, bias and gravity then equal Pinocchio's RNEA to round-off,
 tests/test_methods/test_drake_toppra.py). The path is a ``PiecewisePolynomial.CubicHermite`` from
 the path's values and slopes at its knots: the benchmark's paths are cubic between knots, so it
@@ -35,7 +35,7 @@ import numpy as np
 
 from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.delivered import DeliveredTrajectory
-from toppbench.methods.peer_model import path_knots, urdf_text
+from toppbench.robots.peer_model import path_knots, urdf_text
 from toppbench.methods.solution import PhaseProfile, Solution, Status
 from toppbench.robots.problem import PathProblem
 
@@ -65,6 +65,9 @@ def _optimization() -> Any:
 def unsupported_reason(problem: PathProblem) -> str:
     """Why Drake's Toppra cannot solve ``problem`` exactly ("" when it can)."""
     robot = problem.robot
+    if problem.robot.continuous_joints.any():
+        return ("continuous joints: the model handed to the peer library is written with one-DOF joints only "
+                "(robots/peer_model.py), and Pinocchio stores a continuous joint as (cos, sin)")
     if robot.has_viscous_friction:
         return ("viscous friction: Drake's Toppra torque limit is M(q)v̇ + C(q, v) − g(q) (joint damping, a force "
                 "element, is left out) and p(s)·ṡ is not linear in (s̈, ṡ²)")

@@ -9,7 +9,7 @@ gridpoints, toppra's own joint-torque constraint with Coulomb friction as its fr
 coefficients, joint velocity and acceleration constraints where the robot has those limits,
 the interpolation discretization by default (an option, as for ``toppra``). The torque
 constraint is C++ toppra's ``jointTorque::Pinocchio`` — RNEA in C++ on a Pinocchio model the
-binding builds from the robot's own joint chain (:func:`toppbench.methods.peer_model.joint_chain`,
+binding builds from the robot's own joint chain (:func:`toppbench.robots.peer_model.joint_chain`,
 armature included) — rather than its generic ``JointTorque`` with RNEA called back into Python:
 a Python call per gridpoint and evaluation would time the interpreter, not the library. The
 path is C++ toppra's ``PiecewisePolyPath::CubicHermiteSpline`` through the path's knots (the
@@ -33,7 +33,7 @@ import numpy as np
 
 from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.delivered import DeliveredTrajectory
-from toppbench.methods.peer_model import JointKind, joint_chain, path_knots
+from toppbench.robots.peer_model import JointKind, joint_chain, path_knots
 from toppbench.methods.solution import PhaseProfile, Solution, Status
 from toppbench.robots.problem import PathProblem
 
@@ -57,6 +57,9 @@ def binding_missing() -> str:
 
 def unsupported_reason(problem: PathProblem) -> str:
     """Why C++ toppra cannot solve ``problem`` exactly ("" when it can)."""
+    if problem.robot.continuous_joints.any():
+        return ("continuous joints: the model handed to the peer library is written with one-DOF joints only "
+                "(robots/peer_model.py), and Pinocchio stores a continuous joint as (cos, sin)")
     if problem.robot.has_viscous_friction:
         return ("viscous friction p(s)·ṡ is not linear in (s̈, ṡ²): C++ toppra's joint-torque constraint cannot "
                 "model it (as for toppra)")
