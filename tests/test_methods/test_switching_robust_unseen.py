@@ -7,8 +7,8 @@ import pytest
 from test_switching_robust_sweep_cases import solved_and_verified, sweep_problem
 
 from toppbench.methods import MethodOptions, Status, get_method
-from toppbench.methods.phase_plane.integrator import engine_for
-from toppbench.methods.phase_plane.switching_points import MvcAnalysis
+from toppbench.methods.phase_plane.integrator import StopKind, engine_for
+from toppbench.methods.phase_plane.switching_points import MvcAnalysis, PointKind
 from toppbench.methods.phase_plane.velocity_cap import velocity_cap
 from toppbench.problem_file import problem_from_mapping
 from toppbench.verify import verify
@@ -111,14 +111,15 @@ def test_a_fastest_branch_that_comes_to_rest_is_infeasible_with_where():
 # the profile passes s* just under the MVC.
 def test_a_turn_of_delta_within_the_singular_margin_is_a_switching_point():
     problem = sweep_problem("ur10", 200043)
-    integrator, _, _ = engine_for(problem, MethodOptions())
+    integrator, _ = engine_for(problem, MethodOptions())
     analysis = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table)
-    singular = next(p for p in analysis.switching_points() if p.kind == "singular" and abs(p.s - 0.550663) < 1e-5)
+    singular = next(p for p in analysis.switching_points()
+                    if p.kind is PointKind.SINGULAR and abs(p.s - 0.550663) < 1e-5)
     braking = integrator.branch(singular.backward_start, -1, start_tolerance=1e-7)
-    assert braking.stop is not None and braking.stop.kind == "mvc"
+    assert braking.stop is not None and braking.stop.kind is StopKind.MVC
     assert braking.stop.s >= singular.backward_start[0] - 1e-12  # stopped where it started
     turns = analysis.turns_next_to(singular)
-    assert [p.kind for p in turns] == ["tangent"]
+    assert [p.kind for p in turns] == [PointKind.TANGENT]
     assert 1e-6 < singular.s - turns[0].s < 2e-6
     solution = get_method("switching-robust").solve(problem, MethodOptions())
     assert solution.status is Status.OK, solution.message
