@@ -312,13 +312,15 @@ def command_run(args: argparse.Namespace) -> int:
 def command_reference(args: argparse.Namespace) -> int:
     from toppbench.folder import locked_folder
     from toppbench.reference import PendingRerun, ReferenceTable, reference_tasks
-    from toppbench.reference_rules import check_reference_candidates
+    from toppbench.reference_rules import CANDIDATE_SETS, check_reference_candidates
     from toppbench.runner import results_dir, run_tasks
 
     import_plugins(args.plugin)
     suite = _suite(args)
     names = suite.reference_candidates
-    if args.candidates is not None:
+    if args.candidates in CANDIDATE_SETS:
+        names = CANDIDATE_SETS[args.candidates]
+    elif args.candidates is not None:
         names = check_reference_candidates([name.strip() for name in args.candidates.split(",") if name.strip()],
                                            "--candidates")
     problems = suite.problems
@@ -473,7 +475,7 @@ def _solve_options(solve: argparse.ArgumentParser) -> None:
 
 
 def _reference_options(reference: argparse.ArgumentParser) -> None:
-    from toppbench.reference_rules import CANDIDATES
+    from toppbench.reference_rules import CANDIDATE_SETS, CANDIDATES
 
     _suite_options(reference, 900.0)
     reference.add_argument("--rerun", action="store_true",
@@ -485,8 +487,9 @@ def _reference_options(reference: argparse.ArgumentParser) -> None:
                            help="only this problem (repeat the option for several); with --rerun only these are "
                                 "recomputed")
     reference.add_argument("--candidates", metavar="NAMES",
-                           help="comma-separated candidates to compute, of two families or more (default: the suite's "
-                                "[references] candidates, else all: " + ", ".join(CANDIDATES) + ")")
+                           help="comma-separated candidates to compute, of two families or more, or a named set ("
+                                + ", ".join(CANDIDATE_SETS) + "; default: the suite's [references], else set full): "
+                                + ", ".join(CANDIDATES))
     reference.add_argument("--plugin", action="append", default=[],
                            help="import this module (name on PYTHONPATH, or a .py file) first: "
                            "a suite naming its methods needs it")

@@ -10,7 +10,10 @@ Candidates, each computed independently:
   (:func:`extrapolate`, :data:`toppbench.reference_rules.GRID_RULES`: the measured orders);
 * ``casadi_extrapolated``: the casadi transcription (hermite, second order, Ipopt to 1e-12;
   with viscous friction knots graded towards a rest end with power 1) at N = 1000, 2000, 4000,
-  extrapolated by the rule for T* + c/N² + d/N³.
+  extrapolated by the rule for T* + c/N² + d/N³;
+* ``casadi_moderate``: the same transcription at moderate N (``casadi-highs``, an LP, without
+  viscous friction; ``casadi`` with it), extrapolated likewise: the cheap second family of the
+  named set ``fast`` (:data:`toppbench.reference_rules.CANDIDATE_SETS`).
 
 A reference is accepted only when candidates from at least two different method families
 agree within ``AGREEMENT`` (1e-5 relative); its value is then the closed form, or else the
@@ -28,6 +31,7 @@ import csv
 import io
 import math
 import os
+import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
@@ -37,18 +41,21 @@ import numpy as np
 import pandas as pd
 
 from toppbench.methods.solution import Status
-from toppbench.reference_rules import CANDIDATES, FAMILIES, GRID_RULES, ORDER
+from toppbench.reference_rules import CANDIDATES, FAMILIES, FULL, GRID_RULES, ORDER
 
 AGREEMENT = 1e-5
 """Two families this close (relative) confirm a reference."""
 PRECISION = 1e-6
 """Two families this close confirm it to the accuracy the switching methods are judged by."""
 COLUMNS = ("problem", "reference_duration", "confirmed", "source", "spread", "closed_form", "switching",
-           "switching_robust", "toppra_extrapolated", "casadi_extrapolated", "note", "problem_hash")
+           "switching_robust", "toppra_extrapolated", "casadi_extrapolated", "note", "problem_hash",
+           "casadi_moderate", "cpu_seconds")
 """The columns of ``reference.csv``; ``problem_hash`` (:func:`toppbench.spec_hash.problem_hash`)
-is empty in a table written before it was recorded, and such a row is taken as it is."""
+is empty in a table written before it was recorded, and such a row is taken as it is; columns
+appended since (``casadi_moderate``, ``cpu_seconds``: the worker's CPU time for the row's
+candidates) are empty in older tables."""
 NUMBER_COLUMNS = ("reference_duration", "spread", "closed_form", "switching", "switching_robust",
-                  "toppra_extrapolated", "casadi_extrapolated")
+                  "toppra_extrapolated", "casadi_extrapolated", "casadi_moderate", "cpu_seconds")
 
 
 
@@ -117,7 +124,7 @@ def _duration(problem, method: str, grid: int | None, verified: bool,
     return verdict.duration if solution.status is Status.OK and solution.profile is not None else None
 
 
-def candidates(problem, names: Sequence[str] = CANDIDATES) -> dict[str, float | None]:
+def candidates(problem, names: Sequence[str] = FULL) -> dict[str, float | None]:
     """The independent estimates of T* for ``problem`` named in ``names`` (the others: None)."""
     out: dict[str, float | None] = dict.fromkeys(CANDIDATES)
     if "closed_form" in names:
@@ -128,11 +135,10 @@ def candidates(problem, names: Sequence[str] = CANDIDATES) -> dict[str, float | 
     for name, rule in GRID_RULES.items():
         if name not in names:
             continue
-        method = rule.method_with_friction if rule.method_with_friction and problem.robot.has_viscous_friction \
-            else rule.method
+        method, options = rule.method_for(problem.robot.has_viscous_friction)
         durations = []
         for grid in rule.grids:
-            duration = _duration(problem, method, grid, verified=False, options=rule.options)
+            duration = _duration(problem, method, grid, verified=False, options=options)
             if duration is None:
                 break  # one grid without an answer: no extrapolation (and no need for finer grids)
             durations.append(duration)
@@ -156,6 +162,26 @@ def _agreeing(present: Mapping[str, float], tolerance: float) -> dict[str, float
     return None
 
 
+def _upper_bound_note(present: Mapping[str, float]) -> str:
+    """Where the grid extrapolations lie against the verified switching-robust duration (an upper
+    bound on T*: its answer is feasible), for the note of an unconfirmed reference; "" without it.
+
+    Below it, a family says the switching answer may be that far above T*; above it, the
+    extrapolation is in error (T* cannot exceed a feasible duration). Neither confirms anything.
+    """
+    feasible = present.get("switching_robust")
+    if feasible is None:
+        return ""
+    parts = []
+    for name in GRID_RULES:
+        if name in present:
+            offset = (present[name] - feasible) / feasible
+            verdict = ("switching-robust may lie above T*" if offset < 0
+                       else "the extrapolation is off (T* <= feasible T)")
+            parts.append(f"{name} {offset:+.1e} from the verified feasible T: {verdict}")
+    return "; " + "; ".join(parts) if parts else ""
+
+
 def decide(problem_name: str, values: Mapping[str, float | None]) -> dict[str, Any]:
     """The reference row from the candidates.
 
@@ -167,6 +193,11 @@ def decide(problem_name: str, values: Mapping[str, float | None]) -> dict[str, A
     family, the first in ``ORDER``), so that no evaluated method is its own reference;
     ``spread`` is the group's (max − min) / value, and the note says when it exceeds
     ``PRECISION``.
+
+    When no two families agree the row is unconfirmed (its value the first candidate in
+    ``ORDER``, kept for the record) whatever the direction of the disagreement; the note says
+    where each extrapolation lies against the verified switching-robust duration, an upper
+    bound on T* (:func:`_upper_bound_note`).
     """
     present = {k: float(v) for k, v in values.items() if k in FAMILIES and v is not None and math.isfinite(float(v))}
     row = {"problem": problem_name, **{k: values.get(k) for k in ORDER}}
@@ -176,8 +207,9 @@ def decide(problem_name: str, values: Mapping[str, float | None]) -> dict[str, A
                   else math.nan)
         # Kept for the record (and marked): the first candidate in ORDER.
         fallback = next((present[k] for k in ORDER if k in present), math.nan)
+        note = f"unconfirmed: no two method families agree within {AGREEMENT:g} ({len(present)} candidates)"
         return {**row, "reference_duration": fallback, "confirmed": False, "source": "", "spread": spread,
-                "note": f"unconfirmed: no two method families agree within {AGREEMENT:g} ({len(present)} candidates)"}
+                "note": note + _upper_bound_note(present)}
     group = list(agreeing.values())
     value = agreeing.get("closed_form", float(np.mean(group)))
     spread = (max(group) - min(group)) / value
@@ -186,7 +218,7 @@ def decide(problem_name: str, values: Mapping[str, float | None]) -> dict[str, A
             "note": note}
 
 
-def reference_tasks(problems: Iterable, names: Sequence[str] = CANDIDATES) -> list[dict]:
+def reference_tasks(problems: Iterable, names: Sequence[str] = FULL) -> list[dict]:
     """One task per problem; ``names``: the candidates to compute (a suite's ``[references]``)."""
     return [{"kind": "reference", "problem": p.name, "spec": dict(p.spec), "base_dir": p.base_dir,
              "problem_hash": p.spec_hash, "candidates": list(names)} for p in problems]
@@ -197,8 +229,10 @@ def reference_row(task: Mapping[str, Any]) -> dict[str, Any]:
     from toppbench.case import problem_of
 
     problem = problem_of(task)
-    return {**decide(task["problem"], candidates(problem, task.get("candidates", CANDIDATES))),
-            "problem_hash": task.get("problem_hash", "")}
+    start = time.process_time()  # the candidates' solves and verifications, not the problem's setup
+    values = candidates(problem, task.get("candidates", FULL))
+    return {**decide(task["problem"], values), "problem_hash": task.get("problem_hash", ""),
+            "cpu_seconds": time.process_time() - start}
 
 
 def read_rows(file: FilePath) -> dict[str, dict]:
@@ -468,8 +502,11 @@ def gap_checks(results: pd.DataFrame, references: Mapping[str, Mapping[str, Any]
         others = []
         for family in source.split("+") if confirmed else ():
             if family and family != FAMILIES["switching"]:
-                name = next(n for n in ORDER if FAMILIES[n] == family)
-                others.append(abs(duration - _number(reference.get(name))) / value)
+                # The family's value: its first candidate in ORDER that the row has (a "fast" set's
+                # casadi family is casadi_moderate alone).
+                values = [_number(reference.get(n)) for n in ORDER if FAMILIES[n] == family]
+                finite = [v for v in values if math.isfinite(v)]
+                others.append(abs(duration - finite[0]) / value if finite else math.nan)
         independent = max(others) if others and all(math.isfinite(o) for o in others) else math.nan
         checks.append(GapCheck(problem, confirmed, _number(reference.get("spread")), source, verified, gap,
                                independent))

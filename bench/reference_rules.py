@@ -27,7 +27,19 @@ class GridRule:
     orders: tuple[int, ...]
     method_with_friction: str | None = None
     options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    options_with_friction: Mapping[str, Any] | None = None
+    """The options of ``method_with_friction`` (None: ``options``)."""
 
+    def method_for(self, viscous: bool) -> tuple[str, Mapping[str, Any]]:
+        """The method and its options for a problem with (``viscous``) or without viscous friction."""
+        if viscous and self.method_with_friction:
+            options = self.options if self.options_with_friction is None else self.options_with_friction
+            return self.method_with_friction, options
+        return self.method, self.options
+
+
+GRIDS_MODERATE = (400, 800, 1600)
+ORDERS_MODERATE = (2, 3)
 
 GRID_RULES = {
     # toppra converges at first order with a second-order correction (successive differences of
@@ -46,6 +58,10 @@ GRID_RULES = {
     # power 1 it lies 7e-8 and 3.4e-7 from it.
     "casadi_extrapolated": GridRule("casadi", (1000, 2000, 4000), (2, 3),
                                     options={"tolerance": 1e-12, "rest_grading": 1.0}),
+    # The same transcription at moderate N, for references that scale (issue 28): HiGHS's LP
+    # (casadi-highs) without viscous friction, Ipopt as above with it. See CANDIDATE_SETS["fast"].
+    "casadi_moderate": GridRule("casadi-highs", GRIDS_MODERATE, ORDERS_MODERATE, "casadi",
+                                options_with_friction={"tolerance": 1e-12, "rest_grading": 1.0}),
 }
 
 # Candidates that share code are one family: their agreement confirms nothing.
@@ -55,10 +71,25 @@ FAMILIES = {
     "switching_robust": "switching",
     "toppra_extrapolated": "toppra",
     "casadi_extrapolated": "casadi",
+    "casadi_moderate": "casadi",
 }
-ORDER = ("closed_form", "switching_robust", "switching", "toppra_extrapolated", "casadi_extrapolated")
+ORDER = ("closed_form", "switching_robust", "switching", "toppra_extrapolated", "casadi_extrapolated",
+         "casadi_moderate")
+"""The order of the table's columns and of :func:`toppbench.reference.decide`'s anchors: within a
+family the first (the most accurate) candidate represents it."""
 CANDIDATES = tuple(FAMILIES)
-"""Every candidate, in the order of the table's columns; a suite's ``[references]`` picks from them."""
+"""Every candidate; a suite's ``[references]`` picks from them."""
+FULL = ("closed_form", "switching", "switching_robust", "toppra_extrapolated", "casadi_extrapolated")
+"""The default candidates (a suite without ``[references]``): every family at its finest grids."""
+CANDIDATE_SETS = {
+    "full": FULL,
+    # A verified switching-robust answer (feasible: an upper bound on T*) against the casadi
+    # transcription at moderate N, extrapolated: see docs/benchmark.md, "References that scale".
+    "fast": ("switching_robust", "casadi_moderate"),
+}
+"""Named candidate sets: a suite's ``[references] set = NAME``, or ``--candidates NAME``."""
+DEFAULT_SWEEP_SET = "fast"
+"""The set ``toppbench sweep`` writes into its suites."""
 
 
 def check_reference_candidates(names: Any, field: str) -> tuple[str, ...]:
@@ -85,3 +116,16 @@ def check_reference_candidates(names: Any, field: str) -> tuple[str, ...]:
         raise ProblemError(f"{field}: a reference needs candidates of two method families to be confirmed "
                            f"(families: {', '.join(f'{k}={v}' for k, v in FAMILIES.items())}), got {', '.join(names)}")
     return tuple(name for name in CANDIDATES if name in names)
+
+
+def candidate_set(name: Any, field: str) -> tuple[str, ...]:
+    """The candidates of a named set (:data:`CANDIDATE_SETS`).
+
+    Raises
+    ------
+    ProblemError
+        ``field`` and the valid names, in one line.
+    """
+    if not isinstance(name, str) or name not in CANDIDATE_SETS:
+        raise ProblemError(f"{field}: unknown candidate set {name!r} (valid: {', '.join(CANDIDATE_SETS)})")
+    return CANDIDATE_SETS[name]

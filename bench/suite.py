@@ -26,7 +26,8 @@ A suite file::
     grids = [100, 1000]                 # grid methods; integration methods take none
     options = { discretization = "interpolation" }
     [references]                        # optional: the candidates of the reference optima
-    candidates = ["switching_robust", "toppra_extrapolated"]   # default: all of them
+    candidates = ["switching_robust", "toppra_extrapolated"]   # default: set "full"
+    # or: set = "fast"                  # a named set (toppbench.reference_rules.CANDIDATE_SETS)
 
 Every problem is validated when the suite is loaded; mistakes raise
 :class:`toppbench.problem_file.ProblemError` naming the suite file and the field.
@@ -43,7 +44,7 @@ from typing import Any
 from toppbench.methods.base import MAX_GRID, OptionError, checked_options, get_method, method_names
 from toppbench.names import check_name
 from toppbench.problem_file import ProblemError, problem_from_mapping, read_problem_file
-from toppbench.reference_rules import CANDIDATES, check_reference_candidates
+from toppbench.reference_rules import FULL, candidate_set, check_reference_candidates
 from toppbench.spec_hash import problem_hash
 
 SUITES_DIR = FilePath(__file__).resolve().parent / "suites"
@@ -54,7 +55,7 @@ MAX_PATHS = 10_000
 SUITE_KEYS = ("generate", "methods", "name", "problems", "references", "repeats", "timeout", "variants")
 GENERATE_KEYS = ("paths", "range_fraction", "robots", "seed", "variants", "waypoints")
 METHOD_KEYS = ("grids", "name", "options")
-REFERENCE_KEYS = ("candidates",)
+REFERENCE_KEYS = ("candidates", "set")
 RIGID = "rigid"
 MAX_TIMEOUT = 86400.0  # seconds per case: a day
 
@@ -114,7 +115,7 @@ class Suite:
     methods: tuple[MethodEntry, ...]
     repeats: int = 1
     timeout: float = 120.0
-    reference_candidates: tuple[str, ...] = CANDIDATES
+    reference_candidates: tuple[str, ...] = FULL
 
     def cases(self, only_method: Collection[str] | str | None = None,
               only_problem: Collection[str] | str | None = None) -> list[Case]:
@@ -182,9 +183,13 @@ def _reference_candidates(spec: Mapping[str, Any], file: FilePath) -> tuple[str,
     if not isinstance(table, Mapping):
         raise _fail(file, "references: expected a table (e.g. [references] with candidates = [...])")
     _keys(table, REFERENCE_KEYS, "references.", file)
-    if "candidates" not in table:
-        return CANDIDATES
+    if "candidates" in table and "set" in table:
+        raise _fail(file, "references: give either candidates or set, not both")
     try:
+        if "set" in table:
+            return candidate_set(table["set"], "references.set")
+        if "candidates" not in table:
+            return FULL
         return check_reference_candidates(table["candidates"], "references.candidates")
     except ProblemError as error:
         raise _fail(file, str(error)) from None

@@ -33,6 +33,7 @@ import numpy as np
 
 from toppbench.methods.base import get_method, method_names
 from toppbench.problem_file import ProblemError, problem_from_mapping
+from toppbench.reference_rules import DEFAULT_SWEEP_SET
 from toppbench.robots.catalog import robot_names
 from toppbench.robots.path import random_waypoints
 
@@ -297,7 +298,8 @@ def sweep_suite(options: SweepOptions) -> tuple[str, str, dict[str, int]]:
                      f"ranges) of the rigid robot, {SIGNIFICANT} significant digits")
     lines += [f"# {robot}: {skipped[robot]} seeds skipped (path outside the joint limits)"
               for robot in sorted(options.robots)]
-    lines += ["timeout = 120", ""]
+    lines += ["timeout = 120", "", "[references]  # see docs/benchmark.md, \"References that scale\"",
+              f'set = "{DEFAULT_SWEEP_SET}"', ""]
     for index in range(options.paths):  # interleaved: any prefix is a balanced sample
         for robot in options.robots:
             lines += entries[robot][index]

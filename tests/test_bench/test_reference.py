@@ -6,6 +6,7 @@ import pytest
 
 from toppbench.cli import main
 from toppbench.reference import AGREEMENT, CANDIDATES, PRECISION, ReferenceTable, decide, extrapolate, reference_tasks
+from toppbench.reference_rules import CANDIDATE_SETS, FULL
 from toppbench.suite import load_suite
 
 POINT_MASS = '[[problems]]\nname = "line"\nrobot = { name = "point_mass" }\npath = { waypoints = [[-0.5], [0.5]] }\n'
@@ -72,7 +73,7 @@ def test_a_suite_chooses_its_reference_candidates(tmp_path):
                                                                                            "switching_robust"]
     default = tmp_path / "all.toml"
     default.write_text(POINT_MASS + METHODS)
-    assert load_suite(str(default)).reference_candidates == CANDIDATES
+    assert load_suite(str(default)).reference_candidates == FULL
     # Computed end to end: only the chosen candidates, and they confirm the reference.
     assert main(["reference", "--suite", str(file), "--results", str(tmp_path / "r"), "--jobs", "1"]) == 0
     row = ReferenceTable(tmp_path / "r" / "two" / "reference.csv").rows["line"]
@@ -85,7 +86,7 @@ def test_a_suite_chooses_its_reference_candidates(tmp_path):
     "table, expected",
     [
         ('references = 3\n', "references: expected a table"),
-        ('[references]\nfamilies = ["toppra"]\n', "references.families: unknown key (valid keys: candidates)"),
+        ('[references]\nfamilies = ["toppra"]\n', "references.families: unknown key (valid keys: candidates, set)"),
         ('[references]\ncandidates = []\n', "references.candidates: expected a list of candidate names (valid: "
                                             + ", ".join(CANDIDATES)),
         ('[references]\ncandidates = ["toppra"]\n', "references.candidates: unknown candidate 'toppra' (valid: "
@@ -94,6 +95,9 @@ def test_a_suite_chooses_its_reference_candidates(tmp_path):
          "references.candidates: 'casadi_extrapolated' is listed twice"),
         ('[references]\ncandidates = ["switching", "switching_robust"]\n',
          "references.candidates: a reference needs candidates of two method families"),
+        ('[references]\nset = "quick"\n', "references.set: unknown candidate set 'quick' (valid: full, fast)"),
+        ('[references]\nset = "fast"\ncandidates = ["closed_form", "switching"]\n',
+         "references: give either candidates or set, not both"),
     ],
 )
 def test_malformed_references_table_is_one_line_naming_the_field(tmp_path, capsys, table, expected):
@@ -249,3 +253,49 @@ def test_the_sweep_summary_script_counts_a_folder(tmp_path):
     # referenced, confirmed, to 1e-6, incl. switching, verified, within; max |gap|, spread, independent gap
     assert "| `sweep-x` | 2 | 2 | 2 | 2 | 2 | 1 | 1.0e-06 | 4.0e-07 | 1.2e-06 |" in out, out
     assert "`sweep-x` b: gap -1.00e-06, |gap| > spread 4.00e-07" in out
+
+
+def test_the_fast_set_confirms_the_point_mass_and_records_the_cpu_time(tmp_path):
+    # switching-robust against the casadi transcription at moderate N (casadi-highs: no viscous friction).
+    chosen = tmp_path / "chosen.toml"
+    chosen.write_text('name = "fast"\n[references]\nset = "fast"\n' + POINT_MASS + METHODS)
+    assert load_suite(str(chosen)).reference_candidates == CANDIDATE_SETS["fast"] == ("switching_robust",
+                                                                                     "casadi_moderate")
+    file = tmp_path / "fast.toml"  # the same set by name on the command line
+    file.write_text('name = "fast"\n' + POINT_MASS + METHODS)
+    assert main(["reference", "--suite", str(file), "--results", str(tmp_path / "r"), "--jobs", "1",
+                 "--candidates", "fast"]) == 0
+    row = ReferenceTable(tmp_path / "r" / "fast" / "reference.csv").rows["line"]
+    assert str(row["confirmed"]) == "True" and row["source"] == "switching+casadi"
+    feasible = float(row["switching_robust"])
+    assert abs(float(row["casadi_moderate"]) - feasible) <= PRECISION * feasible
+    assert all(str(row[name]) == "" for name in ("closed_form", "toppra_extrapolated", "casadi_extrapolated"))
+    assert float(row["cpu_seconds"]) > 0.0
+    header = (tmp_path / "r" / "fast" / "reference.csv").read_text().splitlines()[0].split(",")
+    assert header[-2:] == ["casadi_moderate", "cpu_seconds"]
+
+
+def test_a_table_without_the_new_columns_is_read_and_upgraded(tmp_path):
+    from toppbench.reference import COLUMNS
+
+    file = tmp_path / "reference.csv"
+    older = COLUMNS[:COLUMNS.index("problem_hash") + 1]
+    file.write_text(",".join(older) + "\nline,1.0,True,switching+casadi,1e-07,,,1.0,,1.0000001,,abc\n")
+    table = ReferenceTable(file)
+    assert table.duration("line") == 1.0 and table.has("line", "abc")
+    table.put({"problem": "other", "reference_duration": 2.0, "confirmed": True, "casadi_moderate": 2.0,
+               "cpu_seconds": 1.5})
+    lines = file.read_text().splitlines()
+    assert lines[0] == ",".join(COLUMNS) and lines[1].endswith(",abc,,") and lines[2].endswith(",2.0,1.5")
+
+
+def test_an_unconfirmed_row_says_where_the_extrapolation_lies_against_the_feasible_duration():
+    # Below the verified (feasible) switching-robust duration: it may lie above T*; above it: the
+    # extrapolation is off. Neither confirms a reference.
+    below = decide("p", {"switching_robust": 1.0, "casadi_moderate": 1.0 - 3e-5})
+    assert not below["confirmed"] and below["reference_duration"] == 1.0
+    assert "casadi_moderate -3.0e-05 from the verified feasible T: switching-robust may lie above T*" in below["note"]
+    above = decide("p", {"switching_robust": 1.0, "casadi_moderate": 1.0 + 3e-5})
+    assert not above["confirmed"] and "+3.0e-05" in above["note"] and "the extrapolation is off" in above["note"]
+    within = decide("p", {"switching_robust": 1.0, "casadi_moderate": 1.0 - 4e-6})
+    assert within["confirmed"] and within["source"] == "switching+casadi" and "1e-05 only" in within["note"]
