@@ -89,7 +89,8 @@ CANDIDATE_SETS = {
 }
 """Named candidate sets: a suite's ``[references] set = NAME``, or ``--candidates NAME``."""
 DEFAULT_SWEEP_SET = "fast"
-"""The set ``toppbench sweep`` writes into its suites."""
+"""The set ``toppbench sweep`` writes into its suites without drives (viscous friction): with
+them its second family is Ipopt, above the per-path budget, and the suites keep ``full``."""
 
 
 def check_reference_candidates(names: Any, field: str) -> tuple[str, ...]:

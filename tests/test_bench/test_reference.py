@@ -299,3 +299,14 @@ def test_an_unconfirmed_row_says_where_the_extrapolation_lies_against_the_feasib
     assert not above["confirmed"] and "+3.0e-05" in above["note"] and "the extrapolation is off" in above["note"]
     within = decide("p", {"switching_robust": 1.0, "casadi_moderate": 1.0 - 4e-6})
     assert within["confirmed"] and within["source"] == "switching+casadi" and "1e-05 only" in within["note"]
+
+
+def test_a_sweep_without_drives_asks_for_the_fast_set():
+    import tomllib
+
+    from toppbench.sweep import SweepOptions, sweep_suite
+
+    rigid = tomllib.loads(sweep_suite(SweepOptions(("planar_2r",), 1))[1])
+    assert rigid["references"] == {"set": "fast"}
+    drives = tomllib.loads(sweep_suite(SweepOptions(("planar_2r",), 1, drives=True))[1])
+    assert "references" not in drives  # the full set: Ipopt at moderate N is over the budget
