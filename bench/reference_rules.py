@@ -38,9 +38,6 @@ class GridRule:
         return self.method, self.options
 
 
-GRIDS_MODERATE = (400, 800, 1600)
-ORDERS_MODERATE = (2, 3)
-
 GRID_RULES = {
     # toppra converges at first order with a second-order correction (successive differences of
     # T(N) fall by 1.94, 1.95, 1.97, 1.99 on planar_2r_mvc from N = 500 to 16000), plus a term
@@ -59,8 +56,13 @@ GRID_RULES = {
     "casadi_extrapolated": GridRule("casadi", (1000, 2000, 4000), (2, 3),
                                     options={"tolerance": 1e-12, "rest_grading": 1.0}),
     # The same transcription at moderate N, for references that scale (issue 28): HiGHS's LP
-    # (casadi-highs) without viscous friction, Ipopt as above with it. See CANDIDATE_SETS["fast"].
-    "casadi_moderate": GridRule("casadi-highs", GRIDS_MODERATE, ORDERS_MODERATE, "casadi",
+    # (casadi-highs: T(N) within 1e-8 of Ipopt's at N = 100 … 400 on ur5-s0) without viscous friction,
+    # Ipopt as above with it. Tuned on sweep-ur5-panda-100's first six paths: T(N) − T* falls by
+    # 5.45, 4.00, 4.61, 4.15 from N = 100 to 1600 on ur5-s0 (switching points between the
+    # gridpoints: no clean expansion), and N = 400, 800, 1600 with (2, 3) lay within 1e-6 of
+    # switching-robust on 5 of 6 (5.1e-6 on ur5-s1) at 1.3–2.0 CPU-s, where N = 200, 400, 800
+    # did on 1 of 6, and toppra at N = 1000 … 8000 (orders 1, 2, 3) on 0 of 7.
+    "casadi_moderate": GridRule("casadi-highs", (400, 800, 1600), (2, 3), "casadi",
                                 options_with_friction={"tolerance": 1e-12, "rest_grading": 1.0}),
 }
 
