@@ -35,8 +35,8 @@ import numpy as np
 
 from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.delivered import DeliveredTrajectory
-from toppbench.robots.peer_model import path_knots, urdf_text
 from toppbench.methods.solution import PhaseProfile, Solution, Status
+from toppbench.robots.peer_model import path_knots, urdf_text
 from toppbench.robots.problem import PathProblem
 
 DISCRETIZATIONS = ("interpolation", "collocation")

@@ -33,8 +33,8 @@ import numpy as np
 
 from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.delivered import DeliveredTrajectory
-from toppbench.robots.peer_model import JointKind, joint_chain, path_knots
 from toppbench.methods.solution import PhaseProfile, Solution, Status
+from toppbench.robots.peer_model import JointKind, joint_chain, path_knots
 from toppbench.robots.problem import PathProblem
 
 DISCRETIZATIONS = ("interpolation", "collocation")
