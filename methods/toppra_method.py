@@ -21,7 +21,7 @@ Two methods:
     feasible for the true model at the gridpoints, so an accepted answer never relies on
     friction that is not there.
 
-Joint velocity and acceleration limits go in through toppra's ``JointVelocityConstraint`` and
+Joint velocity and acceleration limits: toppra's ``JointVelocityConstraint`` and
 ``JointAccelerationConstraint`` (the latter with the same discretization scheme).
 
 The path parameter's scale
@@ -55,8 +55,8 @@ accepted (every problem of the default suite) the answer is bit for bit the unsc
 answer still on the box is reported as ``failed`` with the bound named, never as an optimum.
 ``details["path_scale"]`` holds L and ``details["scale_attempts"]`` every attempt.
 
-The returned profile is toppra's own gridpoint profile (ṡ at the gridpoints), not a spline
-fitted through it, so the verifier judges the method itself.
+The returned profile is toppra's own gridpoint profile (ṡ at the gridpoints), so the verifier
+judges the method itself; the spline a toppra user gets is ``Solution.delivered``, judged apart.
 """
 
 from __future__ import annotations
@@ -418,8 +418,8 @@ def _solution_from(attempt: Attempt, s: np.ndarray, setup_s: float, solve_s: flo
 
 
 def _delivered(attempt: Attempt) -> DeliveredTrajectory:
-    """What a toppra user runs: ``compute_trajectory()``'s spline q(t) from the same instance (it
-    solves again, deterministically; built on first use, outside the timed solve)."""
+    """What a toppra user runs: ``compute_trajectory()``'s spline q(t) from the same instance (solved
+    again, deterministically, on first use, outside the timed solve); time is unchanged in σ = L·s."""
     instance, L = attempt.instance, attempt.scale.length
 
     def build():
@@ -427,7 +427,6 @@ def _delivered(attempt: Attempt) -> DeliveredTrajectory:
         trajectory = instance.compute_trajectory(L * problem.sd_vec[0], L * problem.sd_vec[-1])
         if trajectory is None:
             raise RuntimeError("compute_trajectory() returned None")
-        # The spline's own end time; in σ = L·s the time is unchanged (σ̇ = L ṡ).
         return float(trajectory.path_interval[1]), lambda t: tuple(trajectory(t, order) for order in range(3))
 
     return DeliveredTrajectory("toppra compute_trajectory()", build)
@@ -447,11 +446,8 @@ class ToppraMethod:
 
     def solve(self, problem: PathProblem, options: MethodOptions) -> Solution:
         if problem.robot.has_viscous_friction:
-            return Solution(
-                Status.UNSUPPORTED,
-                "viscous friction p(s)·ṡ is not linear in (s̈, ṡ²): toppra's torque constraint cannot "
-                "model it (toppra issues #32, #92); use toppra-viscous",
-            )
+            return Solution(Status.UNSUPPORTED, "viscous friction p(s)·ṡ is not linear in (s̈, ṡ²): toppra's torque "
+                            "constraint cannot model it (toppra issues #32, #92); use toppra-viscous")
         ta = _toppra()
         _quiet(options.verbose)
         scheme_name, scheme = _discretization(options)
