@@ -6,28 +6,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from toppbench.case import problem_of
+from suite_problems import pendulum, suite_problem
 from toppbench.methods import MethodOptions, Status, get_method
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
-from toppbench.suite import load_suite
 from toppbench.verify import verify, verify_delivered
 
 pytest.importorskip("pydrake", reason="drake is installed by make install (the peers extra)")
 
 from toppbench.methods.drake_toppra import drake_plant  # noqa: E402  (needs pydrake)
-
-SUITE = {p.name: p for p in load_suite("default").problems}
-
-
-def suite_problem(name):
-    entry = SUITE[name]
-    return problem_of({"problem": name, "spec": entry.spec, "base_dir": entry.base_dir})
-
-
-def pendulum(**drives):
-    return PathProblem("pendulum", with_drives("pendulum", load_model("pendulum"), **drives),
-                       SplinePath(np.array([[-1.0], [1.0]])))
 
 
 @pytest.mark.parametrize("name", ["ur5", "panda", "point_mass"])

@@ -7,29 +7,17 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from toppbench.case import problem_of
+from suite_problems import pendulum, suite_problem
 from toppbench.methods import MethodOptions, Status, get_method
 from toppbench.methods.toppra_cpp import binding_missing, binding_problem
 from toppbench.robots import PathProblem, SplinePath, with_drives
 from toppbench.robots.catalog import load_model
-from toppbench.suite import load_suite
 from toppbench.verify import verify, verify_delivered
 
 # make install builds the binding wherever a C++ compiler and CMake are: there it must import.
 if shutil.which("c++") is None or shutil.which("cmake") is None:
     pytest.skip("no C++ compiler or CMake: the C++ toppra binding is not built here", allow_module_level=True)
 
-SUITE = {p.name: p for p in load_suite("default").problems}
-
-
-def suite_problem(name):
-    entry = SUITE[name]
-    return problem_of({"problem": name, "spec": entry.spec, "base_dir": entry.base_dir})
-
-
-def pendulum(**drives):
-    return PathProblem("pendulum", with_drives("pendulum", load_model("pendulum"), **drives),
-                       SplinePath(np.array([[-1.0], [1.0]])))
 
 
 def test_the_binding_is_built():
