@@ -194,6 +194,8 @@ class RobustSolve:
         self.profile = KnotProfile()
         self.points_used: list[dict] = []
         self.candidates: LazyList | None = None  # computed only if a forward curve reaches the MVC
+        # The first braking arc from a switching point on the MVC that came to rest (with its point).
+        self.stalled: tuple[SwitchingPoint, CompiledBranch] | None = None
 
     def run(self) -> Solution:
         problem = self.problem
@@ -338,8 +340,20 @@ class RobustSolve:
             beside = [turn for point in self.candidates if point.kind is PointKind.SINGULAR and point.s > hit.s
                       for turn in analysis.turns_next_to(point)]
             chosen = self._braking_arc(beside, hit, so_far)
+        if chosen is None and self.stalled is not None:
+            # Every motion passes below a braking arc from a point on the MVC (one above it could
+            # not brake enough to pass that point under the MVC): where it comes to rest, so do they.
+            point, braking = self.stalled
+            return _came_to_rest(self.problem, braking, braking.stop, "the latest braking into the switching point",
+                                 point.backward_start)
         if chosen is None:
             reached = "a stop of the path" if hit.kind is StopKind.PATH_STOP else "the maximum-velocity curve"
+            if bool(np.any(analysis.floor[analysis.s > hit.s])):
+                floor_s = float(analysis.s[(analysis.s > hit.s) & analysis.floor][0])
+                return Solution(Status.FAILED, f"forward branch reached {reached} at s={hit.s:.9g} and no switching "
+                                f"point after it yields a braking arc that meets the profile; at s={floor_s:.6g} "
+                                "rest is inadmissible and only faster path speeds are (a floor of the admissible "
+                                "set): a phase plane this method does not handle")
             return Solution(Status.FAILED, f"forward branch reached {reached} at s={hit.s:.9g} "
                             f"and no switching point after it yields a braking arc that meets the profile")
         point, braking, meet = chosen
@@ -366,6 +380,9 @@ class RobustSolve:
                                              start_tolerance=START_TOLERANCE,
                                              s_end=self.branch_end(point.backward_start[0], BACKWARD))
             end = braking.events[-1] if braking.events else None
+            if (braking.stop is not None and braking.stop.kind is StopKind.STALL and self.stalled is None
+                    and braking.stop.s > self.step):  # not at the path's start (a motion may start at rest)
+                self.stalled = (point, braking)
             # A meet is where the arc crosses the profile, not where it enters the profile's
             # s-range above it (the end of a branch stopped below the arc).
             if (braking.stop is None and end is not None and end.kind is EventKind.MEET

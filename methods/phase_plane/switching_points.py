@@ -102,8 +102,23 @@ class MvcAnalysis:
 
     def switch_function(self, s: np.ndarray, step: float = SWITCH_STEP, mvc: np.ndarray | None = None) -> np.ndarray:
         """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds, with the derivative by central differences; ``mvc``
-        (shape of s), if given, is the MVC at s already known (the compiled engine reuses it)."""
-        return self.table.switch_function(np.atleast_1d(s), self.limit, step, mvc)
+        (shape of s), if given, is the MVC at s already known (the compiled engine reuses it).
+        Where that MVC is 0 (no speed up from rest is admissible) Δ is NaN: s̈_mvc/ṡ_mvc is 0/0."""
+        s = np.atleast_1d(s)
+        if mvc is not None and not np.all(mvc > 0.0):
+            delta = np.full(s.size, np.nan)
+            moving = mvc > 0.0
+            if np.any(moving):
+                delta[moving] = self.table.switch_function(s[moving], self.limit, step, mvc[moving])
+            return delta
+        return self.table.switch_function(s, self.limit, step, mvc)
+
+    @functools.cached_property
+    def floor(self) -> np.ndarray:
+        """The grid nodes (mask, shape (N,)) where the MVC is 0: rest is inadmissible there, though
+        (the presolve checked) some ṡ > 0 is: the admissible path speeds have a floor, a phase
+        plane the switching-point search does not cover (no Δ, no candidate next to them)."""
+        return ~(self.mvc > 0.0) & np.isfinite(self.mvc)
 
     def singular_joints(self, a: float, b: float) -> list[int]:
         """Every joint whose m_j changes sign in [a, b] and bounds the MVC there (a grid
@@ -303,8 +318,9 @@ class MvcAnalysis:
         points: list[SwitchingPoint] = []
         if self.problem.robot.velocity_limit is not None:
             points += self._velocity_cap_points()
-        # The grid intervals [s_k, s_k+1] that hold a candidate, screened on the whole grid at once.
-        both = finite[:-1] & finite[1:]
+        # The grid intervals [s_k, s_k+1] that hold a candidate, screened on the whole grid at once
+        # (none next to a floor of the admissible speeds, where Δ is undefined).
+        both = finite[:-1] & finite[1:] & ~self.floor[:-1] & ~self.floor[1:]
         with np.errstate(invalid="ignore"):
             jump = mvc[1:] - mvc[:-1]
             before = np.abs(mvc[:-1] - mvc[np.maximum(np.arange(s.size - 1) - 1, 0)])
@@ -364,7 +380,8 @@ class MvcAnalysis:
         joints = self.singular_joints(a, b)
         if not joints:
             return None
-        singular = [point for point in (self.singular_point(j, a, b) for j in joints) if point is not None]
+        singular = clear_of_neighbours([point for point in (self.singular_point(j, a, b) for j in joints)
+                                        if point is not None], self.singular_step)
         if not singular:
             return []
         # Δ jumps at s* (the MVC has a kink there) and may keep its sign across it: the turn of Δ
@@ -394,7 +411,8 @@ class MvcAnalysis:
             return []
         s = np.linspace(s_from, s_to, samples + 1)
         with np.errstate(invalid="ignore", divide="ignore"):
-            delta = self.switch_function(s)
+            # With the MVC known where it may be 0 (a floor of the admissible speeds): Δ is NaN there.
+            delta = self.switch_function(s, mvc=self._mvc(s) if np.any(self.floor) else None)
         out = []
         for k in np.flatnonzero((delta[:-1] > 0.0) & (delta[1:] <= 0.0)):
             a, b = float(s[k]), float(s[k + 1])
@@ -433,7 +451,9 @@ class MvcAnalysis:
         Δ jumps at s*, and it may turn from + to − there and be + again at the interval's far
         node (the MVC dips in a V narrower than the grid's spacing). They are found by the sign
         change of m_j, which the grid does see, and kept where Δ turns from + to − across s* (at
-        ``2 × singular_step`` from it, beyond the arcs' starts)."""
+        ``2 × singular_step`` from it, beyond the arcs' starts). Beside s* Δ may turn from + to −
+        and jump back to + at s* (both nodes +, no turn across s*): that turn is a tangent point
+        (found as :meth:`_singular_candidates` finds it), a candidate either way."""
         margin = 2.0 * self.singular_step
         joints = self.singular_joints(a, b)
         # Where s* is (the root singular_point finds too) decides; the arcs' starts, which cost
@@ -447,7 +467,7 @@ class MvcAnalysis:
             point = self.singular_point(joint, a, b)
             if point is not None:
                 out.append(point)
-        return out
+        return clear_of_neighbours(out, self.singular_step) + (self._tangent_points_beside(roots, a, b) if roots else [])
 
     def _switch_turns(self, roots: list[float], margin: float) -> list[bool]:
         """Whether Δ turns from + to − across each s* of ``roots``, at ``margin`` from it (compiled)."""
@@ -500,7 +520,9 @@ class MvcAnalysis:
     def _velocity_cap_points(self) -> list[SwitchingPoint]:
         """Where the velocity cap bounds the MVC and becomes rideable again: the s̈ = c c' it
         needs rises through the lower bound L. A braking arc can end there on the cap (just
-        before, the cap falls faster than the arm can brake)."""
+        before, the cap falls faster than the arm can brake). Also where the falling cap becomes
+        the MVC (a kink of the MVC, the torque and acceleration rows' MVC rising under it before)
+        and is rideable from there: braking arcs leave the rows' MVC before it downwards."""
         s = with_cap_kinks(self.problem, self.s)
         cap, required, lower, _ = cap_accelerations(self.problem, s, self.rows)
         on_cap = np.isfinite(cap) & (cap <= self.at(s) * (1.0 + 1e-9))
@@ -510,7 +532,17 @@ class MvcAnalysis:
             _, need, low, _ = cap_accelerations(self.problem, np.array([x]), self.rows)
             return float(need[0] - low[0])
 
+        def entry_gap(x: float) -> float:
+            # < 0 before the cap is the MVC (the rows' s̈ interval at ṡ = c closed) or rideable.
+            _, need, low, up = cap_accelerations(self.problem, np.array([x]), self.rows)
+            return float(min(need[0] - low[0], up[0] - low[0]))
+
         for k in range(s.size - 1):
+            enters = not on_cap[k] and on_cap[k + 1] and np.isfinite(cap[k]) and margin[k + 1] >= 0.0
+            if enters and entry_gap(s[k]) < 0.0:
+                s_v = brentq(entry_gap, s[k], s[k + 1], xtol=1e-15) if entry_gap(s[k + 1]) > 0.0 else s[k + 1]
+                sd = float(velocity_cap(self.problem, np.array([s_v]))[0])
+                out.append(SwitchingPoint(float(s_v), sd, PointKind.VELOCITY_CAP, (float(s_v), sd), (float(s_v), sd)))
             if on_cap[k] and on_cap[k + 1] and margin[k] < 0.0 <= margin[k + 1]:
                 # The braking arc and the slide leave the point with the same s̈ only at the root.
                 s_v = brentq(gap, s[k], s[k + 1], xtol=1e-15) if margin[k + 1] > 0.0 else s[k + 1]
@@ -519,6 +551,20 @@ class MvcAnalysis:
         return out
 
 
+
+
+def clear_of_neighbours(singular: list[SwitchingPoint], step: float) -> list[SwitchingPoint]:
+    """The singular points of ``singular`` whose arcs' span (``step`` on either side) holds no
+    other of them with a lower ṡ*.
+
+    Where the path nearly stops (dq/ds nearly 0: on a 2-dof arm both m_j vanish within 1e-7) the
+    singular points of several joints lie closer than the arcs' step, each at the bottom of a V
+    of the MVC. The bridge of one is near its own ṡ* all along its span, above the MVC at a lower
+    neighbour's s*: it is no switching point; the lowest one's bridge passes under them all.
+    """
+    return [point for point in singular
+            if not any(other is not point and abs(other.s - point.s) <= step
+                       and other.path_velocity < point.path_velocity for other in singular)]
 
 
 def with_stops(points: Iterable[SwitchingPoint], stops: list[SwitchingPoint],

@@ -140,10 +140,20 @@ def ride_cap(problem: PathProblem, final, s_start: float, rows=None, s_limit: fl
     elif kind is SlideEnd.MEET:
         s_exit = s[0]
     else:
-        # Locate the exit between samples: where c c' crosses the bound that ends the slide.
+        # Locate the exit between samples: where c c' crosses the bound that ends the slide. Where
+        # the torque MVC drops below the cap (the s̈ interval at ṡ = c closes at the next sample,
+        # c c' not under it there) c c' leaves the interval through either bound, up to where it
+        # closes: the first of the two (taking the last sample before would end the slide early).
+        closes = (kind is SlideEnd.BRAKE and bool(lower[k] > upper[k] + slack[k])
+                  and not bool(required[k] < lower[k] - slack[k]))
+
         def margin(x: float) -> float:
             _, need, low_x, up_x = cap_accelerations(problem, np.array([x]), rows)
-            return float(up_x[0] - need[0]) if kind is SlideEnd.LEAVE else float(need[0] - low_x[0])
+            if kind is SlideEnd.LEAVE:
+                return float(up_x[0] - need[0])
+            if closes:
+                return float(min(need[0] - low_x[0], up_x[0] - need[0]))
+            return float(need[0] - low_x[0])
         a_s, b_s = s[max(k - 1, 0)], s[k]
         try:
             s_exit = brentq(margin, a_s, b_s, xtol=1e-13) if margin(a_s) > 0.0 > margin(b_s) else a_s
@@ -189,11 +199,14 @@ def cap_kinks(problem: PathProblem, s: np.ndarray) -> dict[int, float]:
 
 
 def with_cap_kinks(problem: PathProblem, s: np.ndarray) -> np.ndarray:
-    """Samples s (N,) with a point just after each kink of the cap added: the margin of a slide
-    jumps down at a kink, and the stretch after it where the cap falls faster than the arm can
-    brake may be narrower than the sample spacing."""
+    """Samples s (N,) with a point just before and just after each kink of the cap added: the
+    margin of a slide jumps at a kink, and the stretch after it where the cap falls faster than
+    the arm can brake, or the one before it where the cap rises faster than the arm can
+    accelerate, may be narrower than the sample spacing (at the kink itself either joint sets
+    the cap, and neither one-sided c' is seen)."""
     kinks = np.array(list(cap_kinks(problem, s).values()))
-    return np.unique(np.concatenate((s, np.minimum(kinks + KINK_OFFSET, s[-1]))))
+    return np.unique(np.concatenate((s, np.minimum(kinks + KINK_OFFSET, s[-1]),
+                                     np.maximum(kinks - KINK_OFFSET, s[0]))))
 
 
 KINK_OFFSET = 1e-12
