@@ -15,7 +15,9 @@ MVC further along the path. The algorithm:
    s_hit are tried (a grid interval may hold three sign changes of Δ), then those within two
    singular steps of a singular point (where the grid's search keeps a margin).
 4. A forward branch (from the start or the MVC) or the final one that comes to rest before the
-   path's end bounds every motion: the problem is infeasible there.
+   path's end bounds every motion: the problem is infeasible there. So does a braking arc from a
+   switching point (every motion passes below it) that comes to rest where no candidate yields
+   a braking arc that meets the profile.
 
 Switching points on the MVC (found on a grid, refined by root finding):
 
@@ -195,7 +197,7 @@ class RobustSolve:
         self.points_used: list[dict] = []
         self.candidates: LazyList | None = None  # computed only if a forward curve reaches the MVC
         # The first braking arc from a switching point on the MVC that came to rest (with its point).
-        self.stalled: tuple[SwitchingPoint, CompiledBranch] | None = None
+        self.stalled: tuple[SwitchingPoint, CompiledBranch, BranchStop] | None = None
 
     def run(self) -> Solution:
         problem = self.problem
@@ -343,8 +345,8 @@ class RobustSolve:
         if chosen is None and self.stalled is not None:
             # Every motion passes below a braking arc from a point on the MVC (one above it could
             # not brake enough to pass that point under the MVC): where it comes to rest, so do they.
-            point, braking = self.stalled
-            return _came_to_rest(self.problem, braking, braking.stop, "the latest braking into the switching point",
+            point, braking, rest = self.stalled
+            return _came_to_rest(self.problem, braking, rest, "the latest braking into the switching point",
                                  point.backward_start)
         if chosen is None:
             reached = "a stop of the path" if hit.kind is StopKind.PATH_STOP else "the maximum-velocity curve"
@@ -382,7 +384,7 @@ class RobustSolve:
             end = braking.events[-1] if braking.events else None
             if (braking.stop is not None and braking.stop.kind is StopKind.STALL and self.stalled is None
                     and braking.stop.s > self.step):  # not at the path's start (a motion may start at rest)
-                self.stalled = (point, braking)
+                self.stalled = (point, braking, braking.stop)
             # A meet is where the arc crosses the profile, not where it enters the profile's
             # s-range above it (the end of a branch stopped below the arc).
             if (braking.stop is None and end is not None and end.kind is EventKind.MEET

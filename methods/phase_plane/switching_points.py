@@ -467,7 +467,8 @@ class MvcAnalysis:
             point = self.singular_point(joint, a, b)
             if point is not None:
                 out.append(point)
-        return clear_of_neighbours(out, self.singular_step) + (self._tangent_points_beside(roots, a, b) if roots else [])
+        beside = self._tangent_points_beside(roots, a, b) if roots else []
+        return clear_of_neighbours(out, self.singular_step) + beside
 
     def _switch_turns(self, roots: list[float], margin: float) -> list[bool]:
         """Whether Δ turns from + to − across each s* of ``roots``, at ``margin`` from it (compiled)."""

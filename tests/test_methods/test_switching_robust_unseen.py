@@ -146,3 +146,146 @@ def test_a_cap_slide_ending_at_a_kink_of_the_cap_stays_on_the_cap():
     cap = velocity_cap(problem, 0.5 * (s[:-1] + s[1:])[near])
     assert near.sum() >= 5
     assert np.all(np.sqrt(middle[near]) <= cap * (1.0 + 1e-9))
+
+
+# The failures of the first fresh-seed judging of issue 30 (seeds >= 3 000 000, results/sweeps/
+# sweep-asr_twodof-panda-pendulum-planar_2r-point_mass-ur10-ur5-z1-*): judging seeds once, tuning
+# cases since (looked at, and fixed here). The sweep files' numbers:
+UR10_ACCELERATION = [20.29, 21.67, 58.61, 2811.0, 6216.0, 71800.0]
+PANDA_ACCELERATION = [41.86, 21.82, 42.96, 60.88, 234.7, 158.4, 1257.0]
+ASR_TWODOF_ACCELERATION = [928.2, 4222.0]
+
+
+# asr_twodof- and planar_2r-s3400038 with 20 waypoints (one path on two 2-dof arms): the path nearly
+# stops at s = 0.8115487 (|dq/ds| ~ 2e-3 of its 108 elsewhere, no stop), and m_0 and m_1 vanish
+# 1e-7 apart there, each at the bottom of a V of the MVC (on asr_twodof ṡ* = 1.46 and 0.93). The
+# first one's bridge, a singular step (1e-6) on each side, held ṡ ≈ 1.46 over the second one's s*
+# and the self-check found J1 207 % over: only the lower point is a switching point.
+@pytest.mark.parametrize("robot", ["asr_twodof", "planar_2r"])
+def test_of_singular_points_closer_than_the_singular_step_the_lowest_is_the_switching_point(robot):
+    problem = sweep_problem(robot, 3400038, waypoints=20)
+    integrator, _ = engine_for(problem, MethodOptions())
+    analysis = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table)
+    near = [p for p in analysis.switching_points() if p.kind is PointKind.SINGULAR and abs(p.s - 0.8115487) < 1e-6]
+    assert len(near) == 1
+    step = analysis.singular_step
+    # Both inertia terms cross zero within the step there, one s* each.
+    k = int(np.searchsorted(analysis.s, near[0].s)) - 1
+    roots = [analysis._singular_root(j, analysis.s[k], analysis.s[k + 1])
+             for j in analysis.singular_joints(analysis.s[k], analysis.s[k + 1])]
+    assert len(roots) == 2 and abs(roots[0] - roots[1]) < step
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.OK, solution.message
+    assert verify(problem, solution).success
+    assert any(p["kind"] == "singular" and p["s"] == near[0].s for p in solution.details["switching_points"])
+
+
+# ur10-s3500046 with 40 waypoints: the grid interval [0.8325, 0.833] holds shoulder_lift_joint's
+# singular point s* = 0.8329080, with Δ > 0 at both nodes; inside it Δ turns from + to − at
+# 0.8326553 and jumps back to + at s* (−0.91 → +15). The singular point was dropped (Δ does not
+# turn + → − across it) and with it the tangent point beside it, the switching point the profile
+# needs: no switching point after s = 0.829956 yielded a braking arc.
+def test_a_tangent_point_beside_a_dropped_hidden_singular_point_is_a_candidate():
+    problem = sweep_problem("ur10", 3500046, waypoints=40)
+    _, points = switching_points(problem)
+    assert not any(p.kind is PointKind.SINGULAR and 0.8325 <= p.s <= 0.833 for p in points)
+    tangents = [p.s for p in points if p.kind is PointKind.TANGENT and 0.8325 <= p.s <= 0.833]
+    assert len(tangents) == 1 and 0.83265 < tangents[0] < 0.83266
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.OK, solution.message
+    assert verify(problem, solution).success
+    assert any(p["s"] == tangents[0] for p in solution.details["switching_points"])
+
+
+# ur10-s3200004, URDF velocity limits and acceleration limits 0.7: on [0.152, 0.1575] the
+# acceleration rows' MVC runs under the velocity cap; near 0.1578 the falling cap becomes the MVC
+# again (a kink of the MVC), rideable from there (c c' above the lowest s̈). The forward arc
+# reached the MVC at 0.15617, and the cap's entry, where braking arcs leave the MVC downwards,
+# was no switching point (only a cap point with the cap bounding the MVC on both samples was).
+def test_where_the_falling_cap_becomes_the_mvc_is_a_switching_point():
+    problem = sweep_problem("ur10", 3200004, velocity_limit="urdf", acceleration_limit=UR10_ACCELERATION)
+    _, points = switching_points(problem)
+    entries = [p.s for p in points if p.kind is PointKind.VELOCITY_CAP and 0.1575 < p.s < 0.158]
+    assert len(entries) == 1
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.OK, solution.message
+    assert verify(problem, solution).success
+    assert any(p["kind"] == "velocity cap" and p["s"] == entries[0] for p in solution.details["switching_points"])
+
+
+# panda-s3200022, URDF velocity + acceleration 0.7: a slide along the cap ends where the torque MVC
+# drops below the cap (the s̈ interval at ṡ = c closes at the next sample). The exit was root-found
+# on c c' − L only, which keeps its sign there, so the slide ended at the last sample before,
+# s = 0.1697267, and the braking arc from the singular point at 0.1697613, which reaches the cap
+# at 0.1697505, found no profile to meet.
+def test_a_slide_ends_where_the_s_ddot_interval_on_the_cap_closes_not_a_sample_before():
+    from toppbench.methods.phase_plane.velocity_cap import SlideEnd, ride_cap
+
+    problem = sweep_problem("panda", 3200022, velocity_limit="urdf", acceleration_limit=PANDA_ACCELERATION)
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.OK, solution.message
+    assert verify(problem, solution).success
+    enter = next(p for p in solution.details["switching_points"] if p["kind"] == "velocity cap (enter)")
+    assert enter["s"] < 0.01  # the slide from the start's cap point
+    integrator, _ = engine_for(problem, MethodOptions())
+    final = integrator.branch((1.0, problem.end_path_speed), -1)
+    _, kind, s_exit = ride_cap(problem, final, enter["s"], integrator.table.row_coefficients)
+    assert kind is SlideEnd.BRAKE and 0.1697505 < s_exit < 0.1697767
+    singular = next(p for p in solution.details["switching_points"] if p["kind"] == "singular")
+    assert singular["reached_mvc_at"] == s_exit and abs(singular["s"] - 0.1697613) < 1e-6
+
+
+# asr_twodof-s3200035, URDF velocity + acceleration 0.7: just before the cap's kink at s = 0.1529040
+# (J2 hands the cap to J1) riding J2's cap needs J1's acceleration up to 936.8 > 928.2 (the cap
+# rises faster than the arm can accelerate) on a stretch narrower than the slide's samples. The
+# samples had a point just after each kink, none just before, and at the kink either joint sets
+# the cap: the slide rode through, and the self-check found J1's acceleration 0.92 % over (right:
+# the excess is real; the verifier's time grid does not sample that 2e-5 stretch). Now the slide
+# leaves the cap before the kink and the profile is within the limits.
+def test_a_slide_leaves_the_cap_where_it_rises_too_fast_just_before_a_kink():
+    from toppbench.methods.phase_plane.velocity_cap import cap_kinks, with_cap_kinks
+
+    problem = sweep_problem("asr_twodof", 3200035, velocity_limit="urdf", acceleration_limit=ASR_TWODOF_ACCELERATION)
+    grid = np.linspace(0.1528, 0.153, 5)
+    kink = cap_kinks(problem, grid)[2]
+    assert abs(kink - 0.152904) < 1e-6
+    samples = with_cap_kinks(problem, grid)
+    assert np.any((samples < kink) & (samples > kink - 1e-11))
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.OK, solution.message
+    assert solution.details["self_check_excess"] <= 1e-3
+    assert verify(problem, solution).success
+
+
+# talos_arm-s7 (catalog robot, 5 random waypoints of seed 7; the committed catalog-arm sweep): the
+# forward arc reaches the MVC at 0.0975, and the braking arc from the only switching point after it
+# (the singular point at 0.3707) comes to rest at 0.1109 going back: every motion passes below a
+# braking arc from a point on the MVC, so none passes 0.1109. The method said `failed` ("no
+# switching point yields a braking arc"); casadi-highs and toppra at N = 2000 say infeasible
+# (toppra: no controllable path speed at s = 0.1105).
+def test_a_braking_arc_from_a_switching_point_that_comes_to_rest_is_infeasible_with_where():
+    problem = sweep_problem("talos_arm", 7)
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.INFEASIBLE, solution.message
+    record = solution.details["infeasible"]
+    assert record["obstruction"] == "path" and abs(record["s"] - 0.110877) < 1e-4
+    assert record["limits"] == ["arm_left_2_joint"]
+
+
+# talos_arm-s16 (and s5): on [0.828, 0.829] rest is inadmissible (arm_left_2_joint cannot hold the
+# arm against gravity) though faster speeds are (ṡ in [0.18, 1.44]): the admissible set has a floor,
+# and the MVC, the top of the speeds admissible up from rest, is 0 there. Δ's s̈_mvc/ṡ_mvc divided
+# by it inside the compiled kernel (ZeroDivisionError, an `error` row). Δ is undefined there now
+# (no candidate next to it), and the problem is `infeasible` where a braking arc comes to rest.
+@pytest.mark.parametrize("seed", [5, 16])
+def test_an_mvc_of_zero_where_the_admissible_speeds_have_a_floor_is_no_error(seed):
+    problem = sweep_problem("talos_arm", seed)
+    integrator, feasibility = engine_for(problem, MethodOptions())
+    assert feasibility.feasible  # the presolve finds some ṡ > 0 admissible everywhere
+    analysis = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table)
+    assert np.any(analysis.floor)
+    delta = analysis.screened_switch_function()
+    assert np.all(np.isnan(delta[analysis.floor]))
+    solution = get_method("switching-robust").solve(problem, MethodOptions())
+    assert solution.status is Status.INFEASIBLE, solution.message
+    assert solution.details["infeasible"]["obstruction"] == "path"
