@@ -13,7 +13,8 @@ MVC further along the path. The algorithm:
    from it until it meets the forward curve (the new braking arc), and forward from it; go to 2.
    Where no grid candidate yields a braking arc, the turns of Δ on a finer scan just after
    s_hit are tried (a grid interval may hold three sign changes of Δ), then those within two
-   singular steps of a singular point (where the grid's search keeps a margin).
+   singular steps of a singular point (where the grid's search keeps a margin), then those beside
+   the singular points of grid intervals where Δ shows no turn.
 4. A forward branch (from the start or the MVC) or the final one that comes to rest before the
    path's end bounds every motion: the problem is infeasible there. So does a braking arc from a
    switching point (every motion passes below it) that comes to rest where no candidate yields
@@ -342,6 +343,10 @@ class RobustSolve:
             beside = [turn for point in self.candidates if point.kind is PointKind.SINGULAR and point.s > hit.s
                       for turn in analysis.turns_next_to(point)]
             chosen = self._braking_arc(beside, hit, so_far)
+        if chosen is None:
+            # A turn of Δ beside a singular point of a grid interval that shows no turn (see
+            # MvcAnalysis.turns_beside_hidden).
+            chosen = self._braking_arc(analysis.turns_beside_hidden(hit.s), hit, so_far)
         if chosen is None and self.stalled is not None:
             # Every motion passes below a braking arc from a point on the MVC (one above it could
             # not brake enough to pass that point under the MVC): where it comes to rest, so do they.

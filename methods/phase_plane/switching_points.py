@@ -82,6 +82,7 @@ class MvcAnalysis:
         self.singular_step = singular_step
         self.s = np.linspace(0.0, 1.0, grid + 1)
         self.mvc = self._mvc(self.s)
+        self.hidden_intervals: list[tuple[float, float]] = []  # grid intervals _hidden_singular_points saw
 
     # ----------------------------------------------------------------- the row source: the table
     def rows(self, s: np.ndarray) -> RowCoefficients:
@@ -440,6 +441,24 @@ class MvcAnalysis:
         step = 2.0 * self.singular_step
         return self._tangent_points_beside([singular.s], singular.s - step, singular.s + step, 2.0 * SWITCH_STEP)
 
+    def turns_beside_hidden(self, s_from: float) -> list[SwitchingPoint]:
+        """The tangent points beside the singular points of the hidden-singular intervals looked at
+        so far (:meth:`_hidden_singular_points`) that end after ``s_from``, in increasing s.
+
+        Inside such an interval Δ may turn from + to − beside s* and jump back to + at s* (both
+        nodes +, no turn across s*, so the singular point is dropped): that turn is a switching
+        point the grid does not show. A fallback of the loop (where no other candidate yields a
+        braking arc), so that the search costs nothing where it is not needed.
+        """
+        out = []
+        for a, b in self.hidden_intervals:
+            if b <= s_from:
+                continue
+            roots = [self._singular_root(joint, a, b) for joint in self.singular_joints(a, b)]
+            if roots:
+                out += self._tangent_points_beside(roots, a, b)
+        return sorted(out, key=lambda point: point.s)
+
     def _hidden_singular_intervals(self, screened: np.ndarray) -> np.ndarray:
         """The grid intervals (mask, shape (N,)) among ``screened`` where some m_j changes sign:
         they may hold a singular point whose turn of Δ the grid cannot see (see
@@ -451,10 +470,10 @@ class MvcAnalysis:
         Δ jumps at s*, and it may turn from + to − there and be + again at the interval's far
         node (the MVC dips in a V narrower than the grid's spacing). They are found by the sign
         change of m_j, which the grid does see, and kept where Δ turns from + to − across s* (at
-        ``2 × singular_step`` from it, beyond the arcs' starts). Beside s* Δ may turn from + to −
-        and jump back to + at s* (both nodes +, no turn across s*): that turn is a tangent point
-        (found as :meth:`_singular_candidates` finds it), a candidate either way."""
+        ``2 × singular_step`` from it, beyond the arcs' starts). The interval is kept for
+        :meth:`turns_beside_hidden`."""
         margin = 2.0 * self.singular_step
+        self.hidden_intervals.append((a, b))
         joints = self.singular_joints(a, b)
         # Where s* is (the root singular_point finds too) decides; the arcs' starts, which cost
         # root findings of their own, only for the points kept.
@@ -467,8 +486,7 @@ class MvcAnalysis:
             point = self.singular_point(joint, a, b)
             if point is not None:
                 out.append(point)
-        beside = self._tangent_points_beside(roots, a, b) if roots else []
-        return clear_of_neighbours(out, self.singular_step) + beside
+        return clear_of_neighbours(out, self.singular_step)
 
     def _switch_turns(self, roots: list[float], margin: float) -> list[bool]:
         """Whether Δ turns from + to − across each s* of ``roots``, at ``margin`` from it (compiled)."""

@@ -184,12 +184,16 @@ def test_of_singular_points_closer_than_the_singular_step_the_lowest_is_the_swit
 # singular point s* = 0.8329080, with Δ > 0 at both nodes; inside it Δ turns from + to − at
 # 0.8326553 and jumps back to + at s* (−0.91 → +15). The singular point was dropped (Δ does not
 # turn + → − across it) and with it the tangent point beside it, the switching point the profile
-# needs: no switching point after s = 0.829956 yielded a braking arc.
+# needs: no switching point after s = 0.829956 yielded a braking arc. (The loop's last fallback,
+# MvcAnalysis.turns_beside_hidden, searches beside the singular points of such intervals.)
 def test_a_tangent_point_beside_a_dropped_hidden_singular_point_is_a_candidate():
     problem = sweep_problem("ur10", 3500046, waypoints=40)
-    _, points = switching_points(problem)
-    assert not any(p.kind is PointKind.SINGULAR and 0.8325 <= p.s <= 0.833 for p in points)
-    tangents = [p.s for p in points if p.kind is PointKind.TANGENT and 0.8325 <= p.s <= 0.833]
+    integrator, _ = engine_for(problem, MethodOptions())
+    analysis = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table)
+    points = analysis.switching_points()
+    assert not any(0.8325 <= p.s <= 0.833 for p in points)
+    beside = analysis.turns_beside_hidden(0.829956)
+    tangents = [p.s for p in beside if p.kind is PointKind.TANGENT and 0.8325 <= p.s <= 0.833]
     assert len(tangents) == 1 and 0.83265 < tangents[0] < 0.83266
     solution = get_method("switching-robust").solve(problem, MethodOptions())
     assert solution.status is Status.OK, solution.message
