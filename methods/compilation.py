@@ -15,8 +15,10 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 
-KERNEL_MODULES = ("toppbench.methods.kernels", "toppbench.methods.singular_kernels")
-"""The modules whose compiled kernels :func:`kernel_versions` counts."""
+KERNEL_MODULES = tuple(f"toppbench.methods.phase_plane.kernels.{name}" for name in (
+    "table", "rows", "mvc", "hermite", "runge_kutta", "events", "branch", "excess", "singular"))
+"""The modules whose compiled kernels :func:`kernel_versions` counts (each kernel in the module
+that defines it)."""
 
 
 @dataclass
@@ -47,7 +49,8 @@ def kernel_versions() -> int:
             continue
         for value in vars(module).values():
             overloads = getattr(value, "overloads", None)
-            if overloads is not None and hasattr(value, "py_func"):
+            # Each kernel once: in the module that defines it, not where another imports it.
+            if overloads is not None and getattr(getattr(value, "py_func", None), "__module__", None) == name:
                 total += len(overloads)
     return total
 

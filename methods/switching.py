@@ -38,7 +38,7 @@ Readings we had to choose where the paper is silent or ambiguous:
   joint's dq/ds changes sign; integration restarts there.
 
 The integration (step 5) runs on the compiled engine (:mod:`toppbench.methods.phase_plane.integrator`,
-:mod:`toppbench.methods.kernels`): the branch is integrated in s rather than in time, with state
+:mod:`toppbench.methods.phase_plane.kernels`): the branch is integrated in s rather than in time, with state
 (ṡ², t), which describes the same phase curves; its event location finds the paper's moments
 (another joint at its bound, a zero of m_j, the intersection) to the integrator's tolerance. The
 returned profile is a :class:`toppbench.methods.solution.SmoothPhaseProfile` on the integrator's

@@ -12,7 +12,7 @@ from typing import Protocol
 
 import numpy as np
 
-from toppbench.methods import kernels
+from toppbench.methods.phase_plane.kernels import hermite
 
 
 class Knots(Protocol):
@@ -145,7 +145,7 @@ class HermiteTimeLaw(TimeLaw):
     def __init__(self, profile: SmoothKnots) -> None:
         s, sd = profile.s, profile.path_velocity
         # The set-up below (_setup_numpy, the test oracle), compiled in one pass.
-        h, coefficients, alpha, beta, extent, left, right, stuck = kernels.hermite_time_law_setup(
+        h, coefficients, alpha, beta, extent, left, right, stuck = hermite.hermite_time_law_setup(
             s, sd, profile.path_acceleration_start, profile.path_acceleration_end, _GAUSS_X, _GAUSS_W)
         if stuck >= 0:
             raise ValueError(f"profile at rest with no path acceleration to leave or reach it on "
@@ -191,7 +191,7 @@ class HermiteTimeLaw(TimeLaw):
             beta[half, graded] = 2.0 * root / mu
             extent[half, graded] = 0.5 * mu / (np.sqrt(b_end[graded] + 0.5 * mu) + root)
         intervals = np.arange(h.size)
-        halves = [kernels.hermite_half_times(coefficients, h, alpha[half], beta[half], intervals, extent[half],
+        halves = [hermite.hermite_half_times(coefficients, h, alpha[half], beta[half], intervals, extent[half],
                                              half == 1, _GAUSS_X, _GAUSS_W) for half in range(2)]
         return h, coefficients, alpha, beta, extent, halves[0], halves[1]
 
@@ -224,7 +224,7 @@ class HermiteTimeLaw(TimeLaw):
 
     def _half_time(self, half: int, k: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Time from the half's end to v, by Gauss–Legendre in v (compiled). Shape of k."""
-        return kernels.hermite_half_times(self.coefficients, self.interval_length, self._alpha[half], self._beta[half],
+        return hermite.hermite_half_times(self.coefficients, self.interval_length, self._alpha[half], self._beta[half],
                                   np.ascontiguousarray(k, dtype=np.int64), np.ascontiguousarray(v, dtype=float),
                                   half == 1, _GAUSS_X, _GAUSS_W)
 

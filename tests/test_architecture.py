@@ -17,15 +17,6 @@ LAYERS = ("robots", "methods", "bench")
 MAX_MODULE_LINES = 700
 MAX_FUNCTION_LINES = 120
 
-# Found on main before issue 25's split (h-engine, h-kernels cut them); strict=False so that
-# the split turns them green without touching this file; the lead removes the marks on merging.
-# The numba kernels are still the two long modules of before the redesign (issue 25, item 2: a
-# split into methods/kernels/ over typed tuples measured 13-20 % slower on UR5 and was not merged).
-# strict: the mark must go once they are split.
-LONG_ON_MAIN = pytest.mark.xfail(strict=True, reason="issue 25 item 2: the numba kernels are not split yet")
-LONG_MODULES_ON_MAIN = {"methods/kernels.py"}
-LONG_FUNCTIONS_ON_MAIN = {"methods/kernels.py"}
-
 GRAPH = import_graph()
 FILES = module_files()
 
@@ -70,17 +61,13 @@ def test_imports_only_point_down(name):
 METHOD_FILES = sorted(repo_path(f) for m, f in FILES.items() if layer(m) == "methods")
 
 
-def _marked(files: list[str], on_main: set[str]) -> list:
-    return [pytest.param(f, marks=LONG_ON_MAIN) if f in on_main else f for f in files]
-
-
-@pytest.mark.parametrize("file", _marked(METHOD_FILES, LONG_MODULES_ON_MAIN))
+@pytest.mark.parametrize("file", METHOD_FILES)
 def test_methods_module_size(file):
     lines = len((FILES[_module(file)]).read_text(encoding="utf-8").splitlines())
     assert lines <= MAX_MODULE_LINES, f"{file}: {lines} lines (at most {MAX_MODULE_LINES})"
 
 
-@pytest.mark.parametrize("file", _marked(METHOD_FILES, LONG_FUNCTIONS_ON_MAIN))
+@pytest.mark.parametrize("file", METHOD_FILES)
 def test_methods_function_size(file):
     tree = ast.parse(FILES[_module(file)].read_text(encoding="utf-8"))
     long = [f"{node.name} (line {node.lineno}): {node.end_lineno - node.lineno + 1} lines"

@@ -27,10 +27,11 @@ def smooth_self_check(problem: PathProblem, profile: SmoothPhaseProfile, table: 
     :class:`SmoothPhaseProfile`, at every knot with both one-sided s̈ (the end of the interval
     before it and the start of the one after), or with ``at_midpoints`` at the middle of every
     interval (b and s̈ of the cubic Hermite there; intervals shorter than
-    :data:`toppbench.methods.kernels.MIDPOINT_MIN_LENGTH` are left to their knots), with the
+    :data:`toppbench.methods.phase_plane.kernels.excess.MIDPOINT_MIN_LENGTH` are left to their knots), with the
     engine's ``table`` of row coefficients (compiled). Returns (excess, s, row name); the excess
     is clipped at 0 from below."""
-    from toppbench.methods.kernels import knot_excess, read_only
+    from toppbench.methods.phase_plane.kernels.excess import knot_excess
+    from toppbench.methods.phase_plane.kernels.settings import read_only
 
     # Read-only views, whether the profile's arrays are or not: the one version warm-up compiles.
     knots = (read_only(v) for v in (profile.s, profile.path_velocity, profile.path_acceleration_start,

@@ -230,7 +230,8 @@ def _crawl_gaps(d: PathDynamics, limit: np.ndarray, speeds: np.ndarray, table: P
     ``table`` is in use (its kernels are loaded), else in NumPy."""
     if table is None:
         return _margins(d, limit, speeds)[0]
-    from toppbench.methods.kernels import crawl_gaps, read_only
+    from toppbench.methods.phase_plane.kernels.mvc import crawl_gaps
+    from toppbench.methods.phase_plane.kernels.settings import read_only
 
     arrays = (read_only(a) for a in (d.inertia, d.quadratic, d.viscous, d.gravity, d.coulomb, limit, speeds))
     return crawl_gaps(*arrays)
@@ -522,11 +523,13 @@ def _boundary(problem: PathProblem, point: PointDynamics, speed: float, where: O
 
 def _boundary_admissible(point: PointDynamics, limit: np.ndarray, speed: float, where: Obstruction) -> bool:
     """Whether :func:`_boundary` finds this start or end state admissible (returns None), by the
-    engine's compiled kernels in the same arithmetic (:func:`toppbench.methods.kernels.crawl_gaps`
-    is :func:`_margins`'s gap, :func:`toppbench.methods.kernels.point_bounds` the s̈ interval of
+    engine's compiled kernels in the same arithmetic (:func:`toppbench.methods.phase_plane.kernels.mvc.crawl_gaps`
+    is :func:`_margins`'s gap, :func:`toppbench.methods.phase_plane.kernels.rows.point_bounds` the s̈ interval of
     :func:`toppbench.methods.phase_plane.acceleration_bounds`): the common case without NumPy's
     per-call overhead. False sends the state to :func:`_boundary` for the reason."""
-    from toppbench.methods.kernels import crawl_gaps, point_bounds, read_only
+    from toppbench.methods.phase_plane.kernels.mvc import crawl_gaps
+    from toppbench.methods.phase_plane.kernels.rows import point_bounds
+    from toppbench.methods.phase_plane.kernels.settings import read_only
 
     if speed > 0.0:
         arrays = (point.inertia, point.quadratic, point.viscous, point.gravity, point.coulomb)

@@ -6,7 +6,7 @@ row reaching its bound (a change of determining row), a zero of the determining 
 coefficient (its bound flips side), a sign change of a joint's dq/ds (Coulomb friction), meeting
 another branch, or coming to rest.
 
-The engine is :class:`CompiledIntegrator` (kernels in :mod:`toppbench.methods.kernels`,
+The engine is :class:`CompiledIntegrator` (kernels in :mod:`toppbench.methods.phase_plane.kernels`,
 integration in s over one :class:`PathTable`, branches as :class:`KnotCurve` knots). The SciPy
 integrator of :mod:`toppbench.methods.phase_plane.oracle`, in time, is its test oracle.
 """
@@ -156,7 +156,7 @@ class KnotCurve:
         s = np.atleast_1d(np.asarray(s, dtype=float))
         if self.s.size < 2:
             return np.where(s == self.s[0], self.b[0], np.nan)
-        from toppbench.methods.kernels import hermite_values
+        from toppbench.methods.phase_plane.kernels.hermite import hermite_values
 
         values = hermite_values(self.s, self.b, self.slope_start, self.slope_end, s)
         return np.where((s >= self.s[0]) & (s <= self.s[-1]), values, np.nan)
@@ -167,14 +167,14 @@ class KnotCurve:
             return math.nan
         if self.s.size < 2:
             return math.sqrt(max(float(self.b[0]), 0.0))
-        from toppbench.methods.kernels import hermite
+        from toppbench.methods.phase_plane.kernels.hermite import hermite
 
         # The compiled Hermite at one point (what b_at evaluates at each of its points).
         return math.sqrt(max(hermite(self.s, self.b, self.slope_start, self.slope_end, float(s)), 0.0))
 
     def slope_at(self, s) -> np.ndarray:
         """db/ds of the Hermite interpolant at s (inside the curve). Shape like ``np.atleast_1d(s)``.
-        The NumPy form of :func:`toppbench.methods.kernels.hermite_slope` (its test oracle)."""
+        The NumPy form of :func:`toppbench.methods.phase_plane.kernels.hermite.hermite_slope` (its test oracle)."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
         k = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, self.s.size - 2)
         h = self.s[k + 1] - self.s[k]
@@ -184,8 +184,8 @@ class KnotCurve:
 
     def cut(self, s_from: float, s_to: float) -> KnotCurve:
         """The part on [s_from, s_to]; an end inside an interval gets the interpolant's b and slope
-        (compiled: :func:`toppbench.methods.kernels.knot_curve_cut`)."""
-        from toppbench.methods.kernels import knot_curve_cut
+        (compiled: :func:`toppbench.methods.phase_plane.kernels.hermite.knot_curve_cut`)."""
+        from toppbench.methods.phase_plane.kernels.hermite import knot_curve_cut
 
         arrays = (np.ascontiguousarray(a) for a in (self.s, self.b, self.slope_start, self.slope_end))
         return KnotCurve(*knot_curve_cut(*arrays, float(s_from), float(s_to)))
@@ -310,7 +310,14 @@ class CompiledIntegrator:
         a point it cannot pass, a stop of the path (dq/ds = 0, where ṡ of a branch heading for
         it grows without bound); a branch that reaches it ends with the stop kind ``PATH_STOP``.
         """
-        from toppbench.methods.kernels import EVENT_NAMES, STOP_NAMES, integrate_branch
+        from toppbench.methods.phase_plane.kernels.branch import integrate_branch
+        from toppbench.methods.phase_plane.kernels.events import EVENT_NAMES, STOP_NAMES
+        from toppbench.methods.phase_plane.kernels.settings import (
+            BranchSettings,
+            BranchStart,
+            MeetCurve,
+            path_table_arrays,
+        )
 
         self.branches += 1
         table, settings = self.table, self.settings
@@ -318,12 +325,11 @@ class CompiledIntegrator:
         curve = meet if meet is not None else KnotCurve(empty, empty, empty, empty)
         s0, sd0 = float(start[0]), float(start[1])
         path_end = 1.0 if direction == FORWARD else 0.0
+        branch_start = BranchStart(s0, sd0 * sd0, int(direction), float(start_tolerance),
+                                   path_end if s_end is None else float(s_end))
         status, s, b, t, slope0, slope1, rows, signs, events = integrate_branch(
-            table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
-            table.dof, self.limit, s0, sd0 * sd0, int(direction), float(start_tolerance), self.coulomb,
-            curve.s, curve.b, curve.slope_start, curve.slope_end, settings.rtol, settings.atol, settings.max_step,
-            settings.max_knots, settings.max_segments, path_end if s_end is None else float(s_end),
-            settings.profile_tolerance)
+            path_table_arrays(table), self.limit, self.coulomb, branch_start,
+            MeetCurve(curve.s, curve.b, curve.slope_start, curve.slope_end), BranchSettings.of(settings))
         end_s, end_sd = float(s[-1]), float(math.sqrt(max(b[-1], 0.0)))
         found = [BranchEvent(EventKind.START, s0, sd0, int(rows[0]) if rows.size else -1,
                              float(signs[0]) if signs.size else 0.0, t=0.0)]
@@ -358,23 +364,25 @@ class CompiledIntegrator:
 def warm_up() -> float:
     """Compile (or load from numba's on-disk cache) the engine's kernels; CPU seconds spent."""
     start = time.process_time()
-    from toppbench.methods.kernels import (
-        hermite_values,
-        integrate_branch,
-        knot_excess,
-        mvc_of_blocks,
+    from toppbench.methods.phase_plane.kernels.branch import integrate_branch
+    from toppbench.methods.phase_plane.kernels.excess import knot_excess
+    from toppbench.methods.phase_plane.kernels.hermite import hermite_values
+    from toppbench.methods.phase_plane.kernels.mvc import mvc_of_blocks, switch_values
+    from toppbench.methods.phase_plane.kernels.settings import (
+        BranchSettings,
+        BranchStart,
+        MeetCurve,
+        path_table_arrays,
         read_only,
-        switch_values,
-        table_blocks,
-        table_points,
     )
+    from toppbench.methods.phase_plane.kernels.table import table_blocks, table_points
 
     table = _toy_table()
     limit = np.array([1.0])
     empty = np.zeros(0)
-    integrate_branch(table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient,
-                     table.rows, table.dof, limit, 0.0, 0.0, FORWARD, 0.0, np.zeros(1, dtype=np.bool_), empty, empty,
-                     empty, empty, 1e-9, 1e-10, 0.1, 1000, 10, 1.0, 1e-8)
+    integrate_branch(path_table_arrays(table), limit, np.zeros(1, dtype=np.bool_),
+                     BranchStart(0.0, 0.0, FORWARD, 0.0, 1.0), MeetCurve(empty, empty, empty, empty),
+                     BranchSettings(1e-9, 1e-10, 0.1, 1000, 10, 1e-8))
     hermite_values(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), np.array([0.5]))
     KnotCurve(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1)).speed_at(0.5)  # kernels.hermite
     arguments = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
@@ -391,7 +399,8 @@ def warm_up() -> float:
     table.inertia_sign_bisection(np.array([0.0]), np.array([1.0]), np.array([0]), np.array([True]), 1)
     table.acceleration_coefficient_at(0)(0.5)
     table.mvc_acceleration(np.array([0.5]), limit, np.ones(1))
-    from toppbench.methods.kernels import chebyshev_apply, crawl_gaps
+    from toppbench.methods.phase_plane.kernels.mvc import crawl_gaps
+    from toppbench.methods.phase_plane.kernels.table import chebyshev_apply
 
     crawl_gaps(*(read_only(v) for v in (*np.ones((5, 1, 1)), limit, np.ones(1))))  # as the presolve calls it
     # The table build's transforms, with its cached read-only matrices (their memory order as made).
@@ -400,13 +409,13 @@ def warm_up() -> float:
         chebyshev_apply(matrix, np.ones((1, matrix.shape[1], 1)))
     law = KnotCurve(np.array([0.0, 1.0]), np.array([1.0, 1.0]), np.zeros(1), np.zeros(1)).profile().time_law()
     law.sample(np.array([0.25 * law.duration]))  # as the verifier samples it (hermite_half_times from Python)
-    from toppbench.methods.kernels import point_bounds
+    from toppbench.methods.phase_plane.kernels.rows import point_bounds
 
     point_bounds(np.zeros((6, 1)), limit, 0.0)  # the presolve's screen of the boundary states
     grid = np.linspace(0.0, 1.0, PathTable.GRID_CACHE_SIZE)  # the switching-point search's screened Δ
     table.screened_switch_function(grid, limit, table.mvc(grid, limit), 4.0)
     KnotCurve(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1)).cut(0.25, 0.75)  # knot_curve_cut
-    from toppbench.methods import singular_kernels as singular
+    from toppbench.methods.phase_plane.kernels import singular
 
     singular.column_root(table.breakpoints, table.mid, table.half, table.coefficients, 0, 0.0, 1.0, 1e-15, 1e-15, 100)
     singular.switch_root(*arguments, limit, 1e-7, 0.0, 1.0, 1e-13, 1e-15, 100)

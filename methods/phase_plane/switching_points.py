@@ -68,7 +68,7 @@ class MvcAnalysis:
     """The MVC on a grid and its switching points.
 
     The rows come from the engine's table (:class:`PathTable`), and the root findings and the
-    singular points' starts run in compiled code (:mod:`toppbench.methods.singular_kernels`), in
+    singular points' starts run in compiled code (:mod:`toppbench.methods.phase_plane.kernels.singular`), in
     the arithmetic of the NumPy/SciPy forms of the tests' oracle (scipy's brentq iterates
     included), which override the row-source methods below (``rows`` to ``_waypoint_kink``): on
     the table's rows the two give the same points bitwise (tests/test_methods/test_singular_kernels.py
@@ -109,7 +109,7 @@ class MvcAnalysis:
         """Every joint whose m_j changes sign in [a, b] and bounds the MVC there (a grid
         interval may hold the singular points of several), in increasing joint index; compiled
         (each s* is kept for the interval's other callers)."""
-        from toppbench.methods import singular_kernels
+        from toppbench.methods.phase_plane.kernels import singular as singular_kernels
 
         a, b = float(a), float(b)
         found = self._grid_singular_joints.get((a, b))
@@ -142,7 +142,7 @@ class MvcAnalysis:
         """At the singular point s* of ``joint``: (ṡ*, s̈*, and b = ṡ² and s̈ at the starts of the
         braking arc, s* − step, and of the accelerating arc, s* + step), by one compiled kernel;
         None where the limiting acceleration is 0/0 too."""
-        from toppbench.methods import singular_kernels
+        from toppbench.methods.phase_plane.kernels import singular as singular_kernels
 
         code, values = singular_kernels.singular_arcs(*self._compiled_table, joint, s_star, self.singular_step,
                                                       START_XTOL, START_RTOL, singular_kernels.EXPONENTS)
@@ -170,7 +170,7 @@ class MvcAnalysis:
         """With a table: :meth:`singular_joints` of every grid interval (a, b) where some m_j
         changes sign, all in one compiled call the first time one is asked for (each costs less
         than the call), as (outcome of its root findings, joints); their s* go to _singular_roots."""
-        from toppbench.methods import singular_kernels
+        from toppbench.methods.phase_plane.kernels import singular as singular_kernels
 
         intervals = np.flatnonzero(self._inertia_sign_changes)
         lows, highs = self.s[intervals], self.s[intervals + 1]
@@ -207,7 +207,7 @@ class MvcAnalysis:
     def _inertia_root(self, joint: int, a: float, b: float) -> float:
         """The zero of m_joint in [a, b] to ROOT_XTOL, compiled on the table (scipy's brentq
         iterates, bitwise). Raises as brentq does."""
-        from toppbench.methods import singular_kernels
+        from toppbench.methods.phase_plane.kernels import singular as singular_kernels
 
         table = self.table
         code, root = singular_kernels.column_root(table.breakpoints, table.mid, table.half, table.coefficients,
@@ -221,7 +221,7 @@ class MvcAnalysis:
         """The zero of Δ in [a, b] by Brent's method to TANGENT_XTOL: compiled on the table
         (scipy's brentq iterates on :meth:`_switch_function_at`, bitwise). Raises as brentq
         does (ValueError where Δ keeps its sign or is NaN)."""
-        from toppbench.methods import singular_kernels
+        from toppbench.methods.phase_plane.kernels import singular as singular_kernels
 
         code, root = singular_kernels.switch_root(*self._compiled_table, SWITCH_STEP, float(a), float(b), TANGENT_XTOL,
                                                   singular_kernels.BRENT_RTOL_DEFAULT,
@@ -451,7 +451,7 @@ class MvcAnalysis:
 
     def _switch_turns(self, roots: list[float], margin: float) -> list[bool]:
         """Whether Δ turns from + to − across each s* of ``roots``, at ``margin`` from it (compiled)."""
-        from toppbench.methods import singular_kernels
+        from toppbench.methods.phase_plane.kernels import singular as singular_kernels
 
         return singular_kernels.switch_turns(*self._compiled_table, SWITCH_STEP, np.array(roots), margin).tolist()
 

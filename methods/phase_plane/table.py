@@ -83,7 +83,7 @@ class ChebyshevDynamics:
         at_nodes, at_probes = values[:, : degree + 1], values[:, degree + 1:]
         # Interpolation at the nodes: coefficients by the discrete Chebyshev transform.
         if self.compiled:  # the engine's kernels: the same sums, compiled
-            from toppbench.methods.kernels import chebyshev_apply
+            from toppbench.methods.phase_plane.kernels.table import chebyshev_apply
 
             coefficients = chebyshev_apply(inverse, np.ascontiguousarray(at_nodes))  # (pieces, deg+1, 5n)
             approx = chebyshev_apply(probe_basis, coefficients)
@@ -219,7 +219,7 @@ class PathTable:
                    moving, rows, problem.dof, chebyshev.error)
 
     def point(self, s: float) -> np.ndarray:
-        from toppbench.methods.kernels import table_point
+        from toppbench.methods.phase_plane.kernels.table import table_point
 
         out = np.empty((6, self.rows))
         table_point(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient, self.rows,
@@ -234,7 +234,7 @@ class PathTable:
 
     def _blocks(self, s: np.ndarray) -> np.ndarray:
         """The table at s (N,) as blocks (6, N, R); a large grid seen last time is not evaluated again."""
-        from toppbench.methods.kernels import table_blocks
+        from toppbench.methods.phase_plane.kernels.table import table_blocks
 
         key = s.tobytes() if s.size >= self.GRID_CACHE_SIZE else None
         if key is not None and self._grid.get("key") == key:
@@ -249,7 +249,7 @@ class PathTable:
 
     def mvc(self, s: np.ndarray, limit: np.ndarray) -> np.ndarray:
         """The MVC at the samples s (N,) from the table (compiled; see :func:`maximum_velocity_curve`)."""
-        from toppbench.methods.kernels import mvc_of_blocks
+        from toppbench.methods.phase_plane.kernels.mvc import mvc_of_blocks
 
         s = np.atleast_1d(np.asarray(s, dtype=float))
         return mvc_of_blocks(self._blocks(s), np.ascontiguousarray(limit, dtype=float))
@@ -257,7 +257,7 @@ class PathTable:
     def mvc_acceleration(self, s: np.ndarray, limit: np.ndarray, mvc: np.ndarray) -> np.ndarray:
         """:func:`mvc_acceleration` at the samples s (N,) from the table (compiled, bitwise its
         values), with ``mvc`` (N,) the path speeds there. Shape (N,)."""
-        from toppbench.methods.kernels import upper_of_blocks
+        from toppbench.methods.phase_plane.kernels.mvc import upper_of_blocks
 
         s = np.atleast_1d(np.asarray(s, dtype=float))
         return upper_of_blocks(self._blocks(s), np.ascontiguousarray(limit, dtype=float),
@@ -268,7 +268,7 @@ class PathTable:
         """The grid part of :meth:`toppbench.methods.phase_plane.switching_points.MvcAnalysis.screened_switch_function`
         (compiled, bitwise its NumPy form) on a grid s (N >= 3) with its MVC (N,): (Δ from the
         grid's own MVC, NaN where it is infinite; the points whose Δ must be the exact one)."""
-        from toppbench.methods.kernels import screened_delta
+        from toppbench.methods.phase_plane.kernels.mvc import screened_delta
 
         s = np.atleast_1d(np.asarray(s, dtype=float))
         return screened_delta(s, np.ascontiguousarray(mvc, dtype=float), self._blocks(s),
@@ -278,7 +278,7 @@ class PathTable:
                         mvc: np.ndarray | None = None) -> np.ndarray:
         """Δ(s) of the switching-point search at the samples s (N,) from the table (compiled);
         ``mvc`` (N,), if given, is :meth:`mvc` at s (not computed again)."""
-        from toppbench.methods.kernels import switch_values
+        from toppbench.methods.phase_plane.kernels.mvc import switch_values
 
         s = np.atleast_1d(np.asarray(s, dtype=float))
         known = np.zeros(0) if mvc is None else np.ascontiguousarray(mvc, dtype=float)
@@ -288,7 +288,7 @@ class PathTable:
     def switch_function_at(self, limit: np.ndarray, step: float = 1e-7):
         """:meth:`switch_function` at one s, as a function of a float: for root finding, where
         the call's own overhead is most of its cost."""
-        from toppbench.methods.kernels import switch_values
+        from toppbench.methods.phase_plane.kernels.mvc import switch_values
 
         arguments = (self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient, self.rows,
                      self.dof, np.ascontiguousarray(limit, dtype=float))
@@ -298,7 +298,7 @@ class PathTable:
     def acceleration_coefficient_at(self, row: int):
         """Row ``row``'s s̈ coefficient a (bitwise as :meth:`row_coefficients` gives it) as a
         function of a float s: for root finding, where the call's own overhead is most of its cost."""
-        from toppbench.methods.kernels import table_column
+        from toppbench.methods.phase_plane.kernels.table import table_column
 
         arguments = (self.breakpoints, self.mid, self.half, self.coefficients)
         return lambda s: table_column(*arguments, float(s), row)
@@ -316,7 +316,7 @@ class PathTable:
         ``rows[i]``'s s̈ coefficient a, which is > 0 at low_i where ``positive[i]`` (else < 0):
         a midpoint with that sign replaces low_i, any other high_i; ``iterations`` halvings.
         Returns (low, high), shape (N,) each."""
-        from toppbench.methods.kernels import column_sign_bisection
+        from toppbench.methods.phase_plane.kernels.table import column_sign_bisection
 
         return column_sign_bisection(self.breakpoints, self.mid, self.half, self.coefficients,
                                      np.ascontiguousarray(rows, dtype=np.int64), np.ascontiguousarray(low, dtype=float),
@@ -326,7 +326,7 @@ class PathTable:
 
     def tangent(self, s: np.ndarray) -> np.ndarray:
         """dq/ds from the table, shape (N, dof)."""
-        from toppbench.methods.kernels import table_points
+        from toppbench.methods.phase_plane.kernels.table import table_points
 
         s = np.atleast_1d(np.asarray(s, dtype=float))
         values = table_points(self.breakpoints, self.mid, self.half, self.coefficients, self.moving_coefficient,

@@ -8,7 +8,8 @@ import sys
 # however many kernels compile.
 COMPILE_TWO = """
 import numpy as np
-from toppbench.methods.kernels import hermite_values, point_bounds
+from toppbench.methods.phase_plane.kernels.hermite import hermite_values
+from toppbench.methods.phase_plane.kernels.rows import point_bounds
 hermite_values(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), np.array([0.5]))
 point_bounds(np.zeros((6, 1)), np.ones(1), 0.0)
 """

@@ -164,8 +164,8 @@ def test_the_presolve_on_the_engine_table_agrees_with_the_exact_one(waypoints, l
 ], ids=["ur5", "panda-friction-velocity", "planar_2r"])
 def test_compiled_crawl_gaps_are_the_numpy_margins(mapping):
     """kernels.crawl_gaps against feasibility._margins on the engine's rows, at several speeds."""
-    from toppbench.methods.kernels import crawl_gaps
     from toppbench.methods.phase_plane.feasibility import _margins
+    from toppbench.methods.phase_plane.kernels.mvc import crawl_gaps
     from toppbench.methods.phase_plane.table import PathTable
 
     problem = problem_from_mapping(mapping)

@@ -115,20 +115,20 @@ def test_profile_tolerance_bounds_the_hermite_error_between_knots(tolerance):
 def test_table_row_triple_is_table_row_bitwise(name):
     """The integrator's stages evaluate their row three points at a time; each must be the very
     table_row value (the branches may not move by a bit), on breakpoints and between them."""
-    from toppbench.methods.kernels import table_row, table_row_triple
+    from toppbench.methods.phase_plane.kernels.settings import path_table_arrays
+    from toppbench.methods.phase_plane.kernels.table import row_at, row_at_three
     from toppbench.methods.phase_plane.table import PathTable
 
     table = PathTable.build(problems()[name])
-    tab = (table.breakpoints, table.mid, table.half, table.coefficients, table.moving_coefficient, table.rows,
-           table.dof)
+    tab = path_table_arrays(table)
     rng = np.random.default_rng(7)
     s = np.concatenate([rng.uniform(0.0, 1.0, 60), table.breakpoints, [0.0, 1.0]])
     point = np.zeros((6, table.rows))
     for row in range(table.rows):
         for first in range(0, s.size - 2, 3):
-            values = table_row_triple(*tab, s[first], s[first + 1], s[first + 2], row)
+            values = row_at_three(tab, s[first], s[first + 1], s[first + 2], row)
             for i in range(3):
-                table_row(*tab, s[first + i], row, point)
+                row_at(tab, s[first + i], row, point)
                 expected = [point[0, row], point[1, row], point[2, row], point[3, row], point[4, row],
                             point[5, row] if row < table.dof else 0.0]
                 assert list(values[6 * i:6 * i + 6]) == expected
@@ -192,8 +192,8 @@ def test_a_cut_curve_keeps_the_slopes_of_the_intervals_its_middles_lie_in():
 def test_knot_arrays_grow_without_changing_the_branch():
     """A branch's knot arrays start at KNOT_CAPACITY and double: a branch cut off by max_knots
     past that capacity is, knot for knot, the start of the same branch without the cut."""
-    from toppbench.methods.kernels import KNOT_CAPACITY
     from toppbench.methods.phase_plane.integrator import FORWARD, CompiledIntegrator, IntegrationSettings
+    from toppbench.methods.phase_plane.kernels.branch import KNOT_CAPACITY
 
     problem = problems()["pendulum"]
     # Short steps make a long branch (the cap on the step, not the tolerances, sets its knots).
@@ -229,12 +229,15 @@ def test_middle_knots_on_a_closed_form():
 
 
 def _kernel_signatures() -> dict:
+    import importlib
+
     import numba
 
-    from toppbench.methods import kernels, singular_kernels
+    from toppbench.methods.compilation import KERNEL_MODULES
 
+    modules = [importlib.import_module(name) for name in KERNEL_MODULES]
     return {f"{module.__name__}.{name}": set(getattr(module, name).signatures)
-            for module in (kernels, singular_kernels) for name in dir(module)
+            for module in modules for name in dir(module)
             if isinstance(getattr(module, name), numba.core.registry.CPUDispatcher)}
 
 

@@ -1,7 +1,7 @@
 """The branch integrator's middle knots: the Dormand–Prince continuous extension at θ = 1/2.
 
 The weights are checked against the order conditions (Butcher's rooted trees) of the published
-Dormand–Prince tableau, written here in exact rationals independently of methods/kernels.py.
+Dormand–Prince tableau, written here in exact rationals independently of methods/phase_plane/kernels/runge_kutta.py.
 """
 
 from fractions import Fraction as F
@@ -9,7 +9,7 @@ from functools import cache
 
 import numpy as np
 
-from toppbench.methods.kernels import MIDPOINT_WEIGHTS
+from toppbench.methods.phase_plane.kernels.runge_kutta import MIDPOINT_WEIGHTS
 
 # Dormand & Prince (1980), RK5(4)7M: the rows of A (the 7th stage is the FSAL one, its row the weights b).
 _ROWS = [[], [F(1, 5)], [F(3, 40), F(9, 40)], [F(44, 45), F(-56, 15), F(32, 9)],

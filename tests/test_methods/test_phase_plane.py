@@ -172,10 +172,10 @@ def test_compiled_mvc_is_the_numpy_one_bitwise(mapping):
 
 
 def test_the_mvc_hint_never_changes_the_mvc():
-    """kernels._mvc_at with every possible hint pair (and none) on random rows, some with a = 0,
+    """kernels.mvc.mvc_at with every possible hint pair (and none) on random rows, some with a = 0,
     convex and concave pairs: always the vectorized closed form's value, bitwise (without the
     moving term e, which the two forms add to d in different orders)."""
-    from toppbench.methods.kernels import _mvc_at
+    from toppbench.methods.phase_plane.kernels.mvc import mvc_at
     from toppbench.methods.phase_plane.rows import RowCoefficients
 
     rng = np.random.default_rng(7)
@@ -194,7 +194,7 @@ def test_the_mvc_hint_never_changes_the_mvc():
         point = np.zeros((6, rows))
         point[:5] = coefficients[:, i]
         for hint in hints:
-            got = _mvc_at(point, limit, values, active, np.array(hint, dtype=np.int64))
+            got = mvc_at(point, limit, values, active, np.array(hint, dtype=np.int64))
             assert got == expected[i] or (np.isnan(got) and np.isnan(expected[i])), (i, hint)
 
 
@@ -230,7 +230,7 @@ def test_compiled_screened_switch_function_is_the_numpy_one_bitwise(mapping, gri
 def test_table_blocks_are_table_point_at_every_sample(mapping):
     """kernels.table_blocks (pieces walked to along increasing s, searched otherwise) against
     table_point at each sample (kernels.table_points), on a grid, shuffled, and beyond [0, 1]."""
-    from toppbench.methods.kernels import table_blocks, table_points
+    from toppbench.methods.phase_plane.kernels.table import table_blocks, table_points
     from toppbench.methods.phase_plane.table import PathTable
 
     table = PathTable.build(problem_from_mapping(mapping))

@@ -1,4 +1,4 @@
-"""The compiled switching-point search of switching-robust (methods/singular_kernels.py) against
+"""The compiled switching-point search of switching-robust (methods/phase_plane/kernels/singular.py) against
 the Python forms it replaces: scipy's brentq, and MvcAnalysis's exact-rows steps run on the rows
 of the same table (bitwise: the answers may not move)."""
 
@@ -9,7 +9,7 @@ import pytest
 from scipy.optimize import brentq
 
 from oracle_search import PythonMvcAnalysis
-from toppbench.methods import singular_kernels as sk
+from toppbench.methods.phase_plane.kernels import singular as sk
 from toppbench.methods.phase_plane.switching_points import MvcAnalysis
 from toppbench.methods.phase_plane.table import PathTable
 from toppbench.problem_file import problem_from_mapping

@@ -161,7 +161,7 @@ def test_a_join_within_round_off_is_one_knot_with_both_one_sided_values(gap):
 def _excess_numpy(table, limit, profile, at_midpoints):
     """kernels.knot_excess in NumPy on the table's points (kernels.table_points): the largest
     relative excess, where, which row, first in the kernel's order (point, side, row)."""
-    from toppbench.methods.kernels import table_points
+    from toppbench.methods.phase_plane.kernels.table import table_points
 
     s, sd = profile.s, profile.path_velocity
     start, end = profile.path_acceleration_start, profile.path_acceleration_end
@@ -206,7 +206,7 @@ def _excess_numpy(table, limit, profile, at_midpoints):
 def test_the_compiled_self_check_is_its_numpy_form_bitwise(mapping):
     """kernels.knot_excess (which sums dq/ds only where Coulomb friction needs its sign) against
     the same check in NumPy on kernels.table_points, at the knots and at the midpoints."""
-    from toppbench.methods.kernels import knot_excess
+    from toppbench.methods.phase_plane.kernels.excess import knot_excess
 
     problem = problem_from_mapping(mapping)
     solution = get_method("switching-robust").solve(problem, MethodOptions())

@@ -1,4 +1,4 @@
-"""Compiled kernels of the switching-point search of ``switching-robust`` (numba, ``cache=True``).
+"""The switching-point search's root finding (Brent's method) and singular points, compiled.
 
 The search of :class:`toppbench.methods.switching_robust.MvcAnalysis` finds roots on the table
 (the s* where a joint's inertia term m_j changes sign, the s where Δ turns, the b = ṡ² of an
@@ -27,8 +27,13 @@ import math
 import numba
 import numpy as np
 
-from toppbench.methods.kernels import mvc_point, switch_values, table_column, table_point
-from toppbench.methods.phase_plane.rows import ZERO_INERTIA
+from toppbench.methods import compilation
+from toppbench.methods.phase_plane.kernels.mvc import mvc_point, switch_function
+from toppbench.methods.phase_plane.kernels.rows import bounds_acceleration, inertia_scale
+from toppbench.methods.phase_plane.kernels.settings import PathTableArrays
+from toppbench.methods.phase_plane.kernels.table import point_at, table_column
+
+compilation.listen()  # before the first kernel compiles: its notice, and compile time kept apart
 
 BRENT_CONTINUE, BRENT_CONVERGED, BRENT_SIGN, BRENT_MAXITER, BRENT_NAN = 0, 1, 2, 3, 4
 SINGULAR_DEGENERATE = 5  # the limiting acceleration's denominator is 0 at the singular point
@@ -159,7 +164,7 @@ def _brent_step(state):
 
 @numba.njit(cache=True)
 def column_root(breaks, mid, half, coef, column, a, b, xtol, rtol, maxiter):
-    """Brent's method on table column ``column`` (:func:`kernels.table_column`) in [a, b].
+    """Brent's method on table column ``column`` (:func:`~.table.table_column`) in [a, b].
 
     Parameters
     ----------
@@ -184,26 +189,23 @@ def column_root(breaks, mid, half, coef, column, a, b, xtol, rtol, maxiter):
 
 
 @numba.njit(cache=True)
-def switch_value(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s, step):
-    """Δ at one s (:func:`kernels.switch_values` of one sample, bitwise): the table as
-    :func:`kernels.table_point` takes it, ``limit`` (rows,), the central differences' half-width
-    ``step``. A float."""
-    return switch_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, np.array([s]), step,
-                         np.zeros(0))[0]
+def switch_value(table, limit, s, step):
+    """Δ at one s (:func:`~toppbench.methods.phase_plane.kernels.mvc.switch_function` of one sample, bitwise):
+    ``limit`` (R,), the central differences' half-width ``step``. A float."""
+    return switch_function(table, limit, np.array([s]), step, np.zeros(0))[0]
 
 
 @numba.njit(cache=True)
 def switch_root(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, step, a, b, xtol, rtol, maxiter):
     """Brent's method on Δ (:func:`switch_value`, central differences of half-width ``step``) in
-    [a, b]: the table as :func:`kernels.table_point` takes it, ``limit`` (rows,), the rest as
-    :func:`brent_begin`'s. Returns (outcome, root) as :func:`column_root`."""
+    [a, b]: the table's arrays unpacked (see :class:`~toppbench.methods.phase_plane.kernels.settings.PathTableArrays`),
+    ``limit`` (R,), the rest as :func:`brent_begin`'s. Returns (outcome, root) as :func:`column_root`."""
+    table = PathTableArrays(breaks, mid, half, coef, moving_coefficient, rows, dof)
     state = np.empty(BRENT_STATE_SIZE)
-    f_a = switch_value(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, a, step)
-    f_b = switch_value(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, b, step)
+    f_a, f_b = switch_value(table, limit, a, step), switch_value(table, limit, b, step)
     code, x = brent_begin(state, a, b, f_a, f_b, xtol, rtol, maxiter)
     while code == BRENT_CONTINUE:
-        code, x = brent_next(state, switch_value(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, x,
-                                                 step))
+        code, x = brent_next(state, switch_value(table, limit, x, step))
     return code, x
 
 
@@ -218,7 +220,7 @@ def _sign(x):
 
 
 @numba.njit(cache=True)
-def singular_joints(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, a, b, xtol, rtol, maxiter):
+def singular_joints(table, limit, a, b, xtol, rtol, maxiter):
     """The joints whose m_j changes sign in [a, b] and bound the MVC at its zero s*_j: the
     compiled form of ``MvcAnalysis.singular_joints``'s search (the same decisions bitwise).
 
@@ -229,20 +231,21 @@ def singular_joints(breaks, mid, half, coef, moving_coefficient, rows, dof, limi
         the roots s*_j (rows,) (NaN where m_j keeps its sign) and the mask (rows,) of the joints
         that bound the MVC there (the velocity-only bound of row j, a_j = 0, is the MVC).
     """
+    rows = table.rows
     at_a, at_b, point = np.empty((6, rows)), np.empty((6, rows)), np.empty((6, rows))
-    table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, a, at_a)
-    table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, b, at_b)
+    point_at(table, a, at_a)
+    point_at(table, b, at_b)
     roots = np.full(rows, np.nan)
     kept = np.zeros(rows, dtype=np.bool_)
     for j in range(rows):
         sign_a, sign_b = _sign(at_a[0, j]), _sign(at_b[0, j])
         if sign_a == sign_b:
             continue
-        code, s_star = column_root(breaks, mid, half, coef, j, a, b, xtol, rtol, maxiter)
+        code, s_star = column_root(table.breaks, table.mid, table.half, table.coef, j, a, b, xtol, rtol, maxiter)
         if code != BRENT_CONVERGED:
             return code, roots, kept
         roots[j] = s_star
-        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s_star, point)
+        point_at(table, s_star, point)
         alone = mvc_point(point, limit)
         if math.isfinite(alone):
             rest = (point[0, j] * 0.0 + point[1, j] * (alone * alone) + point[2, j] * alone + point[3, j]
@@ -254,7 +257,8 @@ def singular_joints(breaks, mid, half, coef, moving_coefficient, rows, dof, limi
 @numba.njit(cache=True)
 def singular_joints_on(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, lows, highs, xtol, rtol,
                        maxiter):
-    """:func:`singular_joints` on each interval [lows_i, highs_i], ``lows`` and ``highs`` (K,).
+    """:func:`singular_joints` on each interval [lows_i, highs_i], ``lows`` and ``highs`` (K,),
+    the table's arrays unpacked, ``limit`` (R,).
 
     Returns
     -------
@@ -262,24 +266,25 @@ def singular_joints_on(breaks, mid, half, coef, moving_coefficient, rows, dof, l
         Outcomes (K,) int, roots (K, rows) and masks (K, rows) bool: row i is what
         :func:`singular_joints` gives for interval i.
     """
+    table = PathTableArrays(breaks, mid, half, coef, moving_coefficient, rows, dof)
     codes = np.empty(lows.size, dtype=np.int64)
     roots = np.empty((lows.size, rows))
     kept = np.empty((lows.size, rows), dtype=np.bool_)
     for i in range(lows.size):
-        codes[i], roots[i], kept[i] = singular_joints(breaks, mid, half, coef, moving_coefficient, rows, dof, limit,
-                                                      lows[i], highs[i], xtol, rtol, maxiter)
+        codes[i], roots[i], kept[i] = singular_joints(table, limit, lows[i], highs[i], xtol, rtol, maxiter)
     return codes, roots, kept
 
 
 @numba.njit(cache=True)
 def switch_turns(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, step, s, margin):
     """Whether Δ turns from + to − across each s, ``s`` (K,): Δ(s − margin) > 0 >= Δ(s + margin)
-    (False where either is NaN), Δ as :func:`switch_value` with half-width ``step``. Bool, shape (K,)."""
+    (False where either is NaN), Δ as :func:`switch_value` with half-width ``step``; the table's
+    arrays unpacked, ``limit`` (R,). Bool, shape (K,)."""
+    table = PathTableArrays(breaks, mid, half, coef, moving_coefficient, rows, dof)
     out = np.zeros(s.size, dtype=np.bool_)
     for i in range(s.size):
-        if switch_value(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s[i] - margin, step) > 0.0:
-            out[i] = 0.0 >= switch_value(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s[i] + margin,
-                                         step)
+        if switch_value(table, limit, s[i] - margin, step) > 0.0:
+            out[i] = 0.0 >= switch_value(table, limit, s[i] + margin, step)
     return out
 
 
@@ -289,13 +294,11 @@ def _start_quadratics(point, limit):
     array (7, rows) of upper and lower constants (moving), the same at rest, the linear and the
     quadratic terms, and the active mask (1.0 or 0.0)."""
     rows = limit.size
-    scale = 0.0
-    for j in range(rows):
-        scale = max(scale, abs(point[0, j]))
+    scale = inertia_scale(point)
     out = np.empty((7, rows))
     for j in range(rows):
         a = point[0, j]
-        active = abs(a) > ZERO_INERTIA * max(scale, 1e-300)
+        active = bounds_acceleration(point[0, j], scale)
         safe = a if active else 1.0
         sign = 1.0 if safe > 0.0 else (-1.0 if safe < 0.0 else safe)
         for block, moving in ((0, 1.0), (2, 0.0)):
@@ -334,14 +337,15 @@ def _start_mismatch(quadratics, b, b0, x, accel):
 
 
 @numba.njit(cache=True)
-def singular_start(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s_star, sd_squared, accel,
-                   curvature, x, xtol, rtol):
+def singular_start(table, limit, s_star, sd_squared, accel, curvature, x, xtol, rtol):
     """An arc's start at s* + x: MvcAnalysis._singular_start on the table, in its arithmetic.
 
     Parameters
     ----------
+    table
+        The path table (:class:`~toppbench.methods.phase_plane.kernels.settings.PathTableArrays`).
     limit
-        Shape (rows,).
+        Shape (R,).
     s_star, sd_squared, accel, curvature, x
         The singular point, ṡ*² (as Python's power gives it), s̈*, b2 and the offset of the
         start (x < 0: the braking arc's).
@@ -354,8 +358,8 @@ def singular_start(breaks, mid, half, coef, moving_coefficient, rows, dof, limit
         The outcome of the root finding (BRENT_CONVERGED also where no root is bracketed: the
         start is then the second-order guess), b = ṡ² and the arc's own s̈ there.
     """
-    point = np.empty((6, rows))
-    table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s_star + x, point)
+    point = np.empty((6, table.rows))
+    point_at(table, s_star + x, point)
     quadratics = _start_quadratics(point, limit)
     braking = x < 0.0
     b0, guess = sd_squared, sd_squared + 2.0 * accel * x + curvature * x * x
@@ -381,8 +385,10 @@ def singular_arcs(breaks, mid, half, coef, moving_coefficient, rows, dof, limit,
 
     Parameters
     ----------
+    breaks, mid, half, coef, moving_coefficient, rows, dof
+        The table's arrays unpacked (:class:`~toppbench.methods.phase_plane.kernels.settings.PathTableArrays`).
     limit
-        Shape (rows,).
+        Shape (R,).
     j, s_star, step
         The joint, its zero of m_j, the arcs' path step (``singular_step``).
     xtol, rtol
@@ -397,17 +403,18 @@ def singular_arcs(breaks, mid, half, coef, moving_coefficient, rows, dof, limit,
         denominator is 0; or a start's root-finding failure) and an array (7,): ṡ*, s̈*, b2
         (the curvature), b and s̈ of the braking arc's start, the same of the accelerating one's.
     """
+    table = PathTableArrays(breaks, mid, half, coef, moving_coefficient, rows, dof)
     two, three = exponents[0], exponents[1]
     out = np.full(7, np.nan)
     h1, h2 = 1e-6, 1e-4  # first derivatives as in singular_point; second ones need the wider step
     point = np.empty((6, rows))
-    table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, min(max(s_star, 0.0), 1.0), point)
+    point_at(table, min(max(s_star, 0.0), 1.0), point)
     sd = mvc_point(point, limit)
     out[0] = sd
     # (f(s* − h1), f(s*), f(s* + h1), f(s* − h2), f(s* + h2)) of the coefficients a, b, c, d, e of row j.
     samples = np.empty((5, 5))
     for k, s in enumerate((s_star - h1, s_star, s_star + h1, s_star - h2, s_star + h2)):
-        table_point(breaks, mid, half, coef, moving_coefficient, rows, dof, s, point)
+        point_at(table, s, point)
         for name in range(5):
             samples[k, name] = point[name, j]
     first = np.empty(5)
@@ -437,8 +444,7 @@ def singular_arcs(breaks, mid, half, coef, moving_coefficient, rows, dof, limit,
         curvature = -rest / coefficient
     out[2] = curvature
     for k, side in ((3, -1.0), (5, 1.0)):
-        code, b, own = singular_start(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s_star,
-                                      sd_squared, accel, curvature, side * step, xtol, rtol)
+        code, b, own = singular_start(table, limit, s_star, sd_squared, accel, curvature, side * step, xtol, rtol)
         if code != BRENT_CONVERGED:
             return code, out
         out[k], out[k + 1] = b, own
