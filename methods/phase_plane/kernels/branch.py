@@ -81,7 +81,7 @@ JUST_PAST = 1e-12
 
 # The rows of a branch's knot array (:func:`_new_knots`): per knot s, b, t; per interval (from
 # the knot to the next) db/ds at its start and end, the determining row (an integer as a float)
-# and its sign. One array: a per-step helper that writes a knot binds one array, not seven.
+# and its sign. One array: grown, passed and cut as one.
 KNOT_S, KNOT_B, KNOT_T, DB_START, DB_END, KNOT_ROW, KNOT_SIGN = range(7)
 
 
@@ -484,7 +484,7 @@ def integrate(table, limit, coulomb, start, meet, settings):
         s1 = s_end if last else s + h
         event_values(point, limit, coulomb, meet, direction, s1, b1, row, sign, g1)  # point: the table at s1
         any_fired = False
-        for i in range(g0.size):  # which slots cross in their direction (a helper here measured slower)
+        for i in range(g0.size):  # which slots cross in their direction
             fired[i] = crossed(g0[i], g1[i], crossing[i])
             any_fired = any_fired or fired[i]
         err_profile, half_tried, b_mid, t_mid = 0.0, np.nan, 0.0, 0.0
@@ -532,8 +532,9 @@ def integrate(table, limit, coulomb, start, meet, settings):
                                              half_b, half_t, False)
             if b <= 0.0:
                 t_mid = _time_leaving_rest(t, half_h, b_mid)
-            # The knots in the loop, not in a helper (one measured 2-7 % slower): the step's middle, with
-            # the exact s̈ there (the profile's s̈ error falls like the knot spacing cubed), and its end.
+            # In the loop, not in helpers (those measured 3-7 % slower: numba counts references to
+            # their array arguments): the end's slope, the middle knot with the exact s̈ there (the
+            # profile's s̈ error falls like the knot spacing cubed), and the end knot.
             # A step carried onto a zero of the row's inertia has no middle (its s̈ is noise there too).
             carried = singular_end and abs(s1 - s) <= SINGULAR_REACH
             i = n - 1  # the interval from knot n - 1

@@ -181,7 +181,6 @@ def event_values(point, limit, coulomb, meet, direction, s, b, row, sign, g):
         g[coulomb_slot(rows, j)] = point[5, j] if coulomb[j] else 1.0
     g[rest_slot(rows, dof)] = b
     # A step may overshoot the meet curve's far end: compare with its end value so the crossing is seen.
-    # (Inline here: a helper taking the curve measured slower.)
     meet_gap = -1.0
     if meet.s.size >= 2 and meet.s[0] <= s <= meet.s[-1]:
         meet_gap = b - hermite(meet.s, meet.b, meet.slope_start, meet.slope_end, s)
