@@ -8,8 +8,13 @@ Without viscous friction every row of the second-order schemes is linear in the 
 (:mod:`toppbench.methods.casadi.transcription`): a linear program, the same problem
 ``casadi`` hands to Ipopt. Here it goes to HiGHS (``casadi.conic(..., "highs")``, its dual
 simplex) instead: a vertex solution with exact activity, no barrier iterations. The
-constraint matrix and offsets are CasADi functions of the parameters, built once per shape
-(rows, N, scheme) and cached like ``casadi``'s NLP.
+constraint matrix, its row bounds and the cost are assembled in numpy
+(:mod:`toppbench.methods.casadi.linear_program`, the same numbers as the Jacobian of the
+symbolic rows); the conic solver is built once per shape (rows, N, scheme) and cached.
+
+The feasibility presolve (:func:`check_feasibility`) runs only when the LP solver finds no
+optimum, to say where and why the path has no parameterization: on a feasible path it would
+repeat what the optimum shows (18 ms of the 45 ms setup on the UR5 path at N = 1000).
 
 With viscous friction (p √b, not linear) the method answers ``unsupported``; ``casadi``
 (Ipopt) models it.
@@ -24,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from toppbench.methods.base import MethodOptions, Option, OptionKind, register
-from toppbench.methods.casadi import transcription
+from toppbench.methods.casadi import linear_program, transcription
 from toppbench.methods.phase_plane.feasibility import check_feasibility, infeasible_solution
 from toppbench.methods.solution import Solution, Status
 from toppbench.robots.problem import PathProblem
@@ -40,10 +45,8 @@ IPQP_STATUS = {"success": Status.OK, "Maximum number of iterations reached": Sta
 
 @dataclass
 class _Lp:
-    matrices: Any
-    """casadi.Function p -> (A, g at x = 0)."""
-    cost: Any
-    """casadi.Function p -> the objective's (constant) gradient."""
+    sparsity: Any
+    """casadi.Sparsity of the constraint matrix (:func:`linear_program.structure`)."""
     solver: Any
     build_s: float
 
@@ -60,22 +63,18 @@ def _conic_options(solver: str, verbose: bool) -> dict[str, Any]:
 
 
 def lp_for(scheme: str, rows: int, grid: int, verbose: bool, solver: str = "highs") -> tuple[_Lp, bool]:
-    """The cached LP for this shape and conic solver, building it on first use: (lp, built_now)."""
+    """The cached conic solver for this shape and solver, building it on first use: (lp, built_now)."""
     key = (scheme, rows, grid, verbose, solver)
     if key in _CACHE:
         return _CACHE[key], False
     import casadi as ca
 
     start = time.process_time()
-    nlp = transcription.build(scheme, rows, grid, False)
-    x, p, g = nlp["x"], nlp["p"], nlp["g"]
-    jacobian = ca.jacobian(g, x)
-    zero = ca.DM.zeros(x.numel())
-    matrices = ca.Function("lp_rows", [p], [jacobian, ca.substitute(g, x, zero)])
-    cost = ca.Function("lp_cost", [p], [ca.gradient(nlp["f"], x)])
-    structure = {"a": jacobian.sparsity(), "h": ca.Sparsity(x.numel(), x.numel())}
+    shape = linear_program.structure(scheme, rows, grid)
+    sparsity = ca.Sparsity(shape.shape[0], shape.shape[1], shape.column_starts.tolist(), shape.row_indices.tolist())
+    structure = {"a": sparsity, "h": ca.Sparsity(shape.shape[1], shape.shape[1])}
     conic = ca.conic("topp_lp", solver, structure, _conic_options(solver, verbose))
-    _CACHE[key] = _Lp(matrices, cost, conic, time.process_time() - start)
+    _CACHE[key] = _Lp(sparsity, conic, time.process_time() - start)
     return _CACHE[key], True
 
 
@@ -105,21 +104,18 @@ class LpMethod:
         if problem.robot.has_viscous_friction:
             return Solution(Status.UNSUPPORTED, "viscous friction p(s)·ṡ makes the rows nonlinear: not a linear "
                             "program; use casadi (Ipopt)")
+        import casadi as ca
+
         grid = 100 if options.grid is None else int(options.grid)
         start = time.process_time()
-        feasibility = check_feasibility(problem)
-        if not feasibility.feasible:
-            return infeasible_solution(feasibility, time.process_time() - start)
-        transcribed = transcription.transcribe(problem, grid, scheme)
+        transcribed = transcription.transcribe(problem, grid, scheme, start_point=False)
         _, rows, _, _ = transcribed.shape
         lp, built = lp_for(scheme, rows, grid, options.verbose, self.solver)
-        backup = None if self.fallback is None else lp_for(scheme, rows, grid, options.verbose, self.fallback)[0]
-        matrix, offset = lp.matrices(transcribed.p)
-        offset = np.asarray(offset, dtype=float).ravel()
-        cost = np.asarray(lp.cost(transcribed.p), dtype=float).ravel()
+        numbers = linear_program.linear_program(transcribed)
+        matrix = ca.DM(lp.sparsity, numbers.values)
+        cost = numbers.cost
         scaled = cost if self.cost_scale is None else cost * (self.cost_scale / np.max(np.abs(cost)))
-        bounds = {"a": matrix, "lba": transcribed.lbg - offset, "uba": transcribed.ubg - offset,
-                  "lbx": transcribed.lbx, "ubx": transcribed.ubx}
+        bounds = {"a": matrix, "lba": numbers.lower, "uba": numbers.upper, "lbx": transcribed.lbx, "ubx": transcribed.ubx}
         setup_s = time.process_time() - start
         start = time.process_time()
         result = lp.solver(g=scaled, **bounds)
@@ -134,6 +130,19 @@ class LpMethod:
             "lp_build_s": lp.build_s if built else 0.0,
             "fallback": False,
         }
+        if status is not Status.OK:
+            # The presolve only where the LP found no optimum: it names where and why a path has
+            # no parameterization (an LP solver's word for that is "infeasible" or an iteration
+            # limit). On a feasible LP it would only repeat, at 18 ms on the UR5 path, what the
+            # optimum shows. Its CPU counts as setup.
+            presolve_start = time.process_time()
+            feasibility = check_feasibility(problem)
+            presolve_s = time.process_time() - presolve_start
+            if not feasibility.feasible:  # everything spent so far, the LP solve that failed included
+                return infeasible_solution(feasibility, setup_s + (presolve_start - start) + presolve_s)
+            setup_s += presolve_s
+            start += presolve_s
+        backup = None if self.fallback is None else lp_for(scheme, rows, grid, options.verbose, self.fallback)[0]
         label = self.label
         if status is not Status.OK and backup is not None:
             # Same LP, the robust solver: the answer stays this transcription's optimum.

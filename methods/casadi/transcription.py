@@ -299,18 +299,20 @@ class Transcription:
 
 
 def transcribe(problem: PathProblem, grid: int, scheme: str = "hermite", warm_start=None,
-               rest_grading: float = 2.0) -> Transcription:
+               rest_grading: float = 2.0, start_point: bool = True) -> Transcription:
     """Rows, bounds, parameters and a start point for ``problem`` on N = ``grid`` intervals.
 
     ``warm_start``: any profile with ``s`` and ``path_velocity`` (interpolated onto the grid);
     default a slow bang-bang guess. ``rest_grading``: the ``power`` of :func:`knots`.
+    ``start_point=False`` leaves x0 at zeros (the LP solvers take none; the slow guess costs
+    N+1 more dynamics evaluations).
     """
     if scheme not in SCHEMES:
         raise ValueError(f"discretization: unknown scheme {scheme!r} (valid: {', '.join(SCHEMES)})")
     s = knots(problem, grid, power=rest_grading)
     rows = scheme_rows(problem, s, scheme)
     speeds = None if warm_start is None else np.interp(s, warm_start.s, warm_start.path_velocity)
-    x0 = initial_guess(problem, s, speeds)
+    x0 = initial_guess(problem, s, speeds) if start_point else np.zeros(unknown_count(grid))
     lbx = np.full(x0.size, -np.inf)
     lbx[_indices(grid)[1]] = 0.0
     ubx = np.full(x0.size, np.inf)
