@@ -45,9 +45,8 @@ IPQP_STATUS = {"success": Status.OK, "Maximum number of iterations reached": Sta
 
 @dataclass
 class _Lp:
-    sparsity: Any
-    """casadi.Sparsity of the constraint matrix (:func:`linear_program.structure`)."""
     solver: Any
+    """casadi.conic on the constraint matrix's sparsity (:func:`linear_program.structure`)."""
     build_s: float
 
 
@@ -62,6 +61,28 @@ def _conic_options(solver: str, verbose: bool) -> dict[str, Any]:
             "constr_viol_tol": 1e-9, "dual_inf_tol": 1e-9, "max_iter": 200}
 
 
+def _call(solver: Any, args: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Evaluate a conic solver on numpy arrays of its inputs' nonzeros, without copies into DMs.
+
+    ``casadi.Function.buffer`` reads the arrays in place: at N = 1000 converting A's 60 000
+    nonzeros and the bounds to DMs cost 9 ms per call (of a 52 ms ipqp solve on the UR5 path).
+    Inputs not in ``args`` are zeros. Returns the outputs (arrays of their nonzeros) and the
+    solver's statistics of this call.
+    """
+    buffer, evaluate = solver.buffer()
+    inputs = [np.ascontiguousarray(args.get(name, np.zeros(solver.nnz_in(i))), dtype=float)
+              for i, name in enumerate(solver.name_in())]
+    for i, array in enumerate(inputs):
+        if array.size != solver.nnz_in(i):
+            raise ValueError(f"{solver.name_in(i)}: expected {solver.nnz_in(i)} values, got {array.size}")
+        buffer.set_arg(i, memoryview(array))
+    outputs = {name: np.zeros(solver.nnz_out(i)) for i, name in enumerate(solver.name_out())}
+    for i, name in enumerate(solver.name_out()):
+        buffer.set_res(i, memoryview(outputs[name]))
+    evaluate()
+    return outputs, buffer.stats()
+
+
 def lp_for(scheme: str, rows: int, grid: int, verbose: bool, solver: str = "highs") -> tuple[_Lp, bool]:
     """The cached conic solver for this shape and solver, building it on first use: (lp, built_now)."""
     key = (scheme, rows, grid, verbose, solver)
@@ -74,7 +95,7 @@ def lp_for(scheme: str, rows: int, grid: int, verbose: bool, solver: str = "high
     sparsity = ca.Sparsity(shape.shape[0], shape.shape[1], shape.column_starts.tolist(), shape.row_indices.tolist())
     structure = {"a": sparsity, "h": ca.Sparsity(shape.shape[1], shape.shape[1])}
     conic = ca.conic("topp_lp", solver, structure, _conic_options(solver, verbose))
-    _CACHE[key] = _Lp(sparsity, conic, time.process_time() - start)
+    _CACHE[key] = _Lp(conic, time.process_time() - start)
     return _CACHE[key], True
 
 
@@ -104,22 +125,18 @@ class LpMethod:
         if problem.robot.has_viscous_friction:
             return Solution(Status.UNSUPPORTED, "viscous friction p(s)·ṡ makes the rows nonlinear: not a linear "
                             "program; use casadi (Ipopt)")
-        import casadi as ca
-
         grid = 100 if options.grid is None else int(options.grid)
         start = time.process_time()
         transcribed = transcription.transcribe(problem, grid, scheme, start_point=False)
         _, rows, _, _ = transcribed.shape
         lp, built = lp_for(scheme, rows, grid, options.verbose, self.solver)
         numbers = linear_program.linear_program(transcribed)
-        matrix = ca.DM(lp.sparsity, numbers.values)
         cost = numbers.cost
         scaled = cost if self.cost_scale is None else cost * (self.cost_scale / np.max(np.abs(cost)))
-        bounds = {"a": matrix, "lba": numbers.lower, "uba": numbers.upper, "lbx": transcribed.lbx, "ubx": transcribed.ubx}
+        bounds = {"a": numbers.values, "lba": numbers.lower, "uba": numbers.upper, "lbx": transcribed.lbx, "ubx": transcribed.ubx}
         setup_s = time.process_time() - start
         start = time.process_time()
-        result = lp.solver(g=scaled, **bounds)
-        stats = lp.solver.stats()
+        result, stats = _call(lp.solver, {"g": scaled, **bounds})
         return_status = str(stats.get("return_status", "unknown"))
         status = self.statuses.get(return_status, Status.FAILED) if stats.get("success", False) else Status.FAILED
         details = {
@@ -146,8 +163,7 @@ class LpMethod:
         label = self.label
         if status is not Status.OK and backup is not None:
             # Same LP, the robust solver: the answer stays this transcription's optimum.
-            result = backup.solver(g=cost, **bounds)
-            stats = backup.solver.stats()
+            result, stats = _call(backup.solver, {"g": cost, **bounds})
             return_status = str(stats.get("return_status", "unknown"))
             status = HIGHS_STATUS.get(return_status, Status.FAILED) if stats.get("success", False) else Status.FAILED
             details.update(fallback=True, fallback_status=return_status)
