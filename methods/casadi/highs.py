@@ -75,10 +75,10 @@ def _call(solver: Any, args: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarra
     for i, array in enumerate(inputs):
         if array.size != solver.nnz_in(i):
             raise ValueError(f"{solver.name_in(i)}: expected {solver.nnz_in(i)} values, got {array.size}")
-        buffer.set_arg(i, memoryview(array))
+        buffer.set_arg(i, array.data)
     outputs = {name: np.zeros(solver.nnz_out(i)) for i, name in enumerate(solver.name_out())}
     for i, name in enumerate(solver.name_out()):
-        buffer.set_res(i, memoryview(outputs[name]))
+        buffer.set_res(i, outputs[name].data)
     evaluate()
     return outputs, buffer.stats()
 
@@ -133,7 +133,8 @@ class LpMethod:
         numbers = linear_program.linear_program(transcribed)
         cost = numbers.cost
         scaled = cost if self.cost_scale is None else cost * (self.cost_scale / np.max(np.abs(cost)))
-        bounds = {"a": numbers.values, "lba": numbers.lower, "uba": numbers.upper, "lbx": transcribed.lbx, "ubx": transcribed.ubx}
+        bounds = {"a": numbers.values, "lba": numbers.lower, "uba": numbers.upper,
+                  "lbx": transcribed.lbx, "ubx": transcribed.ubx}
         setup_s = time.process_time() - start
         start = time.process_time()
         result, stats = _call(lp.solver, {"g": scaled, **bounds})

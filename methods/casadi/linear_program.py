@@ -32,6 +32,7 @@ import numpy as np
 
 from toppbench.methods.casadi import transcription
 
+
 @dataclass(frozen=True)
 class LinearRows:
     """Rows ``coefficients · (b_k, a_k, b_k+1, a_k+1) + constant`` of one block of the LP.
@@ -165,7 +166,8 @@ def _entries(scheme: str, rows_count: int, grid: int) -> tuple[np.ndarray, np.nd
 def structure(scheme: str, rows_count: int, grid: int) -> Structure:
     """The (cached) sparsity of A for this shape."""
     row, column, keep = _entries(scheme, rows_count, grid)
-    count = (grid if scheme == "quadratic" else 0) + rows_count * (grid + 1 + (1 if scheme == "quadratic" else 2) * grid)
+    controls = 1 if scheme == "quadratic" else 2
+    count = (grid if scheme == "quadratic" else 0) + rows_count * (grid + 1 + controls * grid)
     kept = np.flatnonzero(keep)
     order = kept[np.lexsort((row[kept], column[kept]))]
     starts = np.searchsorted(column[order], np.arange(2 * grid + 1))
