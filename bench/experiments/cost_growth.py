@@ -13,8 +13,10 @@ Phases (exclusive CPU, measured in extra rounds by wrapping the engine's entry p
 outside, no change to the engine): ``table`` (PathTable.build: Pinocchio samples and the
 Chebyshev fit), ``feasibility`` (the presolve on the table), ``branches``
 (CompiledIntegrator.branch), ``switching points`` (MvcAnalysis.iter_switching_points, which
-computes the MVC grid and the switch functions), ``self-check`` (assembly.smooth_self_check);
-``other`` is the rest of the solve. A phase entry point that this checkout lacks is skipped.
+computes the MVC grid and the switch functions), ``self-check`` (assembly.smooth_self_check),
+``finish`` (the rest of assembly.finish: the profile's time law, the determining joints),
+``profile cuts`` (KnotProfile.cut/curve/add, KnotCurve.cut); ``other`` is the rest of the
+solve (the method's own Python between these: braking arcs, joins, bookkeeping). A phase entry point that this checkout lacks is skipped.
 Run it with OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1.
 """
 
@@ -34,7 +36,7 @@ from toppbench.verify import verify
 
 MAX_ROUNDS = 1000
 MAX_WAYPOINTS = 1000
-PHASES = ("table", "feasibility", "branches", "switching points", "self-check")
+PHASES = ("table", "feasibility", "branches", "switching points", "self-check", "finish", "profile cuts")
 
 
 class PhaseClock:
@@ -80,6 +82,7 @@ class PhaseClock:
 
 def _patch(clock: PhaseClock) -> list[tuple[Any, str, Any]]:
     """Wrap the engine's phase entry points; returns what to restore."""
+    from toppbench.methods import switching_robust
     from toppbench.methods.phase_plane import assembly, integrator, switching_points, table
 
     patches: list[tuple[Any, str, Any]] = []
@@ -98,6 +101,11 @@ def _patch(clock: PhaseClock) -> list[tuple[Any, str, Any]]:
     patch(integrator.CompiledIntegrator, "branch", "branches")
     patch(switching_points.MvcAnalysis, "iter_switching_points", "switching points", generator=True)
     patch(assembly, "smooth_self_check", "self-check")
+    for module in (assembly, switching_robust):  # imported by name into the method's module
+        patch(module, "finish", "finish")
+    for name in ("cut", "curve", "add"):
+        patch(assembly.KnotProfile, name, "profile cuts")
+    patch(integrator.KnotCurve, "cut", "profile cuts")
     return patches
 
 
@@ -135,7 +143,10 @@ def cases(waypoints: list[int], baxter: bool) -> list[tuple[str, dict]]:
         if urdf is None:
             print("baxter: example-robot-data's baxter URDF is not installed in this environment", file=sys.stderr)
         else:
-            out.append(("baxter 5 wp", random({"urdf": str(urdf)}, 5)))
+            # a tenth of the joint range: at half (seeds 0, 1) and a fifth (seed 0) gravity on the
+            # outstretched arms exceeds the 50 N·m shoulder limits (both methods: infeasible)
+            out.append(("baxter 5 wp (range 0.1)", {"robot": {"urdf": str(urdf)},
+                        "path": {"random": {"seed": 0, "waypoints": 5, "range_fraction": 0.1}}}))
     return out
 
 
