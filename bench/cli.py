@@ -366,9 +366,17 @@ def command_reference(args: argparse.Namespace) -> int:
 
 def command_report(args: argparse.Namespace) -> int:
     from toppbench.report import write_report
+    from toppbench.suite import load_suite
+    from toppbench.which_method import write_summary
 
     import_plugins(args.plugin)  # a suite naming a plugin's method loads only with it
-    print(f"report: {write_report(_suite(args), args.results)}")
+    suites = [load_suite(name) for name in args.suite or ["default"]]
+    for suite in suites:
+        print(f"report: {write_report(suite, args.results)}")
+    if args.which_method:
+        words = ["toppbench report", *(f"--suite {name}" for name in args.suite or ["default"]),
+                 f"--results {args.results}", f"--which-method {args.which_method}"]
+        print(f"which method when: {write_summary(suites, args.results, args.which_method, ' '.join(words))}")
     return EXIT_OK
 
 
@@ -568,7 +576,10 @@ def build_parser() -> argparse.ArgumentParser:
     reference.set_defaults(handler=command_reference)
 
     report = commands.add_parser("report", help="write results/<suite>/README.md from the result rows")
-    report.add_argument("--suite", default="default")
+    report.add_argument("--suite", action="append", default=None,
+                        help="suite name or .toml file (repeat for several; default: default)")
+    report.add_argument("--which-method", metavar="FILE", default=None,
+                        help="also write the 'which method when' summary over every --suite to FILE (Markdown)")
     report.add_argument("--results", default="results")
     report.add_argument("--plugin", action="append", default=[],
                         help="import this module (name on PYTHONPATH, or a .py file) first: "
