@@ -223,16 +223,22 @@ def groups(rows: pd.DataFrame) -> tuple[list[Group], list[Group]]:
     return [g for g in by_family if not g.rows.empty], [g for g in by_robot if not g.rows.empty]
 
 
-def robot_matrix(rows: pd.DataFrame) -> pd.DataFrame:
-    """Robot × method: verified/cases over every family."""
+def verified_matrix(rows: pd.DataFrame, by: str) -> pd.DataFrame:
+    """``by`` (a column: ``robot``, ``family``) × method: verified/cases, ``–`` where it has no case.
+
+    Rows of ``by`` are sorted, except families, which keep the :class:`Family` order.
+    """
     rows = rows[rows["repeat"] == 0]
     labels = sorted(rows["label"].unique())
+    order = sorted(rows[by].unique())
+    if by == "family":
+        order = [family.value for family in Family if family.value in set(order)]
     table = []
-    for robot, part in rows.groupby("robot", sort=True):
-        counts = part.groupby("label")["verified"].agg(["sum", "size"])
-        table.append({"robot": robot, **{label: f"{int(counts.loc[label, 'sum'])}/{int(counts.loc[label, 'size'])}"
-                                         if label in counts.index else "–" for label in labels}})
-    return pd.DataFrame(table, columns=["robot", *labels])
+    for key in order:
+        counts = rows[rows[by] == key].groupby("label")["verified"].agg(["sum", "size"])
+        table.append({by: key, **{label: f"{int(counts.loc[label, 'sum'])}/{int(counts.loc[label, 'size'])}"
+                                  if label in counts.index else "–" for label in labels}})
+    return pd.DataFrame(table, columns=[by, *labels])
 
 
 def summary_lines(rows: pd.DataFrame, command: str, suites: Sequence[Suite]) -> list[str]:
@@ -258,7 +264,8 @@ def summary_lines(rows: pd.DataFrame, command: str, suites: Sequence[Suite]) -> 
         for group in part:
             lines += [f"### {group.title} ({group.rows['problem'].nunique()} problems)", "",
                       markdown_table(method_table(group.rows)), ""]
-    lines += ["## Verified per robot and method (all families)", "", markdown_table(robot_matrix(rows)), ""]
+    lines += ["## Verified per family and method", "", markdown_table(verified_matrix(rows, "family")), "",
+              "## Verified per robot and method (all families)", "", markdown_table(verified_matrix(rows, "robot")), ""]
     return lines
 
 

@@ -15,8 +15,8 @@ from toppbench.which_method import (
     method_table,
     problem_family,
     recommendation,
-    robot_matrix,
     summary_lines,
+    verified_matrix,
 )
 
 STOP = [[0.0, 0.0], [0.5, 0.1], [0.5, 0.1], [1.0, 0.2]]
@@ -111,8 +111,15 @@ def test_the_table_and_the_robot_matrix(rows):
     assert table.loc["fast N=100", "verified"] == "2/4" and table.loc["fast N=100", "wrong ok"] == "1"
     assert table.loc["fast N=100", "median gap"] == "-1.0e-03"
     assert table.loc["exact", f"CPU / {BASELINE} (median)"] == "2"
-    matrix = robot_matrix(rows).set_index("robot")
+    matrix = verified_matrix(rows, "robot").set_index("robot")
+    assert list(matrix.index) == ["panda", "ur5"]
     assert matrix.loc["ur5", "fast N=100"] == "2/2" and matrix.loc["panda", "fast N=100"] == "0/2"
+    renamed = rows["family"].replace({"rigid": "stops", "drives": "velocity-limited"})
+    families = verified_matrix(rows.assign(family=renamed), "family")
+    assert list(families["family"]) == ["velocity-limited", "stops"]  # Family order, not alphabetical
+    assert list(families["fast N=100"]) == ["1/2", "1/2"]
+    one = verified_matrix(rows[~((rows["label"] == "exact") & (rows["robot"] == "ur5"))], "robot").set_index("robot")
+    assert one.loc["ur5", "exact"] == "–" and one.loc["panda", "exact"] == "2/2"
 
 
 def test_the_summary_has_a_section_per_family_and_robot(rows):
