@@ -95,7 +95,9 @@ def suite_rows(suite: Suite, results: FilePath | str | None = None) -> pd.DataFr
 class MethodFigures:
     """One method × grid over one group of rows (repeat 0).
 
-    ``gap_*`` are over its verified answers that have a confirmed reference (``referenced`` of
+    ``proven`` counts its cases on problems that some method of the group verified (a verified
+    answer proves the problem feasible; on the others every method fails alike, e.g. a robot too
+    weak for the path). ``gap_*`` are over its verified answers that have a confirmed reference (``referenced`` of
     them); ``worst_gap`` is the signed gap of largest magnitude. ``cpu_ratio`` is the median over
     the problems both it and :data:`BASELINE` verified (``ratio_problems``) of its solve CPU over
     the baseline's. ``agree`` counts cases where ``status == ok`` ⇔ verified; ``wrong_ok`` the
@@ -105,6 +107,7 @@ class MethodFigures:
     label: str
     cases: int
     verified: int
+    proven: int
     referenced: int
     gap_median: float
     worst_gap: float
@@ -122,10 +125,16 @@ class MethodFigures:
     def interval(self) -> tuple[float, float]:
         return wilson_interval(self.verified, self.cases)
 
+    @property
+    def proven_success(self) -> float:
+        """Verified share of the cases on problems some method verified."""
+        return self.verified / self.proven if self.proven else math.nan
+
 
 def method_figures(rows: pd.DataFrame) -> list[MethodFigures]:
     """:class:`MethodFigures` of every method × grid in ``rows`` (labelled), sorted by label."""
     rows = rows[rows["repeat"] == 0]
+    solved = rows[rows["verified"]].set_index(["suite", "problem"]).index.unique()
     baseline = rows[(rows["label"] == BASELINE) & rows["verified"]]
     baseline_cpu = baseline.set_index(["suite", "problem"])["solve_s"].astype(float)
     out = []
@@ -139,7 +148,8 @@ def method_figures(rows: pd.DataFrame) -> list[MethodFigures]:
         ratios = ratios[np.isfinite(ratios)]
         ok = group["status"] == "ok"
         out.append(MethodFigures(
-            label=str(label), cases=len(group), verified=len(verified), referenced=len(gaps),
+            label=str(label), cases=len(group), verified=len(verified),
+            proven=int(group.set_index(["suite", "problem"]).index.isin(solved).sum()), referenced=len(gaps),
             gap_median=float(np.median(gaps)) if len(gaps) else math.nan,
             worst_gap=float(gaps.iloc[int(np.argmax(gaps.abs().to_numpy()))]) if len(gaps) else math.nan,
             cpu_median=float(verified["solve_s"].astype(float).median()) if len(verified) else math.nan,
@@ -165,6 +175,7 @@ def method_table(rows: pd.DataFrame) -> pd.DataFrame:
             "method": f.label,
             "verified": f"{f.verified}/{f.cases}",
             "95 % interval": f"{100 * low:.0f}–{100 * high:.0f} %",
+            "of proven feasible": f"{f.verified}/{f.proven}",
             "median gap": _gap(f.gap_median),
             "worst gap": _gap(f.worst_gap),
             "referenced": f"{f.referenced}",
@@ -180,9 +191,10 @@ def method_table(rows: pd.DataFrame) -> pd.DataFrame:
 def recommendation(figures: Sequence[MethodFigures], robust: float = ROBUST_SUCCESS) -> list[str]:
     """The answer of one group, in words computed from its figures.
 
-    Most reliable: the highest verified share (ties: the lower CPU ratio, then the label).
+    Most reliable: the most verified cases (ties: the lower CPU ratio, then the label).
     Cheapest reliable: the lowest CPU ratio among methods verified on at least ``robust`` of the
-    cases. Closest to the optimum: the smallest median |gap| among those.
+    cases on proven-feasible problems (:attr:`MethodFigures.proven`). Closest to the optimum: the
+    smallest median |gap| among those.
     """
     if not figures:
         return ["no rows"]
@@ -191,14 +203,14 @@ def recommendation(figures: Sequence[MethodFigures], robust: float = ROBUST_SUCC
         return f.cpu_ratio if math.isfinite(f.cpu_ratio) else math.inf
 
     lines = []
-    best = sorted(figures, key=lambda f: (-f.success, ratio(f), f.label))[0]
+    best = sorted(figures, key=lambda f: (-f.verified, ratio(f), f.label))[0]
     lines.append(f"most reliable `{best.label}` ({best.verified}/{best.cases})")
-    pool = [f for f in figures if f.success >= robust]
+    pool = [f for f in figures if f.proven and f.proven_success >= robust]
     priced = [f for f in pool if math.isfinite(f.cpu_ratio)]
     if priced:
         cheap = sorted(priced, key=lambda f: (f.cpu_ratio, f.label))[0]
-        lines.append(f"cheapest verified on ≥ {100 * robust:.0f} %: `{cheap.label}` "
-                     f"(CPU {_number(cheap.cpu_ratio)} × {BASELINE}, {cheap.verified}/{cheap.cases})")
+        lines.append(f"cheapest verified on ≥ {100 * robust:.0f} % of the proven feasible: `{cheap.label}` "
+                     f"(CPU {_number(cheap.cpu_ratio)} × {BASELINE}, {cheap.verified}/{cheap.proven})")
     else:
         lines.append(f"no method with a CPU ratio is verified on ≥ {100 * robust:.0f} %")
     close = [f for f in pool if math.isfinite(f.gap_median)]
@@ -251,7 +263,9 @@ def summary_lines(rows: pd.DataFrame, command: str, suites: Sequence[Suite]) -> 
              " over the verified answers with a confirmed reference (`referenced` of them; worst = largest"
              f" |gap|, signed). CPU ratio = median over the problems both verified of solve CPU / `{BASELINE}`'s"
              " in the same run (`ratio over` problems). `ok ⇔ verified`: the method's own status agrees with the"
-             " verifier; `wrong ok`: an `ok` the verifier rejects.", ""]
+             " verifier; `wrong ok`: an `ok` the verifier rejects. `of proven feasible`: verified over the"
+             " method's cases on problems some method verified (the others may be infeasible: every method fails"
+             " there alike).", ""]
     lines += ["## The answer", "", "| problems | rows | answer |", "| --- | --- | --- |"]
     for group in [*by_family, *by_robot]:
         kind = "family" if group in by_family else "robot"

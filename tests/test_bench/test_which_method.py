@@ -99,11 +99,24 @@ def test_a_baseline_that_fails_gives_no_ratio_on_that_problem(rows):
 def test_the_recommendation_is_computed_from_the_figures(rows):
     lines = recommendation(method_figures(rows))
     assert lines[0].startswith("most reliable `toppra N=1000` (4/4)")  # ties at 4/4: the lower CPU ratio
-    assert "cheapest verified on ≥ 90 %: `toppra N=1000`" in lines[1]
+    assert "cheapest verified on ≥ 90 % of the proven feasible: `toppra N=1000`" in lines[1]
     assert "closest to T* among those: `exact`" in lines[2]
     faster = rows.copy()
     faster.loc[faster["label"] == "said_no", "solve_s"] = 0.1
-    assert "cheapest verified on ≥ 90 %: `said_no`" in recommendation(method_figures(faster))[1]
+    assert "cheapest verified on ≥ 90 % of the proven feasible: `said_no`" in recommendation(method_figures(faster))[1]
+
+
+def test_a_problem_no_method_verified_is_left_out_of_the_proven_feasible_share(rows):
+    infeasible = [row("p5", label.split(" N=")[0], label.split("N=")[1] if "N=" in label else "",
+                      status="infeasible", verified=False, solve_s=0.1, gap=math.nan)
+                  for label in sorted(rows["label"].unique())]
+    rows = pd.concat([rows, labelled(pd.DataFrame(infeasible))], ignore_index=True)
+    figures = by_label(rows)
+    assert (figures[BASELINE].cases, figures[BASELINE].verified, figures[BASELINE].proven) == (5, 4, 4)
+    assert figures["fast N=100"].proven == 4 and figures[BASELINE].proven_success == 1.0
+    # 4/5 = 80 % of all cases, but 4/4 of the proven feasible: still the cheapest reliable one
+    assert "proven feasible: `toppra N=1000` (CPU 1 × toppra N=1000, 4/4)" in recommendation(method_figures(rows))[1]
+    assert method_table(rows).set_index("method").loc["fast N=100", "of proven feasible"] == "2/4"
 
 
 def test_the_table_and_the_robot_matrix(rows):
