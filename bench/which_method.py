@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from toppbench.folder import FolderError
-from toppbench.reference import ReferenceTable
+from toppbench.reference import PRECISION, ReferenceTable
 from toppbench.report import ROBUST_SUCCESS, labelled, markdown_table, method_label, wilson_interval, with_references
 from toppbench.results import load_rows
 from toppbench.runner import results_dir
@@ -253,7 +253,39 @@ def verified_matrix(rows: pd.DataFrame, by: str) -> pd.DataFrame:
     return pd.DataFrame(table, columns=[by, *labels])
 
 
-def summary_lines(rows: pd.DataFrame, command: str, suites: Sequence[Suite]) -> list[str]:
+def _cell(row: Mapping[str, Any], column: str) -> float:
+    try:
+        return float(row.get(column) or math.nan)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def reference_costs(suite: Suite, results: FilePath | str | None = None) -> dict[str, Any]:
+    """The references of ``suite``'s folder: how many, how many confirmed (to :data:`PRECISION`
+    when their spread is within it), and the CPU per path of their candidates (``cpu_seconds``:
+    median, worst, sum, over the rows that recorded it)."""
+    rows = ReferenceTable(results_dir(suite, results) / "reference.csv").rows
+    names = [problem.name for problem in suite.problems]
+    mine = [rows[name] for name in names if name in rows]
+    confirmed = [row for row in mine if str(row.get("confirmed")) == "True"]
+    cpu = np.array([_cell(row, "cpu_seconds") for row in mine])
+    cpu = cpu[np.isfinite(cpu)]
+    return {"suite": suite.name, "problems": len(names), "referenced": len(mine), "confirmed": len(confirmed),
+            "precise": sum(1 for row in confirmed if _cell(row, "spread") <= PRECISION),
+            "cpu_median": float(np.median(cpu)) if cpu.size else math.nan,
+            "cpu_worst": float(cpu.max()) if cpu.size else math.nan, "cpu_sum": float(cpu.sum())}
+
+
+def reference_table(costs: Sequence[Mapping[str, Any]]) -> pd.DataFrame:
+    """The formatted table of :func:`reference_costs` rows."""
+    return pd.DataFrame([{"suite": f"`{c['suite']}`", "referenced": f"{c['referenced']}/{c['problems']}",
+                          "confirmed": f"{c['confirmed']}", f"to {PRECISION:g}": f"{c['precise']}",
+                          "CPU-s per path (median)": _number(c["cpu_median"]), "worst": _number(c["cpu_worst"]),
+                          "sum CPU-s": _number(c["cpu_sum"], 4)} for c in costs])
+
+
+def summary_lines(rows: pd.DataFrame, command: str, suites: Sequence[Suite],
+                  costs: Sequence[Mapping[str, Any]] = ()) -> list[str]:
     """The Markdown summary of ``rows`` (from :func:`suite_rows` of ``suites``), made by ``command``."""
     by_family, by_robot = groups(rows)
     lines = ["# Which method when", "",
@@ -278,6 +310,10 @@ def summary_lines(rows: pd.DataFrame, command: str, suites: Sequence[Suite]) -> 
         for group in part:
             lines += [f"### {group.title} ({group.rows['problem'].nunique()} problems)", "",
                       markdown_table(method_table(group.rows)), ""]
+    if costs:
+        lines += ["## References", "", "From each folder's `reference.csv` (`cpu_seconds`: the worker's process CPU"
+                  " for the row's candidates; a row without it is not in the CPU figures).", "",
+                  markdown_table(reference_table(costs)), ""]
     lines += ["## Verified per family and method", "", markdown_table(verified_matrix(rows, "family")), "",
               "## Verified per robot and method (all families)", "", markdown_table(verified_matrix(rows, "robot")), ""]
     return lines
@@ -289,5 +325,6 @@ def write_summary(suites: Sequence[Suite], results: FilePath | str | None, out: 
     rows = pd.concat([suite_rows(suite, results) for suite in suites], ignore_index=True)
     target = FilePath(out)
     target.parent.mkdir(parents=True, exist_ok=True)
-    target.write_text("\n".join(summary_lines(rows, command, suites)))
+    costs = [reference_costs(suite, results) for suite in suites]
+    target.write_text("\n".join(summary_lines(rows, command, suites, costs)))
     return target

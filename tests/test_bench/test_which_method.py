@@ -6,6 +6,7 @@ import pandas as pd
 import pytest
 
 from toppbench.cli import main
+from toppbench.reference import COLUMNS as REFERENCE_COLUMNS
 from toppbench.report import labelled
 from toppbench.results import COLUMNS
 from toppbench.which_method import (
@@ -158,12 +159,19 @@ def test_the_report_command_writes_the_summary_of_several_suites(tmp_path, capsy
         frame = pd.DataFrame([row(f"{name}-p", "toppra", "1000", robot="point_mass")], columns=list(COLUMNS))
         frame.to_csv(folder / "results.csv", index=False)
         suites += ["--suite", str(suite)]
+    # references of suite one: confirmed to 1e-6 (spread 1e-7), CPU 2 s
+    reference = {column: "" for column in REFERENCE_COLUMNS}
+    reference.update(problem="one-p", reference_duration=1.0, confirmed=True, source="switching+casadi",
+                     spread=1e-7, cpu_seconds=2.0)
+    pd.DataFrame([reference], columns=list(REFERENCE_COLUMNS)).to_csv(root / "one" / "reference.csv", index=False)
     out = tmp_path / "which.md"
     assert main(["report", *suites, "--results", str(root), "--which-method", str(out)]) == 0
     text = out.read_text()
     assert "### rigid (1 problems)" in text and "### drives (1 problems)" in text
     assert "- `one.toml` (1 problems)" in text and "| toppra N=1000 | 2/2 |" in text
     assert (root / "one" / "README.md").is_file() and (root / "two" / "README.md").is_file()
+    assert "| `one` | 1/1 | 1 | 1 | 2 | 2 | 2 |" in text and "| `two` | 0/1 | 0 | 0 | – | – | 0 |" in text
+    assert "| toppra N=1000 | 2/2 | 34–100 % | 2/2 | +0.0e+00 | +0.0e+00 | 1 |" in text  # one referenced
     capsys.readouterr()
     assert main(["report", "--suite", str(tmp_path / "one.toml"), "--results", str(tmp_path / "none"),
                  "--which-method", str(out)]) == 2
