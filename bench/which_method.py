@@ -2,8 +2,9 @@
 
 A user choosing a method reads, for their kind of problem (:class:`Family`) and their robot,
 each method's success (verified / cases, with its 95 % Wilson interval), its gaps to the
-confirmed references (median and worst), its solve CPU as a ratio to ``toppra N=1000`` on the
-same problems of the same run, and how often its own ``ok`` agrees with the verifier.
+confirmed references (median and worst), its solve CPU as a ratio to ``toppra N=1000`` (its
+viscous variant where toppra declines) on the same problems of the same run, and how often its
+own ``ok`` agrees with the verifier.
 
 ``toppbench report --suite A.toml --suite B.toml --which-method OUT.md`` writes the summary
 (:func:`write_summary`); :func:`method_table` is the table of one group of rows.
@@ -30,6 +31,8 @@ from toppbench.suite import Suite
 
 BASELINE = method_label("toppra", "1000")
 """The CPU ratios' denominator: toppra on 1000 intervals, the common practitioner's choice."""
+FALLBACK = method_label("toppra-viscous", "1000")
+"""The denominator on a problem :data:`BASELINE` declines (``unsupported``: viscous friction)."""
 
 
 class Family(str, enum.Enum):
@@ -97,11 +100,12 @@ class MethodFigures:
 
     ``proven`` counts its cases on problems that some method of the group verified (a verified
     answer proves the problem feasible; on the others every method fails alike, e.g. a robot too
-    weak for the path). ``gap_*`` are over its verified answers that have a confirmed reference (``referenced`` of
-    them); ``worst_gap`` is the signed gap of largest magnitude. ``cpu_ratio`` is the median over
-    the problems both it and :data:`BASELINE` verified (``ratio_problems``) of its solve CPU over
-    the baseline's. ``agree`` counts cases where ``status == ok`` ⇔ verified; ``wrong_ok`` the
-    ``ok`` answers the verifier rejects.
+    weak for the path). ``gap_*`` are over its verified answers that have a confirmed reference
+    (``referenced`` of them); ``worst_gap`` is the signed gap of largest magnitude. ``cpu_ratio``
+    is the median over the problems both it and the problem's baseline verified
+    (``ratio_problems``) of its solve CPU over the baseline's (:func:`baseline_cpu`). ``agree``
+    counts cases where ``status == ok`` ⇔ verified; ``wrong_ok`` the ``ok`` answers the verifier
+    rejects.
     """
 
     label: str
@@ -131,20 +135,32 @@ class MethodFigures:
         return self.verified / self.proven if self.proven else math.nan
 
 
+def baseline_cpu(rows: pd.DataFrame) -> pd.Series:
+    """The baseline's solve CPU per (suite, problem), where it verified its answer.
+
+    The baseline of a problem is :data:`BASELINE`, or :data:`FALLBACK` where the former answers
+    ``unsupported`` (toppra models no viscous friction; its viscous variant is the same library).
+    """
+    rows = rows[rows["repeat"] == 0].set_index(["suite", "problem"])
+    first, second = rows[rows["label"] == BASELINE], rows[rows["label"] == FALLBACK]
+    declined = first.index[first["status"] == "unsupported"]
+    chosen = pd.concat([first[first["status"] != "unsupported"], second[second.index.isin(declined)]])
+    return chosen.loc[chosen["verified"], "solve_s"].astype(float)
+
+
 def method_figures(rows: pd.DataFrame) -> list[MethodFigures]:
     """:class:`MethodFigures` of every method × grid in ``rows`` (labelled), sorted by label."""
     rows = rows[rows["repeat"] == 0]
     solved = rows[rows["verified"]].set_index(["suite", "problem"]).index.unique()
-    baseline = rows[(rows["label"] == BASELINE) & rows["verified"]]
-    baseline_cpu = baseline.set_index(["suite", "problem"])["solve_s"].astype(float)
+    baseline = baseline_cpu(rows)
     out = []
     for label, group in rows.groupby("label", sort=True):
         verified = group[group["verified"]]
         gaps = verified["gap"].astype(float)
         gaps = gaps[np.isfinite(gaps)]
         own = verified.set_index(["suite", "problem"])["solve_s"].astype(float)
-        both = own.index.intersection(baseline_cpu.index)
-        ratios = (own.loc[both] / baseline_cpu.loc[both]).to_numpy()
+        both = own.index.intersection(baseline.index)
+        ratios = (own.loc[both] / baseline.loc[both]).to_numpy()
         ratios = ratios[np.isfinite(ratios)]
         ok = group["status"] == "ok"
         out.append(MethodFigures(
@@ -179,7 +195,7 @@ def method_table(rows: pd.DataFrame) -> pd.DataFrame:
             "median gap": _gap(f.gap_median),
             "worst gap": _gap(f.worst_gap),
             "referenced": f"{f.referenced}",
-            f"CPU / {BASELINE} (median)": _number(f.cpu_ratio),
+            "CPU / baseline (median)": _number(f.cpu_ratio),
             "ratio over": f"{f.ratio_problems}",
             "median solve CPU s": _number(f.cpu_median),
             "ok ⇔ verified": f"{f.agree}/{f.cases}",
@@ -210,7 +226,7 @@ def recommendation(figures: Sequence[MethodFigures], robust: float = ROBUST_SUCC
     if priced:
         cheap = sorted(priced, key=lambda f: (f.cpu_ratio, f.label))[0]
         lines.append(f"cheapest verified on ≥ {100 * robust:.0f} % of the proven feasible: `{cheap.label}` "
-                     f"(CPU {_number(cheap.cpu_ratio)} × {BASELINE}, {cheap.verified}/{cheap.proven})")
+                     f"(CPU {_number(cheap.cpu_ratio)} × the baseline, {cheap.verified}/{cheap.proven})")
     else:
         lines.append(f"no method with a CPU ratio is verified on ≥ {100 * robust:.0f} %")
     close = [f for f in pool if math.isfinite(f.gap_median)]
@@ -293,8 +309,10 @@ def summary_lines(rows: pd.DataFrame, command: str, suites: Sequence[Suite],
              *[f"- `{FilePath(s.file).name}` ({len(s.problems)} problems)" for s in suites], "",
              "Verified = status `ok` and accepted by the verifier (95 % Wilson interval). Gap = (T − T*)/T*"
              " over the verified answers with a confirmed reference (`referenced` of them; worst = largest"
-             f" |gap|, signed). CPU ratio = median over the problems both verified of solve CPU / `{BASELINE}`'s"
-             " in the same run (`ratio over` problems). `ok ⇔ verified`: the method's own status agrees with the"
+             f" |gap|, signed). CPU ratio = median over the problems both verified of solve CPU / the baseline's,"
+             f" `{BASELINE}`"
+             f" (`{FALLBACK}` where `toppra` is unsupported: viscous friction), in the same run (`ratio over`"
+             " problems). `ok ⇔ verified`: the method's own status agrees with the"
              " verifier; `wrong ok`: an `ok` the verifier rejects. `of proven feasible`: verified over the"
              " method's cases on problems some method verified (the others may be infeasible: every method fails"
              " there alike).", ""]

@@ -11,6 +11,7 @@ from toppbench.report import labelled
 from toppbench.results import COLUMNS
 from toppbench.which_method import (
     BASELINE,
+    FALLBACK,
     Family,
     method_figures,
     method_table,
@@ -97,6 +98,20 @@ def test_a_baseline_that_fails_gives_no_ratio_on_that_problem(rows):
     assert math.isnan(by_label(rows)["fast N=100"].cpu_ratio)
 
 
+def test_where_toppra_is_unsupported_the_viscous_variant_is_the_baseline(rows):
+    rows = rows.copy()
+    drives = rows["problem"].isin(["p2", "p4"])
+    rows.loc[drives & (rows["label"] == BASELINE), ["status", "verified", "solve_s"]] = ["unsupported", False, math.nan]
+    viscous = rows[drives & (rows["label"] == "exact")].assign(method="toppra-viscous", grid="1000", label=FALLBACK,
+                                                                solve_s=[4.0, 16.0])
+    viscous_p1 = rows[(rows["problem"] == "p1") & (rows["label"] == "exact")].assign(
+        method="toppra-viscous", grid="1000", label=FALLBACK, solve_s=100.0)  # p1: toppra itself is the baseline
+    rows = pd.concat([rows, viscous, viscous_p1], ignore_index=True)
+    fast = by_label(rows)["fast N=100"]  # p1: 0.5 / 1 (toppra), p2: 0.5 / 4 (toppra-viscous)
+    assert fast.ratio_problems == 2 and fast.cpu_ratio == pytest.approx((0.5 + 0.125) / 2)
+    assert by_label(rows)["exact"].ratio_problems == 4  # p1, p3 over toppra; p2, p4 over toppra-viscous
+
+
 def test_the_recommendation_is_computed_from_the_figures(rows):
     lines = recommendation(method_figures(rows))
     assert lines[0].startswith("most reliable `toppra N=1000` (4/4)")  # ties at 4/4: the lower CPU ratio
@@ -116,7 +131,7 @@ def test_a_problem_no_method_verified_is_left_out_of_the_proven_feasible_share(r
     assert (figures[BASELINE].cases, figures[BASELINE].verified, figures[BASELINE].proven) == (5, 4, 4)
     assert figures["fast N=100"].proven == 4 and figures[BASELINE].proven_success == 1.0
     # 4/5 = 80 % of all cases, but 4/4 of the proven feasible: still the cheapest reliable one
-    assert "proven feasible: `toppra N=1000` (CPU 1 × toppra N=1000, 4/4)" in recommendation(method_figures(rows))[1]
+    assert "proven feasible: `toppra N=1000` (CPU 1 × the baseline, 4/4)" in recommendation(method_figures(rows))[1]
     assert method_table(rows).set_index("method").loc["fast N=100", "of proven feasible"] == "2/4"
 
 
@@ -124,7 +139,7 @@ def test_the_table_and_the_robot_matrix(rows):
     table = method_table(rows).set_index("method")
     assert table.loc["fast N=100", "verified"] == "2/4" and table.loc["fast N=100", "wrong ok"] == "1"
     assert table.loc["fast N=100", "median gap"] == "-1.0e-03"
-    assert table.loc["exact", f"CPU / {BASELINE} (median)"] == "2"
+    assert table.loc["exact", "CPU / baseline (median)"] == "2"
     matrix = verified_matrix(rows, "robot").set_index("robot")
     assert list(matrix.index) == ["panda", "ur5"]
     assert matrix.loc["ur5", "fast N=100"] == "2/2" and matrix.loc["panda", "fast N=100"] == "0/2"
