@@ -94,7 +94,9 @@ def _new_knots(capacity):
 def _grown(knots, used, capacity):
     """A copy of ``knots`` (7, C) with room for ``capacity`` knots, its first ``used`` kept."""
     out = np.empty((7, capacity))
-    out[:, :used] = knots[:, :used]
+    for row in range(7):
+        for i in range(used):
+            out[row, i] = knots[row, i]
     return out
 
 
@@ -371,14 +373,14 @@ def _record_event(events, n_events, kind, s, b, row, sign):
     return n_events + 1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _result(status, knots, n, events, n_events):
     return (status, knots[KNOT_S, :n].copy(), knots[KNOT_B, :n].copy(), knots[KNOT_T, :n].copy(),
             knots[DB_START, :n - 1].copy(), knots[DB_END, :n - 1].copy(),
             knots[KNOT_ROW, :n - 1].astype(np.int64), knots[KNOT_SIGN, :n - 1].copy(), events[:n_events].copy())
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _buffers(table, start, settings):
     """A branch's work arrays, its first knot written: the table at a step's end, the stages'
     slopes, a half step's stages, two scratch points, the knots, the events, the event functions
@@ -393,7 +395,7 @@ def _buffers(table, start, settings):
             np.zeros(count, dtype=np.bool_), crossing_directions(rows, dof))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _branch_start(context, start, settings, point, g):
     """The determining row and sign at the start (row -1 where its s̈ interval is closed), the
     slopes (db/ds, dt/ds) there and the first step; the table there into ``point`` (6, R) and the
@@ -443,14 +445,17 @@ def integrate_branch(table: PathTableArrays, limit: np.ndarray, coulomb: np.ndar
 
 @numba.njit(cache=True)
 def _integrate_plain(table, limit, coulomb, start, meet, settings):
-    """:func:`integrate` from plain tuples (:func:`integrate_branch`), typed here."""
+    """:func:`integrate` from plain tuples (:func:`integrate_branch`), typed here.
+
+    The once-per-branch kernels (:func:`integrate`, its buffers, start and result) are inlined
+    into this one compilation: compiled apart, the engine's cold warm-up took 56 CPU s, not 47."""
     return integrate(PathTableArrays(table[0], table[1], table[2], table[3], table[4], table[5], table[6]), limit,
                      coulomb, BranchStart(start[0], start[1], start[2], start[3], start[4]),
                      MeetCurve(meet[0], meet[1], meet[2], meet[3]),
                      BranchSettings(settings[0], settings[1], settings[2], settings[3], settings[4], settings[5]))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def integrate(table, limit, coulomb, start, meet, settings):
     """:func:`integrate_branch` (its arguments and result) in compiled code.
 
