@@ -16,8 +16,8 @@ Chebyshev fit), ``feasibility`` (the presolve on the table), ``branches``
 computes the MVC grid and the switch functions), ``self-check`` (assembly.smooth_self_check),
 ``finish`` (the rest of assembly.finish: the profile's time law, the determining joints),
 ``profile cuts`` (KnotProfile.cut/curve/add, KnotCurve.cut); ``other`` is the rest of the
-solve (the method's own Python between these: braking arcs, joins, bookkeeping). A phase entry point that this checkout lacks is skipped.
-Run it with OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1.
+solve (the method's own Python between these: braking arcs, joins, bookkeeping). A phase
+entry point that this checkout lacks is skipped. Run it with OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1.
 """
 
 from __future__ import annotations
@@ -110,7 +110,7 @@ def _patch(clock: PhaseClock) -> list[tuple[Any, str, Any]]:
 
 
 def phases(problem, rounds: int) -> tuple[dict[str, float], float]:
-    """Median-free phase split: mean exclusive CPU per phase over ``rounds`` solves, and the mean total."""
+    """Mean exclusive CPU per phase over ``rounds`` solves, and the mean total CPU per solve."""
     solver = get_method("switching-robust")
     clock = PhaseClock()
     patches = _patch(clock)

@@ -75,8 +75,7 @@ class LinearProgram:
 
 def _point_weights(t: float) -> np.ndarray:
     """Weights of (b_0, h a_0, b_1, h a_1) in the cubic Hermite's value (row 0) and h·slope/2 (row 1) at t."""
-    h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
-    d00, d10, d01, d11 = 6 * t**2 - 6 * t, 3 * t**2 - 4 * t + 1, -6 * t**2 + 6 * t, 3 * t**2 - 2 * t
+    (h00, h10, h01, h11), (d00, d10, d01, d11) = transcription.hermite_basis(t)
     return np.array([[h00, 2 * h10, h01, 2 * h11], [d00 / 2, d10, d01 / 2, d11]])
 
 

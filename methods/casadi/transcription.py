@@ -152,10 +152,16 @@ def split(x, grid: int):
     return x[a_index], x[b_index]
 
 
-def hermite_point(b0, b1, a0, a1, h, t: float):
-    """b and s̈ = b'/2 at s_k + t h, b the cubic Hermite of (b, b' = 2 s̈) at the interval's ends."""
+def hermite_basis(t: float) -> tuple[tuple[float, float, float, float], tuple[float, float, float, float]]:
+    """The cubic Hermite basis (h00, h10, h01, h11) at t in [0, 1] and its derivatives in t."""
     h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
     d00, d10, d01, d11 = 6 * t**2 - 6 * t, 3 * t**2 - 4 * t + 1, -6 * t**2 + 6 * t, 3 * t**2 - 2 * t
+    return (h00, h10, h01, h11), (d00, d10, d01, d11)
+
+
+def hermite_point(b0, b1, a0, a1, h, t: float):
+    """b and s̈ = b'/2 at s_k + t h, b the cubic Hermite of (b, b' = 2 s̈) at the interval's ends."""
+    (h00, h10, h01, h11), (d00, d10, d01, d11) = hermite_basis(t)
     value = h00 * b0 + 2 * h10 * h * a0 + h01 * b1 + 2 * h11 * h * a1
     accel = (d00 * b0 + 2 * d10 * h * a0 + d01 * b1 + 2 * d11 * h * a1) / (2 * h)
     return value, accel
