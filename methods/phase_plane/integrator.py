@@ -14,9 +14,11 @@ integrator of :mod:`toppbench.methods.phase_plane.oracle`, in time, is its test 
 from __future__ import annotations
 
 import enum
+import functools
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -310,8 +312,8 @@ class CompiledIntegrator:
         a point it cannot pass, a stop of the path (dq/ds = 0, where ṡ of a branch heading for
         it grows without bound); a branch that reaches it ends with the stop kind ``PATH_STOP``.
         """
+        from toppbench.methods.phase_plane.kernels import events as codes
         from toppbench.methods.phase_plane.kernels.branch import integrate_branch
-        from toppbench.methods.phase_plane.kernels.events import EVENT_NAMES, STOP_NAMES
         from toppbench.methods.phase_plane.kernels.settings import (
             BranchSettings,
             BranchStart,
@@ -319,6 +321,7 @@ class CompiledIntegrator:
             path_table_arrays,
         )
 
+        event_of_code, stop_of_code = _kinds_of_codes()
         self.branches += 1
         table, settings = self.table, self.settings
         empty = np.zeros(0)
@@ -334,16 +337,17 @@ class CompiledIntegrator:
         found = [BranchEvent(EventKind.START, s0, sd0, int(rows[0]) if rows.size else -1,
                              float(signs[0]) if signs.size else 0.0, t=0.0)]
         for kind, es, eb, row, sign in events:
-            found.append(BranchEvent(EventKind(EVENT_NAMES[int(kind)]), float(es), math.sqrt(max(eb, 0.0)), int(row),
-                                     float(sign)))
+            found.append(BranchEvent(event_of_code[codes.EventKind(int(kind))], float(es), math.sqrt(max(eb, 0.0)),
+                                     int(row), float(sign)))
         stop = None
-        name = STOP_NAMES[int(status)]
-        if name in (EventKind.END.value, EventKind.MEET.value) and not (
-                name == EventKind.END.value and s_end is not None and float(s_end) != path_end):
-            found.append(BranchEvent(EventKind(name), end_s, end_sd, int(rows[-1]) if rows.size else -1,
+        code = codes.StopKind(int(status))
+        reached_end = code is codes.StopKind.END and not (s_end is not None and float(s_end) != path_end)
+        if reached_end or code is codes.StopKind.MEET:
+            found.append(BranchEvent(EventKind.END if reached_end else EventKind.MEET, end_s, end_sd,
+                                     int(rows[-1]) if rows.size else -1,
                                      float(signs[-1]) if signs.size else 0.0, t=float(t[-1])))
         else:
-            kind = StopKind.PATH_STOP if name == EventKind.END.value else StopKind(name)
+            kind = stop_of_code[code]
             text = {StopKind.MVC: f"reached the maximum-velocity curve at s={end_s:.9g} (path speed {end_sd:.6g})",
                     StopKind.STALL: f"came to rest at s={end_s:.9g} before the end",
                     StopKind.SEGMENTS: f"more than {settings.max_segments} segments",
@@ -359,6 +363,21 @@ class CompiledIntegrator:
         s, b, t, slope0, slope1 = (np.ascontiguousarray(v) for v in (s, b, t, slope0, slope1))
         return CompiledBranch(direction, s0, KnotCurve(s, b, slope0, slope1), t, rows, signs, found, stop,
                               end_s, end_sd)
+
+
+@functools.cache
+def _kinds_of_codes() -> tuple[dict[Any, EventKind], dict[Any, StopKind]]:
+    """The kernels' event and stop codes as this module's kinds (built on first use: the kernels
+    module imports numba). A branch that ends at its ``s_end`` short of the path's end stopped
+    next to a stop of the path."""
+    from toppbench.methods.phase_plane.kernels import events as codes
+
+    events = {codes.EventKind.CONSTRAINT: EventKind.CONSTRAINT, codes.EventKind.INERTIA_SIGN: EventKind.INERTIA_SIGN,
+              codes.EventKind.COULOMB: EventKind.COULOMB}
+    stops = {codes.StopKind.END: StopKind.PATH_STOP, codes.StopKind.MVC: StopKind.MVC,
+             codes.StopKind.STALL: StopKind.STALL, codes.StopKind.SEGMENTS: StopKind.SEGMENTS,
+             codes.StopKind.KNOTS: StopKind.KNOTS, codes.StopKind.UNDERFLOW: StopKind.INTEGRATION}
+    return events, stops
 
 
 def warm_up() -> float:

@@ -62,14 +62,6 @@ class EventKind(enum.IntEnum):
     """A joint's dq/ds changed sign (a Coulomb friction kink)."""
 
 
-STOP_NAMES: dict[int, str] = {
-    StopKind.END: "end", StopKind.MEET: "meet", StopKind.MVC: "mvc", StopKind.STALL: "stall",
-    StopKind.SEGMENTS: "segments", StopKind.KNOTS: "knots", StopKind.UNDERFLOW: "integration"}
-"""The stop kinds as the branch's Python side names them."""
-EVENT_NAMES: dict[int, str] = {EventKind.CONSTRAINT: "constraint", EventKind.INERTIA_SIGN: "inertia_sign",
-                                EventKind.COULOMB: "coulomb"}
-"""The event kinds as the branch's Python side names them."""
-
 # The codes as the kernels compare them (numba freezes module globals: plain ints).
 END, MEET, MVC, STALL = int(StopKind.END), int(StopKind.MEET), int(StopKind.MVC), int(StopKind.STALL)
 SEGMENTS, KNOTS, UNDERFLOW = int(StopKind.SEGMENTS), int(StopKind.KNOTS), int(StopKind.UNDERFLOW)
