@@ -316,11 +316,11 @@ def summary_lines(rows: pd.DataFrame, command: str, suites: Sequence[Suite],
              " verifier; `wrong ok`: an `ok` the verifier rejects. `of proven feasible`: verified over the"
              " method's cases on problems some method verified (the others may be infeasible: every method fails"
              " there alike).", ""]
-    lines += ["## The answer", "", "| problems | rows | answer |", "| --- | --- | --- |"]
+    lines += ["## The answer", "", "| group | problems | answer |", "| --- | --- | --- |"]
     for group in [*by_family, *by_robot]:
         kind = "family" if group in by_family else "robot"
         problems = group.rows["problem"].nunique()
-        lines.append(f"| {kind} {group.title} | {problems} problems | "
+        lines.append(f"| {kind} {group.title} | {problems} | "
                      + "; ".join(recommendation(method_figures(group.rows))) + " |")
     lines.append("")
     for heading, part in (("Per family", by_family), ("Per robot", by_robot)):

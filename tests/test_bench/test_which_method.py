@@ -158,7 +158,7 @@ def test_the_summary_has_a_section_per_family_and_robot(rows):
                     "### ur5 (2 problems)"):
         assert heading in text
     assert "velocity-limited" not in text.split("## Per family")[1].split("## Per robot")[0]
-    assert "| family rigid | 2 problems | most reliable" in text
+    assert "| family rigid | 2 | most reliable" in text
 
 
 def test_the_report_command_writes_the_summary_of_several_suites(tmp_path, capsys):
