@@ -370,11 +370,15 @@ def command_report(args: argparse.Namespace) -> int:
     from toppbench.which_method import write_summary
 
     import_plugins(args.plugin)  # a suite naming a plugin's method loads only with it
-    suites = [load_suite(name) for name in args.suite or ["default"]]
+    names = args.suite or ["default"]
+    twice = sorted({name for name in names if names.count(name) > 1})
+    if twice:
+        raise InputError(f"--suite: {', '.join(twice)} given more than once (each suite's rows count once)")
+    suites = [load_suite(name) for name in names]
     for suite in suites:
         print(f"report: {write_report(suite, args.results)}")
     if args.which_method:
-        words = ["toppbench report", *(f"--suite {name}" for name in args.suite or ["default"]),
+        words = ["toppbench report", *(f"--suite {name}" for name in names),
                  f"--results {args.results}", f"--which-method {args.which_method}"]
         print(f"which method when: {write_summary(suites, args.results, args.which_method, ' '.join(words))}")
     return EXIT_OK

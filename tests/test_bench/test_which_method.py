@@ -192,3 +192,12 @@ def test_the_report_command_writes_the_summary_of_several_suites(tmp_path, capsy
                  "--which-method", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no results for suite one" in err[0]
+
+
+def test_a_suite_given_twice_is_a_one_line_error(tmp_path, capsys):
+    out = tmp_path / "which.md"
+    assert main(["report", "--suite", "quick", "--suite", "quick", "--results", str(tmp_path),
+                 "--which-method", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--suite: quick given more than once" in err[0]
+    assert not out.exists()
