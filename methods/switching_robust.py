@@ -65,6 +65,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -325,6 +326,24 @@ class RobustSolve:
         # The cap falls too fast, or the torque MVC drops below it: brake before.
         return _Hit(s_exit, hit_kind, None)
 
+    def _candidate_groups(self, hit: _Hit, candidates: LazyList) -> Iterator[Iterable[SwitchingPoint]]:
+        """The switching points a braking arc before ``hit`` may leave from, in groups tried in
+        turn (each computed only if the ones before yield no arc): the grid's ``candidates``,
+        then what the grid's search can miss."""
+        analysis = self.analysis
+        yield candidates
+        if hit.kind is StopKind.MVC:
+            # A grid interval may hold several turns of Δ (its root finding sees one): the
+            # turns just after s_hit on a finer scan are the candidates the grid missed.
+            yield analysis.turns_after(hit.s)
+        # The turn of Δ a singular step beside a singular point, inside the margin of the
+        # grid's search (see MvcAnalysis.turns_next_to).
+        yield [turn for point in candidates if point.kind is PointKind.SINGULAR and point.s > hit.s
+               for turn in analysis.turns_next_to(point)]
+        # A turn of Δ beside a singular point of a grid interval that shows no turn (see
+        # MvcAnalysis.turns_beside_hidden).
+        yield analysis.turns_beside_hidden(hit.s)
+
     def _brake_before(self, hit: _Hit) -> Solution | SwitchingPoint:
         """The braking arc from the first switching point after ``hit`` that meets the profile,
         put in the profile: the point (its forward start is the next branch's), or ``failed``."""
@@ -332,21 +351,8 @@ class RobustSolve:
         if self.candidates is None:
             self.candidates = LazyList(with_stops(analysis.iter_switching_points(), self.stops, analysis.s))
         so_far = profile.curve()
-        chosen = self._braking_arc(self.candidates, hit, so_far)
-        if chosen is None and hit.kind is StopKind.MVC:
-            # A grid interval may hold several turns of Δ (its root finding sees one): the
-            # turns just after s_hit on a finer scan are the candidates the grid missed.
-            chosen = self._braking_arc(analysis.turns_after(hit.s), hit, so_far)
-        if chosen is None:
-            # The turn of Δ a singular step beside a singular point, inside the margin of the
-            # grid's search (see MvcAnalysis.turns_next_to).
-            beside = [turn for point in self.candidates if point.kind is PointKind.SINGULAR and point.s > hit.s
-                      for turn in analysis.turns_next_to(point)]
-            chosen = self._braking_arc(beside, hit, so_far)
-        if chosen is None:
-            # A turn of Δ beside a singular point of a grid interval that shows no turn (see
-            # MvcAnalysis.turns_beside_hidden).
-            chosen = self._braking_arc(analysis.turns_beside_hidden(hit.s), hit, so_far)
+        chosen = next((arc for group in self._candidate_groups(hit, self.candidates)
+                       if (arc := self._braking_arc(group, hit, so_far)) is not None), None)
         if chosen is None and self.stalled is not None:
             # Every motion passes below a braking arc from a point on the MVC (one above it could
             # not brake enough to pass that point under the MVC): where it comes to rest, so do they.
@@ -355,14 +361,13 @@ class RobustSolve:
                                  point.backward_start)
         if chosen is None:
             reached = "a stop of the path" if hit.kind is StopKind.PATH_STOP else "the maximum-velocity curve"
-            if bool(np.any(analysis.floor[analysis.s > hit.s])):
-                floor_s = float(analysis.s[(analysis.s > hit.s) & analysis.floor][0])
-                return Solution(Status.FAILED, f"forward branch reached {reached} at s={hit.s:.9g} and no switching "
-                                f"point after it yields a braking arc that meets the profile; at s={floor_s:.6g} "
-                                "rest is inadmissible and only faster path speeds are (a floor of the admissible "
-                                "set): a phase plane this method does not handle")
-            return Solution(Status.FAILED, f"forward branch reached {reached} at s={hit.s:.9g} "
-                            f"and no switching point after it yields a braking arc that meets the profile")
+            message = (f"forward branch reached {reached} at s={hit.s:.9g} "
+                       "and no switching point after it yields a braking arc that meets the profile")
+            floor = (analysis.s > hit.s) & analysis.floor
+            if np.any(floor):
+                message += (f"; at s={float(analysis.s[floor][0]):.6g} rest is inadmissible and only faster path "
+                            "speeds are (a floor of the admissible set): a phase plane this method does not handle")
+            return Solution(Status.FAILED, message)
         point, braking, meet = chosen
         profile.cut(meet.s)
         # Switching points the new braking arc passed under are no longer on the profile.
