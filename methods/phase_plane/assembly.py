@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import bisect
 import enum
 import math
 from dataclasses import dataclass
@@ -158,41 +159,77 @@ def on_curve(curve: KnotCurve, stop, tolerance: float = 1e-9) -> bool:
 
 
 class KnotProfile:
-    """The profile built so far on the compiled engine: pieces covering [0, s_end] in path order."""
+    """The profile built so far on the compiled engine: pieces covering [0, s_end] in path order.
+
+    :meth:`curve` is the join of the pieces (:meth:`KnotCurve.join`, bitwise) kept in one buffer
+    that grows as pieces come and is truncated where a cut changes them, so that a solve with
+    many braking arcs copies each knot once, not once per arc. The curve it returns is a view of
+    that buffer: valid until the next :meth:`cut` (a solve uses it as the next arcs' meet curve
+    and copies it into its answer).
+    """
+
+    INITIAL_CAPACITY = 4096
 
     def __init__(self) -> None:
         self.pieces: list[ProfilePiece] = []
-        # What KnotCurve.join appends for each piece (it looks at the pieces before only through
-        # the end of the curve so far): kept for the pieces a cut leaves as they were, extended
-        # on demand, concatenated once per new curve.
-        self._parts: list[tuple[list[np.ndarray], ...] | None] = []
-        self._curve: KnotCurve | None = None
+        # Rows s, b, slope_start, slope_end of the joined curve: knots [0, _count) of the first
+        # two rows and intervals [0, _count - 1) of the last two. _ends[i]: knots after piece i.
+        self._buffer = np.empty((4, self.INITIAL_CAPACITY))
+        self._count = 0
+        self._ends: list[int] = []
+        self._highs: list[float] = []  # each piece's last s, for :meth:`speed` and :meth:`cut`
+        self._increasing = True  # whether those ends never decrease (the pieces before s found by bisection)
 
     @property
     def s_end(self) -> float:
-        return self.pieces[-1].curve.s_range[1] if self.pieces else 0.0
+        return self._highs[-1] if self._highs else 0.0
 
     def add(self, piece: ProfilePiece) -> None:
         if piece.curve.s.size >= 2:
+            high = float(piece.curve.s[-1])
+            self._increasing = self._increasing and (not self._highs or high >= self._highs[-1])
             self.pieces.append(piece)
+            self._highs.append(high)
+
+    def _ending_before(self, s: float) -> int:
+        """How many pieces from the first end before s (none of them holds s)."""
+        return bisect.bisect_left(self._highs, s) if self._increasing else 0
+
+    def _append(self, parts: tuple[list[np.ndarray], ...]) -> None:
+        """Write the parts of one piece (s, b, slope_start, slope_end lists) after the knots so far."""
+        added = sum(part.size for part in parts[0])
+        needed = self._count + added
+        if needed > self._buffer.shape[1]:
+            grown = np.empty((4, max(needed, 2 * self._buffer.shape[1])))
+            grown[:, : self._count] = self._buffer[:, : self._count]
+            self._buffer = grown
+        for row, offset in ((0, self._count), (1, self._count), (2, self._count - 1), (3, self._count - 1)):
+            at = max(offset, 0)
+            for part in parts[row]:
+                self._buffer[row, at: at + part.size] = part
+                at += part.size
+        self._count = needed
 
     def curve(self) -> KnotCurve:
-        """The pieces as one curve, :meth:`KnotCurve.join` of them (bitwise)."""
-        if self._curve is not None and len(self._parts) == len(self.pieces):
-            return self._curve
-        for piece in self.pieces[len(self._parts):]:
+        """The pieces as one curve, :meth:`KnotCurve.join` of them (bitwise), valid until the next cut."""
+        buffer = self._buffer
+        for piece in self.pieces[len(self._ends):]:
             curve = piece.curve
-            if not self._parts:
-                self._parts.append(([curve.s], [curve.b], [curve.slope_start], [curve.slope_end]))
-                continue
-            last = next(parts for parts in reversed(self._parts) if parts is not None)
-            self._parts.append(curve.parts_after(last[0][-1][-1], last[1][-1][-1]))
-        fields = zip(*(parts for parts in self._parts if parts is not None))
-        self._curve = KnotCurve(*(np.concatenate([part for parts in field for part in parts]) for field in fields))
-        return self._curve
+            if self._count == 0:
+                parts: tuple[list[np.ndarray], ...] | None = ([curve.s], [curve.b], [curve.slope_start],
+                                                              [curve.slope_end])
+            else:
+                parts = curve.parts_after(float(buffer[0, self._count - 1]), float(buffer[1, self._count - 1]))
+            if parts is not None:
+                self._append(parts)
+                buffer = self._buffer
+            self._ends.append(self._count)
+        n = self._count
+        return KnotCurve(buffer[0, :n], buffer[1, :n], buffer[2, : max(n - 1, 0)], buffer[3, : max(n - 1, 0)])
 
     def speed(self, s: float) -> float:
-        for piece in self.pieces:
+        """ṡ at s on the first piece (in path order) that holds s; NaN past the profile."""
+        for piece in self.pieces[self._ending_before(s):]:
             low, high = piece.curve.s_range
             if low <= s <= high:
                 return piece.curve.speed_at(s)
@@ -200,18 +237,19 @@ class KnotProfile:
 
     def cut(self, s: float) -> None:
         """Keep the profile on [0, s] only."""
-        kept = []
-        for piece in self.pieces:
+        kept = self.pieces[: self._ending_before(s)]  # those ending before s, as they are
+        for piece in self.pieces[len(kept):]:
             low, high = piece.curve.s_range
             if high <= s:
                 kept.append(piece)
             elif low < s:
                 kept.append(piece.cut(low, s))
         unchanged = next((i for i, (old, new) in enumerate(zip(self.pieces, kept)) if old is not new), len(kept))
-        del self._parts[unchanged:]
-        self._curve = None
+        del self._ends[unchanged:]
+        self._count = self._ends[-1] if self._ends else 0
         self.pieces = kept
-
+        self._highs = [float(piece.curve.s[-1]) for piece in kept]
+        self._increasing = all(a <= b for a, b in zip(self._highs, self._highs[1:]))
 
 
 def finish(problem: PathProblem, table: PathTable, profile: KnotProfile, points_used: list[dict]) -> Solution:

@@ -278,6 +278,27 @@ class CompiledBranch:
         # Only the intervals from the one holding s_from to the one before the first knot at or
         # after s_to can reach into [s_from, s_to] (the knots increase; the others have high <= low).
         first = max(int(np.searchsorted(s, s_from, side="right")) - 1, 0)
+        last = min(int(np.searchsorted(s, s_to, side="left")), s.size - 1)  # the intervals first .. last - 1
+        if last - first < 1:
+            return []
+        low, high = max(float(s[first]), s_from), min(float(s[last]), s_to)
+        if not (min(float(s[first + 1]), s_to) > low and high > max(float(s[last - 1]), s_from)):
+            return self._determining_with_gaps(names, s_from, s_to)
+        # Every interval between is a whole one inside [s_from, s_to]: the runs of one row and
+        # sign there are the branch's runs (found once per branch) that start inside.
+        starts = self._run_starts()
+        inside = starts[int(np.searchsorted(starts, first, side="right")):
+                        int(np.searchsorted(starts, last - 1, side="right"))]
+        bounds = [low, *s[inside].tolist(), high]
+        branch = "forward" if self.direction == FORWARD else "backward"
+        rows, signs = self.rows, self.signs
+        return [{"s_from": bounds[i], "s_to": bounds[i + 1], "joint": names[int(rows[k])], "joint_index": int(rows[k]),
+                 "sign": float(signs[k]), "branch": branch} for i, k in enumerate([first, *inside.tolist()])]
+
+    def _determining_with_gaps(self, names: list[str], s_from: float, s_to: float) -> list[dict]:
+        """:meth:`determining` where an end interval is empty in [s_from, s_to] (each interval judged)."""
+        s = self.curve.s
+        first = max(int(np.searchsorted(s, s_from, side="right")) - 1, 0)
         s = s[first: int(np.searchsorted(s, s_to, side="left")) + 1]
         low, high = np.maximum(s[:-1], s_from), np.minimum(s[1:], s_to)
         used = np.flatnonzero(high > low)
@@ -292,17 +313,32 @@ class CompiledBranch:
         return [{"s_from": a, "s_to": b, "joint": names[row], "joint_index": row, "sign": sign, "branch": branch}
                 for a, b, row, sign in runs]
 
+    def _run_starts(self) -> np.ndarray:
+        """The intervals where the determining row or its sign changes (each starts a run), (M,)."""
+        starts = self.__dict__.get("_starts")
+        if starts is None:
+            rows, signs = self.rows, self.signs
+            starts = np.flatnonzero((rows[1:] != rows[:-1]) | (signs[1:] != signs[:-1])) + 1
+            self.__dict__["_starts"] = starts
+        return starts
+
 
 class CompiledIntegrator:
     """The compiled branch integrator over one :class:`toppbench.methods.phase_plane.table.PathTable`."""
 
     def __init__(self, problem: PathProblem, settings: IntegrationSettings, table: PathTable | None = None) -> None:
+        from toppbench.methods.phase_plane.kernels.settings import BranchSettings, path_table_arrays
+
         self.problem = problem
         self.settings = settings
         self.table = table if table is not None else PathTable.build(problem)
         self.limit = np.ascontiguousarray(problem.constraint_limit, dtype=float)
         self.coulomb = np.asarray(problem.robot.coulomb_friction != 0.0, dtype=np.bool_)
         self.branches = 0
+        # What every branch passes the kernel, made once (a branch's own Python costs about what a
+        # short branch's integration does).
+        self._arrays = path_table_arrays(self.table)
+        self._branch_settings = BranchSettings.of(settings)
 
     def branch(self, start: tuple[float, float], direction: int, meet: KnotCurve | None = None,
                start_tolerance: float = 0.0, s_end: float | None = None) -> CompiledBranch:
@@ -312,57 +348,73 @@ class CompiledIntegrator:
         a point it cannot pass, a stop of the path (dq/ds = 0, where ṡ of a branch heading for
         it grows without bound); a branch that reaches it ends with the stop kind ``PATH_STOP``.
         """
-        from toppbench.methods.phase_plane.kernels import events as codes
-        from toppbench.methods.phase_plane.kernels.branch import integrate_branch
-        from toppbench.methods.phase_plane.kernels.settings import (
-            BranchSettings,
-            BranchStart,
-            MeetCurve,
-            path_table_arrays,
-        )
-
-        event_of_code, stop_of_code = _kinds_of_codes()
+        integrate_branch, BranchStart, MeetCurve, event_of_code, stop_of_code, end_code, meet_code = _kernel()
         self.branches += 1
-        table, settings = self.table, self.settings
-        empty = np.zeros(0)
-        curve = meet if meet is not None else KnotCurve(empty, empty, empty, empty)
+        curve = meet if meet is not None else _NO_CURVE
         s0, sd0 = float(start[0]), float(start[1])
         path_end = 1.0 if direction == FORWARD else 0.0
         branch_start = BranchStart(s0, sd0 * sd0, int(direction), float(start_tolerance),
                                    path_end if s_end is None else float(s_end))
         status, s, b, t, slope0, slope1, rows, signs, events = integrate_branch(
-            path_table_arrays(table), self.limit, self.coulomb, branch_start,
-            MeetCurve(curve.s, curve.b, curve.slope_start, curve.slope_end), BranchSettings.of(settings))
-        end_s, end_sd = float(s[-1]), float(math.sqrt(max(b[-1], 0.0)))
-        found = [BranchEvent(EventKind.START, s0, sd0, int(rows[0]) if rows.size else -1,
-                             float(signs[0]) if signs.size else 0.0, t=0.0)]
-        for kind, es, eb, row, sign in events:
-            found.append(BranchEvent(event_of_code[codes.EventKind(int(kind))], float(es), math.sqrt(max(eb, 0.0)),
-                                     int(row), float(sign)))
+            self._arrays, self.limit, self.coulomb, branch_start,
+            MeetCurve(curve.s, curve.b, curve.slope_start, curve.slope_end), self._branch_settings)
+        end_s, end_sd = float(s[-1]), math.sqrt(max(float(b[-1]), 0.0))
+        first_row, first_sign = (int(rows[0]), float(signs[0])) if rows.size else (-1, 0.0)
+        found = [BranchEvent(EventKind.START, s0, sd0, first_row, first_sign, t=0.0)]
+        for kind, es, eb, row, sign in events.tolist():
+            found.append(BranchEvent(event_of_code[int(kind)], es, math.sqrt(max(eb, 0.0)), int(row), sign))
         stop = None
-        code = codes.StopKind(int(status))
-        reached_end = code is codes.StopKind.END and not (s_end is not None and float(s_end) != path_end)
-        if reached_end or code is codes.StopKind.MEET:
+        status = int(status)
+        reached_end = status == end_code and not (s_end is not None and float(s_end) != path_end)
+        if reached_end or status == meet_code:
+            last_row, last_sign = (int(rows[-1]), float(signs[-1])) if rows.size else (-1, 0.0)
             found.append(BranchEvent(EventKind.END if reached_end else EventKind.MEET, end_s, end_sd,
-                                     int(rows[-1]) if rows.size else -1,
-                                     float(signs[-1]) if signs.size else 0.0, t=float(t[-1])))
+                                     last_row, last_sign, t=float(t[-1])))
         else:
-            kind = stop_of_code[code]
-            text = {StopKind.MVC: f"reached the maximum-velocity curve at s={end_s:.9g} (path speed {end_sd:.6g})",
-                    StopKind.STALL: f"came to rest at s={end_s:.9g} before the end",
-                    StopKind.SEGMENTS: f"more than {settings.max_segments} segments",
-                    StopKind.KNOTS: f"more than {settings.max_knots} integration steps",
-                    StopKind.INTEGRATION: f"integration failed at s={end_s:.9g}: step size underflow",
-                    StopKind.PATH_STOP: f"reached s={end_s:.9g}, next to a stop of the path (dq/ds = 0)"}[kind]
-            stop = BranchStop(kind, end_s, end_sd, text)
+            kind = stop_of_code[status]
+            stop = BranchStop(kind, end_s, end_sd, _stop_message(kind, end_s, end_sd, self.settings))
         if direction == BACKWARD:
-            s, b, t = s[::-1], b[::-1], t[::-1]
-            slope0, slope1 = slope1[::-1], slope0[::-1]
+            # Reversed copies, contiguous: the curve is passed back to the kernel as another
+            # branch's meet target.
+            s, b, t, slope0, slope1 = s[::-1].copy(), b[::-1].copy(), t[::-1].copy(), slope1[::-1].copy(), \
+                slope0[::-1].copy()
             rows, signs = rows[::-1], signs[::-1]
-        # Contiguous arrays: the curve is passed back to the kernel as another branch's meet target.
-        s, b, t, slope0, slope1 = (np.ascontiguousarray(v) for v in (s, b, t, slope0, slope1))
         return CompiledBranch(direction, s0, KnotCurve(s, b, slope0, slope1), t, rows, signs, found, stop,
                               end_s, end_sd)
+
+
+_NO_CURVE = KnotCurve(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0))
+"""The meet curve of a branch that meets none (empty arrays)."""
+
+
+def _stop_message(kind: StopKind, s: float, path_velocity: float, settings: IntegrationSettings) -> str:
+    """The one-line message of a branch's stop of ``kind`` at (s, ṡ)."""
+    if kind is StopKind.MVC:
+        return f"reached the maximum-velocity curve at s={s:.9g} (path speed {path_velocity:.6g})"
+    if kind is StopKind.STALL:
+        return f"came to rest at s={s:.9g} before the end"
+    if kind is StopKind.SEGMENTS:
+        return f"more than {settings.max_segments} segments"
+    if kind is StopKind.KNOTS:
+        return f"more than {settings.max_knots} integration steps"
+    if kind is StopKind.INTEGRATION:
+        return f"integration failed at s={s:.9g}: step size underflow"
+    return f"reached s={s:.9g}, next to a stop of the path (dq/ds = 0)"
+
+
+@functools.cache
+def _kernel() -> tuple[Any, ...]:
+    """What :meth:`CompiledIntegrator.branch` takes from the kernels, imported once (they import
+    numba): the integrator, the start and meet tuples, the event and stop kinds by code, and the
+    codes of reaching the far end and of meeting."""
+    from toppbench.methods.phase_plane.kernels import events as codes
+    from toppbench.methods.phase_plane.kernels.branch import integrate_branch
+    from toppbench.methods.phase_plane.kernels.settings import BranchStart, MeetCurve
+
+    event_of_code, stop_of_code = _kinds_of_codes()
+    return (integrate_branch, BranchStart, MeetCurve, {int(code): kind for code, kind in event_of_code.items()},
+            {int(code): kind for code, kind in stop_of_code.items()}, int(codes.StopKind.END),
+            int(codes.StopKind.MEET))
 
 
 @functools.cache

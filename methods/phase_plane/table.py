@@ -29,6 +29,18 @@ def chebyshev_matrices(degree: int, probes: int) -> tuple[np.ndarray, np.ndarray
     return inverse, basis, x
 
 
+@functools.lru_cache(maxsize=16)
+def half_basis(degree: int, samples: int, right: bool) -> np.ndarray:
+    """The Chebyshev basis (C, deg+1), read-only, of a half of a piece at its parent's first
+    ``samples`` sample positions (:func:`chebyshev_matrices`) on that half (x < 0: the left
+    half, else the right), in the half's own coordinate: where a halved piece is checked."""
+    x = chebyshev_matrices(degree, ChebyshevDynamics.PROBES)[2][:samples]
+    x = 2.0 * x[x >= 0.0] - 1.0 if right else 2.0 * x[x < 0.0] + 1.0
+    basis = np.polynomial.chebyshev.chebvander(x, degree)
+    basis.setflags(write=False)
+    return basis
+
+
 class ChebyshevDynamics:
     """Path dynamics interpolated on each smooth piece of the path by Chebyshev polynomials.
 
@@ -63,7 +75,7 @@ class ChebyshevDynamics:
             return
         while True:
             self._scale = None  # each degree judged on its own samples
-            low, high, coefficients, error = self._fit(breakpoints[:-1], breakpoints[1:], degree)
+            low, high, coefficients, error, _ = self._fit(breakpoints[:-1], breakpoints[1:], degree)
             self._store(breakpoints, coefficients, degree)
             self.error = float(np.max(error / self._scale))
             if self.error <= accuracy:
@@ -72,24 +84,32 @@ class ChebyshevDynamics:
                 raise ValueError(f"Chebyshev interpolation reached only {self.error:.1e} (degree {degree})")
             degree = min(2 * degree, 96)
 
-    def _fit(self, low: np.ndarray, high: np.ndarray, degree: int):
+    def _fit(self, low: np.ndarray, high: np.ndarray, degree: int, checks: tuple | None = None):
         """Interpolants of degree ``degree`` on the pieces [low, high] (P,), from one batch of exact
-        evaluations at their nodes and probes: (low, high, coefficients (P, deg+1, columns), the
-        largest absolute probe error of each piece and column (P, columns)). Sets ``_scale``."""
+        evaluations at their nodes and, without ``checks``, their probes: (low, high, coefficients
+        (P, deg+1, columns), the largest absolute error at the check points of each piece and
+        column (P, columns), the exact values at the piece's samples (P, samples, columns)). Sets
+        ``_scale``.
+
+        ``checks`` (halves of failed pieces: their parent's samples are known exactly): pairs
+        (pieces (I,), (basis at the check points (C, deg+1), exact values there (I, C, columns)))
+        whose pieces together are every piece once; then only the nodes are evaluated."""
         inverse, probe_basis, x = chebyshev_matrices(degree, self.PROBES)
+        if checks is not None:
+            x = x[: degree + 1]
         mid, half = (low + high) / 2.0, (high - low) / 2.0
         values = self._exact((mid[:, None] + half[:, None] * x[None, :]).ravel()).reshape(low.size, x.size, -1)
         self.samples += values.shape[0] * values.shape[1]
-        at_nodes, at_probes = values[:, : degree + 1], values[:, degree + 1:]
+        at_nodes = values[:, : degree + 1]
         # Interpolation at the nodes: coefficients by the discrete Chebyshev transform.
-        if self.compiled:  # the engine's kernels: the same sums, compiled
-            from toppbench.methods.phase_plane.kernels.table import chebyshev_apply
-
-            coefficients = chebyshev_apply(inverse, np.ascontiguousarray(at_nodes))  # (pieces, deg+1, 5n)
-            approx = chebyshev_apply(probe_basis, coefficients)
+        coefficients = self._transform(inverse, np.ascontiguousarray(at_nodes))  # (pieces, deg+1, 5n)
+        if checks is None:
+            error = np.max(np.abs(self._transform(probe_basis, coefficients) - values[:, degree + 1:]), axis=1)
         else:
-            coefficients = np.einsum("kj,pjm->pkm", inverse, at_nodes)  # (pieces, deg+1, 5n)
-            approx = np.einsum("ik,pkm->pim", probe_basis, coefficients)
+            error = np.empty((low.size, values.shape[2]))
+            for pieces, (basis, exact) in checks:
+                approx = self._transform(basis, np.ascontiguousarray(coefficients[pieces]))
+                error[pieces] = np.max(np.abs(approx - exact), axis=1)
         # Relative to each block's size (m, n, p, r, dq/ds over all joints): a column that is
         # zero throughout, such as the gravity torque of a vertical axis, must not divide.
         n = self.n
@@ -102,21 +122,35 @@ class ChebyshevDynamics:
         scale = np.repeat(block, [n, n, n, n, self.dof])
         previous = self._scale
         self._scale = np.maximum(scale if previous is None else np.maximum(previous, scale), 1e-300)
-        return low, high, coefficients, np.max(np.abs(approx - at_probes), axis=1)
+        return low, high, coefficients, error, values
+
+    def _transform(self, matrix: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """``einsum("kj,pjm->pkm", matrix, values)``: compiled where ``compiled`` (the same sums)."""
+        if self.compiled:  # the engine's kernels: the same sums, compiled
+            from toppbench.methods.phase_plane.kernels.table import chebyshev_apply
+
+            return chebyshev_apply(matrix, values)
+        return np.einsum("kj,pjm->pkm", matrix, values)
 
     def _build_split(self, breakpoints: np.ndarray, degree: int, accuracy: float) -> None:
         low, high = breakpoints[:-1], breakpoints[1:]
         kept: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        checks = None  # the first pieces are checked at their probes
         for _ in range(self.MAX_SPLITS + 1):
-            low, high, coefficients, error = self._fit(low, high, degree)
+            low, high, coefficients, error, values = self._fit(low, high, degree, checks)
             good = np.max(error / self._scale, axis=1) <= accuracy
             kept.append((low[good], high[good], coefficients[good], error[good]))
             if np.all(good):
                 break
-            # Halve each piece that misses the accuracy; the next batch fits the halves.
-            low, high = low[~good], high[~good]
+            # Halve each piece that misses the accuracy; the next batch fits the halves at their
+            # nodes and checks each against its parent's samples on it (no probes of its own).
+            low, high, values = low[~good], high[~good], values[~good]
             middle = (low + high) / 2.0
             low, high = np.concatenate((low, middle)), np.concatenate((middle, high))
+            x = chebyshev_matrices(degree, self.PROBES)[2][: values.shape[1]]
+            first, count = np.arange(middle.size), middle.size
+            checks = ((first, (half_basis(degree, x.size, False), values[:, x < 0.0])),
+                      (first + count, (half_basis(degree, x.size, True), values[:, x >= 0.0])))
         else:
             worst = float(np.max(error / self._scale))
             raise ValueError(f"Chebyshev interpolation reached only {worst:.1e} (degree {degree}, "
