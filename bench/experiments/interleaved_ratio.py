@@ -6,6 +6,10 @@ turn, ``rounds`` times each after a warm-up, and prints the minimum and median C
 their ratios. Interleaving puts both methods under the same load at the same moments: on a
 shared machine the ratio moves far less than either time (``make bench-cpu`` times each case
 in its own block of rounds). Run it with OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1.
+
+``--sweep FILE --count N`` solves the first N problems of a sweep file instead (e.g.
+``results/sweeps/sweep-ur5-panda-1000.toml``), and prints one line per problem and the median
+and worst ratio of medians over them.
 """
 
 from __future__ import annotations
@@ -23,11 +27,12 @@ from toppbench.suite import load_suite
 PROBLEMS = ("ur5-s0-rigid", "panda-s0-rigid")
 METHODS = (("toppra", 1000), ("switching-robust", None))
 MAX_ROUNDS = 1000
+MAX_COUNT = 10_000
 
 
-def measure(name: str, rounds: int) -> dict[str, list[float]]:
-    """CPU seconds of every round of each method on the default suite's problem ``name``."""
-    entry = {p.name: p for p in load_suite("default").problems}[name]
+def measure(name: str, rounds: int, suite: str = "default") -> dict[str, list[float]]:
+    """CPU seconds of every round of each method on the problem ``name`` of ``suite``."""
+    entry = {p.name: p for p in load_suite(suite).problems}[name]
     problem = problem_of({"problem": name, "spec": dict(entry.spec), "base_dir": entry.base_dir})
     runs: dict[str, tuple[Any, MethodOptions, list[float]]] = {}
     for method, grid in METHODS:
@@ -46,17 +51,35 @@ def measure(name: str, rounds: int) -> dict[str, list[float]]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m toppbench.experiments.interleaved_ratio", description=__doc__)
     parser.add_argument("--rounds", type=int, default=15, help=f"solves per method (1..{MAX_ROUNDS}, default 15)")
+    parser.add_argument("--sweep", default=None, help="a sweep file (.toml): its first --count problems instead")
+    parser.add_argument("--count", type=int, default=20, help=f"problems of --sweep (1..{MAX_COUNT}, default 20)")
     args = parser.parse_args(argv)
     if not 1 <= args.rounds <= MAX_ROUNDS:
         print(f"--rounds: expected an integer in 1..{MAX_ROUNDS}, got {args.rounds}", file=sys.stderr)
         return 2
-    for name in PROBLEMS:
-        times = measure(name, args.rounds)
+    if not 1 <= args.count <= MAX_COUNT:
+        print(f"--count: expected an integer in 1..{MAX_COUNT}, got {args.count}", file=sys.stderr)
+        return 2
+    suite, names = "default", list(PROBLEMS)
+    if args.sweep is not None:
+        try:
+            names = [p.name for p in load_suite(args.sweep).problems[: args.count]]
+        except (OSError, ValueError) as error:
+            print(f"--sweep: {error}", file=sys.stderr)
+            return 2
+        suite = args.sweep
+    ratios = []
+    for name in names:
+        times = measure(name, args.rounds, suite)
         toppra, robust = times["toppra"], times["switching-robust"]
+        ratios.append(statistics.median(robust) / statistics.median(toppra))
         print(f"{name}: toppra N=1000 min {min(toppra) * 1e3:.1f} ms, median {statistics.median(toppra) * 1e3:.1f} ms;"
               f" switching-robust min {min(robust) * 1e3:.1f} ms, median {statistics.median(robust) * 1e3:.1f} ms;"
-              f" ratio of minima {min(robust) / min(toppra):.2f}, of medians"
-              f" {statistics.median(robust) / statistics.median(toppra):.2f} ({args.rounds} rounds each)")
+              f" ratio of minima {min(robust) / min(toppra):.2f}, of medians {ratios[-1]:.2f}"
+              f" ({args.rounds} rounds each)", flush=True)
+    if len(ratios) > 1:
+        print(f"ratio of medians over {len(ratios)} problems: median {statistics.median(ratios):.2f},"
+              f" worst {max(ratios):.2f}")
     return 0
 
 

@@ -51,6 +51,10 @@ THINNING_TOLERANCE = 1e-10
 two intervals it joined), relative to max(b, |s̈|) there."""
 
 
+THINNING_MIN_DROPPED = 0.01
+"""The fraction of its knots a round of :func:`thin_curve` must drop for another round to follow."""
+
+
 def _hermite(s0, s1, b0, b1, m0, m1, s):
     """b and db/ds of the cubic Hermite on [s0, s1] at s (all arrays of one shape)."""
     h = s1 - s0
@@ -70,7 +74,10 @@ def thin_curve(curve: KnotCurve, tolerance: float = THINNING_TOLERANCE, max_knot
     (the two one-sided slopes are equal: never at a switch, an event or a cap kink) and the one
     cubic Hermite reproduces b and db/ds at s_k (the integrator's exact values) and the two old
     Hermites at their middles to ``tolerance`` relative to max(b, |s̈|). Each round tries every
-    other knot (so joined intervals never overlap); at most ``rounds`` rounds.
+    other knot (so joined intervals never overlap); at most ``rounds`` rounds, and none after one
+    that drops fewer than :data:`THINNING_MIN_DROPPED` of the knots (where the profile's own
+    accuracy holds nearly every knot, as on a long path's branches, more rounds drop a few knots
+    at the cost of a full pass each).
     """
     for _ in range(rounds):
         if curve.s.size <= max_knots:
@@ -91,6 +98,7 @@ def thin_curve(curve: KnotCurve, tolerance: float = THINNING_TOLERANCE, max_knot
         if not np.any(ok):
             break
         drop = k[ok]
+        last_round = drop.size < THINNING_MIN_DROPPED * s.size
         keep = np.ones(s.size, dtype=bool)
         keep[drop] = False
         # Interval k−1 now runs to s_k+1: it keeps its start slope and takes interval k's end slope.
@@ -99,6 +107,8 @@ def thin_curve(curve: KnotCurve, tolerance: float = THINNING_TOLERANCE, max_knot
         intervals = np.ones(s.size - 1, dtype=bool)
         intervals[drop] = False
         curve = KnotCurve(s[keep], b[keep], m0[intervals], end[intervals])
+        if last_round:
+            break
     return curve
 
 
@@ -237,19 +247,24 @@ class KnotProfile:
 
     def cut(self, s: float) -> None:
         """Keep the profile on [0, s] only."""
-        kept = self.pieces[: self._ending_before(s)]  # those ending before s, as they are
-        for piece in self.pieces[len(kept):]:
+        before = self._ending_before(s)  # the pieces ending before s are kept as they are
+        kept, highs = self.pieces[:before], self._highs[:before]
+        for piece in self.pieces[before:]:
             low, high = piece.curve.s_range
             if high <= s:
                 kept.append(piece)
             elif low < s:
                 kept.append(piece.cut(low, s))
-        unchanged = next((i for i, (old, new) in enumerate(zip(self.pieces, kept)) if old is not new), len(kept))
+            else:
+                continue
+            highs.append(float(kept[-1].curve.s[-1]))
+        unchanged = next((i for i in range(before, len(kept)) if kept[i] is not self.pieces[i]), len(kept))
         del self._ends[unchanged:]
         self._count = self._ends[-1] if self._ends else 0
-        self.pieces = kept
-        self._highs = [float(piece.curve.s[-1]) for piece in kept]
-        self._increasing = all(a <= b for a, b in zip(self._highs, self._highs[1:]))
+        self.pieces, self._highs = kept, highs
+        # A prefix of increasing ends is increasing: only the pieces after it are compared.
+        start = before if self._increasing else 0
+        self._increasing = all(highs[i] <= highs[i + 1] for i in range(max(start - 1, 0), len(highs) - 1))
 
 
 def finish(problem: PathProblem, table: PathTable, profile: KnotProfile, points_used: list[dict]) -> Solution:
