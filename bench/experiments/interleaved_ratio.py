@@ -30,9 +30,10 @@ MAX_ROUNDS = 1000
 MAX_COUNT = 10_000
 
 
-def measure(name: str, rounds: int, suite: str = "default") -> dict[str, list[float]]:
-    """CPU seconds of every round of each method on the problem ``name`` of ``suite``."""
-    entry = {p.name: p for p in load_suite(suite).problems}[name]
+def measure(name: str, rounds: int, entries: dict[str, Any] | None = None) -> dict[str, list[float]]:
+    """CPU seconds of every round of each method on the problem ``name`` of ``entries`` (a suite's
+    problems by name; default: the default suite's)."""
+    entry = (entries if entries is not None else {p.name: p for p in load_suite("default").problems})[name]
     problem = problem_of({"problem": name, "spec": dict(entry.spec), "base_dir": entry.base_dir})
     runs: dict[str, tuple[Any, MethodOptions, list[float]]] = {}
     for method, grid in METHODS:
@@ -60,17 +61,16 @@ def main(argv: list[str] | None = None) -> int:
     if not 1 <= args.count <= MAX_COUNT:
         print(f"--count: expected an integer in 1..{MAX_COUNT}, got {args.count}", file=sys.stderr)
         return 2
-    suite, names = "default", list(PROBLEMS)
-    if args.sweep is not None:
-        try:
-            names = [p.name for p in load_suite(args.sweep).problems[: args.count]]
-        except (OSError, ValueError) as error:
-            print(f"--sweep: {error}", file=sys.stderr)
-            return 2
-        suite = args.sweep
+    try:
+        problems = load_suite(args.sweep if args.sweep is not None else "default").problems
+    except (OSError, ValueError) as error:
+        print(f"--sweep: {error}", file=sys.stderr)
+        return 2
+    names = [p.name for p in problems[: args.count]] if args.sweep is not None else list(PROBLEMS)
+    entries = {p.name: p for p in problems}
     ratios = []
     for name in names:
-        times = measure(name, args.rounds, suite)
+        times = measure(name, args.rounds, entries)
         toppra, robust = times["toppra"], times["switching-robust"]
         ratios.append(statistics.median(robust) / statistics.median(toppra))
         print(f"{name}: toppra N=1000 min {min(toppra) * 1e3:.1f} ms, median {statistics.median(toppra) * 1e3:.1f} ms;"
