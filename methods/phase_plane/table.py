@@ -57,7 +57,10 @@ class ChebyshevDynamics:
     sign(dq/ds) form, with dq/ds interpolated too (exact, as a cubic is a low-degree polynomial).
     """
 
-    PROBES = 7
+    PROBES = 4
+    """Exact evaluations between the nodes that check a piece (its halves are checked at their
+    parent's samples instead): 4, not 7, gave the same tables, bitwise, on 84 of 84 random paths
+    (7 robots, 5 and 20 waypoints, seeds 10-15), from 12 % fewer samples."""
     MAX_SPLITS = 12
 
     def __init__(self, problem: PathProblem, breakpoints: np.ndarray, degree: int = 24, accuracy: float = 1e-12,
