@@ -12,8 +12,12 @@ Candidates, each computed independently:
   with viscous friction knots graded towards a rest end with power 1) at N = 1000, 2000, 4000,
   extrapolated by the rule for T* + c/N² + d/N³;
 * ``casadi_moderate``: the same transcription at moderate N (``casadi-highs``, an LP, without
-  viscous friction; ``casadi`` with it), extrapolated likewise: the cheap second family of the
-  named set ``fast`` (:data:`toppbench.reference_rules.CANDIDATE_SETS`).
+  viscous friction; ``casadi`` with it), extrapolated likewise (for T* + c/N + d/N² on a path
+  with a stop inside it, where the transcription is first order; on a grid graded towards the
+  ends with joint velocity limits, :mod:`toppbench.graded_path`): the cheap second family of
+  the named set ``fast`` (:data:`toppbench.reference_rules.CANDIDATE_SETS`).
+
+A candidate that raises is left out (its exception in the row's note); the others still count.
 
 A reference is accepted only when candidates from at least two different method families
 agree within ``AGREEMENT`` (1e-5 relative); its value is then the closed form, or else the
@@ -28,11 +32,12 @@ extrapolation).
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import math
 import os
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import Any
@@ -41,7 +46,7 @@ import numpy as np
 import pandas as pd
 
 from toppbench.methods.solution import Status
-from toppbench.reference_rules import CANDIDATES, FAMILIES, FULL, GRID_RULES, ORDER
+from toppbench.reference_rules import CANDIDATES, FAMILIES, FULL, GRID_RULES, ORDER, TIE_BREAKER, GridRule
 
 AGREEMENT = 1e-5
 """Two families this close (relative) confirm a reference."""
@@ -124,25 +129,50 @@ def _duration(problem, method: str, grid: int | None, verified: bool,
     return verdict.duration if solution.status is Status.OK and solution.profile is not None else None
 
 
-def candidates(problem, names: Sequence[str] = FULL) -> dict[str, float | None]:
-    """The independent estimates of T* for ``problem`` named in ``names`` (the others: None)."""
+def has_inner_stop(problem) -> bool:
+    """Whether the path comes to a standstill somewhere strictly inside it (``path.stops``)."""
+    stops = np.asarray(getattr(problem.path, "stops", ()), dtype=float)
+    return bool(np.any((stops > 0.0) & (stops < 1.0)))
+
+
+def _grid_candidate(problem, rule: GridRule) -> float | None:
+    """A grid rule's extrapolated T* (None when a grid gives no answer)."""
+    from toppbench.graded_path import graded_problem
+
+    rule = rule.for_friction(problem.robot.has_viscous_friction)
+    grading = rule.grading_for(problem.robot.velocity_limit is not None)
+    solved = graded_problem(problem, grading) if grading else problem
+    durations = []
+    for grid in rule.grids:
+        duration = _duration(solved, rule.method, grid, verified=False, options=rule.options)
+        if duration is None:
+            return None  # one grid without an answer: no extrapolation (and no need for finer grids)
+        durations.append(duration)
+    return extrapolate(rule.grids, durations, rule.orders_for(has_inner_stop(problem)))
+
+
+def candidates(problem, names: Sequence[str] = FULL,
+               failures: dict[str, str] | None = None) -> dict[str, float | None]:
+    """The independent estimates of T* for ``problem`` named in ``names`` (the others: None).
+
+    A candidate whose computation raises is None, and ``failures`` (if given) gets its
+    exception as one line: a crash costs that candidate only, not the problem's reference.
+    """
     out: dict[str, float | None] = dict.fromkeys(CANDIDATES)
-    if "closed_form" in names:
-        out["closed_form"] = closed_form(problem)
-    for name, method in (("switching", "switching"), ("switching_robust", "switching-robust")):
-        if name in names:
-            out[name] = _duration(problem, method, None, verified=True)
-    for name, rule in GRID_RULES.items():
+    computations: dict[str, Callable[[], float | None]] = {
+        "closed_form": lambda: closed_form(problem),
+        "switching": lambda: _duration(problem, "switching", None, verified=True),
+        "switching_robust": lambda: _duration(problem, "switching-robust", None, verified=True),
+        **{name: functools.partial(_grid_candidate, problem, rule) for name, rule in GRID_RULES.items()},
+    }
+    for name in CANDIDATES:
         if name not in names:
             continue
-        method, options = rule.method_for(problem.robot.has_viscous_friction)
-        durations = []
-        for grid in rule.grids:
-            duration = _duration(problem, method, grid, verified=False, options=options)
-            if duration is None:
-                break  # one grid without an answer: no extrapolation (and no need for finer grids)
-            durations.append(duration)
-        out[name] = extrapolate(rule.grids, durations, rule.orders) if len(durations) == len(rule.grids) else None
+        try:
+            out[name] = computations[name]()
+        except Exception as error:  # noqa: BLE001 - any failure of one candidate is that candidate's
+            if failures is not None:
+                failures[name] = f"{type(error).__name__}: {error}".splitlines()[0][:200]
     return out
 
 
@@ -230,9 +260,18 @@ def reference_row(task: Mapping[str, Any]) -> dict[str, Any]:
 
     problem = problem_of(task)
     start = time.process_time()  # the candidates' solves and verifications, not the problem's setup
-    values = candidates(problem, task.get("candidates", FULL))
-    return {**decide(task["problem"], values), "problem_hash": task.get("problem_hash", ""),
-            "cpu_seconds": time.process_time() - start}
+    failures: dict[str, str] = {}
+    names = list(task.get("candidates", FULL))
+    values = candidates(problem, names, failures)
+    row = decide(task["problem"], values)
+    answered = any(v is not None for v in values.values())  # none: most likely infeasible, nothing to decide
+    if not row["confirmed"] and answered and TIE_BREAKER not in names:  # a third family decides (TIE_BREAKER)
+        values = {**values, **{k: v for k, v in candidates(problem, [TIE_BREAKER], failures).items() if v is not None}}
+        row = decide(task["problem"], values)
+    if failures:
+        failed = "; ".join(f"{name} failed: {message}" for name, message in failures.items())
+        row["note"] = f"{row['note']}; {failed}" if row["note"] else failed
+    return {**row, "problem_hash": task.get("problem_hash", ""), "cpu_seconds": time.process_time() - start}
 
 
 def read_rows(file: FilePath) -> dict[str, dict]:

@@ -299,10 +299,9 @@ def sweep_suite(options: SweepOptions) -> tuple[str, str, dict[str, int]]:
     lines += [f"# {robot}: {skipped[robot]} seeds skipped (path outside the joint limits)"
               for robot in sorted(options.robots)]
     lines += ["timeout = 120", ""]
-    # The cheap set met its target without viscous friction only (casadi-highs, an LP); with it
-    # the second family is Ipopt, median 8.7 CPU-s a path: the full set stays (docs/benchmark.md).
-    if not options.drives:
-        lines += ['[references]  # see docs/benchmark.md, "References that scale"', f'set = "{DEFAULT_SWEEP_SET}"', ""]
+    # Every family of sweep (rigid, drives, velocity-limited, stops) gets the cheap set: measured in
+    # docs/benchmark.md, "References that scale".
+    lines += ['[references]  # see docs/benchmark.md, "References that scale"', f'set = "{DEFAULT_SWEEP_SET}"', ""]
     for index in range(options.paths):  # interleaved: any prefix is a balanced sample
         for robot in options.robots:
             lines += entries[robot][index]

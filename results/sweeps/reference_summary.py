@@ -8,6 +8,12 @@ unconfirmed reference is never a pass. Run from the repository root after re-run
 
     .venv/bin/python results/sweeps/reference_summary.py            # switching-robust
     .venv/bin/python results/sweeps/reference_summary.py --method switching --details
+    .venv/bin/python results/sweeps/reference_summary.py --coverage    # confirmed of the feasible, CPU per path
+
+``--coverage`` counts, per folder, the referenced paths that are feasible (some method's answer
+in ``results.csv`` is verified, or the reference's switching candidate is: a verified answer is
+a feasible motion; a path no method verifies is left out of the denominator), how many of those
+have a confirmed reference, and the reference CPU per path (``cpu_seconds``: median, worst, sum).
 """
 
 from __future__ import annotations
@@ -31,7 +37,12 @@ def main() -> None:
     parser.add_argument("--method", default="switching-robust")
     parser.add_argument("--folder", type=Path, default=HERE, help="the sweeps' results folder (default: this one)")
     parser.add_argument("--details", action="store_true", help="list every referenced path that does not pass")
+    parser.add_argument("--coverage", action="store_true", help="confirmed references of the feasible paths, CPU")
+    parser.add_argument("--only", action="append", help="only this folder name (repeatable)")
     args = parser.parse_args()
+    if args.coverage:
+        coverage(args.folder, args.only)
+        return
     print(f"{args.method} against the sweep references\n")
     print("| sweep | referenced | confirmed | to 1e-6 | source incl. switching | verified | \\|gap\\| ≤ spread "
           "| max \\|gap\\| | max spread | max independent gap |")
@@ -51,6 +62,38 @@ def main() -> None:
             why = ("reference unconfirmed" if not c.confirmed else "not verified" if not c.verified
                    else f"gap {c.gap:+.2e}, |gap| > spread {c.spread:.2e}")
             print(f"- `{name}` {c.problem}: {why}")
+
+
+def coverage(root: Path, only: list[str] | None) -> None:
+    """The ``--coverage`` table (see the module docstring)."""
+    import numpy as np
+
+    print("| sweep | referenced | feasible | confirmed of feasible | to 1e-6 | CPU-s per path median / worst | CPU-s sum |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for folder in sorted(p for p in root.iterdir() if (p / "reference.csv").is_file()):
+        if only and folder.name not in only:
+            continue
+        references = read_rows(folder / "reference.csv")
+        verified: set[str] = set()
+        if (folder / "results.csv").is_file():
+            rows = load_rows(folder / "results.csv")
+            verified = {str(p) for p in rows[rows["verified"].astype(str) == "True"]["problem"]}
+        feasible = [name for name, row in references.items()
+                    if name in verified or math.isfinite(_number(row.get("switching_robust")))]
+        confirmed = [name for name in feasible if str(references[name].get("confirmed")) == "True"]
+        precise = [name for name in confirmed if _number(references[name].get("spread")) <= 1e-6]
+        cpu = np.array([_number(row.get("cpu_seconds")) for row in references.values()])
+        cpu = cpu[np.isfinite(cpu)]
+        share = f"{len(confirmed)} ({100 * len(confirmed) / len(feasible):.1f} %)" if feasible else "0"
+        costs = f"{np.median(cpu):.2f} / {cpu.max():.1f} | {cpu.sum():.0f}" if cpu.size else "– | –"
+        print(f"| `{folder.name}` | {len(references)} | {len(feasible)} | {share} | {len(precise)} | {costs} |")
+
+
+def _number(value: object) -> float:
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return math.nan
 
 
 if __name__ == "__main__":

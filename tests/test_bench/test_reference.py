@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from toppbench.cli import main
@@ -301,7 +302,7 @@ def test_an_unconfirmed_row_says_where_the_extrapolation_lies_against_the_feasib
     assert within["confirmed"] and within["source"] == "switching+casadi" and "1e-05 only" in within["note"]
 
 
-def test_a_sweep_without_drives_asks_for_the_fast_set():
+def test_every_sweep_asks_for_the_fast_set():
     import tomllib
 
     from toppbench.sweep import SweepOptions, sweep_suite
@@ -309,4 +310,123 @@ def test_a_sweep_without_drives_asks_for_the_fast_set():
     rigid = tomllib.loads(sweep_suite(SweepOptions(("planar_2r",), 1))[1])
     assert rigid["references"] == {"set": "fast"}
     drives = tomllib.loads(sweep_suite(SweepOptions(("planar_2r",), 1, drives=True))[1])
-    assert "references" not in drives  # the full set: Ipopt at moderate N is over the budget
+    assert drives["references"] == {"set": "fast"}  # Ipopt at N = 400, 800 with viscous friction
+
+
+def _point_mass(waypoints, **robot):
+    from toppbench.problem_file import problem_from_mapping
+
+    return problem_from_mapping({"name": "p", "robot": {"name": "point_mass", **robot},
+                                 "path": {"waypoints": waypoints}})
+
+
+def _without(rule_name, **change):
+    """GRID_RULES with one rule's fields replaced (to show what the real rule fixes)."""
+    import dataclasses
+
+    from toppbench.reference_rules import GRID_RULES
+
+    return {**GRID_RULES, rule_name: dataclasses.replace(GRID_RULES[rule_name], **change)}
+
+
+def test_the_graded_path_is_the_same_path_reparametrised():
+    from toppbench.graded_path import GradedPath, graded_problem
+    from toppbench.robots.path import SplinePath
+
+    path = SplinePath(np.array([[0.0, 1.0], [0.4, -0.2], [1.1, 0.3], [0.7, 0.9]]))
+    graded = GradedPath(path, 0.99)
+    u = np.linspace(0.0, 1.0, 101)
+    s, slope, _ = graded.position(u)
+    assert s[0] == 0.0 and s[-1] == 1.0 and np.all(np.diff(s) > 0.0) and slope[0] == pytest.approx(0.01)
+    np.testing.assert_allclose(graded.q(u), path.q(s), rtol=0, atol=1e-15)
+    step = 1e-6  # derivatives against central differences of q(σ(u))
+    np.testing.assert_allclose(graded.dq_ds(u[1:-1]), (graded.q(u[1:-1] + step) - graded.q(u[1:-1] - step))
+                               / (2 * step), rtol=0, atol=1e-7)
+    np.testing.assert_allclose(graded.d2q_ds2(u[1:-1]), (graded.dq_ds(u[1:-1] + step)
+                                                        - graded.dq_ds(u[1:-1] - step)) / (2 * step),
+                               rtol=0, atol=1e-5)
+    with pytest.raises(ValueError, match="grading"):
+        GradedPath(path, 1.0)
+    moving = graded_problem(_point_mass([[-0.5], [0.5]]), 0.5)
+    assert moving.start_path_speed == 0.0 and isinstance(moving.path, GradedPath)
+
+
+def test_with_a_velocity_limit_the_grid_is_graded_towards_the_ends(monkeypatch):
+    # A point mass on a line with force and velocity limits: T* = L/v + v/a (accelerate, cruise,
+    # brake), the acceleration phases 1e-3 of the path: shorter than a grid interval at N = 400.
+    import toppbench.reference as reference
+    from toppbench.reference import candidates, closed_form
+
+    acceleration = 4.0 / closed_form(_point_mass([[-0.5], [0.5]])) ** 2  # T = 2 sqrt(L/a), L = 1
+    limit = math.sqrt(2e-3 * acceleration)
+    problem = _point_mass([[-0.5], [0.5]], velocity_limit=[limit])
+    exact = 1.0 / limit + limit / acceleration
+    graded = candidates(problem, ["casadi_moderate"])["casadi_moderate"]
+    assert abs(graded - exact) <= PRECISION * exact
+    monkeypatch.setattr(reference, "GRID_RULES", _without("casadi_moderate", velocity_grading=0.0))
+    uniform = candidates(problem, ["casadi_moderate"])["casadi_moderate"]
+    assert abs(uniform - exact) > AGREEMENT * exact  # the uniform grid misses the acceleration layers
+
+
+def test_at_a_stop_the_transcription_is_extrapolated_at_first_order(monkeypatch):
+    # A point mass that stops half way (a repeated waypoint): two rest-to-rest motions of 0.5 each.
+    import toppbench.reference as reference
+    from toppbench.reference import candidates, closed_form, has_inner_stop
+
+    acceleration = 4.0 / closed_form(_point_mass([[-0.5], [0.5]])) ** 2
+    problem = _point_mass([[-0.5], [0.0], [0.0], [0.5]])
+    assert has_inner_stop(problem) and not has_inner_stop(_point_mass([[-0.5], [0.5]]))
+    exact = 2 * 2.0 * math.sqrt(0.5 / acceleration)
+    assert abs(candidates(problem, ["casadi_moderate"])["casadi_moderate"] - exact) <= PRECISION * exact
+    monkeypatch.setattr(reference, "GRID_RULES", _without("casadi_moderate", orders_at_stops=None))
+    second_order = candidates(problem, ["casadi_moderate"])["casadi_moderate"]
+    assert abs(second_order - exact) > AGREEMENT * exact  # the (2, 3) rule is off at a stop
+
+
+def test_a_crashing_candidate_costs_only_itself_and_the_tie_breaker_stands_in(monkeypatch):
+    # switching-robust raising (as its ZeroDivisionError did on talos_arm-s7000000): the row keeps
+    # casadi_moderate, says why switching_robust is missing, and the third family confirms it.
+    import toppbench.reference as reference
+
+    real = reference._duration
+
+    def crashing(problem, method, *args, **kwargs):
+        if method == "switching-robust":
+            raise ZeroDivisionError("float division by zero")
+        return real(problem, method, *args, **kwargs)
+
+    monkeypatch.setattr(reference, "_duration", crashing)
+    task = reference_tasks([load_problem_of(POINT_MASS)], ("switching_robust", "casadi_moderate"))[0]
+    row = reference.reference_row(task)
+    assert "switching_robust failed: ZeroDivisionError: float division by zero" in row["note"]
+    assert row["switching_robust"] is None and row["casadi_moderate"] is not None
+    assert row["toppra_extrapolated"] is not None  # the tie-breaker, computed since no two agreed
+    assert row["confirmed"] and row["source"] == "toppra+casadi"
+
+
+def test_the_tie_breaker_decides_between_two_families_that_disagree(monkeypatch):
+    import toppbench.reference as reference
+
+    real = reference._grid_candidate
+
+    def off(problem, rule):  # a casadi extrapolation 1e-4 off
+        value = real(problem, rule)
+        return value * (1 + 1e-4) if rule.method == "casadi-highs" else value
+
+    monkeypatch.setattr(reference, "_grid_candidate", off)
+    task = reference_tasks([load_problem_of(POINT_MASS)], ("switching_robust", "casadi_moderate"))[0]
+    row = reference.reference_row(task)
+    assert row["confirmed"] and row["source"] == "switching+toppra" and row["toppra_extrapolated"] is not None
+    monkeypatch.setattr(reference, "_grid_candidate", real)
+    agreeing = reference.reference_row(task)  # two families agree: no third one is computed
+    assert agreeing["confirmed"] and agreeing["toppra_extrapolated"] is None
+
+
+def load_problem_of(text):
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as folder:
+        file = Path(folder) / "one.toml"
+        file.write_text('name = "one"\n' + text + METHODS)
+        return load_suite(str(file)).problems[0]
