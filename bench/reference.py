@@ -129,26 +129,34 @@ def _duration(problem, method: str, grid: int | None, verified: bool,
     return verdict.duration if solution.status is Status.OK and solution.profile is not None else None
 
 
-def has_inner_stop(problem) -> bool:
-    """Whether the path comes to a standstill somewhere strictly inside it (``path.stops``)."""
+def inner_stops(problem) -> np.ndarray:
+    """The s of the stops strictly inside the path (``path.stops``), shape (m,)."""
     stops = np.asarray(getattr(problem.path, "stops", ()), dtype=float)
-    return bool(np.any((stops > 0.0) & (stops < 1.0)))
+    return stops[(stops > 0.0) & (stops < 1.0)]
 
 
 def _grid_candidate(problem, rule: GridRule) -> float | None:
-    """A grid rule's extrapolated T* (None when a grid gives no answer)."""
+    """A grid rule's extrapolated T* (None when a grid gives no answer).
+
+    The grids are those of ``rule`` in u of :class:`toppbench.graded_path.GradedPath` where the
+    rule grades them towards the ends, or where a stop inside the path is not a gridpoint of
+    every grid (the reparametrisation puts it on one), else in s.
+    """
     from toppbench.graded_path import graded_problem
 
     rule = rule.for_friction(problem.robot.has_viscous_friction)
     grading = rule.grading_for(problem.robot.velocity_limit is not None)
-    solved = graded_problem(problem, grading) if grading else problem
+    stops = inner_stops(problem)
+    coarsest = min(rule.grids)
+    off_grid = bool(np.any(np.abs(stops * coarsest - np.round(stops * coarsest)) > 1e-9))
+    solved = graded_problem(problem, grading, tuple(stops.tolist()), coarsest) if grading or off_grid else problem
     durations = []
     for grid in rule.grids:
         duration = _duration(solved, rule.method, grid, verified=False, options=rule.options)
         if duration is None:
             return None  # one grid without an answer: no extrapolation (and no need for finer grids)
         durations.append(duration)
-    return extrapolate(rule.grids, durations, rule.orders_for(has_inner_stop(problem)))
+    return extrapolate(rule.grids, durations, rule.orders_for(stops.size > 0))
 
 
 def candidates(problem, names: Sequence[str] = FULL,

@@ -347,6 +347,13 @@ def test_the_graded_path_is_the_same_path_reparametrised():
                                rtol=0, atol=1e-5)
     with pytest.raises(ValueError, match="grading"):
         GradedPath(path, 1.0)
+    # Stops are put on gridpoints of every grid a multiple of 400 (here with the grading too).
+    stopping = GradedPath(path, 0.99, stops=(0.3, 2.0 / 3.0), grid=400)
+    s = stopping.position(np.linspace(0.0, 1.0, 801))[0]
+    assert s[0] == 0.0 and s[-1] == 1.0 and np.all(np.diff(s) > 0.0)
+    assert np.min(np.abs(s - 0.3)) < 1e-15 and np.min(np.abs(s - 2.0 / 3.0)) < 1e-15
+    with pytest.raises(ValueError, match="nearer than one interval"):
+        GradedPath(path, 0.0, stops=(0.5, 0.5001), grid=400)
     moving = graded_problem(_point_mass([[-0.5], [0.5]]), 0.5)
     assert moving.start_path_speed == 0.0 and isinstance(moving.path, GradedPath)
 
@@ -371,13 +378,17 @@ def test_with_a_velocity_limit_the_grid_is_graded_towards_the_ends(monkeypatch):
 def test_at_a_stop_the_transcription_is_extrapolated_at_first_order(monkeypatch):
     # A point mass that stops half way (a repeated waypoint): two rest-to-rest motions of 0.5 each.
     import toppbench.reference as reference
-    from toppbench.reference import candidates, closed_form, has_inner_stop
+    from toppbench.reference import candidates, closed_form, inner_stops
 
     acceleration = 4.0 / closed_form(_point_mass([[-0.5], [0.5]])) ** 2
     problem = _point_mass([[-0.5], [0.0], [0.0], [0.5]])
-    assert has_inner_stop(problem) and not has_inner_stop(_point_mass([[-0.5], [0.5]]))
+    assert list(inner_stops(problem)) == [0.5] and inner_stops(_point_mass([[-0.5], [0.5]])).size == 0
     exact = 2 * 2.0 * math.sqrt(0.5 / acceleration)
     assert abs(candidates(problem, ["casadi_moderate"])["casadi_moderate"] - exact) <= PRECISION * exact
+    # A stop at s = 2/3, off every grid N = 400, 800, 1600: the reparametrisation puts it on one.
+    # Legs of 0.8 and 0.2: T* = 2 sqrt(0.8/a) + 2 sqrt(0.2/a) = 1.2.
+    off_grid = _point_mass([[-0.5], [0.1], [0.3], [0.3], [0.5]])
+    assert abs(candidates(off_grid, ["casadi_moderate"])["casadi_moderate"] - 1.2) <= PRECISION * 1.2
     monkeypatch.setattr(reference, "GRID_RULES", _without("casadi_moderate", orders_at_stops=None))
     second_order = candidates(problem, ["casadi_moderate"])["casadi_moderate"]
     assert abs(second_order - exact) > AGREEMENT * exact  # the (2, 3) rule is off at a stop
