@@ -235,7 +235,9 @@ def decide(problem_name: str, values: Mapping[str, float | None]) -> dict[str, A
     When no two families agree the row is unconfirmed (its value the first candidate in
     ``ORDER``, kept for the record) whatever the direction of the disagreement; the note says
     where each extrapolation lies against the verified switching-robust duration, an upper
-    bound on T* (:func:`_upper_bound_note`).
+    bound on T* (:func:`_upper_bound_note`). Families that agree without the switching family
+    at a value more than ``AGREEMENT`` above that verified duration are off by more than the
+    tolerance (T* cannot exceed a feasible duration): unconfirmed too.
     """
     present = {k: float(v) for k, v in values.items() if k in FAMILIES and v is not None and math.isfinite(float(v))}
     row = {"problem": problem_name, **{k: values.get(k) for k in ORDER}}
@@ -250,6 +252,14 @@ def decide(problem_name: str, values: Mapping[str, float | None]) -> dict[str, A
                 "note": note + _upper_bound_note(present)}
     group = list(agreeing.values())
     value = agreeing.get("closed_form", float(np.mean(group)))
+    feasible = present.get("switching_robust", present.get("switching"))
+    if feasible is not None and FAMILIES["switching"] not in agreeing and value > feasible * (1.0 + AGREEMENT):
+        # T* <= a verified (feasible) duration: families agreeing further above it are both off.
+        note = (f"unconfirmed: {'+'.join(agreeing)} agree at {value:.9g}, {(value - feasible) / feasible:+.1e} "
+                f"above the verified feasible T (T* <= feasible T)")
+        return {**row, "reference_duration": feasible, "confirmed": False, "source": "",
+                "spread": (max(present.values()) - min(present.values())) / min(present.values()),
+                "note": note + _upper_bound_note(present)}
     spread = (max(group) - min(group)) / value
     note = "" if spread <= PRECISION else f"confirmed to {AGREEMENT:g} only: no two families within {PRECISION:g}"
     return {**row, "reference_duration": value, "confirmed": True, "source": "+".join(agreeing), "spread": spread,

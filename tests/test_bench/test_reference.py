@@ -298,6 +298,13 @@ def test_an_unconfirmed_row_says_where_the_extrapolation_lies_against_the_feasib
     assert "casadi_moderate -3.0e-05 from the verified feasible T: switching-robust may lie above T*" in below["note"]
     above = decide("p", {"switching_robust": 1.0, "casadi_moderate": 1.0 + 3e-5})
     assert not above["confirmed"] and "+3.0e-05" in above["note"] and "the extrapolation is off" in above["note"]
+    # Two grid families agreeing above the verified feasible T: both off (T* <= feasible T).
+    raised = decide("p", {"switching_robust": 1.0, "toppra_extrapolated": 1.0 + 1.8e-5,
+                          "casadi_moderate": 1.0 + 1.9e-5})
+    assert not raised["confirmed"] and "above the verified feasible T (T* <= feasible T)" in raised["note"]
+    lowered = decide("p", {"switching_robust": 1.0, "toppra_extrapolated": 1.0 - 1.8e-5,
+                           "casadi_moderate": 1.0 - 1.9e-5})
+    assert lowered["confirmed"] and lowered["source"] == "toppra+casadi"  # below it: T* may lie there
     within = decide("p", {"switching_robust": 1.0, "casadi_moderate": 1.0 - 4e-6})
     assert within["confirmed"] and within["source"] == "switching+casadi" and "1e-05 only" in within["note"]
 
