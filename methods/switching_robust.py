@@ -63,12 +63,14 @@ loop. The previous SciPy engine with its dense constant-s̈ profile is the tests
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import brentq
 
 from toppbench.methods.base import MethodOptions, Option, OptionKind, register
 from toppbench.methods.phase_plane.assembly import (
@@ -131,19 +133,22 @@ def forward_failure(problem: PathProblem, final, forward, s_from: float) -> Solu
 
 
 def _came_to_rest(problem: PathProblem, branch: CompiledBranch, stop: BranchStop, which: str,
-                  start: tuple[float, float]) -> Solution:
+                  start: tuple[float, float], floor: bool = False) -> Solution:
     """``infeasible`` where a forward branch from the start or from a point on the MVC (or the
-    final braking branch) comes to rest before the path's end.
+    final braking branch) comes to rest before the path's end, or (``floor``) falls to the floor
+    of the admissible path speeds (slower ones inadmissible: centripetal terms help against gravity).
 
     Every motion passes the branch's start at most as fast (the MVC bounds ṡ; the start and end
     speeds are given), so it stays under the branch beyond (the branch's s̈ is the extreme one,
-    and two phase curves of one equation do not cross): it is at rest where the branch is, and
-    there the determining row leaves only s̈ pointing back (the branch was still slowing down).
+    and two phase curves of one equation do not cross): it is at rest (or at the floor) where the
+    branch is, and there the determining row leaves only s̈ pointing back (or down).
     """
     row = int(branch.rows[-1]) if branch.rows.size else -1
     limits = (problem.constraint_names[row],) if row >= 0 else ()
     bound = f": {limits[0]} leaves no s̈ that moves on" if limits else ""
-    detail = f"{which} (s={start[0]:.6g}, path speed {start[1]:.6g}) comes to rest here, and no motion is faster{bound}"
+    where = (f"falls to the floor of the admissible path speeds here (path speed {stop.path_velocity:.6g}; "
+             "slower ones are inadmissible)") if floor else "comes to rest here"
+    detail = f"{which} (s={start[0]:.6g}, path speed {start[1]:.6g}) {where}, and no motion is faster{bound}"
     return infeasible_solution(Feasibility(False, Obstruction.PATH, stop.s, limits, detail))
 
 
@@ -178,7 +183,11 @@ class SwitchingRobustMethod:
             return infeasible_solution(feasibility, time.process_time() - start)
         setup_s = time.process_time() - start
         start = time.process_time()
-        solution = RobustSolve(problem, integrator, options).run()
+        try:
+            solution = RobustSolve(problem, integrator, options).run()
+        except (ArithmeticError, ValueError, RuntimeError) as error:  # a root finding's breakdown: an honest status
+            solution = Solution(Status.FAILED,
+                                f"the switching-point search broke down: {type(error).__name__}: {error}")
         return Solution(solution.status, solution.message, solution.profile, setup_s=setup_s,
                         solve_s=time.process_time() - start, details={**solution.details, "engine": "compiled"})
 
@@ -200,6 +209,8 @@ class RobustSolve:
         self.candidates: LazyList | None = None  # computed only if a forward curve reaches the MVC
         # The first braking arc from a switching point on the MVC that came to rest (with its point).
         self.stalled: tuple[SwitchingPoint, CompiledBranch, BranchStop] | None = None
+        self.arc_hits: list[float] = []  # where the braking arcs tried for the current hit reached the MVC
+        self.passed_above: set[float] = set()  # s* of singular points just before the hit, passed above ṡ*
 
     def run(self) -> Solution:
         problem = self.problem
@@ -207,9 +218,9 @@ class RobustSolve:
         if refused is not None:
             return refused
         final = self.integrator.branch((1.0, problem.end_path_speed), BACKWARD, s_end=self.branch_end(1.0, BACKWARD))
-        if final.stop is not None and final.stop.kind is StopKind.STALL:
+        if final.stop is not None and (final.stop.kind is StopKind.STALL or self._on_floor(final.stop)):
             return _came_to_rest(problem, final, final.stop, "the latest braking into the end",
-                                 (1.0, problem.end_path_speed))
+                                 (1.0, problem.end_path_speed), floor=final.stop.kind is StopKind.MVC)
         if final.stop is not None and final.stop.kind not in (StopKind.MVC, StopKind.PATH_STOP):
             return Solution(Status.FAILED, f"final backward branch {final.stop}")
         self.final = final
@@ -226,6 +237,11 @@ class RobustSolve:
                 return outcome
             current, start_kind = outcome.forward_start, outcome.kind
         return Solution(Status.FAILED, f"more than {MAX_SWITCHING_POINTS} switching points")
+
+    def _on_floor(self, stop: BranchStop) -> bool:
+        """Whether a branch stopped where its s̈ interval closed at the floor of the admissible
+        path speeds (not at the MVC): a stop no faster motion avoids."""
+        return stop.kind is StopKind.MVC and self.analysis.on_floor(stop.s, stop.path_velocity)
 
     def _boundary_above_mvc(self) -> Solution | None:
         """``infeasible`` where a boundary path speed is above the MVC, else None."""
@@ -285,6 +301,8 @@ class RobustSolve:
         hit_kind: StopKind | None = None  # None: a slide from a velocity-cap point
         if slide is not None:
             s_hit = current[0]
+        elif start_kind is PointKind.SINGULAR and (joined := self._bridge_meets_final(current[0])) is not None:
+            return joined
         else:
             forward = self.integrator.branch(current, FORWARD, meet=final.curve,
                                              start_tolerance=0.0 if start_kind is PointKind.START else START_TOLERANCE,
@@ -298,8 +316,9 @@ class RobustSolve:
                 # point of the MVC there): the two meet at that point.
                 profile.add(ProfilePiece(forward.curve, forward))
                 return self._joined_final(forward.stop.s)
-            if forward.stop is not None and forward.stop.kind is StopKind.STALL:
-                return _came_to_rest(problem, forward, forward.stop, "the fastest motion through", current)
+            if forward.stop is not None and (forward.stop.kind is StopKind.STALL or self._on_floor(forward.stop)):
+                return _came_to_rest(problem, forward, forward.stop, "the fastest motion through", current,
+                                     floor=forward.stop.kind is StopKind.MVC)
             if forward.stop is None or forward.stop.kind not in (StopKind.MVC, StopKind.PATH_STOP):
                 return forward_failure(problem, final, forward, current[0])
             profile.add(ProfilePiece(forward.curve, forward))
@@ -326,6 +345,29 @@ class RobustSolve:
         # The cap falls too fast, or the torque MVC drops below it: brake before.
         return _Hit(s_exit, hit_kind, None)
 
+    def _bridge_meets_final(self, s_forward: float) -> Solution | None:
+        """The answer where the final branch ends (on the MVC, at a singular point's V) before the
+        singular point's accelerating arc would start, ``s_forward``, and the bridge crosses it: the
+        profile takes the final branch from the crossing (a forward arc from s_forward would start
+        above the final branch and never meet it). None where they do not cross."""
+        profile, final = self.profile, self.final.curve
+        low = final.s_range[0]
+        if not (low < s_forward <= profile.s_end and profile.s_end - low <= 2.0 * self.step):
+            return None
+
+        def gap(s: float) -> float:
+            return profile.speed(s) - final.speed_at(s)
+
+        s = np.linspace(low, s_forward, 17)
+        values = np.array([gap(x) for x in s])
+        cross = np.flatnonzero((values[:-1] <= 0.0) & (values[1:] > 0.0))
+        if cross.size == 0:
+            return None
+        k = int(cross[0])
+        s_meet = float(brentq(gap, s[k], s[k + 1], xtol=1e-15)) if values[k] < 0.0 else float(s[k])
+        profile.cut(s_meet)
+        return self._joined_final(s_meet)
+
     def _candidate_groups(self, hit: _Hit, candidates: LazyList) -> Iterator[Iterable[SwitchingPoint]]:
         """The switching points a braking arc before ``hit`` may leave from, in groups tried in
         turn (each computed only if the ones before yield no arc): the grid's ``candidates``,
@@ -343,6 +385,19 @@ class RobustSolve:
         # A turn of Δ beside a singular point of a grid interval that shows no turn (see
         # MvcAnalysis.turns_beside_hidden).
         yield analysis.turns_beside_hidden(hit.s)
+        # The turn of Δ just before where a braking arc tried so far ran into the MVC (see
+        # MvcAnalysis.turns_before), in increasing s.
+        yield sorted({turn.s: turn for s_mvc in self.arc_hits
+                      for turn in analysis.turns_before(s_mvc)}.values(), key=lambda point: point.s)
+        if hit.mvc_end is not None:
+            # A singular point the forward branch passed a hair before its stop, above ṡ* (the
+            # V of the MVC there narrower than the branch's steps): the braking arc into it.
+            speed = hit.mvc_end.path_velocity
+            passed = [point for point in itertools.takewhile(lambda point: point.s <= hit.s, candidates)
+                      if point.kind is PointKind.SINGULAR and point.s > hit.s - self.step
+                      and point.path_velocity < speed]
+            self.passed_above = {point.s for point in passed}
+            yield passed
 
     def _brake_before(self, hit: _Hit) -> Solution | SwitchingPoint:
         """The braking arc from the first switching point after ``hit`` that meets the profile,
@@ -351,6 +406,7 @@ class RobustSolve:
         if self.candidates is None:
             self.candidates = LazyList(with_stops(analysis.iter_switching_points(), self.stops, analysis.s))
         so_far = profile.curve()
+        self.arc_hits, self.passed_above = [], set()
         chosen = next((arc for group in self._candidate_groups(hit, self.candidates)
                        if (arc := self._braking_arc(group, hit, so_far)) is not None), None)
         if chosen is None and self.stalled is not None:
@@ -358,15 +414,15 @@ class RobustSolve:
             # not brake enough to pass that point under the MVC): where it comes to rest, so do they.
             point, braking, rest = self.stalled
             return _came_to_rest(self.problem, braking, rest, "the latest braking into the switching point",
-                                 point.backward_start)
+                                 point.backward_start, floor=rest.kind is StopKind.MVC)
         if chosen is None:
             reached = "a stop of the path" if hit.kind is StopKind.PATH_STOP else "the maximum-velocity curve"
             message = (f"forward branch reached {reached} at s={hit.s:.9g} "
                        "and no switching point after it yields a braking arc that meets the profile")
             floor = (analysis.s > hit.s) & analysis.floor
             if np.any(floor):
-                message += (f"; at s={float(analysis.s[floor][0]):.6g} rest is inadmissible and only faster path "
-                            "speeds are (a floor of the admissible set): a phase plane this method does not handle")
+                message += (f"; at s={float(analysis.s[floor][0]):.6g} the maximum-velocity curve is 0 (no path speed "
+                            "found admissible there)")
             return Solution(Status.FAILED, message)
         point, braking, meet = chosen
         profile.cut(meet.s)
@@ -384,7 +440,7 @@ class RobustSolve:
         arc, meet), or None."""
         profile, s_hit, mvc_end = self.profile, hit.s, hit.mvc_end
         for point in points:
-            if point.s <= s_hit + 1e-12:
+            if point.s <= s_hit + 1e-12 and not (point.kind is PointKind.SINGULAR and point.s in self.passed_above):
                 continue
             # The braking arc must meet the profile built so far; where it does, the
             # profile beyond is replaced (it may pass under several earlier pieces).
@@ -392,8 +448,9 @@ class RobustSolve:
                                              start_tolerance=START_TOLERANCE,
                                              s_end=self.branch_end(point.backward_start[0], BACKWARD))
             end = braking.events[-1] if braking.events else None
-            if (braking.stop is not None and braking.stop.kind is StopKind.STALL and self.stalled is None
-                    and braking.stop.s > self.step):  # not at the path's start (a motion may start at rest)
+            if (braking.stop is not None and self.stalled is None and braking.stop.s > self.step
+                    # not at the path's start (a motion may start at rest)
+                    and (braking.stop.kind is StopKind.STALL or self._on_floor(braking.stop))):
                 self.stalled = (point, braking, braking.stop)
             # A meet is where the arc crosses the profile, not where it enters the profile's
             # s-range above it (the end of a branch stopped below the arc).
@@ -401,6 +458,7 @@ class RobustSolve:
                     and continues_profile(profile, end)):
                 return point, braking, end
             if braking.stop is not None and braking.stop.kind is StopKind.MVC:
+                self.arc_hits.append(braking.stop.s)
                 # Reaching the MVC exactly where the profile rides it (a slide along a
                 # velocity cap) is meeting the profile there.
                 s_c, sd_c = braking.stop.s, braking.stop.path_velocity

@@ -116,10 +116,28 @@ class MvcAnalysis:
 
     @functools.cached_property
     def floor(self) -> np.ndarray:
-        """The grid nodes (mask, shape (N,)) where the MVC is 0: rest is inadmissible there, though
-        (the presolve checked) some ṡ > 0 is: the admissible path speeds have a floor, a phase
-        plane the switching-point search does not cover (no Δ, no candidate next to them)."""
+        """The grid nodes (mask, shape (N,)) where the MVC is 0: no path speed is admissible there
+        (where rest alone is inadmissible the MVC is the top of the band above the floor of the
+        admissible speeds, see :meth:`speed_floor`); no Δ, no candidate next to them."""
         return ~(self.mvc > 0.0) & np.isfinite(self.mvc)
+
+    def speed_floor(self, s: float) -> float:
+        """The floor of the admissible path speeds at s: 0 where rest is admissible, else the least
+        ṡ > 0 of the band whose top is the MVC (centripetal terms help against gravity); NaN where
+        no speed is admissible. Compiled (:func:`~toppbench.methods.phase_plane.kernels.mvc.band_values`)."""
+        from toppbench.methods.phase_plane.kernels.mvc import band_values
+
+        floor, _ = band_values(*self._compiled_table, np.array([min(max(float(s), 0.0), 1.0)]))
+        return float(floor[0])
+
+    def on_floor(self, s: float, path_velocity: float) -> bool:
+        """Whether a branch's stop (s, ṡ) on a closed s̈ interval is at the floor of the admissible
+        speeds (closer to it than to the MVC), not at the MVC."""
+        top = float(self.at(s)[0])
+        if not path_velocity < top * (1.0 - 1e-3):  # at the MVC (most stops): no floor to look for
+            return False
+        floor = self.speed_floor(s)
+        return floor > 0.0 and path_velocity < 0.5 * (floor + top)
 
     def singular_joints(self, a: float, b: float) -> list[int]:
         """Every joint whose m_j changes sign in [a, b] and bounds the MVC there (a grid
@@ -407,12 +425,28 @@ class MvcAnalysis:
         there, else at Δ's root). A grid interval with three sign changes of Δ shows the grid one
         (and its root finding finds one of them): a forward branch that reaches the MVC at the
         first turns here needs the third."""
-        s_to = min(s_from + intervals * (self.s[1] - self.s[0]), 1.0)
+        return self._turns_on(s_from, min(s_from + intervals * (self.s[1] - self.s[0]), 1.0), samples)
+
+    def turns_before(self, s_to: float, intervals: int = FINE_INTERVALS,
+                     samples: int = FINE_SAMPLES) -> list[SwitchingPoint]:
+        """The tangent points on (s_to − ``intervals`` grid intervals, s_to], in increasing s (Δ
+        sampled ``samples`` times, as :meth:`turns_after`).
+
+        Where a braking arc from a tangent point runs into the MVC at s_to a little before it, Δ
+        is < 0 there (the MVC falls, going back, faster than the arc): the turn from + to − where
+        that stretch begins is a switching point the grid missed. A row change of the MVC (a
+        kink, where Δ jumps back to +) can hide it inside a grid interval whose nodes are both +.
+        """
+        return self._turns_on(max(s_to - intervals * (self.s[1] - self.s[0]), 0.0), s_to, samples)
+
+    def _turns_on(self, s_from: float, s_to: float, samples: int) -> list[SwitchingPoint]:
+        """The tangent points on (s_from, s_to] where Δ, sampled ``samples`` times, turns from + to
+        −, in increasing s."""
         if not s_to > s_from:
             return []
         s = np.linspace(s_from, s_to, samples + 1)
         with np.errstate(invalid="ignore", divide="ignore"):
-            # With the MVC known where it may be 0 (a floor of the admissible speeds): Δ is NaN there.
+            # With the MVC known where it may be 0 (no admissible speed): Δ is NaN there.
             delta = self.switch_function(s, mvc=self._mvc(s) if np.any(self.floor) else None)
         out = []
         for k in np.flatnonzero((delta[:-1] > 0.0) & (delta[1:] <= 0.0)):
@@ -515,7 +549,10 @@ class MvcAnalysis:
             # the wrong row.
             s_c = self._waypoint_kink(low, high)
             if s_c is None:
-                s_c = self._switch_root(low, high) if at_high < 0.0 else high
+                try:
+                    s_c = self._switch_root(low, high) if at_high < 0.0 else high
+                except ValueError:  # Δ undefined (NaN: the MVC 0) inside: no tangent point there
+                    continue
             sd = float(self.at(s_c)[0])
             out.append(SwitchingPoint(s_c, sd, PointKind.TANGENT, (s_c, sd), (s_c, sd)))
         return out

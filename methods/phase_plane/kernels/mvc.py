@@ -2,7 +2,9 @@
 
 The MVC at a point is the least ṡ where the s̈ interval of its rows closes: the first root of
 upper_j − lower_k over every pair of rows with a ≠ 0, and of the velocity-only bound of every row
-with a = 0 (:func:`mvc_point`). Points are arrays (6, R) (see
+with a = 0 (:func:`mvc_point`). Where rest itself is inadmissible (the admissible speeds have a
+floor: centripetal terms help against gravity) it is the top of the lowest band of admissible
+speeds above that floor (:func:`admissible_band`). Points are arrays (6, R) (see
 :mod:`~toppbench.methods.phase_plane.kernels.rows`), table blocks arrays (6, N, R) (see
 :func:`~toppbench.methods.phase_plane.kernels.table.table_blocks`).
 """
@@ -143,7 +145,77 @@ def mvc_at(point, limit, values, active, hint):
             if by_rows and values[4, j] - values[5, k] > ROOT_MARGIN * (values[6, j] + values[7, k]):
                 continue  # no root below the bound, whose pair is among these: the min is not here
             best = _lower_by_pair(point, limit, values, j, k, best, bound, hint)
+    if best == 0.0:  # rest is inadmissible here: the MVC is the top of the band above the floor
+        return admissible_band(point, limit, values, active)[1]
     return best
+
+
+@numba.njit(cache=True)
+def _admissible(quadratics, count, speed):
+    """Whether every one of the first ``count`` quadratics (C, 3) is >= 0 at ``speed``."""
+    for i in range(count):
+        if quadratics[i, 0] + quadratics[i, 1] * speed + quadratics[i, 2] * (speed * speed) < 0.0:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def admissible_band(point, limit, values, active):
+    """The lowest band [floor, top] of admissible ṡ >= 0 at a point: (floor, top), (NaN, 0) if no
+    ṡ is admissible. ``values`` and ``active`` as :func:`mvc_at` leaves them (each row's s̈ bounds).
+
+    Where centripetal terms help against gravity, rest can be inadmissible and faster speeds not
+    (the admissible set has a floor): the MVC, the first closure of the s̈ interval going up from
+    rest, is 0 there, and the band's top is the MVC that the switching-point search needs. The
+    band's ends are roots of the pair quadratics of :func:`mvc_at`; between two consecutive roots
+    each quadratic keeps its sign, so one test at the middle tells an admissible stretch.
+    """
+    rows = limit.size
+    quadratics = np.empty((rows * rows + 2 * rows, 3))
+    count = 0
+    for j in range(rows):
+        if active[j]:
+            for k in range(rows):
+                if k != j and active[k]:
+                    quadratics[count] = _pair_quadratic(point, limit, values, j, k)
+                    count += 1
+        else:
+            for k in (-1, -2):
+                quadratics[count] = _pair_quadratic(point, limit, values, j, k)
+                count += 1
+    roots = np.empty(2 * count)
+    found = 0
+    for i in range(count):
+        constant, linear, quadratic = quadratics[i, 0], quadratics[i, 1], quadratics[i, 2]
+        if quadratic == 0.0:
+            if linear != 0.0:
+                roots[found] = -constant / linear
+                found += 1
+            continue
+        discriminant = linear * linear - 4.0 * quadratic * constant
+        if not discriminant >= 0.0:
+            continue
+        big = -0.5 * (linear + math.copysign(math.sqrt(discriminant), linear))
+        roots[found] = big / quadratic
+        found += 1
+        if big != 0.0:
+            roots[found] = constant / big
+            found += 1
+    ends = np.sort(roots[:found])
+    floor, top, low = np.nan, 0.0, 0.0
+    for i in range(found + 1):
+        high = ends[i] if i < found else np.inf
+        if not high > low:  # a root at or below the last end, or not finite
+            continue
+        middle = 0.5 * (low + high) if high < np.inf else 2.0 * low + 1.0
+        if _admissible(quadratics, count, middle):
+            if math.isnan(floor):
+                floor = low
+            top = high
+        elif not math.isnan(floor):
+            break
+        low = high
+    return floor, top
 
 
 @numba.njit(cache=True, inline="always")  # inlined into its callers' loops (one source, no call)
@@ -273,7 +345,7 @@ def switch_function(table, limit, s, step, known_mvc):
     """Δ(s) = s̈_mvc/ṡ_mvc − dṡ_mvc/ds at every s (N,), the derivative by central differences of
     half-width ``step`` (clipped to [0, 1]); see switching_robust.MvcAnalysis.switch_function.
     ``limit`` (R,); ``known_mvc`` (N,) is the MVC at s where the caller has it already
-    (:func:`mvc_of_blocks`), or empty. Shape (N,)."""
+    (:func:`mvc_of_blocks`), or empty. NaN where the MVC is not > 0 (0/0) or is NaN. Shape (N,)."""
     rows = table.rows
     out = np.empty(s.size)
     point = np.empty((6, rows))
@@ -291,8 +363,26 @@ def switch_function(table, limit, s, step, known_mvc):
         for j in range(rows):
             if bounds_acceleration(point[0, j], scale):
                 upper = min(upper, at_bound(point, limit, j, 1.0 if point[0, j] > 0.0 else -1.0, mvc * mvc))
-        out[i] = upper / mvc - (mvc_right - mvc_left) / max(right - left, 1e-300)
+        # Where the MVC is 0 (rest inadmissible: the admissible speeds have a floor) s̈_mvc/ṡ_mvc is
+        # 0/0: Δ is undefined (NaN), not a division error that would end the search.
+        out[i] = upper / mvc - (mvc_right - mvc_left) / max(right - left, 1e-300) if mvc > 0.0 else np.nan
     return out
+
+
+@numba.njit(cache=True)
+def band_values(breaks, mid, half, coef, moving_coefficient, rows, dof, limit, s):
+    """The lowest band of admissible ṡ at every s (N,) (:func:`admissible_band`), the table's
+    arrays unpacked, ``limit`` (R,): (floor, top), each shape (N,); the floor is 0 where rest is
+    admissible, the top the MVC."""
+    table = PathTableArrays(breaks, mid, half, coef, moving_coefficient, rows, dof)
+    floor, top = np.empty(s.size), np.empty(s.size)
+    point = np.empty((6, rows))
+    values, active, hint = np.empty((8, rows)), np.empty(rows, dtype=np.bool_), np.full(2, -1)
+    for i in range(s.size):
+        point_at(table, s[i], point)
+        mvc_at(point, limit, values, active, hint)  # each row's s̈ bounds into values, active
+        floor[i], top[i] = admissible_band(point, limit, values, active)
+    return floor, top
 
 
 @numba.njit(cache=True)

@@ -191,7 +191,8 @@ def column_root(breaks, mid, half, coef, column, a, b, xtol, rtol, maxiter):
 @numba.njit(cache=True)
 def switch_value(table, limit, s, step):
     """Δ at one s (:func:`~toppbench.methods.phase_plane.kernels.mvc.switch_function` of one sample, bitwise):
-    ``limit`` (R,), the central differences' half-width ``step``. A float."""
+    ``limit`` (R,), the central differences' half-width ``step``. A float, NaN where the MVC at s
+    is 0 (a root finding on Δ then ends BRENT_NAN, no division error)."""
     return switch_function(table, limit, np.array([s]), step, np.zeros(0))[0]
 
 
