@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 from test_switching_robust_sweep_cases import solved_and_verified, sweep_problem
 
-from toppbench.methods import MethodOptions, Status, get_method
-from toppbench.methods import switching_robust
+from toppbench.methods import MethodOptions, Status, get_method, switching_robust
 from toppbench.methods.phase_plane.integrator import engine_for
 from toppbench.methods.phase_plane.rows import acceleration_bounds
 from toppbench.methods.phase_plane.switching_points import MvcAnalysis
