@@ -276,20 +276,21 @@ def test_a_braking_arc_from_a_switching_point_that_comes_to_rest_is_infeasible_w
     assert record["limits"] == ["arm_left_2_joint"]
 
 
-# talos_arm-s16 (and s5): on [0.828, 0.829] rest is inadmissible (arm_left_2_joint cannot hold the
-# arm against gravity) though faster speeds are (ṡ in [0.18, 1.44]): the admissible set has a floor,
-# and the MVC, the top of the speeds admissible up from rest, is 0 there. Δ's s̈_mvc/ṡ_mvc divided
-# by it inside the compiled kernel (ZeroDivisionError, an `error` row). Δ is undefined there now
-# (no candidate next to it), and the problem is `infeasible` where a braking arc comes to rest.
-@pytest.mark.parametrize("seed", [5, 16])
-def test_an_mvc_of_zero_where_the_admissible_speeds_have_a_floor_is_no_error(seed):
+# talos_arm-s16 (and s5): on [0.828, 0.829] (s5: [0.5775, 0.595]) rest is inadmissible
+# (arm_left_2_joint cannot hold the arm against gravity) though faster speeds are (ṡ in [0.18, 1.44]):
+# the admissible set has a floor, and the MVC, the top of the speeds admissible up from rest, was 0
+# there: Δ's s̈_mvc/ṡ_mvc divided by it inside the compiled kernel (ZeroDivisionError, an `error`
+# row). The MVC is the top of the band above the floor now (Δ defined), and the problem is
+# `infeasible` where a braking arc comes to rest.
+@pytest.mark.parametrize(("seed", "s_floor"), [(5, 0.585), (16, 0.8285)])
+def test_an_mvc_of_zero_where_the_admissible_speeds_have_a_floor_is_no_error(seed, s_floor):
     problem = sweep_problem("talos_arm", seed)
     integrator, feasibility = engine_for(problem, MethodOptions())
     assert feasibility.feasible  # the presolve finds some ṡ > 0 admissible everywhere
     analysis = MvcAnalysis(problem, 2000, 1e-6, table=integrator.table)
-    assert np.any(analysis.floor)
-    delta = analysis.screened_switch_function()
-    assert np.all(np.isnan(delta[analysis.floor]))
+    assert not np.any(analysis.floor)
+    assert 0.0 < analysis.speed_floor(s_floor) < float(analysis.at(s_floor)[0])
+    assert np.all(np.isfinite(analysis.screened_switch_function()))
     solution = get_method("switching-robust").solve(problem, MethodOptions())
     assert solution.status is Status.INFEASIBLE, solution.message
     assert solution.details["infeasible"]["obstruction"] == "path"
