@@ -50,7 +50,10 @@ Switching points on the MVC (found on a grid, refined by root finding):
   forward branch ending there goes on from the stop's switching point like one reaching the MVC.
 
 The MVC is computed in closed form (each pair of joint bounds gives a quadratic in ṡ, viscous
-friction included), see :func:`toppbench.methods.phase_plane.mvc.maximum_velocity_curve`. The
+friction included), see :func:`toppbench.methods.phase_plane.mvc.maximum_velocity_curve`; where
+rest is inadmissible (the admissible speeds have a floor: centripetal terms help against gravity)
+it is the top of the band above the floor, and a branch that falls to the floor bounds every
+motion there as one that comes to rest (infeasible, step 4). The
 MVC, the switching function and the branches run on the faithful method's compiled engine over
 one table of path coefficients (:class:`toppbench.methods.phase_plane.table.PathTable`); the
 profile is the branches' own knots as a :class:`toppbench.methods.solution.SmoothPhaseProfile`

@@ -68,7 +68,8 @@ def _no_root_below(constant, linear, quadratic, bound):
 
 @numba.njit(cache=True)
 def mvc_point(point, limit):
-    """The MVC at one point of the table (see phase_plane.maximum_velocity_curve)."""
+    """The MVC at one point of the table (see phase_plane.maximum_velocity_curve; where rest is
+    inadmissible that NumPy form gives 0, this one the top of the band above the floor)."""
     rows = limit.size
     return mvc_at(point, limit, np.empty((8, rows)), np.empty(rows, dtype=np.bool_), np.full(2, -1))
 
