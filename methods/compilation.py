@@ -12,8 +12,11 @@ Nothing here imports numba: it only listens once numba is imported (by the kerne
 
 from __future__ import annotations
 
+import hashlib
+import os
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 KERNEL_MODULES = tuple(f"toppbench.methods.phase_plane.kernels.{name}" for name in (
     "table", "rows", "mvc", "hermite", "runge_kutta", "events", "branch", "excess", "singular"))
@@ -88,3 +91,47 @@ def listen() -> None:
 
     event.register("numba:compile", _CompileListener())
     _state.listening = True
+
+
+CACHE_STAMP = "kernel-sources.sha256"
+"""The file, in each cache folder of the kernels, holding the digest of the sources it was built from."""
+
+
+def kernel_cache_folders(folder: Path) -> list[Path]:
+    """Where numba caches the kernels defined in ``folder``: beside them (``__pycache__``) and, if
+    ``NUMBA_CACHE_DIR`` is set, in numba's subfolder of it for ``folder`` (numba's own naming:
+    the folder's name and the SHA-1 of its absolute path)."""
+    folders = [folder / "__pycache__"]
+    user_dir = os.environ.get("NUMBA_CACHE_DIR")
+    if user_dir:
+        absolute = os.path.abspath(folder)
+        digest = hashlib.sha1(absolute.encode()).hexdigest()
+        folders.append(Path(user_dir) / f"{os.path.basename(absolute)}_{digest}")
+    return folders
+
+
+def drop_stale_kernel_caches(folder: Path) -> None:
+    """Delete numba's cached kernels of ``folder`` built from other sources than its present ones.
+
+    numba keys a cached kernel on its own file's time stamp only, while the kernels call and
+    inline kernels of the other modules of the package: after a change to one module, the cached
+    callers in the others would silently keep the old code. So every module's cache goes when any
+    module's source changes (a digest of them all, kept beside the cache). Without numba: called
+    on importing the kernels' package, before any kernel loads. A folder that cannot be written
+    is left as it is (numba then caches elsewhere, or not at all).
+    """
+    digest = hashlib.sha256(b"".join(file.read_bytes() for file in sorted(folder.glob("*.py")))).hexdigest()
+    for cache in kernel_cache_folders(folder):
+        stamp = cache / CACHE_STAMP
+        try:
+            if stamp.read_text() == digest:
+                continue
+        except OSError:
+            pass  # no stamp yet: built before this guard, or nothing built
+        try:
+            for file in sorted(cache.glob("*.nb[ic]")):
+                file.unlink(missing_ok=True)
+            cache.mkdir(parents=True, exist_ok=True)
+            stamp.write_text(digest)
+        except OSError:
+            continue
