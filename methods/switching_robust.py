@@ -105,7 +105,7 @@ from toppbench.methods.phase_plane.integrator import (
     engine_for,
     warm_up,
 )
-from toppbench.methods.phase_plane.stops import path_stops, stop_point
+from toppbench.methods.phase_plane.stops import InadmissibleStop, path_stops, stop_point
 from toppbench.methods.phase_plane.switching_points import (
     START_TOLERANCE,
     LazyList,
@@ -261,7 +261,10 @@ class RobustSolve:
         stops ``singular_step`` short. ``failed`` where one cannot be handled, else None."""
         step, table = self.step, self.table
         for s_stop in path_stops(table, self.problem.path):
-            point = stop_point(table, self.problem.constraint_limit, float(s_stop), step)
+            try:
+                point = stop_point(table, self.problem.constraint_limit, float(s_stop), step)
+            except InadmissibleStop as closed:  # no motion passes the stop
+                return infeasible_solution(Feasibility(False, Obstruction.PATH, closed.s, (), closed.detail))
             if point is None or not step < s_stop < 1.0 - step:
                 where = "no limit bounds the path speed there" if point is None else "next to an end of the path"
                 return Solution(Status.FAILED, f"the path stops (dq/ds = 0 on every joint) at s={s_stop:.9g} and "

@@ -112,6 +112,73 @@ def _one_sided_columns(table: PathTable, s: float, side: float) -> tuple[np.ndar
     return values, slopes
 
 
+class InadmissibleStop(ValueError):
+    """No path speed is admissible where the path stops: no motion passes there."""
+
+    def __init__(self, s: float, detail: str) -> None:
+        super().__init__(f"at the stop s={s:.9g} {detail}")
+        self.s = s
+        self.detail = detail
+
+
+def _speed_rows(values: np.ndarray, table: PathTable, limit: np.ndarray,
+                moving: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where the path stops (every a_j = 0) row j reads |b_j ṡ² + c_j ṡ + d_j + e_j| <= limit_j:
+    the two conditions g(ṡ) = constant + linear ṡ + quadratic ṡ² >= 0 of every row, as arrays
+    (constant, linear, quadratic), each shape (2 R,) (upper sides first)."""
+    rows = limit.size
+    speed_squared, speed = values[rows:2 * rows], values[2 * rows:3 * rows]
+    offset = values[3 * rows:4 * rows] + moving
+    return (np.concatenate((limit - offset, limit + offset)), np.concatenate((-speed, speed)),
+            np.concatenate((-speed_squared, speed_squared)))
+
+
+def _roots(constant: np.ndarray, linear: np.ndarray, quadratic: np.ndarray) -> np.ndarray:
+    """Every real root of the quadratics (numerically stable form), shape (2 M,), NaN where none."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        discriminant = linear**2 - 4.0 * quadratic * constant
+        big = -0.5 * (linear + np.where(linear >= 0.0, 1.0, -1.0) * np.sqrt(discriminant))
+        first = np.where(quadratic != 0.0, big / quadratic, np.where(linear != 0.0, -constant / linear, np.nan))
+        second = np.where((quadratic != 0.0) & (big != 0.0), constant / big, np.nan)
+    return np.where(np.isfinite(np.concatenate((first, second))), np.concatenate((first, second)), np.nan)
+
+
+def _holds(constant: np.ndarray, linear: np.ndarray, quadratic: np.ndarray, speed: float) -> bool:
+    """Whether every g(speed) >= 0."""
+    return bool(np.all(constant + linear * speed + quadratic * speed * speed >= 0.0))
+
+
+def speed_band(constant: np.ndarray, linear: np.ndarray, quadratic: np.ndarray) -> tuple[float, float]:
+    """The lowest band [floor, top] of ṡ >= 0 where every g(ṡ) = constant + linear ṡ +
+    quadratic ṡ² >= 0 (arrays of shape (M,)); (NaN, NaN) where no ṡ is admissible.
+
+    Between consecutive roots every g keeps its sign: one test at the middle tells an admissible
+    stretch (as the compiled MVC's band does at a point of the table).
+    """
+    roots = _roots(constant, linear, quadratic)
+    ends = np.unique(roots[np.isfinite(roots) & (roots > 0.0)])
+    floor, top, low = math.nan, math.nan, 0.0
+    for high in [*ends.tolist(), math.inf]:
+        middle = 0.5 * (low + high) if math.isfinite(high) else 2.0 * low + 1.0
+        if _holds(constant, linear, quadratic, middle):
+            if math.isnan(floor):
+                floor = low
+            top = high
+        elif not math.isnan(floor):
+            break
+        low = high
+    return floor, top
+
+
+def _closures_above(constant: np.ndarray, linear: np.ndarray, quadratic: np.ndarray, floor: float) -> np.ndarray:
+    """Each g's least root at or above ``floor`` past which it turns negative (inf if none), shape (M,)."""
+    roots = _roots(constant, linear, quadratic).reshape(2, -1)
+    with np.errstate(invalid="ignore", over="ignore"):
+        past = roots * (1.0 + 1e-9) + 1e-300
+        closing = (roots >= floor * (1.0 - 1e-12)) & (constant + linear * past + quadratic * past * past < 0.0)
+    return np.min(np.where(closing, roots, np.inf), axis=0)
+
+
 def stop_point(table: PathTable, limit: np.ndarray, s_star: float, step: float) -> SwitchingPoint | None:
     """The switching point where the path stops (dq/ds = 0 on every joint at s*).
 
@@ -121,9 +188,15 @@ def stop_point(table: PathTable, limit: np.ndarray, s_star: float, step: float) 
     accelerating one leaves it above, each along the limiting slope of the row that bounds ṡ*
     on its side (:meth:`MvcAnalysis.singular_point`'s formula, Pham 2014); their starts are
     ``step`` away. None if no limit bounds ṡ at s*.
+
+    Where rest is inadmissible at s* (gravity beyond a limit, which b_j ṡ² can offset: the
+    admissible speeds have a floor there, as the compiled MVC sees them) ṡ* is the top of the
+    lowest band of admissible speeds (:func:`speed_band`). Raises :class:`InadmissibleStop`
+    where no speed is admissible at s*.
     """
     rows = limit.size
     sides = {}
+    moving_signs: dict[float, np.ndarray] = {}
     for side in (-1.0, 1.0):
         values, slopes = _one_sided_columns(table, s_star, side)
         block = lambda k, v=values: v[k * rows:(k + 1) * rows]  # noqa: E731
@@ -131,12 +204,23 @@ def stop_point(table: PathTable, limit: np.ndarray, s_star: float, step: float) 
         # The friction sign of the motion on this side: dq_j/ds ≈ side × (s − s*) × d²q_j/ds².
         curvature = slopes[4 * rows: 4 * rows + table.dof]
         moving[: table.dof] *= np.sign(side * curvature)
+        moving_signs[side] = moving
         # Each row's own velocity-only bound: one row per sample, with a = 0.
         alone = RowCoefficients(np.full(rows, s_star), np.zeros((rows, 1)), block(1)[:, None], block(2)[:, None],
                                 block(3)[:, None], moving[:, None])
         bounds = maximum_velocity_curve(alone, limit[:, None])
         sides[side] = (values, slopes, bounds)
     sd_star = float(min(np.min(sides[-1.0][2]), np.min(sides[1.0][2])))
+    if sd_star == 0.0:  # rest inadmissible: ṡ* is the top of the band above the floor
+        speed_rows = {side: _speed_rows(values, table, limit, moving_signs[side]) for side, (values, _, _) in sides.items()}
+        floor, top = speed_band(*(np.concatenate([speed_rows[side][k] for side in sides]) for k in range(3)))
+        if math.isnan(floor):
+            raise InadmissibleStop(s_star, "no path speed is admissible there (nor rest)")
+        sd_star = top
+        for side, (values, slopes, _) in sides.items():
+            # Each row's own bound on this side: its first closure above the floor.
+            closures = _closures_above(*speed_rows[side], floor).reshape(2, rows)
+            sides[side] = (values, slopes, np.min(closures, axis=0))
     if not math.isfinite(sd_star) or sd_star <= 0.0:
         return None
     starts = {}

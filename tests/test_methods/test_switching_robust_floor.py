@@ -122,3 +122,58 @@ def test_a_breakdown_inside_the_search_is_failed_not_an_exception(monkeypatch):
     solution = get_method("switching-robust").solve(sweep_problem("ur5", 0), MethodOptions())
     assert solution.status is Status.FAILED
     assert "ZeroDivisionError" in solution.message
+
+
+# talos_arm-s5800070-repeat (the per-family issue-30 judging's stop sweep, where 4 such paths that
+# toppra N = 2000 verifies said `failed`: "no limit bounds the path speed there"): at the stop
+# s = 0.25 arm_left_1_joint's gravity exceeds its limit, and b ṡ² offsets it: the admissible
+# speeds at the stop are a band above a floor. The stop's ṡ* was the first closure going up
+# from rest, 0, read as "unbounded"; it is the top of the band.
+STOP_WITH_A_FLOOR = {"robot": {"name": "talos_arm"}, "path": {"waypoints": [
+    [0.791238, 0.602737, -1.669598, 0.2259, 0.530351, 0.24144],
+    [1.321548, 0.749716, -0.908997, 0.38785, -0.445812, -0.260043],
+    [1.321548, 0.749716, -0.908997, 0.38785, -0.445812, -0.260043],
+    [1.080061, 0.379686, -1.275152, 0.567338, 0.114829, 0.190902],
+    [0.753946, -0.404845, -0.765137, 0.686994, -0.155193, 0.019888],
+    [0.907426, -0.640544, -1.151939, 0.796915, 0.632233, 0.155794]]}}
+
+
+def test_a_stop_where_rest_is_inadmissible_passes_at_the_top_of_its_band():
+    from toppbench.methods.phase_plane.rows import RowCoefficients
+    from toppbench.methods.phase_plane.stops import path_stops, stop_point
+    from toppbench.problem_file import problem_from_mapping
+
+    problem = problem_from_mapping(STOP_WITH_A_FLOOR, ".", default_name="talos_arm-s5800070-repeat")
+    analysis = analysis_of(problem)
+    (s_stop,) = path_stops(analysis.table, problem.path)
+    at_stop = RowCoefficients.of(problem.path_dynamics(np.array([float(s_stop)])))
+    assert np.all(at_stop.acceleration == 0.0)
+    assert np.any(np.abs(at_stop.constant + at_stop.moving) > problem.constraint_limit)  # rest inadmissible
+    point = stop_point(analysis.table, analysis.limit, float(s_stop), 1e-6)
+    assert point is not None and 0.0 < point.path_velocity < np.inf
+    solved_and_verified(problem)
+
+
+def test_the_speed_band_agrees_with_dense_sampling():
+    """:func:`speed_band` against the admissible set sampled on a fine grid (random quadratics)."""
+    from toppbench.methods.phase_plane.stops import speed_band
+
+    rng = np.random.default_rng(5800)
+    speeds = np.linspace(0.0, 10.0, 200_001)
+    checked = 0
+    for _ in range(300):
+        constant, linear, quadratic = rng.normal(size=(3, 4)) * np.array([[2.0], [1.0], [0.3]])
+        holds = np.all(constant[:, None] + linear[:, None] * speeds + quadratic[:, None] * speeds**2 >= 0.0, axis=0)
+        floor, top = speed_band(constant, linear, quadratic)
+        if not holds.any():
+            assert np.isnan(floor) or floor > 10.0
+            continue
+        first = int(np.argmax(holds))
+        last = first + (int(np.argmin(holds[first:])) - 1 if not holds[first:].all() else holds[first:].size - 1)
+        assert abs(floor - speeds[first]) <= 1e-4
+        if last < speeds.size - 1:
+            assert abs(top - speeds[last]) <= 1e-4
+        else:
+            assert top >= 10.0 - 1e-4
+        checked += 1
+    assert checked > 50
