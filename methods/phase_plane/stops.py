@@ -212,7 +212,8 @@ def stop_point(table: PathTable, limit: np.ndarray, s_star: float, step: float) 
         sides[side] = (values, slopes, bounds)
     sd_star = float(min(np.min(sides[-1.0][2]), np.min(sides[1.0][2])))
     if sd_star == 0.0:  # rest inadmissible: ṡ* is the top of the band above the floor
-        speed_rows = {side: _speed_rows(values, table, limit, moving_signs[side]) for side, (values, _, _) in sides.items()}
+        speed_rows = {side: _speed_rows(values, table, limit, moving_signs[side])
+                      for side, (values, _, _) in sides.items()}
         floor, top = speed_band(*(np.concatenate([speed_rows[side][k] for side in sides]) for k in range(3)))
         if math.isnan(floor):
             raise InadmissibleStop(s_star, "no path speed is admissible there (nor rest)")
