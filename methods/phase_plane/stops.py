@@ -143,31 +143,15 @@ def _roots(constant: np.ndarray, linear: np.ndarray, quadratic: np.ndarray) -> n
     return np.where(np.isfinite(np.concatenate((first, second))), np.concatenate((first, second)), np.nan)
 
 
-def _holds(constant: np.ndarray, linear: np.ndarray, quadratic: np.ndarray, speed: float) -> bool:
-    """Whether every g(speed) >= 0."""
-    return bool(np.all(constant + linear * speed + quadratic * speed * speed >= 0.0))
-
-
 def speed_band(constant: np.ndarray, linear: np.ndarray, quadratic: np.ndarray) -> tuple[float, float]:
     """The lowest band [floor, top] of ṡ >= 0 where every g(ṡ) = constant + linear ṡ +
-    quadratic ṡ² >= 0 (arrays of shape (M,)); (NaN, NaN) where no ṡ is admissible.
+    quadratic ṡ² >= 0 (arrays of shape (M,)); (NaN, NaN) where no ṡ is admissible. Compiled: the
+    compiled MVC's own band (:func:`~toppbench.methods.phase_plane.kernels.mvc.lowest_band`)."""
+    from toppbench.methods.phase_plane.kernels.mvc import lowest_band
 
-    Between consecutive roots every g keeps its sign: one test at the middle tells an admissible
-    stretch (as the compiled MVC's band does at a point of the table).
-    """
-    roots = _roots(constant, linear, quadratic)
-    ends = np.unique(roots[np.isfinite(roots) & (roots > 0.0)])
-    floor, top, low = math.nan, math.nan, 0.0
-    for high in [*ends.tolist(), math.inf]:
-        middle = 0.5 * (low + high) if math.isfinite(high) else 2.0 * low + 1.0
-        if _holds(constant, linear, quadratic, middle):
-            if math.isnan(floor):
-                floor = low
-            top = high
-        elif not math.isnan(floor):
-            break
-        low = high
-    return floor, top
+    quadratics = np.ascontiguousarray(np.stack((constant, linear, quadratic), axis=1), dtype=float)
+    floor, top = lowest_band(quadratics, quadratics.shape[0])
+    return (float(floor), float(top)) if not math.isnan(floor) else (math.nan, math.nan)
 
 
 def _closures_above(constant: np.ndarray, linear: np.ndarray, quadratic: np.ndarray, floor: float) -> np.ndarray:
@@ -216,7 +200,7 @@ def stop_point(table: PathTable, limit: np.ndarray, s_star: float, step: float) 
                       for side, (values, _, _) in sides.items()}
         floor, top = speed_band(*(np.concatenate([speed_rows[side][k] for side in sides]) for k in range(3)))
         if math.isnan(floor):
-            raise InadmissibleStop(s_star, "no path speed is admissible there (nor rest)")
+            raise InadmissibleStop(s_star, "the path stops here (dq/ds = 0) and no path speed is admissible, nor rest")
         sd_star = top
         for side, (values, slopes, _) in sides.items():
             # Each row's own bound on this side: its first closure above the floor.

@@ -184,6 +184,16 @@ def admissible_band(point, limit, values, active):
             for k in (-1, -2):
                 quadratics[count] = _pair_quadratic(point, limit, values, j, k)
                 count += 1
+    return lowest_band(quadratics, count)
+
+
+@numba.njit(cache=True)
+def lowest_band(quadratics, count):
+    """The lowest band [floor, top] of ṡ >= 0 where each of the first ``count`` quadratics
+    (C, 3) (constant, linear, quadratic coefficients) is >= 0: (floor, top), (NaN, 0) if none.
+
+    Between consecutive roots each quadratic keeps its sign, so one test at the middle tells an
+    admissible stretch."""
     roots = np.empty(2 * count)
     found = 0
     for i in range(count):
