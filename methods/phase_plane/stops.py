@@ -121,8 +121,7 @@ class InadmissibleStop(ValueError):
         self.detail = detail
 
 
-def _speed_rows(values: np.ndarray, table: PathTable, limit: np.ndarray,
-                moving: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _speed_rows(values: np.ndarray, limit: np.ndarray, moving: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Where the path stops (every a_j = 0) row j reads |b_j ṡ² + c_j ṡ + d_j + e_j| <= limit_j:
     the two conditions g(ṡ) = constant + linear ṡ + quadratic ṡ² >= 0 of every row, as arrays
     (constant, linear, quadratic), each shape (2 R,) (upper sides first)."""
@@ -196,7 +195,7 @@ def stop_point(table: PathTable, limit: np.ndarray, s_star: float, step: float) 
         sides[side] = (values, slopes, bounds)
     sd_star = float(min(np.min(sides[-1.0][2]), np.min(sides[1.0][2])))
     if sd_star == 0.0:  # rest inadmissible: ṡ* is the top of the band above the floor
-        speed_rows = {side: _speed_rows(values, table, limit, moving_signs[side])
+        speed_rows = {side: _speed_rows(values, limit, moving_signs[side])
                       for side, (values, _, _) in sides.items()}
         floor, top = speed_band(*(np.concatenate([speed_rows[side][k] for side in sides]) for k in range(3)))
         if math.isnan(floor):
